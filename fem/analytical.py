@@ -1,11 +1,11 @@
 """Analytical potential-energy mesh stiffness of the pinion-rack pair (SPEC section 3).
 
 Single pair: 1/k = 1/k_h + (1/k_b + 1/k_s + 1/k_a + 1/k_f)_pinion + (1/k_b + 1/k_s + 1/k_a)_rack
-+ c_body, with the tooth terms of :mod:`fem.tooth_compliance` and the rack-body term of
-:mod:`fem.rack_beam`. Mesh: all pairs in contact share one transmission error; the rack body
++ c_body, with the tooth terms of :mod:`rackdyn.fem.tooth_compliance` and the rack-body term of
+:mod:`rackdyn.fem.rack_beam`. Mesh: all pairs in contact share one transmission error; the rack body
 couples them (a pair's load deflects the rack under its neighbour), so the mesh stiffness is
 ``1^T C^-1 1`` with C the full compliance matrix of the loaded contacts
-(:mod:`fem.load_sharing`). The pinion-rim coupling between neighbouring teeth is not in the
+(:mod:`rackdyn.fem.load_sharing`). The pinion-rim coupling between neighbouring teeth is not in the
 analytical model (Sainsot's foundation term is per tooth); the FE model has it.
 
 Everything is vectorised over positions: the per-pair terms are array expressions over
@@ -18,9 +18,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from meshes.case import Case
-from meshes.geometry import PinionRackGeometry, contact_states, pinion_rack_geometry
+from rackdyn.meshes.case import Case
+from rackdyn.meshes.geometry import PinionRackGeometry, contact_states, pinion_rack_geometry
 
 from .curve import StiffnessCurve, positions_for
 from .load_sharing import mesh_stiffness_from_compliance
@@ -72,7 +71,7 @@ def pair_compliance(geo: PinionRackGeometry, youngs_modulus: float, poisson_rati
 
 
 def rack_body_beam(case: Case, geo: PinionRackGeometry | None = None) -> RackBeam:
-    """The supported rack bar of the case (see :mod:`fem.rack_beam`)."""
+    """The supported rack bar of the case (see :mod:`rackdyn.fem.rack_beam`)."""
     geo = geo or pinion_rack_geometry(case)
     sup = case.supports
     return build_rack_beam(

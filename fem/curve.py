@@ -2,7 +2,7 @@
 positions, and its CSV form.
 
 Positions are the pinion-centre position ``X`` (m) along the rack segment (see
-:mod:`meshes.geometry`). Two spans are used:
+:mod:`rackdyn.meshes.geometry`). Two spans are used:
 
 * ``"bay"``: one support bay, ``X`` from support ``j`` to support ``j + 1`` (end excluded), the
   period of the support-modulated curve when the rack is long compared with a bay. The default
@@ -25,10 +25,9 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-
-from meshes.case import CaseError
-from meshes.files import atomic_write_text
-from meshes.geometry import PinionRackGeometry
+from rackdyn.meshes.case import CaseError
+from rackdyn.meshes.files import atomic_write_text
+from rackdyn.meshes.geometry import PinionRackGeometry
 
 __all__ = ["StiffnessCurve", "curve_positions", "default_bay", "positions_for",
            "read_curve_csv"]

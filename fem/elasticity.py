@@ -586,7 +586,7 @@ def clamp(basis, facets, components: str | Iterable[int] = "xyz") -> np.ndarray:
 def rigid_body_modes(basis, dofs: np.ndarray | None = None) -> np.ndarray:
     """The six rigid-body displacement fields (3 translations, 3 rotations).
 
-    For the near-null space of algebraic multigrid (``fem.solvers``).  Rotations are about
+    For the near-null space of algebraic multigrid (``rackdyn.fem.solvers``).  Rotations are about
     the centroid of the dof locations, with unit rotation (rad); translations are unit (m).
 
     Parameters

@@ -19,8 +19,7 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
-
-from meshes.files import atomic_write
+from rackdyn.meshes.files import atomic_write
 
 __all__ = ["CACHE_VERSION", "cache_dir", "cache_key", "load", "store"]
 

@@ -4,7 +4,7 @@ supported rack segment, scikit-fem elasticity, compliance at every mesh position
 What is computed
 ----------------
 For each body the stiffness matrix is assembled and factored **once**; every contact load
-is a right-hand side of that one factorisation (:mod:`fem.solvers`).
+is a right-hand side of that one factorisation (:mod:`rackdyn.fem.solvers`).
 
 * Rack: for every pinion position and every pair that can carry load, a unit line load on the
   loaded (+x-facing) flank of its rack tooth, along the whole face width, in the direction
@@ -19,7 +19,7 @@ is a right-hand side of that one factorisation (:mod:`fem.solvers`).
   each position. By the pinion's rotational symmetry the pair nearest to the pitch point is
   put on the middle tooth and its neighbours on the adjacent teeth.
 * Mesh: ``C = C_rack + C_pinion + I / k_h`` over the pairs in contact and
-  ``k_mesh = 1^T C^-1 1`` (:mod:`fem.load_sharing`).
+  ``k_mesh = 1^T C^-1 1`` (:mod:`rackdyn.fem.load_sharing`).
 
 The contact term (why the displacement is not read at the load)
 ----------------------------------------------------------------
@@ -39,7 +39,8 @@ the analytical method, so the contact is counted once. (The far field of the loc
 compression, the part that reaches the chord, stays in the FE number.) The measure is not the
 load's work-conjugate, so the compliance matrix is symmetrised, (C + C^T)/2.
 
-The results are cached (:mod:`fem.fe_cache`): the same case, mesh size, element and positions
+The results are cached (:mod:`rackdyn.fem.fe_cache`): the same case, mesh size, element and
+positions
 read the compliances back.
 """
 
@@ -52,9 +53,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
-
-from meshes.case import Case
-from meshes.geometry import (
+from rackdyn.meshes.case import Case
+from rackdyn.meshes.geometry import (
     PinionRackGeometry,
     contact_states,
     pinion_contact_radius,
@@ -199,7 +199,7 @@ def _support_names(skm):
 def build_rack_body(case: Case, size: float, element: str, bay: int | None,
                     timings: FeTimings) -> tuple[FeBody, object]:
     """Mesh, assemble, constrain and factor the supported rack segment."""
-    from meshes.rack_mesh import build_rack_mesh
+    from rackdyn.meshes.rack_mesh import build_rack_mesh
 
     t0 = time.perf_counter()
     mesh = build_rack_mesh(case, size=size, refine_bay=bay)
@@ -222,7 +222,7 @@ def build_rack_body(case: Case, size: float, element: str, bay: int | None,
 def build_pinion_body(case: Case, size: float, element: str,
                       timings: FeTimings) -> tuple[FeBody, object]:
     """Mesh, assemble, clamp (bore) and factor the three-tooth pinion sector."""
-    from meshes.pinion_mesh import build_pinion_mesh
+    from rackdyn.meshes.pinion_mesh import build_pinion_mesh
 
     t0 = time.perf_counter()
     mesh = build_pinion_mesh(case, size=size, teeth=3)
@@ -291,11 +291,11 @@ def _solve_chunked(body: FeBody, F, progress, chunk: int = 32) -> np.ndarray:
 def _pinion_flank(geo: PinionRackGeometry, radius, tooth: int):
     """Contact point, inward load direction and chord end on the drive flank of ``tooth``.
 
-    Sector frame (meshes.pinion_mesh): the middle tooth along +y, tooth i at polar angle
+    Sector frame (rackdyn.meshes.pinion_mesh): the middle tooth along +y, tooth i at polar angle
     pi/2 + i 2 pi / z; the drive flank lies on the clockwise side, at polar angle
     phi_i - psi(rho).
     """
-    from meshes.geometry import pinion_half_angle
+    from rackdyn.meshes.geometry import pinion_half_angle
 
     rho = np.asarray(radius, dtype=float)
     phi = math.pi / 2 + tooth * 2 * math.pi / geo.teeth

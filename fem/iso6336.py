@@ -176,7 +176,7 @@ def iso_stiffness_for_case(case) -> IsoStiffness:
     The basic-rack dedendum h_fP/m_n is the case's (h_a* + c*); the contact ratio is the one
     the geometry uses (limited path of contact by default).
     """
-    from meshes.geometry import pinion_rack_geometry
+    from rackdyn.meshes.geometry import pinion_rack_geometry
 
     g = case.gear
     geo = pinion_rack_geometry(case)
@@ -195,7 +195,7 @@ def iso_curve(case, span: str = "bay", positions=None, n_positions=None, bay=Non
     It switches with the number of pairs in contact and knows no rack supports; see
     :func:`engagement_stiffness_curve` for ``mode``.
     """
-    from meshes.geometry import contact_states, pinion_rack_geometry
+    from rackdyn.meshes.geometry import contact_states, pinion_rack_geometry
 
     from .curve import StiffnessCurve, positions_for
 

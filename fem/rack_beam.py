@@ -35,7 +35,7 @@ holding the contact.
 Coupling: two or three pairs load the same bay a pitch (0.1 m) apart on a 0.6 m span, so the
 load of one pair deflects the rack under the other almost as much as under itself. The mesh
 stiffness therefore uses the full compliance matrix of the loaded contacts (see
-:mod:`fem.analytical`), not a sum of independent pair stiffnesses.
+:mod:`rackdyn.fem.analytical`), not a sum of independent pair stiffnesses.
 """
 
 from __future__ import annotations

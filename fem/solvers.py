@@ -18,7 +18,7 @@ Methods
 ``"auto"``      ``"pardiso"`` if importable, else ``"cholmod"`` if importable, else
                 ``"splu"`` up to ``AUTO_DIRECT_LIMIT`` dofs and ``"amg-cg"`` above.
 
-Measurements (``python -m validation.bench_solvers``, default sizes; 2-core x86 machine,
+Measurements (``python -m rackdyn.validation.bench_solvers``, default sizes; 2-core x86 machine,
 MKL 2 threads; steel bar 0.6 x 0.06 x 0.09 m, hex20, clamped at both ends, 100 unit line
 loads as right-hand sides; amg-cg timed on 2 of them, rtol 1e-10; "peak MiB" is the
 worker's peak RSS including mesh, K and the 100-column load and solution blocks;
@@ -322,7 +322,7 @@ def factorize(
         Backend, see the module docstring.
     near_null_space : ndarray, shape (n, k), optional
         amg-cg only: near-null-space vectors, for elasticity the six rigid-body modes of the
-        free dofs (``fem.elasticity.rigid_body_modes(basis, free)``).  Default: constants.
+        free dofs (``rackdyn.fem.elasticity.rigid_body_modes(basis, free)``).  Default: constants.
     block_size : int
         amg-cg only: dofs per node (3 for 3D elasticity when every node keeps all three
         components) so aggregation works on nodes.

@@ -34,7 +34,7 @@ Fillet foundation (Sainsot, Velex & Duverger 2004)
 X* = A/theta_f^2 + B h_fi^2 + C h_fi/theta_f + D/theta_f + E h_fi + F, h_fi = r_f / r_int,
 u_f: distance from the root circle to where the line of force crosses the centreline,
 S_f = 2 r_f theta_f the root arc thickness. Applied to the pinion only: the formula is fitted to
-gear bodies (circular rims); the rack's body is the beam of :mod:`fem.rack_beam`. The rack
+gear bodies (circular rims); the rack's body is the beam of :mod:`rackdyn.fem.rack_beam`. The rack
 tooth's local root (foundation) compliance has no published closed form here and is left out;
 the FE comparison measures what this omission costs.
 

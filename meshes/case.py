@@ -16,7 +16,7 @@ Validation
 A bad value raises :class:`CaseError` with one message naming the section and key, the value
 found and what is allowed. Unknown keys and sections are refused (with the nearest allowed
 name), so a typo never silently falls back to a default. Checks that need the geometry
-(contact ratio, pointed teeth, undercut) are in :mod:`meshes.geometry` and run from
+(contact ratio, pointed teeth, undercut) are in :mod:`rackdyn.meshes.geometry` and run from
 :func:`load_case`.
 """
 
@@ -449,7 +449,8 @@ def _checked(case: Case) -> Case:
 
 def default_case_text() -> str:
     """The embedded default case file (the study's case) as TOML text."""
-    return resources.files("meshes").joinpath("default_case.toml").read_text(encoding="utf-8")
+    source = resources.files("rackdyn.meshes").joinpath("default_case.toml")
+    return source.read_text(encoding="utf-8")
 
 
 _DEFAULT: Case | None = None

@@ -221,7 +221,7 @@ def pinion_rack_geometry(case: Case) -> PinionRackGeometry:
 def check_gear_geometry(case: Case) -> PinionRackGeometry:
     """Refuse geometry that cannot work; return the geometry otherwise.
 
-    Raises :class:`~meshes.case.CaseError` for a pointed pinion tooth, a rack tooth with no
+    Raises :class:`~rackdyn.meshes.case.CaseError` for a pointed pinion tooth, a rack tooth with no
     tip, a root circle inside the bore, a contact ratio below 1 (the next pair would not
     engage before the last one leaves), or a pinion too small to carry its teeth.
     """

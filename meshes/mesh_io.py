@@ -2,7 +2,8 @@
 
 From gmsh to hexahedra
 ----------------------
-The mesh builders (:mod:`meshes.pinion_mesh`, :mod:`meshes.rack_mesh`) describe a transverse
+The mesh builders (:mod:`rackdyn.meshes.pinion_mesh`, :mod:`rackdyn.meshes.rack_mesh`) describe a
+transverse
 section (``z = 0``) in gmsh's built-in ("geo") kernel with a background size field, inside a
 :func:`gmsh_session`. :func:`mesh_quad_section` meshes it with quadrilaterals only and
 :func:`extrude_section` sweeps it along ``+z`` into equal layers of hexahedra (one per

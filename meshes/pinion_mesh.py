@@ -12,14 +12,14 @@ tooth spaces beyond the end teeth; the rim goes down to the bore radius.
 
 Drive flank
 -----------
-In the track frame of :mod:`meshes.geometry` the pinion drives uphill (``+x``) and its
+In the track frame of :mod:`rackdyn.meshes.geometry` the pinion drives uphill (``+x``) and its
 loaded flanks push the rack flanks that face ``+x``. A pinion tooth in mesh points down
 (``-y``) and sits on the ``+x`` side of the rack tooth it pushes, so its loaded flank faces
 ``-x``. The pinion frame is the track frame turned by 180 degrees about ``z`` (the tooth in
 mesh then points ``+y``; ``z`` is unchanged), which maps the ``-x``-facing flank to the
 ``+x``-facing one. So the DRIVE flank of the middle tooth is on its ``+x`` side, at the
 positive polar half-angle ``+psi(r)`` measured from the centreline towards ``+x`` (the sign
-convention of :func:`~meshes.geometry.generated_tooth_profile`); in general the drive flank
+convention of :func:`~rackdyn.meshes.geometry.generated_tooth_profile`); in general the drive flank
 of tooth ``i`` is its clockwise side, at ``theta_i - psi(r)``, and the COAST flank is at
 ``theta_i + psi(r)``. Turning the same way, tooth ``+1`` (``-x`` side here) is on the ``+x``
 side in the track frame: when the middle tooth meshes with rack tooth ``k``, pinion tooth
@@ -31,7 +31,7 @@ Involute from the form radius to the tip circle; below it the fillet generated b
 cutter's tip round (the envelope of the round in the rolling motion, computed exactly; with
 undercut it cuts the involute at the form radius just above the base circle) down to the
 root circle, which it meets tangentially; root-circle lands between the teeth. The fillet is
-the same curve as :func:`~meshes.geometry.generated_tooth_profile` (to its sampling error).
+the same curve as :func:`~rackdyn.meshes.geometry.generated_tooth_profile` (to its sampling error).
 Curves are splines through the exact points (fillet: by arc length; involute: uniform in the
 roll distance ``sqrt(r^2 - r_b^2)``, which is dense near the base circle where it curves).
 
@@ -46,7 +46,7 @@ Mesh size
 ---------
 One size ``h`` scales everything: ``h`` at the drive flanks, ``TOOTH_FACTOR h`` across the
 teeth, growing to ``BODY_FACTOR h`` towards the bore, z layers ``Z_FACTOR h`` thick (the
-factors are those of :mod:`meshes.rack_mesh`).
+factors are those of :mod:`rackdyn.meshes.rack_mesh`).
 """
 
 from __future__ import annotations
@@ -137,7 +137,7 @@ def fillet_curve(geo: PinionRackGeometry, phi) -> tuple[np.ndarray, np.ndarray]:
     The round (centre ``C``, radius ``rho``) touches the tooth where the common normal
     passes through the pitch point ``I = (r phi, x m)`` of the rolling motion:
     ``P = C + rho (C - I) / |C - I|`` in the cutter frame, turned into the pinion frame as in
-    :func:`~meshes.geometry.generated_tooth_profile`. Valid between ``phi0 = u_c / r`` (root
+    :func:`~rackdyn.meshes.geometry.generated_tooth_profile`. Valid between ``phi0 = u_c / r`` (root
     circle) and the roll angle where the normal turns into the straight flank's.
 
     Returns
@@ -251,7 +251,7 @@ def build_pinion_mesh(case: Case, size: float | None = None, teeth: int = 3, *,
 
     Parameters
     ----------
-    case : the case (geometry from :func:`~meshes.geometry.pinion_rack_geometry`)
+    case : the case (geometry from :func:`~rackdyn.meshes.geometry.pinion_rack_geometry`)
     size : m, optional -- element size at the drive flanks (default
         ``case.stiffness.fe_mesh_size``); every other size is a fixed multiple of it
     teeth : odd number of teeth >= 3 (and < the pinion's tooth count)
@@ -260,7 +260,7 @@ def build_pinion_mesh(case: Case, size: float | None = None, teeth: int = 3, *,
     Returns
     -------
     meshio.Mesh -- points in m, one ``hexahedron`` block, one outward ``quad`` block per
-    boundary group, named cell_sets (see :mod:`meshes.mesh_io`).
+    boundary group, named cell_sets (see :mod:`rackdyn.meshes.mesh_io`).
 
     Raises
     ------

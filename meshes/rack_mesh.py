@@ -2,11 +2,12 @@
 
 Frame and geometry (SI, m)
 --------------------------
-The track frame of :mod:`meshes.geometry`: ``x`` along the rack from 0 to ``teeth * p``
+The track frame of :mod:`rackdyn.meshes.geometry`: ``x`` along the rack from 0 to ``teeth * p``
 (uphill positive), ``y`` up with ``y = 0`` the working pitch line, ``z`` across the face
 width from 0 to ``b``. Rack tooth ``k`` (0 .. teeth-1) is centred at ``x = (k + 1/2) p``: a
 straight-flanked trapezoid from the root line ``y = rack_root_y`` to the tip line
-``y = rack_tip_y`` with half-thickness :func:`~meshes.geometry.rack_half_thickness`, standing
+``y = rack_tip_y`` with half-thickness :func:`~rackdyn.meshes.geometry.rack_half_thickness`,
+standing
 on a solid bar of height ``rack_base_height`` down to ``y = rack_bottom_y``. The segment ends
 ``x = 0`` and ``x = teeth * p`` are in the middle of a tooth space. The root corners are
 sharp (no fillet): the section is exactly the trapezoids plus the bar, as in the analytical
@@ -14,7 +15,7 @@ rack-tooth model of SPEC section 3 (a reentrant corner meshes fine with quadrila
 
 Flanks: the DRIVE flank of tooth ``k`` is its ``+x``-facing flank (the one the driving pinion
 loads when it climbs towards ``+x``; it crosses ``y = 0`` at ``x_k = (k + 1/2) p + w0``, see
-:mod:`meshes.geometry`), the COAST flank faces ``-x``.
+:mod:`rackdyn.meshes.geometry`), the COAST flank faces ``-x``.
 
 Physical groups
 ---------------
@@ -162,7 +163,7 @@ def build_rack_mesh(case: Case, size: float | None = None, refine_bay: int | Non
 
     Parameters
     ----------
-    case : the case (geometry from :func:`~meshes.geometry.pinion_rack_geometry`)
+    case : the case (geometry from :func:`~rackdyn.meshes.geometry.pinion_rack_geometry`)
     size : m, optional -- element size at the refined drive flanks (default
         ``case.stiffness.fe_mesh_size``); every other size in the model is a fixed multiple
     refine_bay : int, optional -- refine only the teeth of support bay ``refine_bay`` (between
@@ -173,7 +174,7 @@ def build_rack_mesh(case: Case, size: float | None = None, refine_bay: int | Non
     Returns
     -------
     meshio.Mesh -- points in m, one ``hexahedron`` block, one outward ``quad`` block per
-    boundary group, named cell_sets (see :mod:`meshes.mesh_io` and the module docstring).
+    boundary group, named cell_sets (see :mod:`rackdyn.meshes.mesh_io` and the module docstring).
 
     Raises
     ------

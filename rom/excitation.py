@@ -1,11 +1,11 @@
 """Track irregularity seen by each wheel and pinion, with the time lag of its position.
 
 The four FRA irregularities (vertical profile, cross level, alignment, gauge; class 1..6,
-:mod:`rom.irregularity`) are sampled once along the track from the case seed with the
+:mod:`rackdyn.rom.irregularity`) are sampled once along the track from the case seed with the
 trigonometric-series method (so one seed gives the same track whatever the speed or duration)
 on a grid of spacing lambda_min / :data:`POINTS_PER_MIN_WAVELENGTH` and interpolated by cubic
 splines (C2, no kinks that would excite the stiff contact). Per rail (Zhai 2020 section 3.1,
-see rom.irregularity)::
+see rackdyn.rom.irregularity)::
 
     z_left = z_v + c/2,  z_right = z_v - c/2,  y_left = y_a + g/2,  y_right = y_a - g/2
 
@@ -137,7 +137,7 @@ def build_excitation(x_min: float, x_max: float, track_class: int, seed: int,
     track_class : int
         FRA class 1..6.
     seed : int
-        Random seed (each kind has its own stream, rom.irregularity).
+        Random seed (each kind has its own stream, rackdyn.rom.irregularity).
     wavelength_band : (float, float)
         (lambda_min, lambda_max) [m].
     ramp_start, ramp_length : float

@@ -7,7 +7,8 @@ engineering", Int. J. Numer. Meth. Engng 39, 4199-4214; SPEC section 4)::
     V_{n+1} = V_n + (1 + phi) A_n dt - phi A_{n-1} dt,        psi = phi = 1/2
 
 with the first step psi = phi = 0 (A_{-1} is not known). The first-order creep-force states of
-rom.wheel_rail are advanced with the velocity formula (they are "velocity-like" states), so the
+rackdyn.rom.wheel_rail are advanced with the velocity formula (they are "velocity-like" states), so
+the
 whole state takes one scheme. Both updates are second-order accurate.
 
 Stability limit (derived here; psi = phi = 1/2)
@@ -26,7 +27,8 @@ amplification matrix). A first-order decay x' = -lambda x advanced with the velo
 formula, the fast root being 2 zeta omega).
 
 :func:`stability_limit` works on the system linearised about the static equilibrium
-(rom.equilibrium.linearise: Hertz and mesh springs at their tangent stiffness, the mesh at the
+(rackdyn.rom.equilibrium.linearise: Hertz and mesh springs at their tangent stiffness, the mesh at
+the
 largest k_m of the series, creep at the static loads) and gives three figures:
 
 * the undamped bound 2/omega_max from the largest eigenvalue of M^-1 K (the estimate the brief
@@ -47,7 +49,8 @@ step is refused up front.
 
 Performance (default case, 20.5 s simulated at dt = 1e-4 s, one core)
 ----------------------------------------------------------------------
-``python -m validation.bench_dynamics`` (threads pinned to one): time loop 7.1 s (34.8 us per
+``python -m rackdyn.validation.bench_dynamics`` (threads pinned to one): time loop 7.1 s (34.8 us
+per
 step, real-time factor 0.35), whole call 8.3 s (assembly, irregularity, statics, stability
 check); a batch of 6 operating points 2.45 s per case (the array ufuncs cost the same for 1
 or 6 rows). Profile of a 2.5 s run (cProfile, ``--profile``; internal time, 25,009 steps)::
@@ -228,7 +231,7 @@ def stability_limit(matrix: np.ndarray, mass: np.ndarray, dof_names,
     Parameters
     ----------
     matrix : numpy.ndarray
-        L (rom.equilibrium.linearise), z = [q, q', F_c].
+        L (rackdyn.rom.equilibrium.linearise), z = [q, q', F_c].
     mass : numpy.ndarray (n,)
         Diagonal mass [kg, kg m^2].
     dof_names : sequence of str
@@ -350,7 +353,7 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
 
     Parameters
     ----------
-    kernel : rom.system.BatchKernel
+    kernel : rackdyn.rom.system.BatchKernel
     state : numpy.ndarray (batch, layout.size)
         Initial rows (q, q', F_c at step 0); modified in place (ends at the last step).
     time_step : float

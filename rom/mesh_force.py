@@ -2,13 +2,14 @@
 
 The architecture rule: the dynamics knows the mesh stiffness only through an object with
 ``evaluate_space(x) -> k [N/m]``, x the rack position of the pinion centre [m]: a
-:class:`rom.fourier.FourierSeries` or a :class:`StiffnessTable`. It never calls a stiffness
+:class:`rackdyn.rom.fourier.FourierSeries` or a :class:`StiffnessTable`. It never calls a stiffness
 method.
 
 Dynamic transmission error (DTE) and mesh force
 -----------------------------------------------
 In the (x along the rack, z up) plane the line of action has the unit vector
-n = (cos alpha, sin alpha) (:mod:`meshes.geometry`: the pinion drives uphill, its loaded flanks
+n = (cos alpha, sin alpha) (:mod:`rackdyn.meshes.geometry`: the pinion drives uphill, its loaded
+flanks
 push the rack flanks that face +x). The rack pushes the pinion along +n, i.e. forward and
 *up* (the separating force). The compression of the mesh along the line of action is::
 

@@ -2,37 +2,38 @@
 
 ::
 
-    from meshes.case import default_case
-    from rom.simulate import simulate, write_simulation
+    from rackdyn.meshes.case import default_case
+    from rackdyn.rom.simulate import simulate, write_simulation
     result = simulate(default_case(), series, grade=0.1, speed=30 / 3.6, duration=20.0)
     write_simulation(result, "out/")        # histories.parquet, summary.csv
 
 Units: SI like the case -- ``grade`` is tan(theta) (0.1 for 100 permille), ``speed`` in m/s
 (30 km/h = 8.333 m/s), times in s. ``stiffness`` is anything with
 ``evaluate_space(x) -> k [N/m]`` (x the rack position of the pinion centre, m): a
-:class:`rom.fourier.FourierSeries`, a :class:`rom.mesh_force.StiffnessTable`, or a number for
+:class:`rackdyn.rom.fourier.FourierSeries`, a :class:`rackdyn.rom.mesh_force.StiffnessTable`, or a
+number for
 a constant stiffness [N/m]. The dynamics never calls a stiffness method.
 
 Run
 ---
-1. Assemble the system at each operating point (rom.system), sample the FRA irregularity of
-   the case's class and seed along the path (rom.excitation).
-2. Solve the static equilibrium on the grade on smooth track (rom.equilibrium, Newton).
-3. Linearise and refuse a time step above the stability limit (rom.integrator).
+1. Assemble the system at each operating point (rackdyn.rom.system), sample the FRA irregularity of
+   the case's class and seed along the path (rackdyn.rom.excitation).
+2. Solve the static equilibrium on the grade on smooth track (rackdyn.rom.equilibrium, Newton).
+3. Linearise and refuse a time step above the stability limit (rackdyn.rom.integrator).
 4. Integrate from t = -T_s (T_s = case.operation.settling_time: the irregularity is faded in
    over it) to t = duration with Zhai's method; record t >= 0 every
    case.operation.output_interval (rounded to a whole number of time steps, at least one).
    With T_s = 0 the irregularity is there from the first step (a start-up transient in the
    record; the statics are always solved on smooth track, where a static equilibrium exists).
 
-Histories: a DataFrame per operating point, ``time_s`` and the channels of rom.system
+Histories: a DataFrame per operating point, ``time_s`` and the channels of rackdyn.rom.system
 (units in the names: ``mesh_force_1_N``, ``pinion_angular_acceleration_1_rad_per_s2``,
 ``wheel_vertical_force_1_left_N``, ``car_body_acceleration_vertical_front_m_per_s2``, ...).
 Pinions are numbered from the front, wheelsets 1..4 from the front, sides left/right in the
 direction of travel (uphill). Wheel lateral force: force of the wheel on the rail (creep,
 normal-force component on the conical tread, flange), positive to the left (+y) for both
-wheels, so that left + right is the wheelset's track-shifting force (rom.metrics).
-Summary: mean and RMS about the mean of every channel (rom.metrics.rms_about_mean).
+wheels, so that left + right is the wheelset's track-shifting force (rackdyn.rom.metrics).
+Summary: mean and RMS about the mean of every channel (rackdyn.rom.metrics.rms_about_mean).
 """
 
 from __future__ import annotations
@@ -47,10 +48,9 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-
-from meshes.case import Case
-from meshes.files import atomic_write
-from meshes.geometry import pinion_rack_geometry
+from rackdyn.meshes.case import Case
+from rackdyn.meshes.files import atomic_write
+from rackdyn.meshes.geometry import pinion_rack_geometry
 
 from .equilibrium import Equilibrium, linearise, static_equilibrium
 from .excitation import build_excitation, ramp
@@ -161,7 +161,7 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
             settling_time: float | None = None) -> Prepared:
     """Assemble, solve the statics and check the step for a batch (arguments of simulate)."""
     if not isinstance(case, Case):
-        raise ValueError(f"case={case!r} is not allowed; allowed: a meshes.case.Case")
+        raise ValueError(f"case={case!r} is not allowed; allowed: a rackdyn.meshes.case.Case")
     k_obj = _as_stiffness(stiffness)
     op = case.operation
     dt = _positive("time_step", op.time_step if time_step is None else time_step, "s")
@@ -238,7 +238,7 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
 
 
 def summarise(histories: pd.DataFrame) -> pd.DataFrame:
-    """Mean and RMS about the mean (rom.metrics.rms_about_mean) of every channel."""
+    """Mean and RMS about the mean (rackdyn.rom.metrics.rms_about_mean) of every channel."""
     data = histories.drop(columns=["time_s"], errors="ignore")
     values = data.to_numpy().T
     return pd.DataFrame(
@@ -257,7 +257,7 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
 
     Parameters
     ----------
-    case : meshes.case.Case
+    case : rackdyn.meshes.case.Case
     stiffness : FourierSeries, StiffnessTable, object with evaluate_space, or float [N/m]
     grades, speeds : float or sequence of float, optional
         tan(theta) [-] and v [m/s]; broadcast against each other; None: the case's value.
@@ -322,7 +322,7 @@ def simulate(case: Case, stiffness, grade: float | None = None, speed: float | N
 
     Parameters
     ----------
-    case : meshes.case.Case
+    case : rackdyn.meshes.case.Case
         SI case (vehicle, track, operation sections).
     stiffness : FourierSeries, StiffnessTable, object with evaluate_space, or float
         Mesh stiffness k_m(x) [N/m] against the pinion's rack position x [m].

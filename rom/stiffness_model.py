@@ -11,9 +11,8 @@ import math
 import warnings
 
 import numpy as np
-
-from fem.curve import StiffnessCurve
-from meshes.case import Case
+from rackdyn.fem.curve import StiffnessCurve
+from rackdyn.meshes.case import Case
 
 from .fourier import FourierSeries, fit_fourier
 from .mesh_force import StiffnessTable

@@ -3,12 +3,13 @@
 Equations of motion (SPEC section 4)::
 
     M q'' = F_0 - K q - C q' + G f(q, q', F_c, t)        (mechanical DOFs q, n of them)
-    tau F_c' = F_ss(q, q', t) - F_c                        (16 creep-force states, rom.wheel_rail)
+    tau F_c' = F_ss(q, q', t) - F_c                        (16 creep-force states,
+    rackdyn.rom.wheel_rail)
 
-* q: 42 rigid-body DOFs (rom.vehicle: car body, 2 bogies, 4 wheelsets, 6 each), one rotation
-  per pinion, 32 track DOFs (rom.track_model: rail/sleeper/ballast vertical and rail lateral
+* q: 42 rigid-body DOFs (rackdyn.rom.vehicle: car body, 2 bogies, 4 wheelsets, 6 each), one rotation
+  per pinion, 32 track DOFs (rackdyn.rom.track_model: rail/sleeper/ballast vertical and rail lateral
   under each of the 8 wheels). M is diagonal (body coordinates at the centres of gravity).
-* K, C: suspension, track and the traction controller (rom.traction) -- all linear.
+* K, C: suspension, track and the traction controller (rackdyn.rom.traction) -- all linear.
 * F_0: gravity on the grade, the drive's feed-forward torques (+T_ff on each pinion, -T_ff on
   its bogie) and the running resistance (-W/4 on each wheelset).
 * f: the nonlinear element forces -- Hertz normal forces N, flange forces, spin moments M_z,
@@ -20,15 +21,16 @@ Kinematic channels
 Every nonlinear force is a function of a few *channels*, linear in (q, q') plus a time-dependent
 offset (irregularity, rack position): qc = [q, q'] B + offset(t). Per wheel (8): the normal
 compression, the lateral offset against the rail, the three creepages; per pinion: the
-transmission error, its rate and the rack position (formulas in rom.wheel_rail and
-rom.mesh_force). B depends on the speed (creepages are slip velocities / v).
+transmission error, its rate and the rack position (formulas in rackdyn.rom.wheel_rail and
+rackdyn.rom.mesh_force). B depends on the speed (creepages are slip velocities / v).
 
 Batched array kernel
 --------------------
 :class:`BatchKernel` evaluates the right-hand side for a batch of operating points (leading
 case axis) of the same case: one matmul for the channels, a few ufuncs for the contact laws,
 one matmul for the generalised forces. The same kernel serves the time loop
-(rom.integrator), the static equilibrium (rom.equilibrium) and the linearisation (rom.modal),
+(rackdyn.rom.integrator), the static equilibrium (rackdyn.rom.equilibrium) and the linearisation
+(rackdyn.rom.modal),
 so the three see identical physics. All state lives in one row per case (see :class:`Layout`):
 ``[q | q' | F_c | N, F_fl, M_z, F_m, k_m | q'', F_c' | qc]``.
 """
@@ -40,8 +42,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from meshes.case import Case
+from rackdyn.meshes.case import Case
 
 from .mesh_force import mesh_damping
 from .track_model import SIDES, TrackModel, build_track
@@ -120,13 +121,14 @@ class CoupledSystem:
 
     Attributes
     ----------
-    case : meshes.case.Case
+    case : rackdyn.meshes.case.Case
     grade : float
         tan theta [-].
     speed : float
         v [m/s].
     vehicle, track, contact, controller
-        The parts (rom.vehicle, rom.track_model, rom.wheel_rail, rom.traction).
+        The parts (rackdyn.rom.vehicle, rackdyn.rom.track_model, rackdyn.rom.wheel_rail,
+        rackdyn.rom.traction).
     layout : Layout
     dof_names : tuple of str
     mass : numpy.ndarray (n,)
@@ -212,7 +214,7 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float) -> Coup
 
     Parameters
     ----------
-    case : meshes.case.Case
+    case : rackdyn.meshes.case.Case
         SI case.
     grade : float
         tan theta [-] (0.1 for 100 permille).
@@ -220,7 +222,7 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float) -> Coup
         v [m/s].
     mesh_k0 : float
         Mean mesh stiffness k_0 [N/m] of the stiffness series/table used (for the mesh
-        damping, rom.mesh_force.mesh_damping).
+        damping, rackdyn.rom.mesh_force.mesh_damping).
 
     Returns
     -------
@@ -423,7 +425,7 @@ class BatchKernel:
     systems : sequence of CoupledSystem
         Same case and layout; grade and speed may differ.
     stiffness : callable
-        k(x) [N/m] on an array of rack positions [m] (rom.mesh_force.tabulate_stiffness).
+        k(x) [N/m] on an array of rack positions [m] (rackdyn.rom.mesh_force.tabulate_stiffness).
 
     Notes
     -----

@@ -26,10 +26,9 @@ from pathlib import Path
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
-
-from fem.curve import StiffnessCurve
-from meshes.case import Case
-from meshes.files import atomic_write, atomic_write_text
+from rackdyn.fem.curve import StiffnessCurve
+from rackdyn.meshes.case import Case
+from rackdyn.meshes.files import atomic_write, atomic_write_text
 
 from .fourier import FourierSeries
 

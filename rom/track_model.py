@@ -27,8 +27,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from meshes.case import Case
+from rackdyn.meshes.case import Case
 
 from .vehicle import GRAVITY
 
@@ -99,7 +98,7 @@ def build_track(case: Case) -> TrackModel:
 
     Parameters
     ----------
-    case : meshes.case.Case
+    case : rackdyn.meshes.case.Case
 
     Returns
     -------

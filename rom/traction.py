@@ -35,7 +35,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from meshes.case import Case
+from rackdyn.meshes.case import Case
 
 from .vehicle import GRAVITY, VehicleModel
 
@@ -89,7 +89,7 @@ def traction_controller(case: Case, vehicle: VehicleModel, grade: float) -> Trac
 
     Parameters
     ----------
-    case : meshes.case.Case
+    case : rackdyn.meshes.case.Case
         Uses the running resistance and the controller's closed-loop bandwidth f_c [Hz] and
         damping ratio zeta_c [-] (``case.vehicle.traction_controller_*``).
     vehicle : VehicleModel

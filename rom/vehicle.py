@@ -3,8 +3,9 @@
 One car body, two bogies and four wheelsets, each a rigid body with six degrees of freedom
 (small motions about a reference that moves along the grade at the set speed), plus one
 rotation per pinion. Everything here is linear: the suspension springs and dampers, the
-traction controller of :mod:`rom.traction` and gravity. The wheel-rail contact, the track and
-the rack-pinion mesh are added by :mod:`rom.system`.
+traction controller of :mod:`rackdyn.rom.traction` and gravity. The wheel-rail contact, the track
+and
+the rack-pinion mesh are added by :mod:`rackdyn.rom.system`.
 
 Frame and sign conventions (track frame, moving with the reference)
 -------------------------------------------------------------------
@@ -26,7 +27,7 @@ Frame and sign conventions (track frame, moving with the reference)
   so it carries no stiffness. The pinion rotation is the perturbation of the pinion angle
   about v t / r, positive in the sense that drives the vehicle uphill (about +y).
 * Coordinates are displacements from the unstressed geometry; the static sag under gravity is
-  part of the solution (:mod:`rom.system` solves the static equilibrium). All geometry is
+  part of the solution (:mod:`rackdyn.rom.system` solves the static equilibrium). All geometry is
   linearised about the nominal (unsagged) positions.
 
 Suspension (SPEC section 2: values per spring)
@@ -39,7 +40,7 @@ Suspension (SPEC section 2: values per spring)
   height case ``traction_rod_height`` (by default the same height as the secondary springs,
   so that the car-body/bogie longitudinal force acts at one height; see the statics test).
 * The ride accelerations of the car body are taken on its floor, at the height case
-  ``floor_height`` (:mod:`rom.system`).
+  ``floor_height`` (:mod:`rackdyn.rom.system`).
 * The pinion's translational mass is part of its carrier (bogie frame or wheelset); the pinion
   adds its equivalent rotary inertia (case ``pinion_inertia``, pinion plus reflected drive).
 
@@ -62,9 +63,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from meshes.case import Case
-from meshes.geometry import pinion_rack_geometry
+from rackdyn.meshes.case import Case
+from rackdyn.meshes.geometry import pinion_rack_geometry
 
 __all__ = [
     "BODY_DOFS",
@@ -168,7 +168,7 @@ class Pinion:
     pitch_line_height : float
         Height of the rack pitch line above the rail [m].
     pitch_radius, pressure_angle : float
-        r [m], alpha [rad] (from :func:`meshes.geometry.pinion_rack_geometry`).
+        r [m], alpha [rad] (from :func:`rackdyn.meshes.geometry.pinion_rack_geometry`).
     inertia : float
         Equivalent rotary inertia J [kg m^2].
     """
@@ -207,7 +207,7 @@ class VehicleModel:
         Body index of each wheelset's bogie.
     pinions : tuple of Pinion
     wheel_radius, contact_half_distance : float
-        R and b [m] (see :mod:`rom.wheel_rail`).
+        R and b [m] (see :mod:`rackdyn.rom.wheel_rail`).
     bogie_centre_half_distance : float
         l_c [m] (bogie centres at +-l_c).
     total_mass : float
@@ -304,7 +304,7 @@ def build_vehicle(case: Case) -> VehicleModel:
 
     Parameters
     ----------
-    case : meshes.case.Case
+    case : rackdyn.meshes.case.Case
         SI case; uses ``case.vehicle`` (masses, inertias, suspension per spring and its
         heights, layout, pinions), ``case.track.rack_pitch_line_height`` and the gear
         geometry.

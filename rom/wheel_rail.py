@@ -66,8 +66,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from meshes.case import Case
+from rackdyn.meshes.case import Case
 
 from .vehicle import GRAVITY
 

@@ -4,12 +4,11 @@ import math
 
 import numpy as np
 import pytest
-
-from fem.analytical import analytical_curve, pair_compliance
-from fem.iso6336 import iso_stiffness_for_case
-from fem.load_sharing import mesh_stiffness_from_compliance
-from meshes.case import default_case
-from meshes.geometry import contact_states, pinion_rack_geometry
+from rackdyn.fem.analytical import analytical_curve, pair_compliance
+from rackdyn.fem.iso6336 import iso_stiffness_for_case
+from rackdyn.fem.load_sharing import mesh_stiffness_from_compliance
+from rackdyn.meshes.case import default_case
+from rackdyn.meshes.geometry import contact_states, pinion_rack_geometry
 
 
 @pytest.fixture(scope="module")
@@ -95,7 +94,7 @@ def test_inactive_pairs_carry_no_load():
 
 
 def test_curve_csv_round_trip(tmp_path, case):
-    from fem.curve import read_curve_csv
+    from rackdyn.fem.curve import read_curve_csv
 
     curve = analytical_curve(case, n_positions=120)
     path = tmp_path / "k.csv"

@@ -1,13 +1,12 @@
-"""Tests of meshes.case: loading, SI conversion, validation messages, round trip."""
+"""Tests of rackdyn.meshes.case: loading, SI conversion, validation messages, round trip."""
 
 import math
 import subprocess
 import sys
 
 import pytest
-
-from meshes.case import CaseError, default_case, load_case, parse_case, write_case
-from validation.cli import main
+from rackdyn.meshes.case import CaseError, default_case, load_case, parse_case, write_case
+from rackdyn.validation.cli import main
 
 
 def test_default_case_is_the_study_case_in_si():
@@ -135,7 +134,7 @@ def test_missing_file_is_a_clear_error():
 
 def test_console_command_exit_status_is_2():
     proc = subprocess.run(
-        [sys.executable, "-m", "validation.cli", "geometry", "--case", "/nonexistent.toml"],
+        [sys.executable, "-m", "rackdyn.validation.cli", "geometry", "--case", "/nonexistent.toml"],
         capture_output=True, text=True, check=False,
     )
     assert proc.returncode == 2

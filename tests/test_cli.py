@@ -5,13 +5,12 @@ import sys
 
 import pandas as pd
 import pytest
-
-from validation.cli import main
+from rackdyn.validation.cli import main
 
 
 def run(*args):
-    return subprocess.run([sys.executable, "-m", "validation.cli", *args], capture_output=True,
-                          text=True, check=False)
+    return subprocess.run([sys.executable, "-m", "rackdyn.validation.cli", *args],
+                          capture_output=True, text=True, check=False)
 
 
 def test_geometry_prints_summary(capsys):
@@ -50,7 +49,7 @@ def test_simulate_with_a_curve_file(tmp_path):
     (["geometry", "--case", "nope.toml"], "does not exist"),
 ])
 def test_bad_input_exits_2_without_traceback(tmp_path, args, needle):
-    proc = subprocess.run([sys.executable, "-m", "validation.cli", *args], cwd=tmp_path,
+    proc = subprocess.run([sys.executable, "-m", "rackdyn.validation.cli", *args], cwd=tmp_path,
                           capture_output=True, text=True, check=False)
     assert proc.returncode == 2, proc.stderr
     assert needle in proc.stderr

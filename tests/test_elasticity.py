@@ -1,12 +1,11 @@
-"""Tests of fem.elasticity: locking study on a cantilever and each function's contract."""
+"""Tests of rackdyn.fem.elasticity: locking study on a cantilever and each function's contract."""
 
 import numpy as np
 import pytest
 import scipy.sparse.linalg as sla
+from rackdyn.fem import elasticity as el
 from skfem import MeshHex, MeshHex2, asm
 from skfem.models.elasticity import linear_elasticity
-
-from fem import elasticity as el
 
 
 def _block(nx=2, ny=2, nz=2, size=(1.0, 1.0, 1.0)):

@@ -12,11 +12,10 @@ import math
 
 import numpy as np
 import pytest
-
-from meshes.case import default_case
-from rom.equilibrium import linearise, spin_dofs, static_equilibrium
-from rom.mesh_force import StiffnessTable, tabulate_stiffness
-from rom.system import build_system
+from rackdyn.meshes.case import default_case
+from rackdyn.rom.equilibrium import linearise, spin_dofs, static_equilibrium
+from rackdyn.rom.mesh_force import StiffnessTable, tabulate_stiffness
+from rackdyn.rom.system import build_system
 
 CASE = default_case()
 G = 9.81

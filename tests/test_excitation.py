@@ -1,10 +1,9 @@
-"""Tests of rom.excitation: rail profiles per wheel, time lag, ramp, reproducibility."""
+"""Tests of rackdyn.rom.excitation: rail profiles per wheel, time lag, ramp, reproducibility."""
 
 import numpy as np
 import pytest
-
-from rom.excitation import build_excitation, ramp
-from rom.irregularity import TrackIrregularity
+from rackdyn.rom.excitation import build_excitation, ramp
+from rackdyn.rom.irregularity import TrackIrregularity
 
 BAND = (1.5, 300.0)
 

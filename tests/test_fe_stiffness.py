@@ -5,14 +5,13 @@ import math
 
 import numpy as np
 import pytest
+from rackdyn.fem import fe_cache
+from rackdyn.fem.elasticity import assemble_stiffness, clamp
+from rackdyn.fem.fe_stiffness import FeBody, chord_measure_matrix, fe_curve, line_load_matrix
+from rackdyn.fem.solvers import factorize
+from rackdyn.fem.tooth_compliance import cantilever_compliance
+from rackdyn.meshes.case import default_case
 from skfem import MeshHex
-
-from fem import fe_cache
-from fem.elasticity import assemble_stiffness, clamp
-from fem.fe_stiffness import FeBody, chord_measure_matrix, fe_curve, line_load_matrix
-from fem.solvers import factorize
-from fem.tooth_compliance import cantilever_compliance
-from meshes.case import default_case
 
 E, NU = 210e9, 0.3
 
@@ -77,7 +76,7 @@ def coarse(tmp_path_factory):
 
 @pytest.mark.slow
 def test_coarse_fe_curve_is_near_the_analytical_curve(coarse):
-    from fem.analytical import analytical_curve
+    from rackdyn.fem.analytical import analytical_curve
 
     case, curve = coarse
     ana = analytical_curve(case, positions=curve.position)
@@ -115,8 +114,8 @@ def test_cache_key_and_atomic_store(tmp_path, monkeypatch):
 def test_elastic_supports_change_fe_and_analytical_alike(coarse):
     """Fastening stiffness: both methods soften by the same amount and agree on how the
     support modulation (the 1/L line) changes."""
-    from fem.analytical import analytical_curve
-    from validation.compare_stiffness import spectral_line
+    from rackdyn.fem.analytical import analytical_curve
+    from rackdyn.validation.compare_stiffness import spectral_line
 
     case, rigid = coarse
     soft_case = case.replace("supports", vertical_stiffness=1e9, longitudinal_stiffness=1e9)
@@ -132,7 +131,7 @@ def test_elastic_supports_change_fe_and_analytical_alike(coarse):
 
 @pytest.mark.slow
 def test_cli_fe_stiffness_csv(coarse, tmp_path):
-    from validation.cli import main
+    from rackdyn.validation.cli import main
 
     out = tmp_path / "fe.csv"
     assert main(["stiffness", "--method", "fe", "--size", "15", "--positions", "24", "--out",

@@ -1,9 +1,8 @@
-"""Tests of rom.fourier: least-squares Fourier series of a mesh stiffness curve."""
+"""Tests of rackdyn.rom.fourier: least-squares Fourier series of a mesh stiffness curve."""
 
 import numpy as np
 import pytest
-
-from rom.fourier import FourierSeries, common_period, fit_fourier, harmonic_candidates
+from rackdyn.rom.fourier import FourierSeries, common_period, fit_fourier, harmonic_candidates
 
 P_PITCH = 0.1  # rack pitch p [m]
 L_SUPPORT = 0.6  # support spacing L [m]

@@ -1,12 +1,11 @@
-"""Tests of meshes.geometry against hand calculations of the default case."""
+"""Tests of rackdyn.meshes.geometry against hand calculations of the default case."""
 
 import math
 
 import numpy as np
 import pytest
-
-from meshes.case import default_case
-from meshes.geometry import (
+from rackdyn.meshes.case import default_case
+from rackdyn.meshes.geometry import (
     contact_states,
     generated_tooth_profile,
     geometry_summary,

@@ -1,10 +1,9 @@
-"""meshes.hexcheck: hexahedron Jacobians, volumes and the validity checks."""
+"""rackdyn.meshes.hexcheck: hexahedron Jacobians, volumes and the validity checks."""
 
 import meshio
 import numpy as np
 import pytest
-
-from meshes.hexcheck import (
+from rackdyn.meshes.hexcheck import (
     HEX_FACES,
     MeshError,
     check_size,
@@ -60,7 +59,7 @@ def test_volume_of_a_trilinear_cell_is_exact():
     g, w = np.polynomial.legendre.leggauss(4)
     xi = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
     ww = np.einsum("i,j,k->ijk", w, w, w).ravel()
-    from meshes.hexcheck import HEX_CORNERS, _derivatives
+    from rackdyn.meshes.hexcheck import HEX_CORNERS, _derivatives
 
     del HEX_CORNERS
     vol = (np.linalg.det(_derivatives(pts, cells, xi))[0] * ww).sum()

@@ -1,15 +1,14 @@
-"""Tests of rom.integrator: Zhai's scheme, its stability bound, the time-step checks."""
+"""Tests of rackdyn.rom.integrator: Zhai's scheme, its stability bound, the time-step checks."""
 
 import math
 import warnings
 
 import numpy as np
 import pytest
-
-from meshes.case import default_case
-from rom import integrator as ig
-from rom.simulate import prepare
-from rom.system import Layout
+from rackdyn.meshes.case import default_case
+from rackdyn.rom import integrator as ig
+from rackdyn.rom.simulate import prepare
+from rackdyn.rom.system import Layout
 
 CASE = default_case()
 
@@ -36,7 +35,7 @@ def test_critical_omega_is_the_spectral_radius_limit(zeta):
 
 
 class Oscillator:
-    """A one-DOF kernel x'' = -w^2 x - 2 zeta w x' in the layout of rom.system."""
+    """A one-DOF kernel x'' = -w^2 x - 2 zeta w x' in the layout of rackdyn.rom.system."""
 
     def __init__(self, omega, zeta):
         self.layout = Layout.of(1, 0)

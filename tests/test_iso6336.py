@@ -4,8 +4,7 @@ import math
 
 import numpy as np
 import pytest
-
-from fem.iso6336 import (
+from rackdyn.fem.iso6336 import (
     engagement_stiffness_curve,
     flexibility_q,
     iso_curve,
@@ -13,7 +12,7 @@ from fem.iso6336 import (
     iso_stiffness_for_case,
     virtual_teeth,
 )
-from meshes.case import default_case
+from rackdyn.meshes.case import default_case
 
 
 def example1_contact_ratio():

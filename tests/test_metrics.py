@@ -1,9 +1,8 @@
-"""Tests of rom.metrics against hand calculations on synthetic signals."""
+"""Tests of rackdyn.rom.metrics against hand calculations on synthetic signals."""
 
 import numpy as np
 import pytest
-
-from rom import metrics
+from rackdyn.rom import metrics
 
 DT = 1.0e-3  # s
 DURATION = 20.0  # s -> line spacing 0.05 Hz; every test frequency below falls on a line

@@ -10,12 +10,11 @@ import math
 
 import numpy as np
 import pytest
-
-from meshes.case import default_case
-from rom.equilibrium import linearise, static_equilibrium
-from rom.mesh_force import StiffnessTable, tabulate_stiffness
-from rom.modal import modal_analysis
-from rom.system import build_system
+from rackdyn.meshes.case import default_case
+from rackdyn.rom.equilibrium import linearise, static_equilibrium
+from rackdyn.rom.mesh_force import StiffnessTable, tabulate_stiffness
+from rackdyn.rom.modal import modal_analysis
+from rackdyn.rom.system import build_system
 
 CASE = default_case()
 

@@ -1,22 +1,21 @@
-"""meshes.pinion_mesh on coarse pinion-sector meshes."""
+"""rackdyn.meshes.pinion_mesh on coarse pinion-sector meshes."""
 
 import math
 
 import numpy as np
 import pytest
-
-from meshes.case import default_case
-from meshes.geometry import generated_tooth_profile, pinion_half_angle, pinion_rack_geometry
-from meshes.hexcheck import MeshError, hex_volumes, verify_hex_mesh
-from meshes.mesh_io import group_facets, group_names
-from meshes.pinion_mesh import (
+from rackdyn.meshes.case import default_case
+from rackdyn.meshes.geometry import generated_tooth_profile, pinion_half_angle, pinion_rack_geometry
+from rackdyn.meshes.hexcheck import MeshError, hex_volumes, verify_hex_mesh
+from rackdyn.meshes.mesh_io import group_facets, group_names
+from rackdyn.meshes.pinion_mesh import (
     build_pinion_mesh,
     fillet_curve,
     fillet_roll_range,
     tooth_indices,
     tooth_profile,
 )
-from meshes.rack_mesh import z_layers
+from rackdyn.meshes.rack_mesh import z_layers
 
 COARSE = 0.008  # m
 

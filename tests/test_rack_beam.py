@@ -4,8 +4,7 @@ import math
 
 import numpy as np
 import pytest
-
-from fem.rack_beam import build_rack_beam, shear_coefficient
+from rackdyn.fem.rack_beam import build_rack_beam, shear_coefficient
 
 E, NU, H, B = 210e9, 0.3, 0.06, 0.06
 G = E / (2 * (1 + NU))

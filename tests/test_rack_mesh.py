@@ -1,14 +1,13 @@
-"""meshes.rack_mesh (and the files/groups of meshes.mesh_io) on coarse rack meshes."""
+"""rackdyn.meshes.rack_mesh (and the files and groups of meshes.mesh_io) on coarse rack meshes."""
 
 import math
 
 import meshio
 import numpy as np
 import pytest
-
-from meshes.case import default_case
-from meshes.hexcheck import MeshError, hex_volumes, verify_hex_mesh
-from meshes.mesh_io import (
+from rackdyn.meshes.case import default_case
+from rackdyn.meshes.hexcheck import MeshError, hex_volumes, verify_hex_mesh
+from rackdyn.meshes.mesh_io import (
     group_cells,
     group_facets,
     group_names,
@@ -16,7 +15,7 @@ from meshes.mesh_io import (
     read_mesh,
     write_mesh,
 )
-from meshes.rack_mesh import bay_teeth, build_rack_mesh, z_layers
+from rackdyn.meshes.rack_mesh import bay_teeth, build_rack_mesh, z_layers
 
 COARSE = 0.012  # m
 
@@ -32,7 +31,7 @@ def rack(case):
 
 
 def study_rack():
-    """The default rack from the SPEC numbers (independent of meshes.geometry)."""
+    """The default rack from the SPEC numbers (independent of rackdyn.meshes.geometry)."""
     m = 31.831e-3
     p = math.pi * m
     a = math.radians(14.0)
@@ -129,7 +128,9 @@ def test_groups_do_not_overlap(rack):
 def test_refine_bay_refines_only_that_bay(case, rack):
     bay = build_rack_mesh(case, COARSE, refine_bay=2)
     verify_hex_mesh(bay)
-    teeth = bay_teeth(__import__("meshes.geometry", fromlist=["x"]).pinion_rack_geometry(case), 2)
+    from rackdyn.meshes.geometry import pinion_rack_geometry
+
+    teeth = bay_teeth(pinion_rack_geometry(case), 2)
     assert list(teeth) == list(range(11, 19))  # teeth 12..17 centred in 1.2..1.8 m, +1 each side
 
     def n_facets(mesh, k):

@@ -5,9 +5,8 @@ import re
 
 import pandas as pd
 import pytest
-
-from meshes.case import default_case
-from validation.report import build_report, static_mesh_force, study_value
+from rackdyn.meshes.case import default_case
+from rackdyn.validation.report import build_report, static_mesh_force, study_value
 
 
 def test_study_interpolation_and_static_force():

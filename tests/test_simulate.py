@@ -1,4 +1,5 @@
-"""End-to-end tests of rom.simulate: rest, static balance, spectra, convergence, checks, files."""
+"""End-to-end tests of rackdyn.rom.simulate: rest, static balance, spectra, convergence, checks,
+files."""
 
 import json
 import math
@@ -8,12 +9,11 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
-
-from meshes.case import default_case, parse_case
-from rom import metrics
-from rom.fourier import fit_fourier
-from rom.mesh_force import StiffnessTable
-from rom.simulate import SimulationResult, simulate, simulate_batch, write_simulation
+from rackdyn.meshes.case import default_case, parse_case
+from rackdyn.rom import metrics
+from rackdyn.rom.fourier import fit_fourier
+from rackdyn.rom.mesh_force import StiffnessTable
+from rackdyn.rom.simulate import SimulationResult, simulate, simulate_batch, write_simulation
 
 CASE = default_case()
 G = 9.81

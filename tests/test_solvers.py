@@ -1,14 +1,13 @@
-"""Tests of fem.solvers: every available backend, "auto", and clear errors."""
+"""Tests of rackdyn.fem.solvers: every available backend, "auto", and clear errors."""
 
 import sys
 
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from rackdyn.fem import elasticity as el
+from rackdyn.fem import solvers
 from skfem import MeshHex
-
-from fem import elasticity as el
-from fem import solvers
 
 
 @pytest.fixture(scope="module")

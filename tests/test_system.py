@@ -1,13 +1,13 @@
-"""Tests of rom.system: layout, virtual-work consistency of the assembly, the batch kernel."""
+"""Tests of rackdyn.rom.system: layout, virtual-work consistency of the assembly, the batch
+kernel."""
 
 import math
 
 import numpy as np
 import pytest
-
-from meshes.case import default_case
-from rom.mesh_force import StiffnessTable, tabulate_stiffness
-from rom.system import N_WHEELS, BatchKernel, Layout, build_system
+from rackdyn.meshes.case import default_case
+from rackdyn.rom.mesh_force import StiffnessTable, tabulate_stiffness
+from rackdyn.rom.system import N_WHEELS, BatchKernel, Layout, build_system
 
 CASE = default_case()
 SYS = build_system(CASE, 0.1, 30 / 3.6, 1e9)

@@ -7,13 +7,12 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
-
-from fem.analytical import analytical_curve
-from fem.iso6336 import iso_curve
-from meshes.case import default_case
-from rom.stiffness_model import commensurate_pitch, fit_curve, table_from_curve
-from rom.tables import input_hash, write_tables
-from validation.cli import main
+from rackdyn.fem.analytical import analytical_curve
+from rackdyn.fem.iso6336 import iso_curve
+from rackdyn.meshes.case import default_case
+from rackdyn.rom.stiffness_model import commensurate_pitch, fit_curve, table_from_curve
+from rackdyn.rom.tables import input_hash, write_tables
+from rackdyn.validation.cli import main
 
 
 def test_commensurate_pitch():

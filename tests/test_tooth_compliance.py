@@ -4,8 +4,7 @@ import math
 
 import numpy as np
 import pytest
-
-from fem.tooth_compliance import (
+from rackdyn.fem.tooth_compliance import (
     cantilever_compliance,
     hertz_compliance,
     pinion_tooth_compliance,

@@ -1,10 +1,9 @@
-"""Tests of rom.wheel_rail: Hertz, Kalker creep with saturation, flange contact."""
+"""Tests of rackdyn.rom.wheel_rail: Hertz, Kalker creep with saturation, flange contact."""
 
 import numpy as np
 import pytest
-
-from meshes.case import default_case
-from rom import wheel_rail as wr
+from rackdyn.meshes.case import default_case
+from rackdyn.rom import wheel_rail as wr
 
 
 def test_hertz_constant_and_force_follow_zhai():

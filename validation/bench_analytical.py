@@ -1,6 +1,6 @@
 """Benchmark: the analytical mesh stiffness curve for 10,000 rack positions.
 
-Run ``python -m validation.bench_analytical``. Prints the wall time of the whole curve (beam
+Run ``python -m rackdyn.validation.bench_analytical``. Prints the wall time of the whole curve (beam
 assembly and inversion, contact geometry, tooth integrals, coupled load sharing) for 10,000
 positions over the rack segment, best of five runs. Target (issue 2): under 1 s.
 """
@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import time
 
-from fem.analytical import analytical_curve
-from meshes.case import default_case
+from rackdyn.fem.analytical import analytical_curve
+from rackdyn.meshes.case import default_case
 
 
 def main(n_positions: int = 10_000, repeat: int = 5) -> float:

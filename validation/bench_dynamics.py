@@ -1,6 +1,6 @@
-"""Benchmark of the vehicle-track coupled dynamics (rom.simulate) on one core.
+"""Benchmark of the vehicle-track coupled dynamics (rackdyn.rom.simulate) on one core.
 
-Run ``python -m validation.bench_dynamics`` (options: ``--duration S`` simulated time after
+Run ``python -m rackdyn.validation.bench_dynamics`` (options: ``--duration S`` simulated time after
 settling, default 20; ``--batch N`` operating points in the batch run, default 6;
 ``--profile`` adds a cProfile of a 2 s run, top entries by internal time).
 
@@ -29,10 +29,9 @@ import pstats  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
-
-from meshes.case import default_case  # noqa: E402
-from rom.fourier import fit_fourier  # noqa: E402
-from rom.simulate import simulate, simulate_batch  # noqa: E402
+from rackdyn.meshes.case import default_case  # noqa: E402
+from rackdyn.rom.fourier import fit_fourier  # noqa: E402
+from rackdyn.rom.simulate import simulate, simulate_batch  # noqa: E402
 
 
 def synthetic_series(pitch: float = 0.1, spacing: float = 0.6, k0: float = 1.0e9):

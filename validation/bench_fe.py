@@ -1,6 +1,6 @@
 """Benchmark: the default-size FE stiffness curve of one support bay, geometry to CSV.
 
-Run ``python -m validation.bench_fe [--size MM] [--solvers]``. Prints the wall time of each
+Run ``python -m rackdyn.validation.bench_fe [--size MM] [--solvers]``. Prints the wall time of each
 stage (mesh, assembly, factorisation, solves), the peak resident memory, and the ratio of
 "factor once, solve every position" against "refactor for every position" (estimated from
 the measured factorisation and solve times). Targets (issue 3): under 3 minutes and 8 GiB
@@ -8,7 +8,7 @@ for 20 positions per pitch at the default size, ratio well over 10x.
 
 ``--solvers`` also times the sparse solvers that are installed on the rack model at the
 given size (direct: PARDISO, SuperLU, CHOLMOD; iterative: AMG-preconditioned CG on two
-right-hand sides) and prints the table the default (:func:`fem.solvers.resolve_method`) is
+right-hand sides) and prints the table the default (:func:`rackdyn.fem.solvers.resolve_method`) is
 chosen from. The FE cache is bypassed (a fresh cache directory).
 """
 
@@ -27,8 +27,8 @@ def _peak_rss_gib() -> float:
 
 
 def run_curve(size_mm: float | None) -> None:
-    from fem.fe_stiffness import fe_curve
-    from meshes.case import default_case
+    from rackdyn.fem.fe_stiffness import fe_curve
+    from rackdyn.meshes.case import default_case
 
     case = default_case()
     with tempfile.TemporaryDirectory() as tmp:
@@ -61,12 +61,11 @@ def run_curve(size_mm: float | None) -> None:
 
 def run_solvers(size_mm: float) -> None:
     import numpy as np
+    from rackdyn.fem.elasticity import assemble_stiffness, fixed_dofs, free_dofs, rigid_body_modes
+    from rackdyn.fem.solvers import available_methods, factorize
+    from rackdyn.meshes.case import default_case
+    from rackdyn.meshes.rack_mesh import build_rack_mesh
     from skfem.io.meshio import from_meshio
-
-    from fem.elasticity import assemble_stiffness, fixed_dofs, free_dofs, rigid_body_modes
-    from fem.solvers import available_methods, factorize
-    from meshes.case import default_case
-    from meshes.rack_mesh import build_rack_mesh
 
     case = default_case()
     mesh = build_rack_mesh(case, size=size_mm * 1e-3, refine_bay=1)

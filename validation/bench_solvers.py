@@ -1,6 +1,6 @@
 """Benchmark: assembly and factor-once / solve-many for the 3D stiffness models.
 
-Run as ``python -m validation.bench_solvers [--size small medium large] [--rhs 100]``.
+Run as ``python -m rackdyn.validation.bench_solvers [--size small medium large] [--rhs 100]``.
 
 The test object is a steel bar of one rack support span, 0.6 m x 0.06 m x 0.09 m (length x
 face width x height), hex20 elements of edge ``h``, clamped on both end faces (the
@@ -57,7 +57,7 @@ def _mesh(h: float):
 
 def run_worker(h: float, method: str, n_rhs: int) -> dict:
     """Assemble, factorise and solve once; return the figures as a dict."""
-    from fem import elasticity, solvers
+    from rackdyn.fem import elasticity, solvers
 
     t0 = time.perf_counter()
     mesh = _mesh(h)
@@ -102,7 +102,8 @@ def run_worker(h: float, method: str, n_rhs: int) -> dict:
 
 
 def _spawn(h: float, method: str, n_rhs: int, timeout: float) -> dict:
-    cmd = [sys.executable, "-m", "validation.bench_solvers", "--worker", str(h), method, str(n_rhs)]
+    cmd = [sys.executable, "-m", "rackdyn.validation.bench_solvers", "--worker", str(h), method,
+           str(n_rhs)]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)
     except subprocess.TimeoutExpired:
@@ -165,7 +166,7 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(run_worker(h, method, n_rhs)))
         return 0
 
-    from fem import solvers
+    from rackdyn.fem import solvers
 
     methods = args.methods or solvers.available_methods()
     t_start = time.perf_counter()

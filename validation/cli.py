@@ -14,7 +14,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from meshes.case import CaseError, load_case
+from rackdyn.meshes.case import CaseError, load_case
 
 __all__ = ["main", "build_parser"]
 
@@ -83,7 +83,7 @@ def _nonneg_float(text: str) -> float:
 
 
 def cmd_case(args) -> int:
-    from meshes.case import default_case_text, write_case
+    from rackdyn.meshes.case import default_case_text, write_case
 
     case = load_case(args.case)
     if args.write:
@@ -96,13 +96,13 @@ def cmd_case(args) -> int:
 
 
 def _dump(case) -> str:
-    from meshes.case import dumps_toml
+    from rackdyn.meshes.case import dumps_toml
 
     return dumps_toml(case.to_toml_dict())
 
 
 def cmd_geometry(args) -> int:
-    from meshes.geometry import geometry_summary, pinion_rack_geometry
+    from rackdyn.meshes.geometry import geometry_summary, pinion_rack_geometry
 
     case = load_case(args.case)
     print(geometry_summary(pinion_rack_geometry(case)))
@@ -113,15 +113,15 @@ def stiffness_curve(case, method: str, span: str = "bay", n_positions: int | Non
                     size: float | None = None, progress: bool = True):
     """The mesh stiffness curve of ``method`` ("analytical", "iso" or "fe") for the case."""
     if method == "analytical":
-        from fem.analytical import analytical_curve
+        from rackdyn.fem.analytical import analytical_curve
 
         return analytical_curve(case, span=span, n_positions=n_positions)
     if method == "iso":
-        from fem.iso6336 import iso_curve
+        from rackdyn.fem.iso6336 import iso_curve
 
         return iso_curve(case, span=span, n_positions=n_positions)
     if method == "fe":
-        from fem.fe_stiffness import fe_curve
+        from rackdyn.fem.fe_stiffness import fe_curve
 
         return fe_curve(case, span=span, n_positions=n_positions, size=size, progress=progress)
     raise UsageError(f"--method {method!r}: must be analytical, fe or iso")
@@ -141,8 +141,8 @@ def cmd_stiffness(args) -> int:
 
 
 def cmd_table(args) -> int:
-    from rom.stiffness_model import fit_curve
-    from rom.tables import write_tables
+    from rackdyn.rom.stiffness_model import fit_curve
+    from rackdyn.rom.tables import write_tables
 
     case = load_case(args.case)
     size = None if args.size is None else args.size * 1e-3
@@ -161,8 +161,8 @@ def cmd_table(args) -> int:
 
 
 def cmd_mesh(args) -> int:
-    from meshes.hexcheck import verify_hex_mesh
-    from meshes.mesh_io import write_mesh
+    from rackdyn.meshes.hexcheck import verify_hex_mesh
+    from rackdyn.meshes.mesh_io import write_mesh
 
     case = load_case(args.case)
     for out in args.out:
@@ -170,11 +170,11 @@ def cmd_mesh(args) -> int:
             raise UsageError(f"--out {out!r}: the suffix must be .msh or .vtu")
     size = None if args.size is None else args.size * 1e-3
     if args.body == "pinion":
-        from meshes.pinion_mesh import build_pinion_mesh
+        from rackdyn.meshes.pinion_mesh import build_pinion_mesh
 
         mesh = build_pinion_mesh(case, size=size, teeth=args.teeth)
     else:
-        from meshes.rack_mesh import build_rack_mesh
+        from rackdyn.meshes.rack_mesh import build_rack_mesh
 
         mesh = build_rack_mesh(case, size=size, refine_bay=args.refine_bay)
     quality = verify_hex_mesh(mesh)
@@ -190,17 +190,17 @@ def cmd_mesh(args) -> int:
 def _stiffness_model(case, spec: str, progress: bool = True):
     """A fitted series for a method name, or a periodic table read from a curve CSV."""
     if spec in ("analytical", "fe", "iso"):
-        from rom.stiffness_model import fit_curve
+        from rackdyn.rom.stiffness_model import fit_curve
 
         return fit_curve(stiffness_curve(case, spec, "bay", None, None, progress), case)
-    from fem.curve import read_curve_csv
-    from rom.stiffness_model import table_from_curve
+    from rackdyn.fem.curve import read_curve_csv
+    from rackdyn.rom.stiffness_model import table_from_curve
 
     return table_from_curve(read_curve_csv(spec))
 
 
 def cmd_simulate(args) -> int:
-    from rom.simulate import simulate, write_simulation
+    from rackdyn.rom.simulate import simulate, write_simulation
 
     case = load_case(args.case)
     grade = case.operation.grade if args.grade is None else args.grade * 1e-3

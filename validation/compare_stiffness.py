@@ -1,6 +1,6 @@
 """Comparison of the three stiffness methods on one support bay of the default case.
 
-Run ``python -m validation.compare_stiffness [--no-fe]``. Prints, for the analytical, FE and
+Run ``python -m rackdyn.validation.compare_stiffness [--no-fe]``. Prints, for the analytical, FE and
 ISO curves: mean, minimum, maximum, the spectral amplitudes at 1/p (pitch) and 1/L (support
 spacing) and whether each is a spectral peak, and the ratios to the analytical method.
 """
@@ -10,8 +10,7 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-
-from fem.curve import StiffnessCurve
+from rackdyn.fem.curve import StiffnessCurve
 
 
 def spectral_line(curve: StiffnessCurve, freq: float) -> tuple[float, bool]:
@@ -38,9 +37,9 @@ def comparison_table(curves: dict[str, StiffnessCurve], pitch: float, spacing: f
 
 
 def main(argv=None):
-    from fem.analytical import analytical_curve
-    from fem.iso6336 import iso_curve
-    from meshes.case import default_case
+    from rackdyn.fem.analytical import analytical_curve
+    from rackdyn.fem.iso6336 import iso_curve
+    from rackdyn.meshes.case import default_case
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--no-fe", action="store_true", help="skip the FE method")
@@ -49,7 +48,7 @@ def main(argv=None):
     n = int(round(case.stiffness.fe_positions_per_pitch * case.supports.spacing / 0.1))
     curves = {"analytical": analytical_curve(case, n_positions=n)}
     if not args.no_fe:
-        from fem.fe_stiffness import fe_curve
+        from rackdyn.fem.fe_stiffness import fe_curve
 
         curves["fe"] = fe_curve(case)
     curves["iso"] = iso_curve(case, n_positions=n)

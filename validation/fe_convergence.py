@@ -1,6 +1,6 @@
 """Mesh convergence of the FE mesh stiffness: mean and peak-to-peak over one support bay.
 
-Run ``python -m validation.fe_convergence [--sizes 12 6 4.5]``. Prints, for each mesh size,
+Run ``python -m rackdyn.validation.fe_convergence [--sizes 12 6 4.5]``. Prints, for each mesh size,
 the mean mesh stiffness and its peak-to-peak change over the bay, and the change from the
 previous (coarser) size. Target (issue 3): at the default size (6 mm) both change by under
 2 % on one further refinement. Results are cached (a second run reads them back).
@@ -13,8 +13,8 @@ import time
 
 
 def main(argv=None) -> list[tuple[float, float, float]]:
-    from fem.fe_stiffness import fe_curve
-    from meshes.case import default_case
+    from rackdyn.fem.fe_stiffness import fe_curve
+    from rackdyn.meshes.case import default_case
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=float, nargs="+", default=[12.0, 6.0, 4.5],

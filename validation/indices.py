@@ -1,7 +1,7 @@
 """Ride and safety indices of one simulation, as tidy rows (quantity, value, unit).
 
-Every value comes from :mod:`rom.metrics` applied to the simulated histories of
-:func:`rom.simulate.simulate`:
+Every value comes from :mod:`rackdyn.rom.metrics` applied to the simulated histories of
+:func:`rackdyn.rom.simulate.simulate`:
 
 * mesh force: mean and RMS about the mean per pinion and averaged over the pinions (N);
 * pinion angular acceleration: RMS about the mean, the largest over the pinions (rad/s^2);
@@ -13,7 +13,7 @@ Every value comes from :mod:`rom.metrics` applied to the simulated histories of
 * car body accelerations: RMS about the mean, vertical and lateral, front / centre / rear
   floor points (m/s^2);
 * Sperling ride index Wz, filter method (B-weighted RMS; the spectral method depends on the
-  record length for random signals, see rom.metrics), vertical and lateral at the three
+  record length for random signals, see rackdyn.rom.metrics), vertical and lateral at the three
   floor points, and the largest;
 * axle load transfer between the leading and the trailing wheelset of each bogie: mean
   difference in N and in % of the static wheelset load.
@@ -26,8 +26,7 @@ import re
 
 import numpy as np
 import pandas as pd
-
-from rom import metrics
+from rackdyn.rom import metrics
 
 __all__ = ["simulation_indices", "STATIC_WHEELSET_LOAD_NOTE"]
 

@@ -27,9 +27,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-
-from meshes.case import Case
-from meshes.files import atomic_write_bytes, atomic_write_text
+from rackdyn.meshes.case import Case
+from rackdyn.meshes.files import atomic_write_bytes, atomic_write_text
 
 __all__ = ["build_report", "STUDY"]
 
@@ -159,11 +158,10 @@ def build_report(case: Case, out_dir, methods=("analytical", "fe", "iso"), *,
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from fem.curve import curve_positions
-    from meshes.geometry import geometry_summary, pinion_rack_geometry
-    from rom.metrics import amplitude_spectrum, find_mesh_peaks
-    from rom.stiffness_model import fit_curve
+    from rackdyn.fem.curve import curve_positions
+    from rackdyn.meshes.geometry import geometry_summary, pinion_rack_geometry
+    from rackdyn.rom.metrics import amplitude_spectrum, find_mesh_peaks
+    from rackdyn.rom.stiffness_model import fit_curve
 
     from .cli import stiffness_curve
     from .sweep import OperatingPoint, histories_path, pivot, run_sweep

@@ -3,8 +3,8 @@
 Two sweeps (SPEC section 2): grade at the case speed (default 50-250 permille at 30 km/h) and
 speed at the case grade (default 10-35 km/h at 100 permille), each for the stiffness methods
 asked for (analytical, fe, iso). The mesh stiffness of each method is computed once, fitted
-to its Fourier series (:func:`rom.stiffness_model.fit_curve`), and every operating point is
-one :func:`rom.simulate.simulate` run, summarised by :func:`validation.indices
+to its Fourier series (:func:`rackdyn.rom.stiffness_model.fit_curve`), and every operating point is
+one :func:`rackdyn.rom.simulate.simulate` run, summarised by :func:`rackdyn.validation.indices
 .simulation_indices`.
 
 Output: one tidy table, one row per (method, sweep, operating point, quantity) with its value
@@ -27,9 +27,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
-
-from meshes.case import Case
-from meshes.files import atomic_write, atomic_write_text
+from rackdyn.meshes.case import Case
+from rackdyn.meshes.files import atomic_write, atomic_write_text
 
 __all__ = ["OperatingPoint", "sweep_points", "run_point", "run_sweep", "method_stiffness"]
 
@@ -73,7 +72,7 @@ def sweep_points(case: Case, methods, grades=None, speeds=None):
 
 def method_stiffness(case: Case, method: str, progress: bool = True):
     """The fitted Fourier series of ``method``'s stiffness curve over a support bay."""
-    from rom.stiffness_model import fit_curve
+    from rackdyn.rom.stiffness_model import fit_curve
 
     from .cli import stiffness_curve
 
@@ -83,11 +82,11 @@ def method_stiffness(case: Case, method: str, progress: bool = True):
 
 def run_points(case: Case, stiffness, points, duration=None, seed=None,
                keep_histories=()) -> list[tuple[pd.DataFrame, pd.DataFrame | None]]:
-    """Simulate operating points of one method as one batch (rom.simulate.simulate_batch).
+    """Simulate operating points of one method as one batch (rackdyn.rom.simulate.simulate_batch).
 
     Returns, per point, its tidy rows and (for points in ``keep_histories``) its histories.
     """
-    from rom.simulate import simulate_batch
+    from rackdyn.rom.simulate import simulate_batch
 
     from .indices import simulation_indices
 
@@ -172,7 +171,7 @@ def run_sweep(case: Case, out_dir, methods=METHODS, grades=None, speeds=None, *,
     keep_histories : operating points whose time histories are also written (Parquet, see
         :func:`histories_path`)
     batch_size : operating points of one method simulated together as one array batch
-        (a batch of 6 costs 2.45 s per case against 8.3 s alone, validation.bench_dynamics);
+        (a batch of 6 costs 2.45 s per case against 8.3 s alone, rackdyn.validation.bench_dynamics);
         a part file is written per point when its batch is done
     """
     out = Path(out_dir)
