@@ -13,9 +13,9 @@ import math
 import numpy as np
 import pytest
 from rackdyn.meshes.case import default_case
-from rackdyn.rom.equilibrium import linearise, spin_dofs, static_equilibrium
-from rackdyn.rom.mesh_force import StiffnessTable, tabulate_stiffness
-from rackdyn.rom.system import build_system
+from rackdyn.rom.contact.mesh_force import StiffnessTable, tabulate_stiffness
+from rackdyn.rom.dynamics.equilibrium import linearise, spin_dofs, static_equilibrium
+from rackdyn.rom.dynamics.system import build_system
 
 CASE = default_case()
 G = 9.81

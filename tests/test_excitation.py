@@ -1,9 +1,9 @@
-"""Tests of rackdyn.rom.excitation: rail profiles per wheel, time lag, ramp, reproducibility."""
+"""Tests of rom.track.excitation: rail profiles per wheel, time lag, ramp, reproducibility."""
 
 import numpy as np
 import pytest
-from rackdyn.rom.excitation import build_excitation, ramp
-from rackdyn.rom.irregularity import TrackIrregularity
+from rackdyn.rom.track.excitation import build_excitation, ramp
+from rackdyn.rom.track.irregularity import TrackIrregularity
 
 BAND = (1.5, 300.0)
 

@@ -1,8 +1,13 @@
-"""Tests of rackdyn.rom.fourier: least-squares Fourier series of a mesh stiffness curve."""
+"""Tests of rom.stiffness.fourier: least-squares Fourier series of a mesh stiffness curve."""
 
 import numpy as np
 import pytest
-from rackdyn.rom.fourier import FourierSeries, common_period, fit_fourier, harmonic_candidates
+from rackdyn.rom.stiffness.fourier import (
+    FourierSeries,
+    common_period,
+    fit_fourier,
+    harmonic_candidates,
+)
 
 P_PITCH = 0.1  # rack pitch p [m]
 L_SUPPORT = 0.6  # support spacing L [m]

@@ -1,4 +1,4 @@
-"""Tests of rackdyn.rom.integrator: Zhai's scheme, its stability bound, the time-step checks."""
+"""Tests of rom.dynamics.integrator: Zhai's scheme, its stability bound, the time-step checks."""
 
 import math
 import warnings
@@ -6,9 +6,9 @@ import warnings
 import numpy as np
 import pytest
 from rackdyn.meshes.case import default_case
-from rackdyn.rom import integrator as ig
-from rackdyn.rom.simulate import prepare
-from rackdyn.rom.system import Layout
+from rackdyn.rom.dynamics import integrator as ig
+from rackdyn.rom.dynamics.simulate import prepare
+from rackdyn.rom.dynamics.system import Layout
 
 CASE = default_case()
 
@@ -35,7 +35,7 @@ def test_critical_omega_is_the_spectral_radius_limit(zeta):
 
 
 class Oscillator:
-    """A one-DOF kernel x'' = -w^2 x - 2 zeta w x' in the layout of rackdyn.rom.system."""
+    """A one-DOF kernel x'' = -w^2 x - 2 zeta w x' in the layout of rackdyn.rom.dynamics.system."""
 
     def __init__(self, omega, zeta):
         self.layout = Layout.of(1, 0)

@@ -1,4 +1,4 @@
-"""Tests of rackdyn.rom.irregularity: FRA spectra, sampled profiles and their statistics.
+"""Tests of rackdyn.rom.track.irregularity: FRA spectra, sampled profiles and their statistics.
 
 PSD convention under test: the FRA spectra are one-sided in Omega [rad/m]; Welch's one-sided
 estimate with fs = 1/dx is per cycle/m, S_f = 2 pi S_Omega at Omega = 2 pi f.
@@ -6,7 +6,7 @@ estimate with fs = 1/dx is per cycle/m, S_f = 2 pi S_Omega at Omega = 2 pi f.
 
 import numpy as np
 import pytest
-from rackdyn.rom.irregularity import (
+from rackdyn.rom.track.irregularity import (
     FRA_CLASSES,
     KINDS,
     TrackIrregularity,
@@ -143,7 +143,7 @@ def test_kinds_are_independent(long_x):
 def test_class_6_smoother_than_class_5():
     # Gauge is left out: with the A_a cross-level form, class 6 (A_a = 0.0339, Omega_s = 0.438)
     # has a larger long-wave gauge PSD than class 5 (A_a = 0.0762, Omega_s = 0.8209), so its
-    # 1.5-300 m band RMS is 2.75 mm against 2.66 mm (documented in rackdyn.rom.irregularity).
+    # 1.5-300 m band RMS is 2.75 mm against 2.66 mm (documented in rackdyn.rom.track.irregularity).
     x = np.arange(0.0, 5000.0, 0.25)
     for kind in ("vertical", "alignment", "cross_level"):
         z5 = sample_irregularity(kind, x, 5, seed=1, method="fft")

@@ -1,11 +1,11 @@
-"""Tests of rackdyn.rom.mesh_force: stiffness tables, fast tabulation, mesh damping and force."""
+"""Tests of rom.contact.mesh_force: stiffness tables, fast tabulation, mesh damping and force."""
 
 import math
 
 import numpy as np
 import pytest
-from rackdyn.rom import mesh_force as mf
-from rackdyn.rom.fourier import fit_fourier
+from rackdyn.rom.contact import mesh_force as mf
+from rackdyn.rom.stiffness.fourier import fit_fourier
 
 P, L = 0.1, 0.6
 

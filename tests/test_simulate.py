@@ -1,4 +1,4 @@
-"""End-to-end tests of rackdyn.rom.simulate: rest, static balance, spectra, convergence, checks,
+"""End-to-end tests of rom.dynamics.simulate: rest, static balance, spectra, convergence, checks,
 files."""
 
 import json
@@ -11,9 +11,14 @@ import pyarrow.parquet as pq
 import pytest
 from rackdyn.meshes.case import default_case, parse_case
 from rackdyn.rom import metrics
-from rackdyn.rom.fourier import fit_fourier
-from rackdyn.rom.mesh_force import StiffnessTable
-from rackdyn.rom.simulate import SimulationResult, simulate, simulate_batch, write_simulation
+from rackdyn.rom.contact.mesh_force import StiffnessTable
+from rackdyn.rom.dynamics.simulate import (
+    SimulationResult,
+    simulate,
+    simulate_batch,
+    write_simulation,
+)
+from rackdyn.rom.stiffness.fourier import fit_fourier
 
 CASE = default_case()
 G = 9.81

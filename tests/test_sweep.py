@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from rackdyn.meshes.case import default_case
-from rackdyn.rom.fourier import fit_fourier
+from rackdyn.rom.stiffness.fourier import fit_fourier
 from rackdyn.validation.sweep import OperatingPoint, batches, pivot, run_sweep, sweep_points
 
 

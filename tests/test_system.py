@@ -1,4 +1,4 @@
-"""Tests of rackdyn.rom.system: layout, virtual-work consistency of the assembly, the batch
+"""Tests of rackdyn.rom.dynamics.system: layout, virtual-work consistency of the assembly, the batch
 kernel."""
 
 import math
@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 from rackdyn.meshes.case import default_case
-from rackdyn.rom.mesh_force import StiffnessTable, tabulate_stiffness
-from rackdyn.rom.system import N_WHEELS, BatchKernel, Layout, build_system
+from rackdyn.rom.contact.mesh_force import StiffnessTable, tabulate_stiffness
+from rackdyn.rom.dynamics.system import N_WHEELS, BatchKernel, Layout, build_system
 
 CASE = default_case()
 SYS = build_system(CASE, 0.1, 30 / 3.6, 1e9)

@@ -10,8 +10,8 @@ import pytest
 from rackdyn.fem.analytical import analytical_curve
 from rackdyn.fem.iso6336 import iso_curve
 from rackdyn.meshes.case import default_case
-from rackdyn.rom.stiffness_model import commensurate_pitch, fit_curve, table_from_curve
-from rackdyn.rom.tables import input_hash, write_tables
+from rackdyn.rom.stiffness.model import commensurate_pitch, fit_curve, table_from_curve
+from rackdyn.rom.stiffness.tables import input_hash, write_tables
 from rackdyn.validation.cli import main
 
 

@@ -1,9 +1,9 @@
-"""Tests of rackdyn.rom.track_model: the lumped track column under each wheel."""
+"""Tests of rackdyn.rom.track.lumped: the lumped track column under each wheel."""
 
 import numpy as np
 import pytest
 from rackdyn.meshes.case import default_case
-from rackdyn.rom.track_model import TRACK_DOFS, TrackModel, build_track
+from rackdyn.rom.track.lumped import TRACK_DOFS, TrackModel, build_track
 
 CASE = default_case()
 

@@ -1,11 +1,11 @@
-"""Tests of rackdyn.rom.traction: grade force, running resistance, feed-forward and PI gains."""
+"""Tests of rom.vehicle.traction: grade force, running resistance, feed-forward and PI gains."""
 
 import math
 
 import pytest
 from rackdyn.meshes.case import CaseError, default_case, parse_case
-from rackdyn.rom import traction
-from rackdyn.rom.vehicle import GRAVITY, build_vehicle
+from rackdyn.rom.vehicle import traction
+from rackdyn.rom.vehicle.bodies import GRAVITY, build_vehicle
 
 CASE = default_case()
 MASS = 28973.0

@@ -1,4 +1,4 @@
-"""Tests of rackdyn.rom.vehicle: kinematics, masses, suspension assembly, gravity, layout
+"""Tests of rackdyn.rom.vehicle.bodies: kinematics, masses, suspension assembly, gravity, layout
 options."""
 
 import math
@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 from rackdyn.meshes.case import default_case
-from rackdyn.rom import vehicle as vh
+from rackdyn.rom.vehicle import bodies as vh
 
 CASE = default_case()
 
@@ -59,7 +59,8 @@ def test_suspension_stiffness_is_symmetric_with_only_the_expected_free_motions(v
     eig = np.linalg.eigvalsh(k)
     assert eig.min() > -1e-12 * eig.max()
     # free motions: 6 of the whole vehicle, 4 wheelset spins (the axle boxes are on the
-    # axle), 2 pinion rotations (the drive is added by rackdyn.rom.traction), and per bogie the
+    # axle), 2 pinion rotations (the drive is added by rackdyn.rom.vehicle.traction), and per bogie
+    # the
     # bogie with its wheelsets pitching about the line of its secondary springs (all its
     # car-body attachments lie on that line; the rails hold it in the coupled model)
     assert int(np.sum(eig < 1e-9 * eig.max())) == 6 + 4 + 2 + 2

@@ -1,9 +1,9 @@
-"""Tests of rackdyn.rom.wheel_rail: Hertz, Kalker creep with saturation, flange contact."""
+"""Tests of rackdyn.rom.contact.wheel_rail: Hertz, Kalker creep with saturation, flange contact."""
 
 import numpy as np
 import pytest
 from rackdyn.meshes.case import default_case
-from rackdyn.rom import wheel_rail as wr
+from rackdyn.rom.contact import wheel_rail as wr
 
 
 def test_hertz_constant_and_force_follow_zhai():

@@ -1,4 +1,4 @@
-"""Benchmark of the vehicle-track coupled dynamics (rackdyn.rom.simulate) on one core.
+"""Benchmark of the vehicle-track coupled dynamics (rackdyn.rom.dynamics.simulate) on one core.
 
 Run ``python -m rackdyn.validation.bench_dynamics`` (options: ``--duration S`` simulated time after
 settling, default 20; ``--batch N`` operating points in the batch run, default 6;
@@ -30,8 +30,8 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 from rackdyn.meshes.case import default_case  # noqa: E402
-from rackdyn.rom.fourier import fit_fourier  # noqa: E402
-from rackdyn.rom.simulate import simulate, simulate_batch  # noqa: E402
+from rackdyn.rom.dynamics.simulate import simulate, simulate_batch  # noqa: E402
+from rackdyn.rom.stiffness.fourier import fit_fourier  # noqa: E402
 
 
 def synthetic_series(pitch: float = 0.1, spacing: float = 0.6, k0: float = 1.0e9):

@@ -141,8 +141,8 @@ def cmd_stiffness(args) -> int:
 
 
 def cmd_table(args) -> int:
-    from rackdyn.rom.stiffness_model import fit_curve
-    from rackdyn.rom.tables import write_tables
+    from rackdyn.rom.stiffness.model import fit_curve
+    from rackdyn.rom.stiffness.tables import write_tables
 
     case = load_case(args.case)
     size = None if args.size is None else args.size * 1e-3
@@ -190,17 +190,17 @@ def cmd_mesh(args) -> int:
 def _stiffness_model(case, spec: str, progress: bool = True):
     """A fitted series for a method name, or a periodic table read from a curve CSV."""
     if spec in ("analytical", "fe", "iso"):
-        from rackdyn.rom.stiffness_model import fit_curve
+        from rackdyn.rom.stiffness.model import fit_curve
 
         return fit_curve(stiffness_curve(case, spec, "bay", None, None, progress), case)
     from rackdyn.fem.curve import read_curve_csv
-    from rackdyn.rom.stiffness_model import table_from_curve
+    from rackdyn.rom.stiffness.model import table_from_curve
 
     return table_from_curve(read_curve_csv(spec))
 
 
 def cmd_simulate(args) -> int:
-    from rackdyn.rom.simulate import simulate, write_simulation
+    from rackdyn.rom.dynamics.simulate import simulate, write_simulation
 
     case = load_case(args.case)
     grade = case.operation.grade if args.grade is None else args.grade * 1e-3

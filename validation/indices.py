@@ -1,7 +1,7 @@
 """Ride and safety indices of one simulation, as tidy rows (quantity, value, unit).
 
 Every value comes from :mod:`rackdyn.rom.metrics` applied to the simulated histories of
-:func:`rackdyn.rom.simulate.simulate`:
+:func:`rackdyn.rom.dynamics.simulate.simulate`:
 
 * mesh force: mean and RMS about the mean per pinion and averaged over the pinions (N);
 * pinion angular acceleration: RMS about the mean, the largest over the pinions (rad/s^2);

@@ -161,7 +161,7 @@ def build_report(case: Case, out_dir, methods=("analytical", "fe", "iso"), *,
     from rackdyn.fem.curve import curve_positions
     from rackdyn.meshes.geometry import geometry_summary, pinion_rack_geometry
     from rackdyn.rom.metrics import amplitude_spectrum, find_mesh_peaks
-    from rackdyn.rom.stiffness_model import fit_curve
+    from rackdyn.rom.stiffness.model import fit_curve
 
     from .cli import stiffness_curve
     from .sweep import OperatingPoint, histories_path, pivot, run_sweep

@@ -3,8 +3,9 @@
 Two sweeps (SPEC section 2): grade at the case speed (default 50-250 permille at 30 km/h) and
 speed at the case grade (default 10-35 km/h at 100 permille), each for the stiffness methods
 asked for (analytical, fe, iso). The mesh stiffness of each method is computed once, fitted
-to its Fourier series (:func:`rackdyn.rom.stiffness_model.fit_curve`), and every operating point is
-one :func:`rackdyn.rom.simulate.simulate` run, summarised by :func:`rackdyn.validation.indices
+to its Fourier series (:func:`rackdyn.rom.stiffness.model.fit_curve`), and every operating point is
+one :func:`rackdyn.rom.dynamics.simulate.simulate` run, summarised by
+:func:`rackdyn.validation.indices
 .simulation_indices`.
 
 Output: one tidy table, one row per (method, sweep, operating point, quantity) with its value
@@ -72,7 +73,7 @@ def sweep_points(case: Case, methods, grades=None, speeds=None):
 
 def method_stiffness(case: Case, method: str, progress: bool = True):
     """The fitted Fourier series of ``method``'s stiffness curve over a support bay."""
-    from rackdyn.rom.stiffness_model import fit_curve
+    from rackdyn.rom.stiffness.model import fit_curve
 
     from .cli import stiffness_curve
 
@@ -82,11 +83,12 @@ def method_stiffness(case: Case, method: str, progress: bool = True):
 
 def run_points(case: Case, stiffness, points, duration=None, seed=None,
                keep_histories=()) -> list[tuple[pd.DataFrame, pd.DataFrame | None]]:
-    """Simulate operating points of one method as one batch (rackdyn.rom.simulate.simulate_batch).
+    """Simulate operating points of one method as one batch
+    (rackdyn.rom.dynamics.simulate.simulate_batch).
 
     Returns, per point, its tidy rows and (for points in ``keep_histories``) its histories.
     """
-    from rackdyn.rom.simulate import simulate_batch
+    from rackdyn.rom.dynamics.simulate import simulate_batch
 
     from .indices import simulation_indices
 

@@ -3,9 +3,10 @@
 One car body, two bogies and four wheelsets, each a rigid body with six degrees of freedom
 (small motions about a reference that moves along the grade at the set speed), plus one
 rotation per pinion. Everything here is linear: the suspension springs and dampers, the
-traction controller of :mod:`rackdyn.rom.traction` and gravity. The wheel-rail contact, the track
+traction controller of :mod:`rackdyn.rom.vehicle.traction` and gravity. The wheel-rail contact, the
+track
 and
-the rack-pinion mesh are added by :mod:`rackdyn.rom.system`.
+the rack-pinion mesh are added by :mod:`rackdyn.rom.dynamics.system`.
 
 Frame and sign conventions (track frame, moving with the reference)
 -------------------------------------------------------------------
@@ -27,7 +28,8 @@ Frame and sign conventions (track frame, moving with the reference)
   so it carries no stiffness. The pinion rotation is the perturbation of the pinion angle
   about v t / r, positive in the sense that drives the vehicle uphill (about +y).
 * Coordinates are displacements from the unstressed geometry; the static sag under gravity is
-  part of the solution (:mod:`rackdyn.rom.system` solves the static equilibrium). All geometry is
+  part of the solution (:mod:`rackdyn.rom.dynamics.system` solves the static equilibrium). All
+  geometry is
   linearised about the nominal (unsagged) positions.
 
 Suspension (SPEC section 2: values per spring)
@@ -40,7 +42,7 @@ Suspension (SPEC section 2: values per spring)
   height case ``traction_rod_height`` (by default the same height as the secondary springs,
   so that the car-body/bogie longitudinal force acts at one height; see the statics test).
 * The ride accelerations of the car body are taken on its floor, at the height case
-  ``floor_height`` (:mod:`rackdyn.rom.system`).
+  ``floor_height`` (:mod:`rackdyn.rom.dynamics.system`).
 * The pinion's translational mass is part of its carrier (bogie frame or wheelset); the pinion
   adds its equivalent rotary inertia (case ``pinion_inertia``, pinion plus reflected drive).
 
@@ -207,7 +209,7 @@ class VehicleModel:
         Body index of each wheelset's bogie.
     pinions : tuple of Pinion
     wheel_radius, contact_half_distance : float
-        R and b [m] (see :mod:`rackdyn.rom.wheel_rail`).
+        R and b [m] (see :mod:`rackdyn.rom.contact.wheel_rail`).
     bogie_centre_half_distance : float
         l_c [m] (bogie centres at +-l_c).
     total_mass : float

@@ -2,7 +2,8 @@
 
 The architecture rule: the dynamics knows the mesh stiffness only through an object with
 ``evaluate_space(x) -> k [N/m]``, x the rack position of the pinion centre [m]: a
-:class:`rackdyn.rom.fourier.FourierSeries` or a :class:`StiffnessTable`. It never calls a stiffness
+:class:`rackdyn.rom.stiffness.fourier.FourierSeries` or a :class:`StiffnessTable`. It never calls a
+stiffness
 method.
 
 Dynamic transmission error (DTE) and mesh force

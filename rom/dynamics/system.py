@@ -4,12 +4,14 @@ Equations of motion (SPEC section 4)::
 
     M q'' = F_0 - K q - C q' + G f(q, q', F_c, t)        (mechanical DOFs q, n of them)
     tau F_c' = F_ss(q, q', t) - F_c                        (16 creep-force states,
-    rackdyn.rom.wheel_rail)
+    rackdyn.rom.contact.wheel_rail)
 
-* q: 42 rigid-body DOFs (rackdyn.rom.vehicle: car body, 2 bogies, 4 wheelsets, 6 each), one rotation
-  per pinion, 32 track DOFs (rackdyn.rom.track_model: rail/sleeper/ballast vertical and rail lateral
+* q: 42 rigid-body DOFs (rackdyn.rom.vehicle.bodies: car body, 2 bogies, 4 wheelsets, 6 each), one
+rotation
+  per pinion, 32 track DOFs (rackdyn.rom.track.lumped: rail/sleeper/ballast vertical and rail
+  lateral
   under each of the 8 wheels). M is diagonal (body coordinates at the centres of gravity).
-* K, C: suspension, track and the traction controller (rackdyn.rom.traction) -- all linear.
+* K, C: suspension, track and the traction controller (rackdyn.rom.vehicle.traction) -- all linear.
 * F_0: gravity on the grade, the drive's feed-forward torques (+T_ff on each pinion, -T_ff on
   its bogie) and the running resistance (-W/4 on each wheelset).
 * f: the nonlinear element forces -- Hertz normal forces N, flange forces, spin moments M_z,
@@ -21,16 +23,17 @@ Kinematic channels
 Every nonlinear force is a function of a few *channels*, linear in (q, q') plus a time-dependent
 offset (irregularity, rack position): qc = [q, q'] B + offset(t). Per wheel (8): the normal
 compression, the lateral offset against the rail, the three creepages; per pinion: the
-transmission error, its rate and the rack position (formulas in rackdyn.rom.wheel_rail and
-rackdyn.rom.mesh_force). B depends on the speed (creepages are slip velocities / v).
+transmission error, its rate and the rack position (formulas in rackdyn.rom.contact.wheel_rail and
+rackdyn.rom.contact.mesh_force). B depends on the speed (creepages are slip velocities / v).
 
 Batched array kernel
 --------------------
 :class:`BatchKernel` evaluates the right-hand side for a batch of operating points (leading
 case axis) of the same case: one matmul for the channels, a few ufuncs for the contact laws,
 one matmul for the generalised forces. The same kernel serves the time loop
-(rackdyn.rom.integrator), the static equilibrium (rackdyn.rom.equilibrium) and the linearisation
-(rackdyn.rom.modal),
+(rackdyn.rom.dynamics.integrator), the static equilibrium (rackdyn.rom.dynamics.equilibrium) and
+the linearisation
+(rackdyn.rom.dynamics.modal),
 so the three see identical physics. All state lives in one row per case (see :class:`Layout`):
 ``[q | q' | F_c | N, F_fl, M_z, F_m, k_m | q'', F_c' | qc]``.
 """
@@ -43,12 +46,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from rackdyn.meshes.case import Case
-
-from .mesh_force import mesh_damping
-from .track_model import SIDES, TrackModel, build_track
-from .traction import TractionController, running_resistance, traction_controller
-from .vehicle import BOGIES, CAR, WHEELSETS, VehicleModel, build_vehicle
-from .wheel_rail import WheelRailParameters, wheel_rail_parameters
+from rackdyn.rom.contact.mesh_force import mesh_damping
+from rackdyn.rom.contact.wheel_rail import WheelRailParameters, wheel_rail_parameters
+from rackdyn.rom.track.lumped import SIDES, TrackModel, build_track
+from rackdyn.rom.vehicle.bodies import BOGIES, CAR, WHEELSETS, VehicleModel, build_vehicle
+from rackdyn.rom.vehicle.traction import (
+    TractionController,
+    running_resistance,
+    traction_controller,
+)
 
 __all__ = ["BatchKernel", "CoupledSystem", "Layout", "build_system"]
 
@@ -127,8 +133,9 @@ class CoupledSystem:
     speed : float
         v [m/s].
     vehicle, track, contact, controller
-        The parts (rackdyn.rom.vehicle, rackdyn.rom.track_model, rackdyn.rom.wheel_rail,
-        rackdyn.rom.traction).
+        The parts (rackdyn.rom.vehicle.bodies, rackdyn.rom.track.lumped,
+        rackdyn.rom.contact.wheel_rail,
+        rackdyn.rom.vehicle.traction).
     layout : Layout
     dof_names : tuple of str
     mass : numpy.ndarray (n,)
@@ -222,7 +229,7 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float) -> Coup
         v [m/s].
     mesh_k0 : float
         Mean mesh stiffness k_0 [N/m] of the stiffness series/table used (for the mesh
-        damping, rackdyn.rom.mesh_force.mesh_damping).
+        damping, rackdyn.rom.contact.mesh_force.mesh_damping).
 
     Returns
     -------
@@ -425,7 +432,8 @@ class BatchKernel:
     systems : sequence of CoupledSystem
         Same case and layout; grade and speed may differ.
     stiffness : callable
-        k(x) [N/m] on an array of rack positions [m] (rackdyn.rom.mesh_force.tabulate_stiffness).
+        k(x) [N/m] on an array of rack positions [m]
+        (rackdyn.rom.contact.mesh_force.tabulate_stiffness).
 
     Notes
     -----

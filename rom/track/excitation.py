@@ -1,11 +1,11 @@
 """Track irregularity seen by each wheel and pinion, with the time lag of its position.
 
 The four FRA irregularities (vertical profile, cross level, alignment, gauge; class 1..6,
-:mod:`rackdyn.rom.irregularity`) are sampled once along the track from the case seed with the
+:mod:`rackdyn.rom.track.irregularity`) are sampled once along the track from the case seed with the
 trigonometric-series method (so one seed gives the same track whatever the speed or duration)
 on a grid of spacing lambda_min / :data:`POINTS_PER_MIN_WAVELENGTH` and interpolated by cubic
 splines (C2, no kinks that would excite the stiff contact). Per rail (Zhai 2020 section 3.1,
-see rackdyn.rom.irregularity)::
+see rackdyn.rom.track.irregularity)::
 
     z_left = z_v + c/2,  z_right = z_v - c/2,  y_left = y_a + g/2,  y_right = y_a - g/2
 
@@ -24,9 +24,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from rackdyn.rom.track.irregularity import TrackIrregularity
 from scipy.interpolate import CubicSpline
-
-from .irregularity import TrackIrregularity
 
 __all__ = ["POINTS_PER_MIN_WAVELENGTH", "TrackExcitation", "build_excitation", "ramp"]
 
@@ -137,7 +136,7 @@ def build_excitation(x_min: float, x_max: float, track_class: int, seed: int,
     track_class : int
         FRA class 1..6.
     seed : int
-        Random seed (each kind has its own stream, rackdyn.rom.irregularity).
+        Random seed (each kind has its own stream, rackdyn.rom.track.irregularity).
     wavelength_band : (float, float)
         (lambda_min, lambda_max) [m].
     ramp_start, ramp_length : float

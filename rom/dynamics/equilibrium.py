@@ -12,7 +12,8 @@ the creep states equal their steady values (F_c' = 0).
 
 Solution: Newton's method on the full nonlinear model (Hertz contact, mesh with k_m at the
 start position, creep with saturation), the Jacobian by central differences evaluated in one
-batched kernel call (rackdyn.rom.system.BatchKernel: each perturbed state is one batch row). Start:
+batched kernel call (rackdyn.rom.dynamics.system.BatchKernel: each perturbed state is one batch
+row). Start:
 every wheel compressed to the Hertz deflection of the static wheel load delta_0 and each mesh
 to its static deflection, so that the first Newton step is the linear static solution with the
 contact linearised at the nominal load; a backtracking line search keeps the residual falling.
@@ -31,8 +32,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from .system import N_CREEP, BatchKernel, CoupledSystem
+from rackdyn.rom.dynamics.system import N_CREEP, BatchKernel, CoupledSystem
 
 __all__ = ["Equilibrium", "linearise", "spin_dofs", "static_equilibrium"]
 
@@ -108,7 +108,7 @@ def static_equilibrium(system: CoupledSystem, stiffness, offset) -> Equilibrium:
     ----------
     system : CoupledSystem
     stiffness : callable
-        k(x) [N/m] (rackdyn.rom.mesh_force.tabulate_stiffness).
+        k(x) [N/m] (rackdyn.rom.contact.mesh_force.tabulate_stiffness).
     offset : array_like (nq,)
         Channel offsets at the start time (smooth track: the constant offsets and the
         pinions' rack positions).

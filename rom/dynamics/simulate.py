@@ -3,30 +3,34 @@
 ::
 
     from rackdyn.meshes.case import default_case
-    from rackdyn.rom.simulate import simulate, write_simulation
+    from rackdyn.rom.dynamics.simulate import simulate, write_simulation
     result = simulate(default_case(), series, grade=0.1, speed=30 / 3.6, duration=20.0)
     write_simulation(result, "out/")        # histories.parquet, summary.csv
 
 Units: SI like the case -- ``grade`` is tan(theta) (0.1 for 100 permille), ``speed`` in m/s
 (30 km/h = 8.333 m/s), times in s. ``stiffness`` is anything with
 ``evaluate_space(x) -> k [N/m]`` (x the rack position of the pinion centre, m): a
-:class:`rackdyn.rom.fourier.FourierSeries`, a :class:`rackdyn.rom.mesh_force.StiffnessTable`, or a
+:class:`rackdyn.rom.stiffness.fourier.FourierSeries`, a
+:class:`rackdyn.rom.contact.mesh_force.StiffnessTable`, or a
 number for
 a constant stiffness [N/m]. The dynamics never calls a stiffness method.
 
 Run
 ---
-1. Assemble the system at each operating point (rackdyn.rom.system), sample the FRA irregularity of
-   the case's class and seed along the path (rackdyn.rom.excitation).
-2. Solve the static equilibrium on the grade on smooth track (rackdyn.rom.equilibrium, Newton).
-3. Linearise and refuse a time step above the stability limit (rackdyn.rom.integrator).
+1. Assemble the system at each operating point (rackdyn.rom.dynamics.system), sample the FRA
+irregularity of
+   the case's class and seed along the path (rackdyn.rom.track.excitation).
+2. Solve the static equilibrium on the grade on smooth track (rackdyn.rom.dynamics.equilibrium,
+Newton).
+3. Linearise and refuse a time step above the stability limit (rackdyn.rom.dynamics.integrator).
 4. Integrate from t = -T_s (T_s = case.operation.settling_time: the irregularity is faded in
    over it) to t = duration with Zhai's method; record t >= 0 every
    case.operation.output_interval (rounded to a whole number of time steps, at least one).
    With T_s = 0 the irregularity is there from the first step (a start-up transient in the
    record; the statics are always solved on smooth track, where a static equilibrium exists).
 
-Histories: a DataFrame per operating point, ``time_s`` and the channels of rackdyn.rom.system
+Histories: a DataFrame per operating point, ``time_s`` and the channels of
+rackdyn.rom.dynamics.system
 (units in the names: ``mesh_force_1_N``, ``pinion_angular_acceleration_1_rad_per_s2``,
 ``wheel_vertical_force_1_left_N``, ``car_body_acceleration_vertical_front_m_per_s2``, ...).
 Pinions are numbered from the front, wheelsets 1..4 from the front, sides left/right in the
@@ -51,13 +55,22 @@ import pandas as pd
 from rackdyn.meshes.case import Case
 from rackdyn.meshes.files import atomic_write
 from rackdyn.meshes.geometry import pinion_rack_geometry
-
-from .equilibrium import Equilibrium, linearise, static_equilibrium
-from .excitation import build_excitation, ramp
-from .integrator import StabilityLimit, check_time_step, integrate, stability_limit
-from .mesh_force import StiffnessTable, mean_stiffness, stiffness_range, tabulate_stiffness
-from .metrics import rms_about_mean
-from .system import BatchKernel, CoupledSystem, build_system
+from rackdyn.rom.contact.mesh_force import (
+    StiffnessTable,
+    mean_stiffness,
+    stiffness_range,
+    tabulate_stiffness,
+)
+from rackdyn.rom.dynamics.equilibrium import Equilibrium, linearise, static_equilibrium
+from rackdyn.rom.dynamics.integrator import (
+    StabilityLimit,
+    check_time_step,
+    integrate,
+    stability_limit,
+)
+from rackdyn.rom.dynamics.system import BatchKernel, CoupledSystem, build_system
+from rackdyn.rom.metrics import rms_about_mean
+from rackdyn.rom.track.excitation import build_excitation, ramp
 
 __all__ = [
     "SimulationResult",

@@ -29,8 +29,7 @@ import pyarrow.parquet as pq
 from rackdyn.fem.curve import StiffnessCurve
 from rackdyn.meshes.case import Case
 from rackdyn.meshes.files import atomic_write, atomic_write_text
-
-from .fourier import FourierSeries
+from rackdyn.rom.stiffness.fourier import FourierSeries
 
 __all__ = ["input_hash", "table_metadata", "write_tables", "COLUMN_UNITS"]
 

@@ -13,9 +13,8 @@ import warnings
 import numpy as np
 from rackdyn.fem.curve import StiffnessCurve
 from rackdyn.meshes.case import Case
-
-from .fourier import FourierSeries, fit_fourier
-from .mesh_force import StiffnessTable
+from rackdyn.rom.contact.mesh_force import StiffnessTable
+from rackdyn.rom.stiffness.fourier import FourierSeries, fit_fourier
 
 __all__ = ["commensurate_pitch", "fit_curve", "table_from_curve"]
 

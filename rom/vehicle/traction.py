@@ -36,8 +36,7 @@ import math
 from dataclasses import dataclass
 
 from rackdyn.meshes.case import Case
-
-from .vehicle import GRAVITY, VehicleModel
+from rackdyn.rom.vehicle.bodies import GRAVITY, VehicleModel
 
 __all__ = [
     "TractionController",

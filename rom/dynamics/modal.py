@@ -1,6 +1,7 @@
 """Modes of the linearised coupled system: frequencies, damping and what moves.
 
-The eigenvalues p of the first-order matrix L (rackdyn.rom.equilibrium.linearise, z = [q, q', F_c])
+The eigenvalues p of the first-order matrix L (rackdyn.rom.dynamics.equilibrium.linearise, z = [q,
+q', F_c])
 give, for each oscillatory pair, the natural frequency |p| / (2 pi) and the damping ratio
 zeta = -Re(p) / |p| (for a single damped oscillator p = omega (-zeta +- i sqrt(1 - zeta^2)),
 so |p| = omega exactly, whatever the damping). Real eigenvalues are overdamped or first-order
@@ -80,7 +81,7 @@ def modal_analysis(matrix: np.ndarray, mass: np.ndarray, dof_names, tol: float =
     Parameters
     ----------
     matrix : numpy.ndarray, shape (m, m)
-        L from rackdyn.rom.equilibrium.linearise.
+        L from rackdyn.rom.dynamics.equilibrium.linearise.
     mass : numpy.ndarray, shape (n,)
         Diagonal mass of the n mechanical DOFs [kg, kg m^2].
     dof_names : sequence of str

@@ -7,7 +7,8 @@ engineering", Int. J. Numer. Meth. Engng 39, 4199-4214; SPEC section 4)::
     V_{n+1} = V_n + (1 + phi) A_n dt - phi A_{n-1} dt,        psi = phi = 1/2
 
 with the first step psi = phi = 0 (A_{-1} is not known). The first-order creep-force states of
-rackdyn.rom.wheel_rail are advanced with the velocity formula (they are "velocity-like" states), so
+rackdyn.rom.contact.wheel_rail are advanced with the velocity formula (they are "velocity-like"
+states), so
 the
 whole state takes one scheme. Both updates are second-order accurate.
 
@@ -27,7 +28,8 @@ amplification matrix). A first-order decay x' = -lambda x advanced with the velo
 formula, the fast root being 2 zeta omega).
 
 :func:`stability_limit` works on the system linearised about the static equilibrium
-(rackdyn.rom.equilibrium.linearise: Hertz and mesh springs at their tangent stiffness, the mesh at
+(rackdyn.rom.dynamics.equilibrium.linearise: Hertz and mesh springs at their tangent stiffness, the
+mesh at
 the
 largest k_m of the series, creep at the static loads) and gives three figures:
 
@@ -78,9 +80,8 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+from rackdyn.rom.dynamics.modal import modal_analysis
 from tqdm.auto import tqdm
-
-from .modal import modal_analysis
 
 __all__ = [
     "CHUNK_STEPS",
@@ -231,7 +232,7 @@ def stability_limit(matrix: np.ndarray, mass: np.ndarray, dof_names,
     Parameters
     ----------
     matrix : numpy.ndarray
-        L (rackdyn.rom.equilibrium.linearise), z = [q, q', F_c].
+        L (rackdyn.rom.dynamics.equilibrium.linearise), z = [q, q', F_c].
     mass : numpy.ndarray (n,)
         Diagonal mass [kg, kg m^2].
     dof_names : sequence of str
@@ -353,7 +354,7 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
 
     Parameters
     ----------
-    kernel : rackdyn.rom.system.BatchKernel
+    kernel : rackdyn.rom.dynamics.system.BatchKernel
     state : numpy.ndarray (batch, layout.size)
         Initial rows (q, q', F_c at step 0); modified in place (ends at the last step).
     time_step : float

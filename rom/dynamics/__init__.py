@@ -1,0 +1,1 @@
+"""The coupled vehicle-track-mesh system, its equilibrium, linearisation and time integration."""

@@ -1,0 +1,1 @@
+"""The vehicle: rigid bodies, suspension, and the traction that holds the set speed."""
