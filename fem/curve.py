@@ -25,12 +25,16 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from rackdyn.meshes.case import CaseError
 from rackdyn.meshes.files import atomic_write_text
 from rackdyn.meshes.geometry import PinionRackGeometry
 
-__all__ = ["StiffnessCurve", "curve_positions", "default_bay", "positions_for",
+__all__ = ["CurveFileError", "StiffnessCurve", "curve_positions", "default_bay", "positions_for",
            "read_curve_csv"]
+
+
+class CurveFileError(ValueError):
+    """A stiffness curve file that cannot be read; the message names the file, the column or
+    rule it breaks and what is allowed. (A file, not a case: not a CaseError.)"""
 
 
 def default_bay(geo: PinionRackGeometry) -> int:
@@ -134,30 +138,31 @@ def read_curve_csv(path, pitch: float = math.nan, support_spacing: float = math.
     """Read a stiffness curve CSV (as written by :meth:`StiffnessCurve.write_csv`).
 
     Only ``position_m`` and ``mesh_stiffness_N_per_m`` are required; positions must be
-    uniformly spaced and increasing, stiffness finite and positive.
+    uniformly spaced and increasing, stiffness finite and positive; otherwise
+    :class:`CurveFileError`.
     """
     path = Path(path)
     try:
         df = pd.read_csv(path)
     except FileNotFoundError:
-        raise CaseError(f"stiffness file {str(path)!r} does not exist") from None
+        raise CurveFileError(f"stiffness file {str(path)!r} does not exist") from None
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise CaseError(f"stiffness file {str(path)!r} is not a readable CSV: {exc}") from None
+        raise CurveFileError(f"stiffness file {str(path)!r} is not a readable CSV: {exc}") from None
     for col in ("position_m", "mesh_stiffness_N_per_m"):
         if col not in df.columns:
-            raise CaseError(
+            raise CurveFileError(
                 f"stiffness file {str(path)!r} has no column {col!r}; found "
                 f"{', '.join(df.columns)}"
             )
     x = pd.to_numeric(df["position_m"], errors="coerce").to_numpy()
     k = pd.to_numeric(df["mesh_stiffness_N_per_m"], errors="coerce").to_numpy()
     if len(x) < 4 or not np.all(np.isfinite(x)) or not np.all(np.isfinite(k)):
-        raise CaseError(f"stiffness file {str(path)!r}: needs >= 4 rows of finite numbers")
+        raise CurveFileError(f"stiffness file {str(path)!r}: needs >= 4 rows of finite numbers")
     if np.any(k <= 0):
-        raise CaseError(f"stiffness file {str(path)!r}: mesh_stiffness_N_per_m must be > 0")
+        raise CurveFileError(f"stiffness file {str(path)!r}: mesh_stiffness_N_per_m must be > 0")
     dx = np.diff(x)
     if np.any(dx <= 0) or np.ptp(dx) > 1e-6 * abs(dx.mean()) + 1e-12:
-        raise CaseError(f"stiffness file {str(path)!r}: position_m must increase uniformly")
+        raise CurveFileError(f"stiffness file {str(path)!r}: position_m must increase uniformly")
     pair_cols = sorted(c for c in df.columns if c.endswith("_stiffness_N_per_m")
                        and c.startswith("pair_"))
     share_cols = sorted(c for c in df.columns if c.endswith("_load_share"))

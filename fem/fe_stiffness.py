@@ -64,6 +64,7 @@ from rackdyn.meshes.geometry import (
 from . import fe_cache
 from .curve import StiffnessCurve, curve_positions, default_bay
 from .load_sharing import mesh_stiffness_from_compliance
+from .quadrature import gauss_unit as _gauss_segments
 from .tooth_compliance import hertz_compliance
 
 __all__ = ["FeBody", "build_rack_body", "build_pinion_body", "chord_measure_matrix",
@@ -109,12 +110,6 @@ class FeBody:
         u = np.zeros((self.basis.N, B.shape[1]))
         u[self.free] = self.factor.solve(B)
         return u
-
-
-def _gauss_segments(n: int):
-    """Gauss-Legendre points and weights on [0, 1] (weights sum to 1)."""
-    x, w = np.polynomial.legendre.leggauss(n)
-    return 0.5 * (x + 1.0), 0.5 * w
 
 
 def line_load_matrix(basis, points, directions, face_width, tolerance):

@@ -48,6 +48,8 @@ import math
 
 import numpy as np
 
+from .quadrature import gauss_unit as _gauss
+
 __all__ = [
     "SAINSOT_COEFFICIENTS",
     "cantilever_compliance",
@@ -55,7 +57,6 @@ __all__ = [
     "rack_tooth_compliance",
     "sainsot_fillet_compliance",
     "hertz_compliance",
-    "tian_pinion_compliance",
 ]
 
 #: Sainsot et al. (2004) table: rows L*, M*, P*, Q*; columns A, B, C, D, E, F.
@@ -67,11 +68,6 @@ SAINSOT_COEFFICIENTS = {
 }
 
 _GAUSS_N = 24
-
-
-def _gauss(n: int = _GAUSS_N):
-    x, w = np.polynomial.legendre.leggauss(n)
-    return 0.5 * (x + 1.0), 0.5 * w  # on [0, 1]
 
 
 def _shear_modulus(youngs_modulus: float, poisson_ratio: float) -> float:
@@ -217,28 +213,3 @@ def rack_tooth_compliance(load_height, pitch, datum_height, pressure_angle, youn
 def hertz_compliance(youngs_modulus: float, poisson_ratio: float, face_width: float) -> float:
     """Hertzian contact compliance 1/k_h = 4 (1 - nu^2) / (pi E L) in m/N (SPEC section 3)."""
     return 4.0 * (1.0 - poisson_ratio**2) / (math.pi * youngs_modulus * face_width)
-
-
-def tian_pinion_compliance(alpha1, alpha2, youngs_modulus, poisson_ratio, face_width,
-                           n_gauss=64):
-    """Tian's (2004) closed-form integrals for a tooth rooted at its base circle (m/N).
-
-    An independent formulation (integration variable: the involute roll angle) used to check
-    :func:`pinion_tooth_compliance` when the root circle coincides with the base circle.
-    ``alpha1``: load angle (rad), ``alpha2``: half tooth angle on the base circle (rad).
-    Returns (c_b, c_s, c_a).
-    """
-    E, L, nu = youngs_modulus, face_width, poisson_ratio
-    a1 = np.asarray(alpha1, dtype=float)[..., None]
-    x, w = np.polynomial.legendre.leggauss(n_gauss)
-    lo, hi = -a1, alpha2
-    a = 0.5 * (hi - lo) * x + 0.5 * (hi + lo)
-    wa = 0.5 * (hi - lo) * w
-    den = np.sin(a) + (alpha2 - a) * np.cos(a)
-    num_b = 3.0 * (1.0 + np.cos(a1) * ((alpha2 - a) * np.sin(a) - np.cos(a))) ** 2
-    c_b = np.sum(num_b * (alpha2 - a) * np.cos(a) / (2.0 * E * L * den**3) * wa, axis=-1)
-    c_s = np.sum(1.2 * (1 + nu) * (alpha2 - a) * np.cos(a) * np.cos(a1) ** 2 / (E * L * den)
-                 * wa, axis=-1)
-    c_a = np.sum((alpha2 - a) * np.cos(a) * np.sin(a1) ** 2 / (2.0 * E * L * den) * wa,
-                 axis=-1)
-    return c_b, c_s, c_a

@@ -33,7 +33,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from .errors import CaseError
 from .files import atomic_write_text
+from .geometry import check_gear_geometry
 
 __all__ = [
     "CaseError",
@@ -52,10 +54,6 @@ __all__ = [
     "parse_case",
     "write_case",
 ]
-
-
-class CaseError(ValueError):
-    """A case file that cannot be used; the message names the field, value and rule."""
 
 
 @dataclass(frozen=True)
@@ -441,8 +439,6 @@ def _checked(case: Case) -> Case:
             f"[supports] patch_length_mm = {sup.patch_length / MM:g} must be shorter than "
             f"spacing_mm = {sup.spacing / MM:g}"
         )
-    from .geometry import check_gear_geometry  # geometry imports this module
-
     check_gear_geometry(case)
     return case
 

@@ -27,10 +27,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .case import Case, CaseError
+from .errors import CaseError
+
+if TYPE_CHECKING:  # only for annotations: case.py imports this module
+    from .case import Case
 
 __all__ = [
     "PinionRackGeometry",

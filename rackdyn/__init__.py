@@ -1,13 +1,98 @@
 """rackdyn: mesh stiffness and vehicle-track dynamics of rack-and-pinion (cog) railways.
 
-The packages: :mod:`rackdyn.meshes` (case, geometry, Gmsh meshes), :mod:`rackdyn.fem`
-(stiffness methods), :mod:`rackdyn.rom` (Fourier model, coupled dynamics) and
-:mod:`rackdyn.validation` (sweeps, report, command line).
+The Python API (SI units throughout: m, rad, kg, N, s; a grade is tan(theta), a speed m/s)::
+
+    import rackdyn
+
+    case = rackdyn.default_case()                  # or rackdyn.load_case("my.toml")
+    geo = rackdyn.geometry(case)                   # radii [m], contact ratio [-], ...
+    curve = rackdyn.stiffness_curve(case, "analytical")   # k_m(x) [N/m] over one bay
+    series = rackdyn.fit_series(curve, case)       # Fourier series of k_m(x)
+    result = rackdyn.simulate(case, series, grade=0.1, speed=30 / 3.6, duration=1.0)
+    table = rackdyn.sweep(case, "out/sweep", ["iso"], grades=[0.05, 0.25])
+    index = rackdyn.build_report(case, "out/report", ["analytical", "iso"])
+
+========================  ==================================================================
+name                      what it is (the one implementation it re-exports)
+========================  ==================================================================
+``load_case(path)``       case file (TOML, keys with units) -> validated :class:`Case`
+                          (:func:`rackdyn.meshes.case.load_case`); ``None``: the default
+``default_case()``        the study's case (:func:`rackdyn.meshes.case.default_case`)
+``geometry(case)``        pitch/base/tip/root radii [m], path of contact [m], contact ratio
+                          [-] (:func:`rackdyn.meshes.geometry.pinion_rack_geometry`)
+``stiffness_curve``       ``(case, method, span="bay", n_positions=None, *, size=None [m],
+                          progress=True)``: k_m(x) [N/m] of "analytical", "fe" or "iso"
+                          (:func:`rackdyn.fem.methods.stiffness_curve`)
+``fit_series``            ``(curve, case, n_terms=None, rms_target_percent=None)``: the
+                          Fourier series of a curve, k(x) [N/m]
+                          (:func:`rackdyn.rom.stiffness.model.fit_curve`)
+``simulate``              ``(case, stiffness, grade=None [-], speed=None [m/s], duration=None
+                          [s], seed=None, ...)``: time histories, units in the column names
+                          (:func:`rackdyn.rom.dynamics.simulate.simulate`)
+``sweep``                 ``(case, out_dir, methods, grades [-], speeds [m/s], ...)``: the
+                          grade and speed sweeps as a tidy table (value, unit)
+                          (:func:`rackdyn.validation.sweep.run_sweep`)
+``build_report``          ``(case, out_dir, methods, *, grades [-], speeds [m/s], duration
+                          [s], ...)``: the HTML report, returns the path of ``index.html``
+                          (:func:`rackdyn.validation.report.build_report`)
+``Case``, ``CaseError``   the case type and the error a bad case raises (a ValueError)
+========================  ==================================================================
+
+The names are loaded on first use (PEP 562 module ``__getattr__``), so ``import rackdyn``
+stays cheap. The packages: :mod:`rackdyn.meshes` (case, geometry, Gmsh meshes),
+:mod:`rackdyn.fem` (stiffness methods), :mod:`rackdyn.rom` (Fourier model, coupled dynamics)
+and :mod:`rackdyn.validation` (sweeps, report, command line).
 """
 
+from __future__ import annotations
+
+from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
+from typing import TYPE_CHECKING
 
 try:
     __version__ = version("rackdyn")
 except PackageNotFoundError:  # running from a source tree that was not installed
     __version__ = "0+unknown"
+
+if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
+    from rackdyn.fem.methods import stiffness_curve
+    from rackdyn.meshes.case import Case, CaseError, default_case, load_case
+    from rackdyn.meshes.geometry import pinion_rack_geometry as geometry
+    from rackdyn.rom.dynamics.simulate import simulate
+    from rackdyn.rom.stiffness.model import fit_curve as fit_series
+    from rackdyn.validation.report import build_report
+    from rackdyn.validation.sweep import run_sweep as sweep
+
+#: API name -> (module, attribute) it re-exports.
+_API = {
+    "load_case": ("rackdyn.meshes.case", "load_case"),
+    "default_case": ("rackdyn.meshes.case", "default_case"),
+    "Case": ("rackdyn.meshes.case", "Case"),
+    "CaseError": ("rackdyn.meshes.case", "CaseError"),
+    "geometry": ("rackdyn.meshes.geometry", "pinion_rack_geometry"),
+    "stiffness_curve": ("rackdyn.fem.methods", "stiffness_curve"),
+    "fit_series": ("rackdyn.rom.stiffness.model", "fit_curve"),
+    "simulate": ("rackdyn.rom.dynamics.simulate", "simulate"),
+    "sweep": ("rackdyn.validation.sweep", "run_sweep"),
+    "build_report": ("rackdyn.validation.report", "build_report"),
+}
+
+__all__ = [
+    "__version__", "load_case", "default_case", "Case", "CaseError", "geometry",
+    "stiffness_curve", "fit_series", "simulate", "sweep", "build_report",
+]
+
+
+def __getattr__(name: str):
+    try:
+        module, attr = _API[name]
+    except KeyError:
+        raise AttributeError(f"module 'rackdyn' has no attribute {name!r}") from None
+    value = getattr(import_module(module), attr)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_API))

@@ -8,17 +8,17 @@ result. Bad input raises ``ValueError`` naming the argument, the value and what 
 Contents
 --------
 Signal statistics and spectra
-    :func:`rms_about_mean`, :func:`amplitude_spectrum`, :func:`welch_psd`,
+    :func:`rms_about_mean`, :func:`amplitude_spectrum`,
     :func:`find_mesh_peaks`, :func:`running_mean`, :func:`samples_for_distance`.
 Ride comfort (Sperling's Wz)
     :func:`sperling_correction_factor` (F(f), spectral method),
     :func:`sperling_weighting_filter` (B(f), filter method),
-    :func:`sperling_weighted_acceleration`, :func:`sperling_index`, :func:`sperling_grade`.
+    :func:`sperling_weighted_acceleration`, :func:`sperling_index`.
 Running safety
     :func:`derailment_coefficient`, :func:`max_derailment_coefficient`,
-    :func:`wheel_load_reduction_rate`, :func:`wheelset_load_reduction_rate`,
+    :func:`wheel_load_reduction_rate`,
     :func:`wheelset_lateral_force`, :func:`max_wheelset_lateral_force`,
-    :func:`lateral_force_limit`, :func:`axle_load_transfer`.
+    :func:`axle_load_transfer`.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
+from rackdyn.rom.arrays import finite_array as _finite_array
 from scipy import signal
 
 __all__ = [
@@ -36,21 +37,17 @@ __all__ = [
     "axle_load_transfer",
     "derailment_coefficient",
     "find_mesh_peaks",
-    "lateral_force_limit",
     "max_derailment_coefficient",
     "max_wheelset_lateral_force",
     "rms_about_mean",
     "running_mean",
     "samples_for_distance",
     "sperling_correction_factor",
-    "sperling_grade",
     "sperling_index",
     "sperling_weighted_acceleration",
     "sperling_weighting_filter",
-    "welch_psd",
     "wheel_load_reduction_rate",
     "wheelset_lateral_force",
-    "wheelset_load_reduction_rate",
 ]
 
 #: Default evaluation band of Sperling's index, Hz (lower and upper limit, both inclusive).
@@ -64,27 +61,6 @@ _M_TO_CM = 100.0
 # --------------------------------------------------------------------------------------------
 # input validation (private)
 # --------------------------------------------------------------------------------------------
-def _finite_array(x, name: str, min_ndim: int = 0) -> np.ndarray:
-    """Return ``x`` as a float array; raise ValueError if it is empty or not finite."""
-    try:
-        arr = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be an array of real numbers, got {x!r}") from exc
-    if arr.size == 0:
-        raise ValueError(f"{name} must not be empty (got shape {arr.shape})")
-    if arr.ndim < min_ndim:
-        raise ValueError(
-            f"{name} must have at least {min_ndim} dimension(s), got shape {arr.shape}"
-        )
-    if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))[0]
-        raise ValueError(
-            f"{name} contains NaN or inf (first at index {tuple(int(i) for i in bad)}: "
-            f"{arr[tuple(bad)]}); only finite values are allowed"
-        )
-    return arr
-
-
 def _positive_scalar(value, name: str) -> float:
     """Return ``value`` as a float; raise ValueError unless it is a finite scalar > 0."""
     try:
@@ -226,62 +202,6 @@ def amplitude_spectrum(
     return np.fft.rfftfreq(n, d=dt), spec
 
 
-def welch_psd(
-    x, dt: float, nperseg: int | None = None, window: str = "hann", overlap: float = 0.5
-) -> tuple[np.ndarray, np.ndarray]:
-    """One-sided power spectral *density* by Welch's method (:func:`scipy.signal.welch`).
-
-    Averaged, windowed, mean-detrended periodograms with ``scaling="density"``, so that
-    ``sum(psd) * df`` is the variance of ``x`` (Parseval): a sinusoid of amplitude ``a`` has
-    total power ``a**2 / 2`` spread over the window's main lobe. Use it for broadband signals
-    (track-irregularity response); use :func:`amplitude_spectrum` to read line amplitudes.
-
-    Parameters
-    ----------
-    x : array_like, shape (..., n)
-        Signal, unit ``U``; time along the last axis.
-    dt : float
-        Time step, s (> 0).
-    nperseg : int, optional
-        Segment length, samples; default ``min(n, 2**ceil(log2(n / 8)))`` (about 8 segments).
-    window : str, default "hann"
-        Window name for :func:`scipy.signal.get_window`.
-    overlap : float, default 0.5
-        Fraction of a segment that consecutive segments share, in [0, 1).
-
-    Returns
-    -------
-    freq : numpy.ndarray
-        Frequencies, Hz.
-    psd : numpy.ndarray, shape (..., len(freq))
-        Power spectral density, ``U**2 / Hz`` (e.g. (m/s²)²/Hz, N²/Hz).
-    """
-    arr = _time_series(x, "x")
-    dt = _positive_scalar(dt, "dt")
-    n = arr.shape[-1]
-    if nperseg is None:
-        nperseg = int(min(n, 2 ** int(np.ceil(np.log2(max(n / 8.0, 2.0))))))
-    nperseg = _window_length(nperseg, "nperseg")
-    if nperseg > n:
-        raise ValueError(f"nperseg must be <= the record length {n}, got {nperseg}")
-    if not (0.0 <= overlap < 1.0):
-        raise ValueError(f"overlap must be in [0, 1), got {overlap!r}")
-    try:
-        freq, psd = signal.welch(
-            arr,
-            fs=1.0 / dt,
-            window=window,
-            nperseg=nperseg,
-            noverlap=int(round(overlap * nperseg)),
-            detrend="constant",
-            scaling="density",
-            axis=-1,
-        )
-    except (ValueError, TypeError) as exc:
-        raise ValueError(f"window {window!r} is not accepted by scipy.signal.welch") from exc
-    return freq, psd
-
-
 def _peak_rows(
     f_mesh: float, f_support: float, n_sidebands: int, n_harmonics: int, n_support: int
 ) -> list[tuple[str, str, int, int, float]]:
@@ -343,8 +263,8 @@ def find_mesh_peaks(
     freq : array_like, shape (m,)
         Frequencies of the spectrum, Hz, strictly increasing.
     spectrum : array_like, shape (m,)
-        Amplitude spectrum (:func:`amplitude_spectrum`, unit of the signal) or PSD
-        (:func:`welch_psd`, unit²/Hz); non-negative.
+        Amplitude spectrum (:func:`amplitude_spectrum`, unit of the signal) or a PSD
+        (unit²/Hz); non-negative.
     f_mesh : float
         Mesh frequency f_m = v / p, Hz (> 0).
     f_support : float
@@ -715,33 +635,6 @@ def sperling_index(
     return _sperling_filter(a, dt, direction, lo_hi)
 
 
-def sperling_grade(index) -> np.ndarray:
-    """Ride-quality grade of a passenger car from its Sperling index (SPEC section 5).
-
-    ``W < 2.5`` "excellent", ``2.5 <= W < 2.75`` "good", ``2.75 <= W <= 3.0`` "acceptable",
-    ``W > 3.0`` "not acceptable" (the grades for passenger cars of GB 5599 as quoted in the
-    SPEC; the SPEC gives no grade above 3.0).
-
-    Parameters
-    ----------
-    index : array_like
-        Sperling index W (>= 0).
-
-    Returns
-    -------
-    numpy.ndarray of str
-        Grade per element, same shape as ``index`` (0-d array for a scalar).
-    """
-    w = _finite_array(index, "index")
-    if np.any(w < 0):
-        raise ValueError(f"index must be >= 0, got minimum {w.min()}")
-    return np.select(
-        [w < 2.5, w < 2.75, w <= 3.0],
-        ["excellent", "good", "acceptable"],
-        default="not acceptable",
-    )
-
-
 # --------------------------------------------------------------------------------------------
 # running safety
 # --------------------------------------------------------------------------------------------
@@ -832,9 +725,8 @@ def wheel_load_reduction_rate(vertical_force, static_load) -> np.ndarray:
 
     ``ΔP/P_st = (P_st - P) / P_st``: 0 at the static load, positive when the wheel is
     unloaded, 1 at lift-off (P = 0), negative when overloaded. This is the form used with the
-    static wheel load (e.g. in the vehicle-track coupled dynamics literature after Zhai); for
-    the wheelset-mean form see :func:`wheelset_load_reduction_rate`. Take the maximum over
-    time for the reported value.
+    static wheel load (e.g. in the vehicle-track coupled dynamics literature after Zhai). Take
+    the maximum over time for the reported value.
 
     Parameters
     ----------
@@ -855,31 +747,6 @@ def wheel_load_reduction_rate(vertical_force, static_load) -> np.ndarray:
         raise ValueError(f"static_load must be > 0 N, got minimum {p_st.min()}")
     _broadcastable(p, p_st, "vertical_force", "static_load")
     return (p_st - p) / p_st
-
-
-def wheelset_load_reduction_rate(left_vertical_force, right_vertical_force) -> np.ndarray:
-    """Wheel load reduction rate of a wheelset, GB 5599 form, sample by sample.
-
-    ``ΔP/P̄ = (P_1 - P_2) / (P_1 + P_2) = |P_L - P_R| / (P_L + P_R)``, with P̄ = (P_1 + P_2)/2
-    the mean wheel load of the wheelset and ΔP = (P_1 - P_2)/2 the reduction of the lighter
-    wheel P_2: the GB 5599-1985 definition as it is commonly quoted (not checked here against
-    the standard's text). NaN where the wheelset carries no load (P_L + P_R <= 0).
-
-    Parameters
-    ----------
-    left_vertical_force, right_vertical_force : array_like, shape (..., n)
-        Vertical wheel forces of the left and right wheel, N.
-
-    Returns
-    -------
-    numpy.ndarray
-        ΔP/P̄, dimensionless, in [0, 1] while both wheels are in compression.
-    """
-    p_l = _finite_array(left_vertical_force, "left_vertical_force")
-    p_r = _finite_array(right_vertical_force, "right_vertical_force")
-    _same_shape(p_l, p_r, "left_vertical_force", "right_vertical_force")
-    total = p_l + p_r
-    return np.divide(np.abs(p_l - p_r), total, out=np.full(total.shape, np.nan), where=total > 0)
 
 
 def wheelset_lateral_force(left_lateral_force, right_lateral_force) -> np.ndarray:
@@ -928,34 +795,6 @@ def max_wheelset_lateral_force(
     if n_window is not None:
         h = running_mean(h, n_window, axis=-1)
     return np.max(np.abs(h), axis=-1)
-
-
-def lateral_force_limit(static_axle_load, alpha: float = 0.85) -> np.ndarray:
-    """Prud'homme limit of the wheelset lateral force.
-
-    ``H_lim = alpha (10 kN + P_0 / 3)`` with P_0 the static axle load (Prud'homme, SNCF 1970;
-    alpha = 0.85 in the original and, as commonly quoted, in GB 5599; EN 14363 writes the same
-    limit as ``alpha (10 + 2 Q_0 / 3)`` kN with Q_0 the static wheel load, quoted with alpha = 1
-    for locomotives and passenger coaches and 0.85 for freight wagons; neither standard's text
-    was checked here).
-
-    Parameters
-    ----------
-    static_axle_load : float or array_like
-        Static axle (wheelset) load P_0, N (> 0).
-    alpha : float, default 0.85
-        Factor (> 0).
-
-    Returns
-    -------
-    numpy.ndarray or float
-        H_lim, N.
-    """
-    p0 = _finite_array(static_axle_load, "static_axle_load")
-    if np.any(p0 <= 0):
-        raise ValueError(f"static_axle_load must be > 0 N, got minimum {p0.min()}")
-    alpha = _positive_scalar(alpha, "alpha")
-    return alpha * (10.0e3 + p0 / 3.0)
 
 
 class AxleLoadTransfer(NamedTuple):

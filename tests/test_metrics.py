@@ -64,12 +64,6 @@ def test_amplitude_spectrum_hann_keeps_peak_amplitude():
     np.testing.assert_allclose(amp[i - 1 : i + 2], [0.35, 0.7, 0.35], rtol=1e-9)
 
 
-def test_welch_psd_integrates_to_variance_of_sinusoid():
-    a = 2.0
-    freq, psd = metrics.welch_psd(a * np.sin(2 * np.pi * 13.9 * T), DT, nperseg=4096)
-    assert np.sum(psd) * (freq[1] - freq[0]) == pytest.approx(a**2 / 2, rel=0.01)
-
-
 # ------------------------------------------------------------------------------------------
 # Sperling
 # ------------------------------------------------------------------------------------------
@@ -132,18 +126,6 @@ def test_sperling_ignores_lines_below_half_a_hertz_and_is_batched():
         # round-off (~1e-16 m/s²) to the power 0.3 leaves ~1e-4: far below any real index
         assert w[0] == pytest.approx(0.0, abs=1e-3)
         assert w[1] == pytest.approx(metrics.sperling_index(fast, DT, method=method), rel=1e-9)
-
-
-def test_sperling_grade_boundaries():
-    grades = metrics.sperling_grade([2.49, 2.5, 2.74, 2.75, 3.0, 3.01])
-    assert grades.tolist() == [
-        "excellent",
-        "good",
-        "good",
-        "acceptable",
-        "acceptable",
-        "not acceptable",
-    ]
 
 
 # ------------------------------------------------------------------------------------------
@@ -219,19 +201,15 @@ def test_wheel_load_reduction_rates():
     rate = metrics.wheel_load_reduction_rate(p, p_static)
     assert rate.max() == pytest.approx(0.4, rel=1e-6)
     assert rate.min() == pytest.approx(-0.4, rel=1e-6)
-    per_wheelset = metrics.wheelset_load_reduction_rate([40.0e3, 30.0e3], [20.0e3, 30.0e3])
-    np.testing.assert_allclose(per_wheelset, [20.0 / 60.0, 0.0])
 
 
-def test_wheelset_lateral_force_and_prudhomme_limit():
+def test_wheelset_lateral_force():
     q_left = 3.0e3 + 1.0e3 * np.cos(2 * np.pi * T)
     q_right = -1.0e3 + 1.0e3 * np.cos(2 * np.pi * T)
     np.testing.assert_allclose(
         metrics.wheelset_lateral_force(q_left, q_right), 2.0e3 + 2.0e3 * np.cos(2 * np.pi * T)
     )
     assert metrics.max_wheelset_lateral_force(q_left, q_right) == pytest.approx(4.0e3)
-    assert metrics.lateral_force_limit(100.0e3) == pytest.approx(0.85 * (10.0e3 + 100.0e3 / 3))
-    assert metrics.lateral_force_limit(100.0e3, alpha=1.0) == pytest.approx(43.3333e3, rel=1e-5)
 
 
 def test_axle_load_transfer_of_constant_loads():

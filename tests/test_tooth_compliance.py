@@ -11,11 +11,36 @@ from rackdyn.fem.tooth_compliance import (
     rack_tooth_compliance,
     sainsot_coefficient,
     sainsot_fillet_compliance,
-    tian_pinion_compliance,
 )
 
 E, NU, B = 210e9, 0.3, 0.06
 G = E / (2 * (1 + NU))
+
+
+def tian_pinion_compliance(alpha1, alpha2, youngs_modulus, poisson_ratio, face_width,
+                           n_gauss=64):
+    """Tian's (2004) closed-form integrals for a tooth rooted at its base circle (m/N).
+
+    Test-only oracle: an independent formulation (integration variable: the involute roll
+    angle) used to check :func:`pinion_tooth_compliance` when the root circle coincides with
+    the base circle.
+    ``alpha1``: load angle (rad), ``alpha2``: half tooth angle on the base circle (rad).
+    Returns (c_b, c_s, c_a).
+    """
+    E, L, nu = youngs_modulus, face_width, poisson_ratio
+    a1 = np.asarray(alpha1, dtype=float)[..., None]
+    x, w = np.polynomial.legendre.leggauss(n_gauss)
+    lo, hi = -a1, alpha2
+    a = 0.5 * (hi - lo) * x + 0.5 * (hi + lo)
+    wa = 0.5 * (hi - lo) * w
+    den = np.sin(a) + (alpha2 - a) * np.cos(a)
+    num_b = 3.0 * (1.0 + np.cos(a1) * ((alpha2 - a) * np.sin(a) - np.cos(a))) ** 2
+    c_b = np.sum(num_b * (alpha2 - a) * np.cos(a) / (2.0 * E * L * den**3) * wa, axis=-1)
+    c_s = np.sum(1.2 * (1 + nu) * (alpha2 - a) * np.cos(a) * np.cos(a1) ** 2 / (E * L * den)
+                 * wa, axis=-1)
+    c_a = np.sum((alpha2 - a) * np.cos(a) * np.sin(a1) ** 2 / (2.0 * E * L * den) * wa,
+                 axis=-1)
+    return c_b, c_s, c_a
 
 
 def test_rectangular_tooth_is_a_timoshenko_cantilever():

@@ -1,4 +1,4 @@
-"""The ``rackdyn`` command line.
+"""The ``rackdyn`` command line: a thin shell over the Python API (:mod:`rackdyn`).
 
 Every subcommand reads one case (``--case FILE``, default: the embedded study case). Bad input
 (a malformed case, an unknown option, an impossible geometry) prints one plain message and
@@ -14,7 +14,10 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from rackdyn.meshes.case import CaseError, load_case
+from rackdyn.meshes.case import CaseError
+
+import rackdyn
+from rackdyn import load_case
 
 __all__ = ["main", "build_parser"]
 
@@ -102,29 +105,10 @@ def _dump(case) -> str:
 
 
 def cmd_geometry(args) -> int:
-    from rackdyn.meshes.geometry import geometry_summary, pinion_rack_geometry
+    from rackdyn.meshes.geometry import geometry_summary
 
-    case = load_case(args.case)
-    print(geometry_summary(pinion_rack_geometry(case)))
+    print(geometry_summary(rackdyn.geometry(load_case(args.case))))
     return 0
-
-
-def stiffness_curve(case, method: str, span: str = "bay", n_positions: int | None = None,
-                    size: float | None = None, progress: bool = True):
-    """The mesh stiffness curve of ``method`` ("analytical", "iso" or "fe") for the case."""
-    if method == "analytical":
-        from rackdyn.fem.analytical import analytical_curve
-
-        return analytical_curve(case, span=span, n_positions=n_positions)
-    if method == "iso":
-        from rackdyn.fem.iso6336 import iso_curve
-
-        return iso_curve(case, span=span, n_positions=n_positions)
-    if method == "fe":
-        from rackdyn.fem.fe_stiffness import fe_curve
-
-        return fe_curve(case, span=span, n_positions=n_positions, size=size, progress=progress)
-    raise UsageError(f"--method {method!r}: must be analytical, fe or iso")
 
 
 def cmd_stiffness(args) -> int:
@@ -132,7 +116,7 @@ def cmd_stiffness(args) -> int:
     size = None if args.size is None else args.size * 1e-3
     if size is not None and args.method != "fe":
         raise UsageError("--size applies to --method fe only")
-    curve = stiffness_curve(case, args.method, args.span, args.positions, size)
+    curve = rackdyn.stiffness_curve(case, args.method, args.span, args.positions, size=size)
     curve.write_csv(args.out)
     k = curve.mesh_stiffness
     print(f"{args.method}: {len(k)} positions, mean mesh stiffness {k.mean() / 1e6:.1f} N/um, "
@@ -141,13 +125,12 @@ def cmd_stiffness(args) -> int:
 
 
 def cmd_table(args) -> int:
-    from rackdyn.rom.stiffness.model import fit_curve
     from rackdyn.rom.stiffness.tables import write_tables
 
     case = load_case(args.case)
     size = None if args.size is None else args.size * 1e-3
-    curve = stiffness_curve(case, args.method, "bay", args.positions, size)
-    series = fit_curve(curve, case, n_terms=args.terms)
+    curve = rackdyn.stiffness_curve(case, args.method, "bay", args.positions, size=size)
+    series = rackdyn.fit_series(curve, case, n_terms=args.terms)
     extra = {"span": "bay", "positions": len(curve.position)}
     if args.method == "fe":
         extra["mesh_size_m"] = size if size is not None else case.stiffness.fe_mesh_size
@@ -187,27 +170,16 @@ def cmd_mesh(args) -> int:
     return 0
 
 
-def _stiffness_model(case, spec: str, progress: bool = True):
-    """A fitted series for a method name, or a periodic table read from a curve CSV."""
-    if spec in ("analytical", "fe", "iso"):
-        from rackdyn.rom.stiffness.model import fit_curve
-
-        return fit_curve(stiffness_curve(case, spec, "bay", None, None, progress), case)
-    from rackdyn.fem.curve import read_curve_csv
-    from rackdyn.rom.stiffness.model import table_from_curve
-
-    return table_from_curve(read_curve_csv(spec))
-
-
 def cmd_simulate(args) -> int:
-    from rackdyn.rom.dynamics.simulate import simulate, write_simulation
+    from rackdyn.rom.dynamics.simulate import write_simulation
+    from rackdyn.rom.stiffness.model import stiffness_model
 
     case = load_case(args.case)
     grade = case.operation.grade if args.grade is None else args.grade * 1e-3
     speed = case.operation.speed if args.speed is None else args.speed / 3.6
-    model = _stiffness_model(case, args.stiffness)
-    result = simulate(case, model, grade, speed, duration=args.duration, seed=args.seed,
-                      progress=True)
+    model = stiffness_model(case, args.stiffness)
+    result = rackdyn.simulate(case, model, grade, speed, duration=args.duration,
+                              seed=args.seed, progress=True)
     paths = write_simulation(result, args.out)
     s = result.summary
     meta = result.metadata
@@ -222,24 +194,21 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from .sweep import run_sweep
-
     case = load_case(args.case)
     grades, speeds = _sweep_values(args)
-    table = run_sweep(case, args.out, args.methods, grades, speeds, duration=args.duration,
-                      seed=args.seed, workers=args.workers, scheduler=args.scheduler)
+    table = rackdyn.sweep(case, args.out, args.methods, grades, speeds,
+                          duration=args.duration, seed=args.seed, workers=args.workers,
+                          scheduler=args.scheduler)
     print(f"sweep: {table[['method', 'grade_permille', 'speed_kmh']].drop_duplicates().shape[0]}"
           f" operating points, {len(table)} rows -> {args.out}/sweep.csv")
     return 0
 
 
 def cmd_report(args) -> int:
-    from .report import build_report
-
     case = load_case(args.case)
     grades, speeds = _sweep_values(args)
-    index = build_report(case, args.out, args.methods, grades=grades, speeds=speeds,
-                         duration=args.duration, workers=args.workers)
+    index = rackdyn.build_report(case, args.out, args.methods, grades=grades, speeds=speeds,
+                                 duration=args.duration, workers=args.workers)
     print(f"report: {index}")
     return 0
 

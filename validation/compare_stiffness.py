@@ -11,14 +11,14 @@ import argparse
 
 import numpy as np
 from rackdyn.fem.curve import StiffnessCurve
+from rackdyn.rom.metrics import amplitude_spectrum
 
 
 def spectral_line(curve: StiffnessCurve, freq: float) -> tuple[float, bool]:
     """Amplitude (N/m) of the curve's Fourier line nearest ``freq`` (1/m), and whether it is
     a local maximum of the amplitude spectrum standing 5x above the median line."""
-    k = curve.mesh_stiffness - curve.mean
-    amp = np.abs(np.fft.rfft(k)) * 2 / len(k)
-    f = np.fft.rfftfreq(len(k), d=curve.position[1] - curve.position[0])
+    # spatial spectrum: the sample spacing (m) plays the time step, frequencies in 1/m
+    f, amp = amplitude_spectrum(curve.mesh_stiffness, curve.position[1] - curve.position[0])
     i = int(np.argmin(np.abs(f - freq)))
     peak = (amp[i] >= amp[max(i - 1, 1)] and amp[i] >= amp[min(i + 1, len(amp) - 1)]
             and amp[i] > 5 * np.median(amp[1:]))

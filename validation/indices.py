@@ -21,16 +21,17 @@ Every value comes from :mod:`rackdyn.rom.metrics` applied to the simulated histo
 
 from __future__ import annotations
 
-import math
 import re
 
 import numpy as np
 import pandas as pd
 from rackdyn.rom import metrics
+from rackdyn.rom.vehicle.bodies import build_vehicle
+from rackdyn.rom.vehicle.traction import normal_weight
 
 __all__ = ["simulation_indices", "STATIC_WHEELSET_LOAD_NOTE"]
 
-STATIC_WHEELSET_LOAD_NOTE = "static wheelset load P0 = m g cos(theta) / 4"
+STATIC_WHEELSET_LOAD_NOTE = "static wheelset load P0 = m g cos(theta) / (number of wheelsets)"
 
 
 def _cols(hist: pd.DataFrame, pattern: str) -> list[str]:
@@ -43,10 +44,8 @@ def simulation_indices(hist: pd.DataFrame, case, grade: float, speed: float) -> 
     t = hist["time_s"].to_numpy()
     dt = float(np.median(np.diff(t)))
     rows: list[tuple] = []
-    v = case.vehicle
-    mass = v.car_body_mass + 2 * v.bogie_mass + 4 * v.wheelset_mass
-    theta = math.atan(grade)
-    p0_wheelset = mass * 9.81 * math.cos(theta) / 4.0
+    vehicle = build_vehicle(case)
+    p0_wheelset = normal_weight(vehicle.total_mass, grade) / len(vehicle.wheelset_x)
 
     mesh = _cols(hist, r"mesh_force_\d+_N")
     fm = hist[mesh].to_numpy().T

@@ -121,10 +121,11 @@ def _stage(msg: str, t0: float) -> None:
 
 
 def _curve_spectrum(curve):
-    k = curve.mesh_stiffness - curve.mean
-    amp = np.abs(np.fft.rfft(k)) * 2 / len(k)
-    f = np.fft.rfftfreq(len(k), d=curve.position[1] - curve.position[0])
-    return f, amp
+    """Spatial amplitude spectrum of k_m(x): frequencies [1/m], amplitudes [N/m] (mean removed,
+    :func:`rackdyn.rom.metrics.amplitude_spectrum` with the sample spacing in m as the step)."""
+    from rackdyn.rom.metrics import amplitude_spectrum
+
+    return amplitude_spectrum(curve.mesh_stiffness, curve.position[1] - curve.position[0])
 
 
 def study_value(quantity: str, grade_permille: float) -> float:
@@ -139,15 +140,17 @@ def static_mesh_force(case: Case, grade: float) -> float:
 
     (m g sin(theta) + running resistance) / (number of pinions) / cos(alpha): the grade force
     plus the modelled specific running resistance (N/kN of the weight normal to the track),
-    shared equally, along the line of action.
+    shared equally by the vehicle's pinions, along the line of action. Mass, pinion count and
+    the two forces are the dynamics model's own (:func:`rackdyn.rom.vehicle.bodies.build_vehicle`,
+    :mod:`rackdyn.rom.vehicle.traction`).
     """
-    v = case.vehicle
-    mass = v.car_body_mass + 2 * v.bogie_mass + 4 * v.wheelset_mass
-    theta = math.atan(grade)
-    g = 9.81
-    force = mass * g * math.sin(theta) + v.running_resistance * 1e-3 * mass * g * math.cos(theta)
-    n = 2 * v.pinions_per_bogie
-    return force / n / math.cos(case.gear.pressure_angle)
+    from rackdyn.rom.vehicle.bodies import build_vehicle
+    from rackdyn.rom.vehicle.traction import grade_force, running_resistance
+
+    vehicle = build_vehicle(case)
+    m = vehicle.total_mass
+    force = grade_force(m, grade) + running_resistance(case, m, grade)
+    return force / len(vehicle.pinions) / math.cos(case.gear.pressure_angle)
 
 
 def build_report(case: Case, out_dir, methods=("analytical", "fe", "iso"), *,
@@ -159,11 +162,11 @@ def build_report(case: Case, out_dir, methods=("analytical", "fe", "iso"), *,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from rackdyn.fem.curve import curve_positions
+    from rackdyn.fem.methods import stiffness_curve
     from rackdyn.meshes.geometry import geometry_summary, pinion_rack_geometry
     from rackdyn.rom.metrics import amplitude_spectrum, find_mesh_peaks
     from rackdyn.rom.stiffness.model import fit_curve
 
-    from .cli import stiffness_curve
     from .sweep import OperatingPoint, histories_path, pivot, run_sweep
 
     t0 = time.perf_counter()
@@ -189,7 +192,7 @@ def build_report(case: Case, out_dir, methods=("analytical", "fe", "iso"), *,
         n = None
         if m != "fe":
             n = len(curve_positions(geo, "bay", case.stiffness.positions_per_pitch))
-        curves[m] = stiffness_curve(case, m, "bay", n, None, progress)
+        curves[m] = stiffness_curve(case, m, "bay", n, progress=progress)
         series[m] = fit_curve(curves[m], case)
     fig, ax = plt.subplots(figsize=(9, 4))
     for m, c in curves.items():
@@ -361,8 +364,10 @@ def _discussion(case, curves, cmp_df, worst) -> str:
     parts = []
     mean_ratio = cmp_df.xs("mesh_force_mean", level="quantity")["ratio_model_to_study"]
     rms_ratio = cmp_df.xs("mesh_force_rms", level="quantity")["ratio_model_to_study"]
-    v = case.vehicle
-    mass = v.car_body_mass + 2 * v.bogie_mass + 4 * v.wheelset_mass
+    from rackdyn.rom.vehicle.bodies import build_vehicle
+
+    vehicle = build_vehicle(case)
+    mass, n_pinions = vehicle.total_mass, len(vehicle.pinions)
     lo, hi = static_mesh_force(case, 0.05), static_mesh_force(case, 0.25)
     parts.append(
         f"<b>Mesh force mean.</b> The model's mean mesh force is {mean_ratio.min():.2f} to "
@@ -370,20 +375,22 @@ def _discussion(case, curves, cmp_df, worst) -> str:
         f"requires (table 'static balance'): the grade force of the {mass:,.0f} kg vehicle "
         "plus its running resistance, shared by the pinions and taken along the line of "
         "action. The study's 6 kN at 50 permille and 27 kN at 250 permille are below that "
-        f"share for {2 * v.pinions_per_bogie} pinions ({lo / 1e3:.1f} and {hi / 1e3:.1f} kN "
+        f"share for {n_pinions} pinions ({lo / 1e3:.1f} and {hi / 1e3:.1f} kN "
         "normal force); the likely cause is a different pinion count or force definition "
         "(e.g. the wheels carrying part of the grade by adhesion), which the study's summary "
         "does not give.")
     parts.append(
         f"<b>Mesh force RMS.</b> The ratio to the study is {rms_ratio.min():.2f} to "
         f"{rms_ratio.max():.2f}. The fluctuation about the mean follows the stiffness "
-        "fluctuation, because the large pinion inertia (439 kg m^2) keeps the transmission "
-        "error almost constant within a mesh period. ")
+        f"fluctuation, because the large pinion inertia ({vehicle.pinions[0].inertia:.0f} "
+        "kg m^2) keeps the transmission error almost constant within a mesh period. ")
     if ana is not None:
         rel = np.std(ana.mesh_stiffness) / ana.mean
         parts.append(
             f"Here the analytical k_m(x) fluctuates by {100 * rel:.0f} % RMS of its mean, "
-            "mostly from the rack bar (60 x 60 mm on 0.6 m spans, bottom-fibre supports) whose "
+            f"mostly from the rack bar ({case.gear.face_width * 1e3:g} x "
+            f"{case.rack.base_height * 1e3:g} mm on {case.supports.spacing:g} m spans, "
+            "bottom-fibre supports) whose "
             "bending and the moment of the longitudinal tooth force make the support "
             "modulation as large as the engagement modulation. A stiffer rack section or "
             "elastic fastening in the study would explain a smaller RMS.")

@@ -28,12 +28,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
+from rackdyn.fem.methods import METHODS
 from rackdyn.meshes.case import Case
 from rackdyn.meshes.files import atomic_write, atomic_write_text
+from rackdyn.rom.stiffness.model import method_series
 
-__all__ = ["OperatingPoint", "sweep_points", "run_point", "run_sweep", "method_stiffness"]
-
-METHODS = ("analytical", "fe", "iso")
+__all__ = ["OperatingPoint", "sweep_points", "run_point", "run_sweep"]
 
 #: Seconds to wait for a Dask scheduler before giving up.
 DASK_CONNECT_TIMEOUT_S = 15
@@ -69,16 +69,6 @@ def sweep_points(case: Case, methods, grades=None, speeds=None):
         membership += [("speed", OperatingPoint(m, op.grade, v)) for v in speeds]
     points = list(dict.fromkeys(p for _, p in membership))
     return points, membership
-
-
-def method_stiffness(case: Case, method: str, progress: bool = True):
-    """The fitted Fourier series of ``method``'s stiffness curve over a support bay."""
-    from rackdyn.rom.stiffness.model import fit_curve
-
-    from .cli import stiffness_curve
-
-    curve = stiffness_curve(case, method, "bay", None, None, progress)
-    return fit_curve(curve, case)
 
 
 def run_points(case: Case, stiffness, points, duration=None, seed=None,
@@ -186,7 +176,7 @@ def run_sweep(case: Case, out_dir, methods=METHODS, grades=None, speeds=None, *,
     stiffness = dict(stiffness or {})
     for m in dict.fromkeys(p.method for p in todo):
         if m not in stiffness:
-            stiffness[m] = method_stiffness(case, m, progress)
+            stiffness[m] = method_series(case, m, progress)
     tasks = batches(todo, max(1, batch_size))
     n = max(1, min(workers or os.cpu_count() or 1, len(tasks)))
     if tasks and len(tasks) < n * 2:  # smaller batches so both cores get work

@@ -43,6 +43,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from rackdyn.rom.arrays import finite_array
 
 __all__ = [
     "LoopTable",
@@ -58,12 +59,10 @@ TABLE_POINTS_PER_PERIOD = 65536
 """Grid used by :func:`tabulate_stiffness` to turn a series into a fast periodic table."""
 
 
-def _finite_array(name: str, value) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim != 1 or arr.size < 2 or not np.all(np.isfinite(arr)):
-        raise ValueError(
-            f"{name} has shape {arr.shape}; allowed: a 1-D array of at least 2 finite values"
-        )
+def _samples(name: str, value) -> np.ndarray:
+    arr = finite_array(value, name, min_ndim=1, min_size=2)
+    if arr.ndim != 1:
+        raise ValueError(f"{name} has shape {arr.shape}; allowed: a 1-D array")
     return arr
 
 
@@ -87,8 +86,8 @@ class StiffnessTable:
     """
 
     def __init__(self, x, k, period: float):
-        xs = _finite_array("x", x)
-        ks = _finite_array("k", k)
+        xs = _samples("x", x)
+        ks = _samples("k", k)
         if ks.shape != xs.shape:
             raise ValueError(f"k has shape {ks.shape}; allowed: the shape of x {xs.shape}")
         if np.any(np.diff(xs) <= 0.0):

@@ -11,12 +11,14 @@ import math
 import warnings
 
 import numpy as np
-from rackdyn.fem.curve import StiffnessCurve
+from rackdyn.fem.curve import StiffnessCurve, read_curve_csv
+from rackdyn.fem.methods import METHODS, stiffness_curve
 from rackdyn.meshes.case import Case
 from rackdyn.rom.contact.mesh_force import StiffnessTable
 from rackdyn.rom.stiffness.fourier import FourierSeries, fit_fourier
 
-__all__ = ["commensurate_pitch", "fit_curve", "table_from_curve"]
+__all__ = ["commensurate_pitch", "fit_curve", "method_series", "stiffness_model",
+           "table_from_curve"]
 
 
 def commensurate_pitch(pitch: float, support_spacing: float, rel_tol: float = 1e-5) -> float:
@@ -80,3 +82,21 @@ def table_from_curve(curve: StiffnessCurve) -> StiffnessTable:
         raise ValueError(f"a stiffness table needs >= 4 samples, got {len(x)}")
     period = (x[-1] - x[0]) * len(x) / (len(x) - 1)
     return StiffnessTable(x, curve.mesh_stiffness, period)
+
+
+def method_series(case: Case, method: str, progress: bool = True) -> FourierSeries:
+    """The fitted Fourier series of ``method``'s stiffness curve over a support bay.
+
+    :func:`rackdyn.fem.methods.stiffness_curve` (span "bay", the case's positions) followed by
+    :func:`fit_curve` (the case's RMS target); k(x) in N/m, x in m.
+    """
+    return fit_curve(stiffness_curve(case, method, "bay", progress=progress), case)
+
+
+def stiffness_model(case: Case, spec: str, progress: bool = True):
+    """What the dynamics sees for ``spec``: a method name ("analytical", "fe", "iso") gives
+    :func:`method_series`; anything else is read as a curve CSV file (columns ``position_m``,
+    ``mesh_stiffness_N_per_m``, one period) and gives its periodic :func:`table_from_curve`."""
+    if spec in METHODS:
+        return method_series(case, spec, progress)
+    return table_from_curve(read_curve_csv(spec))

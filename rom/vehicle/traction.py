@@ -41,6 +41,7 @@ from rackdyn.rom.vehicle.bodies import GRAVITY, VehicleModel
 __all__ = [
     "TractionController",
     "grade_force",
+    "normal_weight",
     "running_resistance",
     "traction_controller",
 ]
@@ -48,6 +49,11 @@ __all__ = [
 def grade_force(mass: float, grade: float) -> float:
     """Along-track gravity force m g sin(arctan i) [N] of a mass [kg] on the grade i [-]."""
     return mass * GRAVITY * math.sin(math.atan(grade))
+
+
+def normal_weight(mass: float, grade: float) -> float:
+    """Weight normal to the track m g cos(arctan i) [N] of a mass [kg] on the grade i [-]."""
+    return mass * GRAVITY * math.cos(math.atan(grade))
 
 
 def running_resistance(case: Case, mass: float, grade: float) -> float:
@@ -58,7 +64,7 @@ def running_resistance(case: Case, mass: float, grade: float) -> float:
     bearing resistance, which do not load the wheelset spin).
     """
     w = case.vehicle.running_resistance * 1e-3
-    return w * mass * GRAVITY * math.cos(math.atan(grade))
+    return w * normal_weight(mass, grade)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,56 @@
+"""One entry point to the three mesh stiffness methods.
+
+``stiffness_curve(case, method)`` dispatches to :func:`rackdyn.fem.analytical.analytical_curve`
+(potential-energy method, Chen & Shao / Sainsot / Hertz, SPEC section 3),
+:func:`rackdyn.fem.iso6336.iso_curve` (ISO 6336-1 method B, engagement only) or
+:func:`rackdyn.fem.fe_stiffness.fe_curve` (3D hexahedral FE, scikit-fem). The command line,
+the sweeps, the report and the Python API all call this one function.
+"""
+
+from __future__ import annotations
+
+from rackdyn.meshes.case import Case
+
+from .curve import StiffnessCurve
+
+__all__ = ["METHODS", "stiffness_curve"]
+
+#: The stiffness method names, in the order the report shows them.
+METHODS = ("analytical", "fe", "iso")
+
+
+def stiffness_curve(case: Case, method: str, span: str = "bay", n_positions: int | None = None,
+                    *, size: float | None = None, progress: bool = True) -> StiffnessCurve:
+    """The mesh stiffness curve k_m(x) [N/m] of ``method`` over the pinion position x [m].
+
+    Parameters
+    ----------
+    case : the case (SI)
+    method : "analytical", "fe" or "iso"
+    span : "bay" (one support bay, default) or "segment" (the whole rack segment)
+    n_positions : number of pinion positions (default: from the case's [stiffness] section)
+    size : FE element size at the loaded flanks [m] (method "fe" only; default the case's
+        ``fe_mesh_size_mm``)
+    progress : show the FE solve progress bar (method "fe")
+
+    Raises
+    ------
+    ValueError
+        An unknown method, or ``size`` given for a method other than "fe".
+    """
+    if method not in METHODS:
+        raise ValueError(f"method {method!r}: must be one of {', '.join(METHODS)}")
+    if size is not None and method != "fe":
+        raise ValueError(f"size = {size!r} m: the FE mesh size applies to method 'fe' only, "
+                         f"not {method!r}")
+    if method == "analytical":
+        from .analytical import analytical_curve
+
+        return analytical_curve(case, span=span, n_positions=n_positions)
+    if method == "iso":
+        from .iso6336 import iso_curve
+
+        return iso_curve(case, span=span, n_positions=n_positions)
+    from .fe_stiffness import fe_curve
+
+    return fe_curve(case, span=span, n_positions=n_positions, size=size, progress=progress)
