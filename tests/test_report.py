@@ -1,7 +1,9 @@
 """The report: every referenced file exists, every figure has data, the study comparison is
-there with its ratios."""
+there with its ratios, and the page loads in a real (headless) browser."""
 
+import os
 import re
+import shutil
 
 import pandas as pd
 import pytest
@@ -17,10 +19,18 @@ def test_study_interpolation_and_static_force():
         (14194 + 0.002 * 28973 * 9.81 * 0.99875) / 2 / 0.97030, rel=1e-3)
 
 
+@pytest.fixture(scope="module")
+def small_report(tmp_path_factory):
+    """A small report (two methods, two grades, two speeds, 0.5 s runs): index.html's path."""
+    out = tmp_path_factory.mktemp("report")
+    return build_report(default_case(), out, ("analytical", "iso"), grades=[0.05, 0.25],
+                        speeds=[20 / 3.6, 30 / 3.6], duration=0.5, workers=1, progress=False)
+
+
 @pytest.mark.slow
-def test_small_report_is_complete(tmp_path):
-    index = build_report(default_case(), tmp_path, ("analytical", "iso"), grades=[0.05, 0.25],
-                         speeds=[20 / 3.6, 30 / 3.6], duration=0.5, workers=1, progress=False)
+def test_small_report_is_complete(small_report):
+    index = small_report
+    tmp_path = index.parent
     text = index.read_text()
     refs = re.findall(r'(?:src|href)="?\'?([^"\'> ]+\.(?:png|csv))', text)
     assert len(refs) > 20
@@ -34,3 +44,56 @@ def test_small_report_is_complete(tmp_path):
     assert {"model_kN", "study_kN", "ratio_model_to_study"} <= set(cmp.columns)
     assert len(cmp) == 2 * 2 * 2  # mean and RMS, 2 grades, 2 methods
     assert "Comparison with the study" in text and "f_m" in text
+
+
+#: Flags for a headless Chromium that talks to nothing but the page (no sandbox: CI runs as
+#: root, where Chromium refuses its sandbox).
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update",
+                  "--disable-sync"]
+
+
+def _cannot_run(reason: str):
+    """Skip with the reason; under CI (.ci/run installs Chromium) it is a failure."""
+    if os.environ.get("CI"):
+        pytest.fail(f"browser test cannot run in CI: {reason}")
+    pytest.skip(reason)
+
+
+def _chromium() -> str:
+    path = os.environ.get("RACKDYN_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
+    if not os.path.exists(path):
+        _cannot_run(f"no Chromium at {path} (Debian: apt-get install chromium; .ci/run installs "
+                    "it; or set RACKDYN_CHROMIUM to a Chromium executable)")
+    return path
+
+
+@pytest.mark.slow
+def test_report_page_loads_in_a_browser(small_report):
+    try:
+        from playwright.sync_api import Error, sync_playwright
+    except ImportError:
+        _cannot_run("Python playwright is not installed (pip install -e '.[test]')")
+    executable = _chromium()
+    failed: list[str] = []
+    with sync_playwright() as pw:
+        try:
+            browser = pw.chromium.launch(executable_path=executable, args=CHROMIUM_FLAGS,
+                                         headless=True)
+        except Error as exc:
+            _cannot_run(f"Chromium at {executable} does not start: {exc}")
+        try:
+            page = browser.new_page()
+            page.on("requestfailed", lambda r: failed.append(f"{r.url}: {r.failure}"))
+            page.on("response", lambda r: r.status >= 400 and failed.append(f"{r.url}: {r.status}"))
+            page.goto(small_report.as_uri(), wait_until="load")
+            images = page.eval_on_selector_all(
+                "img", "els => els.map(e => [e.getAttribute('src'), e.complete, e.naturalWidth])")
+            title = page.title()
+        finally:
+            browser.close()
+    assert title == "rackdyn comparison report"
+    assert len(images) >= 10  # stiffness, Fourier, spectra and one per sweep quantity
+    broken = [src for src, complete, width in images if not complete or width <= 0]
+    assert broken == [], f"images that did not load: {broken}"
+    assert failed == [], f"failed requests: {failed}"
