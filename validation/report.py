@@ -156,7 +156,19 @@ def static_mesh_force(case: Case, grade: float) -> float:
 def build_report(case: Case, out_dir, methods=("analytical", "fe", "iso"), *,
                  grades=None, speeds=None, duration=None, workers=None,
                  progress: bool = True) -> Path:
-    """Build the whole comparison report; returns the path of ``index.html``."""
+    """Build the whole comparison report; returns the path of ``index.html``.
+
+    Parameters
+    ----------
+    case : the case (SI)
+    out_dir : output folder (``index.html``, ``figures/*.png``, ``tables/*.csv``, ``sweep/``)
+    methods : stiffness methods, a subset of ("analytical", "fe", "iso")
+    grades : grade sweep values, tan(theta) [-] (default: the case's ``grade_sweep_permille``)
+    speeds : speed sweep values [m/s] (default: the case's ``speed_sweep_kmh``)
+    duration : simulated time per run [s] (default: the case's)
+    workers : processes for the sweep (default: all cores)
+    progress : print the stages and show progress bars
+    """
     import matplotlib
 
     matplotlib.use("Agg")

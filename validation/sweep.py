@@ -33,7 +33,7 @@ from rackdyn.meshes.case import Case
 from rackdyn.meshes.files import atomic_write, atomic_write_text
 from rackdyn.rom.stiffness.model import method_series
 
-__all__ = ["OperatingPoint", "sweep_points", "run_point", "run_sweep"]
+__all__ = ["OperatingPoint", "sweep_points", "run_sweep"]
 
 #: Seconds to wait for a Dask scheduler before giving up.
 DASK_CONNECT_TIMEOUT_S = 15
@@ -94,13 +94,6 @@ def run_points(case: Case, stiffness, points, duration=None, seed=None,
         df.insert(0, "method", point.method)
         out.append((df, res.histories if point in keep_histories else None))
     return out
-
-
-def run_point(case: Case, stiffness, point: OperatingPoint, duration=None, seed=None,
-              keep_histories: bool = False):
-    """Simulate one operating point; returns (tidy rows DataFrame, histories or None)."""
-    keep = (point,) if keep_histories else ()
-    return run_points(case, stiffness, [point], duration, seed, keep)[0]
 
 
 def _worker_init() -> None:
