@@ -22,7 +22,9 @@ from __future__ import annotations
 import html
 import io
 import math
+import os
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -153,8 +155,10 @@ def static_mesh_force(case: Case, grade: float) -> float:
     return force / len(vehicle.pinions) / math.cos(case.gear.pressure_angle)
 
 
-def build_report(case: Case, out_dir, methods=("analytical", "fe", "iso"), *,
-                 grades=None, speeds=None, duration=None, workers=None,
+def build_report(case: Case, out_dir: str | os.PathLike,
+                 methods: Sequence[str] = ("analytical", "fe", "iso"), *,
+                 grades: Sequence[float] | None = None, speeds: Sequence[float] | None = None,
+                 duration: float | None = None, workers: int | None = None,
                  progress: bool = True) -> Path:
     """Build the whole comparison report; returns the path of ``index.html``.
 
