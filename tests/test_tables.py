@@ -91,3 +91,25 @@ def test_cli_table(tmp_path, capsys):
     assert main(["table", "--method", "iso", "--out", str(tmp_path / "t")]) == 0
     assert (tmp_path / "t" / "fourier_series.parquet").exists()
     assert "RMS residual" in capsys.readouterr().out
+
+
+def test_stiffness_model_of_a_method_name_and_of_a_curve_file(tmp_path):
+    from rackdyn.rom.contact.mesh_force import StiffnessTable
+    from rackdyn.rom.stiffness.fourier import FourierSeries
+    from rackdyn.rom.stiffness.model import method_series, stiffness_model
+
+    case = default_case()
+    series = stiffness_model(case, "iso")
+    assert isinstance(series, FourierSeries)
+    assert series.k0 == pytest.approx(method_series(case, "iso").k0, rel=1e-12)
+    curve = iso_curve(case)
+    path = tmp_path / "k.csv"
+    curve.write_csv(path)
+    table = stiffness_model(case, str(path))
+    assert isinstance(table, StiffnessTable)
+    # a periodic table returns its own samples, also one period later
+    np.testing.assert_allclose(table.evaluate_space(curve.position), curve.mesh_stiffness)
+    period = (curve.position[-1] - curve.position[0]) * len(curve.position) / (
+        len(curve.position) - 1)
+    np.testing.assert_allclose(table.evaluate_space(curve.position[:5] + period),
+                               curve.mesh_stiffness[:5])

@@ -61,3 +61,9 @@ def test_controller_gains_follow_the_case():
 def test_bad_controller_bandwidth_is_refused_naming_the_key():
     with pytest.raises(CaseError, match=r"\[vehicle\] traction_controller_bandwidth_Hz = 0"):
         parse_case({"vehicle": {"traction_controller_bandwidth_Hz": 0}})
+
+
+def test_normal_weight_is_m_g_cos_theta():
+    # 100 permille: cos(arctan 0.1) = 1 / sqrt(1.01)
+    assert traction.normal_weight(MASS, 0.1) == pytest.approx(MASS * GRAVITY / math.sqrt(1.01))
+    assert traction.normal_weight(MASS, 0.0) == pytest.approx(MASS * GRAVITY)
