@@ -14,6 +14,16 @@ and unit (``sweep.csv``). Each operating point is written to ``parts/`` as soon 
 interrupted sweep resumes where it stopped. A point shared by both sweeps (100 permille at
 30 km/h by default) is simulated once.
 
+Resume is keyed (issue 12): ``sweep_inputs.json`` in the output directory records everything
+the parts were made from: the case (without its operating point and sweep lists, which each
+part carries itself), the duration and seed actually used, the fingerprint of each method's
+stiffness model and the code version (:func:`rackdyn.meshes.provenance.code_version` of
+meshes, fem, rom and validation). Each part is reused only if its key (a hash of those inputs
+and its exact grade, speed and method) is the one recorded. A directory holding results of
+other inputs is refused with :class:`SweepInputsError` naming what differs, unless
+``fresh=True`` (CLI ``--fresh``), which discards those results first. Extending a sweep with
+more grades, speeds or methods of the same inputs reuses what is there.
+
 Parallelism: a process pool with ``workers`` processes (default: both cores), each process
 single-threaded; or, given ``scheduler="tcp://HOST:PORT"``, the same tasks on a Dask
 cluster (optional extra ``rackdyn[dask]``).
@@ -22,7 +32,9 @@ cluster (optional extra ``rackdyn[dask]``).
 from __future__ import annotations
 
 import io
+import json
 import os
+import shutil
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,8 +42,20 @@ from pathlib import Path
 import pandas as pd
 from rackdyn.meshes.case import Case
 from rackdyn.meshes.files import atomic_write, atomic_write_text
+from rackdyn.meshes.provenance import code_version, stable_hash
 
-__all__ = ["OperatingPoint", "sweep_points", "run_point", "run_sweep", "method_stiffness"]
+__all__ = ["OperatingPoint", "sweep_points", "run_point", "run_sweep", "method_stiffness",
+           "SweepInputsError", "sweep_inputs", "MANIFEST"]
+
+#: The record of the inputs of a sweep directory's parts.
+MANIFEST = "sweep_inputs.json"
+
+#: [operation] keys each part carries itself (its grade and speed), left out of the run key.
+_POINT_KEYS = ("grade_permille", "speed_kmh", "grade_sweep_permille", "speed_sweep_kmh")
+
+
+class SweepInputsError(ValueError):
+    """An output directory holds sweep results of other inputs."""
 
 METHODS = ("analytical", "fe", "iso")
 
@@ -143,6 +167,91 @@ def batches(points, size: int):
     return out
 
 
+def sweep_inputs(case: Case, duration=None, seed=None, stiffness: dict | None = None) -> dict:
+    """The record every part of a sweep depends on besides its own operating point.
+
+    ``duration`` and ``seed`` are resolved against the case (what the simulation will use);
+    ``stiffness`` maps method -> model, recorded by its fingerprint (a hash of its data).
+    """
+    data = case.to_toml_dict()
+    data["operation"] = {k: v for k, v in data["operation"].items() if k not in _POINT_KEYS}
+    return {
+        "code": code_version("meshes", "fem", "rom", "validation"),
+        "duration_s": float(case.operation.duration if duration is None else duration),
+        "seed": int(case.operation.seed if seed is None else seed),
+        "case": data,
+        "stiffness": {m: stable_hash(k) for m, k in sorted((stiffness or {}).items())},
+    }
+
+
+def part_key(inputs: dict, point: OperatingPoint) -> str:
+    """Hash of one part's inputs: the run record, its method's stiffness and its exact point."""
+    run = {k: v for k, v in inputs.items() if k != "stiffness"}
+    return stable_hash({"run": run, "stiffness": inputs["stiffness"][point.method],
+                        "point": [point.method, point.grade, point.speed]})
+
+
+def _differences(old: dict, new: dict) -> list[str]:
+    """Readable list of what differs between two input records."""
+    out = []
+    for name in ("code", "duration_s", "seed"):
+        if old.get(name) != new.get(name):
+            out.append(f"{name} {old.get(name)!r} -> {new.get(name)!r}")
+    old_case, new_case = old.get("case", {}), new.get("case", {})
+    for section, values in new_case.items():
+        for key, value in values.items():
+            was = old_case.get(section, {}).get(key)
+            if was != value:
+                out.append(f"[{section}] {key} {was!r} -> {value!r}")
+    for m, h in new.get("stiffness", {}).items():
+        if m in old.get("stiffness", {}) and old["stiffness"][m] != h:
+            out.append(f"the stiffness model of {m!r}")
+    return out
+
+
+def _read_manifest(out: Path) -> dict | None:
+    path = out / MANIFEST
+    if not path.exists():
+        return None
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return {}  # unreadable: treated as other inputs
+
+
+def _prepare_dir(out: Path, inputs: dict, points, fresh: bool) -> dict:
+    """Check (or discard) what ``out`` holds; return {part name: key} of reusable parts."""
+    old = _read_manifest(out)
+    has_parts = any((out / "parts").glob("*.csv")) if (out / "parts").is_dir() else False
+    if old is None and has_parts and not fresh:
+        raise SweepInputsError(
+            f"--out {str(out)!r} holds sweep parts without a record of their inputs "
+            f"({MANIFEST}; written before results were keyed); choose another --out, or "
+            "--fresh to discard them")
+    if old is not None and not fresh:
+        same_run = all(old.get(k) == inputs[k] for k in ("code", "duration_s", "seed", "case"))
+        same_k = all(old.get("stiffness", {}).get(m, h) == h
+                     for m, h in inputs["stiffness"].items())
+        if not (same_run and same_k):
+            diff = _differences(old, inputs) or ["an unreadable record"]
+            shown = "; ".join(diff[:4]) + (f"; and {len(diff) - 4} more" if len(diff) > 4 else "")
+            raise SweepInputsError(
+                f"--out {str(out)!r} holds a sweep of other inputs ({shown}); choose another "
+                "--out, or --fresh to discard those results")
+    if fresh:
+        shutil.rmtree(out / "parts", ignore_errors=True)
+        for name in (MANIFEST, "sweep.csv"):
+            (out / name).unlink(missing_ok=True)
+        old = None
+    parts = dict((old or {}).get("parts", {}))
+    stiff = {**(old or {}).get("stiffness", {}), **inputs["stiffness"]}
+    record = {**inputs, "stiffness": stiff,
+              "parts": {**parts, **{p.key: part_key(inputs, p) for p in points}}}
+    (out / "parts").mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / MANIFEST, json.dumps(record, indent=1, sort_keys=True) + "\n")
+    return parts
+
+
 def _part_path(out: Path, point: OperatingPoint) -> Path:
     return out / "parts" / f"{point.key}.csv"
 
@@ -157,7 +266,7 @@ def run_sweep(case: Case, out_dir, methods=METHODS, grades=None, speeds=None, *,
               duration=None, seed=None, workers: int | None = None,
               scheduler: str | None = None, progress: bool = True,
               stiffness: dict | None = None, keep_histories=(),
-              batch_size: int = 4) -> pd.DataFrame:
+              batch_size: int = 4, fresh: bool = False) -> pd.DataFrame:
     """Run (or resume) both sweeps; returns and writes the tidy table ``sweep.csv``.
 
     Parameters
@@ -175,18 +284,23 @@ def run_sweep(case: Case, out_dir, methods=METHODS, grades=None, speeds=None, *,
     batch_size : operating points of one method simulated together as one array batch
         (a batch of 6 costs 2.45 s per case against 8.3 s alone, rackdyn.validation.bench_dynamics);
         a part file is written per point when its batch is done
+    fresh : discard results of other inputs in ``out_dir`` instead of refusing them
+        (:class:`SweepInputsError`); see the module docstring
     """
     out = Path(out_dir)
-    (out / "parts").mkdir(parents=True, exist_ok=True)
     points, membership = sweep_points(case, methods, grades, speeds)
     keep = set(keep_histories)
-    todo = [p for p in points if not _part_path(out, p).exists()
-            or (p in keep and not histories_path(out, p).exists())]
-    hpath = {p: str(histories_path(out, p)) for p in todo if p in keep}
     stiffness = dict(stiffness or {})
-    for m in dict.fromkeys(p.method for p in todo):
+    for m in dict.fromkeys(p.method for p in points):
         if m not in stiffness:
             stiffness[m] = method_stiffness(case, m, progress)
+    inputs = sweep_inputs(case, duration, seed,
+                          {m: stiffness[m] for m in dict.fromkeys(p.method for p in points)})
+    reusable = _prepare_dir(out, inputs, points, fresh)
+    todo = [p for p in points if reusable.get(p.key) != part_key(inputs, p)
+            or not _part_path(out, p).exists()
+            or (p in keep and not histories_path(out, p).exists())]
+    hpath = {p: str(histories_path(out, p)) for p in todo if p in keep}
     tasks = batches(todo, max(1, batch_size))
     n = max(1, min(workers or os.cpu_count() or 1, len(tasks)))
     if tasks and len(tasks) < n * 2:  # smaller batches so both cores get work
