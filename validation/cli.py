@@ -29,17 +29,37 @@ def _add_case(p: argparse.ArgumentParser) -> None:
     p.add_argument("--case", metavar="FILE", help="case file (TOML); default: the study case")
 
 
+def _add_max_memory(p: argparse.ArgumentParser) -> None:
+    from .limits import positive_gib
+
+    p.add_argument("--max-memory", type=positive_gib, metavar="GIB",
+                   help="refuse a request estimated to need more memory than this, in GiB "
+                        "(default: this machine's memory)")
+
+
+def _key_type(section: str, key: str):
+    """argparse type of an option that sets a case key: its range and unit (SCHEMA)."""
+    from .limits import option_value
+
+    return lambda text: option_value(text, section, key)
+
+
 def _add_sweep_options(p: argparse.ArgumentParser) -> None:
     """Options shared by ``sweep`` and ``report``."""
     p.add_argument("--methods", nargs="+", default=["analytical", "fe", "iso"],
                    choices=("analytical", "fe", "iso"))
-    p.add_argument("--grades", type=_nonneg_float, nargs="+", metavar="PERMILLE",
-                   help="grade sweep values (default: the case's)")
-    p.add_argument("--speeds", type=_positive_float, nargs="+", metavar="KMH",
-                   help="speed sweep values (default: the case's)")
-    p.add_argument("--duration", type=_positive_float, metavar="S",
+    p.add_argument("--grades", type=_key_type("operation", "grade_sweep_permille"), nargs="+",
+                   metavar="PERMILLE", help="grade sweep values (default: the case's)")
+    p.add_argument("--speeds", type=_key_type("operation", "speed_sweep_kmh"), nargs="+",
+                   metavar="KMH", help="speed sweep values (default: the case's)")
+    p.add_argument("--duration", type=_key_type("operation", "duration_s"), metavar="S",
                    help="simulated time per run (default: the case's)")
-    p.add_argument("--workers", type=int, metavar="N", help="processes (default: all cores)")
+    p.add_argument("--workers", type=_positive_count, metavar="N",
+                   help="processes (default: all cores)")
+    p.add_argument("--fresh", action="store_true",
+                   help="discard results in --out made from other inputs (default: refuse "
+                        "them; results of the same inputs are resumed)")
+    _add_max_memory(p)
 
 
 def _sweep_values(args) -> tuple[list[float] | None, list[float] | None]:
@@ -59,24 +79,14 @@ def _positive_int(text: str) -> int:
     return value
 
 
-def _finite_float(text: str, lower: float, strict: bool) -> float:
+def _positive_count(text: str) -> int:
     try:
-        value = float(text)
+        value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    ok = value > lower if strict else value >= lower
-    if not ok or value == float("inf"):
-        raise argparse.ArgumentTypeError(
-            f"{text!r} must be a finite number {'>' if strict else '>='} {lower:g}")
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be at least 1")
     return value
-
-
-def _positive_float(text: str) -> float:
-    return _finite_float(text, 0.0, strict=True)
-
-
-def _nonneg_float(text: str) -> float:
-    return _finite_float(text, 0.0, strict=False)
 
 
 # --------------------------------------------------------------------------- subcommands
@@ -85,6 +95,10 @@ def _nonneg_float(text: str) -> float:
 def cmd_case(args) -> int:
     from rackdyn.meshes.case import default_case_text, write_case
 
+    from . import limits
+
+    if args.write:
+        limits.check_output(args.write, "--write")
     case = load_case(args.case)
     if args.write:
         write_case(None if args.case is None else case, args.write)
@@ -128,10 +142,15 @@ def stiffness_curve(case, method: str, span: str = "bay", n_positions: int | Non
 
 
 def cmd_stiffness(args) -> int:
+    from . import limits
+
+    limits.check_output(args.out)
     case = load_case(args.case)
     size = None if args.size is None else args.size * 1e-3
     if size is not None and args.method != "fe":
         raise UsageError("--size applies to --method fe only")
+    limits.check_stiffness_request(case, args.method, args.span, args.positions, size,
+                                   args.max_memory)
     curve = stiffness_curve(case, args.method, args.span, args.positions, size)
     curve.write_csv(args.out)
     k = curve.mesh_stiffness
@@ -144,8 +163,13 @@ def cmd_table(args) -> int:
     from rackdyn.rom.stiffness.model import fit_curve
     from rackdyn.rom.stiffness.tables import write_tables
 
+    from . import limits
+
+    limits.check_output(args.out, kind="dir")
     case = load_case(args.case)
     size = None if args.size is None else args.size * 1e-3
+    limits.check_stiffness_request(case, args.method, "bay", args.positions, size,
+                                   args.max_memory)
     curve = stiffness_curve(case, args.method, "bay", args.positions, size)
     series = fit_curve(curve, case, n_terms=args.terms)
     extra = {"span": "bay", "positions": len(curve.position)}
@@ -164,11 +188,15 @@ def cmd_mesh(args) -> int:
     from rackdyn.meshes.hexcheck import verify_hex_mesh
     from rackdyn.meshes.mesh_io import write_mesh
 
-    case = load_case(args.case)
+    from . import limits
+
     for out in args.out:
         if not out.endswith((".msh", ".vtu")):
             raise UsageError(f"--out {out!r}: the suffix must be .msh or .vtu")
+        limits.check_output(out)
+    case = load_case(args.case)
     size = None if args.size is None else args.size * 1e-3
+    limits.check_mesh_request(case, size, args.max_memory)
     if args.body == "pinion":
         from rackdyn.meshes.pinion_mesh import build_pinion_mesh
 
@@ -202,9 +230,14 @@ def _stiffness_model(case, spec: str, progress: bool = True):
 def cmd_simulate(args) -> int:
     from rackdyn.rom.dynamics.simulate import simulate, write_simulation
 
+    from . import limits
+
+    limits.check_output(args.out, kind="dir")
     case = load_case(args.case)
     grade = case.operation.grade if args.grade is None else args.grade * 1e-3
     speed = case.operation.speed if args.speed is None else args.speed / 3.6
+    limits.check_simulation_request(case, args.stiffness, args.duration, speed,
+                                    args.max_memory)
     model = _stiffness_model(case, args.stiffness)
     result = simulate(case, model, grade, speed, duration=args.duration, seed=args.seed,
                       progress=True)
@@ -222,24 +255,33 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_sweep(args) -> int:
+    from . import limits
     from .sweep import run_sweep
 
+    limits.check_output(args.out, kind="dir")
     case = load_case(args.case)
     grades, speeds = _sweep_values(args)
+    limits.check_sweep_request(case, args.methods, grades, speeds, args.duration, args.workers,
+                               args.max_memory)
     table = run_sweep(case, args.out, args.methods, grades, speeds, duration=args.duration,
-                      seed=args.seed, workers=args.workers, scheduler=args.scheduler)
+                      seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+                      fresh=args.fresh)
     print(f"sweep: {table[['method', 'grade_permille', 'speed_kmh']].drop_duplicates().shape[0]}"
           f" operating points, {len(table)} rows -> {args.out}/sweep.csv")
     return 0
 
 
 def cmd_report(args) -> int:
+    from . import limits
     from .report import build_report
 
+    limits.check_output(args.out, kind="dir")
     case = load_case(args.case)
     grades, speeds = _sweep_values(args)
+    limits.check_sweep_request(case, args.methods, grades, speeds, args.duration, args.workers,
+                               args.max_memory)
     index = build_report(case, args.out, args.methods, grades=grades, speeds=speeds,
-                         duration=args.duration, workers=args.workers)
+                         duration=args.duration, workers=args.workers, fresh=args.fresh)
     print(f"report: {index}")
     return 0
 
@@ -271,8 +313,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="one support bay (default) or the whole rack segment")
     p.add_argument("--positions", type=_positive_int, metavar="N",
                    help="number of rack positions (default: from the case)")
-    p.add_argument("--size", type=_positive_float, metavar="MM",
+    p.add_argument("--size", type=_key_type("stiffness", "fe_mesh_size_mm"), metavar="MM",
                    help="FE mesh size in mm (method fe)")
+    _add_max_memory(p)
     p.add_argument("--out", required=True, metavar="CSV")
     p.set_defaults(func=cmd_stiffness)
 
@@ -283,28 +326,32 @@ def build_parser() -> argparse.ArgumentParser:
                    help="number of rack positions over the support bay")
     p.add_argument("--terms", type=_positive_int, metavar="N",
                    help="number of Fourier terms (default: the case's residual target)")
-    p.add_argument("--size", type=_positive_float, metavar="MM", help="FE mesh size in mm")
+    p.add_argument("--size", type=_key_type("stiffness", "fe_mesh_size_mm"), metavar="MM",
+                   help="FE mesh size in mm")
+    _add_max_memory(p)
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_table)
 
     p = sub.add_parser("simulate", help="vehicle-track dynamics at one grade and speed")
     _add_case(p)
-    p.add_argument("--grade", type=_nonneg_float, metavar="PERMILLE",
+    p.add_argument("--grade", type=_key_type("operation", "grade_permille"), metavar="PERMILLE",
                    help="grade in permille (default: the case's)")
-    p.add_argument("--speed", type=_positive_float, metavar="KMH",
+    p.add_argument("--speed", type=_key_type("operation", "speed_kmh"), metavar="KMH",
                    help="speed in km/h (default: the case's)")
     p.add_argument("--stiffness", default="analytical", metavar="analytical|fe|iso|FILE",
                    help="stiffness method, or a curve CSV as written by `rackdyn stiffness`")
-    p.add_argument("--duration", type=_positive_float, metavar="S",
+    p.add_argument("--duration", type=_key_type("operation", "duration_s"), metavar="S",
                    help="simulated time in s (default: the case's)")
-    p.add_argument("--seed", type=int, metavar="N", help="irregularity seed")
+    p.add_argument("--seed", type=_key_type("operation", "seed"), metavar="N",
+                   help="irregularity seed")
+    _add_max_memory(p)
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("sweep", help="grade and speed sweeps for each stiffness method")
     _add_case(p)
     _add_sweep_options(p)
-    p.add_argument("--seed", type=int, metavar="N")
+    p.add_argument("--seed", type=_key_type("operation", "seed"), metavar="N")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="run the simulations on this Dask cluster")
     p.add_argument("--out", required=True, metavar="DIR")
@@ -319,8 +366,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("mesh", help="build an all-hexahedral mesh of the pinion or the rack")
     _add_case(p)
     p.add_argument("body", choices=("pinion", "rack"))
-    p.add_argument("--size", type=_positive_float, metavar="MM",
+    p.add_argument("--size", type=_key_type("stiffness", "fe_mesh_size_mm"), metavar="MM",
                    help="element size at the loaded flanks in mm (default: from the case)")
+    _add_max_memory(p)
     p.add_argument("--teeth", type=int, default=3, help="pinion sector teeth (odd, >= 3)")
     p.add_argument("--refine-bay", type=int, metavar="J",
                    help="rack: refine only the teeth of support bay J")

@@ -152,8 +152,12 @@ def static_mesh_force(case: Case, grade: float) -> float:
 
 def build_report(case: Case, out_dir, methods=("analytical", "fe", "iso"), *,
                  grades=None, speeds=None, duration=None, workers=None,
-                 progress: bool = True) -> Path:
-    """Build the whole comparison report; returns the path of ``index.html``."""
+                 progress: bool = True, fresh: bool = False) -> Path:
+    """Build the whole comparison report; returns the path of ``index.html``.
+
+    The sweep's parts go to ``out_dir/sweep`` and are resumed or refused as in
+    :func:`rackdyn.validation.sweep.run_sweep` (``fresh`` discards results of other inputs).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -263,7 +267,8 @@ def build_report(case: Case, out_dir, methods=("analytical", "fe", "iso"), *,
     _stage("sweeps (grade and speed, every method)", t0)
     ref = [OperatingPoint(m, op.grade, op.speed) for m in methods]
     table = run_sweep(case, out / "sweep", methods, grades, speeds, duration=duration,
-                      workers=workers, progress=progress, stiffness=series, keep_histories=ref)
+                      workers=workers, progress=progress, stiffness=series, keep_histories=ref,
+                      fresh=fresh)
     page.files.append(out / "sweep" / "sweep.csv")
 
     _stage("mesh force spectra", t0)
