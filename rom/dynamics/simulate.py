@@ -122,8 +122,8 @@ def _grade(value) -> float:
     g = float(value)
     if not (math.isfinite(g) and 0.0 <= g <= 0.5):
         raise ValueError(
-            f"grade={value!r} is not allowed; allowed: tan(theta) from 0 to 0.5 "
-            "(SI like the case: 100 permille is grade=0.1)"
+            f"grade={g:g} ({g * 1e3:g} permille) is not allowed; allowed: tan(theta) from 0 "
+            "to 0.5, i.e. 0 to 500 permille (SI like the case: 100 permille is grade=0.1)"
         )
     return g
 
@@ -132,7 +132,8 @@ def _speed(value) -> float:
     v = float(value)
     if not (math.isfinite(v) and 0.0 < v <= 200.0 / 3.6):
         raise ValueError(
-            f"speed={value!r} is not allowed; allowed: 0 < speed <= 55.6 m/s "
+            f"speed={v:g} m/s ({v * 3.6:g} km/h) is not allowed; allowed: 0 < speed <= "
+            "55.6 m/s, i.e. 200 km/h "
             "(SI like the case: 30 km/h is speed=8.333)"
         )
     return v
@@ -141,7 +142,8 @@ def _speed(value) -> float:
 def _positive(name: str, value, unit: str) -> float:
     v = float(value)
     if not (math.isfinite(v) and v > 0.0):
-        raise ValueError(f"{name}={value!r} is not allowed; allowed: a finite value > 0 {unit}")
+        raise ValueError(f"{name}={v:g} {unit} is not allowed; allowed: a finite value > 0 "
+                         f"{unit}")
     return v
 
 
@@ -391,7 +393,10 @@ def write_simulation(result: SimulationResult, out_dir) -> dict[str, Path]:
     if not isinstance(result, SimulationResult):
         raise ValueError(f"result={result!r} is not allowed; allowed: a SimulationResult")
     out = Path(out_dir)
-    meta = json.dumps(result.metadata, default=str, sort_keys=True)
+    # The wall time differs from run to run: it goes to summary.csv only, so that the same
+    # inputs give the same bytes of histories.parquet (issue 12, tests/test_determinism.py).
+    meta = json.dumps({k: v for k, v in result.metadata.items() if k != "wall_time_s"},
+                      default=str, sort_keys=True)
     hist_path, sum_path = out / "histories.parquet", out / "summary.csv"
 
     def write_parquet(tmp):
