@@ -64,6 +64,7 @@ def test_sweep_on_a_local_dask_cluster(tmp_path, series):
     local = run_sweep(case, tmp_path / "local", ["analytical"], [0.1], [30 / 3.6],
                       duration=0.2, workers=1, progress=False, stiffness={"analytical": series})
     pd.testing.assert_frame_equal(table, local)
+    assert (tmp_path / "sweep.csv").read_bytes() == (tmp_path / "local" / "sweep.csv").read_bytes()
 
 
 def test_unreachable_scheduler_is_a_clear_error(tmp_path, series, monkeypatch):
@@ -73,3 +74,126 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path, series, monkeypatch):
         run_sweep(default_case(), tmp_path, ["analytical"], [0.1], [30 / 3.6], duration=0.1,
                   scheduler="tcp://127.0.0.1:1", progress=False,
                   stiffness={"analytical": series})
+
+
+# ----------------------------------------------------------------- keyed resume (issue 12)
+
+KW = dict(methods=["analytical"], grades=[0.05, 0.25], speeds=[30 / 3.6], workers=1,
+          progress=False)
+
+
+def test_stale_sweep_is_refused_not_returned(tmp_path, series):
+    """The issue's case: the same directory with another seed and five times the duration
+    returned the old table in 0.00 s. Now it is refused, naming what differs; --fresh
+    recomputes, and the new table differs from the old one."""
+    from rackdyn.validation.sweep import SweepInputsError
+
+    case, st = default_case(), {"analytical": series}
+    old = run_sweep(case, tmp_path, duration=0.2, seed=1, stiffness=st, **KW)
+    with pytest.raises(SweepInputsError, match=r"other inputs.*duration_s 0\.2 -> 1\.0.*seed"):
+        run_sweep(case, tmp_path, duration=1.0, seed=2, stiffness=st, **KW)
+    assert (tmp_path / "sweep.csv").read_text() == _csv(old)  # untouched
+    new = run_sweep(case, tmp_path, duration=1.0, seed=2, stiffness=st, fresh=True, **KW)
+    assert not new["value"].equals(old["value"])
+    # a changed case key or another stiffness model is "other inputs" too
+    with pytest.raises(SweepInputsError, match=r"\[vehicle\] wheel_radius_m"):
+        run_sweep(case.replace("vehicle", wheel_radius=0.5), tmp_path, duration=1.0, seed=2,
+                  stiffness=st, **KW)
+    with pytest.raises(SweepInputsError, match="stiffness model of 'analytical'"):
+        run_sweep(case, tmp_path, duration=1.0, seed=2, stiffness={"analytical": 7e8}, **KW)
+
+
+def test_extending_a_sweep_reuses_its_parts(tmp_path, series):
+    case, st = default_case(), {"analytical": series}
+    run_sweep(case, tmp_path, duration=0.2, stiffness=st, **KW)
+    part = next((tmp_path / "parts").glob("analytical_g0050.00*.csv"))
+    stamp = part.stat().st_mtime_ns
+    kw = {**KW, "grades": [0.05, 0.15, 0.25]}
+    table = run_sweep(case, tmp_path, duration=0.2, stiffness=st, **kw)
+    assert part.stat().st_mtime_ns == stamp
+    assert sorted(table[table.sweep == "grade"].grade_permille.unique()) == [50.0, 150.0, 250.0]
+
+
+def test_cli_refuses_a_directory_of_other_inputs(tmp_path, capsys):
+    from rackdyn.validation.cli import main
+
+    args = ["sweep", "--methods", "iso", "--grades", "50", "--speeds", "30", "--workers", "1",
+            "--out", str(tmp_path)]
+    assert main([*args, "--duration", "0.1"]) == 0
+    before = (tmp_path / "sweep.csv").read_bytes()
+    assert main([*args, "--duration", "0.5", "--seed", "7"]) == 2
+    err = capsys.readouterr().err
+    assert "holds a sweep of other inputs" in err and "--fresh" in err
+    assert (tmp_path / "sweep.csv").read_bytes() == before
+
+
+def _csv(table):
+    import io
+
+    buf = io.StringIO()
+    table.to_csv(buf, index=False, float_format="%.8g")
+    return buf.getvalue()
+
+
+KILL_MID_WRITE = """
+import os, signal, sys
+import numpy as np
+from rackdyn.meshes.case import default_case
+from rackdyn.rom.stiffness.fourier import fit_fourier
+from rackdyn.validation import sweep
+
+x = np.arange(600) * 1e-3
+k = 8e8 * (1 + 0.15 * np.cos(2 * np.pi * x / 0.1)) * (1 + 0.05 * np.cos(2 * np.pi * x / 0.6))
+series = fit_fourier(x, k, 0.1, 0.6)
+real, calls = sweep.atomic_write_text, []
+
+def write_then_die(path, text):
+    calls.append(path)
+    if len(calls) == 4:  # manifest, two parts, then killed half-way through the third part
+        def half(tmp):
+            with open(tmp, "w") as fh:
+                fh.write(text[: len(text) // 2])
+                fh.flush()
+            os.kill(os.getpid(), signal.SIGKILL)
+        return sweep.atomic_write(path, half)
+    return real(path, text)
+
+sweep.atomic_write_text = write_then_die
+sweep.run_sweep(default_case(), sys.argv[1], ["analytical"], [0.05, 0.15, 0.25], [30 / 3.6],
+                duration=0.2, workers=1, batch_size=1, progress=False,
+                stiffness={"analytical": series})
+"""
+
+
+@pytest.mark.slow
+def test_sigkill_in_the_middle_of_writing_then_resume_is_byte_identical(tmp_path, series):
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    killed = tmp_path / "killed"
+    proc = subprocess.run([sys.executable, "-c", KILL_MID_WRITE, str(killed)],
+                          capture_output=True, text=True, check=False,
+                          env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    parts = [p for p in (killed / "parts").glob("*.csv") if not p.name.startswith(".")]
+    assert len(parts) == 2  # the third never landed
+    assert list((killed / "parts").glob(".*.tmp.csv"))  # its half-written temporary file
+    assert not (killed / "sweep.csv").exists()
+    kw = dict(duration=0.2, workers=1, batch_size=1, progress=False,
+              stiffness={"analytical": series})
+    args = (default_case(), ["analytical"], [0.05, 0.15, 0.25], [30 / 3.6])
+    run_sweep(args[0], killed, *args[1:], **kw)
+    run_sweep(args[0], tmp_path / "clean", *args[1:], **kw)
+    assert (killed / "sweep.csv").read_bytes() == (tmp_path / "clean" / "sweep.csv").read_bytes()
+
+
+@pytest.mark.slow
+def test_one_and_two_workers_give_the_same_table(tmp_path, series):
+    kw = dict(methods=["analytical"], grades=[0.05, 0.15, 0.25], speeds=[20 / 3.6],
+              duration=0.2, progress=False, stiffness={"analytical": series})
+    run_sweep(default_case(), tmp_path / "one", workers=1, **kw)
+    run_sweep(default_case(), tmp_path / "two", workers=2, **kw)
+    assert ((tmp_path / "one" / "sweep.csv").read_bytes()
+            == (tmp_path / "two" / "sweep.csv").read_bytes())
