@@ -1,0 +1,148 @@
+"""Refuse before allocating: estimates against measured peaks and a real mesh, output path
+checks, and the issue's blow-ups re-run through the command line."""
+
+import os
+import subprocess
+import sys
+import tracemalloc
+
+import numpy as np
+import pytest
+from rackdyn.meshes.case import default_case
+from rackdyn.validation import limits
+from rackdyn.validation.cli import main
+
+CASE = default_case()
+
+
+def _peak(fn):
+    tracemalloc.start()
+    try:
+        fn()
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+@pytest.mark.parametrize("method", [pytest.param("analytical", marks=pytest.mark.slow), "iso"])
+def test_curve_estimate_is_not_below_the_measured_peak(method, tmp_path):
+    from rackdyn.validation.cli import stiffness_curve
+
+    n = 20_000
+
+    def run():
+        stiffness_curve(CASE, method, "segment", n, None, False).write_csv(tmp_path / "k.csv")
+
+    peak = _peak(run)
+    est = limits.stiffness_estimate(method, n)
+    assert peak <= est.bytes <= 20 * peak
+
+
+@pytest.mark.slow
+def test_simulation_estimate_is_not_below_the_measured_peak(tmp_path):
+    from rackdyn.rom.dynamics.simulate import simulate, write_simulation
+
+    channels = limits.output_channels(CASE)
+    simulate(CASE, 8e8, duration=0.05, progress=False)  # warm-up (compilation, caches)
+    peak = _peak(lambda: write_simulation(simulate(CASE, 8e8, duration=1.0, progress=False),
+                                          tmp_path))
+    est = limits.simulation_estimate(CASE, 1.0, CASE.operation.speed, channels)
+    assert peak <= est.bytes <= 20 * peak
+    # the recorded part grows with the duration as rows x channels x 8 bytes x copies
+    longer = limits.simulation_estimate(CASE, 101.0, CASE.operation.speed, channels)
+    rows = 100.0 / CASE.operation.output_interval
+    assert longer.bytes - est.bytes >= rows * (channels + 1) * 8 * limits.HISTORY_COPIES
+
+
+@pytest.mark.slow
+def test_fe_dof_estimate_against_a_real_mesh():
+    """The power law (README convergence table) against the dofs of a mesh built here."""
+    from rackdyn.fem.curve import default_bay
+    from rackdyn.meshes.geometry import pinion_rack_geometry
+    from rackdyn.meshes.rack_mesh import build_rack_mesh
+    from skfem import Basis, ElementHexS2, ElementVector
+    from skfem.io.meshio import from_meshio
+
+    mesh = build_rack_mesh(CASE, size=0.012, refine_bay=default_bay(pinion_rack_geometry(CASE)))
+    skm = from_meshio(mesh, ignore_orientation=True)
+    dofs = Basis(skm, ElementVector(ElementHexS2())).N
+    assert limits.fe_dofs(0.012) == pytest.approx(dofs, rel=0.3)
+
+
+def test_memory_limit_message_is_in_gib_and_names_the_option():
+    est = limits.Estimate(3 * limits.GIB, 4000.0, "1,000 things")
+    with pytest.raises(limits.ResourceError, match=r"3\.0 GiB.*67 min.*1,000 things.*"
+                                                   r"2\.0 GiB \(--max-memory\)"):
+        limits.check_memory(est, 2 * limits.GIB, "use fewer things")
+    assert limits.check_memory(est, 4 * limits.GIB) is est
+    assert limits.machine_memory() > 0.5 * limits.GIB
+
+
+def test_output_checks(tmp_path):
+    a_file = tmp_path / "f"
+    a_file.write_text("x")
+    with pytest.raises(limits.OutputPathError, match="is a file, not a directory"):
+        limits.check_output(a_file / "x" / "y.csv")
+    with pytest.raises(limits.OutputPathError, match="is a directory"):
+        limits.check_output(tmp_path)
+    with pytest.raises(limits.OutputPathError, match="existing file, not a directory"):
+        limits.check_output(a_file, kind="dir")
+    with pytest.raises(limits.OutputPathError, match="cannot write in"):
+        limits.check_output("/proc/rackdyn-test/x.csv")
+    deep = tmp_path / "a" / "b" / "c.csv"
+    assert limits.check_output(deep) == deep
+    assert not (tmp_path / "a").exists()  # nothing created
+    assert [p.name for p in tmp_path.iterdir()] == ["f"]  # the probe file is gone
+
+
+def run_cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "rackdyn.validation.cli", *args], cwd=cwd,
+                          capture_output=True, text=True, check=False,
+                          env={**os.environ, "RACKDYN_CACHE_DIR": str(cwd or ".")})
+
+
+@pytest.mark.parametrize("args, needle", [
+    # killed by the kernel for memory (exit 137) before
+    (["stiffness", "--method", "analytical", "--positions", "1000000000", "--out", "k.csv"],
+     r"needs about 10\.\d TiB of memory .* \(1,000,000,000 positions\)"),
+    # _ArrayMemoryError traceback before; now the case file's range of duration_s
+    (["simulate", "--duration", "1e9", "--out", "d"],
+     "1e9 s is not allowed; must be a number > 0 and <= 3600 s"),
+    # within the range but beyond a small memory limit: refused by the estimate
+    (["simulate", "--duration", "600", "--max-memory", "1", "--out", "d"],
+     r"recorded rows x \d+ channels\), more than 1\.0 GiB \(--max-memory\)"),
+    # NotADirectoryError traceback before
+    (["report", "--out", "/etc/passwd/x"], "'/etc/passwd' is a file, not a directory"),
+    # printed an FE progress bar before refusing
+    (["stiffness", "--method", "fe", "--size", "0.2", "--out", "k.csv"],
+     "0.2 mm is not allowed; must be a number >= 0.5 and <= 100 mm"),
+    # 'grade=np.float64(2.0) is not allowed; allowed: tan(theta) from 0 to 0.5' before
+    (["simulate", "--grade", "2000", "--out", "d"],
+     "2000 permille is not allowed; must be a number >= 0 and <= 500 permille"),
+])
+def test_the_issues_blow_ups_are_refused_up_front(tmp_path, args, needle):
+    import re
+
+    proc = run_cli(*args, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert re.search(needle, proc.stderr), proc.stderr
+    assert "Traceback" not in proc.stderr and "np.float64" not in proc.stderr
+    assert "FE solves" not in proc.stderr  # no progress bar was started
+    assert sorted(os.listdir(tmp_path)) == []  # no output, no cache entry
+
+
+def test_fe_at_the_smallest_allowed_size_is_refused_by_its_estimate(tmp_path, capsys):
+    assert main(["stiffness", "--method", "fe", "--size", "0.5", "--out",
+                 str(tmp_path / "k.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "TiB of memory" in err and "dofs at 0.5 mm" in err and "--max-memory" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_max_memory_can_be_raised(tmp_path):
+    """The same request passes with a higher --max-memory (the limit is the option)."""
+    args = ["stiffness", "--method", "iso", "--positions", "200000", "--out",
+            str(tmp_path / "k.csv")]
+    assert main([*args, "--max-memory", "0.1"]) == 2
+    assert main([*args, "--max-memory", "2"]) == 0
+    assert np.isfinite(np.loadtxt(tmp_path / "k.csv", delimiter=",", skiprows=1)).all()
