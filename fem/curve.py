@@ -129,41 +129,74 @@ class StiffnessCurve:
         atomic_write_text(path, buf.getvalue())
 
 
+#: Plausible range of a mesh (or pair) stiffness in a curve file: up to 1e12 N/m = 1e6 N/um,
+#: a thousand times the stiffest gear meshes (ISO 6336-1 c_gamma ~ 20 N/(mm um) x 1 m face).
+MAX_STIFFNESS_N_PER_M = 1e12
+
+
+def _column(df: pd.DataFrame, col: str, where: str, lo: float, hi: float, *,
+            lo_open: bool = False, whole: bool = False) -> np.ndarray:
+    """One column as floats, every cell a finite number in [lo, hi] (lo excluded if open)."""
+    values = pd.to_numeric(df[col], errors="coerce").to_numpy(dtype=float)
+    bad = ~np.isfinite(values)
+    bad |= (values <= lo) if lo_open else (values < lo)
+    bad |= values > hi
+    if whole:
+        bad |= np.isfinite(values) & (values != np.round(values))
+    if bad.any():
+        i = int(np.argmax(bad))
+        what = "a whole number" if whole else "a finite number"
+        rng = f"{'>' if lo_open else '>='} {lo:g} and <= {hi:g}"
+        raise CaseError(f"{where}: column {col!r}, row {i + 1}: {df[col].iloc[i]!r} is not "
+                        f"allowed; must be {what} {rng}")
+    return values
+
+
 def read_curve_csv(path, pitch: float = math.nan, support_spacing: float = math.nan
                    ) -> StiffnessCurve:
     """Read a stiffness curve CSV (as written by :meth:`StiffnessCurve.write_csv`).
 
     Only ``position_m`` and ``mesh_stiffness_N_per_m`` are required; positions must be
-    uniformly spaced and increasing, stiffness finite and positive.
+    uniformly spaced and increasing, stiffness finite, positive and at most
+    :data:`MAX_STIFFNESS_N_PER_M`; the optional pair columns are checked likewise (pair
+    stiffness >= 0, load share from 0 to 1, pairs in contact a whole number from 0 to 10).
+    Every refusal is a :class:`CaseError` naming the file, the column and the row.
     """
     path = Path(path)
+    where = f"stiffness file {str(path)!r}"
     try:
-        df = pd.read_csv(path)
+        with open(path, encoding="utf-8") as fh:
+            header = fh.readline().rstrip("\r\n").split(",")
+        df = pd.read_csv(path, encoding="utf-8")
     except FileNotFoundError:
-        raise CaseError(f"stiffness file {str(path)!r} does not exist") from None
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise CaseError(f"stiffness file {str(path)!r} is not a readable CSV: {exc}") from None
+        raise CaseError(f"{where} does not exist") from None
+    except UnicodeDecodeError as exc:
+        raise CaseError(f"{where} is not UTF-8 text (byte {exc.object[exc.start]:#04x} at "
+                        f"offset {exc.start})") from None
+    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise CaseError(f"{where} is not a readable CSV: {exc}") from None
+    dup = sorted({c for c in header if header.count(c) > 1})
+    if dup:
+        raise CaseError(f"{where}: column {dup[0]!r} appears more than once")
     for col in ("position_m", "mesh_stiffness_N_per_m"):
         if col not in df.columns:
-            raise CaseError(
-                f"stiffness file {str(path)!r} has no column {col!r}; found "
-                f"{', '.join(df.columns)}"
-            )
-    x = pd.to_numeric(df["position_m"], errors="coerce").to_numpy()
-    k = pd.to_numeric(df["mesh_stiffness_N_per_m"], errors="coerce").to_numpy()
-    if len(x) < 4 or not np.all(np.isfinite(x)) or not np.all(np.isfinite(k)):
-        raise CaseError(f"stiffness file {str(path)!r}: needs >= 4 rows of finite numbers")
-    if np.any(k <= 0):
-        raise CaseError(f"stiffness file {str(path)!r}: mesh_stiffness_N_per_m must be > 0")
+            found = ", ".join(map(str, df.columns))
+            raise CaseError(f"{where} has no column {col!r}; found {found}")
+    if len(df) < 4:
+        raise CaseError(f"{where}: needs >= 4 rows, found {len(df)}")
+    x = _column(df, "position_m", where, -1e6, 1e6)
+    k = _column(df, "mesh_stiffness_N_per_m", where, 0.0, MAX_STIFFNESS_N_PER_M, lo_open=True)
     dx = np.diff(x)
     if np.any(dx <= 0) or np.ptp(dx) > 1e-6 * abs(dx.mean()) + 1e-12:
-        raise CaseError(f"stiffness file {str(path)!r}: position_m must increase uniformly")
+        raise CaseError(f"{where}: column 'position_m' must increase uniformly")
     pair_cols = sorted(c for c in df.columns if c.endswith("_stiffness_N_per_m")
                        and c.startswith("pair_"))
     share_cols = sorted(c for c in df.columns if c.endswith("_load_share"))
-    pairs = df[pair_cols].to_numpy(float) if pair_cols else k[:, None]
-    share = df[share_cols].to_numpy(float) if share_cols else np.ones((len(x), 1))
-    n = (df["pairs_in_contact"].to_numpy(int) if "pairs_in_contact" in df.columns
-         else np.ones(len(x), dtype=int))
+    pairs = (np.column_stack([_column(df, c, where, 0.0, MAX_STIFFNESS_N_PER_M)
+                              for c in pair_cols]) if pair_cols else k[:, None])
+    share = (np.column_stack([_column(df, c, where, 0.0, 1.0) for c in share_cols])
+             if share_cols else np.ones((len(x), 1)))
+    n = (_column(df, "pairs_in_contact", where, 0, 10, whole=True).astype(int)
+         if "pairs_in_contact" in df.columns else np.ones(len(x), dtype=int))
     return StiffnessCurve(str(path), x, k, pairs, share, n, pitch, support_spacing,
                           {"source": str(path)})

@@ -503,7 +503,7 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     if isinstance(value, float):
-        return "inf" if math.isinf(value) else repr(value)
+        return ("-inf" if value < 0 else "inf") if math.isinf(value) else repr(value)
     return str(value)
 
 

@@ -17,6 +17,7 @@ peak (it must not be below it) and against an independent count (the FE dofs of 
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import tempfile
@@ -199,6 +200,7 @@ def mesh_estimate(size_m: float) -> Estimate:
                     f"a mesh of about {n / 3:,.0f} nodes at {size_m * 1e3:g} mm")
 
 
+@functools.lru_cache(maxsize=8)
 def output_channels(case) -> int:
     """Number of recorded channels of a simulation of the case (from the assembled system)."""
     from rackdyn.rom.dynamics.system import build_system
