@@ -147,7 +147,9 @@ def _column(df: pd.DataFrame, col: str, where: str, lo: float, hi: float, *,
         i = int(np.argmax(bad))
         what = "a whole number" if whole else "a finite number"
         rng = f"{'>' if lo_open else '>='} {lo:g} and <= {hi:g}"
-        raise CaseError(f"{where}: column {col!r}, row {i + 1}: {df[col].iloc[i]!r} is not "
+        cell = df[col].iloc[i]
+        shown = repr(cell) if isinstance(cell, str) else f"{float(cell):g}"
+        raise CaseError(f"{where}: column {col!r}, row {i + 1}: {shown} is not "
                         f"allowed; must be {what} {rng}")
     return values
 

@@ -143,7 +143,7 @@ def _refused(commands, case_file: Path, needles) -> None:
             out = Path(tmp) / "out"
             code, err = _run(command, case_file, out)
             assert code == 2, (command, err)
-            assert "Traceback" not in err
+            assert "Traceback" not in err and "np.float64" not in err
             assert err.startswith(f"rackdyn {command}: error: "), err
             for needle in needles:
                 assert needle in err, (command, needle, err)
@@ -314,6 +314,7 @@ def _check_csv(example, tmp: Path) -> None:
     assert code == 2, err.getvalue()
     message = err.getvalue()
     assert message.startswith("rackdyn simulate: error: ") and "Traceback" not in message
+    assert "np.float64" not in message
     for needle in needles:
         assert needle in message, (needle, message)
     assert not out.exists()
