@@ -12,7 +12,8 @@ Integrity:
 
 * a write goes to a temporary file in the same directory and is renamed into place
   (:func:`rackdyn.meshes.files.atomic_write`), so a run killed while writing leaves no entry
-  (at most a hidden ``.<key>.npz.*.tmp.npz`` file that is never read) or a complete one;
+  (at most a hidden ``.<key>.npz.*.tmp.npz`` file that is never read, removed by a later
+  store once it is a day old) or a complete one;
 * every entry carries its own key and a SHA-256 checksum of its arrays (names, dtypes, shapes,
   bytes). An entry that cannot be read, whose key differs or whose checksum does not match is
   reported (:class:`CacheWarning`), removed and recomputed;
@@ -22,9 +23,11 @@ Integrity:
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import pickle
+import time
 import warnings
 import zipfile
 from pathlib import Path
@@ -125,4 +128,18 @@ def store(key: str, arrays: dict) -> Path:
             os.fsync(fh.fileno())
 
     atomic_write(path, write)
+    _remove_stale_temporaries(path.parent)
     return path
+
+
+#: Age (s) after which a temporary file in the cache is a leftover of a killed run.
+STALE_TEMPORARY_S = 24 * 3600.0
+
+
+def _remove_stale_temporaries(folder: Path) -> None:
+    """Remove temporary files of writes killed long ago (a running writer's file is young)."""
+    now = time.time()
+    for tmp in folder.glob(".*.tmp.npz"):
+        with contextlib.suppress(OSError):
+            if now - tmp.stat().st_mtime > STALE_TEMPORARY_S:
+                tmp.unlink()

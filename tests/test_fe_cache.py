@@ -146,3 +146,24 @@ def test_fe_killed_while_storing_then_rerun_and_two_writers_at_once(cache):
     out_c, err_c = c.communicate(timeout=600)
     assert c.returncode == 0 and "CacheWarning" not in err_c
     assert out_c.split() == [out_a.split()[0], "True"]
+    # a corrupt entry: reported, recomputed (not served), the same curve again
+    entry = cache / _entries(cache)[0]
+    raw = bytearray(entry.read_bytes())
+    raw[len(raw) // 2] ^= 0xFF
+    entry.write_bytes(bytes(raw))
+    d = _fe_process(cache)
+    out_d, err_d = d.communicate(timeout=600)
+    assert d.returncode == 0, err_d
+    assert "CacheWarning" in err_d and "recomputed" in err_d
+    assert out_d.split() == [out_a.split()[0], "False"]
+    assert len(_entries(cache)) == 1
+
+
+def test_old_temporaries_are_removed_young_ones_kept(cache):
+    old, young = cache / ".x.npz.1.tmp.npz", cache / ".y.npz.2.tmp.npz"
+    for p in (old, young):
+        p.write_bytes(b"partial")
+    stale = fe_cache.STALE_TEMPORARY_S + 60
+    os.utime(old, (old.stat().st_atime - stale, old.stat().st_mtime - stale))
+    fe_cache.store("f" * 64, {"a": np.zeros(2)})
+    assert not old.exists() and young.exists()
