@@ -197,3 +197,18 @@ def test_one_and_two_workers_give_the_same_table(tmp_path, series):
     run_sweep(default_case(), tmp_path / "two", workers=2, **kw)
     assert ((tmp_path / "one" / "sweep.csv").read_bytes()
             == (tmp_path / "two" / "sweep.csv").read_bytes())
+
+
+def test_report_refuses_a_sweep_of_other_inputs_before_computing(tmp_path, monkeypatch):
+    """The check comes first: no stiffness curve is computed, nothing is written."""
+    from rackdyn.validation import report, sweep
+
+    case = default_case()
+    (tmp_path / "sweep" / "parts").mkdir(parents=True)
+    other = sweep.sweep_inputs(case, duration=9.0)
+    (tmp_path / "sweep" / sweep.MANIFEST).write_text(__import__("json").dumps(other))
+    monkeypatch.setattr("rackdyn.validation.cli.stiffness_curve",
+                        lambda *a, **k: pytest.fail("computed before refusing"))
+    with pytest.raises(sweep.SweepInputsError, match="duration_s 9.0 -> 20.0"):
+        report.build_report(case, tmp_path, ["iso"], progress=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep"]

@@ -172,6 +172,10 @@ def build_report(case: Case, out_dir, methods=("analytical", "fe", "iso"), *,
 
     t0 = time.perf_counter()
     out = Path(out_dir)
+    if not fresh:  # a sweep of other inputs is refused before any stiffness is computed
+        from .sweep import check_sweep_dir, sweep_inputs
+
+        check_sweep_dir(out / "sweep", sweep_inputs(case, duration))
     page = _Page(out)
     geo = pinion_rack_geometry(case)
     p, L = geo.pitch, case.supports.spacing

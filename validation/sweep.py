@@ -45,7 +45,7 @@ from rackdyn.meshes.files import atomic_write, atomic_write_text
 from rackdyn.meshes.provenance import code_version, stable_hash
 
 __all__ = ["OperatingPoint", "sweep_points", "run_point", "run_sweep", "method_stiffness",
-           "SweepInputsError", "sweep_inputs", "MANIFEST"]
+           "SweepInputsError", "sweep_inputs", "check_sweep_dir", "MANIFEST"]
 
 #: The record of the inputs of a sweep directory's parts.
 MANIFEST = "sweep_inputs.json"
@@ -219,16 +219,21 @@ def _read_manifest(out: Path) -> dict | None:
         return {}  # unreadable: treated as other inputs
 
 
-def _prepare_dir(out: Path, inputs: dict, points, fresh: bool) -> dict:
-    """Check (or discard) what ``out`` holds; return {part name: key} of reusable parts."""
+def check_sweep_dir(out: Path, inputs: dict) -> dict | None:
+    """Refuse (:class:`SweepInputsError`) a directory holding results of other inputs.
+
+    Compares the run record (code, duration, seed, case) and the stiffness fingerprints that
+    ``inputs`` has (none yet, when called before the stiffness is computed). Returns the
+    recorded inputs, or None for a directory without results.
+    """
     old = _read_manifest(out)
     has_parts = any((out / "parts").glob("*.csv")) if (out / "parts").is_dir() else False
-    if old is None and has_parts and not fresh:
+    if old is None and has_parts:
         raise SweepInputsError(
             f"--out {str(out)!r} holds sweep parts without a record of their inputs "
             f"({MANIFEST}; written before results were keyed); choose another --out, or "
             "--fresh to discard them")
-    if old is not None and not fresh:
+    if old is not None:
         same_run = all(old.get(k) == inputs[k] for k in ("code", "duration_s", "seed", "case"))
         same_k = all(old.get("stiffness", {}).get(m, h) == h
                      for m, h in inputs["stiffness"].items())
@@ -238,6 +243,12 @@ def _prepare_dir(out: Path, inputs: dict, points, fresh: bool) -> dict:
             raise SweepInputsError(
                 f"--out {str(out)!r} holds a sweep of other inputs ({shown}); choose another "
                 "--out, or --fresh to discard those results")
+    return old
+
+
+def _prepare_dir(out: Path, inputs: dict, points, fresh: bool) -> dict:
+    """Check (or discard) what ``out`` holds; return {part name: key} of reusable parts."""
+    old = None if fresh else check_sweep_dir(out, inputs)
     if fresh:
         shutil.rmtree(out / "parts", ignore_errors=True)
         for name in (MANIFEST, "sweep.csv"):
@@ -290,6 +301,8 @@ def run_sweep(case: Case, out_dir, methods=METHODS, grades=None, speeds=None, *,
     out = Path(out_dir)
     points, membership = sweep_points(case, methods, grades, speeds)
     keep = set(keep_histories)
+    if not fresh:  # refuse other inputs before computing any stiffness (no work wasted)
+        check_sweep_dir(out, sweep_inputs(case, duration, seed))
     stiffness = dict(stiffness or {})
     for m in dict.fromkeys(p.method for p in points):
         if m not in stiffness:
