@@ -51,7 +51,8 @@ HISTORY_COPIES = 3
 #: Seconds per time step and operating point (40-50 us measured, batch of 4 at load 2.5),
 #: and the set-up of a run (statics and stability limit, about 2 s).
 SECONDS_PER_STEP, SIM_SETUP_SECONDS = 5e-5, 2.0
-#: Mesh command: bytes per dof of gmsh, meshio and the checks (about 1 kB per node).
+#: Mesh command: bytes per estimated FE dof of gmsh, meshio, the checks and the writer
+#: (measured: 67 MB peak RSS growth for the rack at 6 mm, all teeth refined, 23,298 nodes).
 MESH_BYTES_PER_DOF = 400.0
 
 
