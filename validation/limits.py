@@ -134,24 +134,26 @@ def fe_dofs(size_m: float) -> float:
     return FE_REFERENCE_DOFS * (FE_REFERENCE_SIZE_M / size_m) ** FE_DOF_EXPONENT
 
 
-def fe_estimate(size_m: float, cached: bool = False) -> Estimate:
-    """Memory and time of one FE stiffness computation at ``size_m`` (nothing if cached)."""
+def fe_estimate(size_m: float) -> Estimate:
+    """Memory and time of one FE stiffness computation at ``size_m``.
+
+    A result already in the FE cache is not recognised here (the estimate does not derive the
+    cache key): a cached curve below a lowered ``--max-memory`` is refused all the same.
+    """
     n = fe_dofs(size_m)
     ratio = n / FE_REFERENCE_DOFS
-    if cached:
-        return Estimate(0.0, 0.0, f"FE {size_m * 1e3:g} mm from the cache")
     return Estimate(FE_REFERENCE_BYTES * ratio ** (4 / 3), FE_REFERENCE_SECONDS * ratio**2,
                     f"FE model of about {n:,.0f} dofs at {size_m * 1e3:g} mm")
 
 
-def stiffness_estimate(method: str, n_positions: int, size_m: float | None = None,
-                       cached: bool = False) -> Estimate:
+def stiffness_estimate(method: str, n_positions: int, size_m: float | None = None
+                       ) -> Estimate:
     """Memory and time of a stiffness curve of ``n_positions`` positions."""
     est = Estimate(BYTES_PER_POSITION[method] * n_positions,
                    SECONDS_PER_POSITION[method] * n_positions,
                    f"{n_positions:,} positions")
     if method == "fe":
-        est = est + fe_estimate(size_m, cached)
+        est = est + fe_estimate(size_m)
     return est
 
 
