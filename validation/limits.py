@@ -32,8 +32,9 @@ GIB = 1024.0**3
 
 # --- measured per-item costs (validation/limits.py docstring; tests/test_limits.py) ---------
 #: Peak bytes per curve position: analytical 9.5 kB, ISO 0.17 kB (tracemalloc, 20k-80k
-#: positions), plus the CSV/DataFrame of the result (about 1 kB per row); rounded up.
-BYTES_PER_POSITION = {"analytical": 12_000.0, "iso": 1_500.0, "fe": 12_000.0}
+#: positions), plus the DataFrame, CSV text and its UTF-8 copy of the result (1-2 kB per row);
+#: rounded up.
+BYTES_PER_POSITION = {"analytical": 14_000.0, "iso": 3_000.0, "fe": 14_000.0}
 #: Seconds per position: analytical 21-37 us, ISO 0.2 us (same runs).
 SECONDS_PER_POSITION = {"analytical": 4e-5, "iso": 1e-6, "fe": 0.0}
 #: Rack dofs of the FE model at the default 6 mm bay refinement (README "FE convergence":
