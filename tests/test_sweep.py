@@ -125,6 +125,8 @@ def test_cli_refuses_a_directory_of_other_inputs(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "holds a sweep of other inputs" in err and "--fresh" in err
     assert (tmp_path / "sweep.csv").read_bytes() == before
+    assert main([*args, "--duration", "0.5", "--seed", "7", "--fresh"]) == 0
+    assert (tmp_path / "sweep.csv").read_bytes() != before
 
 
 def _csv(table):
