@@ -16,7 +16,7 @@ def _write(path, text):
     (None, "does not exist"),
     ("x_m,k\n0,1\n", "has no column 'position_m'"),
     ("position_m,mesh_stiffness_N_per_m\n0,1\n0.1,1\n", "needs >= 4 rows"),
-    ("position_m,mesh_stiffness_N_per_m\n0,1\n0.1,-1\n0.2,1\n0.3,1\n", "must be > 0"),
+    ("position_m,mesh_stiffness_N_per_m\n0,1\n0.1,-1\n0.2,1\n0.3,1\n", "row 2: -1 is not allowed"),
     ("position_m,mesh_stiffness_N_per_m\n0,1\n0.1,1\n0.3,1\n0.4,1\n", "increase uniformly"),
 ])
 def test_bad_curve_file_is_a_curve_file_error(tmp_path, text, needle):

@@ -159,8 +159,11 @@ def build_report(case: Case, out_dir: str | os.PathLike,
                  methods: Sequence[str] = ("analytical", "fe", "iso"), *,
                  grades: Sequence[float] | None = None, speeds: Sequence[float] | None = None,
                  duration: float | None = None, workers: int | None = None,
-                 progress: bool = True) -> Path:
+                 progress: bool = True, fresh: bool = False) -> Path:
     """Build the whole comparison report; returns the path of ``index.html``.
+
+    The sweep's parts go to ``out_dir/sweep`` and are resumed or refused as in
+    :func:`rackdyn.validation.sweep.run_sweep` (``fresh`` discards results of other inputs).
 
     Parameters
     ----------
@@ -172,6 +175,7 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     duration : simulated time per run [s] (default: the case's)
     workers : processes for the sweep (default: all cores)
     progress : print the stages and show progress bars
+    fresh : discard sweep results of other inputs in ``out_dir/sweep`` instead of refusing
     """
     import matplotlib
 
@@ -187,6 +191,10 @@ def build_report(case: Case, out_dir: str | os.PathLike,
 
     t0 = time.perf_counter()
     out = Path(out_dir)
+    if not fresh:  # a sweep of other inputs is refused before any stiffness is computed
+        from .sweep import check_sweep_dir, sweep_inputs
+
+        check_sweep_dir(out / "sweep", sweep_inputs(case, duration))
     page = _Page(out)
     geo = pinion_rack_geometry(case)
     p, L = geo.pitch, case.supports.spacing
@@ -282,7 +290,8 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     _stage("sweeps (grade and speed, every method)", t0)
     ref = [OperatingPoint(m, op.grade, op.speed) for m in methods]
     table = run_sweep(case, out / "sweep", methods, grades, speeds, duration=duration,
-                      workers=workers, progress=progress, stiffness=series, keep_histories=ref)
+                      workers=workers, progress=progress, stiffness=series, keep_histories=ref,
+                      fresh=fresh)
     page.files.append(out / "sweep" / "sweep.csv")
 
     _stage("mesh force spectra", t0)
