@@ -97,7 +97,7 @@ class Key:
         what = {"int": "a whole number", "floats": "a list of numbers"}.get(self.kind, "a number")
         rng = " and ".join(parts)
         unit = f" {self.unit}" if self.unit else ""
-        inf = " (inf for rigid)" if self.allow_inf else ""
+        inf = " (or inf)" if self.allow_inf else ""
         return f"{what}{' ' + rng if rng else ''}{unit}{inf}"
 
 
@@ -207,10 +207,9 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         _k("flange_clearance_mm", "mm", MM, 0.0, 50.0),
         _k("flange_stiffness_MN_per_m", "MN_per_m", MN, 0.0, 1e4),
         _k("friction_coefficient", "", 1.0, 0.0, 1.0, lo_open=True),
-        _k("creep_longitudinal_MN", "MN", MN, 0.0, 1e3, lo_open=True),
-        _k("creep_lateral_MN", "MN", MN, 0.0, 1e3, lo_open=True),
-        _k("creep_spin_lateral_kN_m", "kN_m", KN, 0.0, 1e5),
-        _k("creep_spin_kN_m2", "kN_m2", KN, 0.0, 1e5),
+        _k("flange_angle_deg", "deg", DEG, 45.0, 89.0),
+        _k("wheel_profile_radius_m", "m", 1.0, 0.05, None, allow_inf=True),
+        _k("rail_profile_radius_m", "m", 1.0, 0.05, 10.0),
         _k("creep_relaxation_length_mm", "mm", MM, 0.0, 100.0, lo_open=True),
     ),
     "operation": (

@@ -71,5 +71,6 @@ def test_mesh_damping_formula():
 
 
 def test_mesh_force_loses_contact_and_never_pulls():
-    f = mf.mesh_force([2e-5, -1e-6, 1e-6, 1e-6], [0.0, 0.1, -1.0, 0.0], 1e9, 1e4)
+    f = [mf.mesh_force(d, r, 1e9, 1e4)
+         for d, r in zip([2e-5, -1e-6, 1e-6, 1e-6], [0.0, 0.1, -1.0, 0.0], strict=True)]
     np.testing.assert_allclose(f, [2e4, 0.0, 0.0, 1e3])

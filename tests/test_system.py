@@ -23,13 +23,17 @@ def test_layout_keeps_the_integrated_blocks_adjacent():
 
 
 def test_generalised_forces_are_the_transposed_kinematics():
-    """Hertz, flange and mesh forces do virtual work on their own compressions."""
+    """Hertz, flange and mesh forces do virtual work on their own compressions; the flange's
+    normal force at the flange angle adds |F_fl| cot(delta_f) on the normal compression."""
     lay, n = SYS.layout, SYS.n
     z = SYS.force_matrix
     disp = SYS.kinematics[:n].T  # channel rows on q
+    cot = 1.0 / math.tan(math.radians(70.0))  # the default flange angle
     for w in range(N_WHEELS):
+        side = 1.0 if w % 2 == 0 else -1.0
         np.testing.assert_allclose(z[lay.NF.start + w], -disp[lay.HZ.start + w])
-        np.testing.assert_allclose(z[lay.FL.start + w], -disp[lay.LAT.start + w])
+        np.testing.assert_allclose(z[lay.FL.start + w],
+                                   -disp[lay.LAT.start + w] - side * cot * disp[lay.HZ.start + w])
     for j in range(2):
         np.testing.assert_allclose(z[lay.FM.start + j], -disp[lay.MD.start + j])
 

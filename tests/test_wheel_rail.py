@@ -1,4 +1,9 @@
-"""Tests of rackdyn.rom.contact.wheel_rail: Hertz, Kalker creep with saturation, flange contact."""
+"""Tests of rackdyn.rom.contact.wheel_rail: Hertz, Kalker creep with saturation, flange contact.
+
+The laws are the compiled scalar functions the time loop calls (rackdyn.rom.dynamics.compiled).
+"""
+
+import math
 
 import numpy as np
 import pytest
@@ -11,8 +16,9 @@ def test_hertz_constant_and_force_follow_zhai():
     assert g == pytest.approx(4.57e-8 * 0.43**-0.149)
     load = 35e3
     delta = g * load ** (2 / 3)  # delta = G P^(2/3)
-    assert wr.hertz_force(delta, g) == pytest.approx(load)
-    np.testing.assert_array_equal(wr.hertz_force([-1e-5, 0.0], g), [0.0, 0.0])  # no tension
+    assert wr.hertz_force(delta, g) == pytest.approx(load, rel=1e-12)
+    assert wr.hertz_force(-1e-5, g) == 0.0  # no tension
+    assert wr.hertz_force(0.0, g) == 0.0
 
 
 def test_hertz_stiffness_is_the_derivative():
@@ -31,7 +37,7 @@ def test_bad_radius_is_refused():
 def test_saturation_factor_shen_hedrick_elkins():
     mu_n = 1e4
     beta = np.array([1e-6, 0.5, 1.0, 2.0, 3.0, 4.0, 10.0])
-    eps = wr.saturation_factor(beta * mu_n, mu_n)
+    eps = np.array([wr.saturation_factor(b * mu_n, mu_n) for b in beta])
     expected = np.where(beta <= 3, 1 - beta / 3 + beta**2 / 27, 1 / beta)
     np.testing.assert_allclose(eps, expected, rtol=1e-9)
     sat = eps * beta * mu_n
@@ -41,19 +47,40 @@ def test_saturation_factor_shen_hedrick_elkins():
 
 
 def test_creep_forces_linear_for_small_creepage_and_bounded():
-    k = wr.kalker_matrix(10e6, 8.5e6, 1e3, 100.0)
-    xi = np.array([[1e-6, -2e-6, 0.0]])
-    f = wr.creep_forces(xi, np.array([1.0]), k, np.array([1e4]))
-    np.testing.assert_allclose(f[0, :2], [-10.0, 17.0], rtol=1e-3)
-    big = wr.creep_forces(np.array([[0.1, 0.1, 0.0]]), np.array([1.0]), k, np.array([1e4]))
-    assert np.hypot(big[0, 0], big[0, 1]) == pytest.approx(1e4, rel=1e-9)
+    f11, f22, f23, f33 = 7e6, 6.3e6, 12e3, 30.0
+    fx, fy, mz = wr.creep_forces(1e-6, -2e-6, 0.0, 35e3, 35e3, f11, f22, f23, f33, 0.3)
+    # Kalker linear: F_x = -f11 xi_x, F_y = -f22 xi_y, M_z = f23 xi_y (eps ~ 1 - beta/3)
+    beta = math.hypot(7.0, 12.6) / (0.3 * 35e3)
+    eps = 1 - beta / 3 + beta**2 / 27
+    np.testing.assert_allclose([fx, fy, mz], [-7.0 * eps, 12.6 * eps, -0.024 * eps], rtol=1e-12)
+    big = wr.creep_forces(0.1, 0.1, 0.0, 35e3, 35e3, f11, f22, f23, f33, 0.3)
+    assert math.hypot(big[0], big[1]) == pytest.approx(0.3 * 35e3, rel=1e-9)
+    assert wr.creep_forces(0.1, 0.1, 0.1, 0.0, 35e3, f11, f22, f23, f33, 0.3) == (0.0, 0.0, 0.0)
+
+
+def test_creep_coefficients_scale_with_the_published_load_exponents():
+    """f11, f22 ~ N^(2/3), f23 ~ N, f33 ~ N^(4/3) (ab ~ N^(2/3)): tiny creepages, no saturation,
+    one coefficient at a time."""
+    n0, n1 = 30e3, 60e3
+    ratio = n1 / n0
+
+    def lin(xi, normal, coeff):
+        c = [0.0, 0.0, 0.0, 0.0]
+        c[coeff] = [7e6, 6.3e6, 12e3, 30.0][coeff]
+        return np.array(wr.creep_forces(*xi, normal, n0, *c, 1e6))  # mu huge: linear
+
+    for coeff, xi, comp, exponent in ((0, (1e-7, 0, 0), 0, 2 / 3), (1, (0, 1e-7, 0), 1, 2 / 3),
+                                      (2, (0, 1e-7, 0), 2, 1.0), (3, (0, 0, 1e-7), 2, 4 / 3)):
+        f0 = lin(xi, n0, coeff)[comp]
+        f1 = lin(xi, n1, coeff)[comp]
+        assert f1 / f0 == pytest.approx(ratio**exponent, rel=1e-6), coeff
 
 
 def test_flange_force_is_one_sided_per_wheel():
     c, k = 8e-3, 14.6e6
-    y = np.array([10e-3, -10e-3, 10e-3, -10e-3, 5e-3])
-    side = np.array([1.0, 1.0, -1.0, -1.0, 1.0])
-    f = wr.flange_force(y, side, c, k)
+    y = [10e-3, -10e-3, 10e-3, -10e-3, 5e-3]
+    side = [1.0, 1.0, -1.0, -1.0, 1.0]
+    f = [wr.flange_force(a, s, c, k) for a, s in zip(y, side, strict=True)]
     # left wheel touches the left rail when moving left; right wheel when moving right
     np.testing.assert_allclose(f, [k * 2e-3, 0.0, 0.0, -k * 2e-3, 0.0])
 
@@ -64,6 +91,11 @@ def test_parameters_of_the_default_case():
     assert p.reference_load == pytest.approx(28973.0 * 9.81 / 8)
     assert p.reference_compression == pytest.approx(p.hertz_g * p.reference_load ** (2 / 3))
     assert p.relaxation_length == default_case().track.creep_relaxation_length == 5.0e-3
+    assert p.flange_angle == pytest.approx(math.radians(70.0))
+    # SPEC section 4 orders of magnitude (35.5 kN, R 0.43 m, nu 0.3): at N_0 = 35.5 kN
+    c = p.creep
+    assert 6.5e6 < c.f11 < 7.7e6 and 6.0e6 < c.f22 < 6.6e6
+    assert 11e3 < c.f23 < 13e3 and 20.0 < c.f33 < 41.0
 
 
 def test_relaxation_length_follows_the_case():

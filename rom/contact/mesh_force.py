@@ -43,6 +43,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 __all__ = [
     "LoopTable",
@@ -52,6 +53,7 @@ __all__ = [
     "mean_stiffness",
     "stiffness_range",
     "tabulate_stiffness",
+    "table_stiffness",
 ]
 
 TABLE_POINTS_PER_PERIOD = 65536
@@ -155,7 +157,32 @@ class LoopTable:
         object.__setattr__(self, "_grid", grid)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        return np.interp(np.mod(x, self.period), self._grid, self.values)
+        xs = np.asarray(x, float)
+        return _table_array(xs.ravel(), self.period, self.step, self.values).reshape(xs.shape)
+
+
+@njit(cache=True)
+def table_stiffness(x: float, period: float, step: float, values: np.ndarray) -> float:
+    """k(x) [N/m] of a :class:`LoopTable` (period [m], step [m], values [N/m]): compiled.
+
+    Linear interpolation on the grid 0, step, ..., of x mod period (the lookup of the time
+    loop, rackdyn.rom.dynamics.compiled).
+    """
+    xm = x % period
+    u = xm / step
+    i = int(u)
+    if i >= values.size - 1:
+        i = values.size - 2
+    t = xm - i * step
+    return values[i] + (values[i + 1] - values[i]) / step * t
+
+
+@njit(cache=True)
+def _table_array(x, period, step, values):
+    out = np.empty(x.size)
+    for i in range(x.size):
+        out[i] = table_stiffness(x[i], period, step, values)
+    return out
 
 
 def tabulate_stiffness(stiffness, points: int = TABLE_POINTS_PER_PERIOD):
@@ -220,25 +247,27 @@ def mesh_damping(ratio: float, k0: float, inertia: float, base_radius: float,
     return 2.0 * ratio * math.sqrt(k0 * m_red)
 
 
-def mesh_force(compression, rate, stiffness, damping) -> np.ndarray:
-    """Mesh force F [N] along the line of action with loss of contact.
+@njit(cache=True)
+def mesh_force(compression: float, rate: float, stiffness: float, damping: float) -> float:
+    """Mesh force F [N] along the line of action with loss of contact (compiled scalar law).
 
     Parameters
     ----------
-    compression : array_like
+    compression : float
         DTE delta [m].
-    rate : array_like
+    rate : float
         d delta / dt [m/s].
-    stiffness : array_like
+    stiffness : float
         k_m at the pinion's rack position [N/m].
-    damping : float or array_like
+    damping : float
         c_m [N s/m].
 
     Returns
     -------
-    numpy.ndarray
-        max(k delta + c delta', 0) where delta > 0, else 0.
+    float
+        max(k delta + c delta', 0) where delta > 0, else 0 (module docstring).
     """
-    d = np.asarray(compression, float)
-    f = np.maximum(np.asarray(stiffness) * d + damping * np.asarray(rate), 0.0)
-    return f * (d > 0.0)
+    if compression <= 0.0:
+        return 0.0
+    f = stiffness * compression + damping * rate
+    return f if f > 0.0 else 0.0

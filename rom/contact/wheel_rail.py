@@ -11,13 +11,15 @@ Contact laws (per wheel)
   for a conical tread, consistent with the conical-tread (constant conicity) geometry used
   here; for a worn (LM) tread Zhai gives G = 3.86 R^-0.115 x 1e-8.
 * Creep forces, Kalker's linear theory (Kalker 1967; Garg & Dukkipati, *Dynamics of Railway
-  Vehicle Systems*, 1984, eq. 5.x) on the wheel::
+  Vehicle Systems*, 1984, ch. 5) on the wheel::
 
       F_x = -f11 xi_x,   F_y = -f22 xi_y - f23 xi_sp,   M_z = f23 xi_y - f33 xi_sp
 
-  with coefficients scaled by (N / N_0)^(2/3) (they are proportional to the contact area
-  ab ~ N^(2/3); N_0 the static wheel load on level track, for which the case coefficients
-  are given). Hertz gives (N / N_0)^(2/3) = delta / delta_0 directly.
+  with f_ij from the Hertz ellipse and Kalker's table at a reference load N_0
+  (rackdyn.rom.contact.kalker), scaled to the actual normal load N of the wheel at every step
+  with the exponents of ab ~ N^(2/3): f11, f22 ~ (N/N_0)^(2/3), f23 ~ N/N_0,
+  f33 ~ (N/N_0)^(4/3). The shape a/b does not depend on N, so this scaling is exact within
+  Hertz theory and N_0 is only where the table is read (the static level-track wheel load).
 * Saturation after Shen, Hedrick & Elkins (1983, Proc. 8th IAVSD Symposium), i.e. the
   Johnson-Vermeulen cubic applied to the resultant of the linear forces::
 
@@ -39,7 +41,19 @@ Contact laws (per wheel)
 
       F_fl = k_fl max(s y_rel - c, 0) s,   s = +1 left, -1 right
 
-  (force on the rail, +y; the wheelset gets -F_fl).
+  is the lateral component of the flange's normal force (force on the rail, +y; the
+  wheelset gets -F_fl). That normal force acts at the flange angle delta_f (case
+  ``track.flange_angle``, 70 deg typical), so it also presses the rail down and lifts the
+  wheel by |F_fl| cot(delta_f) (rackdyn.rom.dynamics.system puts this vertical component on
+  the wheel and the rail; Q/P counts it in P, rackdyn.rom.metrics).
+
+Compiled laws
+-------------
+Each law is one small ``numba.njit(cache=True)`` function of scalars (:func:`hertz_force`,
+:func:`saturation_factor`, :func:`creep_forces`, :func:`flange_force`); the compiled time
+loop, the static equilibrium and the linearisation (all through
+rackdyn.rom.dynamics.compiled) and the tests call these same functions, so a test of a law
+reaches the simulation.
 
 Contact geometry (linearised, conical tread of conicity lambda)
 ---------------------------------------------------------------
@@ -66,18 +80,20 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from rackdyn.meshes.case import Case
+from rackdyn.rom.contact.kalker import CreepCoefficients, creep_coefficients
 from rackdyn.rom.vehicle.bodies import GRAVITY
 
 __all__ = [
     "RAIL_HEAD_WIDTH_M",
+    "SATURATION_CUBIC",
     "WheelRailParameters",
     "creep_forces",
     "flange_force",
     "hertz_constant",
     "hertz_force",
     "hertz_stiffness",
-    "kalker_matrix",
     "saturation_factor",
     "wheel_rail_parameters",
 ]
@@ -87,6 +103,9 @@ RAIL_HEAD_WIDTH_M = 0.06
 metre gauge). Kept here rather than as a case field ``track.contact_distance_m``: the contact
 distance is the only use of the case's ``gauge_m``, so a separate contact-distance key would
 duplicate the gauge and go stale when only one of the two is changed."""
+
+SATURATION_CUBIC = 27.0
+"""The 27 of Shen-Hedrick-Elkins' cubic 1 - beta/3 + beta^2/27 = (27 - 9 beta + beta^2)/27."""
 
 _TINY_FORCE = 1e-6  # N, guards 0/0 in the saturation of an unloaded wheel
 
@@ -110,10 +129,16 @@ def hertz_constant(radius: float) -> float:
     return 4.57e-8 * r**-0.149
 
 
-def hertz_force(compression, g: float) -> np.ndarray:
-    """Hertz normal force N = (max(delta, 0) / G)^(3/2) [N] of compressions delta [m]."""
-    d = np.maximum(np.asarray(compression, float), 0.0)
-    return d * np.sqrt(d) * g**-1.5
+@njit(cache=True)
+def hertz_force(compression: float, g: float) -> float:
+    """Hertz normal force N = (max(delta, 0) / G)^(3/2) [N] of a compression delta [m].
+
+    G [m/N^(2/3)] from :func:`hertz_constant` (Zhai 2020, eq. (2.60)). Compiled scalar law.
+    """
+    if compression <= 0.0:
+        return 0.0
+    d = compression / g
+    return d * math.sqrt(d)
 
 
 def hertz_stiffness(load, g: float) -> np.ndarray:
@@ -121,81 +146,90 @@ def hertz_stiffness(load, g: float) -> np.ndarray:
     return 1.5 * np.cbrt(np.maximum(np.asarray(load, float), 0.0)) / g
 
 
-def kalker_matrix(f11: float, f22: float, f23: float, f33: float) -> np.ndarray:
-    """Matrix K with (F_x, F_y, M_z) = K (xi_x, xi_y, xi_sp) (Kalker linear theory).
-
-    Parameters
-    ----------
-    f11, f22 : float
-        Longitudinal and lateral creep coefficients [N].
-    f23 : float
-        Lateral/spin coefficient [N m].
-    f33 : float
-        Spin coefficient [N m^2].
-    """
-    return np.array([[-f11, 0.0, 0.0], [0.0, -f22, -f23], [0.0, f23, -f33]])
-
-
-def saturation_factor(resultant, limit) -> np.ndarray:
+@njit(cache=True)
+def saturation_factor(resultant: float, limit: float) -> float:
     """Shen-Hedrick-Elkins factor eps = F_sat / F_lin for a linear resultant F_lin [N].
 
     Parameters
     ----------
-    resultant : array_like
+    resultant : float
         |F_lin| = hypot(F_x, F_y) of the linear creep forces [N].
-    limit : array_like
+    limit : float
         mu N [N].
 
     Returns
     -------
-    numpy.ndarray
+    float
         eps = 1 - beta/3 + beta^2/27 for beta = F_lin / (mu N) <= 3, 1/beta beyond (the
-        cubic reaches mu N at beta = 3 with zero slope).
+        cubic reaches mu N at beta = 3 with zero slope). Shen, Hedrick & Elkins (1983),
+        Proc. 8th IAVSD Symposium; the Johnson-Vermeulen cubic.
     """
-    beta = np.asarray(resultant, float) / (np.asarray(limit, float) + _TINY_FORCE)
-    bc = np.minimum(beta, 3.0)
-    return ((bc * (1.0 / 27.0) - 1.0 / 3.0) * bc + 1.0) * (3.0 / np.maximum(beta, 3.0))
+    beta = resultant / (limit + _TINY_FORCE)
+    if beta >= 3.0:
+        return 3.0 * (SATURATION_CUBIC - 18.0) / (SATURATION_CUBIC * beta)
+    return (SATURATION_CUBIC - 9.0 * beta + beta * beta) / SATURATION_CUBIC
 
 
-def creep_forces(creepage, load_scale, kalker, limit) -> np.ndarray:
-    """Saturated creep forces (F_x, F_y, M_z) [N, N, N m] of each wheel.
+@njit(cache=True)
+def creep_forces(xi_x: float, xi_y: float, xi_sp: float, normal: float, reference_load: float,
+                 f11: float, f22: float, f23: float, f33: float, friction: float):
+    """Saturated creep forces (F_x, F_y, M_z) [N, N, N m] on one wheel (compiled scalar law).
 
     Parameters
     ----------
-    creepage : array_like, shape (..., 3)
-        (xi_x, xi_y, xi_sp) [-, -, 1/m].
-    load_scale : array_like, shape (...)
-        (N / N_0)^(2/3) [-].
-    kalker : numpy.ndarray, shape (3, 3)
-        :func:`kalker_matrix` at N_0.
-    limit : array_like, shape (...)
-        mu N [N].
+    xi_x, xi_y, xi_sp : float
+        Creepages [-, -] and spin [1/m].
+    normal : float
+        Normal load N [N] (0: no contact, no force).
+    reference_load : float
+        N_0 [N] at which f11..f33 hold.
+    f11, f22, f23, f33 : float
+        Kalker's coefficients at N_0 [N, N, N m, N m^2] (rackdyn.rom.contact.kalker).
+    friction : float
+        mu [-].
 
     Returns
     -------
-    numpy.ndarray, shape (..., 3)
+    (float, float, float)
+        Kalker linear forces with f11, f22 scaled by (N/N_0)^(2/3), f23 by N/N_0 and f33 by
+        (N/N_0)^(4/3), then all three by :func:`saturation_factor` of hypot(F_x, F_y) and
+        mu N (Shen-Hedrick-Elkins).
     """
-    lin = (np.asarray(creepage, float) @ kalker.T) * np.asarray(load_scale, float)[..., None]
-    eps = saturation_factor(np.hypot(lin[..., 0], lin[..., 1]), limit)
-    return lin * eps[..., None]
+    if normal <= 0.0:
+        return 0.0, 0.0, 0.0
+    r1 = normal / reference_load
+    r23 = r1 ** (2.0 / 3.0)
+    fx = -f11 * r23 * xi_x
+    fy = -f22 * r23 * xi_y - f23 * r1 * xi_sp
+    mz = f23 * r1 * xi_y - f33 * r23 * r23 * xi_sp
+    eps = saturation_factor(math.hypot(fx, fy), friction * normal)
+    return eps * fx, eps * fy, eps * mz
 
 
-def flange_force(lateral, side, clearance: float, stiffness: float) -> np.ndarray:
-    """Flange contact force on the rail [N, +y] of wheels at lateral offsets y_rel [m].
+@njit(cache=True)
+def flange_force(lateral: float, side: float, clearance: float, stiffness: float) -> float:
+    """Flange contact force on the rail [N, +y] of a wheel at lateral offset y_rel [m].
 
     Parameters
     ----------
-    lateral : array_like
-        y_rel of each wheel against its rail [m].
-    side : array_like
+    lateral : float
+        y_rel of the wheel against its rail [m].
+    side : float
         +1 for a left wheel, -1 for a right wheel.
     clearance : float
         Flange clearance c [m] (each side).
     stiffness : float
-        Flange contact stiffness k_fl [N/m].
+        Flange contact stiffness k_fl [N/m] (lateral).
+
+    Returns
+    -------
+    float
+        k_fl s max(s y_rel - c, 0): one-sided, the lateral component of the flange force.
     """
-    s = np.asarray(side, float)
-    return stiffness * s * np.maximum(s * np.asarray(lateral, float) - clearance, 0.0)
+    gap = side * lateral - clearance
+    if gap <= 0.0:
+        return 0.0
+    return stiffness * side * gap
 
 
 @dataclass(frozen=True)
@@ -213,15 +247,17 @@ class WheelRailParameters:
     hertz_g : float
         G [m/N^(2/3)].
     reference_load : float
-        N_0 = m g / 8 [N], static wheel load on level track (creep coefficients given there).
+        N_0 = m g / 8 [N], static wheel load on level track (where Kalker's table is read).
     reference_compression : float
         delta_0 = G N_0^(2/3) [m].
-    kalker : numpy.ndarray
-        (3, 3) linear creep matrix at N_0.
+    creep : rackdyn.rom.contact.kalker.CreepCoefficients
+        f11, f22, f23, f33 at N_0 from the Hertz ellipse (case radii) and Kalker's table.
     friction : float
         mu [-].
     flange_clearance, flange_stiffness : float
         c [m], k_fl [N/m].
+    flange_angle : float
+        delta_f [rad].
     relaxation_length : float
         l [m] (case ``track.creep_relaxation_length``).
     """
@@ -232,10 +268,11 @@ class WheelRailParameters:
     hertz_g: float
     reference_load: float
     reference_compression: float
-    kalker: np.ndarray
+    creep: CreepCoefficients
     friction: float
     flange_clearance: float
     flange_stiffness: float
+    flange_angle: float
     relaxation_length: float
 
     def static_hertz_stiffness(self) -> float:
@@ -244,10 +281,17 @@ class WheelRailParameters:
 
 
 def wheel_rail_parameters(case: Case, total_mass: float) -> WheelRailParameters:
-    """Contact data of a case for a vehicle of total mass [kg] on 8 wheels."""
+    """Contact data of a case for a vehicle of total mass [kg] on 8 wheels.
+
+    The creep coefficients come from the case's radii (``vehicle.wheel_radius``,
+    ``track.wheel_profile_radius``, ``track.rail_profile_radius``) and material (wheel and
+    rail steel taken as the case's ``material``: E, nu) at N_0 = m g / 8.
+    """
     t, r = case.track, case.vehicle.wheel_radius
     g = hertz_constant(r)
     n0 = total_mass * GRAVITY / 8.0
+    coeff = creep_coefficients(n0, r, t.wheel_profile_radius, t.rail_profile_radius,
+                               case.material.youngs_modulus, case.material.poisson_ratio)
     return WheelRailParameters(
         radius=r,
         half_contact_distance=(t.gauge + RAIL_HEAD_WIDTH_M) / 2.0,
@@ -255,10 +299,10 @@ def wheel_rail_parameters(case: Case, total_mass: float) -> WheelRailParameters:
         hertz_g=g,
         reference_load=n0,
         reference_compression=g * n0 ** (2.0 / 3.0),
-        kalker=kalker_matrix(t.creep_longitudinal, t.creep_lateral, t.creep_spin_lateral,
-                             t.creep_spin),
+        creep=coeff,
         friction=t.friction_coefficient,
         flange_clearance=t.flange_clearance,
         flange_stiffness=t.flange_stiffness,
+        flange_angle=t.flange_angle,
         relaxation_length=t.creep_relaxation_length,
     )

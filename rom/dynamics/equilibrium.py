@@ -126,9 +126,9 @@ def static_equilibrium(system: CoupledSystem, stiffness, offset) -> Equilibrium:
     off = np.asarray(offset, float)
     where = _unknown_map(system)
     m = where.size
-    kernel = BatchKernel([system] * (2 * m + 1), stiffness)
     single = BatchKernel([system], stiffness)
-    state = _initial_state(system, stiffness, off)
+    kernel = BatchKernel([system] * (2 * m + 1), single.stiffness)
+    state = _initial_state(system, single.stiffness, off)
     tol = _TOL_RELATIVE * system.contact.reference_load
     scale = np.where(where < lay.V.start, 1e-9, 1e-7)
     scale[where >= lay.FC.start] = 1e-3

@@ -349,7 +349,8 @@ def check_time_step(time_step: float, limit: StabilityLimit, mesh_frequency: flo
 
 
 def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_start: int,
-              record_every: int, progress: bool = False, description: str = "simulate"):
+              record_every: int, progress: bool = False, description: str = "simulate",
+              reference: bool = False):
     """Advance a batch with Zhai's method and record the output channels.
 
     Parameters
@@ -369,6 +370,12 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
         Show a tqdm bar.
     description : str
         Bar label.
+    reference : bool, default False
+        False: the compiled loop (rackdyn.rom.dynamics.compiled.zhai_steps, one call per chunk
+        of CHUNK_STEPS steps). True: the former NumPy loop over
+        ``kernel.evaluate_reference`` (dense products), kept as the test reference. A kernel
+        without ``kernel_arguments`` (any object with ``evaluate``, ``outputs``,
+        ``layout`` and ``output_matrix``, e.g. a test oscillator) runs the NumPy loop.
 
     Returns
     -------
@@ -384,34 +391,69 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
     lay = kernel.layout
     n, dt = lay.n, float(time_step)
     b = state.shape[0]
-    x = state[:, lay.X]
-    v = state[:, lay.V]
-    y = state[:, lay.V.start : lay.FC.stop]
-    d = state[:, lay.A.start : lay.DFC.stop]
-    d_prev = np.empty_like(d)
-    h = np.empty_like(d)
-    t1 = np.empty_like(d)
-    t2 = np.empty((b, n))
     rec_steps = np.arange(record_start, n_steps + 1, record_every)
-    n_out = kernel.output_matrix.shape[1]
-    hist = np.empty((rec_steps.size, b, n_out))
-    out_row = np.empty((b, n_out))
+    n_out = kernel.output_matrix.shape[-1]
+    compiled = hasattr(kernel, "kernel_arguments") and not reference
     bar = tqdm(total=n_steps + 1, disable=not progress, desc=description, unit="step",
                leave=False, mininterval=0.5)
-    evaluate, outputs = kernel.evaluate, kernel.outputs
     # a diverging run overflows before it is caught at the end of its chunk: no warnings
     with single_thread_blas(), np.errstate(over="ignore", invalid="ignore"):
         try:
-            _loop(state, lay, n_steps, offsets, evaluate, outputs, rec_steps, hist, out_row,
-                  (x, v, y, d, d_prev, h, t1, t2), dt, bar)
+            if not compiled:
+                hist = np.empty((rec_steps.size, b, n_out))
+                x = state[:, lay.X]
+                v = state[:, lay.V]
+                y = state[:, lay.V.start : lay.FC.stop]
+                d = state[:, lay.A.start : lay.DFC.stop]
+                work = (x, v, y, d, np.empty_like(d), np.empty_like(d), np.empty_like(d),
+                        np.empty((b, n)))
+                evaluate = kernel.evaluate_reference if reference else kernel.evaluate
+                _loop(state, lay, n_steps, offsets, evaluate,
+                      kernel.outputs, rec_steps, hist, np.empty((b, n_out)), work, dt, bar)
+            else:
+                hist = _compiled_loop(kernel, state, n_steps, offsets, record_start,
+                                      record_every, rec_steps.size, n_out, dt, bar)
         finally:
             bar.close()
     return rec_steps, np.moveaxis(hist, 0, 1)
 
 
+def _check_chunk(state, lay, last, dt) -> None:
+    head = state[:, : lay.FC.stop]
+    if not np.all(np.isfinite(head)) or np.abs(state[:, lay.X]).max() > MAX_DISPLACEMENT_M:
+        raise RuntimeError(
+            f"the integration diverged before step {last} (dt = {dt:g} s): the "
+            f"state is no longer finite or a displacement exceeds {MAX_DISPLACEMENT_M:g}"
+            " m; use a smaller time_step"
+        )
+
+
+def _compiled_loop(kernel, state, n_steps, offsets, record_start, record_every, n_rec, n_out,
+                   dt, bar):
+    """Chunks of CHUNK_STEPS steps through rackdyn.rom.dynamics.compiled.zhai_steps."""
+    from rackdyn.rom.dynamics.compiled import zhai_steps
+
+    lay = kernel.layout
+    if not state.flags.c_contiguous:
+        raise ValueError("state is not C-contiguous; allowed: a C-contiguous float array")
+    hist = np.empty((n_rec, state.shape[0], n_out))
+    prev = np.empty((state.shape[0], lay.n + lay.FC.stop - lay.FC.start))
+    args = kernel.kernel_arguments()
+    o_args = kernel.output_arguments()
+    k_rec = 0
+    for c0 in range(0, n_steps + 1, CHUNK_STEPS):
+        steps = np.arange(c0, min(c0 + CHUNK_STEPS, n_steps + 1))
+        off = np.ascontiguousarray(offsets(steps), dtype=float)
+        k_rec = zhai_steps(state, prev, off, int(c0), int(n_steps), dt, int(record_start),
+                           int(record_every), hist, k_rec, *o_args, *args)
+        bar.update(steps.size)
+        _check_chunk(state, lay, steps[-1], dt)
+    return hist
+
+
 def _loop(state, lay, n_steps, offsets, evaluate, outputs, rec_steps, hist, out_row, work, dt,
           bar):
-    """The time loop of :func:`integrate` (all arrays preallocated, updated in place)."""
+    """The NumPy time loop (reference of the compiled one; arrays updated in place)."""
     x, v, y, d, d_prev, h, t1, t2 = work
     n = lay.n
     k_rec = 0
@@ -442,11 +484,5 @@ def _loop(state, lay, n_steps, offsets, evaluate, outputs, rec_steps, hist, out_
             y += t1
             d_prev[...] = d
         bar.update(steps.size)
-        head = state[:, : lay.FC.stop]
-        if not np.all(np.isfinite(head)) or np.abs(x).max() > MAX_DISPLACEMENT_M:
-            raise RuntimeError(
-                f"the integration diverged before step {steps[-1]} (dt = {dt:g} s): the "
-                f"state is no longer finite or a displacement exceeds {MAX_DISPLACEMENT_M:g}"
-                " m; use a smaller time_step"
-            )
+        _check_chunk(state, lay, steps[-1], dt)
     return k_rec

@@ -234,7 +234,7 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
     for b, sys in enumerate(systems):
         eq = static_equilibrium(sys, k_fast, off0[b])
         equilibria.append(eq)
-        lim = stability_limit(linearise(sys, k_max.evaluate_space, eq), sys.mass,
+        lim = stability_limit(linearise(sys, k_max, eq), sys.mass,
                               sys.dof_names)
         limits.append(lim)
         check_time_step(dt, lim, sys.speed / pitch)

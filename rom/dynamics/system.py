@@ -309,6 +309,7 @@ def _channels(veh: VehicleModel, con: WheelRailParameters, lay: Layout, speed: f
         "FM": np.zeros((n_p, n)),
     }
     r, b, lam = con.radius, con.half_contact_distance, con.conicity
+    cot_flange = 1.0 / math.tan(con.flange_angle)
     for w in range(N_WHEELS):
         ws, s = WHEELSETS[w // 2], WHEEL_SIDE[w]
         x, y, z = veh.dof(ws, "x"), veh.dof(ws, "y"), veh.dof(ws, "z")
@@ -339,7 +340,9 @@ def _channels(veh: VehicleModel, con: WheelRailParameters, lay: Layout, speed: f
         cols["FC"][2 * w, [x, spin, yaw]] = (1.0, -r, -s * b)
         cols["FC"][2 * w + 1, [y, roll, ry]] = (1.0, r, -1.0)
         cols["NF"][w] = -disp[hz]
-        cols["FL"][w] = -disp[lat]
+        # flange: lateral -F_fl on the wheel, and its vertical component s F_fl cot(delta_f)
+        # lifting the wheel at the contact point (pressing the rail down)
+        cols["FL"][w] = -disp[lat] - s * cot_flange * disp[hz]
         cols["MZ"][w, yaw] = 1.0
     for j, pin in enumerate(veh.pinions):
         rows = np.zeros((3, n))
@@ -395,11 +398,17 @@ def _outputs(sys: CoupledSystem) -> tuple[tuple[str, ...], np.ndarray, np.ndarra
     for w in range(N_WHEELS):
         tag = f"{w // 2 + 1}_{SIDES[w % 2]}"
         s = WHEEL_SIDE[w]
-        add(f"wheel_vertical_force_{tag}_N", unit(lay.NF.start + w))
+        # total vertical contact force P: tread (Hertz) plus the flange's vertical component
+        cot_flange = 1.0 / math.tan(con.flange_angle)
+        add(f"wheel_vertical_force_{tag}_N",
+            unit(lay.NF.start + w) + s * cot_flange * unit(lay.FL.start + w))
+        add(f"tread_normal_force_{tag}_N", unit(lay.NF.start + w))
         # force of the wheel on the rail, +y (left): -(F_c,y - s lambda N - F_fl)
         lateral = (-unit(lay.FC.start + 2 * w + 1) + s * con.conicity * unit(lay.NF.start + w)
                    + unit(lay.FL.start + w))
         add(f"wheel_lateral_force_{tag}_N", lateral)
+        add(f"flange_force_{tag}_N", unit(lay.FL.start + w))
+        add(f"wheel_rail_lateral_displacement_{tag}_m", unit(lay.QC.start + lay.LAT.start + w))
         add(f"wheel_longitudinal_force_{tag}_N", unit(lay.FC.start + 2 * w))
     for j in range(4):
         row = 0.5 * (unit(lay.QC.start + lay.LAT.start + 2 * j)
@@ -424,25 +433,57 @@ def _outputs(sys: CoupledSystem) -> tuple[tuple[str, ...], np.ndarray, np.ndarra
 # ----------------------------------------------------------------------------- kernel
 
 
+def _sparse_columns(dense_stack: np.ndarray):
+    """Compressed columns of a stack of matrices (batch, rows, cols) with one shared pattern.
+
+    Returns (ptr (cols + 1,), idx (nnz,), val (batch, nnz)): column c has the rows
+    idx[ptr[c]:ptr[c + 1]] and, for batch row b, the values val[b, ptr[c]:ptr[c + 1]].
+    """
+    mats = np.asarray(dense_stack, float)
+    pattern = np.any(mats != 0.0, axis=0)  # (rows, cols)
+    rows, cols = np.nonzero(pattern.T)  # column-major order: (col, row) pairs
+    ptr = np.zeros(pattern.shape[1] + 1, np.int64)
+    np.add.at(ptr, rows + 1, 1)
+    ptr = np.cumsum(ptr)
+    idx = cols.astype(np.int64)
+    val = np.ascontiguousarray(mats[:, idx, rows])
+    return ptr, idx, val
+
+
+def _layout_vector(lay: Layout) -> np.ndarray:
+    from rackdyn.rom.dynamics.compiled import LAYOUT_FIELDS
+
+    out = []
+    for name in LAYOUT_FIELDS:
+        value = getattr(lay, name)
+        out.append(value.start if isinstance(value, slice) else value)
+    return np.array(out, np.int64)
+
+
 class BatchKernel:
-    """Right-hand side of a batch of operating points of one case (array code).
+    """Right-hand side of a batch of operating points of one case (compiled, sparse).
 
     Parameters
     ----------
     systems : sequence of CoupledSystem
         Same case and layout; grade and speed may differ.
-    stiffness : callable
-        k(x) [N/m] on an array of rack positions [m]
-        (rackdyn.rom.contact.mesh_force.tabulate_stiffness).
+    stiffness : rackdyn.rom.contact.mesh_force.LoopTable or periodic stiffness
+        k(x) [N/m] of the pinion's rack position (a FourierSeries or StiffnessTable is
+        tabulated with rackdyn.rom.contact.mesh_force.tabulate_stiffness).
 
     Notes
     -----
     :meth:`evaluate` reads q, q', F_c from ``state`` (shape (batch, layout.size)) and the
     channel offsets (batch, nq), and writes the algebraic forces, q'' and F_c' (and the
-    channels) into ``state`` in place.
+    channels) into ``state`` in place, through rackdyn.rom.dynamics.compiled.evaluate_batch
+    (the function the time loop runs). :meth:`evaluate_reference` is the former NumPy kernel
+    (dense matrix products, the same compiled contact laws), kept as the test reference of
+    the sparse products.
     """
 
     def __init__(self, systems, stiffness):
+        from rackdyn.rom.contact.mesh_force import LoopTable, tabulate_stiffness
+
         systems = list(systems)
         if not systems:
             raise ValueError("systems is empty; allowed: at least one CoupledSystem")
@@ -451,60 +492,62 @@ class BatchKernel:
         for s in systems[1:]:
             if s.layout != lay or s.case is not s0.case:
                 raise ValueError("systems must share one case and layout (batch of one case)")
+        if not isinstance(stiffness, LoopTable):
+            stiffness = tabulate_stiffness(stiffness)
+        if not isinstance(stiffness, LoopTable):
+            raise ValueError(
+                f"stiffness={stiffness!r} is not allowed; allowed: a periodic stiffness "
+                "(FourierSeries, StiffnessTable, LoopTable) for the compiled time loop"
+            )
         self.systems = systems
         self.layout = lay
         self.batch = len(systems)
-        self.kinematics = np.stack([s.kinematics for s in systems])
-        self.force_matrix = s0.force_matrix
-        self.constant_force = np.stack([s.constant_force for s in systems])
-        self.inv_mass = 1.0 / s0.mass
-        self.relaxation_rate = np.array([[s.relaxation_rate] for s in systems])
-        self.output_matrix = s0.output_matrix
-        self.output_offset = np.stack([s.output_offset for s in systems])
-        con = s0.contact
-        self.hertz_scale = con.hertz_g**-1.5
-        self.kalker_t = np.ascontiguousarray(con.kalker.T)
-        self.flange_clearance = con.flange_clearance
-        self.flange_gain = con.flange_stiffness * WHEEL_SIDE
-        self.mesh_damping = s0.mesh_damping
-        # beta = |xi K| (N/N0)^(2/3) / (mu N) = |xi K| / (mu delta0 G^-1.5 sqrt(delta))
-        self.beta_scale = 1.0 / (con.friction * con.reference_compression * self.hertz_scale)
-        self.creep_scale = 1.0 / (9.0 * con.reference_compression)
         self.stiffness = stiffness
-        self._state, self._views = None, None
+        self.kinematics = np.stack([s.kinematics for s in systems])
+        self.force_matrix = np.stack([s.force_matrix for s in systems])
+        self.constant_force = np.ascontiguousarray(np.stack([s.constant_force for s in systems]))
+        self.inv_mass = 1.0 / s0.mass
+        self.output_matrix = np.stack([s.output_matrix for s in systems])
+        self.output_offset = np.ascontiguousarray(np.stack([s.output_offset for s in systems]))
+        self.excitation_matrix = np.stack([s.excitation_matrix for s in systems])
+        self.constant_offset = np.stack([s.constant_offset for s in systems])
+        self.li = _layout_vector(lay)
+        self.ch = _sparse_columns(self.kinematics)  # channels over [q, q']
+        self.fz = _sparse_columns(self.force_matrix)  # forces over the row head
+        self.out = _sparse_columns(self.output_matrix)  # outputs over the whole row
+        self.wheel_parameters = np.array([
+            [s.contact.hertz_g, s.contact.reference_load, s.contact.creep.f11,
+             s.contact.creep.f22, s.contact.creep.f23, s.contact.creep.f33,
+             s.contact.friction, s.contact.flange_clearance, s.contact.flange_stiffness,
+             s.relaxation_rate] for s in systems
+        ])
+        self.mesh_damping = np.ascontiguousarray(np.stack([s.mesh_damping for s in systems]))
+        self.side = np.ascontiguousarray(WHEEL_SIDE)
+
+    def kernel_arguments(self) -> tuple:
+        """Arguments after (state, offset) of rackdyn.rom.dynamics.compiled.evaluate_batch."""
+        k = self.stiffness
+        return (self.li, self.ch[0], self.ch[1], self.ch[2], self.fz[0], self.fz[1],
+                self.fz[2], self.constant_force, self.inv_mass, self.wheel_parameters,
+                self.mesh_damping, self.side, k.period, k.step, k.values)
+
+    def output_arguments(self) -> tuple:
+        """(o_ptr, o_idx, o_val, o_off) of the sparse output rows."""
+        return self.out[0], self.out[1], self.out[2], self.output_offset
 
     def offsets(self, excitation) -> np.ndarray:
         """Channel offsets (..., batch, nq) from excitation vectors (..., batch, ne)."""
         e = np.asarray(excitation, float)
-        out = np.stack([s.constant_offset for s in self.systems]) + np.einsum(
-            "...bi,biq->...bq", e, np.stack([s.excitation_matrix for s in self.systems])
-        )
-        return out
+        return self.constant_offset + np.einsum("...bi,biq->...bq", e, self.excitation_matrix)
 
-    def _bind(self, state: np.ndarray) -> dict:
-        """Views of a state array used by :meth:`evaluate` (cached for the last array)."""
-        lay, n = self.layout, self.layout.n
-        b = state.shape[0]
-        if state.shape != (self.batch, lay.size):
+    def _check(self, state: np.ndarray, offset) -> np.ndarray:
+        if state.shape != (self.batch, self.layout.size) or state.dtype != np.float64:
             raise ValueError(
-                f"state has shape {state.shape}; allowed: ({self.batch}, {lay.size})"
+                f"state has shape {state.shape}; allowed: float ({self.batch}, "
+                f"{self.layout.size})"
             )
-        qc = state[:, lay.QC]
-        views = {
-            "xv": state[:, None, : 2 * n], "qc3": state[:, None, lay.QC], "qc": qc,
-            "hz": qc[:, lay.HZ], "lat": qc[:, lay.LAT],
-            "xi": qc[:, lay.CR].reshape(b, N_WHEELS, 3), "md": qc[:, lay.MD],
-            "mr": qc[:, lay.MR], "mx": qc[:, lay.MX], "nf": state[:, lay.NF],
-            "fl": state[:, lay.FL], "mz": state[:, lay.MZ], "fm": state[:, lay.FM],
-            "km": state[:, lay.KM], "fc": state[:, lay.FC].reshape(b, N_WHEELS, 2),
-            "dfc": state[:, lay.DFC].reshape(b, N_WHEELS, 2), "head": state[:, : lay.A.start],
-            "acc": state[:, lay.A],
-            "dp": np.empty((b, N_WHEELS)), "sq": np.empty((b, N_WHEELS)),
-            "t8": np.empty((b, N_WHEELS)), "u8": np.empty((b, N_WHEELS)),
-            "lin": np.empty((b, N_WHEELS, 3)), "tp": np.empty((b, lay.n_pinions)),
-        }
-        self._state, self._views = state, views
-        return views
+        return np.ascontiguousarray(np.broadcast_to(offset, (self.batch, self.layout.nq)),
+                                    dtype=float)
 
     def evaluate(self, state: np.ndarray, offset: np.ndarray) -> None:
         """Fill the forces, q'' and F_c' of ``state`` (batch, size) in place.
@@ -512,62 +555,32 @@ class BatchKernel:
         Parameters
         ----------
         state : numpy.ndarray, shape (batch, layout.size)
-            Rows with q [m, rad], q' [m/s, rad/s] and F_c [N] set.
+            Rows with q [m, rad], q' [m/s, rad/s] and F_c [N] set (C-contiguous).
         offset : numpy.ndarray, shape (batch, nq)
             Channel offsets at this time (:meth:`offsets`).
         """
-        v = self._views if state is self._state else self._bind(state)
-        np.matmul(v["xv"], self.kinematics, out=v["qc3"])
-        qc = v["qc"]
-        qc += offset
-        # Hertz normal force N = (delta+ / G)^(3/2)
-        dp, sq, t8, u8, nf = v["dp"], v["sq"], v["t8"], v["u8"], v["nf"]
-        np.maximum(v["hz"], 0.0, out=dp)
-        np.sqrt(dp, out=sq)
-        np.multiply(dp, sq, out=nf)
-        nf *= self.hertz_scale
-        # flange: F_fl = k s max(s y - c, 0)
-        np.multiply(v["lat"], WHEEL_SIDE, out=t8)
-        t8 -= self.flange_clearance
-        np.maximum(t8, 0.0, out=t8)
-        np.multiply(t8, self.flange_gain, out=v["fl"])
-        # creep: Kalker linear x (N/N0)^(2/3) = delta/delta0, Shen-Hedrick-Elkins saturation:
-        # beta = |F_lin| / (mu N); with N = delta^1.5 G^-1.5, beta = |xi K| / (mu' sqrt(delta))
-        lin = v["lin"]
-        np.matmul(v["xi"], self.kalker_t, out=lin)
-        np.hypot(lin[..., 0], lin[..., 1], out=t8)
-        sq += 1e-12
-        t8 /= sq
-        t8 *= self.beta_scale  # beta
-        np.minimum(t8, 3.0, out=u8)  # bc
-        np.subtract(u8, 9.0, out=sq)
-        sq *= u8
-        sq += 27.0  # 27 (1 - bc/3 + bc^2/27)
-        np.maximum(t8, 3.0, out=t8)
-        sq /= t8  # 27 p / max(beta, 3) = 9 eps
-        sq *= dp
-        sq *= self.creep_scale  # eps (N/N0)^(2/3)
-        lin *= sq[..., None]
-        np.subtract(lin[..., :2], v["fc"], out=v["dfc"])
-        v["dfc"] *= self.relaxation_rate[..., None]
-        v["mz"][...] = lin[..., 2]
-        # mesh: F = max(k d + c d', 0) where d > 0
-        md, fm, tp = v["md"], v["fm"], v["tp"]
-        k = self.stiffness(v["mx"])
-        v["km"][...] = k
-        np.multiply(k, md, out=fm)
-        np.multiply(v["mr"], self.mesh_damping, out=tp)
-        fm += tp
-        np.maximum(fm, 0.0, out=fm)
-        np.greater(md, 0.0, out=tp)
-        fm *= tp
-        # accelerations
-        acc = v["acc"]
-        np.matmul(v["head"], self.force_matrix, out=acc)
-        acc += self.constant_force
-        acc *= self.inv_mass
+        from rackdyn.rom.dynamics.compiled import evaluate_batch
+
+        off = self._check(state, offset)
+        evaluate_batch(state, off, *self.kernel_arguments())
+
+    def evaluate_reference(self, state: np.ndarray, offset: np.ndarray) -> None:
+        """:meth:`evaluate` with dense NumPy products (the former kernel; test reference)."""
+        from rackdyn.rom.dynamics.compiled import row_contact
+
+        lay, n = self.layout, self.layout.n
+        off = self._check(state, offset)
+        state[:, lay.QC] = np.einsum("bi,biq->bq", state[:, : 2 * n], self.kinematics) + off
+        k = self.stiffness
+        for b in range(self.batch):
+            row_contact(state[b], self.li, self.wheel_parameters[b], self.mesh_damping[b],
+                        self.side, k.period, k.step, k.values)
+        head = state[:, : lay.A.start]
+        state[:, lay.A] = (np.einsum("bi,bin->bn", head, self.force_matrix)
+                           + self.constant_force) * self.inv_mass
 
     def outputs(self, state: np.ndarray, out: np.ndarray) -> None:
         """Write the output channels of ``state`` (batch, size) into out (batch, n_out)."""
-        np.matmul(state, self.output_matrix, out=out)
-        out += self.output_offset
+        from rackdyn.rom.dynamics.compiled import outputs_batch
+
+        outputs_batch(state, out, *self.output_arguments())

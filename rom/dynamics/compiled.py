@@ -1,0 +1,210 @@
+"""The compiled right-hand side and Zhai time loop (numba, one function per concern).
+
+State row of one operating point (rackdyn.rom.dynamics.system.Layout)::
+
+    [q | q' | F_c | N, F_fl, M_z, F_m, k_m | q'', F_c' | qc]
+
+One step of one row (:func:`evaluate_row`):
+
+1. channels qc = [q, q'] B + offset(t) as a sparse product (:func:`row_channels`; B in
+   compressed-column form over the channels);
+2. the contact laws of rackdyn.rom.contact (:func:`row_contact`): per wheel Hertz, flange and
+   Kalker creep with Shen-Hedrick-Elkins saturation and the creep-force lag, per pinion the
+   stiffness table lookup and the mesh force;
+3. q'' = M^-1 (F_0 + Z [row head]) as a sparse product (:func:`row_accelerations`; Z holds
+   -K, -C and the generalised-force columns of the nonlinear forces).
+
+:func:`zhai_steps` advances a batch over a chunk of steps with Zhai's explicit scheme
+(rackdyn.rom.dynamics.integrator) and records the outputs (sparse rows over the state row)
+without leaving compiled code. The static equilibrium and the linearisation evaluate the
+same :func:`evaluate_batch`, so all three see identical physics.
+
+Interface for extra linear DOFs (the flexible track of issue 11)
+---------------------------------------------------------------
+The loop never assumes what the DOFs are: every linear element lives in the sparse rows of
+Z (stiffness and damping, ``f_ptr/f_idx/f_val``), M is diagonal (``inv_mass``) and each contact
+sees the DOFs only through its channel row in B (``ch_ptr/ch_idx/ch_val``) and its
+generalised-force column in Z. Rails, sleepers, ballast and rack as extra DOFs with a lumped
+or modal (diagonal) mass and sparse K, C therefore need (a) their rows appended to q, (b) their
+K, C entries added to Z, (c) the contact-point weights (shape functions of the wheel and
+pinion positions on the rail/rack) in the channel rows and the matching force columns. With
+moving contacts those weights depend on time: pass them as per-step values of the affected
+entries (the same compressed layout, values from a (steps, nnz) table), which is the one
+extension this loop would need; the contact laws do not change.
+
+Compile time: the first call in a fresh environment compiles (``cache=True`` stores the
+machine code next to the module, in ``__pycache__``); later processes load it.
+``python -m rackdyn.validation.bench_dynamics`` reports both times.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+from rackdyn.rom.contact.mesh_force import mesh_force, table_stiffness
+from rackdyn.rom.contact.wheel_rail import creep_forces, flange_force, hertz_force
+
+__all__ = [
+    "LAYOUT_FIELDS",
+    "WHEEL_PARAMETERS",
+    "evaluate_batch",
+    "evaluate_row",
+    "outputs_batch",
+    "row_accelerations",
+    "row_channels",
+    "row_contact",
+    "zhai_steps",
+]
+
+LAYOUT_FIELDS = ("n", "n_pinions", "X", "V", "FC", "NF", "FL", "MZ", "FM", "KM", "A", "DFC",
+                 "QC", "HZ", "LAT", "CR", "MD", "MR", "MX", "nq", "size")
+"""Order of the integer layout vector (slice starts; HZ..MX are offsets inside QC)."""
+
+WHEEL_PARAMETERS = ("hertz_g", "reference_load", "f11", "f22", "f23", "f33", "friction",
+                    "flange_clearance", "flange_stiffness", "relaxation_rate")
+"""Order of the per-row contact parameter vector (SI: m/N^(2/3), N, N, N, N m, N m^2, -, m,
+N/m, 1/s)."""
+
+N_WHEELS = 8
+
+
+@njit(cache=True)
+def row_channels(row, off, li, ch_ptr, ch_idx, ch_val):
+    """qc = [q, q'] B + offset (sparse B by channel) into the QC part of the row."""
+    qc0, nq = li[12], li[19]
+    for c in range(nq):
+        s = off[c]
+        for k in range(ch_ptr[c], ch_ptr[c + 1]):
+            s += ch_val[k] * row[ch_idx[k]]
+        row[qc0 + c] = s
+
+
+@njit(cache=True)
+def row_contact(row, li, wp, cm, side, period, step, values):
+    """Contact and mesh laws of one row from its channels (rackdyn.rom.contact)."""
+    n_p = li[1]
+    fc0, nf0, fl0, mz0, fm0, km0, dfc0, qc0 = li[4], li[5], li[6], li[7], li[8], li[9], \
+        li[11], li[12]
+    hz, lat, cr, md, mr, mx = qc0 + li[13], qc0 + li[14], qc0 + li[15], qc0 + li[16], \
+        qc0 + li[17], qc0 + li[18]
+    for w in range(N_WHEELS):
+        normal = hertz_force(row[hz + w], wp[0])
+        row[nf0 + w] = normal
+        row[fl0 + w] = flange_force(row[lat + w], side[w], wp[7], wp[8])
+        fx, fy, mz = creep_forces(row[cr + 3 * w], row[cr + 3 * w + 1], row[cr + 3 * w + 2],
+                                  normal, wp[1], wp[2], wp[3], wp[4], wp[5], wp[6])
+        row[mz0 + w] = mz
+        row[dfc0 + 2 * w] = (fx - row[fc0 + 2 * w]) * wp[9]
+        row[dfc0 + 2 * w + 1] = (fy - row[fc0 + 2 * w + 1]) * wp[9]
+    for j in range(n_p):
+        k = table_stiffness(row[mx + j], period, step, values)
+        row[km0 + j] = k
+        row[fm0 + j] = mesh_force(row[md + j], row[mr + j], k, cm[j])
+
+
+@njit(cache=True)
+def row_accelerations(row, li, f_ptr, f_idx, f_val, f0, inv_mass):
+    """q'' = M^-1 (F_0 + Z head) (sparse Z by DOF) into the A part of the row."""
+    n, a0 = li[0], li[10]
+    for i in range(n):
+        s = f0[i]
+        for k in range(f_ptr[i], f_ptr[i + 1]):
+            s += f_val[k] * row[f_idx[k]]
+        row[a0 + i] = s * inv_mass[i]
+
+
+@njit(cache=True)
+def evaluate_row(row, off, li, ch_ptr, ch_idx, ch_val, f_ptr, f_idx, f_val, f0, inv_mass, wp,
+                 cm, side, period, step, values):
+    """Channels, contact forces, q'' and F_c' of one state row, in place."""
+    row_channels(row, off, li, ch_ptr, ch_idx, ch_val)
+    row_contact(row, li, wp, cm, side, period, step, values)
+    row_accelerations(row, li, f_ptr, f_idx, f_val, f0, inv_mass)
+
+
+@njit(cache=True)
+def evaluate_batch(state, off, li, ch_ptr, ch_idx, ch_val, f_ptr, f_idx, f_val, f0, inv_mass,
+                   wp, cm, side, period, step, values):
+    """:func:`evaluate_row` for every row of state (batch, size); per-row arrays lead with b."""
+    for b in range(state.shape[0]):
+        evaluate_row(state[b], off[b], li, ch_ptr, ch_idx, ch_val[b], f_ptr, f_idx, f_val[b],
+                     f0[b], inv_mass, wp[b], cm[b], side, period, step, values)
+
+
+@njit(cache=True)
+def outputs_batch(state, out, o_ptr, o_idx, o_val, o_off):
+    """out[b, o] = o_off[b, o] + sum of the output row o over state[b] (sparse rows)."""
+    for b in range(state.shape[0]):
+        row = state[b]
+        for o in range(out.shape[1]):
+            s = o_off[b, o]
+            for k in range(o_ptr[o], o_ptr[o + 1]):
+                s += o_val[b, k] * row[o_idx[k]]
+            out[b, o] = s
+
+
+@njit(cache=True)
+def zhai_steps(state, prev, offsets, first_step, last_step, dt, record_start, record_every,
+               hist, k_rec, o_ptr, o_idx, o_val, o_off, li, ch_ptr, ch_idx, ch_val, f_ptr,
+               f_idx, f_val, f0, inv_mass, wp, cm, side, period, step, values):
+    """Evaluate and advance the batch over the steps first_step .. first_step + m - 1.
+
+    Parameters
+    ----------
+    state : (batch, size)
+        Rows at step ``first_step`` (q, q', F_c set); left at the step after the chunk.
+    prev : (batch, n + 16)
+        [q'', F_c'] of the previous step (set from the first evaluation when first_step = 0:
+        Zhai's first step uses psi = phi = 0).
+    offsets : (m, batch, nq)
+        Channel offsets of the chunk's steps.
+    last_step : int
+        Final step index of the run: evaluated and recorded, not advanced.
+    record_start, record_every : int
+        Steps record_start + k record_every are recorded into hist[k_rec, b, :].
+    hist : (records, batch, n_out)
+
+    Returns
+    -------
+    int
+        The next record index.
+
+    Notes
+    -----
+    Zhai (1996), psi = phi = 1/2: X += dt V + dt^2 (A_n - A_{n-1}/2),
+    Y += dt (3/2 A_n - 1/2 A_{n-1}) for Y = [q', F_c] with derivatives [q'', F_c'].
+    """
+    n = li[0]
+    v0, a0 = li[3], li[10]
+    ny = n + 2 * N_WHEELS
+    n_batch = state.shape[0]
+    for i in range(offsets.shape[0]):
+        s = first_step + i
+        rec = s >= record_start and (s - record_start) % record_every == 0
+        for b in range(n_batch):
+            row = state[b]
+            evaluate_row(row, offsets[i, b], li, ch_ptr, ch_idx, ch_val[b], f_ptr, f_idx,
+                         f_val[b], f0[b], inv_mass, wp[b], cm[b], side, period, step, values)
+            if rec:
+                for o in range(hist.shape[2]):
+                    acc = o_off[b, o]
+                    for k in range(o_ptr[o], o_ptr[o + 1]):
+                        acc += o_val[b, k] * row[o_idx[k]]
+                    hist[k_rec, b, o] = acc
+            if s == last_step:
+                continue
+            pb = prev[b]
+            if s == 0:
+                for m in range(ny):
+                    pb[m] = row[a0 + m]
+            for m in range(n):
+                h = row[a0 + m] - 0.5 * pb[m]
+                row[m] += (h * dt + row[v0 + m]) * dt
+            for m in range(ny):
+                d = row[a0 + m]
+                row[v0 + m] += (d * 0.5 + (d - 0.5 * pb[m])) * dt
+                pb[m] = d
+        if rec:
+            k_rec += 1
+        if s == last_step:
+            break
+    return k_rec

@@ -1,0 +1,85 @@
+"""Tests of rackdyn.rom.contact.kalker: Kalker's table and the Hertz ellipse."""
+
+import math
+
+import pytest
+from rackdyn.rom.contact import kalker
+
+
+def test_table_reproduces_published_values():
+    """Kalker (1967/1990), as reprinted by Garg & Dukkipati (1984, table 5.1) and Iwnicki
+    (2006, table 7.1): circular contact a/b = 1 at nu = 0.25: C11 4.12, C22 3.67, C23 1.47,
+    C33 1.19; a/b = 0.5 at nu = 0.5: C11 4.83, C22 3.14, C23 1.07, C33 2.22; b/a = 0.5 at
+    nu = 0: 4.37, 4.37, 2.35, 0.958."""
+    assert kalker.kalker_table_coefficients(1.0, 0.25) == pytest.approx((4.12, 3.67, 1.47, 1.19))
+    assert kalker.kalker_table_coefficients(0.5, 0.5) == pytest.approx((4.83, 3.14, 1.07, 2.22))
+    assert kalker.kalker_table_coefficients(2.0, 0.0) == pytest.approx((4.37, 4.37, 2.35, 0.958))
+
+
+def test_longitudinal_and_lateral_coincide_at_nu_zero():
+    """At nu = 0 longitudinal and lateral creep are the same elastic problem, so Kalker's
+    C11 = C22 for every a/b (a property of the theory the interpolation must keep)."""
+    for g in (0.1, 0.35, 1.0, 1.7, 6.0):
+        c11, c22, _, _ = kalker.kalker_table_coefficients(g, 0.0)
+        assert c11 == pytest.approx(c22)
+
+
+def test_interpolation_in_nu_is_linear_between_columns():
+    lo = kalker.kalker_table_coefficients(1.0, 0.25)
+    hi = kalker.kalker_table_coefficients(1.0, 0.5)
+    mid = kalker.kalker_table_coefficients(1.0, 0.3)
+    for a, b, m in zip(lo, hi, mid, strict=True):
+        assert m == pytest.approx(a + 0.2 * (b - a))
+
+
+def test_hertz_ellipse_circular_limit_is_the_hertz_sphere():
+    """A = B (wheel radius = rail crown radius, straight tread): a^3 = 3 N R / (4 E*),
+    delta = a^2 / R (Johnson 1985, eq. (4.22))."""
+    e, nu, n, r = 210e9, 0.3, 40e3, 0.4
+    ell = kalker.hertz_ellipse(n, r, math.inf, r, e, nu)
+    e_star = e / (2 * (1 - nu * nu))
+    a = (3 * n * r / (4 * e_star)) ** (1 / 3)
+    assert ell.a == pytest.approx(a, rel=1e-9)
+    assert ell.b == pytest.approx(a, rel=1e-9)
+    assert ell.approach == pytest.approx(a * a / r, rel=1e-9)
+    near = kalker.hertz_ellipse(n, r, math.inf, r * (1 + 1e-6), e, nu)
+    assert near.a == pytest.approx(a, rel=1e-5) and near.approach == pytest.approx(a * a / r,
+                                                                                   rel=1e-5)
+
+
+def test_hertz_ellipse_shape_against_a_tabulated_eccentricity():
+    """Johnson (1985, sec. 4.2): b/a ~ (A/B)^(2/3) for moderate eccentricity (to 5 % for
+    B/A = 1.4 .. 4.3 here), and exactly ab ~ N^(2/3) with the shape independent of N."""
+    e, nu = 210e9, 0.3
+    for rr in (0.1, 0.2, 0.3):
+        ell = kalker.hertz_ellipse(35e3, 0.43, math.inf, rr, e, nu)
+        ratio = (0.5 / rr) / (0.5 / 0.43)  # B/A
+        assert ell.b / ell.a == pytest.approx(ratio ** (-2 / 3), rel=0.05)
+        big = kalker.hertz_ellipse(8 * 35e3, 0.43, math.inf, rr, e, nu)
+        assert big.a * big.b / (ell.a * ell.b) == pytest.approx(4.0, rel=1e-9)
+        assert big.a / big.b == pytest.approx(ell.a / ell.b, rel=1e-9)
+
+
+def test_coefficients_of_the_spec_default():
+    """SPEC section 4 / issue 10: 35.5 kN, R 0.43 m, nu 0.3: f11 ~ 7 MN, f22 ~ 6.3 MN,
+    f23 ~ 12 kN m, f33 20-40 N m^2 (rail crown 300 mm, conical tread)."""
+    c = kalker.creep_coefficients(35.5e3, 0.43, math.inf, 0.3, 210e9, 0.3)
+    assert 1.2 < c.ellipse.a_over_b < 1.35
+    assert c.f11 == pytest.approx(7.0e6, rel=0.05)
+    assert c.f22 == pytest.approx(6.3e6, rel=0.05)
+    assert c.f23 == pytest.approx(12e3, rel=0.05)
+    assert 20.0 < c.f33 < 40.0
+    g = 210e9 / (2 * 1.3)
+    ab = c.ellipse.a * c.ellipse.b
+    assert c.f23 == pytest.approx(g * ab**1.5 * c.table[2])
+
+
+def test_bad_inputs_are_refused():
+    with pytest.raises(ValueError, match="a_over_b"):
+        kalker.kalker_table_coefficients(20.0, 0.3)
+    with pytest.raises(ValueError, match="nu"):
+        kalker.kalker_table_coefficients(1.0, 0.7)
+    with pytest.raises(ValueError, match="rail_profile_radius"):
+        kalker.hertz_ellipse(1e4, 0.43, math.inf, -0.3, 210e9, 0.3)
+    with pytest.raises(ValueError, match="load"):
+        kalker.hertz_ellipse(0.0, 0.43, math.inf, 0.3, 210e9, 0.3)
