@@ -1,0 +1,108 @@
+"""Tests of rackdyn.rom.dynamics.compiled: the compiled loop against the NumPy reference, and
+end-to-end mutations of the contact laws (the simulation runs the laws the tests check)."""
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+from rackdyn.meshes.case import default_case
+from rackdyn.rom.contact import wheel_rail
+from rackdyn.rom.dynamics.integrator import integrate
+from rackdyn.rom.dynamics.simulate import prepare, simulate
+from rackdyn.rom.stiffness.fourier import fit_fourier
+
+CASE = default_case()
+
+
+def series(k0=1e9, pitch=0.1, spacing=0.6):
+    x = np.arange(0.0, spacing, spacing / 1200)
+    k = k0 * (1 + 0.15 * np.cos(2 * np.pi * x / pitch)) * (1 + 0.05 * np.cos(2 * np.pi * x / spacing))
+    return fit_fourier(x, k, pitch, spacing)
+
+
+def test_compiled_loop_equals_the_numpy_reference_over_one_second():
+    """Sparse compiled products and the compiled Zhai update against dense NumPy products and
+    the NumPy update: the recorded outputs agree to 1e-9 (relative to each channel's range)
+    over 1 s on rough track, for a batch of two operating points."""
+    prep = prepare(CASE, series(), [0.1, 0.2], [30 / 3.6, 20 / 3.6], duration=1.0,
+                   settling_time=0.2)
+    start = np.stack([eq.state for eq in prep.equilibria])
+    runs = []
+    for reference in (False, True):
+        state = start.copy()
+        steps, out = integrate(prep.kernel, state, prep.time_step, prep.n_steps, prep.offsets,
+                               prep.record_start, prep.record_every, reference=reference)
+        runs.append(out)
+    fast, ref = runs
+    scale = np.abs(ref).max(axis=1, keepdims=True) + 1e-30
+    assert np.max(np.abs(fast - ref) / scale) < 1e-9
+    assert fast.shape[1] == round(1.0 / (prep.time_step * prep.record_every)) + 1
+
+
+def _lateral_rms(result):
+    h = result.histories
+    cols = [c for c in h.columns if c.startswith("wheel_lateral_force_")]
+    return h[cols].std().to_numpy()
+
+
+def _run():
+    return simulate(CASE, series(), duration=0.3, settling_time=0.2, progress=False)
+
+
+def test_f23_and_the_hertz_constant_move_the_simulated_output(monkeypatch):
+    """Halving f23 or doubling Zhai's 4.57e-8 changes the simulated wheel forces."""
+    base = _run()
+    real = wheel_rail.creep_coefficients
+
+    def half_f23(*args):
+        return dataclasses.replace(real(*args), f23=0.5 * real(*args).f23)
+
+    monkeypatch.setattr(wheel_rail, "creep_coefficients", half_f23)
+    f23 = _run()
+    monkeypatch.undo()
+    monkeypatch.setattr(wheel_rail, "hertz_constant", lambda r: 9.14e-8 * r**-0.149)
+    hertz = _run()
+    lat = _lateral_rms(base)
+    assert np.max(np.abs(_lateral_rms(f23) / lat - 1.0)) > 1e-3
+    # a softer contact: the wheel-load history changes by more than 0.5 % of its fluctuation
+    vert = "wheel_vertical_force_1_left_N"
+    diff = (hertz.histories[vert] - base.histories[vert]).abs().max()
+    assert diff > 5e-3 * base.histories[vert].std()
+
+
+_MUTANT = textwrap.dedent("""
+    import json, sys
+    import numpy as np
+    import rackdyn.rom.contact.wheel_rail as wr
+    wr.SATURATION_CUBIC = float(sys.argv[1])   # before anything is compiled
+    from rackdyn.meshes.case import default_case
+    from rackdyn.rom.dynamics.simulate import simulate
+    from rackdyn.rom.stiffness.fourier import fit_fourier
+    x = np.arange(0.0, 0.6, 0.0005)
+    k = 1e9 * (1 + 0.15 * np.cos(2 * np.pi * x / 0.1)) * (1 + 0.05 * np.cos(2 * np.pi * x / 0.6))
+    r = simulate(default_case(), fit_fourier(x, k, 0.1, 0.6), duration=0.3, settling_time=0.2,
+                 progress=False)
+    h = r.histories
+    cols = [c for c in h.columns if c.startswith("wheel_lateral_force_")]
+    print(json.dumps([float(v) for v in h[cols].std()]))
+""")
+
+
+@pytest.mark.slow
+def test_the_saturation_constant_moves_the_simulated_output(tmp_path):
+    """Shen-Hedrick-Elkins' 27 replaced by 20 before compilation (a fresh numba cache):
+    the simulated lateral wheel forces change; with 27 they equal the in-process run."""
+    out = {}
+    for value in ("27.0", "20.0"):
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / value))
+        done = subprocess.run([sys.executable, "-c", _MUTANT, value], env=env, check=True,
+                              capture_output=True, text=True, timeout=600)
+        out[value] = np.array(json.loads(done.stdout.strip().splitlines()[-1]))
+    base = _lateral_rms(_run())
+    np.testing.assert_allclose(out["27.0"], base, rtol=1e-9)
+    assert np.max(np.abs(out["20.0"] / base - 1.0)) > 1e-3
