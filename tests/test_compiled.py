@@ -21,7 +21,8 @@ CASE = default_case()
 
 def series(k0=1e9, pitch=0.1, spacing=0.6):
     x = np.arange(0.0, spacing, spacing / 1200)
-    k = k0 * (1 + 0.15 * np.cos(2 * np.pi * x / pitch)) * (1 + 0.05 * np.cos(2 * np.pi * x / spacing))
+    k = k0 * (1 + 0.15 * np.cos(2 * np.pi * x / pitch))
+    k *= 1 + 0.05 * np.cos(2 * np.pi * x / spacing)
     return fit_fourier(x, k, pitch, spacing)
 
 
@@ -106,3 +107,32 @@ def test_the_saturation_constant_moves_the_simulated_output(tmp_path):
     base = _lateral_rms(_run())
     np.testing.assert_allclose(out["27.0"], base, rtol=1e-9)
     assert np.max(np.abs(out["20.0"] / base - 1.0)) > 1e-3
+
+
+def test_compiled_excitation_offsets_equal_the_spline_evaluation():
+    """The compiled offsets (splines on their grid, ramp, sparse E) equal scipy's splines and
+    the dense excitation matrix of rackdyn.rom.dynamics.system."""
+    from rackdyn.rom.track.excitation import build_excitation, ramp
+
+    prep = prepare(CASE, series(), [0.1], [30 / 3.6], duration=0.2, settling_time=0.1)
+    sys0, kernel = prep.systems[0], prep.kernel
+    dt, t0 = prep.time_step, -prep.record_start * prep.time_step
+    steps = np.array([0, 7, 500, 1000, 2999])
+    v = sys0.speed
+    op = CASE.operation
+    s = t0 + steps * dt
+    lo = v * t0 + min(sys0.wheel_x.min(), sys0.pinion_x.min())
+    hi = v * prep.n_steps * dt + v * t0 + max(sys0.wheel_x.max(), sys0.pinion_x.max())
+    exc = build_excitation(lo, hi, op.track_class, op.seed, (op.irregularity_min_wavelength,
+                           op.irregularity_max_wavelength), t0, prep.settling_time)
+    fac, rate = ramp(s, t0, prep.settling_time)
+    x_w = v * s[:, None] + sys0.wheel_x
+    x_p = v * s[:, None] + sys0.pinion_x
+    z, y = exc.wheel_profiles(x_w)
+    zr, slope = exc.rack_profile(x_p)
+    f = fac[:, None]
+    e = np.concatenate([f * z, f * y, f * zr, f * slope * v + rate[:, None] * zr, x_p], axis=1)
+    expected = sys0.constant_offset + e @ sys0.excitation_matrix
+    got = prep.offsets(steps)[:, 0, :]
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
+    assert kernel.layout.nq == got.shape[1]

@@ -198,7 +198,8 @@ def creep_forces(xi_x: float, xi_y: float, xi_sp: float, normal: float, referenc
     if normal <= 0.0:
         return 0.0, 0.0, 0.0
     r1 = normal / reference_load
-    r23 = r1 ** (2.0 / 3.0)
+    c1 = np.cbrt(r1)
+    r23 = c1 * c1
     fx = -f11 * r23 * xi_x
     fy = -f22 * r23 * xi_y - f23 * r1 * xi_sp
     mz = f23 * r1 * xi_y - f33 * r23 * r23 * xi_sp

@@ -39,15 +39,18 @@ machine code next to the module, in ``__pycache__``); later processes load it.
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 from rackdyn.rom.contact.mesh_force import mesh_force, table_stiffness
 from rackdyn.rom.contact.wheel_rail import creep_forces, flange_force, hertz_force
+from rackdyn.rom.track.excitation import ramp_scalar, spline_slope, spline_value
 
 __all__ = [
     "LAYOUT_FIELDS",
     "WHEEL_PARAMETERS",
     "evaluate_batch",
     "evaluate_row",
+    "excitation_offsets",
     "outputs_batch",
     "row_accelerations",
     "row_channels",
@@ -67,7 +70,7 @@ N/m, 1/s)."""
 N_WHEELS = 8
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def row_channels(row, off, li, ch_ptr, ch_idx, ch_val):
     """qc = [q, q'] B + offset (sparse B by channel) into the QC part of the row."""
     qc0, nq = li[12], li[19]
@@ -78,7 +81,7 @@ def row_channels(row, off, li, ch_ptr, ch_idx, ch_val):
         row[qc0 + c] = s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def row_contact(row, li, wp, cm, side, period, step, values):
     """Contact and mesh laws of one row from its channels (rackdyn.rom.contact)."""
     n_p = li[1]
@@ -101,7 +104,7 @@ def row_contact(row, li, wp, cm, side, period, step, values):
         row[fm0 + j] = mesh_force(row[md + j], row[mr + j], k, cm[j])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def row_accelerations(row, li, f_ptr, f_idx, f_val, f0, inv_mass):
     """q'' = M^-1 (F_0 + Z head) (sparse Z by DOF) into the A part of the row."""
     n, a0 = li[0], li[10]
@@ -112,7 +115,7 @@ def row_accelerations(row, li, f_ptr, f_idx, f_val, f0, inv_mass):
         row[a0 + i] = s * inv_mass[i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def evaluate_row(row, off, li, ch_ptr, ch_idx, ch_val, f_ptr, f_idx, f_val, f0, inv_mass, wp,
                  cm, side, period, step, values):
     """Channels, contact forces, q'' and F_c' of one state row, in place."""
@@ -142,7 +145,7 @@ def outputs_batch(state, out, o_ptr, o_idx, o_val, o_off):
             out[b, o] = s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def zhai_steps(state, prev, offsets, first_step, last_step, dt, record_start, record_every,
                hist, k_rec, o_ptr, o_idx, o_val, o_off, li, ch_ptr, ch_idx, ch_val, f_ptr,
                f_idx, f_val, f0, inv_mass, wp, cm, side, period, step, values):
@@ -208,3 +211,51 @@ def zhai_steps(state, prev, offsets, first_step, last_step, dt, record_start, re
         if s == last_step:
             break
     return k_rec
+
+
+@njit(cache=True, error_model="numpy")
+def excitation_offsets(out, steps, t_start, dt, speeds, wheel_x, pin_x, rough, ramp_start,
+                       ramp_length, x0, dx, coef, e_ptr, e_idx, e_val, c0):
+    """Channel offsets out[i, b, :] = c0[b] + e E at the steps (rackdyn.rom.track.excitation).
+
+    The excitation vector e of row b at t = t_start + step dt (vehicle centre at s = v t):
+    rail z and y irregularities under the 8 wheels (splines z_left/z_right, y_left/y_right at
+    s + x_wheel, faded in by the ramp factor f), the rack's z_v, its rate
+    f v dz_v/dx + (df/dt) z_v, and the pinion's rack position s + x_pinion. ``rough`` False:
+    smooth track (f = 0). E is sparse by channel (e_ptr over nq, e_idx into e).
+    """
+    n_w = wheel_x.size
+    n_p = pin_x.size
+    e = np.empty(2 * n_w + 3 * n_p)
+    for i in range(steps.size):
+        t = t_start + steps[i] * dt
+        fac, rate = ramp_scalar(t, ramp_start, ramp_length)
+        if not rough:
+            fac, rate = 0.0, 0.0
+        for b in range(speeds.size):
+            v = speeds[b]
+            s = t * v
+            for w in range(n_w):
+                xw = s + wheel_x[w]
+                side = w % 2  # 0 left, 1 right
+                if fac != 0.0:
+                    e[w] = fac * spline_value(xw, x0, dx, coef, side)
+                    e[n_w + w] = fac * spline_value(xw, x0, dx, coef, 2 + side)
+                else:
+                    e[w] = 0.0
+                    e[n_w + w] = 0.0
+            for j in range(n_p):
+                xp = s + pin_x[j]
+                if fac != 0.0 or rate != 0.0:
+                    zr = spline_value(xp, x0, dx, coef, 4)
+                    e[2 * n_w + j] = fac * zr
+                    e[2 * n_w + n_p + j] = fac * spline_slope(xp, x0, dx, coef, 4) * v + rate * zr
+                else:
+                    e[2 * n_w + j] = 0.0
+                    e[2 * n_w + n_p + j] = 0.0
+                e[2 * n_w + 2 * n_p + j] = xp
+            for q in range(c0.shape[1]):
+                acc = c0[b, q]
+                for k in range(e_ptr[q], e_ptr[q + 1]):
+                    acc += e_val[b, k] * e[e_idx[k]]
+                out[i, b, q] = acc

@@ -61,6 +61,7 @@ from rackdyn.rom.contact.mesh_force import (
     stiffness_range,
     tabulate_stiffness,
 )
+from rackdyn.rom.dynamics.compiled import excitation_offsets
 from rackdyn.rom.dynamics.equilibrium import Equilibrium, linearise, static_equilibrium
 from rackdyn.rom.dynamics.integrator import (
     StabilityLimit,
@@ -70,7 +71,7 @@ from rackdyn.rom.dynamics.integrator import (
 )
 from rackdyn.rom.dynamics.system import BatchKernel, CoupledSystem, build_system
 from rackdyn.rom.metrics import rms_about_mean
-from rackdyn.rom.track.excitation import build_excitation, ramp
+from rackdyn.rom.track.excitation import build_excitation
 
 __all__ = [
     "SimulationResult",
@@ -211,23 +212,19 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
     band = (op.irregularity_min_wavelength, op.irregularity_max_wavelength)
     exc = build_excitation(x_lo, x_hi, cls, seed, band, t_start, settle, irregularity)
 
-    def excitation_vectors(steps, rough=True):
-        t = t_start + np.asarray(steps, float) * dt  # (m,)
-        s_ref = t[:, None] * v[None, :]  # (m, b)
-        fac, rate = ramp(t, t_start, settle)
-        if not rough:
-            fac, rate = np.zeros_like(fac), np.zeros_like(rate)
-        z, y = exc.wheel_profiles(s_ref[..., None] + wheel_x)  # (m, b, 8)
-        zr, slope = exc.rack_profile(s_ref[..., None] + pin_x)  # (m, b, P)
-        f3 = fac[:, None, None]
-        dzr = f3 * slope * v[None, :, None] + rate[:, None, None] * zr
-        x_ref = s_ref[..., None] + pin_x
-        return np.concatenate([f3 * z, f3 * y, f3 * zr, dzr, x_ref], axis=-1)
+    x0, dx, coef = exc.coefficient_table()
+    e_ptr, e_idx, e_val = kernel.ex
 
-    def offsets(steps):
-        return kernel.offsets(excitation_vectors(steps))
+    def offsets(steps, rough=True):
+        """Channel offsets (len(steps), batch, nq) (rackdyn.rom.dynamics.compiled)."""
+        st = np.ascontiguousarray(steps, dtype=np.int64)
+        out = np.empty((st.size, kernel.batch, kernel.layout.nq))
+        excitation_offsets(out, st, t_start, dt, v, wheel_x, pin_x, bool(rough and irregularity),
+                           t_start, settle, x0, dx, coef, e_ptr, e_idx, e_val,
+                           kernel.constant_offset)
+        return out
 
-    off0 = kernel.offsets(excitation_vectors([0], rough=False))[0]  # statics: smooth track
+    off0 = offsets([0], rough=False)[0]  # statics: smooth track
     equilibria, limits = [], []
     pitch = pinion_rack_geometry(case).pitch
     k_max = StiffnessTable.constant(k_hi)

@@ -511,6 +511,7 @@ class BatchKernel:
         self.output_offset = np.ascontiguousarray(np.stack([s.output_offset for s in systems]))
         self.excitation_matrix = np.stack([s.excitation_matrix for s in systems])
         self.constant_offset = np.stack([s.constant_offset for s in systems])
+        self.ex = _sparse_columns(self.excitation_matrix)  # offsets over e
         self.li = _layout_vector(lay)
         self.ch = _sparse_columns(self.kinematics)  # channels over [q, q']
         self.fz = _sparse_columns(self.force_matrix)  # forces over the row head

@@ -24,10 +24,19 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from rackdyn.rom.track.irregularity import TrackIrregularity
 from scipy.interpolate import CubicSpline
 
-__all__ = ["POINTS_PER_MIN_WAVELENGTH", "TrackExcitation", "build_excitation", "ramp"]
+__all__ = [
+    "POINTS_PER_MIN_WAVELENGTH",
+    "TrackExcitation",
+    "build_excitation",
+    "ramp",
+    "ramp_scalar",
+    "spline_slope",
+    "spline_value",
+]
 
 POINTS_PER_MIN_WAVELENGTH = 20
 """Grid points per shortest irregularity wavelength for the spline table (cubic spline
@@ -36,8 +45,28 @@ interpolation error about (2 pi / 20)^4 / 384 = 3e-5 of the amplitude at lambda_
 _MARGIN_M = 5.0
 
 
+@njit(cache=True)
+def ramp_scalar(t: float, start: float, length: float):
+    """Half-cosine fade-in factor 0.5 (1 - cos(pi u)), u = (t - start)/length clipped to
+    [0, 1], and its time derivative [1/s] (compiled; length <= 0 gives (1, 0))."""
+    if length <= 0.0:
+        return 1.0, 0.0
+    u = min(max((t - start) / length, 0.0), 1.0)
+    rate = 0.5 * np.pi / length * np.sin(np.pi * u) if 0.0 < u < 1.0 else 0.0
+    return 0.5 * (1.0 - np.cos(np.pi * u)), rate
+
+
+@njit(cache=True)
+def _ramp_array(t, start, length):
+    f = np.empty(t.size)
+    r = np.empty(t.size)
+    for i in range(t.size):
+        f[i], r[i] = ramp_scalar(t[i], start, length)
+    return f, r
+
+
 def ramp(t, start: float, length: float) -> tuple[np.ndarray, np.ndarray]:
-    """Half-cosine fade-in factor and its time derivative [1/s].
+    """Half-cosine fade-in factor and its time derivative [1/s] (:func:`ramp_scalar`).
 
     Parameters
     ----------
@@ -49,13 +78,32 @@ def ramp(t, start: float, length: float) -> tuple[np.ndarray, np.ndarray]:
         Ramp duration [s]; 0 gives a factor of 1 throughout.
     """
     ts = np.asarray(t, float)
-    if length <= 0.0:
-        return np.ones_like(ts), np.zeros_like(ts)
-    u = np.clip((ts - start) / length, 0.0, 1.0)
-    inside = (u > 0.0) & (u < 1.0)
-    factor = 0.5 * (1.0 - np.cos(np.pi * u))
-    rate = np.where(inside, 0.5 * np.pi / length * np.sin(np.pi * u), 0.0)
-    return factor, rate
+    f, r = _ramp_array(ts.ravel(), float(start), float(length))
+    return f.reshape(ts.shape), r.reshape(ts.shape)
+
+
+@njit(cache=True)
+def _segment(x, x0, dx, nseg):
+    i = int(np.floor((x - x0) / dx))
+    if i < 0:
+        i = 0
+    elif i > nseg - 1:
+        i = nseg - 1
+    return i, x - (x0 + i * dx)
+
+
+@njit(cache=True)
+def spline_value(x: float, x0: float, dx: float, coef: np.ndarray, k: int) -> float:
+    """Cubic spline k of :meth:`TrackExcitation.coefficient_table` at x [m] (compiled)."""
+    i, t = _segment(x, x0, dx, coef.shape[2])
+    return ((coef[k, 0, i] * t + coef[k, 1, i]) * t + coef[k, 2, i]) * t + coef[k, 3, i]
+
+
+@njit(cache=True)
+def spline_slope(x: float, x0: float, dx: float, coef: np.ndarray, k: int) -> float:
+    """Derivative d/dx of spline k at x [-] (compiled)."""
+    i, t = _segment(x, x0, dx, coef.shape[2])
+    return (3.0 * coef[k, 0, i] * t + 2.0 * coef[k, 1, i]) * t + coef[k, 2, i]
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,6 +162,18 @@ class TrackExcitation:
             return np.zeros_like(xs), np.zeros_like(xs)
         self._check(xs)
         return self._z_mean(xs), self._z_mean(xs, 1)
+
+    def coefficient_table(self) -> tuple[float, float, np.ndarray]:
+        """(x0 [m], dx [m], coef (5, 4, segments)) of the splines z_left, z_right, y_left,
+        y_right, z_v on their uniform grid (the compiled time loop's copy; an empty table for
+        a smooth track). Segment i covers [x0 + i dx, x0 + (i + 1) dx] with the polynomial
+        sum_m coef[k, m, i] (x - x_i)^(3 - m) (scipy's PPoly layout)."""
+        if not self.enabled:
+            return 0.0, 1.0, np.zeros((5, 4, 1))
+        splines = (self._z_left, self._z_right, self._y_left, self._y_right, self._z_mean)
+        x = splines[0].x
+        coef = np.ascontiguousarray(np.stack([sp.c for sp in splines]))
+        return float(x[0]), float(x[1] - x[0]), coef
 
     def _check(self, x: np.ndarray) -> None:
         lo, hi = self.x_range
