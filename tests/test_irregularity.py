@@ -67,7 +67,7 @@ def test_psd_formulas_and_units():
         "vertical": k * a_v * wc**2 / (w**2 * (w**2 + wc**2)),
         "alignment": k * a_a * wc**2 / (w**2 * (w**2 + wc**2)),
         "cross_level": 4 * k * a_v * wc**2 / ((w**2 + wc**2) * (w**2 + ws**2)),
-        "gauge": 4 * k * a_a * wc**2 / ((w**2 + wc**2) * (w**2 + ws**2)),
+        "gauge": 4 * k * a_v * wc**2 / ((w**2 + wc**2) * (w**2 + ws**2)),
     }
     for kind, s_cm2 in expect.items():
         np.testing.assert_allclose(fra_psd(kind, w, 5), s_cm2, rtol=1e-14)
@@ -141,17 +141,19 @@ def test_kinds_are_independent(long_x):
 
 
 def test_class_6_smoother_than_class_5():
-    # Gauge is left out: with the A_a cross-level form, class 6 (A_a = 0.0339, Omega_s = 0.438)
-    # has a larger long-wave gauge PSD than class 5 (A_a = 0.0762, Omega_s = 0.8209), so its
-    # 1.5-300 m band RMS is 2.75 mm against 2.66 mm (documented in rackdyn.rom.track.irregularity).
     x = np.arange(0.0, 5000.0, 0.25)
-    for kind in ("vertical", "alignment", "cross_level"):
+    for kind in ("vertical", "alignment", "cross_level", "gauge"):
         z5 = sample_irregularity(kind, x, 5, seed=1, method="fft")
         z6 = sample_irregularity(kind, x, 6, seed=1, method="fft")
         assert np.std(z6) < np.std(z5)
         assert band_rms(kind, 6) < band_rms(kind, 5)
-    rms_v = [band_rms("vertical", c) for c in range(1, 7)]
-    assert np.all(np.diff(rms_v) < 0)
+
+
+@pytest.mark.parametrize("kind", ["vertical", "alignment", "cross_level", "gauge"])
+def test_band_rms_falls_monotonically_from_class_1_to_6(kind):
+    """With A_v in the gauge spectrum every kind gets smoother with the class (issue 10)."""
+    rms = [band_rms(kind, c) for c in range(1, 7)]
+    assert np.all(np.diff(rms) < 0)
 
 
 def test_track_irregularity_left_right_convention():

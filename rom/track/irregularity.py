@@ -11,18 +11,17 @@ geometry variations*, DOT/FRA/ORD-83/03.1, 1983)::
     vertical profile   S_v = k A_v Omega_c^2 / (Omega^2 (Omega^2 + Omega_c^2))
     alignment          S_a = k A_a Omega_c^2 / (Omega^2 (Omega^2 + Omega_c^2))
     cross level        S_c = 4 k A_v Omega_c^2 / ((Omega^2 + Omega_c^2)(Omega^2 + Omega_s^2))
-    gauge              S_g = 4 k A_a Omega_c^2 / ((Omega^2 + Omega_c^2)(Omega^2 + Omega_s^2))
+    gauge              S_g = 4 k A_v Omega_c^2 / ((Omega^2 + Omega_c^2)(Omega^2 + Omega_s^2))
 
 with k = 0.25, Omega_c = 0.8245 rad/m and A_v, A_a [cm^2 rad/m], Omega_s [rad/m] from the class
 table ``FRA_CLASSES``. Classes 4, 5 and 6 are the SPEC's values; classes 1, 2 and 3 are those
 of the same table as reprinted by Zhai (2020) and the many papers that use it. The gauge
-spectrum is not in that table: this module uses the cross-level form with the alignment
-roughness A_a (as the brief asks, and as the papers that give a fourth, gauge, spectrum do).
+spectrum is the cross-level form with the vertical roughness A_v, as Zhai reprints the table
+and open implementations use it (SPEC section 4, corrected by issue 10). With A_a instead,
+class 6 came out rougher in gauge than class 5 (band RMS 2.75 against 2.66 mm); with A_v
+all four kinds fall monotonically from class 1 to class 6.
 The cross-level and gauge spectra describe the *difference* between the two rails [cm], not
-an angle. Caveat of that gauge form: class 6 (A_a = 0.0339, Omega_s = 0.438 rad/m) then has a
-larger long-wave gauge PSD than class 5 (A_a = 0.0762, Omega_s = 0.8209 rad/m); the 1.5-300 m
-band RMS is 2.75 mm for class 6 against 2.66 mm for class 5. The other three kinds decrease
-monotonically from class 1 to class 6.
+an angle.
 
 Variance convention (one-sided): sigma^2 = integral of S(Omega) dOmega over Omega > 0. The
 same variance in cycles per metre (f = Omega / (2 pi)) needs S_f(f) = 2 pi S_Omega(2 pi f)
@@ -227,7 +226,7 @@ def fra_psd(kind: str, omega, track_class: int = 5) -> np.ndarray:
 
     Notes
     -----
-    SPEC section 4; Zhai (2020), section 3.3. Gauge uses the cross-level form with A_a.
+    SPEC section 4; Zhai (2020), section 3.3. Gauge uses the cross-level form with A_v.
     """
     _check_kind(kind)
     par = fra_class_parameters(track_class)
@@ -237,8 +236,8 @@ def fra_psd(kind: str, omega, track_class: int = 5) -> np.ndarray:
         return FRA_K * par.a_v * wc2 / (w2 * (w2 + wc2))
     if kind == "alignment":
         return FRA_K * par.a_a * wc2 / (w2 * (w2 + wc2))
-    roughness = par.a_v if kind == "cross_level" else par.a_a
-    return 4.0 * FRA_K * roughness * wc2 / ((w2 + wc2) * (w2 + par.omega_s**2))
+    # cross level and gauge: the same form with A_v (module docstring)
+    return 4.0 * FRA_K * par.a_v * wc2 / ((w2 + wc2) * (w2 + par.omega_s**2))
 
 
 def psd_cm2_to_m2(psd_cm2) -> np.ndarray:
