@@ -39,6 +39,7 @@ __all__ = [
     "lateral_force_limit",
     "max_derailment_coefficient",
     "max_wheelset_lateral_force",
+    "nadal_limit",
     "rms_about_mean",
     "running_mean",
     "samples_for_distance",
@@ -827,34 +828,56 @@ def _nanmax_last(x: np.ndarray) -> np.ndarray:
     return np.where(np.isneginf(out), np.nan, out)
 
 
-def wheel_load_reduction_rate(vertical_force, static_load) -> np.ndarray:
-    """Wheel load reduction rate against the static wheel load, sample by sample.
+def wheel_load_reduction_rate(vertical_force, mean_load=None) -> np.ndarray:
+    """Wheel load reduction rate ΔP/P̄ of each wheel, sample by sample.
 
-    ``ΔP/P_st = (P_st - P) / P_st``: 0 at the static load, positive when the wheel is
-    unloaded, 1 at lift-off (P = 0), negative when overloaded. This is the form used with the
-    static wheel load (e.g. in the vehicle-track coupled dynamics literature after Zhai); for
-    the wheelset-mean form see :func:`wheelset_load_reduction_rate`. Take the maximum over
-    time for the reported value.
+    ``(P̄ - P) / P̄`` with P̄ the mean vertical load of *that wheel in the same run* (on the
+    grade, with the mesh's separating force and the axle load transfer in it), as GB 5599
+    and EN 14363 reference the dynamic unloading to the quasi-static load of the wheel; 0 at
+    the mean, 1 at lift-off, negative when overloaded. (Referencing the static level-track
+    load m g / 8 instead would count the static redistribution on the grade as "reduction".)
+    Take the maximum over time for the reported value.
 
     Parameters
     ----------
     vertical_force : array_like, shape (..., n)
-        Dynamic vertical wheel force P, N.
-    static_load : float or array_like
-        Static wheel load P_st, N (> 0), broadcastable against ``vertical_force`` (e.g. shape
-        (..., 1) for one value per wheel).
+        Dynamic vertical wheel force P, N (time on the last axis).
+    mean_load : float or array_like, optional
+        P̄ [N] (> 0), broadcastable against ``vertical_force``; default the mean of P over
+        the last axis (per wheel).
 
     Returns
     -------
     numpy.ndarray
-        ΔP/P_st, dimensionless.
+        ΔP/P̄, dimensionless.
     """
     p = _finite_array(vertical_force, "vertical_force")
-    p_st = _finite_array(static_load, "static_load")
-    if np.any(p_st <= 0):
-        raise ValueError(f"static_load must be > 0 N, got minimum {p_st.min()}")
-    _broadcastable(p, p_st, "vertical_force", "static_load")
-    return (p_st - p) / p_st
+    if mean_load is None:
+        if p.ndim == 0:
+            raise ValueError("vertical_force must have a time axis (ndim >= 1)")
+        p_mean = p.mean(axis=-1, keepdims=True)
+    else:
+        p_mean = _finite_array(mean_load, "mean_load")
+    if np.any(p_mean <= 0):
+        raise ValueError(f"mean_load must be > 0 N, got minimum {p_mean.min()}")
+    _broadcastable(p, p_mean, "vertical_force", "mean_load")
+    return (p_mean - p) / p_mean
+
+
+def nadal_limit(flange_angle: float, friction: float) -> float:
+    """Nadal's limit of Q/P for flange climbing (Nadal 1908; EN 14363 background).
+
+    ``(tan delta - mu) / (1 + mu tan delta)`` with delta the flange contact angle [rad] and
+    mu the flange friction coefficient [-] (1.34 for 70 deg and mu = 0.3).
+    """
+    d = float(flange_angle)
+    if not (np.isfinite(d) and 0.0 < d < np.pi / 2):
+        raise ValueError(f"flange_angle={flange_angle!r} rad is not allowed; allowed: 0 to pi/2")
+    mu = float(friction)
+    if not (np.isfinite(mu) and mu >= 0.0):
+        raise ValueError(f"friction={friction!r} is not allowed; allowed: >= 0")
+    t = np.tan(d)
+    return float((t - mu) / (1.0 + mu * t))
 
 
 def wheelset_load_reduction_rate(left_vertical_force, right_vertical_force) -> np.ndarray:

@@ -16,6 +16,7 @@ from rackdyn.meshes.case import default_case
 from rackdyn.rom.contact.mesh_force import StiffnessTable, tabulate_stiffness
 from rackdyn.rom.dynamics.equilibrium import linearise, spin_dofs, static_equilibrium
 from rackdyn.rom.dynamics.system import build_system
+from rackdyn.validation.indices import axle_load_transfer_statics
 
 CASE = default_case()
 G = 9.81
@@ -31,26 +32,13 @@ def solve(grade, case=CASE, speed=30 / 3.6):
 
 
 def hand_wheelset_loads(grade):
-    v, t = CASE.vehicle, CASE.track
+    """Wheelset loads (front to rear) of the hand statics (free bodies in the docstring of
+    rackdyn.validation.indices.axle_load_transfer_statics), pinion force, vehicle mass."""
+    v = CASE.vehicle
+    m = v.car_body_mass + 2 * v.bogie_mass + 4 * v.wheelset_mass
     th = math.atan(grade)
-    s, c = math.sin(th), math.cos(th)
-    mc, mb, mw = v.car_body_mass, v.bogie_mass, v.wheelset_mass
-    m = mc + 2 * mb + 4 * mw
-    ft = (m * G * s + 2e-3 * m * G * c) / 2  # per pinion: grade force + running resistance
-    alpha = math.radians(14.0)
-    hc, hb, r = v.car_body_cg_height, v.bogie_cg_height, v.wheel_radius
-    hr = t.rack_pitch_line_height
-    hs = v.secondary_suspension_height
-    lc, wb = v.bogie_centre_distance / 2, v.bogie_wheelbase
-    h_each = mc * G * s / 2  # longitudinal force bogie -> car body
-    shift = (hc - hs) * mc * G * s / (2 * lc)  # car body load moved to the rear bogie
-    loads = []
-    for s_i in (mc * G * c / 2 - shift, mc * G * c / 2 + shift):
-        total = s_i + mb * G * c - ft * math.tan(alpha)
-        rear_minus_front = (2 / wb) * ((hs - r) * h_each + (hb - r) * mb * G * s - (hr - r) * ft)
-        loads += [(total - rear_minus_front) / 2 + mw * G * c,
-                  (total + rear_minus_front) / 2 + mw * G * c]
-    return np.array(loads), ft, m
+    ft = (m * G * math.sin(th) + 2e-3 * m * G * math.cos(th)) / 2
+    return np.array(axle_load_transfer_statics(CASE, grade)["wheelset_loads"]), ft, m
 
 
 def test_traction_rod_and_secondary_springs_share_one_height():
@@ -90,7 +78,7 @@ def test_leading_trailing_load_transfer_matches_hand_statics(grade):
     for d_model, d_hand in ((model[1] - model[0], hand[1] - hand[0]),
                             (model[3] - model[2], hand[3] - hand[2]),
                             (model[3] - model[0], hand[3] - hand[0])):
-        assert d_model == pytest.approx(d_hand, rel=0.05)
+        assert d_model == pytest.approx(d_hand, rel=0.01)
 
 
 def test_equilibrium_is_at_rest_and_symmetric():

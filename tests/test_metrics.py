@@ -219,6 +219,17 @@ def test_wheel_load_reduction_rates():
     rate = metrics.wheel_load_reduction_rate(p, p_static)
     assert rate.max() == pytest.approx(0.4, rel=1e-6)
     assert rate.min() == pytest.approx(-0.4, rel=1e-6)
+    # default: referenced to the wheel's own mean in the record (here 35 kN + 5 kN offset)
+    rate = metrics.wheel_load_reduction_rate(p + 5e3)
+    assert rate.max() == pytest.approx(0.4 * 35 / 40, rel=1e-3)
+
+
+def test_nadal_limit_of_a_70_degree_flange():
+    """Hand values: (tan 70 deg - 0.3) / (1 + 0.3 tan 70 deg) = 1.3416; mu = 0 gives tan."""
+    assert metrics.nadal_limit(np.radians(70.0), 0.3) == pytest.approx(1.3416, abs=1e-4)
+    t = np.tan(np.radians(60.0))
+    assert metrics.nadal_limit(np.radians(60.0), 0.3) == pytest.approx((t - 0.3) / (1 + 0.3 * t))
+    assert metrics.nadal_limit(np.radians(60.0), 0.0) == pytest.approx(t)
     per_wheelset = metrics.wheelset_load_reduction_rate([40.0e3, 30.0e3], [20.0e3, 30.0e3])
     np.testing.assert_allclose(per_wheelset, [20.0 / 60.0, 0.0])
 
@@ -280,7 +291,9 @@ def test_unknown_direction_method_and_window_are_rejected():
 
 
 def test_non_positive_static_loads_are_rejected():
-    with pytest.raises(ValueError, match="static_load"):
+    with pytest.raises(ValueError, match="mean_load"):
         metrics.wheel_load_reduction_rate(np.ones(3), 0.0)
+    with pytest.raises(ValueError, match="mean_load"):
+        metrics.wheel_load_reduction_rate(-np.ones(3))
     with pytest.raises(ValueError, match="static_wheelset_load"):
         metrics.axle_load_transfer(np.ones(3), np.ones(3), -1.0)

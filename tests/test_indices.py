@@ -1,0 +1,86 @@
+"""Tests of rackdyn.validation.indices: Q/P from the total contact forces, the wheel-load
+reduction rate against the wheel's own mean, and the axle load transfer against hand
+statics."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from rackdyn.meshes.case import default_case
+from rackdyn.rom.dynamics.simulate import simulate
+from rackdyn.rom.stiffness.fourier import fit_fourier
+from rackdyn.validation.indices import axle_load_transfer_statics, simulation_indices
+
+CASE = default_case()
+
+
+def series():
+    x = np.arange(0.0, 0.6, 0.0005)
+    k = 1e9 * (1 + 0.15 * np.cos(2 * np.pi * x / 0.1))
+    return fit_fourier(x, k, 0.1, 0.6)
+
+
+@pytest.mark.parametrize("grade", [0.05, 0.25])
+def test_simulated_axle_load_transfer_matches_hand_statics(grade):
+    """Mean wheelset loads of a run on smooth track: leading minus trailing of each bogie
+    within 1 % of the free-body statics (pinion pitch line, traction rods, centres of
+    gravity)."""
+    res = simulate(CASE, series(), grade=grade, duration=0.5, settling_time=0.1,
+                   irregularity=False, progress=False)
+    rows = {q: v for q, v, _ in simulation_indices(res.histories, CASE, grade, 30 / 3.6)}
+    hand = axle_load_transfer_statics(CASE, grade)
+    for bogie in (1, 2):
+        assert rows[f"axle_load_transfer_bogie_{bogie}"] == pytest.approx(
+            hand["transfer"][bogie - 1], rel=0.01)
+    parts = sum(hand[k] for k in ("traction_rod", "bogie_grade", "rack_tangential",
+                                  "separating_offset"))
+    assert parts == pytest.approx(hand["transfer"][0])
+
+
+def test_hand_statics_split_by_hand_at_100_permille():
+    """The three moments of the default case at 100 permille, worked by hand:
+    m = 28973 kg, F_t = (m g sin + 2 N/kN m g cos) / 2, w = 2.2 m, R = 0.43 m."""
+    g, th = 9.81, math.atan(0.1)
+    m = 20303 + 2 * 2543 + 4 * 896
+    ft = (m * g * math.sin(th) + 2e-3 * m * g * math.cos(th)) / 2
+    hand = axle_load_transfer_statics(CASE, 0.1)
+    assert hand["traction_rod"] == pytest.approx(-(2 / 2.2) * 0.42 * 20303 * g * math.sin(th) / 2)
+    assert hand["bogie_grade"] == pytest.approx(-(2 / 2.2) * 0.12 * 2543 * g * math.sin(th))
+    assert hand["rack_tangential"] == pytest.approx((2 / 2.2) * (0.05 - 0.43) * ft)
+    assert hand["separating_force"] == pytest.approx(ft * math.tan(math.radians(14.0)))
+
+
+def _hist(q_left, p_left, q_right, p_right):
+    t = np.arange(q_left.size) * 1e-3
+    data = {"time_s": t}
+    for j in range(1, 5):
+        data[f"wheel_vertical_force_{j}_left_N"] = p_left
+        data[f"wheel_lateral_force_{j}_left_N"] = q_left
+        data[f"wheel_vertical_force_{j}_right_N"] = p_right
+        data[f"wheel_lateral_force_{j}_right_N"] = q_right
+    data["mesh_force_1_N"] = np.ones_like(t)
+    data["pinion_angular_acceleration_1_rad_per_s2"] = np.zeros_like(t)
+    return pd.DataFrame(data)
+
+
+def test_q_over_p_is_taken_towards_the_wheels_own_flange():
+    """A left wheel pushing its rail to the left (+y) and a right wheel pushing its rail to
+    the right (-y) both climb; Q/P is s Q / P with P the total vertical force."""
+    n = 200
+    q = np.full(n, 10e3)
+    p = np.full(n, 40e3)
+    rows = dict((r[0], r[1]) for r in simulation_indices(_hist(q, p, q, p), CASE, 0.1, 1.0))
+    assert rows["derailment_coefficient_max"] == pytest.approx(0.25)  # the left wheel
+    rows = dict((r[0], r[1]) for r in simulation_indices(_hist(-q, p, -q, p), CASE, 0.1, 1.0))
+    assert rows["derailment_coefficient_max"] == pytest.approx(0.25)  # now the right wheel
+    assert rows["nadal_limit"] == pytest.approx(1.3416, abs=1e-4)
+
+
+def test_wheel_load_reduction_is_against_the_wheels_own_mean():
+    n = 1000
+    t = np.arange(n) / n
+    p = 30e3 * (1 + 0.2 * np.sin(2 * np.pi * 5 * t))  # mean 30 kN, not m g / 8
+    rows = dict((r[0], r[1]) for r in simulation_indices(
+        _hist(np.zeros(n), p, np.zeros(n), p), CASE, 0.1, 1.0))
+    assert rows["wheel_load_reduction_rate_max"] == pytest.approx(0.2, rel=1e-3)
