@@ -2,18 +2,29 @@
 
 Run ``python -m rackdyn.validation.bench_dynamics`` (options: ``--duration S`` simulated time after
 settling, default 20; ``--batch N`` operating points in the batch run, default 6;
-``--profile`` adds a cProfile of a 2 s run, top entries by internal time).
+``--profile`` adds a cProfile of a 2 s run, top entries by internal time; ``--no-cli`` skips
+the ``rackdyn simulate`` subprocess runs).
 
-Prints, for the default case at its default time step: the wall time of the time loop and of
-the whole call (assembly, irregularity, static equilibrium, stability check included), the
-real-time factor (wall time / simulated time; < 1 is faster than real time), and the time per
-operating point of a batch (grades 50-250 permille at 30 km/h plus 100 permille at 20 km/h).
-Target: under 10 s for 20 s simulated on one core.
+Prints, for the default case at its default time step:
+
+* the compile time of the numba kernels (a fresh ``NUMBA_CACHE_DIR`` in a subprocess: the
+  first call of a new installation) against the cached first call (the same subprocess
+  again, now loading the machine code) -- each as the wall time of a 0.1 s simulation;
+* the wall time of the time loop and of the whole call (assembly, irregularity, static
+  equilibrium, stability check included) for ``--duration`` s, and the real-time factor
+  (wall time / simulated time; target: 20 s simulated in under 0.4 s of time loop, i.e.
+  >= 50 times faster than real time);
+* ``rackdyn simulate --duration 20`` from outside (a new process: imports, case, analytical
+  stiffness and its fit, simulation, Parquet output) against ``--duration 1``, so that the
+  cost per simulated second of the command is their difference / 19 s;
+* the time per operating point of a batch (grades 50-250 permille at 30 km/h plus
+  100 permille at 20 km/h).
 
 The mesh stiffness is a synthetic support-modulated Fourier series (1/p and 1/L terms and
 their products); the cost of a step does not depend on the stiffness content (the series is
 tabulated once and interpolated). Threads are pinned to one (OMP/MKL/OpenBLAS environment
-variables, set before NumPy is imported).
+variables, set before NumPy is imported). The machine load (``os.getloadavg``) is printed
+beside the figures: on a shared machine the other core may be busy.
 """
 
 import os
@@ -42,27 +53,96 @@ def synthetic_series(pitch: float = 0.1, spacing: float = 0.6, k0: float = 1.0e9
     return fit_fourier(x, k, pitch, spacing)
 
 
+_FIRST_CALL = (
+    "import time; t = time.perf_counter(); "
+    "from rackdyn.meshes.case import default_case; "
+    "from rackdyn.rom.dynamics.simulate import simulate; "
+    "from rackdyn.validation.bench_dynamics import synthetic_series; "
+    "simulate(default_case(), synthetic_series(), duration=0.1, settling_time=0.0, "
+    "progress=False); print(time.perf_counter() - t)"
+)
+
+
+def first_call_times() -> tuple[float, float]:
+    """(compile, cached) wall time [s] of a first 0.1 s simulation in a new process."""
+    import subprocess
+    import sys
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        out = []
+        for _ in range(2):
+            done = subprocess.run([sys.executable, "-c", _FIRST_CALL], env=env, check=True,
+                                  capture_output=True, text=True)
+            out.append(float(done.stdout.strip().splitlines()[-1]))
+    return out[0], out[1]
+
+
+def cli_times(duration: float) -> tuple[float, float]:
+    """Wall time [s] of ``rackdyn simulate`` for 1 s and for ``duration`` s (new processes)."""
+    import shutil
+    import subprocess
+    import sys
+    import tempfile
+
+    exe = shutil.which("rackdyn")
+    cmd = [exe] if exe else [sys.executable, "-m", "rackdyn.validation.cli"]
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for d in (1.0, duration):
+            t0 = time.perf_counter()
+            subprocess.run(cmd + ["simulate", "--duration", str(d), "--out", f"{tmp}/{d}"],
+                           check=True, capture_output=True, text=True)
+            out.append(time.perf_counter() - t0)
+    return out[0], out[1]
+
+
+def _load() -> str:
+    one, five, fifteen = os.getloadavg()
+    return f"load average {one:.2f} {five:.2f} {fifteen:.2f}"
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=20.0, help="simulated time, s")
     parser.add_argument("--batch", type=int, default=6, help="operating points in a batch")
     parser.add_argument("--profile", action="store_true", help="cProfile a 2 s run")
+    parser.add_argument("--no-cli", action="store_true", help="skip the rackdyn simulate runs")
     args = parser.parse_args(argv)
     case = default_case()
     series = synthetic_series()
     dt = case.operation.time_step
 
-    t0 = time.perf_counter()
-    res = simulate(case, series, duration=args.duration, progress=False)
-    total = time.perf_counter() - t0
-    loop = res.metadata["wall_time_s"]
+    compile_s, cached_s = first_call_times()
+    print(f"first call in a new process (0.1 s simulated): {compile_s:.2f} s compiling the "
+          f"numba kernels, {cached_s:.2f} s with the cache  [{_load()}]")
+
+    simulate(case, series, duration=0.1, progress=False)  # load the kernels in this process
+    best = None
+    for _ in range(3):
+        t0 = time.perf_counter()
+        res = simulate(case, series, duration=args.duration, progress=False)
+        total = time.perf_counter() - t0
+        if best is None or res.metadata["wall_time_s"] < best[0]:
+            best = (res.metadata["wall_time_s"], total, res)
+    loop, total, res = best
     sim = res.metadata["simulated_time_s"]
+    rec = args.duration / sim
     print(f"single run: {sim:.2f} s simulated ({args.duration:g} s + settling) at dt = {dt:g} s "
-          f"({int(round(sim / dt))} steps)")
-    print(f"  time loop  {loop:7.2f} s   real-time factor {loop / sim:.3f} "
-          f"({1e6 * loop / (sim / dt):.1f} us/step)")
-    print(f"  whole call {total:7.2f} s   (assembly, irregularity, statics, stability check)")
-    print(f"  target < 10 s for 20 s simulated: {'met' if total < 10.0 else 'NOT met'}")
+          f"({int(round(sim / dt))} steps), best of 3  [{_load()}]")
+    print(f"  time loop  {loop:7.3f} s   real-time factor {loop / sim:.4f} "
+          f"({1e6 * loop / (sim / dt):.2f} us/step); for {args.duration:g} s: {loop * rec:.3f} s")
+    print(f"  whole call {total:7.3f} s   (assembly, irregularity, statics, stability check)")
+    print(f"  target: {args.duration:g} s in < {0.02 * args.duration:.2f} s of time loop "
+          f"(50x real time): {'met' if loop * rec < 0.02 * args.duration else 'NOT met'}")
+
+    if not args.no_cli:
+        t1, t20 = cli_times(args.duration)
+        per_s = (t20 - t1) / (args.duration - 1.0)
+        print(f"rackdyn simulate from outside: --duration 1 {t1:.2f} s, --duration "
+              f"{args.duration:g} {t20:.2f} s -> {per_s:.3f} s per simulated second "
+              f"({1.0 / per_s:.0f}x real time) after a fixed {t1 - per_s:.2f} s  [{_load()}]")
 
     grades = list(np.linspace(0.05, 0.25, max(args.batch - 1, 1)))[: args.batch]
     speeds = [30 / 3.6] * len(grades)
@@ -75,8 +155,9 @@ def main(argv=None) -> None:
     total_b = time.perf_counter() - t0
     loop_b = out[0].metadata["wall_time_s"]
     n = len(out)
-    print(f"batch of {n}: time loop {loop_b:.2f} s ({loop_b / n:.2f} s per case, "
-          f"real-time factor per case {loop_b / n / sim:.3f}); whole call {total_b:.2f} s")
+    print(f"batch of {n}: time loop {loop_b:.2f} s ({loop_b / n:.3f} s per case, "
+          f"real-time factor per case {loop_b / n / sim:.4f}); whole call {total_b:.2f} s  "
+          f"[{_load()}]")
 
     if args.profile:
         prof = cProfile.Profile()

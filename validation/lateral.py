@@ -1,0 +1,196 @@
+"""Lateral behaviour of the wheelsets on tangent track: table, kinematic wavelength, critical
+speed, excitation.
+
+Run ``python -m rackdyn.validation.lateral`` (options: ``--duration S``, default 40, simulated
+time per speed; ``--grade PERMILLE``, default 100; ``--class N``, default the case's).
+
+Prints, for 10-35 km/h on the case's FRA class (default 5):
+
+* per speed: RMS (about zero) and largest |y| of the wheel-rail relative lateral displacement
+  y_rel = y_w + R phi_w - y_rail - y_irr of every wheel, the share of time any wheel of the
+  vehicle is in flange contact (|y_rel| beyond the clearance), the largest Q/P of the leading
+  and the trailing wheelsets (rackdyn.validation.indices) and the dominant frequency of the
+  wheelset's lateral motion with its wavelength v / f;
+* Klingel's kinematic wavelength of a free wheelset, lambda_w = 2 pi sqrt(R b / lambda)
+  (Klingel 1883; Wickens, *Fundamentals of Rail Vehicle Dynamics*, 2003, eq. (2.10)), and of a
+  rigid bogie, lambda_b = lambda_w sqrt(1 + (a / b)^2) (a half the wheelbase, Wickens
+  eq. (4.9));
+* the critical (hunting) speed of the linear model: the lowest speed at which an eigenvalue of
+  the linearisation about the static equilibrium (rackdyn.rom.dynamics.equilibrium, flange
+  springs inactive) whose mode is mostly wheelset or bogie lateral/yaw motion has Re p > 0,
+  found by bisection on a speed grid up to 200 km/h;
+* the excitation: band RMS of the alignment and gauge spectra (rackdyn.rom.track.irregularity)
+  in wavelength bands, against the flange clearance.
+
+The mesh stiffness is the analytical curve of the case fitted to its Fourier series (the
+lateral motion hardly depends on it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+import pandas as pd
+from rackdyn.rom.contact.mesh_force import StiffnessTable, tabulate_stiffness
+from rackdyn.rom.dynamics.equilibrium import linearise, static_equilibrium
+from rackdyn.rom.dynamics.modal import modal_analysis
+from rackdyn.rom.dynamics.simulate import simulate_batch
+from rackdyn.rom.dynamics.system import build_system
+from rackdyn.rom.track.irregularity import fra_psd_si
+
+__all__ = ["band_rms_m", "critical_speed", "kinematic_wavelengths", "lateral_table", "main"]
+
+SPEEDS_KMH = (10.0, 15.0, 20.0, 25.0, 30.0, 35.0)
+_LATERAL = (".y", ".yaw")
+
+
+def kinematic_wavelengths(case) -> tuple[float, float]:
+    """(wheelset, rigid bogie) kinematic wavelengths [m] (module docstring)."""
+    from rackdyn.rom.contact.wheel_rail import RAIL_HEAD_WIDTH_M
+
+    r, lam = case.vehicle.wheel_radius, case.track.tread_conicity
+    b = (case.track.gauge + RAIL_HEAD_WIDTH_M) / 2.0
+    if lam <= 0.0:
+        return math.inf, math.inf
+    lw = 2.0 * math.pi * math.sqrt(r * b / lam)
+    a = case.vehicle.bogie_wheelbase / 2.0
+    return lw, lw * math.sqrt(1.0 + (a / b) ** 2)
+
+
+def _least_damped_lateral(case, grade: float, speed: float, k_mesh: float):
+    sys = build_system(case, grade, speed, k_mesh)
+    k_fast = tabulate_stiffness(StiffnessTable.constant(k_mesh))
+    e = np.zeros(sys.layout.ne)
+    e[-len(sys.pinion_x):] = sys.pinion_x
+    off = sys.constant_offset + e @ sys.excitation_matrix
+    eq = static_equilibrium(sys, k_fast, off)
+    modes = modal_analysis(linearise(sys, k_fast, eq), sys.mass, sys.dof_names)
+    names = np.array(sys.dof_names)
+    lateral = np.array([any(n.endswith(s) for s in _LATERAL) and n.startswith(("wheelset",
+                                                                                 "bogie"))
+                        for n in names])
+    share = modes.shares[:, lateral].sum(axis=1)
+    osc = (modes.eigenvalues.imag > 0.0) & (share > 0.5)
+    if not np.any(osc):
+        return -math.inf, math.nan
+    growth = modes.eigenvalues.real[osc]
+    k = int(np.argmax(growth))
+    return float(growth[k]), float(modes.eigenvalues.imag[osc][k] / (2.0 * math.pi))
+
+
+def critical_speed(case, grade: float, k_mesh: float, v_max: float = 200 / 3.6,
+                   rel_tol: float = 0.01) -> tuple[float, float]:
+    """Lowest speed [m/s] with an unstable lateral mode, and its frequency [Hz].
+
+    (inf, nan) if every lateral mode is damped up to ``v_max``.
+    """
+    grid = np.array([10, 20, 35, 50, 70, 100, 140, 200]) / 3.6
+    grid = grid[grid <= v_max]
+    prev = None
+    for v in grid:
+        rate, freq = _least_damped_lateral(case, grade, float(v), k_mesh)
+        if rate > 0.0:
+            lo = prev if prev is not None else 0.5 * v
+            hi = v
+            while hi - lo > rel_tol * hi:
+                mid = 0.5 * (lo + hi)
+                r_mid, f_mid = _least_damped_lateral(case, grade, mid, k_mesh)
+                if r_mid > 0.0:
+                    hi, freq = mid, f_mid
+                else:
+                    lo = mid
+            return hi, freq
+        prev = float(v)
+    return math.inf, math.nan
+
+
+def band_rms_m(kind: str, track_class: int, lam_lo: float, lam_hi: float) -> float:
+    """RMS [m] of an FRA irregularity kind between the wavelengths lam_lo and lam_hi [m]."""
+    w = np.linspace(2 * math.pi / lam_hi, 2 * math.pi / lam_lo, 20001)
+    s = fra_psd_si(kind, w, track_class)
+    return float(math.sqrt(np.sum(0.5 * (s[1:] + s[:-1]) * np.diff(w))))
+
+
+def _dominant_frequency(y: np.ndarray, dt: float, f_lo: float = 0.1, f_hi: float = 20.0):
+    from scipy.signal import welch
+
+    n = min(y.size, int(round(16.0 / dt)))
+    f, p = welch(y - y.mean(), fs=1.0 / dt, nperseg=n)
+    band = (f >= f_lo) & (f <= f_hi)
+    return float(f[band][np.argmax(p[band])])
+
+
+def lateral_table(case, stiffness, grade: float, speeds_kmh=SPEEDS_KMH, duration: float = 40.0,
+                  track_class: int | None = None) -> pd.DataFrame:
+    """One row per speed (columns with units; module docstring)."""
+    from rackdyn.validation.indices import simulation_indices
+
+    speeds = [s / 3.6 for s in speeds_kmh]
+    results = simulate_batch(case, stiffness, [grade] * len(speeds), speeds, duration=duration,
+                             track_class=track_class, progress=False)
+    clearance = case.track.flange_clearance
+    rows = []
+    for v, res in zip(speeds, results, strict=True):
+        h = res.histories
+        dt = float(h["time_s"].iloc[1] - h["time_s"].iloc[0])
+        y = h[[c for c in h.columns if c.startswith("wheel_rail_lateral_displacement_")]]
+        fl = h[[c for c in h.columns if c.startswith("flange_force_")]].to_numpy()
+        ind = {q: val for q, val, _ in simulation_indices(h, case, grade, v)}
+        ws = h["wheelset_lateral_displacement_1_m"].to_numpy()
+        f_dom = _dominant_frequency(ws, dt)
+        rows.append({
+            "speed_kmh": 3.6 * v,
+            "relative_lateral_displacement_rms_mm": 1e3 * float(np.sqrt((y**2).mean().max())),
+            "relative_lateral_displacement_max_mm": 1e3 * float(y.abs().max().max()),
+            "flange_clearance_mm": 1e3 * clearance,
+            "flange_contact_share_percent": 100.0 * float(np.mean(np.any(fl != 0.0, axis=1))),
+            "q_over_p_leading_max": ind["derailment_coefficient_leading_max"],
+            "q_over_p_trailing_max": ind["derailment_coefficient_trailing_max"],
+            "lateral_force_rms_leading_kN": 1e-3 * ind["wheelset_lateral_force_leading_rms"],
+            "lateral_force_rms_trailing_kN": 1e-3 * ind["wheelset_lateral_force_trailing_rms"],
+            "dominant_frequency_Hz": f_dom,
+            "dominant_wavelength_m": v / f_dom,
+        })
+    return pd.DataFrame(rows)
+
+
+def main(argv=None) -> None:
+    from rackdyn.fem.analytical import analytical_curve
+    from rackdyn.meshes.case import default_case
+    from rackdyn.rom.metrics import nadal_limit
+    from rackdyn.rom.stiffness.model import fit_curve
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=40.0, help="simulated time, s")
+    parser.add_argument("--grade", type=float, default=100.0, help="grade, permille")
+    parser.add_argument("--class", dest="track_class", type=int, default=None)
+    args = parser.parse_args(argv)
+    case = default_case()
+    cls = args.track_class or case.operation.track_class
+    grade = args.grade * 1e-3
+    series = fit_curve(analytical_curve(case, span="bay"), case)
+    lw, lb = kinematic_wavelengths(case)
+    table = lateral_table(case, series, grade, duration=args.duration, track_class=cls)
+    pd.set_option("display.width", 200)
+    print(f"lateral behaviour on FRA class {cls}, {args.grade:g} permille, "
+          f"{args.duration:g} s per speed")
+    print(table.to_string(index=False, float_format=lambda x: f"{x:.3g}"))
+    print(f"kinematic wavelength: free wheelset {lw:.2f} m, rigid bogie {lb:.2f} m "
+          f"(R = {case.vehicle.wheel_radius} m, lambda = {case.track.tread_conicity})")
+    v_c, f_c = critical_speed(case, grade, series.k0)
+    print(f"critical speed of the linear model: {3.6 * v_c:.4g} km/h (mode at {f_c:.3g} Hz)")
+    for kind in ("alignment", "gauge"):
+        bands = [(1.5, 5.0), (5.0, 15.0), (15.0, 50.0), (50.0, 300.0)]
+        parts = ", ".join(f"{lo:g}-{hi:g} m: {1e3 * band_rms_m(kind, cls, lo, hi):.2f} mm"
+                          for lo, hi in bands)
+        print(f"{kind} RMS, class {cls}: total {1e3 * band_rms_m(kind, cls, 1.5, 300.0):.2f} "
+              f"mm ({parts})")
+    print(f"Nadal limit (flange {math.degrees(case.track.flange_angle):g} deg, mu "
+          f"{case.track.friction_coefficient:g}): "
+          f"{nadal_limit(case.track.flange_angle, case.track.friction_coefficient):.3f}")
+
+
+if __name__ == "__main__":
+    main()
