@@ -18,7 +18,8 @@ Prints, for 10-35 km/h on the case's FRA class (default 5):
 * the critical (hunting) speed of the linear model: the lowest speed at which an eigenvalue of
   the linearisation about the static equilibrium (rackdyn.rom.dynamics.equilibrium, flange
   springs inactive) whose mode is mostly wheelset or bogie lateral/yaw motion has Re p > 0,
-  found by bisection on a speed grid up to 200 km/h;
+  found by bisection on a speed grid up to 400 km/h (far beyond the rack line's speeds: the
+  point is the margin);
 * the excitation: band RMS of the alignment and gauge spectra (rackdyn.rom.track.irregularity)
   in wavelength bands, against the flange clearance.
 
@@ -80,13 +81,13 @@ def _least_damped_lateral(case, grade: float, speed: float, k_mesh: float):
     return float(growth[k]), float(modes.eigenvalues.imag[osc][k] / (2.0 * math.pi))
 
 
-def critical_speed(case, grade: float, k_mesh: float, v_max: float = 200 / 3.6,
+def critical_speed(case, grade: float, k_mesh: float, v_max: float = 400 / 3.6,
                    rel_tol: float = 0.01) -> tuple[float, float]:
     """Lowest speed [m/s] with an unstable lateral mode, and its frequency [Hz].
 
     (inf, nan) if every lateral mode is damped up to ``v_max``.
     """
-    grid = np.array([10, 20, 35, 50, 70, 100, 140, 200]) / 3.6
+    grid = np.array([10, 20, 35, 50, 70, 100, 140, 200, 250, 300, 400]) / 3.6
     grid = grid[grid <= v_max]
     prev = None
     for v in grid:

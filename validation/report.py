@@ -55,6 +55,12 @@ QUANTITIES = [
     ("sperling_vertical_max", "Sperling index, vertical (largest floor point)", "-", 1.0),
     ("sperling_lateral_max", "Sperling index, lateral (largest floor point)", "-", 1.0),
     ("derailment_coefficient_max", "derailment coefficient Q/P, largest", "-", 1.0),
+    ("derailment_coefficient_leading_max", "Q/P, leading wheelsets, largest", "-", 1.0),
+    ("derailment_coefficient_trailing_max", "Q/P, trailing wheelsets, largest", "-", 1.0),
+    ("wheel_load_reduction_rate_max", "wheel load reduction rate dP/P_mean, largest", "-", 1.0),
+    ("wheelset_lateral_force_trailing_rms", "wheelset lateral force, trailing, RMS", "kN",
+     1e-3),
+    ("flange_contact_share_max", "share of time in flange contact (worst wheelset)", "-", 1.0),
     ("axle_load_transfer_bogie_1_percent", "axle load transfer, front bogie", "% of P0", 1.0),
 ]
 
@@ -391,10 +397,17 @@ def _discussion(case, curves, cmp_df, worst) -> str:
             .drop(columns="study_limit") < 2.5).all().all()
     ok_q = (worst.loc[[q for q in worst.index if q.startswith("derail")]]
             .drop(columns="study_limit") < 0.8).all().all()
+    from rackdyn.rom.metrics import nadal_limit
+
+    nadal = nadal_limit(case.track.flange_angle, case.track.friction_coefficient)
     parts.append(
         f"<b>Ride and safety.</b> Sperling below 2.5 at every point: "
         f"{'yes' if ok_s else 'no'}; Q/P below 0.8: {'yes' if ok_q else 'no'} (study: both "
-        "hold). The suspension geometry the study does not give (wheelbase, spring spacing, "
+        "hold). Q/P is per wheel from its total contact forces (tread plus flange, the "
+        "flange's vertical component at its angle in P), towards the wheel's own flange; "
+        f"Nadal's limit for the {np.degrees(case.track.flange_angle):g} deg flange and "
+        f"mu = {case.track.friction_coefficient:g} is {nadal:.2f}. The suspension geometry the "
+        "study does not give (wheelbase, spring spacing, "
         "track parameters) are documented typical values, so these indices are not expected "
         "to match the study's numbers, only its statements.")
     parts.append(
