@@ -49,26 +49,15 @@ when dt exceeds 90 % of the limit. Beyond the limit the creep saturation can hol
 diverging motion in a bounded numerical limit cycle instead of an overflow, which is why the
 step is refused up front.
 
-Performance (default case, 20.5 s simulated at dt = 1e-4 s, one core)
-----------------------------------------------------------------------
-``python -m rackdyn.validation.bench_dynamics`` (threads pinned to one): time loop 7.1 s (34.8 us
-per
-step, real-time factor 0.35), whole call 8.3 s (assembly, irregularity, statics, stability
-check); a batch of 6 operating points 2.45 s per case (the array ufuncs cost the same for 1
-or 6 rows). Profile of a 2.5 s run (cProfile, ``--profile``; internal time, 25,009 steps)::
-
-    ncalls  tottime  cumtime  function
-     25009    0.641    0.739  rom/system.py  BatchKernel.evaluate   (contact laws, 3 matmuls)
-         1    0.153    0.950  rom/integrator.py  _loop              (Zhai update, 11 ufuncs)
-         4    0.077    0.082  rom/irregularity.py  _series_sample   (set-up, once)
-     25009    0.035    0.098  rom/mesh_force.py  LoopTable.__call__ (np.interp)
-     10001    0.032    0.032  rom/system.py  BatchKernel.outputs    (one matmul per record)
-
-i.e. ~26 us per step in the kernel's ~40 small-array NumPy calls (0.5-1 us each: call
-overhead, not arithmetic) and ~6 us in the update. Before the first optimisation the slice
-properties of the layout were recomputed in every call (1.45 M calls, 58 us per step); views
-of the state row are now bound once. Going well below this needs fused loops (numba): not
-needed for the 10 s target, so not used.
+Performance
+-----------
+The time loop is compiled (rackdyn.rom.dynamics.compiled.zhai_steps: one call per chunk of
+CHUNK_STEPS steps evaluates the channels, contact laws, mesh lookup, the Zhai update and the
+output recording without returning to Python; the excitation offsets of the chunk come from
+the compiled rackdyn.rom.dynamics.compiled.excitation_offsets). The former NumPy loop (about
+40 small-array calls per step, 35 us per step) stays as ``integrate(..., reference=True)``,
+the reference the compiled loop is tested against (to 1e-9 over 1 s). Figures:
+``python -m rackdyn.validation.bench_dynamics`` and the README.
 """
 
 from __future__ import annotations

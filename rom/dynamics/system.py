@@ -26,15 +26,15 @@ compression, the lateral offset against the rail, the three creepages; per pinio
 transmission error, its rate and the rack position (formulas in rackdyn.rom.contact.wheel_rail and
 rackdyn.rom.contact.mesh_force). B depends on the speed (creepages are slip velocities / v).
 
-Batched array kernel
---------------------
+Batched compiled kernel
+-----------------------
 :class:`BatchKernel` evaluates the right-hand side for a batch of operating points (leading
-case axis) of the same case: one matmul for the channels, a few ufuncs for the contact laws,
-one matmul for the generalised forces. The same kernel serves the time loop
-(rackdyn.rom.dynamics.integrator), the static equilibrium (rackdyn.rom.dynamics.equilibrium) and
-the linearisation
-(rackdyn.rom.dynamics.modal),
-so the three see identical physics. All state lives in one row per case (see :class:`Layout`):
+case axis) of the same case through rackdyn.rom.dynamics.compiled: the channels and the
+generalised forces as sparse products (B, Z and the output rows in compressed-column form,
+built once here), the contact laws of rackdyn.rom.contact between them. The same kernel serves
+the time loop (rackdyn.rom.dynamics.integrator), the static equilibrium
+(rackdyn.rom.dynamics.equilibrium) and the linearisation (rackdyn.rom.dynamics.modal), so the
+three see identical physics. All state lives in one row per case (see :class:`Layout`):
 ``[q | q' | F_c | N, F_fl, M_z, F_m, k_m | q'', F_c' | qc]``.
 """
 
