@@ -203,7 +203,7 @@ def creep_forces(xi_x: float, xi_y: float, xi_sp: float, normal: float, referenc
     fx = -f11 * r23 * xi_x
     fy = -f22 * r23 * xi_y - f23 * r1 * xi_sp
     mz = f23 * r1 * xi_y - f33 * r23 * r23 * xi_sp
-    eps = saturation_factor(math.hypot(fx, fy), friction * normal)
+    eps = saturation_factor(math.sqrt(fx * fx + fy * fy), friction * normal)
     return eps * fx, eps * fy, eps * mz
 
 

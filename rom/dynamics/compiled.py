@@ -12,7 +12,7 @@ One step of one row (:func:`evaluate_row`):
    Kalker creep with Shen-Hedrick-Elkins saturation and the creep-force lag, per pinion the
    stiffness table lookup and the mesh force;
 3. q'' = M^-1 (F_0 + Z [row head]) as a sparse product (:func:`row_accelerations`; Z holds
-   -K, -C and the generalised-force columns of the nonlinear forces).
+   -K, -C on one shared pattern and the generalised-force columns of the nonlinear forces).
 
 :func:`zhai_steps` advances a batch over a chunk of steps with Zhai's explicit scheme
 (rackdyn.rom.dynamics.integrator) and records the outputs (sparse rows over the state row)
@@ -105,32 +105,41 @@ def row_contact(row, li, wp, cm, side, period, step, values):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def row_accelerations(row, li, f_ptr, f_idx, f_val, f0, inv_mass):
-    """q'' = M^-1 (F_0 + Z head) (sparse Z by DOF) into the A part of the row."""
-    n, a0 = li[0], li[10]
+def row_accelerations(row, li, l_ptr, l_idx, l_val, f_ptr, f_idx, f_val, f0, inv_mass):
+    """q'' = M^-1 (F_0 + Z head) into the A part of the row.
+
+    Z in two sparse parts by DOF: the linear springs and dampers (-K, -C share one pattern:
+    l_val[k] = (-K_ji, -C_ji) on q_j and q'_j) and the generalised-force columns of the
+    nonlinear forces and creep states (f_*, over the head entries from F_c on).
+    """
+    n, v0, a0 = li[0], li[3], li[10]
     for i in range(n):
         s = f0[i]
+        for k in range(l_ptr[i], l_ptr[i + 1]):
+            j = l_idx[k]
+            s += l_val[k, 0] * row[j] + l_val[k, 1] * row[v0 + j]
         for k in range(f_ptr[i], f_ptr[i + 1]):
             s += f_val[k] * row[f_idx[k]]
         row[a0 + i] = s * inv_mass[i]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def evaluate_row(row, off, li, ch_ptr, ch_idx, ch_val, f_ptr, f_idx, f_val, f0, inv_mass, wp,
-                 cm, side, period, step, values):
+def evaluate_row(row, off, li, ch_ptr, ch_idx, ch_val, l_ptr, l_idx, l_val, f_ptr, f_idx, f_val,
+                 f0, inv_mass, wp, cm, side, period, step, values):
     """Channels, contact forces, q'' and F_c' of one state row, in place."""
     row_channels(row, off, li, ch_ptr, ch_idx, ch_val)
     row_contact(row, li, wp, cm, side, period, step, values)
-    row_accelerations(row, li, f_ptr, f_idx, f_val, f0, inv_mass)
+    row_accelerations(row, li, l_ptr, l_idx, l_val, f_ptr, f_idx, f_val, f0, inv_mass)
 
 
 @njit(cache=True)
-def evaluate_batch(state, off, li, ch_ptr, ch_idx, ch_val, f_ptr, f_idx, f_val, f0, inv_mass,
-                   wp, cm, side, period, step, values):
+def evaluate_batch(state, off, li, ch_ptr, ch_idx, ch_val, l_ptr, l_idx, l_val, f_ptr, f_idx,
+                   f_val, f0, inv_mass, wp, cm, side, period, step, values):
     """:func:`evaluate_row` for every row of state (batch, size); per-row arrays lead with b."""
     for b in range(state.shape[0]):
-        evaluate_row(state[b], off[b], li, ch_ptr, ch_idx, ch_val[b], f_ptr, f_idx, f_val[b],
-                     f0[b], inv_mass, wp[b], cm[b], side, period, step, values)
+        evaluate_row(state[b], off[b], li, ch_ptr, ch_idx, ch_val[b], l_ptr, l_idx, l_val[b],
+                     f_ptr, f_idx, f_val[b], f0[b], inv_mass, wp[b], cm[b], side, period, step,
+                     values)
 
 
 @njit(cache=True)
@@ -147,8 +156,9 @@ def outputs_batch(state, out, o_ptr, o_idx, o_val, o_off):
 
 @njit(cache=True, error_model="numpy")
 def zhai_steps(state, prev, offsets, first_step, last_step, dt, record_start, record_every,
-               hist, k_rec, o_ptr, o_idx, o_val, o_off, li, ch_ptr, ch_idx, ch_val, f_ptr,
-               f_idx, f_val, f0, inv_mass, wp, cm, side, period, step, values):
+               hist, k_rec, o_ptr, o_idx, o_val, o_off, li, ch_ptr, ch_idx, ch_val, l_ptr,
+               l_idx, l_val, f_ptr, f_idx, f_val, f0, inv_mass, wp, cm, side, period, step,
+               values):
     """Evaluate and advance the batch over the steps first_step .. first_step + m - 1.
 
     Parameters
@@ -185,8 +195,9 @@ def zhai_steps(state, prev, offsets, first_step, last_step, dt, record_start, re
         rec = s >= record_start and (s - record_start) % record_every == 0
         for b in range(n_batch):
             row = state[b]
-            evaluate_row(row, offsets[i, b], li, ch_ptr, ch_idx, ch_val[b], f_ptr, f_idx,
-                         f_val[b], f0[b], inv_mass, wp[b], cm[b], side, period, step, values)
+            evaluate_row(row, offsets[i, b], li, ch_ptr, ch_idx, ch_val[b], l_ptr, l_idx,
+                         l_val[b], f_ptr, f_idx, f_val[b], f0[b], inv_mass, wp[b], cm[b], side,
+                         period, step, values)
             if rec:
                 for o in range(hist.shape[2]):
                     acc = o_off[b, o]

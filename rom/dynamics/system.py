@@ -450,6 +450,11 @@ def _sparse_columns(dense_stack: np.ndarray):
     return ptr, idx, val
 
 
+def _column_of(ptr: np.ndarray) -> np.ndarray:
+    """Column index of every entry of a compressed-column pointer array."""
+    return np.repeat(np.arange(ptr.size - 1), np.diff(ptr))
+
+
 def _layout_vector(lay: Layout) -> np.ndarray:
     from rackdyn.rom.dynamics.compiled import LAYOUT_FIELDS
 
@@ -514,7 +519,15 @@ class BatchKernel:
         self.ex = _sparse_columns(self.excitation_matrix)  # offsets over e
         self.li = _layout_vector(lay)
         self.ch = _sparse_columns(self.kinematics)  # channels over [q, q']
-        self.fz = _sparse_columns(self.force_matrix)  # forces over the row head
+        # forces: -K, -C on their shared pattern (q_j, q'_j) and the nonlinear columns
+        fm = self.force_matrix
+        n = lay.n
+        nonlinear = _sparse_columns(fm[:, lay.FC.start :, :])
+        self.fz = (nonlinear[0], nonlinear[1] + lay.FC.start, nonlinear[2])
+        lin = _sparse_columns(np.abs(fm[:, :n, :]) + np.abs(fm[:, n : 2 * n, :]))  # union
+        self.fl = (lin[0], lin[1], np.ascontiguousarray(np.stack(
+            [fm[:, lin[1], _column_of(lin[0])], fm[:, n + lin[1], _column_of(lin[0])]],
+            axis=-1)))
         self.out = _sparse_columns(self.output_matrix)  # outputs over the whole row
         self.wheel_parameters = np.array([
             [s.contact.hertz_g, s.contact.reference_load, s.contact.creep.f11,
@@ -528,9 +541,10 @@ class BatchKernel:
     def kernel_arguments(self) -> tuple:
         """Arguments after (state, offset) of rackdyn.rom.dynamics.compiled.evaluate_batch."""
         k = self.stiffness
-        return (self.li, self.ch[0], self.ch[1], self.ch[2], self.fz[0], self.fz[1],
-                self.fz[2], self.constant_force, self.inv_mass, self.wheel_parameters,
-                self.mesh_damping, self.side, k.period, k.step, k.values)
+        return (self.li, self.ch[0], self.ch[1], self.ch[2], self.fl[0], self.fl[1],
+                self.fl[2], self.fz[0], self.fz[1], self.fz[2], self.constant_force,
+                self.inv_mass, self.wheel_parameters, self.mesh_damping, self.side, k.period,
+                k.step, k.values)
 
     def output_arguments(self) -> tuple:
         """(o_ptr, o_idx, o_val, o_off) of the sparse output rows."""
