@@ -369,6 +369,13 @@ def _convert_number(where: str, key: Key, value: Any) -> float | int:
     return value if key.kind == "int" else float(value) * key.scale
 
 
+_KALKER_NOTE = (" (removed: Kalker's creep coefficients now follow from the contact, set "
+                "wheel_profile_radius_m and rail_profile_radius_m instead)")
+_REMOVED_KEYS = {key: _KALKER_NOTE for key in (
+    "creep_longitudinal_MN", "creep_lateral_MN", "creep_spin_lateral_kN_m", "creep_spin_kN_m2")}
+"""Keys of earlier versions, with what replaces them (named in the unknown-key message)."""
+
+
 def _suggest(name: str, allowed: list[str]) -> str:
     close = difflib.get_close_matches(name, allowed, n=1)
     return f" (did you mean {close[0]!r}?)" if close else ""
@@ -400,8 +407,8 @@ def _parse(data: Mapping[str, Any], source: str, base_values: dict | None) -> Ca
         for name in given:
             if name not in names:
                 raise CaseError(
-                    f"unknown key [{section}] {name}{_suggest(name, names)}; "
-                    f"allowed keys: {', '.join(names)}"
+                    f"unknown key [{section}] {name}{_suggest(name, names)}"
+                    f"{_REMOVED_KEYS.get(name, '')}; allowed keys: {', '.join(names)}"
                 )
         values = {}
         for key in keys:

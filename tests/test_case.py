@@ -146,3 +146,16 @@ def test_write_default_case(tmp_path, capsys):
     assert main(["case", "--write", str(out)]) == 0
     assert load_case(out).gear == default_case().gear
     assert "[gear]" in out.read_text()
+
+
+def test_removed_creep_coefficient_keys_name_their_replacement():
+    with pytest.raises(CaseError, match="rail_profile_radius_m"):
+        parse_case({"track": {"creep_lateral_MN": 8.5}})
+
+
+def test_contact_radii_and_flange_angle_of_the_default_case():
+    t = default_case().track
+    assert math.isinf(t.wheel_profile_radius) and t.rail_profile_radius == 0.3
+    assert t.flange_angle == pytest.approx(math.radians(70.0))
+    with pytest.raises(ValueError, match="flange_angle_deg"):
+        parse_case({"track": {"flange_angle_deg": 95.0}})
