@@ -397,8 +397,9 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
                 work = (x, v, y, d, np.empty_like(d), np.empty_like(d), np.empty_like(d),
                         np.empty((b, n)))
                 evaluate = kernel.evaluate_reference if reference else kernel.evaluate
-                _loop(state, lay, n_steps, offsets, evaluate,
-                      kernel.outputs, rec_steps, hist, np.empty((b, n_out)), work, dt, bar)
+                outputs = kernel.outputs_reference if reference else kernel.outputs
+                _loop(state, lay, n_steps, offsets, evaluate, outputs, rec_steps, hist,
+                      np.empty((b, n_out)), work, dt, bar)
             else:
                 hist = _compiled_loop(kernel, state, n_steps, offsets, record_start,
                                       record_every, rec_steps.size, n_out, dt, bar)

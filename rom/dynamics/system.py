@@ -594,6 +594,10 @@ class BatchKernel:
         state[:, lay.A] = (np.einsum("bi,bin->bn", head, self.force_matrix)
                            + self.constant_force) * self.inv_mass
 
+    def outputs_reference(self, state: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`outputs` as a dense product (test reference)."""
+        out[...] = np.einsum("bi,bio->bo", state, self.output_matrix) + self.output_offset
+
     def outputs(self, state: np.ndarray, out: np.ndarray) -> None:
         """Write the output channels of ``state`` (batch, size) into out (batch, n_out)."""
         from rackdyn.rom.dynamics.compiled import outputs_batch
