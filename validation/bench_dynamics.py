@@ -127,12 +127,15 @@ def main(argv=None) -> None:
         if best is None or res.metadata["wall_time_s"] < best[0]:
             best = (res.metadata["wall_time_s"], total, res)
     loop, total, res = best
+    cpu = res.metadata["cpu_time_s"]
     sim = res.metadata["simulated_time_s"]
     rec = args.duration / sim
     print(f"single run: {sim:.2f} s simulated ({args.duration:g} s + settling) at dt = {dt:g} s "
           f"({int(round(sim / dt))} steps), best of 3  [{_load()}]")
     print(f"  time loop  {loop:7.3f} s   real-time factor {loop / sim:.4f} "
           f"({1e6 * loop / (sim / dt):.2f} us/step); for {args.duration:g} s: {loop * rec:.3f} s")
+    print(f"  time loop CPU time {cpu:7.3f} s (process time: what the run itself used, less "
+          f"sensitive to the other core's load)")
     print(f"  whole call {total:7.3f} s   (assembly, irregularity, statics, stability check)")
     print(f"  target: {args.duration:g} s in < {0.02 * args.duration:.2f} s of time loop "
           f"(50x real time): {'met' if loop * rec < 0.02 * args.duration else 'NOT met'}")

@@ -295,11 +295,12 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
                    time_step=time_step, track_class=track_class, irregularity=irregularity,
                    output_every=output_every, settling_time=settling_time)
     state = np.stack([eq.state for eq in prep.equilibria])
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     show = bool(progress) and prep.n_steps >= PROGRESS_MIN_STEPS
     steps, out = integrate(prep.kernel, state, prep.time_step, prep.n_steps, prep.offsets,
                            prep.record_start, prep.record_every, show)
     wall = time.perf_counter() - started
+    cpu = time.process_time() - cpu_started
     times = (steps - prep.record_start) * prep.time_step
     names = prep.systems[0].output_names
     results = []
@@ -316,7 +317,7 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
             "equilibrium_iterations": prep.equilibria[b].iterations,
             "equilibrium_residual": prep.equilibria[b].residual,
             "static_tangential_force_per_pinion_N": sys.controller.tangential_force,
-            "wall_time_s": wall, "batch_size": len(prep.systems),
+            "wall_time_s": wall, "cpu_time_s": cpu, "batch_size": len(prep.systems),
             "simulated_time_s": prep.n_steps * prep.time_step,
         })
         results.append(SimulationResult(hist, summarise(hist), meta))
