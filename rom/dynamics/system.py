@@ -455,6 +455,16 @@ def _column_of(ptr: np.ndarray) -> np.ndarray:
     return np.repeat(np.arange(ptr.size - 1), np.diff(ptr))
 
 
+def _wheel_parameter(system: CoupledSystem, name: str) -> float:
+    """One entry of the compiled kernel's contact parameter vector (SI)."""
+    con = system.contact
+    if name == "relaxation_rate":
+        return system.relaxation_rate
+    if name in ("f11", "f22", "f23", "f33"):
+        return getattr(con.creep, name)
+    return getattr(con, name)
+
+
 def _layout_vector(lay: Layout) -> np.ndarray:
     from rackdyn.rom.dynamics.compiled import LAYOUT_FIELDS
 
@@ -529,11 +539,10 @@ class BatchKernel:
             [fm[:, lin[1], _column_of(lin[0])], fm[:, n + lin[1], _column_of(lin[0])]],
             axis=-1)))
         self.out = _sparse_columns(self.output_matrix)  # outputs over the whole row
+        from rackdyn.rom.dynamics.compiled import WHEEL_PARAMETERS
+
         self.wheel_parameters = np.array([
-            [s.contact.hertz_g, s.contact.reference_load, s.contact.creep.f11,
-             s.contact.creep.f22, s.contact.creep.f23, s.contact.creep.f33,
-             s.contact.friction, s.contact.flange_clearance, s.contact.flange_stiffness,
-             s.relaxation_rate] for s in systems
+            [_wheel_parameter(s, name) for name in WHEEL_PARAMETERS] for s in systems
         ])
         self.mesh_damping = np.ascontiguousarray(np.stack([s.mesh_damping for s in systems]))
         self.side = np.ascontiguousarray(WHEEL_SIDE)
