@@ -55,6 +55,7 @@ def _run():
     return simulate(CASE, series(), duration=0.3, settling_time=0.2, progress=False)
 
 
+@pytest.mark.slow
 def test_f23_and_the_hertz_constant_move_the_simulated_output(monkeypatch):
     """Halving f23 or doubling Zhai's 4.57e-8 changes the simulated wheel forces."""
     base = _run()
