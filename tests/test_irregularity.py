@@ -199,3 +199,15 @@ def test_track_irregularity_left_right_convention():
 def test_bad_inputs_raise(call, word):
     with pytest.raises(ValueError, match=word):
         call()
+
+
+def test_uniform_grid_recurrence_equals_the_cosine_series():
+    """The phasor recurrence on a uniform grid gives the cosine series (non-uniform grid,
+    one point moved) to rounding."""
+    x = 0.075 * np.arange(-100, 3000)
+    z = sample_irregularity("alignment", x, 5, seed=3)
+    moved = x.copy()
+    moved[5] += 1e-6
+    ref = sample_irregularity("alignment", moved, 5, seed=3)
+    keep = np.arange(x.size) != 5
+    assert np.max(np.abs(z - ref)[keep]) < 1e-12 * np.std(ref)

@@ -60,6 +60,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from scipy import fft as sp_fft
 from scipy import integrate
 
@@ -354,11 +355,39 @@ def _series_sample(x, kind, track_class, w_lo, w_hi, n_components, rng, chunk_el
     omega = w_lo + (np.arange(n_components) + 0.5) * d_omega
     amp = np.sqrt(2.0 * fra_psd_si(kind, omega, track_class) * d_omega)
     phase = rng.uniform(0.0, 2.0 * np.pi, n_components)
+    if x.size > 1:
+        dx = (x[-1] - x[0]) / (x.size - 1)
+        uniform = dx > 0.0 and np.max(np.abs(np.diff(x) - dx)) <= 1e-12 * max(abs(x[0]),
+                                                                               abs(x[-1]), dx)
+        if uniform:
+            return _series_uniform(float(x[0]), float(dx), x.size, omega, phase, amp)
     z = np.zeros_like(x)
     step = max(1, int(chunk_elems // max(x.size, 1)))
     for j0 in range(0, n_components, step):  # chunks over components, vectorised over x
         sl = slice(j0, j0 + step)
         z += np.cos(np.outer(x, omega[sl]) + phase[sl]) @ amp[sl]
+    return z
+
+
+_RESTART = 256  # points between exact restarts of the rotation recurrence
+
+
+@njit(cache=True)
+def _series_uniform(x0, dx, n, omega, phase, amp):
+    """The same trigonometric series on a uniform grid x0 + i dx, by rotating each component's
+    phasor by exp(i Omega dx) from point to point (restarted exactly every _RESTART points,
+    so the rounding error stays below ~_RESTART machine epsilons of the amplitude): the
+    series at a few flops per term instead of a cosine."""
+    z = np.zeros(n)
+    for k in range(omega.size):
+        cs, sn = np.cos(omega[k] * dx), np.sin(omega[k] * dx)
+        a = amp[k]
+        for i0 in range(0, n, _RESTART):
+            ang = omega[k] * (x0 + i0 * dx) + phase[k]
+            c, s = np.cos(ang), np.sin(ang)
+            for i in range(i0, min(i0 + _RESTART, n)):
+                z[i] += a * c
+                c, s = c * cs - s * sn, s * cs + c * sn
     return z
 
 
