@@ -250,9 +250,9 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
 def summarise(histories: pd.DataFrame) -> pd.DataFrame:
     """Mean and RMS about the mean (rackdyn.rom.metrics.rms_about_mean) of every channel."""
     data = histories.drop(columns=["time_s"], errors="ignore")
-    values = data.to_numpy().T
+    values = data.to_numpy()  # (time, channel): reduce along the contiguous time axis
     return pd.DataFrame(
-        {"mean": values.mean(axis=1), "rms_about_mean": rms_about_mean(values)},
+        {"mean": values.mean(axis=0), "rms_about_mean": rms_about_mean(values, axis=0)},
         index=pd.Index(data.columns, name="quantity"),
     )
 
@@ -399,7 +399,8 @@ def write_simulation(result: SimulationResult, out_dir) -> dict[str, Path]:
         table = pa.Table.from_pandas(result.histories, preserve_index=False)
         table = table.replace_schema_metadata({**(table.schema.metadata or {}),
                                                b"rackdyn": meta.encode()})
-        pq.write_table(table, tmp)
+        # float channels: dictionary encoding never pays and costs 10x the write time
+        pq.write_table(table, tmp, use_dictionary=False)
 
     def write_csv(tmp):
         with open(tmp, "w", encoding="utf-8", newline="") as fh:
