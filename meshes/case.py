@@ -95,7 +95,7 @@ class Key:
         what = {"int": "a whole number", "floats": "a list of numbers"}.get(self.kind, "a number")
         rng = " and ".join(parts)
         unit = f" {self.unit}" if self.unit else ""
-        inf = " (inf for rigid)" if self.allow_inf else ""
+        inf = " (or inf)" if self.allow_inf else ""
         return f"{what}{' ' + rng if rng else ''}{unit}{inf}"
 
 
@@ -205,10 +205,9 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         _k("flange_clearance_mm", "mm", MM, 0.0, 50.0),
         _k("flange_stiffness_MN_per_m", "MN_per_m", MN, 0.0, 1e4),
         _k("friction_coefficient", "", 1.0, 0.0, 1.0, lo_open=True),
-        _k("creep_longitudinal_MN", "MN", MN, 0.0, 1e3, lo_open=True),
-        _k("creep_lateral_MN", "MN", MN, 0.0, 1e3, lo_open=True),
-        _k("creep_spin_lateral_kN_m", "kN_m", KN, 0.0, 1e5),
-        _k("creep_spin_kN_m2", "kN_m2", KN, 0.0, 1e5),
+        _k("flange_angle_deg", "deg", DEG, 45.0, 89.0),
+        _k("wheel_profile_radius_m", "m", 1.0, 0.05, None, allow_inf=True),
+        _k("rail_profile_radius_m", "m", 1.0, 0.05, 10.0),
         _k("creep_relaxation_length_mm", "mm", MM, 0.0, 100.0, lo_open=True),
     ),
     "operation": (
@@ -368,6 +367,13 @@ def _convert_number(where: str, key: Key, value: Any) -> float | int:
     return value if key.kind == "int" else float(value) * key.scale
 
 
+_KALKER_NOTE = (" (removed: Kalker's creep coefficients now follow from the contact, set "
+                "wheel_profile_radius_m and rail_profile_radius_m instead)")
+_REMOVED_KEYS = {key: _KALKER_NOTE for key in (
+    "creep_longitudinal_MN", "creep_lateral_MN", "creep_spin_lateral_kN_m", "creep_spin_kN_m2")}
+"""Keys of earlier versions, with what replaces them (named in the unknown-key message)."""
+
+
 def _suggest(name: str, allowed: list[str]) -> str:
     close = difflib.get_close_matches(name, allowed, n=1)
     return f" (did you mean {close[0]!r}?)" if close else ""
@@ -399,8 +405,8 @@ def _parse(data: Mapping[str, Any], source: str, base_values: dict | None) -> Ca
         for name in given:
             if name not in names:
                 raise CaseError(
-                    f"unknown key [{section}] {name}{_suggest(name, names)}; "
-                    f"allowed keys: {', '.join(names)}"
+                    f"unknown key [{section}] {name}{_suggest(name, names)}"
+                    f"{_REMOVED_KEYS.get(name, '')}; allowed keys: {', '.join(names)}"
                 )
         values = {}
         for key in keys:

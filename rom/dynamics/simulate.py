@@ -61,6 +61,7 @@ from rackdyn.rom.contact.mesh_force import (
     stiffness_range,
     tabulate_stiffness,
 )
+from rackdyn.rom.dynamics.compiled import excitation_offsets
 from rackdyn.rom.dynamics.equilibrium import Equilibrium, linearise, static_equilibrium
 from rackdyn.rom.dynamics.integrator import (
     StabilityLimit,
@@ -70,7 +71,7 @@ from rackdyn.rom.dynamics.integrator import (
 )
 from rackdyn.rom.dynamics.system import BatchKernel, CoupledSystem, build_system
 from rackdyn.rom.metrics import rms_about_mean
-from rackdyn.rom.track.excitation import build_excitation, ramp
+from rackdyn.rom.track.excitation import build_excitation
 
 __all__ = [
     "SimulationResult",
@@ -213,30 +214,26 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
     band = (op.irregularity_min_wavelength, op.irregularity_max_wavelength)
     exc = build_excitation(x_lo, x_hi, cls, seed, band, t_start, settle, irregularity)
 
-    def excitation_vectors(steps, rough=True):
-        t = t_start + np.asarray(steps, float) * dt  # (m,)
-        s_ref = t[:, None] * v[None, :]  # (m, b)
-        fac, rate = ramp(t, t_start, settle)
-        if not rough:
-            fac, rate = np.zeros_like(fac), np.zeros_like(rate)
-        z, y = exc.wheel_profiles(s_ref[..., None] + wheel_x)  # (m, b, 8)
-        zr, slope = exc.rack_profile(s_ref[..., None] + pin_x)  # (m, b, P)
-        f3 = fac[:, None, None]
-        dzr = f3 * slope * v[None, :, None] + rate[:, None, None] * zr
-        x_ref = s_ref[..., None] + pin_x
-        return np.concatenate([f3 * z, f3 * y, f3 * zr, dzr, x_ref], axis=-1)
+    x0, dx, coef = exc.coefficient_table()
+    e_ptr, e_idx, e_val = kernel.ex
 
-    def offsets(steps):
-        return kernel.offsets(excitation_vectors(steps))
+    def offsets(steps, rough=True):
+        """Channel offsets (len(steps), batch, nq) (rackdyn.rom.dynamics.compiled)."""
+        st = np.ascontiguousarray(steps, dtype=np.int64)
+        out = np.empty((st.size, kernel.batch, kernel.layout.nq))
+        excitation_offsets(out, st, t_start, dt, v, wheel_x, pin_x, bool(rough and irregularity),
+                           t_start, settle, x0, dx, coef, e_ptr, e_idx, e_val,
+                           kernel.constant_offset)
+        return out
 
-    off0 = kernel.offsets(excitation_vectors([0], rough=False))[0]  # statics: smooth track
+    off0 = offsets([0], rough=False)[0]  # statics: smooth track
     equilibria, limits = [], []
     pitch = pinion_rack_geometry(case).pitch
     k_max = StiffnessTable.constant(k_hi)
     for b, sys in enumerate(systems):
         eq = static_equilibrium(sys, k_fast, off0[b])
         equilibria.append(eq)
-        lim = stability_limit(linearise(sys, k_max.evaluate_space, eq), sys.mass,
+        lim = stability_limit(linearise(sys, k_max, eq), sys.mass,
                               sys.dof_names)
         limits.append(lim)
         check_time_step(dt, lim, sys.speed / pitch)
@@ -255,9 +252,9 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
 def summarise(histories: pd.DataFrame) -> pd.DataFrame:
     """Mean and RMS about the mean (rackdyn.rom.metrics.rms_about_mean) of every channel."""
     data = histories.drop(columns=["time_s"], errors="ignore")
-    values = data.to_numpy().T
+    values = data.to_numpy()  # (time, channel): reduce along the contiguous time axis
     return pd.DataFrame(
-        {"mean": values.mean(axis=1), "rms_about_mean": rms_about_mean(values)},
+        {"mean": values.mean(axis=0), "rms_about_mean": rms_about_mean(values, axis=0)},
         index=pd.Index(data.columns, name="quantity"),
     )
 
@@ -300,11 +297,12 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
                    time_step=time_step, track_class=track_class, irregularity=irregularity,
                    output_every=output_every, settling_time=settling_time)
     state = np.stack([eq.state for eq in prep.equilibria])
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     show = bool(progress) and prep.n_steps >= PROGRESS_MIN_STEPS
     steps, out = integrate(prep.kernel, state, prep.time_step, prep.n_steps, prep.offsets,
                            prep.record_start, prep.record_every, show)
     wall = time.perf_counter() - started
+    cpu = time.process_time() - cpu_started
     times = (steps - prep.record_start) * prep.time_step
     names = prep.systems[0].output_names
     results = []
@@ -321,7 +319,7 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
             "equilibrium_iterations": prep.equilibria[b].iterations,
             "equilibrium_residual": prep.equilibria[b].residual,
             "static_tangential_force_per_pinion_N": sys.controller.tangential_force,
-            "wall_time_s": wall, "batch_size": len(prep.systems),
+            "wall_time_s": wall, "cpu_time_s": cpu, "batch_size": len(prep.systems),
             "simulated_time_s": prep.n_steps * prep.time_step,
         })
         results.append(SimulationResult(hist, summarise(hist), meta))
@@ -379,6 +377,10 @@ def simulate(case: Case, stiffness, grade: float | None = None, speed: float | N
                           settling_time=settling_time)[0]
 
 
+#: Metadata that measures the run rather than describes it (kept out of histories.parquet).
+_TIMINGS = ("wall_time_s", "cpu_time_s")
+
+
 def write_simulation(result: SimulationResult, out_dir) -> dict[str, Path]:
     """Write ``histories.parquet`` and ``summary.csv`` into out_dir (each atomically).
 
@@ -393,9 +395,9 @@ def write_simulation(result: SimulationResult, out_dir) -> dict[str, Path]:
     if not isinstance(result, SimulationResult):
         raise ValueError(f"result={result!r} is not allowed; allowed: a SimulationResult")
     out = Path(out_dir)
-    # The wall time differs from run to run: it goes to summary.csv only, so that the same
+    # Wall and CPU times differ from run to run: they go to summary.csv only, so that the same
     # inputs give the same bytes of histories.parquet (issue 12, tests/test_determinism.py).
-    meta = json.dumps({k: v for k, v in result.metadata.items() if k != "wall_time_s"},
+    meta = json.dumps({k: v for k, v in result.metadata.items() if k not in _TIMINGS},
                       default=str, sort_keys=True)
     hist_path, sum_path = out / "histories.parquet", out / "summary.csv"
 
@@ -406,7 +408,8 @@ def write_simulation(result: SimulationResult, out_dir) -> dict[str, Path]:
         table = pa.Table.from_pandas(result.histories, preserve_index=False)
         table = table.replace_schema_metadata({**(table.schema.metadata or {}),
                                                b"rackdyn": meta.encode()})
-        pq.write_table(table, tmp)
+        # float channels: dictionary encoding never pays and costs 10x the write time
+        pq.write_table(table, tmp, use_dictionary=False)
 
     def write_csv(tmp):
         with open(tmp, "w", encoding="utf-8", newline="") as fh:
