@@ -188,6 +188,13 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         _k("pinion_offset_m", "m", 1.0, -5.0, 5.0),
         _k("mesh_damping_ratio", "", 1.0, 0.0, 1.0),
         _k("running_resistance_N_per_kN", "N_per_kN", 1.0, 0.0, 100.0),
+        # drive configuration (rackdyn.rom.vehicle.drive; cross-checks in _check_drive)
+        _k("pinion_axle", kind="str", choices=("leading", "trailing")),
+        _k("pinion_centre_height_m", "m", 1.0, 0.0, 3.0, lo_open=True),
+        _k("pinion_mass_kg", "kg", 1.0, 0.0, 1e4),
+        _k("traction_mode", kind="str", choices=("rack", "mixed", "adhesion")),
+        _k("adhesion_share", "", 1.0, 0.0, 1.0),
+        _k("driven_wheelsets_per_bogie", "", 1.0, 1, 2, kind="int"),
     ),
     "track": (
         _k("gauge_m", "m", 1.0, 0.3, 3.0),
@@ -443,7 +450,62 @@ def _checked(case: Case) -> Case:
     from .geometry import check_gear_geometry  # geometry imports this module
 
     check_gear_geometry(case)
+    _check_drive(case)
     return case
+
+
+def _check_drive(case: Case) -> None:
+    """Cross-field checks of the drive configuration (keys of [vehicle], see the TOML file).
+
+    * ``adhesion_share`` is the share of the tractive force on the driven wheels in
+      ``traction_mode = "mixed"`` only: strictly between 0 and 1 there, 0 otherwise.
+    * A pinion on the bogie frame must lie within the wheelbase:
+      |pinion_offset| <= wheelbase / (2 n) for n pinions per bogie (they are spaced by
+      wheelbase / n about the offset).
+    * A pinion on the bogie frame meshes with the rack at its pitch circle:
+      pinion_centre_height = rack_pitch_line_height + m z / 2 (within 0.5 mm), m z / 2 the
+      pitch radius of a pinion meshing with a rack (profile shift moves the rack's datum line,
+      not the rolling circle). An axle-mounted pinion sits at the axle height (wheel radius).
+    * Axle-mounted pinions move from the bogie frame to the wheelsets (pinion_mass each):
+      the bogie must keep a positive mass.
+    """
+    v, t, g = case.vehicle, case.track, case.gear
+    share = v.adhesion_share
+    if v.traction_mode == "mixed" and not 0.0 < share < 1.0:
+        raise CaseError(
+            f"[vehicle] adhesion_share = {share:g} is not allowed with traction_mode = "
+            "'mixed'; must be strictly between 0 and 1 (0: use 'rack', 1: use 'adhesion')"
+        )
+    if v.traction_mode != "mixed" and share != 0.0:
+        raise CaseError(
+            f"[vehicle] adhesion_share = {share:g} is not allowed with traction_mode = "
+            f"{v.traction_mode!r}; must be 0 (the share is only used by 'mixed')"
+        )
+    n = max(v.pinions_per_bogie, 1)
+    if v.pinion_mounting == "bogie":
+        limit = v.bogie_wheelbase / (2 * n)
+        if abs(v.pinion_offset) > limit + 1e-12:
+            raise CaseError(
+                f"[vehicle] pinion_offset_m = {v.pinion_offset:g} puts a pinion outside the "
+                f"bogie (bogie_wheelbase_m = {v.bogie_wheelbase:g}, pinions_per_bogie = "
+                f"{v.pinions_per_bogie}); must be between {-limit:g} and {limit:g}"
+            )
+        pitch_radius = g.module * g.pinion_teeth / 2.0
+        need = t.rack_pitch_line_height + pitch_radius
+        if abs(v.pinion_centre_height - need) > 0.5e-3:
+            raise CaseError(
+                f"[vehicle] pinion_centre_height_m = {v.pinion_centre_height:g} does not put "
+                f"the pinion's pitch circle (radius {pitch_radius / MM:.3f} mm) on the rack "
+                f"pitch line ([track] rack_pitch_line_height_m = "
+                f"{t.rack_pitch_line_height:g}); must be {need:.6f} (within 0.5 mm), or "
+                "change rack_pitch_line_height_m with it"
+            )
+    elif v.pinion_mass * n >= v.bogie_mass:
+        raise CaseError(
+            f"[vehicle] pinion_mass_kg = {v.pinion_mass:g} x pinions_per_bogie = "
+            f"{v.pinions_per_bogie} is not allowed with pinion_mounting = 'axle'; must be "
+            f"below bogie_mass_kg = {v.bogie_mass:g} (the pinions move to the wheelsets)"
+        )
 
 
 def default_case_text() -> str:

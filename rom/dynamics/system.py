@@ -13,7 +13,8 @@ rotation
   under each of the 8 wheels). M is diagonal (body coordinates at the centres of gravity).
 * K, C: suspension, track and the traction controller (rackdyn.rom.vehicle.traction) -- all linear.
 * F_0: gravity on the grade, the drive's feed-forward torques (+T_ff on each pinion, -T_ff on
-  its bogie) and the running resistance (-W/4 on each wheelset).
+  its bogie), the driven wheelsets' torques of a mixed drive (+T_w on the wheelset spin, -T_w
+  on its bogie; rackdyn.rom.vehicle.drive) and the running resistance (-W/4 on each wheelset).
 * f: the nonlinear element forces -- Hertz normal forces N, flange forces, spin moments M_z,
   mesh forces F_m -- and the relaxed creep forces F_c, mapped to generalised forces by the
   constant matrix G (columns = transposed contact/mesh kinematics: virtual work).
@@ -50,6 +51,7 @@ from rackdyn.rom.contact.mesh_force import mesh_damping
 from rackdyn.rom.contact.wheel_rail import WheelRailParameters, wheel_rail_parameters
 from rackdyn.rom.track.lumped import SIDES, TrackModel, build_track
 from rackdyn.rom.vehicle.bodies import BOGIES, CAR, WHEELSETS, VehicleModel, build_vehicle
+from rackdyn.rom.vehicle.drive import check_adhesion, check_simulable, wheel_drive_torques
 from rackdyn.rom.vehicle.traction import (
     TractionController,
     running_resistance,
@@ -236,6 +238,8 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float) -> Coup
     CoupledSystem
     """
     _check_speed_grade(float(grade), float(speed))
+    check_adhesion(case, float(grade))
+    check_simulable(case)
     if not (math.isfinite(mesh_k0) and mesh_k0 > 0.0):
         raise ValueError(f"mesh_k0={mesh_k0!r} is not allowed; allowed: a stiffness > 0 N/m")
     veh = build_vehicle(case)
@@ -265,6 +269,9 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float) -> Coup
         k_mat += ctl.stiffness * np.outer(d, d)
         c_mat += ctl.damping * np.outer(d, d)
         f0 += ctl.feed_forward_torque * d
+    for ws, bogie, torque in wheel_drive_torques(case, veh, grade):  # mixed drives
+        f0[veh.dof(ws, "pitch")] += torque
+        f0[veh.dof(bogie, "pitch")] -= torque
 
     disp, vel, e_mat, c0, cols = _channels(veh, con, lay, speed)
     kin = np.vstack([disp.T, vel.T])  # (2n, nq)

@@ -50,12 +50,15 @@ Pinions
 -------
 ``pinions_per_bogie`` (1..4) pinions per bogie, numbered from the front.
 ``pinion_mounting = "bogie"``: on the bogie frame at x = pinion_offset - (j - (n - 1)/2)
-wheelbase / n from the bogie centre, centre height rack_pitch_line_height + r (r the pitch
-radius). ``"axle"``: concentric with a wheelset axle (1 pinion: the leading axle of the
-bogie; 2: both axles), centre height R, so the pitch line
-then sits at R - r above the rail (``track.rack_pitch_line_height`` is not used). In both cases
-the drive's stator is on the bogie frame: the drive torque acts on the pinion and its reaction
-on the bogie pitch.
+wheelbase / n from the bogie centre, centre height case ``pinion_centre_height`` (= the rack
+pitch line height + r, r the pitch radius; checked by the case). ``"axle"``: concentric with a
+wheelset axle (1 pinion: the wheelset case ``pinion_axle``, leading or trailing, of each bogie;
+2: both axles), centre height R, so the pitch line then sits at R - r above the rail
+(``track.rack_pitch_line_height`` is not used). An axle-mounted pinion is unsprung: its
+translational mass (case ``pinion_mass``) moves from the bogie frame to its wheelset, so the
+vehicle's total mass (the study's 28,973 kg) stays the same in every configuration. In both
+cases the drive's stator is on the bogie frame: the drive torque acts on the pinion and its
+reaction on the bogie pitch (rackdyn.rom.vehicle.drive has the statics of every arrangement).
 """
 
 from __future__ import annotations
@@ -290,15 +293,22 @@ def _pinions(case: Case, body_x, body_z) -> tuple[Pinion, ...]:
         for j in range(n):
             if v.pinion_mounting == "bogie":
                 x = body_x[bogie] + v.pinion_offset - (j - (n - 1) / 2.0) * v.bogie_wheelbase / n
-                pitch_line = case.track.rack_pitch_line_height
-                out.append(Pinion(bogie, bogie, x, pitch_line + geo.pitch_radius, pitch_line,
+                centre = v.pinion_centre_height
+                out.append(Pinion(bogie, bogie, x, centre, centre - geo.pitch_radius,
                                   geo.pitch_radius, geo.pressure_angle, v.pinion_inertia))
             else:
-                ws = WHEELSETS[2 * bi + j]
+                ws = WHEELSETS[2 * bi + _axle_index(case, j)]
                 out.append(Pinion(ws, bogie, body_x[ws], v.wheel_radius,
                                   v.wheel_radius - geo.pitch_radius, geo.pitch_radius,
                                   geo.pressure_angle, v.pinion_inertia))
     return tuple(out)
+
+
+def _axle_index(case: Case, j: int) -> int:
+    """Wheelset of a bogie (0 leading, 1 trailing) that carries its axle-mounted pinion j."""
+    if case.vehicle.pinions_per_bogie == 1:
+        return 0 if case.vehicle.pinion_axle == "leading" else 1
+    return j
 
 
 def build_vehicle(case: Case) -> VehicleModel:
@@ -333,6 +343,10 @@ def build_vehicle(case: Case) -> VehicleModel:
         + [[v.wheelset_roll_inertia, v.wheelset_pitch_inertia, v.wheelset_yaw_inertia]] * 4
     )
     pinions = _pinions(case, body_x, body_z)
+    for p in pinions:  # an axle-mounted pinion is unsprung: its mass moves to the wheelset
+        if p.carrier != p.bogie:
+            body_mass[p.carrier] += v.pinion_mass
+            body_mass[p.bogie] -= v.pinion_mass
     n_dof = 6 * N_BODIES + len(pinions)
     mass = np.concatenate(
         [np.concatenate([[m] * 3, inertia[b]]) for b, m in enumerate(body_mass)]

@@ -8,9 +8,11 @@ Each pinion j gets the drive torque::
 
 (theta_j the pinion rotation, beta_b the pitch of the bogie that carries the drive.)
 
-* Feed-forward ``T_ff = r (m g sin theta + W) / n_p``: the static pinion torque that carries
-  the grade force of the whole vehicle m g sin theta plus the running resistance W
-  (:func:`running_resistance`) shared equally by the n_p pinions (r: pitch radius).
+* Feed-forward ``T_ff = r (1 - s_a) (m g sin theta + W) / n_p``: the static pinion torque that
+  carries the grade force of the whole vehicle m g sin theta plus the running resistance W
+  (:func:`running_resistance`) shared equally by the n_p pinions (r: pitch radius), less the
+  share s_a the driven wheels pull in a mixed drive (rackdyn.rom.vehicle.drive; s_a = 0 for
+  rack-only traction).
 * PI on the speed error. The drive measures its rotor speed against its stator on the bogie
   frame, so the speed estimate is r (v / r + dtheta_j - dbeta_b) and the speed error is
   ``e = -r (dtheta_j - dbeta_b)``; its integral is ``-r (theta_j - beta_b)`` (zero at the
@@ -74,7 +76,7 @@ class TractionController:
     damping : float
         c_c [N m s/rad] (proportional gain K_P = c_c / r^2 [N m per m/s]).
     tangential_force : float
-        Static tangential force per pinion (m g sin theta + W) / n_p [N].
+        Static tangential force per pinion (1 - s_a) (m g sin theta + W) / n_p [N].
     """
 
     feed_forward_torque: float
@@ -100,10 +102,13 @@ def traction_controller(case: Case, vehicle: VehicleModel, grade: float) -> Trac
     -------
     TractionController
     """
+    from rackdyn.rom.vehicle.drive import wheel_traction_share  # drive imports this module
+
     n_p = len(vehicle.pinions)
     r = vehicle.pinions[0].pitch_radius
     m = vehicle.total_mass
-    force = (grade_force(m, grade) + running_resistance(case, m, grade)) / n_p
+    rack_share = 1.0 - wheel_traction_share(case)
+    force = rack_share * (grade_force(m, grade) + running_resistance(case, m, grade)) / n_p
     m_eq = m + sum(p.inertia / p.pitch_radius**2 for p in vehicle.pinions)
     v = case.vehicle
     omega = 2.0 * math.pi * v.traction_controller_bandwidth

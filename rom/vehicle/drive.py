@@ -1,0 +1,299 @@
+"""Drive configurations: where the pinions sit, who pulls, and the hand statics of each.
+
+Configurations (case ``[vehicle]`` keys)
+----------------------------------------
+* ``pinion_mounting``: ``"bogie"`` (pinion on the bogie frame, sprung, at ``pinion_offset``
+  from the bogie centre, centre height ``pinion_centre_height``) or ``"axle"`` (concentric with
+  a wheelset axle, unsprung: centre height R, the wheelset ``pinion_axle`` when there is one
+  per bogie, both axles with two). Built by :mod:`rackdyn.rom.vehicle.bodies`.
+* ``pinions_per_bogie``: 1 or 2 (up to 4 on the frame).
+* ``traction_mode``: ``"rack"`` -- the pinions carry the whole tractive force;
+  ``"mixed"`` -- the driven wheelsets (``driven_wheelsets_per_bogie``: both, or the leading one
+  of each bogie) pull the share ``adhesion_share`` by adhesion and the pinions the rest;
+  ``"adhesion"`` -- the driven wheels pull everything (hand statics and the grade limit only:
+  the time-domain model has no speed controller on the wheels, see :func:`check_simulable`).
+
+How the wheel traction enters the dynamics
+-------------------------------------------
+Each driven wheelset gets the constant driving torque T_w = R X_w about its axle (the motor's
+stator on the bogie frame takes -T_w) with X_w = s (m g sin theta + W) / n_d, s the adhesion
+share and n_d the number of driven wheelsets; the pinion drives' feed-forward is scaled to the
+rest, (1 - s) (m g sin theta + W) / n_p per pinion, and their PI controller
+(rackdyn.rom.vehicle.traction) holds the speed. The wheels are torque-controlled: the torque
+is what the motors deliver, the wheelset spins up until the creep force (Kalker with the
+Shen-Hedrick-Elkins saturation, rackdyn.rom.contact.wheel_rail) balances it, so the adhesion
+limit mu N is respected by the contact law itself. A demand above mu N has no steady state
+(the wheels slip without bound); :func:`check_adhesion` refuses it before anything is built,
+with the grade limit in the message. Choice: a constant share (the usual rating of a mixed
+drive, separate motors for the wheels and the pinion) rather than a mechanical torque split
+(differential); the statics of both are the same.
+
+Hand statics on a smooth grade (every configuration)
+----------------------------------------------------
+Track frame: x uphill along the track, z normal to it, theta = arctan i, s = sin theta,
+c = cos theta; mean state at constant speed; both bogies alike. Heights above the rail; x from
+the bogie centre (leading wheelset at +w/2). Moments about the bogie centre at axle height R,
+positive nose-down (about +y).
+
+::
+
+     car body m_c, CG h_c           whole vehicle, along x:
+       |  m_c g s / 2 per bogie       sum F_t + sum X_w = m g s + W = F        (1)
+       v  at h_e (traction rod +    F_t = (1 - s_a) F / n_p per pinion,
+          secondary springs)        X_w = s_a F / n_d per driven wheelset
+     +------------------------+
+     |  bogie m_b', CG h_b     |    frame pinion at (x_p, h_r = h_p - r):
+     |    (o) pinion           |      rack force F_t forward, F_t tan(alpha) up
+     +--[]-----------------[]--+    axle pinion: F_t, F_t tan(alpha) on the wheelset's axle;
+        O  lead         trail O      drive reaction -F_t r on the bogie (so F_t acts on the
+     ---X_w------------------X_w---  bogie as if at R - r)
+                                    driven wheelset: X_w at the rail, reaction -R X_w on the
+                                      bogie (so X_w acts on the bogie as if at the rail)
+
+* Traction rod (k_rod at h_rod) and the two secondary springs (k_sx each at h_s) carry the
+  car body's m_c g s / 2 in parallel: h_e = (k_rod h_rod + 2 k_sx h_s) / (k_rod + 2 k_sx)
+  (the relative pitch of car body and bogie is left out of the split; exact when
+  h_rod = h_s, the default).
+* Car body pitch: the rear bogie gets (h_c - h_e) m_c g s / (2 l_c) more, the front one as
+  much less, on top of m_c g c / 2 each.
+* Bogie vertical: V_lead + V_trail = m_c g c / 2 -+ shift + m_b' g c - sum_frame F_t tan(alpha).
+* Bogie moments (about the centre at axle height)::
+
+      (w / 2) (V_lead - V_trail) = -(h_b - R) m_b' g s - (h_e - R) m_c g s / 2
+                                    + sum_frame [(h_r - R) F_t - x_p F_t tan(alpha)]
+                                    - sum_axle r F_t - sum_driven R X_w
+
+* Wheelset loads (rail on both wheels): N = V + m_w' g c - (axle pinion on it) F_t tan(alpha),
+  m_w' = m_w (+ pinion mass when axle-mounted), m_b' = m_b - (its axle pinions' mass).
+* Mean mesh (normal) force per pinion F_t / cos(alpha); adhesion demand of a driven wheelset
+  X_w / N, against mu; axle load transfer of a bogie: N_lead - N_trail.
+
+The car-body, bogie and wheelset masses are the case's; W is the running resistance
+(rackdyn.rom.vehicle.traction.running_resistance, applied at the axle centres).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from rackdyn.meshes.case import Case
+from rackdyn.meshes.geometry import pinion_rack_geometry
+from rackdyn.rom.vehicle.bodies import BOGIES, GRAVITY, WHEELSETS, VehicleModel
+from rackdyn.rom.vehicle.traction import grade_force, running_resistance
+
+__all__ = [
+    "DriveStatics",
+    "adhesion_limit_grade",
+    "check_adhesion",
+    "check_simulable",
+    "drive_statics",
+    "driven_wheelsets",
+    "wheel_drive_torques",
+    "wheel_traction_share",
+]
+
+
+def wheel_traction_share(case: Case) -> float:
+    """Share s_a [-] of the tractive force m g sin theta + W pulled by the driven wheels.
+
+    0 for ``traction_mode = "rack"``, ``adhesion_share`` for ``"mixed"``, 1 for
+    ``"adhesion"``.
+    """
+    mode = case.vehicle.traction_mode
+    return {"rack": 0.0, "adhesion": 1.0}.get(mode, case.vehicle.adhesion_share)
+
+
+def driven_wheelsets(case: Case) -> tuple[int, ...]:
+    """Body indices (rackdyn.rom.vehicle.bodies) of the driven wheelsets; () for rack-only.
+
+    ``driven_wheelsets_per_bogie`` 2: all four; 1: the leading wheelset of each bogie.
+    """
+    if wheel_traction_share(case) == 0.0:
+        return ()
+    if case.vehicle.driven_wheelsets_per_bogie == 2:
+        return WHEELSETS
+    return (WHEELSETS[0], WHEELSETS[2])
+
+
+def wheel_drive_torques(case: Case, vehicle: VehicleModel, grade: float):
+    """Driving torques of the driven wheelsets: list of (wheelset, bogie, T_w [N m]).
+
+    T_w = R s_a (m g sin theta + W) / n_d about the axle (+y, driving uphill); the bogie that
+    carries the motor takes -T_w (see the module docstring).
+    """
+    driven = driven_wheelsets(case)
+    if not driven:
+        return []
+    m = vehicle.total_mass
+    force = grade_force(m, grade) + running_resistance(case, m, grade)
+    x_w = wheel_traction_share(case) * force / len(driven)
+    return [(ws, int(vehicle.wheelset_bogie[WHEELSETS.index(ws)]), vehicle.wheel_radius * x_w)
+            for ws in driven]
+
+
+@dataclass(frozen=True)
+class DriveStatics:
+    """Hand statics of one configuration on a smooth grade (SI; see the module docstring).
+
+    Attributes
+    ----------
+    grade : float
+        tan theta [-].
+    tractive_force : float
+        m g sin theta + W [N].
+    pinion_tangential_force, mesh_force : float
+        Per pinion: F_t and F_t / cos(alpha) [N] (0 without pinion traction).
+    wheelset_longitudinal_force : tuple of 4 float
+        Creep force X_w of each wheelset (both wheels), front to rear [N].
+    wheelset_loads : tuple of 4 float
+        Rail-on-wheel normal load of each wheelset (both wheels), front to rear [N].
+    transfer : tuple of 2 float
+        Leading minus trailing wheelset load of each bogie [N].
+    adhesion_demand : tuple of 4 float
+        X_w / N per wheelset [-] (0 for an undriven one).
+    friction : float
+        mu [-] (case ``track.friction_coefficient``).
+    """
+
+    grade: float
+    tractive_force: float
+    pinion_tangential_force: float
+    mesh_force: float
+    wheelset_longitudinal_force: tuple[float, ...]
+    wheelset_loads: tuple[float, ...]
+    transfer: tuple[float, ...]
+    adhesion_demand: tuple[float, ...]
+    friction: float
+
+    @property
+    def adhesion_utilisation(self) -> float:
+        """Largest X_w / (mu N) over the wheelsets [-] (above 1: the wheels slip)."""
+        return max(self.adhesion_demand) / self.friction
+
+
+def _pinion_layout(case: Case) -> list[tuple[str, float, int]]:
+    """Per bogie: (mounting, x from the bogie centre [m], wheelset 0/1 or -1) of each pinion."""
+    v = case.vehicle
+    n, w = v.pinions_per_bogie, v.bogie_wheelbase
+    if v.pinion_mounting == "bogie":
+        return [("bogie", v.pinion_offset - (j - (n - 1) / 2.0) * w / n, -1) for j in range(n)]
+    axles = [0 if v.pinion_axle == "leading" else 1] if n == 1 else [0, 1]
+    return [("axle", w / 2.0 if a == 0 else -w / 2.0, a) for a in axles]
+
+
+def drive_statics(case: Case, grade: float) -> DriveStatics:
+    """Hand statics of the case's drive configuration on the grade i = tan theta [-].
+
+    The free-body diagram and every equation are in the module docstring; the inputs are the
+    case's masses, heights, the traction rod and secondary longitudinal stiffnesses, the
+    wheelbase, the bogie centre distance, the pressure angle and pitch radius (rackdyn.meshes.
+    geometry) and mu.
+
+    Returns
+    -------
+    DriveStatics
+    """
+    v, g = case.vehicle, GRAVITY
+    th = math.atan(grade)
+    s, c = math.sin(th), math.cos(th)
+    mc, mb, mw, mp = v.car_body_mass, v.bogie_mass, v.wheelset_mass, v.pinion_mass
+    m = mc + 2 * mb + 4 * mw
+    force = grade_force(m, grade) + running_resistance(case, m, grade)
+    geo = pinion_rack_geometry(case)
+    tan_a, r = math.tan(geo.pressure_angle), geo.pitch_radius
+    share = wheel_traction_share(case)
+    pinions = _pinion_layout(case) if share < 1.0 else []
+    f_t = (1.0 - share) * force / (2 * len(pinions)) if pinions else 0.0
+    driven = [WHEELSETS.index(ws) for ws in driven_wheelsets(case)]
+    x_w = share * force / len(driven) if driven else 0.0
+    big_r, w, lc = v.wheel_radius, v.bogie_wheelbase, v.bogie_centre_distance / 2.0
+    k_rod, k_sx = v.traction_rod_stiffness, 2.0 * v.secondary_longitudinal_stiffness
+    h_e = (k_rod * v.traction_rod_height + k_sx * v.secondary_suspension_height) / (k_rod + k_sx)
+    shift = (v.car_body_cg_height - h_e) * mc * g * s / (2.0 * lc)
+    h_r = v.pinion_centre_height - r
+    loads, longitudinal = [], []
+    for bi in range(len(BOGIES)):
+        axle_pinions = [a for mount, _, a in pinions if mount == "axle"]
+        mb_eff = mb - mp * len(axle_pinions)
+        lift_frame = sum(f_t * tan_a for mount, _, _ in pinions if mount == "bogie")
+        v_sum = mc * g * c / 2.0 + (shift if bi == 1 else -shift) + mb_eff * g * c - lift_frame
+        x_here = [x_w if 2 * bi + a in driven else 0.0 for a in (0, 1)]
+        moment = (-(v.bogie_cg_height - big_r) * mb_eff * g * s - (h_e - big_r) * mc * g * s / 2.0
+                  - big_r * sum(x_here))
+        for mount, xp, _ in pinions:
+            moment += ((h_r - big_r) * f_t - xp * f_t * tan_a) if mount == "bogie" else -r * f_t
+        diff = 2.0 * moment / w
+        for a, v_j in ((0, (v_sum + diff) / 2.0), (1, (v_sum - diff) / 2.0)):
+            on_axle = a in axle_pinions
+            loads.append(v_j + (mw + (mp if on_axle else 0.0)) * g * c
+                         - (f_t * tan_a if on_axle else 0.0))
+            longitudinal.append(x_here[a])
+    demand = tuple(x / n for x, n in zip(longitudinal, loads, strict=True))
+    return DriveStatics(
+        grade=float(grade), tractive_force=force, pinion_tangential_force=f_t,
+        mesh_force=f_t / math.cos(geo.pressure_angle),
+        wheelset_longitudinal_force=tuple(longitudinal), wheelset_loads=tuple(loads),
+        transfer=(loads[0] - loads[1], loads[2] - loads[3]), adhesion_demand=demand,
+        friction=case.track.friction_coefficient,
+    )
+
+
+GRADE_LIMIT = 0.5
+"""Largest grade tan theta [-] the dynamics accepts (rackdyn.rom.dynamics.system)."""
+
+
+def adhesion_limit_grade(case: Case) -> float:
+    """Largest grade i [-] at which no driven wheelset needs more than mu N (hand statics).
+
+    Bisection on :func:`drive_statics` (the demand grows monotonically with the grade);
+    ``inf`` for rack-only traction, :data:`GRADE_LIMIT` if the wheels hold up to it.
+    """
+    if wheel_traction_share(case) == 0.0:
+        return math.inf
+    if drive_statics(case, GRADE_LIMIT).adhesion_utilisation <= 1.0:
+        return GRADE_LIMIT
+    lo, hi = 0.0, GRADE_LIMIT
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if drive_statics(case, mid).adhesion_utilisation <= 1.0 else (lo, mid)
+    return lo
+
+
+def check_adhesion(case: Case, grade: float) -> None:
+    """Refuse a grade where the driven wheels would need more than mu N (ValueError).
+
+    The message names ``traction_mode`` (and ``adhesion_share``), the grade, the largest
+    adhesion demand X_w / N against mu and the limit grade (:func:`adhesion_limit_grade`).
+    """
+    st = drive_statics(case, grade)
+    if st.adhesion_utilisation <= 1.0:
+        return
+    v = case.vehicle
+    what = f"traction_mode={v.traction_mode!r}"
+    if v.traction_mode == "mixed":
+        what += f" with adhesion_share={v.adhesion_share:g}"
+    limit = adhesion_limit_grade(case)
+    raise ValueError(
+        f"case.vehicle.{what} is not allowed at grade {1e3 * grade:g} permille: the driven "
+        f"wheels would need an adhesion of {max(st.adhesion_demand):.3f}, above mu = "
+        f"{st.friction:g} (track.friction_coefficient); allowed: grades up to "
+        f"{1e3 * limit:.1f} permille for this drive, or a smaller adhesion share"
+    )
+
+
+def check_simulable(case: Case) -> None:
+    """Refuse ``traction_mode = "adhesion"`` for the time-domain model (ValueError).
+
+    The time-domain model holds the speed with the pinion drives' PI controller; on the
+    wheels it applies a constant torque. With no pinion the vehicle's rigid longitudinal mode
+    would have no restoring force (the speed would drift), so adhesion-only runs are refused;
+    their hand statics and grade limit are in :func:`drive_statics` and
+    :func:`adhesion_limit_grade`.
+    """
+    if case.vehicle.traction_mode == "adhesion":
+        raise ValueError(
+            "case.vehicle.traction_mode='adhesion' is not allowed for a simulation (no wheel "
+            "speed controller in the time-domain model); allowed: 'rack', or 'mixed' with "
+            "adhesion_share below 1 (hand statics of 'adhesion': rackdyn.rom.vehicle.drive)"
+        )

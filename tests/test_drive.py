@@ -1,0 +1,201 @@
+"""Tests of rackdyn.rom.vehicle.drive: drive configurations, their hand statics against the
+simulated statics (static equilibrium of the full nonlinear model and a smooth-track run, to
+0.5 %), adhesion demand and limits, and the refusal of bad drive keys."""
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from rackdyn.meshes.case import CaseError, default_case, parse_case
+from rackdyn.rom.dynamics.simulate import prepare, simulate
+from rackdyn.rom.dynamics.system import build_system
+from rackdyn.rom.vehicle import bodies as vh
+from rackdyn.rom.vehicle.drive import (
+    adhesion_limit_grade,
+    check_adhesion,
+    drive_statics,
+    wheel_drive_torques,
+)
+
+CASE = default_case()
+SPEED = 30 / 3.6
+K_MESH = 8e8  # constant mesh stiffness [N/m]: the statics do not depend on k_m
+
+CONFIGS = {
+    "frame, 1 pinion": {},
+    "frame, 2 pinions": {"pinions_per_bogie": 2},
+    "frame, offset 0.4 m": {"pinion_offset": 0.4},
+    "frame, traction rod 0.55 m": {"traction_rod_height": 0.55},
+    "axle, leading": {"pinion_mounting": "axle"},
+    "axle, trailing": {"pinion_mounting": "axle", "pinion_axle": "trailing"},
+    "axle, 2 pinions": {"pinion_mounting": "axle", "pinions_per_bogie": 2},
+    "mixed 30 %, frame": {"traction_mode": "mixed", "adhesion_share": 0.3},
+    "mixed 40 %, axle, leading driven": {
+        "traction_mode": "mixed", "adhesion_share": 0.4, "pinion_mounting": "axle",
+        "driven_wheelsets_per_bogie": 1},
+}
+
+
+def _case(name):
+    changes = CONFIGS[name]
+    return CASE.replace("vehicle", **changes) if changes else CASE
+
+
+def _mean_channels(values: dict, n_pinions: int):
+    mesh = np.mean([values[f"mesh_force_{i + 1}_N"] for i in range(n_pinions)])
+    both = [[values[f"{q}_{j}_{side}_N"] for side in ("left", "right")] for j in range(1, 5)
+            for q in ("wheel_vertical_force", "wheel_longitudinal_force")]
+    loads = np.array([sum(b) for b in both[0::2]])
+    longitudinal = np.array([sum(b) for b in both[1::2]])
+    return mesh, loads, longitudinal
+
+
+def _simulated_statics(case, grade):
+    """Static equilibrium of the full nonlinear model (Newton on the time-loop kernel)."""
+    prep = prepare(case, K_MESH, [grade], [SPEED], duration=0.01, irregularity=False)
+    state = prep.equilibria[0].state[None].copy()
+    names = prep.systems[0].output_names
+    out = np.empty((1, len(names)))
+    prep.kernel.outputs(state, out)
+    return _mean_channels(dict(zip(names, out[0], strict=True)),
+                          len(prep.systems[0].vehicle.pinions))
+
+
+def _assert_statics(case, grade, mesh, loads, longitudinal):
+    hand = drive_statics(case, grade)
+    assert mesh == pytest.approx(hand.mesh_force, rel=5e-3)
+    np.testing.assert_allclose(loads, hand.wheelset_loads, rtol=5e-3)
+    transfer = [loads[0] - loads[1], loads[2] - loads[3]]
+    np.testing.assert_allclose(transfer, hand.transfer, rtol=5e-3)
+    np.testing.assert_allclose(longitudinal, hand.wheelset_longitudinal_force, rtol=5e-3,
+                               atol=1e-4 * hand.tractive_force)
+
+
+@pytest.mark.parametrize("name", list(CONFIGS))
+@pytest.mark.parametrize("grade", [pytest.param(0.05, marks=pytest.mark.slow), 0.25])
+def test_hand_statics_match_the_simulated_statics(name, grade):
+    """Mean mesh force, wheelset loads, axle load transfer and wheel longitudinal forces of
+    every configuration: free-body statics against the model's static equilibrium, 0.5 %."""
+    case = _case(name)
+    _assert_statics(case, grade, *_simulated_statics(case, grade))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["axle, leading", "mixed 30 %, frame"])
+def test_smooth_track_run_keeps_the_hand_statics(name):
+    """Means of a time-domain run on smooth track (after settling) against the hand statics."""
+    case = _case(name)
+    res = simulate(case, K_MESH, grade=0.25, speed=SPEED, duration=0.4, settling_time=0.2,
+                   irregularity=False, progress=False)
+    means = res.summary["mean"].to_dict()
+    n_p = sum(1 for c in means if c.startswith("mesh_force_"))
+    _assert_statics(case, 0.25, *_mean_channels(means, n_p))
+
+
+def test_default_case_is_rack_only_with_one_pinion_on_the_bogie_frame():
+    v = CASE.vehicle
+    assert (v.traction_mode, v.pinion_mounting, v.pinions_per_bogie) == ("rack", "bogie", 1)
+    assert v.adhesion_share == 0.0
+    sys_ = build_system(CASE, 0.1, SPEED, K_MESH)
+    assert sys_.controller.tangential_force == pytest.approx(
+        drive_statics(CASE, 0.1).tractive_force / 2)
+    assert wheel_drive_torques(CASE, sys_.vehicle, 0.1) == []
+
+
+def test_whole_vehicle_balances_of_the_hand_statics():
+    """Independent balances: all wheelset loads plus the pinions' separating forces carry
+    m g cos(theta); pinion and wheel forces together carry m g sin(theta) + W."""
+    for name in CONFIGS:
+        case = _case(name)
+        st = drive_statics(case, 0.2)
+        n_p = 2 * case.vehicle.pinions_per_bogie
+        lift = n_p * st.pinion_tangential_force * math.tan(math.radians(14.0))
+        weight = 28973.0 * vh.GRAVITY * math.cos(math.atan(0.2))
+        assert sum(st.wheelset_loads) + lift == pytest.approx(weight, rel=1e-12)
+        pull = n_p * st.pinion_tangential_force + sum(st.wheelset_longitudinal_force)
+        assert pull == pytest.approx(st.tractive_force, rel=1e-12)
+
+
+def test_axle_mounted_pinion_is_unsprung_and_its_mesh_follows_the_wheelset():
+    frame = build_system(CASE, 0.1, SPEED, K_MESH)
+    axle = build_system(CASE.replace("vehicle", pinion_mounting="axle"), 0.1, SPEED, K_MESH)
+    m_p = CASE.vehicle.pinion_mass
+    assert axle.vehicle.body_mass[3] == pytest.approx(896.0 + m_p)  # leading wheelset
+    assert axle.vehicle.body_mass[1] == pytest.approx(2543.0 - m_p)
+    assert axle.vehicle.total_mass == pytest.approx(frame.vehicle.total_mass)
+    for sys_, carrier, other in ((frame, 1, 3), (axle, 3, 1)):
+        md = sys_.kinematics[: sys_.n, sys_.layout.MD.start]  # transmission error row
+        sa = math.sin(sys_.vehicle.pinions[0].pressure_angle)
+        assert md[sys_.vehicle.dof(carrier, "z")] == pytest.approx(-sa)
+        assert md[sys_.vehicle.dof(other, "z")] == 0.0
+
+
+def test_mixed_drive_puts_its_share_on_the_wheel_torques():
+    case = _case("mixed 30 %, frame")
+    sys_ = build_system(case, 0.15, SPEED, K_MESH)
+    st = drive_statics(case, 0.15)
+    torques = wheel_drive_torques(case, sys_.vehicle, 0.15)
+    assert [ws for ws, _, _ in torques] == [3, 4, 5, 6]
+    r_w = case.vehicle.wheel_radius
+    assert sum(t for _, _, t in torques) / r_w == pytest.approx(0.3 * st.tractive_force)
+    assert 2 * sys_.controller.tangential_force == pytest.approx(0.7 * st.tractive_force)
+
+
+def test_adhesion_demand_averages_to_tan_theta_plus_w_and_bounds_the_limit():
+    """Adhesion only: sum X / sum N = (m g sin + w m g cos) / (m g cos) = tan(theta) + w, so
+    the least-loaded wheelset reaches mu first: the limit lies below tan(theta) = mu - w, and
+    at the limit its demand equals mu."""
+    case = CASE.replace("vehicle", traction_mode="adhesion")
+    mu, w = case.track.friction_coefficient, case.vehicle.running_resistance * 1e-3
+    st = drive_statics(case, 0.1)
+    assert sum(st.wheelset_longitudinal_force) / sum(st.wheelset_loads) == pytest.approx(
+        0.1 + w, rel=1e-12)
+    limit = adhesion_limit_grade(case)
+    assert 0.8 * (mu - w) < limit < mu - w
+    assert drive_statics(case, limit).adhesion_utilisation == pytest.approx(1.0, abs=1e-9)
+    check_adhesion(case, 0.99 * limit)
+    with pytest.raises(ValueError, match=r"traction_mode='adhesion'.*mu = 0.3.*up to "
+                                         rf"{1e3 * limit:.1f} permille"):
+        check_adhesion(case, 1.01 * limit)
+
+
+def test_mixed_drive_above_its_adhesion_limit_is_refused_by_the_system():
+    case = CASE.replace("vehicle", traction_mode="mixed", adhesion_share=0.5,
+                        driven_wheelsets_per_bogie=1, pinion_mounting="axle")
+    with pytest.raises(ValueError, match="adhesion_share=0.5"):
+        build_system(case, 0.25, SPEED, K_MESH)
+
+
+def test_adhesion_mode_above_its_grade_limit_exits_2_from_the_cli(tmp_path):
+    (tmp_path / "c.toml").write_text('[vehicle]\ntraction_mode = "adhesion"\n')
+    proc = subprocess.run(
+        [sys.executable, "-m", "rackdyn.validation.cli", "simulate", "--case", "c.toml",
+         "--grade", "300", "--stiffness", "iso", "--out", "d"],
+        cwd=tmp_path, capture_output=True, text=True, check=False)
+    assert proc.returncode == 2, proc.stderr
+    assert "traction_mode='adhesion'" in proc.stderr and "permille" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not (tmp_path / "d").exists()
+
+
+@pytest.mark.parametrize("text, key", [
+    ("pinion_centre_height_m = -0.1", "pinion_centre_height_m"),
+    ("pinion_centre_height_m = 0.45", "pinion_centre_height_m"),
+    ('traction_mode = "mixed"\nadhesion_share = 1.5', "adhesion_share"),
+    ('traction_mode = "mixed"\nadhesion_share = 0.0', "adhesion_share"),
+    ("adhesion_share = 0.2", "adhesion_share"),
+    ("pinion_offset_m = 1.2", "pinion_offset_m"),
+    ("pinions_per_bogie = 2\npinion_offset_m = 0.6", "pinion_offset_m"),
+    ('pinion_mounting = "axle"\npinion_mass_kg = 3000', "pinion_mass_kg"),
+    ('traction_mode = "cog"', "traction_mode"),
+    ('pinion_axle = "middle"', "pinion_axle"),
+    ("driven_wheelsets_per_bogie = 3", "driven_wheelsets_per_bogie"),
+    ("traction_rod_height_m = -0.2", "traction_rod_height_m"),
+])
+def test_bad_drive_keys_are_refused_naming_the_key(text, key):
+    import tomllib
+
+    with pytest.raises(CaseError, match=key):
+        parse_case(tomllib.loads("[vehicle]\n" + text))
