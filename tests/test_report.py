@@ -34,3 +34,10 @@ def test_small_report_is_complete(tmp_path):
     assert {"model_kN", "study_kN", "ratio_model_to_study"} <= set(cmp.columns)
     assert len(cmp) == 2 * 2 * 2  # mean and RMS, 2 grades, 2 methods
     assert "Comparison with the study" in text and "f_m" in text
+    drive = pd.read_csv(tmp_path / "tables" / "drive_configurations.csv")
+    assert {"mesh_force_mean_hand_kN", "study_mesh_force_mean_kN",
+            "axle_load_transfer_front_bogie_hand_kN"} <= set(drive.columns)
+    assert set(drive.grade_permille) == {50.0, 250.0}
+    sweep = pd.read_csv(tmp_path / "tables" / "drive_mounting_speed_sweep.csv")
+    assert set(sweep.mounting) == {"bogie frame", "leading axle"} and len(sweep) == 4
+    assert "Drive configurations" in text and "study's 6.0 kN lies" in text

@@ -12,6 +12,9 @@ From one case (default: the study's) it builds
    figure and a table;
 6. the comparison with the values the study reports (SPEC section 5) side by side with the
    ratio, and the static balance check;
+7. the drive configurations (rackdyn.validation.drive_report): mean mesh force and axle load
+   transfer per configuration at 50 and 250 permille beside the study's mean force, and the
+   speed sweep with the pinion on the bogie frame against the pinion on an axle;
 
 as a self-contained HTML page (``index.html``) with PNG figures (``figures/``) and CSV tables
 (``tables/``). Every file is written through a temporary file and a rename.
@@ -21,7 +24,6 @@ from __future__ import annotations
 
 import html
 import io
-import math
 import time
 from pathlib import Path
 
@@ -137,17 +139,14 @@ def study_value(quantity: str, grade_permille: float) -> float:
 def static_mesh_force(case: Case, grade: float) -> float:
     """Mean normal mesh force per pinion (N) that statics requires on a grade.
 
-    (m g sin(theta) + running resistance) / (number of pinions) / cos(alpha): the grade force
-    plus the modelled specific running resistance (N/kN of the weight normal to the track),
-    shared equally, along the line of action.
+    (1 - s_a) (m g sin(theta) + running resistance) / (number of pinions) / cos(alpha): the
+    grade force plus the modelled specific running resistance (N/kN of the weight normal to
+    the track), less the share s_a the driven wheels pull in a mixed drive, shared equally,
+    along the line of action (rackdyn.rom.vehicle.drive.drive_statics).
     """
-    v = case.vehicle
-    mass = v.car_body_mass + 2 * v.bogie_mass + 4 * v.wheelset_mass
-    theta = math.atan(grade)
-    g = 9.81
-    force = mass * g * math.sin(theta) + v.running_resistance * 1e-3 * mass * g * math.cos(theta)
-    n = 2 * v.pinions_per_bogie
-    return force / n / math.cos(case.gear.pressure_angle)
+    from rackdyn.rom.vehicle.drive import drive_statics
+
+    return drive_statics(case, grade).mesh_force
 
 
 def build_report(case: Case, out_dir, methods=("analytical", "fe", "iso"), *,
@@ -350,6 +349,11 @@ def build_report(case: Case, out_dir, methods=("analytical", "fe", "iso"), *,
     page.table(worst, "ride_safety_worst", "Largest Sperling index and Q/P over both sweeps "
                "against the study's statements (Sperling below 2.5, Q/P below 0.8)")
     page.p(_discussion(case, curves, cmp_df, worst))
+    _stage("drive configurations", t0)
+    from .drive_report import add_drive_section
+
+    add_drive_section(page, case, series[methods[0]], STUDY["mesh_force_mean"],
+                      duration=duration, speeds=speeds)
     index = page.write("rackdyn comparison report")
     _stage(f"report written: {index}", t0)
     return index

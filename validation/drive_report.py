@@ -1,0 +1,261 @@
+"""Drive configurations in the report: the configuration table and the frame/axle sweep.
+
+Two results (rackdyn.validation.report calls :func:`add_drive_section`):
+
+1. **Configuration table** (:func:`configuration_table`): for each drive configuration of
+   :data:`CONFIGURATIONS` at 50 and 250 permille, the mean mesh force per pinion and the axle
+   load transfer (leading minus trailing wheelset load of each bogie) from the hand statics
+   (rackdyn.rom.vehicle.drive.drive_statics) and from the model's static equilibrium on smooth
+   track (the full nonlinear model, rackdyn.rom.dynamics.equilibrium), the adhesion use of the
+   driven wheels X / (mu N), and the study's mean mesh force beside them;
+   :func:`study_position_text` says in words where the study's value falls. The configurations
+   are fixed, round choices (one or two pinions, frame or axle, 25 % and 50 % adhesion
+   share): nothing is fitted to the study; the adhesion share that would reproduce the
+   study's force is computed and stated, never used as an input.
+2. **Frame- against axle-mounted pinion** (:func:`mounting_speed_sweep`): the case's speed
+   sweep at its grade for the case's drive with the pinion on the bogie frame and on the
+   leading axle: mesh force RMS, pinion angular acceleration RMS and the wheel-rail vertical
+   force RMS (all about the mean; rackdyn.rom.metrics.rms_about_mean), same irregularity
+   sample and stiffness series.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+from rackdyn.meshes.case import Case
+from rackdyn.rom.vehicle.bodies import GRAVITY
+from rackdyn.rom.vehicle.drive import adhesion_limit_grade, drive_statics
+
+__all__ = [
+    "CONFIGURATIONS",
+    "add_drive_section",
+    "configuration_table",
+    "mounting_speed_sweep",
+    "static_channels",
+    "study_position_text",
+]
+
+#: (label, [vehicle] changes in SI attribute names) of the configurations in the table.
+CONFIGURATIONS = (
+    ("rack, 1 pinion/bogie, frame", {}),
+    ("rack, 2 pinions/bogie, frame", {"pinions_per_bogie": 2}),
+    ("rack, 1 pinion/bogie, leading axle", {"pinion_mounting": "axle"}),
+    ("rack, 1 pinion/bogie, trailing axle", {"pinion_mounting": "axle",
+                                             "pinion_axle": "trailing"}),
+    ("rack, 2 pinions/bogie, both axles", {"pinion_mounting": "axle", "pinions_per_bogie": 2}),
+    ("mixed 25 % adhesion, 1 pinion/bogie, frame", {"traction_mode": "mixed",
+                                                    "adhesion_share": 0.25}),
+    ("mixed 50 % adhesion, 1 pinion/bogie, frame", {"traction_mode": "mixed",
+                                                    "adhesion_share": 0.5}),
+    ("adhesion only (4 driven wheelsets)", {"traction_mode": "adhesion"}),
+)
+
+_BASE = {"pinion_mounting": "bogie", "pinions_per_bogie": 1, "pinion_offset": 0.0,
+         "traction_mode": "rack", "adhesion_share": 0.0, "driven_wheelsets_per_bogie": 2}
+
+
+def _variant(case: Case, changes: dict) -> Case:
+    return case.replace("vehicle", **{**_BASE, **changes})
+
+
+def static_channels(case: Case, stiffness, grade: float, speed: float) -> dict:
+    """Output channels of the model's static equilibrium on smooth track (SI, by name).
+
+    The state solved by rackdyn.rom.dynamics.simulate.prepare (Newton on the time loop's
+    kernel), passed through the simulation's output rows: ``mesh_force_1_N``,
+    ``wheel_vertical_force_1_left_N``, ... as in a simulation's histories.
+    """
+    from rackdyn.rom.dynamics.simulate import prepare
+
+    prep = prepare(case, stiffness, [grade], [speed], duration=1e-3, irregularity=False)
+    state = prep.equilibria[0].state[None].copy()
+    names = prep.systems[0].output_names
+    out = np.empty((1, len(names)))
+    prep.kernel.outputs(state, out)
+    return dict(zip(names, out[0], strict=True))
+
+
+def _pinion_mean(values: dict, prefix: str) -> float:
+    got = [v for k, v in values.items() if k.startswith(prefix)]
+    return float(np.mean(got)) if got else math.nan
+
+
+def _wheelset_loads(values: dict) -> list[float]:
+    return [values[f"wheel_vertical_force_{j}_left_N"] + values[f"wheel_vertical_force_{j}_right_N"]
+            for j in range(1, 5)]
+
+
+def configuration_table(case: Case, stiffness, study_mean: dict | None = None,
+                        grades_permille=(50.0, 250.0), speed: float | None = None):
+    """The configuration table (one row per configuration and grade; see the module docstring).
+
+    Parameters
+    ----------
+    case : Case
+        Base case; each configuration changes only the drive keys of :data:`CONFIGURATIONS`.
+    stiffness
+        Mesh stiffness for the model's statics (series, table or N/m).
+    study_mean : dict, optional
+        The study's mean mesh force [N] by grade [permille].
+    grades_permille : sequence of float
+    speed : float, optional
+        [m/s]; default the case's.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by (configuration, grade_permille); forces in kN, transfer also in % of
+        P0 = m g cos(theta) / 4, adhesion use X / (mu N) [-] of the most-used driven wheelset.
+    """
+    speed = case.operation.speed if speed is None else speed
+    rows = []
+    for label, changes in CONFIGURATIONS:
+        var = _variant(case, changes)
+        limit = adhesion_limit_grade(var)
+        for g in grades_permille:
+            grade = g * 1e-3
+            hand = drive_statics(var, grade)
+            p0 = var.vehicle.car_body_mass + 2 * var.vehicle.bogie_mass \
+                + 4 * var.vehicle.wheelset_mass
+            p0 *= GRAVITY * math.cos(math.atan(grade)) / 4.0
+            row = {"configuration": label, "grade_permille": g,
+                   "mesh_force_mean_hand_kN": hand.mesh_force / 1e3}
+            feasible = grade <= limit and var.vehicle.traction_mode != "adhesion"
+            model = static_channels(var, stiffness, grade, speed) if feasible else None
+            if model is not None:
+                row["mesh_force_mean_model_kN"] = _pinion_mean(model, "mesh_force_") / 1e3
+            else:
+                row["mesh_force_mean_model_kN"] = math.nan
+            if study_mean and g in study_mean:
+                row["study_mesh_force_mean_kN"] = study_mean[g] / 1e3
+                row["ratio_model_to_study"] = row["mesh_force_mean_hand_kN"] * 1e3 / study_mean[g]
+            loads = _wheelset_loads(model) if model is not None else [math.nan] * 4
+            for name, i in (("front", 0), ("rear", 1)):
+                row[f"axle_load_transfer_{name}_bogie_hand_kN"] = hand.transfer[i] / 1e3
+                row[f"axle_load_transfer_{name}_bogie_model_kN"] = (
+                    loads[2 * i] - loads[2 * i + 1]) / 1e3
+                row[f"axle_load_transfer_{name}_bogie_percent_of_P0"] = \
+                    100.0 * hand.transfer[i] / p0
+            row["least_wheelset_load_percent_of_P0"] = 100.0 * min(hand.wheelset_loads) / p0
+            row["adhesion_use_X_over_mu_N"] = hand.adhesion_utilisation
+            row["adhesion_limit_grade_permille"] = 1e3 * limit
+            row["refused"] = grade > limit
+            rows.append(row)
+    return pd.DataFrame(rows).set_index(["configuration", "grade_permille"])
+
+
+def study_position_text(table: pd.DataFrame, study_mean: dict) -> str:
+    """Where the study's mean mesh force falls among the configurations, in words."""
+    parts = []
+    rack1 = CONFIGURATIONS[0][0]
+    for g, ref in sorted(study_mean.items()):
+        sub = table.xs(g, level="grade_permille")
+        sub = sub[(sub.mesh_force_mean_hand_kN > 0) & ~sub.refused]
+        vals = sub.mesh_force_mean_hand_kN * 1e3
+        below, above = vals[vals <= ref], vals[vals > ref]
+        where = []
+        for side, got, pick in (("above", below, below.max()), ("below", above, above.min())):
+            if not got.empty:
+                names = " = ".join(f"'{n}'" for n in got.index[np.isclose(got, pick)])
+                where.append(f"{side} {names} ({pick / 1e3:.2f} kN)")
+        share = 1.0 - ref / (sub.loc[rack1, "mesh_force_mean_hand_kN"] * 1e3)
+        parts.append(
+            f"At {g:g} permille the study's {ref / 1e3:.1f} kN lies {' and '.join(where)}; "
+            f"with one pinion per bogie it would need the wheels to pull {100 * share:.0f} % "
+            "of the grade force and running resistance by adhesion")
+    return (". ".join(parts) + ". Two pinions per bogie would halve the rack-only force, "
+            "well below the study. The study does not say its drive, so the default stays "
+            "rack-only with one pinion on the bogie frame; no share is fitted.")
+
+
+def mounting_speed_sweep(case: Case, stiffness, speeds=None, grade: float | None = None,
+                         duration: float | None = None) -> pd.DataFrame:
+    """Speed sweep with the pinion on the bogie frame and on the leading axle.
+
+    ``speeds`` in m/s (default: the case's speed sweep), ``grade`` tan(theta) (default: the
+    case's). Both runs use the case's drive otherwise (traction mode, pinion count), the same seed,
+    irregularity class and stiffness. Returns one row per (mounting, speed_kmh) with
+    ``mesh_force_rms_kN`` (mean over the pinions), ``pinion_angular_acceleration_rms_rad_per_s2``
+    (largest pinion), ``wheel_vertical_force_rms_kN`` (mean over the 8 wheels) and
+    ``wheel_vertical_force_rms_max_kN`` (largest wheel).
+    """
+    from rackdyn.rom.dynamics.simulate import simulate_batch
+
+    speeds = [float(s) for s in (case.operation.speed_sweep if speeds is None else speeds)]
+    grade = case.operation.grade if grade is None else grade
+    rows = []
+    for mounting in ("bogie", "axle"):
+        changes = {"pinion_mounting": mounting}
+        if mounting == "axle":
+            changes["pinions_per_bogie"] = min(case.vehicle.pinions_per_bogie, 2)
+            changes["pinion_axle"] = "leading"
+        else:
+            changes["pinion_offset"] = 0.0
+        var = case.replace("vehicle", **changes)
+        results = simulate_batch(var, stiffness, grades=grade,
+                                 speeds=speeds, duration=duration,
+                                 progress=False)
+        for v, res in zip(speeds, results, strict=True):
+            rms = res.summary["rms_about_mean"]
+            pick = rms.index.str
+            mesh = rms[pick.fullmatch(r"mesh_force_\d+_N")]
+            acc = rms[pick.fullmatch(r"pinion_angular_acceleration_\d+_rad_per_s2")]
+            wheel = rms[pick.fullmatch(r"wheel_vertical_force_\d_(left|right)_N")]
+            rows.append({"mounting": "bogie frame" if mounting == "bogie" else "leading axle",
+                         "speed_kmh": round(3.6 * v, 9), "mesh_force_rms_kN": mesh.mean() / 1e3,
+                         "pinion_angular_acceleration_rms_rad_per_s2": acc.max(),
+                         "wheel_vertical_force_rms_kN": wheel.mean() / 1e3,
+                         "wheel_vertical_force_rms_max_kN": wheel.max() / 1e3})
+    return pd.DataFrame(rows).set_index(["mounting", "speed_kmh"])
+
+
+def add_drive_section(page, case: Case, stiffness, study_mean: dict, *,
+                      duration: float | None = None, speeds=None) -> None:
+    """Report section "Drive configurations" (page: rackdyn.validation.report's page)."""
+    import matplotlib.pyplot as plt
+
+    page.h("7. Drive configurations")
+    table = configuration_table(case, stiffness, study_mean)
+    page.table(table, "drive_configurations",
+               "Mean mesh force per pinion and axle load transfer (leading minus trailing "
+               "wheelset load of each bogie) per drive configuration on a smooth grade: hand "
+               "statics (rackdyn.rom.vehicle.drive) and the model's static equilibrium (NaN "
+               "where the model does not run: adhesion only, or above the adhesion limit), "
+               "with the study's mean mesh force beside them; P0 = m g cos(theta) / 4; "
+               "adhesion limit 500 permille: the wheels hold up to the model's largest grade")
+    page.p(study_position_text(table, study_mean))
+    sweep = mounting_speed_sweep(case, stiffness, speeds, duration=duration)
+    page.table(sweep, "drive_mounting_speed_sweep",
+               f"Pinion on the bogie frame against the pinion on the leading axle, speed sweep "
+               f"at {case.operation.grade * 1e3:g} permille (RMS about the mean)")
+    cols = (("mesh_force_rms_kN", "mesh force RMS [kN]"),
+            ("pinion_angular_acceleration_rms_rad_per_s2", "pinion ang. acc. RMS [rad/s^2]"),
+            ("wheel_vertical_force_rms_kN", "wheel vertical force RMS [kN]"))
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.4))
+    for ax, (col, label) in zip(axes, cols, strict=True):
+        for mounting, sub in sweep[col].groupby(level="mounting"):
+            ax.plot(sub.index.get_level_values("speed_kmh"), sub.to_numpy(), "o-",
+                    label=mounting)
+        ax.set(xlabel="speed [km/h]", ylabel=label)
+        ax.legend(fontsize=8)
+    page.figure(fig, "drive_mounting_speed_sweep", "Frame- against axle-mounted pinion over "
+                "the speed sweep: the unsprung pinion follows the wheelset, which follows the "
+                "track irregularity without the primary suspension's filtering.")
+    page.p(_mounting_text(sweep))
+
+
+def _mounting_text(sweep: pd.DataFrame) -> str:
+    frame = sweep.xs("bogie frame", level="mounting")
+    axle = sweep.xs("leading axle", level="mounting")
+    ratio = axle / frame
+    words = []
+    for col, what in (("mesh_force_rms_kN", "mesh force RMS"),
+                      ("pinion_angular_acceleration_rms_rad_per_s2",
+                       "pinion angular acceleration RMS"),
+                      ("wheel_vertical_force_rms_kN", "wheel vertical force RMS")):
+        words.append(f"{what} {ratio[col].min():.2f} to {ratio[col].max():.2f} times")
+    return ("Axle-mounted against frame-mounted pinion over the speed sweep: "
+            + "; ".join(words) + " the frame-mounted values.")
