@@ -131,7 +131,8 @@ def configuration_table(case: Case, stiffness, study_mean: dict | None = None,
                 row["mesh_force_mean_model_kN"] = math.nan
             if study_mean and g in study_mean:
                 row["study_mesh_force_mean_kN"] = study_mean[g] / 1e3
-                row["ratio_model_to_study"] = row["mesh_force_mean_hand_kN"] * 1e3 / study_mean[g]
+                row["ratio_to_study"] = (hand.mesh_force / study_mean[g] if hand.mesh_force
+                                         else math.nan)
             loads = _wheelset_loads(model) if model is not None else [math.nan] * 4
             for name, i in (("front", 0), ("rear", 1)):
                 row[f"axle_load_transfer_{name}_bogie_hand_kN"] = hand.transfer[i] / 1e3
@@ -180,7 +181,9 @@ def mounting_speed_sweep(case: Case, stiffness, speeds=None, grade: float | None
     irregularity class and stiffness. Returns one row per (mounting, speed_kmh) with
     ``mesh_force_rms_kN`` (mean over the pinions), ``pinion_angular_acceleration_rms_rad_per_s2``
     (largest pinion), ``wheel_vertical_force_rms_kN`` (mean over the 8 wheels) and
-    ``wheel_vertical_force_rms_max_kN`` (largest wheel).
+    ``wheel_vertical_force_rms_max_kN`` (largest wheel) and
+    ``wheel_vertical_force_rms_wheelset_1_kN`` (the leading wheelset, which carries the
+    axle-mounted pinion).
     """
     from rackdyn.rom.dynamics.simulate import simulate_batch
 
@@ -204,11 +207,13 @@ def mounting_speed_sweep(case: Case, stiffness, speeds=None, grade: float | None
             mesh = rms[pick.fullmatch(r"mesh_force_\d+_N")]
             acc = rms[pick.fullmatch(r"pinion_angular_acceleration_\d+_rad_per_s2")]
             wheel = rms[pick.fullmatch(r"wheel_vertical_force_\d_(left|right)_N")]
+            first = rms[pick.fullmatch(r"wheel_vertical_force_1_(left|right)_N")]
             rows.append({"mounting": "bogie frame" if mounting == "bogie" else "leading axle",
                          "speed_kmh": round(3.6 * v, 9), "mesh_force_rms_kN": mesh.mean() / 1e3,
                          "pinion_angular_acceleration_rms_rad_per_s2": acc.max(),
                          "wheel_vertical_force_rms_kN": wheel.mean() / 1e3,
-                         "wheel_vertical_force_rms_max_kN": wheel.max() / 1e3})
+                         "wheel_vertical_force_rms_max_kN": wheel.max() / 1e3,
+                         "wheel_vertical_force_rms_wheelset_1_kN": first.mean() / 1e3})
     return pd.DataFrame(rows).set_index(["mounting", "speed_kmh"])
 
 
@@ -255,7 +260,15 @@ def _mounting_text(sweep: pd.DataFrame) -> str:
     for col, what in (("mesh_force_rms_kN", "mesh force RMS"),
                       ("pinion_angular_acceleration_rms_rad_per_s2",
                        "pinion angular acceleration RMS"),
-                      ("wheel_vertical_force_rms_kN", "wheel vertical force RMS")):
+                      ("wheel_vertical_force_rms_kN", "wheel vertical force RMS"),
+                      ("wheel_vertical_force_rms_wheelset_1_kN",
+                       "wheel vertical force RMS of the leading wheelset")):
         words.append(f"{what} {ratio[col].min():.2f} to {ratio[col].max():.2f} times")
     return ("Axle-mounted against frame-mounted pinion over the speed sweep: "
-            + "; ".join(words) + " the frame-mounted values.")
+            + "; ".join(words) + " the frame-mounted values. In this model the rack follows "
+            "the same vertical profile as the rails, so an axle-mounted pinion keeps its "
+            "distance to the rack except for the track's own deflection, while a frame-mounted "
+            "pinion moves with the sprung bogie; the pinion's carrier mass (wheelset or bogie) "
+            "also sets the mesh resonance the mesh harmonics excite. The irregularity band "
+            "(wavelengths of 1.5 m and more, below 7 Hz at these speeds) hardly excites the "
+            "unsprung mass, so the wheel forces change little.")
