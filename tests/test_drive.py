@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 from rackdyn.meshes.case import CaseError, default_case, parse_case
-from rackdyn.rom.dynamics.simulate import prepare, simulate
+from rackdyn.rom.dynamics.simulate import simulate
 from rackdyn.rom.dynamics.system import build_system
 from rackdyn.rom.vehicle import bodies as vh
 from rackdyn.rom.vehicle.drive import (
@@ -18,6 +18,7 @@ from rackdyn.rom.vehicle.drive import (
     drive_statics,
     wheel_drive_torques,
 )
+from rackdyn.validation.drive_report import configuration_table, static_channels
 
 CASE = default_case()
 SPEED = 30 / 3.6
@@ -54,13 +55,8 @@ def _mean_channels(values: dict, n_pinions: int):
 
 def _simulated_statics(case, grade):
     """Static equilibrium of the full nonlinear model (Newton on the time-loop kernel)."""
-    prep = prepare(case, K_MESH, [grade], [SPEED], duration=0.01, irregularity=False)
-    state = prep.equilibria[0].state[None].copy()
-    names = prep.systems[0].output_names
-    out = np.empty((1, len(names)))
-    prep.kernel.outputs(state, out)
-    return _mean_channels(dict(zip(names, out[0], strict=True)),
-                          len(prep.systems[0].vehicle.pinions))
+    values = static_channels(case, K_MESH, grade, SPEED)
+    return _mean_channels(values, sum(1 for k in values if k.startswith("mesh_force_")))
 
 
 def _assert_statics(case, grade, mesh, loads, longitudinal):
@@ -159,6 +155,32 @@ def test_adhesion_demand_averages_to_tan_theta_plus_w_and_bounds_the_limit():
     with pytest.raises(ValueError, match=r"traction_mode='adhesion'.*mu = 0.3.*up to "
                                          rf"{1e3 * limit:.1f} permille"):
         check_adhesion(case, 1.01 * limit)
+
+
+def test_creep_forces_carry_the_wheel_torque_close_to_the_adhesion_limit():
+    """At 97 % of the grade limit the saturated creep forces still deliver the demanded
+    traction: the model's statics equal the hand statics; the model's wheels use 0.9-1 mu."""
+    case = CASE.replace("vehicle", traction_mode="mixed", adhesion_share=0.5,
+                        driven_wheelsets_per_bogie=1, pinion_mounting="axle")
+    grade = 0.97 * adhesion_limit_grade(case)
+    hand = drive_statics(case, grade)
+    assert 0.9 < hand.adhesion_utilisation < 1.0
+    _assert_statics(case, grade, *_simulated_statics(case, grade))
+
+
+@pytest.mark.slow
+def test_configuration_table_puts_the_study_beside_each_configuration():
+    table = configuration_table(CASE, K_MESH, {50.0: 6e3, 250.0: 27e3},
+                                grades_permille=(50.0,))
+    row = table.loc[("rack, 1 pinion/bogie, frame", 50.0)]
+    assert row.mesh_force_mean_model_kN == pytest.approx(row.mesh_force_mean_hand_kN, rel=5e-3)
+    assert row.ratio_to_study == pytest.approx(row.mesh_force_mean_hand_kN / 6.0)
+    mixed = table.loc[("mixed 25 % adhesion, 1 pinion/bogie, frame", 50.0)]
+    assert mixed.mesh_force_mean_hand_kN == pytest.approx(0.75 * row.mesh_force_mean_hand_kN)
+    assert mixed.adhesion_use_model_X_over_mu_N == pytest.approx(
+        mixed.adhesion_use_X_over_mu_N, rel=5e-3)
+    adhesion = table.loc[("adhesion only (4 driven wheelsets)", 50.0)]
+    assert math.isnan(adhesion.mesh_force_mean_model_kN) and not adhesion.refused
 
 
 def test_mixed_drive_above_its_adhesion_limit_is_refused_by_the_system():

@@ -88,6 +88,14 @@ def _wheelset_loads(values: dict) -> list[float]:
             for j in range(1, 5)]
 
 
+def _adhesion_use(values: dict, friction: float) -> float:
+    """Largest |F_x| / (mu P) over the eight wheels of a set of channels [-]."""
+    use = [abs(values[f"wheel_longitudinal_force_{j}_{side}_N"])
+           / (friction * values[f"wheel_vertical_force_{j}_{side}_N"])
+           for j in range(1, 5) for side in ("left", "right")]
+    return max(use)
+
+
 def configuration_table(case: Case, stiffness, study_mean: dict | None = None,
                         grades_permille=(50.0, 250.0), speed: float | None = None):
     """The configuration table (one row per configuration and grade; see the module docstring).
@@ -108,7 +116,8 @@ def configuration_table(case: Case, stiffness, study_mean: dict | None = None,
     -------
     pandas.DataFrame
         Indexed by (configuration, grade_permille); forces in kN, transfer also in % of
-        P0 = m g cos(theta) / 4, adhesion use X / (mu N) [-] of the most-used driven wheelset.
+        P0 = m g cos(theta) / 4, adhesion use X / (mu N) [-] of the most-used driven wheelset
+        (hand) and of the most-used wheel (model).
     """
     speed = case.operation.speed if speed is None else speed
     rows = []
@@ -134,6 +143,9 @@ def configuration_table(case: Case, stiffness, study_mean: dict | None = None,
                 row["ratio_to_study"] = (hand.mesh_force / study_mean[g] if hand.mesh_force
                                          else math.nan)
             loads = _wheelset_loads(model) if model is not None else [math.nan] * 4
+            row["adhesion_use_model_X_over_mu_N"] = (
+                _adhesion_use(model, var.track.friction_coefficient) if model is not None
+                else math.nan)
             for name, i in (("front", 0), ("rear", 1)):
                 row[f"axle_load_transfer_{name}_bogie_hand_kN"] = hand.transfer[i] / 1e3
                 row[f"axle_load_transfer_{name}_bogie_model_kN"] = (

@@ -270,7 +270,8 @@ def _check_layout(case: Case) -> None:
     if v.pinions_per_bogie < 1:
         raise ValueError(
             f"case.vehicle.pinions_per_bogie={v.pinions_per_bogie!r} is not allowed; allowed: "
-            "1 to 4 (this model has no adhesion traction: unpowered running wheels)"
+            "1 to 4 (rack and mixed traction need a pinion; traction_mode = 'adhesion' has "
+            "hand statics only, rackdyn.rom.vehicle.drive)"
         )
     if v.pinion_mounting == "axle" and v.pinions_per_bogie > 2:
         raise ValueError(
