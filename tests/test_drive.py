@@ -221,3 +221,28 @@ def test_bad_drive_keys_are_refused_naming_the_key(text, key):
 
     with pytest.raises(CaseError, match=key):
         parse_case(tomllib.loads("[vehicle]\n" + text))
+
+
+@pytest.mark.parametrize("grade", [0.05, 0.15, 0.25])
+def test_two_hand_derivations_agree_for_the_default_drive(grade):
+    """rackdyn.validation.indices.axle_load_transfer_statics (default drive only, derived
+    separately) and drive_statics give the same wheelset loads."""
+    from rackdyn.validation.indices import axle_load_transfer_statics
+
+    theirs = axle_load_transfer_statics(CASE, grade)
+    ours = drive_statics(CASE, grade)
+    np.testing.assert_allclose(ours.wheelset_loads, theirs["wheelset_loads"], rtol=1e-12)
+    np.testing.assert_allclose(ours.transfer, theirs["transfer"], rtol=1e-12)
+
+
+def test_indices_of_an_axle_mounted_drive_use_its_hand_statics():
+    from rackdyn.validation.indices import simulation_indices
+
+    case = _case("axle, leading")
+    res = simulate(case, K_MESH, grade=0.1, speed=SPEED, duration=0.2, settling_time=0.1,
+                   irregularity=False, progress=False)
+    rows = {q: v for q, v, _ in simulation_indices(res.histories, case, 0.1, SPEED)}
+    hand = drive_statics(case, 0.1).transfer
+    assert rows["axle_load_transfer_bogie_1_hand"] == pytest.approx(hand[0])
+    assert rows["axle_load_transfer_bogie_1"] == pytest.approx(hand[0], rel=5e-3)
+    assert "axle_load_transfer_traction_rod" not in rows  # the split is the default drive's

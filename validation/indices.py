@@ -137,14 +137,22 @@ def simulation_indices(hist: pd.DataFrame, case, grade: float, speed: float) -> 
                      float(metrics.rms_about_mean(hist[col].to_numpy())), "m/s^2"))
 
     loads = P.reshape(n_ws, 2, -1).sum(axis=1)  # wheelset loads, front to rear
-    hand = axle_load_transfer_statics(case, grade)
+    # hand statics of every drive configuration (rackdyn.rom.vehicle.drive); the split into
+    # parts below exists for the default drive only (axle_load_transfer_statics)
+    from rackdyn.rom.vehicle.drive import drive_statics
+
+    hand_transfer = drive_statics(case, grade).transfer
     for bogie in range(n_ws // 2):
         lead, trail = loads[2 * bogie], loads[2 * bogie + 1]
         tr = metrics.axle_load_transfer(lead.mean(), trail.mean(), p0_wheelset)
         rows += [(f"axle_load_transfer_bogie_{bogie + 1}", float(tr.difference), "N"),
                  (f"axle_load_transfer_bogie_{bogie + 1}_percent",
                   float(tr.percent_of_static), "%"),
-                 (f"axle_load_transfer_bogie_{bogie + 1}_hand", hand["transfer"][bogie], "N")]
+                 (f"axle_load_transfer_bogie_{bogie + 1}_hand", hand_transfer[bogie], "N")]
+    try:
+        hand = axle_load_transfer_statics(case, grade)
+    except ValueError:  # another drive configuration: no split of the parts
+        return rows
     for part in ("traction_rod", "bogie_grade", "rack_tangential", "separating_offset"):
         rows.append((f"axle_load_transfer_{part}", hand[part], "N"))
     rows.append(("mesh_separating_force_per_pinion", hand["separating_force"], "N"))
@@ -198,11 +206,12 @@ def axle_load_transfer_statics(case, grade: float) -> dict:
     from rackdyn.rom.vehicle.traction import running_resistance
 
     v, t = case.vehicle, case.track
-    if v.pinions_per_bogie != 1 or v.pinion_mounting != "bogie":
+    if v.pinions_per_bogie != 1 or v.pinion_mounting != "bogie" or v.traction_mode != "rack":
         raise ValueError(
             f"pinions_per_bogie={v.pinions_per_bogie!r}, pinion_mounting="
-            f"{v.pinion_mounting!r} are not allowed for the hand statics; allowed: one "
-            "bogie-mounted pinion per bogie"
+            f"{v.pinion_mounting!r}, traction_mode={v.traction_mode!r} are not allowed for "
+            "this split of the hand statics; allowed: one bogie-mounted pinion per bogie, "
+            "rack-only (every configuration: rackdyn.rom.vehicle.drive.drive_statics)"
         )
     if not math.isclose(v.traction_rod_height, v.secondary_suspension_height):
         raise ValueError(
