@@ -36,6 +36,9 @@ CONFIGS = {
     "mixed 40 %, axle, leading driven": {
         "traction_mode": "mixed", "adhesion_share": 0.4, "pinion_mounting": "axle",
         "driven_wheelsets_per_bogie": 1},
+    "adhesion, 4 driven": {"traction_mode": "adhesion"},
+    "adhesion, 2 leading driven": {"traction_mode": "adhesion",
+                                   "driven_wheelsets_per_bogie": 1},
 }
 
 
@@ -45,7 +48,8 @@ def _case(name):
 
 
 def _mean_channels(values: dict, n_pinions: int):
-    mesh = np.mean([values[f"mesh_force_{i + 1}_N"] for i in range(n_pinions)])
+    mesh = np.mean([values[f"mesh_force_{i + 1}_N"] for i in range(n_pinions)]) \
+        if n_pinions else 0.0  # adhesion only: no pinion
     both = [[values[f"{q}_{j}_{side}_N"] for side in ("left", "right")] for j in range(1, 5)
             for q in ("wheel_vertical_force", "wheel_longitudinal_force")]
     loads = np.array([sum(b) for b in both[0::2]])
@@ -73,21 +77,38 @@ def _assert_statics(case, grade, mesh, loads, longitudinal):
 @pytest.mark.parametrize("grade", [pytest.param(0.05, marks=pytest.mark.slow), 0.25])
 def test_hand_statics_match_the_simulated_statics(name, grade):
     """Mean mesh force, wheelset loads, axle load transfer and wheel longitudinal forces of
-    every configuration: free-body statics against the model's static equilibrium, 0.5 %."""
+    every configuration: free-body statics against the model's static equilibrium, 0.5 %
+    (adhesion-only drives at 95 % of their grade limit when it is lower)."""
     case = _case(name)
+    grade = min(grade, 0.95 * adhesion_limit_grade(case))
     _assert_statics(case, grade, *_simulated_statics(case, grade))
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["axle, leading", "mixed 30 %, frame"])
-def test_smooth_track_run_keeps_the_hand_statics(name):
+@pytest.mark.parametrize("name, grade", [("axle, leading", 0.25), ("mixed 30 %, frame", 0.25),
+                                         ("adhesion, 4 driven", 0.2)])
+def test_smooth_track_run_keeps_the_hand_statics(name, grade):
     """Means of a time-domain run on smooth track (after settling) against the hand statics."""
     case = _case(name)
-    res = simulate(case, K_MESH, grade=0.25, speed=SPEED, duration=0.4, settling_time=0.2,
+    res = simulate(case, K_MESH, grade=grade, speed=SPEED, duration=0.4, settling_time=0.2,
                    irregularity=False, progress=False)
     means = res.summary["mean"].to_dict()
     n_p = sum(1 for c in means if c.startswith("mesh_force_"))
-    _assert_statics(case, 0.25, *_mean_channels(means, n_p))
+    _assert_statics(case, grade, *_mean_channels(means, n_p))
+
+
+def test_adhesion_only_drive_holds_the_speed_on_rough_track():
+    """No pinion: the wheel drives' speed controller keeps the mean speed error near zero and
+    the wheels carry the grade force (mean creep forces against the hand statics, 1 %)."""
+    case = _case("adhesion, 4 driven")
+    res = simulate(case, K_MESH, grade=0.1, speed=SPEED, duration=1.0, settling_time=0.2,
+                   progress=False)
+    assert not any(c.startswith("mesh_force_") for c in res.histories.columns)
+    speed_error = res.summary.loc["speed_deviation_m_per_s"]
+    assert abs(speed_error["mean"]) < 1e-3 * SPEED
+    _, loads, longitudinal = _mean_channels(res.summary["mean"].to_dict(), 0)
+    hand = drive_statics(case, 0.1)
+    assert sum(longitudinal) == pytest.approx(hand.tractive_force, rel=1e-2)
 
 
 def test_default_case_is_rack_only_with_one_pinion_on_the_bogie_frame():
@@ -181,6 +202,8 @@ def test_configuration_table_puts_the_study_beside_each_configuration():
         mixed.adhesion_use_X_over_mu_N, rel=5e-3)
     adhesion = table.loc[("adhesion only (4 driven wheelsets)", 50.0)]
     assert math.isnan(adhesion.mesh_force_mean_model_kN) and not adhesion.refused
+    assert adhesion.axle_load_transfer_front_bogie_model_kN == pytest.approx(
+        adhesion.axle_load_transfer_front_bogie_hand_kN, rel=5e-3)
 
 
 def test_mixed_drive_above_its_adhesion_limit_is_refused_by_the_system():

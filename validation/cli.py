@@ -205,10 +205,9 @@ def cmd_simulate(args) -> int:
     case = load_case(args.case)
     grade = case.operation.grade if args.grade is None else args.grade * 1e-3
     speed = case.operation.speed if args.speed is None else args.speed / 3.6
-    from rackdyn.rom.vehicle.drive import check_adhesion, check_simulable
+    from rackdyn.rom.vehicle.drive import check_adhesion
 
     check_adhesion(case, grade)  # refuse an impossible drive before computing any stiffness
-    check_simulable(case)
     model = _stiffness_model(case, args.stiffness)
     result = simulate(case, model, grade, speed, duration=args.duration, seed=args.seed,
                       progress=True)

@@ -132,8 +132,7 @@ def configuration_table(case: Case, stiffness, study_mean: dict | None = None,
             p0 *= GRAVITY * math.cos(math.atan(grade)) / 4.0
             row = {"configuration": label, "grade_permille": g,
                    "mesh_force_mean_hand_kN": hand.mesh_force / 1e3}
-            feasible = grade <= limit and var.vehicle.traction_mode != "adhesion"
-            model = static_channels(var, stiffness, grade, speed) if feasible else None
+            model = static_channels(var, stiffness, grade, speed) if grade <= limit else None
             if model is not None:
                 row["mesh_force_mean_model_kN"] = _pinion_mean(model, "mesh_force_") / 1e3
             else:
@@ -240,7 +239,7 @@ def add_drive_section(page, case: Case, stiffness, study_mean: dict, *,
                "Mean mesh force per pinion and axle load transfer (leading minus trailing "
                "wheelset load of each bogie) per drive configuration on a smooth grade: hand "
                "statics (rackdyn.rom.vehicle.drive) and the model's static equilibrium (NaN "
-               "where the model does not run: adhesion only, or above the adhesion limit), "
+               "above the adhesion limit, where the drive is refused), "
                "with the study's mean mesh force beside them; P0 = m g cos(theta) / 4; "
                "adhesion limit 500 permille: the wheels hold up to the model's largest grade")
     page.p(study_position_text(table, study_mean))

@@ -62,11 +62,12 @@ def simulation_indices(hist: pd.DataFrame, case, grade: float, speed: float) -> 
         i = name.split("_")[2]
         rows += [(f"mesh_force_{i}_mean", float(f.mean()), "N"),
                  (f"mesh_force_{i}_rms", float(metrics.rms_about_mean(f)), "N")]
-    rows += [("mesh_force_mean", float(fm.mean()), "N"),
-             ("mesh_force_rms", float(np.mean(metrics.rms_about_mean(fm))), "N")]
-    acc = hist[_cols(hist, r"pinion_angular_acceleration_\d+_rad_per_s2")].to_numpy().T
-    rows.append(("pinion_angular_acceleration_rms", float(np.max(metrics.rms_about_mean(acc))),
-                 "rad/s^2"))
+    if mesh:  # no pinion with adhesion-only traction (rackdyn.rom.vehicle.drive)
+        rows += [("mesh_force_mean", float(fm.mean()), "N"),
+                 ("mesh_force_rms", float(np.mean(metrics.rms_about_mean(fm))), "N")]
+        acc = hist[_cols(hist, r"pinion_angular_acceleration_\d+_rad_per_s2")].to_numpy().T
+        rows.append(("pinion_angular_acceleration_rms",
+                     float(np.max(metrics.rms_about_mean(acc))), "rad/s^2"))
 
     pv = _cols(hist, r"wheel_vertical_force_\d+_(left|right)_N")
     P = hist[pv].to_numpy().T

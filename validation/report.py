@@ -165,6 +165,12 @@ def build_report(case: Case, out_dir, methods=("analytical", "fe", "iso"), *,
     from .cli import stiffness_curve
     from .sweep import OperatingPoint, histories_path, pivot, run_sweep
 
+    if case.vehicle.traction_mode == "adhesion":
+        raise ValueError(
+            "case.vehicle.traction_mode='adhesion' is not allowed for the report (it compares "
+            "mesh forces, and adhesion-only traction engages no pinion); allowed: 'rack' or "
+            "'mixed' (the report's section 7 shows the adhesion-only drive)"
+        )
     t0 = time.perf_counter()
     out = Path(out_dir)
     page = _Page(out)

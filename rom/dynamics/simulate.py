@@ -207,8 +207,9 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
     t_start = -n_settle * dt
     v = np.array([s.speed for s in systems])
     wheel_x, pin_x = systems[0].wheel_x, systems[0].pinion_x
-    x_lo = float(np.min(v * t_start) + min(wheel_x.min(), pin_x.min()))
-    x_hi = float(np.max(v * (n_steps * dt + t_start)) + max(wheel_x.max(), pin_x.max()))
+    ends = np.concatenate([wheel_x, pin_x])  # no pinion with adhesion-only traction
+    x_lo = float(np.min(v * t_start) + ends.min())
+    x_hi = float(np.max(v * (n_steps * dt + t_start)) + ends.max())
     band = (op.irregularity_min_wavelength, op.irregularity_max_wavelength)
     exc = build_excitation(x_lo, x_hi, cls, seed, band, t_start, settle, irregularity)
 

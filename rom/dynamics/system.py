@@ -11,7 +11,9 @@ rotation
   per pinion, 32 track DOFs (rackdyn.rom.track.lumped: rail/sleeper/ballast vertical and rail
   lateral
   under each of the 8 wheels). M is diagonal (body coordinates at the centres of gravity).
-* K, C: suspension, track and the traction controller (rackdyn.rom.vehicle.traction) -- all linear.
+* K, C: suspension, track and the traction controller (rackdyn.rom.vehicle.traction; with
+  adhesion-only traction the wheel drives' speed controller, rackdyn.rom.vehicle.drive, whose
+  K and C are not symmetric) -- all linear.
 * F_0: gravity on the grade, the drive's feed-forward torques (+T_ff on each pinion, -T_ff on
   its bogie), the driven wheelsets' torques of a mixed drive (+T_w on the wheelset spin, -T_w
   on its bogie; rackdyn.rom.vehicle.drive) and the running resistance (-W/4 on each wheelset).
@@ -51,7 +53,7 @@ from rackdyn.rom.contact.mesh_force import mesh_damping
 from rackdyn.rom.contact.wheel_rail import WheelRailParameters, wheel_rail_parameters
 from rackdyn.rom.track.lumped import SIDES, TrackModel, build_track
 from rackdyn.rom.vehicle.bodies import BOGIES, CAR, WHEELSETS, VehicleModel, build_vehicle
-from rackdyn.rom.vehicle.drive import check_adhesion, check_simulable, wheel_drive_torques
+from rackdyn.rom.vehicle.drive import check_adhesion, wheel_drive_torques, wheel_speed_gains
 from rackdyn.rom.vehicle.traction import (
     TractionController,
     running_resistance,
@@ -239,7 +241,6 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float) -> Coup
     """
     _check_speed_grade(float(grade), float(speed))
     check_adhesion(case, float(grade))
-    check_simulable(case)
     if not (math.isfinite(mesh_k0) and mesh_k0 > 0.0):
         raise ValueError(f"mesh_k0={mesh_k0!r} is not allowed; allowed: a stiffness > 0 N/m")
     veh = build_vehicle(case)
@@ -269,9 +270,13 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float) -> Coup
         k_mat += ctl.stiffness * np.outer(d, d)
         c_mat += ctl.damping * np.outer(d, d)
         f0 += ctl.feed_forward_torque * d
-    for ws, bogie, torque in wheel_drive_torques(case, veh, grade):  # mixed drives
+    k_w, c_w = wheel_speed_gains(case, veh)  # zero unless the wheels alone pull
+    for ws, bogie, torque in wheel_drive_torques(case, veh, grade):  # mixed, adhesion
         f0[veh.dof(ws, "pitch")] += torque
         f0[veh.dof(bogie, "pitch")] -= torque
+        for mat, gain in ((k_mat, k_w), (c_mat, c_w)):  # T_w = R (X_ff - k_w x - c_w x')
+            mat[veh.dof(ws, "pitch"), veh.dof(CAR, "x")] += veh.wheel_radius * gain
+            mat[veh.dof(bogie, "pitch"), veh.dof(CAR, "x")] -= veh.wheel_radius * gain
 
     disp, vel, e_mat, c0, cols = _channels(veh, con, lay, speed)
     kin = np.vstack([disp.T, vel.T])  # (2n, nq)

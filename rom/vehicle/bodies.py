@@ -48,7 +48,8 @@ Suspension (SPEC section 2: values per spring)
 
 Pinions
 -------
-``pinions_per_bogie`` (1..4) pinions per bogie, numbered from the front.
+``pinions_per_bogie`` (1..4) pinions per bogie, numbered from the front; none with
+``traction_mode = "adhesion"`` (the wheels alone pull; the pinions are not engaged).
 ``pinion_mounting = "bogie"``: on the bogie frame at x = pinion_offset - (j - (n - 1)/2)
 wheelbase / n from the bogie centre, centre height case ``pinion_centre_height`` (= the rack
 pitch line height + r, r the pitch radius; checked by the case). ``"axle"``: concentric with a
@@ -267,7 +268,7 @@ class VehicleModel:
 
 def _check_layout(case: Case) -> None:
     v = case.vehicle
-    if v.pinions_per_bogie < 1:
+    if v.pinions_per_bogie < 1 and v.traction_mode != "adhesion":
         raise ValueError(
             f"case.vehicle.pinions_per_bogie={v.pinions_per_bogie!r} is not allowed; allowed: "
             "1 to 4 (rack and mixed traction need a pinion; traction_mode = 'adhesion' has "
@@ -288,7 +289,7 @@ def _check_layout(case: Case) -> None:
 
 def _pinions(case: Case, body_x, body_z) -> tuple[Pinion, ...]:
     v, geo = case.vehicle, pinion_rack_geometry(case)
-    n = v.pinions_per_bogie
+    n = v.pinions_per_bogie if v.traction_mode != "adhesion" else 0  # adhesion: no pinion
     out = []
     for bi, bogie in enumerate(BOGIES):
         for j in range(n):

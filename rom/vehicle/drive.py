@@ -10,16 +10,17 @@ Configurations (case ``[vehicle]`` keys)
 * ``traction_mode``: ``"rack"`` -- the pinions carry the whole tractive force;
   ``"mixed"`` -- the driven wheelsets (``driven_wheelsets_per_bogie``: both, or the leading one
   of each bogie) pull the share ``adhesion_share`` by adhesion and the pinions the rest;
-  ``"adhesion"`` -- the driven wheels pull everything (hand statics and the grade limit only:
-  the time-domain model has no speed controller on the wheels, see :func:`check_simulable`).
+  ``"adhesion"`` -- the driven wheels pull everything, no pinion is engaged, and the wheel
+  drives hold the speed (:func:`wheel_speed_gains`).
 
 How the wheel traction enters the dynamics
 -------------------------------------------
-Each driven wheelset gets the constant driving torque T_w = R X_w about its axle (the motor's
-stator on the bogie frame takes -T_w) with X_w = s (m g sin theta + W) / n_d, s the adhesion
-share and n_d the number of driven wheelsets; the pinion drives' feed-forward is scaled to the
-rest, (1 - s) (m g sin theta + W) / n_p per pinion, and their PI controller
-(rackdyn.rom.vehicle.traction) holds the speed. The wheels are torque-controlled: the torque
+Each driven wheelset gets the driving torque T_w = R X_w about its axle (the motor's stator on
+the bogie frame takes -T_w) with X_w = s (m g sin theta + W) / n_d, s the adhesion share and
+n_d the number of driven wheelsets; the pinion drives' feed-forward is scaled to the rest,
+(1 - s) (m g sin theta + W) / n_p per pinion, and their PI controller
+(rackdyn.rom.vehicle.traction) holds the speed (with adhesion only, a PI on the vehicle speed
+adds to the wheel torques, :func:`wheel_speed_gains`). The wheels are torque-controlled: the torque
 is what the motors deliver, the wheelset spins up until the creep force (Kalker with the
 Shen-Hedrick-Elkins saturation, rackdyn.rom.contact.wheel_rail) balances it, so the adhesion
 limit mu N is respected by the contact law itself. A demand above mu N has no steady state
@@ -86,10 +87,10 @@ __all__ = [
     "DriveStatics",
     "adhesion_limit_grade",
     "check_adhesion",
-    "check_simulable",
     "drive_statics",
     "driven_wheelsets",
     "wheel_drive_torques",
+    "wheel_speed_gains",
     "wheel_traction_share",
 ]
 
@@ -282,18 +283,25 @@ def check_adhesion(case: Case, grade: float) -> None:
     )
 
 
-def check_simulable(case: Case) -> None:
-    """Refuse ``traction_mode = "adhesion"`` for the time-domain model (ValueError).
+def wheel_speed_gains(case: Case, vehicle: VehicleModel) -> tuple[float, float]:
+    """Speed controller of the wheel drives with adhesion-only traction: (k_w [N/m], c_w [N s/m]).
 
-    The time-domain model holds the speed with the pinion drives' PI controller; on the
-    wheels it applies a constant torque. With no pinion the vehicle's rigid longitudinal mode
-    would have no restoring force (the speed would drift), so adhesion-only runs are refused;
-    their hand statics and grade limit are in :func:`drive_statics` and
-    :func:`adhesion_limit_grade`.
+    With no pinion the driven wheels hold the speed. Each driven wheelset's torque is
+    ``T_w = R (X_ff - k_w x_c - c_w dx_c)``, x_c the car body's position error against the
+    reference moving at the set speed (a vehicle-speed measurement, e.g. radar or an unbraked
+    axle: the wheels' own rotation would include their slip), the reaction -T_w on the bogie
+    frame. The same closed-loop target as the pinion drives (rackdyn.rom.vehicle.traction):
+    the vehicle's rigid longitudinal mode, translational mass M_eq = m + sum J_w / R^2 (all
+    four wheelsets spin with it), pulled by n_d wheelsets through the (stiff) creep contact,
+    ``k_w = M_eq omega_c^2 / n_d`` and ``c_w = 2 zeta_c omega_c M_eq / n_d``. (0, 0) when
+    there is a pinion (the pinion drives hold the speed; mixed-drive wheels get a constant
+    torque).
     """
-    if case.vehicle.traction_mode == "adhesion":
-        raise ValueError(
-            "case.vehicle.traction_mode='adhesion' is not allowed for a simulation (no wheel "
-            "speed controller in the time-domain model); allowed: 'rack', or 'mixed' with "
-            "adhesion_share below 1 (hand statics of 'adhesion': rackdyn.rom.vehicle.drive)"
-        )
+    if vehicle.pinions or case.vehicle.traction_mode != "adhesion":
+        return 0.0, 0.0
+    v = case.vehicle
+    n_d = len(driven_wheelsets(case))
+    m_eq = vehicle.total_mass + 4 * v.wheelset_pitch_inertia / vehicle.wheel_radius**2
+    omega = 2.0 * math.pi * v.traction_controller_bandwidth
+    return (m_eq * omega**2 / n_d,
+            2.0 * v.traction_controller_damping_ratio * omega * m_eq / n_d)

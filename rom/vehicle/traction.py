@@ -105,6 +105,8 @@ def traction_controller(case: Case, vehicle: VehicleModel, grade: float) -> Trac
     from rackdyn.rom.vehicle.drive import wheel_traction_share  # drive imports this module
 
     n_p = len(vehicle.pinions)
+    if n_p == 0:  # adhesion only: the wheel drives hold the speed (rackdyn.rom.vehicle.drive)
+        return TractionController(0.0, 0.0, 0.0, 0.0)
     r = vehicle.pinions[0].pitch_radius
     m = vehicle.total_mass
     rack_share = 1.0 - wheel_traction_share(case)
