@@ -16,12 +16,12 @@ Configurations (case ``[vehicle]`` keys)
 How the wheel traction enters the dynamics
 -------------------------------------------
 Each driven wheelset gets the driving torque T_w = R X_w about its axle (the motor's stator on
-the bogie frame takes -T_w) with X_w = s (m g sin theta + W) / n_d, s the adhesion share and
-n_d the number of driven wheelsets; the pinion drives' feed-forward is scaled to the rest,
-(1 - s) (m g sin theta + W) / n_p per pinion, and their PI controller
+the bogie frame takes -T_w) with X_w = s_a (m g sin theta + W) / n_d, s_a the adhesion share
+and n_d the number of driven wheelsets; the pinion drives' feed-forward is scaled to the rest,
+(1 - s_a) (m g sin theta + W) / n_p per pinion, and their PI controller
 (rackdyn.rom.vehicle.traction) holds the speed (with adhesion only, a PI on the vehicle speed
-adds to the wheel torques, :func:`wheel_speed_gains`). The wheels are torque-controlled: the torque
-is what the motors deliver, the wheelset spins up until the creep force (Kalker with the
+adds to the wheel torques, :func:`wheel_speed_gains`). The wheels are torque-controlled: the
+torque is what the motors deliver, the wheelset spins up until the creep force (Kalker with the
 Shen-Hedrick-Elkins saturation, rackdyn.rom.contact.wheel_rail) balances it, so the adhesion
 limit mu N is respected by the contact law itself. A demand above mu N has no steady state
 (the wheels slip without bound); :func:`check_adhesion` refuses it before anything is built,
