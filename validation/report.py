@@ -12,6 +12,9 @@ From one case (default: the study's) it builds
    figure and a table;
 6. the comparison with the values the study reports (SPEC section 5) side by side with the
    ratio, and the static balance check;
+7. the drive configurations (rackdyn.validation.drive_report): mean mesh force and axle load
+   transfer per configuration at 50 and 250 permille beside the study's mean force, and the
+   speed sweep with the pinion on the bogie frame against the pinion on an axle;
 
 as a self-contained HTML page (``index.html``) with PNG figures (``figures/``) and CSV tables
 (``tables/``). Every file is written through a temporary file and a rename.
@@ -21,7 +24,6 @@ from __future__ import annotations
 
 import html
 import io
-import math
 import os
 import time
 from collections.abc import Sequence
@@ -146,19 +148,14 @@ def study_value(quantity: str, grade_permille: float) -> float:
 def static_mesh_force(case: Case, grade: float) -> float:
     """Mean normal mesh force per pinion (N) that statics requires on a grade.
 
-    (m g sin(theta) + running resistance) / (number of pinions) / cos(alpha): the grade force
-    plus the modelled specific running resistance (N/kN of the weight normal to the track),
-    shared equally by the vehicle's pinions, along the line of action. Mass, pinion count and
-    the two forces are the dynamics model's own (:func:`rackdyn.rom.vehicle.bodies.build_vehicle`,
-    :mod:`rackdyn.rom.vehicle.traction`).
+    (1 - s_a) (m g sin(theta) + running resistance) / (number of pinions) / cos(alpha): the
+    grade force plus the modelled specific running resistance (N/kN of the weight normal to
+    the track), less the share s_a the driven wheels pull in a mixed drive, shared equally,
+    along the line of action (rackdyn.rom.vehicle.drive.drive_statics).
     """
-    from rackdyn.rom.vehicle.bodies import build_vehicle
-    from rackdyn.rom.vehicle.traction import grade_force, running_resistance
+    from rackdyn.rom.vehicle.drive import drive_statics
 
-    vehicle = build_vehicle(case)
-    m = vehicle.total_mass
-    force = grade_force(m, grade) + running_resistance(case, m, grade)
-    return force / len(vehicle.pinions) / math.cos(case.gear.pressure_angle)
+    return drive_statics(case, grade).mesh_force
 
 
 def build_report(case: Case, out_dir: str | os.PathLike,
@@ -195,6 +192,12 @@ def build_report(case: Case, out_dir: str | os.PathLike,
 
     from .sweep import OperatingPoint, histories_path, pivot, run_sweep
 
+    if case.vehicle.traction_mode == "adhesion":
+        raise ValueError(
+            "case.vehicle.traction_mode='adhesion' is not allowed for the report (it compares "
+            "mesh forces, and adhesion-only traction engages no pinion); allowed: 'rack' or "
+            "'mixed' (the report's section 7 shows the adhesion-only drive)"
+        )
     t0 = time.perf_counter()
     out = Path(out_dir)
     if not fresh:  # a sweep of other inputs is refused before any stiffness is computed
@@ -384,6 +387,11 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     page.table(worst, "ride_safety_worst", "Largest Sperling index and Q/P over both sweeps "
                "against the study's statements (Sperling below 2.5, Q/P below 0.8)")
     page.p(_discussion(case, curves, cmp_df, worst))
+    _stage("drive configurations", t0)
+    from .drive_report import add_drive_section
+
+    add_drive_section(page, case, series[methods[0]], STUDY["mesh_force_mean"],
+                      duration=duration, speeds=speeds)
     index = page.write("rackdyn comparison report")
     _stage(f"report written: {index}", t0)
     return index

@@ -8,9 +8,11 @@ Each pinion j gets the drive torque::
 
 (theta_j the pinion rotation, beta_b the pitch of the bogie that carries the drive.)
 
-* Feed-forward ``T_ff = r (m g sin theta + W) / n_p``: the static pinion torque that carries
-  the grade force of the whole vehicle m g sin theta plus the running resistance W
-  (:func:`running_resistance`) shared equally by the n_p pinions (r: pitch radius).
+* Feed-forward ``T_ff = r (1 - s_a) (m g sin theta + W) / n_p``: the static pinion torque that
+  carries the grade force of the whole vehicle m g sin theta plus the running resistance W
+  (:func:`running_resistance`) shared equally by the n_p pinions (r: pitch radius), less the
+  share s_a the driven wheels pull in a mixed drive (rackdyn.rom.vehicle.drive; s_a = 0 for
+  rack-only traction).
 * PI on the speed error. The drive measures its rotor speed against its stator on the bogie
   frame, so the speed estimate is r (v / r + dtheta_j - dbeta_b) and the speed error is
   ``e = -r (dtheta_j - dbeta_b)``; its integral is ``-r (theta_j - beta_b)`` (zero at the
@@ -44,6 +46,7 @@ __all__ = [
     "normal_weight",
     "running_resistance",
     "traction_controller",
+    "wheel_traction_share",
 ]
 
 def grade_force(mass: float, grade: float) -> float:
@@ -80,13 +83,23 @@ class TractionController:
     damping : float
         c_c [N m s/rad] (proportional gain K_P = c_c / r^2 [N m per m/s]).
     tangential_force : float
-        Static tangential force per pinion (m g sin theta + W) / n_p [N].
+        Static tangential force per pinion (1 - s_a) (m g sin theta + W) / n_p [N].
     """
 
     feed_forward_torque: float
     stiffness: float
     damping: float
     tangential_force: float
+
+
+def wheel_traction_share(case: Case) -> float:
+    """Share s_a [-] of the tractive force m g sin theta + W pulled by the driven wheels.
+
+    0 for ``traction_mode = "rack"``, ``adhesion_share`` for ``"mixed"``, 1 for
+    ``"adhesion"``.
+    """
+    mode = case.vehicle.traction_mode
+    return {"rack": 0.0, "adhesion": 1.0}.get(mode, case.vehicle.adhesion_share)
 
 
 def traction_controller(case: Case, vehicle: VehicleModel, grade: float) -> TractionController:
@@ -107,9 +120,12 @@ def traction_controller(case: Case, vehicle: VehicleModel, grade: float) -> Trac
     TractionController
     """
     n_p = len(vehicle.pinions)
+    if n_p == 0:  # adhesion only: the wheel drives hold the speed (rackdyn.rom.vehicle.drive)
+        return TractionController(0.0, 0.0, 0.0, 0.0)
     r = vehicle.pinions[0].pitch_radius
     m = vehicle.total_mass
-    force = (grade_force(m, grade) + running_resistance(case, m, grade)) / n_p
+    rack_share = 1.0 - wheel_traction_share(case)
+    force = rack_share * (grade_force(m, grade) + running_resistance(case, m, grade)) / n_p
     m_eq = m + sum(p.inertia / p.pitch_radius**2 for p in vehicle.pinions)
     v = case.vehicle
     omega = 2.0 * math.pi * v.traction_controller_bandwidth
