@@ -51,6 +51,8 @@ __all__ = [
     "load_case",
     "parse_case",
     "write_case",
+    "with_overrides",
+    "schema_key",
 ]
 
 
@@ -445,6 +447,42 @@ def _checked(case: Case) -> Case:
 
     check_gear_geometry(case)
     return case
+
+
+def schema_key(dotted: str) -> Key:
+    """The schema entry of a dotted file key such as ``"supports.spacing_mm"``.
+
+    Raises :class:`CaseError` naming the key (with the nearest allowed name) if there is none.
+    """
+    section, sep, name = str(dotted).partition(".")
+    if not sep or section not in SCHEMA:
+        raise CaseError(
+            f"unknown key {dotted!r}{_suggest(section, list(SCHEMA))}: a key is "
+            f"'section.name' with section one of {', '.join(SCHEMA)}"
+        )
+    for key in SCHEMA[section]:
+        if key.name == name:
+            return key
+    names = [k.name for k in SCHEMA[section]]
+    raise CaseError(
+        f"unknown key {dotted!r}{_suggest(name, names)}; allowed keys of [{section}]: "
+        f"{', '.join(names)}"
+    )
+
+
+def with_overrides(case: Case, overrides: Mapping[str, Any], source: str | None = None) -> Case:
+    """A new validated :class:`Case`: ``case`` with dotted file keys set to file values.
+
+    ``overrides`` maps keys such as ``"supports.spacing_mm"`` to values in the key's unit
+    (600.0 for 0.6 m). The result passes every check of :func:`load_case` again, so an
+    override that breaks a cross-field rule is refused with that rule's message.
+    """
+    data = case.to_toml_dict()
+    for dotted, value in overrides.items():
+        schema_key(dotted)
+        section, _, name = dotted.partition(".")
+        data[section][name] = value
+    return _parse(data, case.source if source is None else source, None)
 
 
 def default_case_text() -> str:

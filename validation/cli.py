@@ -233,6 +233,25 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_study(args) -> int:
+    from .study import load_study, run_study
+
+    case = load_case(args.case)
+    study = load_study(args.study)
+    res = run_study(study, case, args.out, workers=args.workers, scheduler=args.scheduler)
+    runs = res.table["run"].nunique()
+    print(f"study {study.name} ({study.design}): {runs} runs, {len(res.table)} rows -> "
+          f"{args.out}/study.csv")
+    if res.sensitivity is not None:
+        main = "mu_star" if study.design == "morris" else "ST"
+        sel = res.sensitivity[res.sensitivity["index"] == main]
+        for output, grp in sel.groupby("output", sort=False):
+            order = ", ".join(grp.sort_values("rank").input)
+            print(f"  {output}: by {main}: {order}")
+        print(f"  indices -> {args.out}/sensitivity.csv")
+    return 0
+
+
 def cmd_report(args) -> int:
     from .report import build_report
 
@@ -309,6 +328,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run the simulations on this Dask cluster")
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("study", help="design study or sensitivity analysis over case keys")
+    _add_case(p)
+    p.add_argument("study", metavar="STUDY.toml",
+                   help="study file: inputs (values or ranges), design, outputs")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="processes (default: all cores if the outputs need the dynamics)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run the study's runs on this Dask cluster")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.set_defaults(func=cmd_study)
 
     p = sub.add_parser("report", help="the whole comparison report (HTML, PNG, CSV)")
     _add_case(p)

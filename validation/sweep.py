@@ -31,7 +31,8 @@ import pandas as pd
 from rackdyn.meshes.case import Case
 from rackdyn.meshes.files import atomic_write, atomic_write_text
 
-__all__ = ["OperatingPoint", "sweep_points", "run_point", "run_sweep", "method_stiffness"]
+__all__ = ["OperatingPoint", "sweep_points", "run_point", "run_sweep", "method_stiffness",
+           "map_tasks"]
 
 METHODS = ("analytical", "fe", "iso")
 
@@ -205,22 +206,33 @@ def run_sweep(case: Case, out_dir, methods=METHODS, grades=None, speeds=None, *,
                 bar.update()
 
     try:
-        if not tasks:
-            pass
-        elif scheduler:
-            _run_dask(scheduler, case, stiffness, tasks, duration, seed, hpath, done)
-        elif n == 1:
-            for pts in tasks:
-                done(_task(case, stiffness[pts[0].method], pts, duration, seed, hpath))
-        else:
-            _run_pool(n, case, stiffness, tasks, duration, seed, hpath, done)
+        map_tasks(_task, [(case, stiffness[pts[0].method], pts, duration, seed, hpath)
+                          for pts in tasks], done, workers=n, scheduler=scheduler)
     finally:
         if bar is not None:
             bar.close()
     return collect(out, membership)
 
 
-def _run_pool(n, case, stiffness, tasks, duration, seed, hpath, done):
+def map_tasks(fn, arg_tuples, done, workers: int = 1, scheduler: str | None = None) -> None:
+    """Run ``fn(*args)`` for every tuple of ``arg_tuples``; ``done(result)`` as each finishes.
+
+    In this process (``workers == 1``), on a pool of ``workers`` spawned single-threaded
+    processes, or, given ``scheduler="tcp://HOST:PORT"``, on that Dask cluster. ``fn`` must be
+    a module-level function (it is pickled) and ``done`` runs in this process.
+    """
+    if not arg_tuples:
+        return
+    if scheduler:
+        _map_dask(scheduler, fn, arg_tuples, done)
+    elif workers <= 1:
+        for args in arg_tuples:
+            done(fn(*args))
+    else:
+        _map_pool(workers, fn, arg_tuples, done)
+
+
+def _map_pool(n, fn, arg_tuples, done):
     import multiprocessing as mp
 
     ctx = mp.get_context("spawn")
@@ -228,8 +240,7 @@ def _run_pool(n, case, stiffness, tasks, duration, seed, hpath, done):
     os.environ["OMP_NUM_THREADS"] = "1"  # inherited by the spawned workers
     try:
         with ProcessPoolExecutor(n, mp_context=ctx, initializer=_worker_init) as pool:
-            futures = [pool.submit(_task, case, stiffness[pts[0].method], pts, duration, seed,
-                                   hpath) for pts in tasks]
+            futures = [pool.submit(fn, *args) for args in arg_tuples]
             for fut in as_completed(futures):
                 done(fut.result())
     finally:
@@ -239,7 +250,7 @@ def _run_pool(n, case, stiffness, tasks, duration, seed, hpath, done):
             os.environ["OMP_NUM_THREADS"] = old
 
 
-def _run_dask(address, case, stiffness, tasks, duration, seed, hpath, done):
+def _map_dask(address, fn, arg_tuples, done):
     try:
         from dask.distributed import Client
         from dask.distributed import as_completed as dask_completed
@@ -253,8 +264,7 @@ def _run_dask(address, case, stiffness, tasks, duration, seed, hpath, done):
     except (OSError, TimeoutError) as exc:
         raise ValueError(f"--scheduler {address!r}: cannot connect ({exc})") from None
     with client:
-        futures = [client.submit(_task, case, stiffness[pts[0].method], pts, duration, seed,
-                                 hpath, pure=False) for pts in tasks]
+        futures = [client.submit(fn, *args, pure=False) for args in arg_tuples]
         for fut in dask_completed(futures):
             done(fut.result())
 
