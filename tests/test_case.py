@@ -146,3 +146,23 @@ def test_write_default_case(tmp_path, capsys):
     assert main(["case", "--write", str(out)]) == 0
     assert load_case(out).gear == default_case().gear
     assert "[gear]" in out.read_text()
+
+
+def test_overrides_give_a_new_validated_case():
+    from rackdyn.meshes.case import schema_key, with_overrides
+
+    base = default_case()
+    c = with_overrides(base, {"supports.spacing_mm": 800.0, "rack.teeth": 32,
+                              "vehicle.mesh_damping_ratio": 0.1})
+    assert c.supports.spacing == pytest.approx(0.8) and c.rack.teeth == 32
+    assert c.vehicle.mesh_damping_ratio == 0.1
+    assert base.supports.spacing == pytest.approx(0.6)  # the base is untouched
+    assert schema_key("supports.spacing_mm").scale == 1e-3
+    with pytest.raises(CaseError, match=r"'supports.spacingmm' \(did you mean 'spacing_mm'"):
+        with_overrides(base, {"supports.spacingmm": 800.0})
+    with pytest.raises(CaseError, match="unknown key 'support.spacing_mm'"):
+        with_overrides(base, {"support.spacing_mm": 800.0})
+    with pytest.raises(CaseError, match=r"\[supports\] count = 5 .* beyond the rack segment"):
+        with_overrides(base, {"supports.spacing_mm": 800.0})  # rack too short for 5 supports
+    with pytest.raises(CaseError, match=r"\[vehicle\] mesh_damping_ratio = 2.0"):
+        with_overrides(base, {"vehicle.mesh_damping_ratio": 2.0})
