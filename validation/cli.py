@@ -258,7 +258,8 @@ def cmd_report(args) -> int:
     case = load_case(args.case)
     grades, speeds = _sweep_values(args)
     index = build_report(case, args.out, args.methods, grades=grades, speeds=speeds,
-                         duration=args.duration, workers=args.workers)
+                         duration=args.duration, workers=args.workers,
+                         dynamics_studies=args.dynamics_studies)
     print(f"report: {index}")
     return 0
 
@@ -343,6 +344,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("report", help="the whole comparison report (HTML, PNG, CSV)")
     _add_case(p)
     _add_sweep_options(p)
+    p.add_argument("--dynamics-studies", action="store_true",
+                   help="also run the dynamics design studies and the sensitivity screening "
+                        "(about 10 minutes on 2 cores)")
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_report)
 

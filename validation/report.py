@@ -30,16 +30,14 @@ import pandas as pd
 from rackdyn.meshes.case import Case
 from rackdyn.meshes.files import atomic_write_bytes, atomic_write_text
 
+from .study_report import reference_table
+
 __all__ = ["build_report", "STUDY"]
 
 #: Values the study reports (SPEC section 5), grade sweep at 30 km/h: mesh force mean and
-#: RMS at 50 and 250 permille (kN), "rising about linearly" in between.
-STUDY = {
-    "mesh_force_mean": {50.0: 6.0e3, 250.0: 27.0e3},
-    "mesh_force_rms": {50.0: 1.02e3, 250.0: 4.40e3},
-    "sperling_max": 2.5,
-    "derailment_coefficient_max": 0.8,
-}
+#: RMS at 50 and 250 permille (N), "rising about linearly" in between, and its limits; read
+#: from the one data file ``validation/study_values.toml``.
+STUDY = reference_table()
 
 #: Sweep quantities shown in the report: (quantity, label, unit, scale).
 QUANTITIES = [
@@ -152,8 +150,12 @@ def static_mesh_force(case: Case, grade: float) -> float:
 
 def build_report(case: Case, out_dir, methods=("analytical", "fe", "iso"), *,
                  grades=None, speeds=None, duration=None, workers=None,
-                 progress: bool = True) -> Path:
-    """Build the whole comparison report; returns the path of ``index.html``."""
+                 progress: bool = True, dynamics_studies: bool = False) -> Path:
+    """Build the whole comparison report; returns the path of ``index.html``.
+
+    ``dynamics_studies`` also runs the dynamics design studies and the sensitivity screening
+    (sections 7-8, :mod:`rackdyn.validation.study_report`; about 10 minutes on 2 cores).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -350,6 +352,11 @@ def build_report(case: Case, out_dir, methods=("analytical", "fe", "iso"), *,
     page.table(worst, "ride_safety_worst", "Largest Sperling index and Q/P over both sweeps "
                "against the study's statements (Sperling below 2.5, Q/P below 0.8)")
     page.p(_discussion(case, curves, cmp_df, worst))
+    _stage("design studies and sensitivity", t0)
+    from .study_report import add_study_sections
+
+    add_study_sections(page, case, out, dynamics=dynamics_studies, workers=workers,
+                       progress=progress)
     index = page.write("rackdyn comparison report")
     _stage(f"report written: {index}", t0)
     return index

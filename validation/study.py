@@ -48,6 +48,12 @@ Study file format::
     [inputs."supports.spacing_mm"]
     range = [400.0, 1000.0]           # or values = [400.0, 600.0, 800.0]
     steps = 7                         # grid only
+    label = "rack support spacing"    # optional: what it is, and the source of the range
+    source = "..."
+
+    [planned."track.some_future_key_unit"]  # an input whose case key does not exist yet:
+    label = "..."                           # listed as not varied; once the key exists and
+                                            # the entry has a range, varied like [inputs]
 
 Refused, with the key named (:class:`StudyError`): unknown tables, study keys, case keys or
 outputs; an empty list of values; an empty (lo = hi) or reversed (lo > hi) range; a range
@@ -169,6 +175,8 @@ class StudyInput:
     lo: float | None = None
     hi: float | None = None
     together_with: str | None = None
+    label: str = ""
+    source: str = ""
 
     @property
     def is_int(self) -> bool:
@@ -190,6 +198,7 @@ class Study:
     samples: int = 256
     seed: int = 1
     source: str = "<dict>"
+    planned: tuple[tuple[str, str, str], ...] = ()
 
     @property
     def needs(self) -> set[str]:
@@ -203,7 +212,7 @@ class Study:
 
 _STUDY_KEYS = {"name", "design", "stiffness", "outputs", "trajectories", "levels", "samples",
                "seed"}
-_INPUT_KEYS = {"values", "range", "steps", "with"}
+_INPUT_KEYS = {"values", "range", "steps", "with", "label", "source"}
 
 
 def _whole(where: str, value, lo: int) -> int:
@@ -235,6 +244,7 @@ def _parse_input(key: str, spec, design: str) -> StudyInput:
     if ("values" in spec) == ("range" in spec):
         raise StudyError(f"{where}: give exactly one of values = [...] or range = [lo, hi]")
     with_ = spec.get("with")
+    doc = {"label": str(spec.get("label", "")), "source": str(spec.get("source", ""))}
     if with_ is not None and design != "grid":
         raise StudyError(f"{where}: with = {with_!r} applies to grid designs only")
     numeric = k.kind in ("float", "int")
@@ -249,7 +259,7 @@ def _parse_input(key: str, spec, design: str) -> StudyInput:
             values = [_number(f"{where} values", v) for v in values]
         if k.kind == "int":
             values = [int(v) if float(v).is_integer() else v for v in values]
-        return StudyInput(key, tuple(values), together_with=with_)
+        return StudyInput(key, tuple(values), together_with=with_, **doc)
     rng = spec["range"]
     if not numeric:
         raise StudyError(f"{where}: {key} is a {k.kind} key; give values = [...], not a range")
@@ -268,18 +278,19 @@ def _parse_input(key: str, spec, design: str) -> StudyInput:
             if len(set(values)) != steps:
                 raise StudyError(f"{where}: {steps} steps over {rng!r} repeat whole numbers")
             values = values.astype(int)
-        return StudyInput(key, tuple(v.item() for v in values), lo, hi, together_with=with_)
+        return StudyInput(key, tuple(v.item() for v in values), lo, hi, together_with=with_,
+                          **doc)
     if "steps" in spec:
         raise StudyError(f"{where}: steps applies to grid designs only")
-    return StudyInput(key, (), lo, hi)
+    return StudyInput(key, (), lo, hi, **doc)
 
 
 def parse_study(data: Mapping[str, Any], source: str = "<dict>") -> Study:
     """A validated :class:`Study` from TOML data (see the module docstring for the format)."""
-    unknown = set(data) - {"study", "fixed", "inputs"}
+    unknown = set(data) - {"study", "fixed", "inputs", "planned"}
     if unknown:
         raise StudyError(f"{source}: unknown table [{sorted(unknown)[0]}]; allowed: [study], "
-                         "[fixed], [inputs.\"section.key\"]")
+                         "[fixed], [inputs.\"section.key\"], [planned.\"section.key\"]")
     head = data.get("study")
     if not isinstance(head, Mapping):
         raise StudyError(f"{source}: the [study] table is missing")
@@ -306,8 +317,24 @@ def parse_study(data: Mapping[str, Any], source: str = "<dict>") -> Study:
             schema_key(key)
         except CaseError as exc:
             raise StudyError(f"[fixed]: {exc}") from None
-    raw_inputs = data.get("inputs")
-    if not isinstance(raw_inputs, Mapping) or not raw_inputs:
+    raw_inputs = dict(data.get("inputs", {}))
+    planned = []
+    for key, spec in dict(data.get("planned", {})).items():
+        spec = spec if isinstance(spec, Mapping) else {}
+        label, src = str(spec.get("label", "")), str(spec.get("source", ""))
+        try:  # a planned input joins the study once the case has its key and it has a range
+            schema_key(key)
+        except CaseError:
+            planned.append((key, label, src))
+            continue
+        if "range" not in spec and "values" not in spec:
+            planned.append((key, label, "the case has this key now: give its range and the "
+                            "range's source to vary it"))
+            continue
+        if key in raw_inputs:
+            raise StudyError(f"[planned.\"{key}\"] is also in [inputs]; keep one")
+        raw_inputs[key] = spec
+    if not raw_inputs:
         raise StudyError("[inputs]: a study needs at least one input "
                          "([inputs.\"section.key\"] with values or range)")
     inputs = tuple(_parse_input(k, v, design) for k, v in raw_inputs.items())
@@ -336,7 +363,8 @@ def parse_study(data: Mapping[str, Any], source: str = "<dict>") -> Study:
     if design == "morris" and kw.get("levels", 4) % 2:
         raise StudyError(f"[study] levels = {kw['levels']}: Morris needs an even level count")
     return Study(design, tuple(str(o) for o in outputs), inputs, method, dict(fixed),
-                 str(head.get("name", Path(source).stem)), source=source, **kw)
+                 str(head.get("name", Path(source).stem)), source=source,
+                 planned=tuple(planned), **kw)
 
 
 def load_study(path) -> Study:

@@ -1,0 +1,84 @@
+"""The study's values file, the packaged study files and the report's study sections."""
+
+import pandas as pd
+import pytest
+from rackdyn.meshes.case import default_case
+from rackdyn.validation.report import STUDY, _Page
+from rackdyn.validation.study import load_study, parse_study
+from rackdyn.validation.study_report import (
+    DYNAMICS_STUDIES,
+    STIFFNESS_STUDIES,
+    add_study_sections,
+    reference_table,
+    study_file,
+    study_reference,
+)
+
+
+def test_the_values_file_holds_the_studys_reported_values():
+    """SPEC section 5: mesh force about 6 / 27 kN, RMS 1.02 / 4.40 kN at 50 / 250 permille and
+    30 km/h; Sperling below 2.5, Q/P below 0.8."""
+    ref = reference_table()
+    assert ref["mesh_force_mean"] == {50.0: 6.0e3, 250.0: 27.0e3}
+    assert ref["mesh_force_rms"] == {50.0: 1.02e3, 250.0: 4.40e3}
+    assert ref["sperling_max"] == 2.5 and ref["derailment_coefficient_max"] == 0.8
+    assert STUDY == ref  # the report reads the same file
+
+
+def test_study_reference_is_linear_in_grade_between_reported_grades():
+    assert study_reference("mesh_force_mean", 150.0, 30.0) == pytest.approx(16.5e3)
+    assert study_reference("mesh_force_rms", 100.0, 30.0) == pytest.approx(
+        1.02e3 + (4.40e3 - 1.02e3) / 4)
+    assert study_reference("mesh_force_rms", 300.0, 30.0) is None  # not reported
+    assert study_reference("mesh_force_rms", 100.0, 20.0) is None  # another speed
+    assert study_reference("sperling_max", 100.0, 30.0) is None
+
+
+@pytest.mark.parametrize("name", STIFFNESS_STUDIES + DYNAMICS_STUDIES)
+def test_packaged_study_files_are_valid(name):
+    study = load_study(study_file(name))
+    assert study.name == name and study.inputs
+    if name != "screening":
+        assert study.design == "grid" and "dynamics" not in study.needs or "_dynamics" in name
+
+
+def test_screening_ranges_have_sources_and_planned_inputs_wait_for_their_keys():
+    study = load_study(study_file("screening"))
+    assert study.design == "morris" and study.trajectories == 10
+    assert study.fixed["operation.grade_permille"] == 100.0
+    assert study.fixed["operation.speed_kmh"] == 30.0
+    assert all(i.source and i.label and i.lo < i.hi for i in study.inputs)
+    planned = {k for k, _, _ in study.planned}
+    assert "track.ballast_longitudinal_resistance_MN_per_m" in planned
+
+
+def test_a_planned_input_joins_once_its_key_exists_and_it_has_a_range():
+    head = {"design": "morris", "outputs": ["contact_ratio"]}
+    base = {"study": head, "inputs": {"rack.base_height_mm": {"range": [60.0, 100.0]}}}
+    s = parse_study({**base, "planned": {"track.not_yet_a_key_m": {"label": "x"}}})
+    assert [i.key for i in s.inputs] == ["rack.base_height_mm"]
+    assert s.planned[0][0] == "track.not_yet_a_key_m"
+    s = parse_study({**base, "planned": {"vehicle.mesh_damping_ratio": {"label": "d"}}})
+    assert "give its range" in s.planned[0][2]
+    s = parse_study({**base, "planned": {"vehicle.mesh_damping_ratio": {
+        "range": [0.03, 0.17], "source": "s"}}})
+    assert [i.key for i in s.inputs] == ["rack.base_height_mm", "vehicle.mesh_damping_ratio"]
+    assert not s.planned
+
+
+def test_report_sections_of_the_stiffness_studies(tmp_path):
+    page = _Page(tmp_path)
+    add_study_sections(page, default_case(), tmp_path, dynamics=False, progress=False)
+    text = "\n".join(page.parts)
+    assert "7.1 Rack support spacing" in text and "8. Sensitivity" in text
+    assert "--dynamics-studies" in text  # the dynamics runs are only offered
+    for name in STIFFNESS_STUDIES:
+        assert (tmp_path / "figures" / f"study_{name}.png").exists()
+        df = pd.read_csv(tmp_path / "tables" / f"study_{name}.csv", index_col=0)
+        assert len(df) >= 5
+    spacing = pd.read_csv(tmp_path / "tables" / "study_support_spacing.csv", index_col=0)
+    # shorter spans: a stiffer rack on average (README: without the rack body 1748 N/um)
+    k = spacing["mesh_stiffness_mean_N_per_um"]
+    assert k.is_monotonic_decreasing and k.max() < 1748.0
+    inputs = pd.read_csv(tmp_path / "tables" / "screening_inputs.csv", index_col=0)
+    assert "vehicle.mesh_damping_ratio" in inputs.index

@@ -1,0 +1,76 @@
+"""Benchmark: the Morris sensitivity screening (issue 13: 8 inputs, 10 trajectories, i.e.
+90 dynamics runs of 10 s, target under 10 minutes on 2 cores).
+
+Runs the screening of ``validation/studies/screening.toml`` (its inputs, 10 s at 100 permille and
+30 km/h) with ``--trajectories`` trajectories (default 2: a scaled-down run) on ``--workers``
+processes, from a cold start (new output directory, empty in-process stiffness memo), and prints
+the wall time, the time per run and the extrapolation to the issue's 8 inputs x 10
+trajectories = 90 runs (linear in the run count: every run is one independent simulation of
+the same length). It names the time-loop kernel it ran on and the machine load (the other core
+may be busy on a shared machine).
+
+    python -m rackdyn.validation.bench_study [--trajectories N] [--workers N] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import tempfile
+import time
+
+TARGET_INPUTS, TARGET_TRAJECTORIES, TARGET_S = 8, 10, 600.0
+
+
+def kernel_name() -> str:
+    """The time loop the dynamics runs on: the integrator module and whether it is compiled
+    (its source has numba decorators)."""
+    import inspect
+
+    from rackdyn.rom.dynamics import integrator
+
+    src = inspect.getsource(integrator)
+    compiled = "@njit" in src or "@numba." in src or "@nb." in src
+    return (f"{integrator.__name__}.integrate "
+            f"({'numba-compiled loop' if compiled else 'NumPy loop, not compiled'})")
+
+
+def main(argv=None) -> int:
+    from rackdyn.meshes.case import default_case
+
+    from .study import load_study, run_study
+    from .study_report import study_file
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--trajectories", type=int, default=2)
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--out", help="output directory (default: a temporary one)")
+    args = ap.parse_args(argv)
+    study = dataclasses.replace(load_study(study_file("screening")),
+                                trajectories=args.trajectories)
+    d = len(study.inputs)
+    runs = args.trajectories * (d + 1)
+    print(f"Morris screening: {d} inputs ({', '.join(i.key for i in study.inputs)}), "
+          f"{args.trajectories} trajectories = {runs} runs of "
+          f"{study.fixed['operation.duration_s']:g} s, {args.workers} workers")
+    print(f"kernel: {kernel_name()}")
+    print(f"load before: {os.getloadavg()[0]:.2f} (1 min average, {os.cpu_count()} cores)")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = args.out or tmp
+        t0 = time.perf_counter()
+        run_study(study, default_case(), out, workers=args.workers, progress=True)
+        wall = time.perf_counter() - t0
+    target_runs = TARGET_TRAJECTORIES * (TARGET_INPUTS + 1)
+    per_run = wall / runs
+    print(f"wall time {wall:.1f} s, {per_run:.2f} s per run ({per_run * args.workers:.2f} s "
+          f"of one core), load after: {os.getloadavg()[0]:.2f}")
+    est = per_run * target_runs
+    print(f"extrapolated to {TARGET_INPUTS} inputs x {TARGET_TRAJECTORIES} trajectories = "
+          f"{target_runs} runs: {est:.0f} s = {est / 60:.1f} min (target {TARGET_S / 60:.0f} "
+          f"min: {'met' if est < TARGET_S else 'NOT met'})")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

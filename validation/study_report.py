@@ -1,0 +1,350 @@
+"""Design studies and the sensitivity screening in the comparison report (issue 13).
+
+:func:`add_study_sections` appends two sections to the report page of
+:mod:`rackdyn.validation.report`:
+
+7. **Design studies**: support spacing, profile shift and rack bar section, each a figure, a
+   table (CSV) and a sentence computed from its numbers. The stiffness-only studies
+   (``validation/studies/<name>.toml``) always run (analytical method, a few seconds); their
+   dynamics versions (``<name>_dynamics.toml``, 10 s runs at the case's operating point) run
+   with ``rackdyn report --dynamics-studies``, or are shown when their results are already in
+   ``<report>/studies/`` for this case (``rackdyn study FILE --out <report>/studies/<name>``).
+8. **Sensitivity of the disagreements with the study**: the Morris screening of
+   ``studies/screening.toml`` (inputs the study does not give, ranges with sources), its ranking
+   (mu*) and the range each output takes over the screening runs, with the study's value
+   marked; run with the dynamics studies (about 10 minutes on 2 cores with today's kernel).
+
+The study's reported values are read from ``validation/study_values.toml``
+(:func:`study_values`, :func:`study_reference`); :data:`rackdyn.validation.report.STUDY` is
+built from the same file by :func:`reference_table`.
+"""
+
+from __future__ import annotations
+
+import html
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["study_file", "study_values", "study_reference", "reference_table",
+           "add_study_sections", "STIFFNESS_STUDIES", "DYNAMICS_STUDIES"]
+
+STIFFNESS_STUDIES = ("support_spacing", "profile_shift", "rack_section")
+DYNAMICS_STUDIES = ("support_spacing_dynamics", "profile_shift_dynamics",
+                    "rack_section_dynamics", "screening")
+
+#: Columns shown in the report: output -> (label, unit shown, scale from SI).
+_SHOWN = {
+    "mesh_stiffness_mean": ("mean mesh stiffness", "N/um", 1e-6),
+    "mesh_stiffness_min": ("min mesh stiffness", "N/um", 1e-6),
+    "mesh_stiffness_max": ("max mesh stiffness", "N/um", 1e-6),
+    "mesh_stiffness_amplitude_1_per_L": ("k_m line at 1/L", "N/um", 1e-6),
+    "mesh_stiffness_amplitude_1_per_p": ("k_m line at 1/p", "N/um", 1e-6),
+    "contact_ratio": ("contact ratio", "-", 1.0),
+    "undercut": ("undercut (1 = yes)", "-", 1.0),
+    "interference": ("interference (1 = yes)", "-", 1.0),
+    "mesh_force_mean": ("mesh force, mean", "kN", 1e-3),
+    "mesh_force_rms": ("mesh force, RMS", "kN", 1e-3),
+    "pinion_angular_acceleration_rms": ("pinion angular acceleration, RMS", "rad/s^2", 1.0),
+    "axle_load_transfer_bogie_1_percent": ("axle load transfer, front bogie", "% of P0", 1.0),
+}
+
+
+def _unit_suffix(unit: str) -> str:
+    return {"N/um": "N_per_um", "kN": "kN", "rad/s^2": "rad_per_s2", "% of P0": "percent",
+            "-": ""}.get(unit, unit.replace("/", "_per_"))
+
+
+def study_file(name: str) -> Path:
+    """Path of a packaged study file ``validation/studies/<name>.toml``."""
+    return Path(str(resources.files("rackdyn.validation").joinpath("studies", f"{name}.toml")))
+
+
+def study_values() -> dict:
+    """The study's reported values and limits (``validation/study_values.toml``)."""
+    text = resources.files("rackdyn.validation").joinpath("study_values.toml").read_text(
+        encoding="utf-8")
+    data = tomllib.loads(text)
+    return {"value": list(data.get("value", [])), "limit": list(data.get("limit", []))}
+
+
+def reference_table() -> dict:
+    """The study's values in the form of :data:`rackdyn.validation.report.STUDY`:
+    ``{quantity: {grade_permille: value}}`` for reported values (at 30 km/h, the study's grade
+    sweep) and ``{quantity: upper}`` for stated limits."""
+    data = study_values()
+    out: dict = {}
+    for v in data["value"]:
+        if v.get("speed_kmh", 30.0) == 30.0:
+            out.setdefault(v["quantity"], {})[float(v["grade_permille"])] = float(v["value"])
+    for lim in data["limit"]:
+        out[lim["quantity"]] = float(lim["upper"])
+    return out
+
+
+def study_reference(quantity: str, grade_permille: float, speed_kmh: float) -> float | None:
+    """The study's value of ``quantity`` at an operating point, or None if it gives none.
+
+    Linear in grade between its reported grades at that speed (the study: "rising about
+    linearly"); None outside them or at another speed.
+    """
+    pts = sorted((float(v["grade_permille"]), float(v["value"])) for v in study_values()["value"]
+                 if v["quantity"] == quantity and abs(v["speed_kmh"] - speed_kmh) < 1e-9)
+    if not pts or not pts[0][0] <= grade_permille <= pts[-1][0]:
+        return None
+    g, y = zip(*pts, strict=True)
+    return float(np.interp(grade_permille, g, y))
+
+
+# --------------------------------------------------------------------------- running
+
+
+def _result(name: str, case, out: Path, run: bool, workers, progress):
+    """Run a packaged study into ``out/studies/<name>`` (``run``), or collect it if every
+    run of it is already there for this case; None otherwise."""
+    from .study import build_cases, collect, input_hash, load_study, run_study
+
+    study = load_study(study_file(name))
+    where = out / "studies" / name
+    if run:
+        return study, run_study(study, case, where, workers=workers, progress=progress)
+    points, cases, X = build_cases(study, case)
+    digests = [input_hash(c, study.stiffness, study.outputs) for c in cases]
+    if all((where / "parts" / f"{d}.csv").exists() for d in digests):
+        return study, collect(study, points, digests, X, where)
+    return study, None
+
+
+def _colname(quantity: str, unit: str | None = None) -> str:
+    """Column name of an output in the report's tables: the quantity and its shown unit."""
+    unit = _SHOWN[quantity][1] if quantity in _SHOWN else unit or ""
+    suffix = _unit_suffix(unit)
+    return f"{quantity}_{suffix}" if suffix else quantity
+
+
+def _wide(table: pd.DataFrame, key: str) -> pd.DataFrame:
+    """One row per value of ``key``, one column per output in its shown unit."""
+    wide = table.pivot_table(index=key, columns="quantity", values="value", sort=False)
+    out = pd.DataFrame(index=wide.index)
+    for q in wide.columns:
+        scale = _SHOWN[q][2] if q in _SHOWN else 1.0
+        out[_colname(q, table[table.quantity == q].unit.iloc[0])] = wide[q] * scale
+    out.index.name = key
+    return out
+
+
+def _plot(page, df: pd.DataFrame, panels, name: str, caption: str, marks=None) -> None:
+    """Panels of outputs against the study's key; ``marks``: {output: (value, label)}."""
+    import matplotlib.pyplot as plt
+
+    panels = [[q for q in group if _col(df, q)] for group in panels]
+    panels = [g for g in panels if g]
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.3 * len(panels), 3.4), squeeze=False)
+    for ax, group in zip(axes[0], panels, strict=True):
+        for q in group:
+            label, unit, _ = _SHOWN[q]
+            ax.plot(df.index, df[_col(df, q)], "o-", label=f"{label} [{unit}]")
+            if marks and q in marks:
+                value, lab = marks[q]
+                ax.axhline(value, color="k", ls="--", lw=0.9, label=lab)
+        ax.set(xlabel=df.index.name)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    page.figure(fig, name, caption)
+
+
+def _col(df: pd.DataFrame, quantity: str) -> str | None:
+    name = _colname(quantity)
+    return name if name in df.columns else None
+
+
+def _change(df, q, a, b) -> str:
+    c = _col(df, q)
+    return f"{df.loc[a, c]:.4g} to {df.loc[b, c]:.4g}"
+
+
+# --------------------------------------------------------------------------- sections
+
+
+def add_study_sections(page, case, out_dir, *, dynamics: bool = False, workers=None,
+                       progress: bool = True) -> None:
+    """Append the design studies (7) and the sensitivity screening (8) to the report page."""
+    out = Path(out_dir)
+    op = case.operation
+    g, v = op.grade * 1e3, op.speed * 3.6
+    ref_rms = study_reference("mesh_force_rms", g, v)
+    ref_mean = study_reference("mesh_force_mean", g, v)
+    marks = {}
+    if ref_rms is not None:
+        marks["mesh_force_rms"] = (ref_rms * 1e-3, f"study at {g:g} permille (interpolated)")
+    if ref_mean is not None:
+        marks["mesh_force_mean"] = (ref_mean * 1e-3, f"study at {g:g} permille (interpolated)")
+    page.h("7. Design studies")
+    page.p("Each study changes one design key of the case (study files in "
+           "<code>validation/studies/</code>; run any of them alone with <code>rackdyn study "
+           "FILE --out DIR</code>). Stiffness: analytical method over one support bay. The "
+           "dynamics columns (10 s at the case's operating point, "
+           f"{g:g} permille and {v:g} km/h) come from the <code>*_dynamics</code> studies, "
+           "which run with <code>rackdyn report --dynamics-studies</code>.")
+    for name, title, key in (
+            ("support_spacing", "7.1 Rack support spacing", "supports.spacing_mm"),
+            ("profile_shift", "7.2 Pinion profile shift", "gear.profile_shift_coefficient"),
+            ("rack_section", "7.3 Rack bar section", "rack.base_height_mm")):
+        page.h(title, 3)
+        _, res = _result(name, case, out, True, workers, progress)
+        df = _wide(res.table, key)
+        _, dyn = _result(f"{name}_dynamics", case, out, dynamics, workers, progress)
+        if dyn is not None:
+            extra = _wide(dyn.table, key)
+            df = df.join(extra[[c for c in extra.columns if c not in df.columns]], how="left")
+        _design_study(page, name, df, marks, dyn is not None, case)
+    _screening(page, case, out, dynamics, workers, progress, marks)
+
+
+def _design_study(page, name, df, marks, with_dynamics, case) -> None:
+    first, last = df.index[0], df.index[-1]
+    if name == "support_spacing":
+        panels = [["mesh_stiffness_mean", "mesh_stiffness_min", "mesh_stiffness_max"],
+                  ["mesh_stiffness_amplitude_1_per_L", "mesh_stiffness_amplitude_1_per_p"],
+                  ["mesh_force_rms"]]
+        text = (f"From L = {first:g} to {last:g} mm the mean mesh stiffness goes from "
+                f"{_change(df, 'mesh_stiffness_mean', first, last)} N/um and the support "
+                f"line at 1/L from {_change(df, 'mesh_stiffness_amplitude_1_per_L', first, last)}"
+                " N/um: a longer span makes the rack both softer and less uniform, so the "
+                "support modulation, which the engagement line at 1/p exceeds only for short "
+                "spans, grows with L. Closer supports are the lever on the support sidebands "
+                "f_m +- f_r of the mesh force.")
+        text += (" Rack fastener forces are not computed yet: the rack is fixed in space in "
+                 "today's dynamics; the rack on the sleepers (issue 11) will give them.")
+    elif name == "profile_shift":
+        panels = [["contact_ratio", "undercut", "interference"],
+                  ["mesh_stiffness_mean", "mesh_stiffness_amplitude_1_per_p"],
+                  ["mesh_force_rms"]]
+        cr = df[_col(df, "contact_ratio")]
+        free = df.index[df[_col(df, "undercut")] == 0]
+        text = (f"The contact ratio is largest ({cr.max():.3f}) at x = {cr.idxmax():g} and "
+                f"{cr.iloc[0]:.3f} at x = {first:g}; the undercut disappears from x = "
+                f"{free.min():g} on (of the values studied). " if len(free) else
+                f"The contact ratio is largest ({cr.max():.3f}) at x = {cr.idxmax():g}. ")
+        text += ("Below the undercut limit the path of contact is cut at the base tangent "
+                 "point (case contact_path), so a shift lengthens it; above it the whole rack "
+                 "addendum meshes but the pinion tip recedes and the ratio falls again. The "
+                 "analytical tooth does not see the undercut thinning of the root (README), "
+                 "so its stiffness gain from the shift is a lower bound; the FE method "
+                 "(stiffness = \"fe\" in the study file) has it.")
+    else:
+        panels = [["mesh_stiffness_mean", "mesh_stiffness_min", "mesh_stiffness_max"],
+                  ["mesh_stiffness_amplitude_1_per_L", "mesh_stiffness_amplitude_1_per_p"],
+                  ["mesh_force_rms"]]
+        text = (f"From a {first:g} to a {last:g} mm bar the mean mesh stiffness goes from "
+                f"{_change(df, 'mesh_stiffness_mean', first, last)} N/um and the support "
+                f"line at 1/L from {_change(df, 'mesh_stiffness_amplitude_1_per_L', first, last)}"
+                " N/um: the rack section is the design key that flattens the support "
+                "modulation without adding supports.")
+    if with_dynamics:
+        text += (f" Mesh force RMS: {_change(df, 'mesh_force_rms', first, last)} kN over the "
+                 "same range (dashed: the study's value at this grade).")
+    else:
+        text += (" (Mesh force RMS: not run; <code>rackdyn report --dynamics-studies</code>.)")
+    _plot(page, df, panels, f"study_{name}", f"Design study {name}: outputs against "
+          f"{df.index.name}.", marks)
+    page.table(df, f"study_{name}", f"Design study {name} (one row per design; units in the "
+               "column names)")
+    page.p(text)
+
+
+def _screening(page, case, out, dynamics, workers, progress, marks) -> None:
+    from .study import load_study
+
+    page.h("8. Sensitivity of the disagreements with the study")
+    study = load_study(study_file("screening"))
+    rows = [{"input": i.key, "what": i.label, "low": i.lo, "high": i.hi, "source": i.source}
+            for i in study.inputs]
+    rows += [{"input": key, "what": label, "low": np.nan, "high": np.nan,
+              "source": f"not screened yet: {src}"} for key, label, src in study.planned]
+    page.table(pd.DataFrame(rows).set_index("input"), "screening_inputs",
+               "Screened inputs (the study gives none of them) and their plausible ranges, "
+               "in the units of the case keys")
+    fixed = ", ".join(f"{k} = {v:g}" for k, v in study.fixed.items())
+    _, res = _result("screening", case, out, dynamics, workers, progress)
+    if res is None:
+        page.p(f"Morris screening ({study.trajectories} trajectories, "
+               f"{study.trajectories * (len(study.inputs) + 1)} dynamics runs at {fixed}): not "
+               "run in this report; <code>rackdyn report --dynamics-studies</code> runs it "
+               "(about 10 minutes on 2 cores), or <code>rackdyn study "
+               "validation/studies/screening.toml --out &lt;report&gt;/studies/screening</code> "
+               "beforehand.")
+        return
+    sens, table = res.sensitivity, res.table
+    mu = sens[sens["index"] == "mu_star"].pivot_table(index="input", columns="output",
+                                                      values="value")
+    ranks = sens[sens["index"] == "mu_star"].pivot_table(index="input", columns="output",
+                                                         values="rank")
+    import matplotlib.pyplot as plt
+
+    outputs = [o for o in study.outputs if o in mu.columns]
+    fig, axes = plt.subplots(1, len(outputs), figsize=(3.6 * len(outputs), 3.8), squeeze=False,
+                             sharey=True)
+    order = mu.rank(ascending=False).mean(axis=1).sort_values().index
+    for ax, o in zip(axes[0], outputs, strict=True):
+        label, unit, scale = _SHOWN.get(o, (o, "", 1.0))
+        vals = mu.loc[order, o] * scale
+        ax.barh(range(len(order)), vals[::-1])
+        ax.set_yticks(range(len(order)))
+        ax.set_yticklabels([k.split(".", 1)[1] for k in order[::-1]], fontsize=7)
+        ax.set(xlabel=f"mu* [{unit}]", title=label)
+        ax.title.set_fontsize(8)
+    fig.tight_layout()
+    page.figure(fig, "screening_mu_star", "Morris mu* (mean absolute elementary effect over the "
+                "whole plausible range of each input) per output: how far each input moves it.")
+    shown = pd.DataFrame({f"{o}_rank": ranks[o].astype(int) for o in outputs})
+    for o in outputs:
+        label, unit, scale = _SHOWN.get(o, (o, "", 1.0))
+        shown[f"{o}_mu_star_{_unit_suffix(unit)}".rstrip("_")] = mu[o] * scale
+    page.table(shown.loc[order], "screening_ranking", "Ranking by mu* (1 = moves the output "
+               "most); mu* in the output's unit per input range; full indices in "
+               "studies/screening/sensitivity.csv")
+    spread = []
+    for o in outputs:
+        label, unit, scale = _SHOWN.get(o, (o, "", 1.0))
+        y = table[table.quantity == o].value * scale
+        ref = {"mesh_force_rms": marks.get("mesh_force_rms"),
+               "mesh_force_mean": marks.get("mesh_force_mean")}.get(o)
+        spread.append({"output": o, "unit": unit, "min": y.min(), "max": y.max(),
+                       "study": ref[0] if ref else np.nan,
+                       "study_inside_range": bool(ref and y.min() <= ref[0] <= y.max())
+                       if ref else None})
+    sp = pd.DataFrame(spread).set_index("output")
+    fig, ax = plt.subplots(figsize=(7, 0.6 + 0.6 * len(sp)))
+    for i, (_, r) in enumerate(sp.iterrows()):
+        lo, hi = r["min"], r["max"]
+        span = max(abs(hi), abs(lo), 1e-12)
+        ax.plot([lo / span, hi / span], [i, i], lw=6, color="tab:blue", solid_capstyle="butt")
+        if np.isfinite(r["study"]):
+            ax.plot(r["study"] / span, i, "kD", label="study" if i == 0 else None)
+        ax.text(1.05, i, f"{lo:.3g} .. {hi:.3g} {r['unit']}", va="center", fontsize=8)
+    ax.set_yticks(range(len(sp)))
+    ax.set_yticklabels(list(sp.index), fontsize=8)
+    ax.set(xlabel="value / largest |value| over the screening", xlim=(-1.1, 1.9))
+    if np.isfinite(sp["study"]).any():
+        ax.legend(fontsize=8, loc="lower right")
+    page.figure(fig, "screening_ranges", "Range of each output over the screening runs (bar) and "
+                "the study's value (diamond) where the study gives one.")
+    page.table(sp, "screening_ranges", f"Range of each output over the {len(set(table.run))} "
+               f"screening runs ({fixed}) against the study")
+    top = {o: order_o for o in outputs
+           for order_o in [mu[o].sort_values(ascending=False).index[0]]}
+    lines = [f"{_SHOWN.get(o, (o,))[0]}: {top[o]}" for o in outputs]
+    msg = "Input that moves each output most: " + "; ".join(lines) + ". "
+    for o in ("mesh_force_rms", "mesh_force_mean"):
+        if o in sp.index and np.isfinite(sp.loc[o, "study"]):
+            inside = sp.loc[o, "study_inside_range"]
+            msg += (f"The study's {_SHOWN[o][0]} ({sp.loc[o, 'study']:.3g} kN) is "
+                    f"{'inside' if inside else 'outside'} the range these inputs span "
+                    f"({sp.loc[o, 'min']:.3g} to {sp.loc[o, 'max']:.3g} kN)"
+                    + ("." if inside else ": the inputs screened here do not explain the "
+                       "disagreement on their own.") + " ")
+    page.p(html.escape(msg).replace("&lt;code&gt;", "<code>"))
