@@ -215,6 +215,12 @@ _STUDY_KEYS = {"name", "design", "stiffness", "outputs", "trajectories", "levels
 _INPUT_KEYS = {"values", "range", "steps", "with", "label", "source"}
 
 
+def _refuse_unknown(what: str, given, allowed) -> None:
+    unknown = sorted(set(given) - set(allowed))
+    if unknown:
+        raise StudyError(f"{what} {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}")
+
+
 def _whole(where: str, value, lo: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < lo:
         raise StudyError(f"{where} = {value!r}: must be a whole number >= {lo}")
@@ -237,10 +243,7 @@ def _parse_input(key: str, spec, design: str) -> StudyInput:
         raise StudyError(f"{where}: a list-valued key cannot be varied; vary a single value")
     if not isinstance(spec, Mapping):
         raise StudyError(f"{where} must be a table with values = [...] or range = [lo, hi]")
-    unknown = set(spec) - _INPUT_KEYS
-    if unknown:
-        raise StudyError(f"{where}: unknown entry {sorted(unknown)[0]!r}; allowed: "
-                         f"{', '.join(sorted(_INPUT_KEYS))}")
+    _refuse_unknown(f"{where}: unknown entry", spec, _INPUT_KEYS)
     if ("values" in spec) == ("range" in spec):
         raise StudyError(f"{where}: give exactly one of values = [...] or range = [lo, hi]")
     with_ = spec.get("with")
@@ -294,10 +297,7 @@ def parse_study(data: Mapping[str, Any], source: str = "<dict>") -> Study:
     head = data.get("study")
     if not isinstance(head, Mapping):
         raise StudyError(f"{source}: the [study] table is missing")
-    bad = set(head) - _STUDY_KEYS
-    if bad:
-        raise StudyError(f"[study] {sorted(bad)[0]}: unknown key; allowed: "
-                         f"{', '.join(sorted(_STUDY_KEYS))}")
+    _refuse_unknown("[study] unknown key", head, _STUDY_KEYS)
     design = head.get("design")
     if design not in DESIGNS:
         raise StudyError(f"[study] design = {design!r}: must be one of {', '.join(DESIGNS)}")

@@ -206,17 +206,26 @@ def add_study_sections(page, case, out_dir, *, dynamics: bool = False, workers=N
 
 def _design_study(page, name, df, marks, with_dynamics, case) -> None:
     first, last = df.index[0], df.index[-1]
+    stiffness_panels = [["mesh_stiffness_mean", "mesh_stiffness_min", "mesh_stiffness_max"],
+                        ["mesh_stiffness_amplitude_1_per_L", "mesh_stiffness_amplitude_1_per_p"],
+                        ["mesh_force_rms"]]
+    def changes() -> str:
+        return (f"the mean mesh stiffness goes from "
+                f"{_change(df, 'mesh_stiffness_mean', first, last)} N/um and the support line "
+                f"at 1/L from {_change(df, 'mesh_stiffness_amplitude_1_per_L', first, last)} "
+                "N/um")
+
     if name == "support_spacing":
-        panels = [["mesh_stiffness_mean", "mesh_stiffness_min", "mesh_stiffness_max"],
-                  ["mesh_stiffness_amplitude_1_per_L", "mesh_stiffness_amplitude_1_per_p"],
-                  ["mesh_force_rms"]]
-        text = (f"From L = {first:g} to {last:g} mm the mean mesh stiffness goes from "
-                f"{_change(df, 'mesh_stiffness_mean', first, last)} N/um and the support "
-                f"line at 1/L from {_change(df, 'mesh_stiffness_amplitude_1_per_L', first, last)}"
-                " N/um: a longer span makes the rack both softer and less uniform, so the "
-                "support modulation, which the engagement line at 1/p exceeds only for short "
-                "spans, grows with L. Closer supports are the lever on the support sidebands "
-                "f_m +- f_r of the mesh force.")
+        panels = stiffness_panels
+        text = (f"From L = {first:g} to {last:g} mm {changes()}: a longer span makes the rack "
+                "both softer and less uniform. ")
+        over = df.index[df[_col(df, "mesh_stiffness_amplitude_1_per_L")]
+                        > df[_col(df, "mesh_stiffness_amplitude_1_per_p")]]
+        if len(over):
+            text += (f"From L = {over.min():g} mm on, the support line is larger than the "
+                     "engagement line at 1/p. ")
+        text += ("Closer supports are the lever on the support modulation, i.e. on the "
+                 "sidebands f_m +- f_r of the mesh force.")
         text += (" Rack fastener forces are not computed yet: the rack is fixed in space in "
                  "today's dynamics; the rack on the sleepers (issue 11) will give them.")
     elif name == "profile_shift":
@@ -229,21 +238,22 @@ def _design_study(page, name, df, marks, with_dynamics, case) -> None:
                 f"{cr.iloc[0]:.3f} at x = {first:g}; the undercut disappears from x = "
                 f"{free.min():g} on (of the values studied). " if len(free) else
                 f"The contact ratio is largest ({cr.max():.3f}) at x = {cr.idxmax():g}. ")
+        line = df[_col(df, "mesh_stiffness_amplitude_1_per_p")]
+        text += (f"The engagement line at 1/p is smallest ({line.min():.4g} N/um against "
+                 f"{line.iloc[0]:.4g} at x = {first:g}) at x = {line.idxmin():g}, the "
+                 "contact ratio nearest 2. ")
         text += ("Below the undercut limit the path of contact is cut at the base tangent "
-                 "point (case contact_path), so a shift lengthens it; above it the whole rack "
-                 "addendum meshes but the pinion tip recedes and the ratio falls again. The "
-                 "analytical tooth does not see the undercut thinning of the root (README), "
-                 "so its stiffness gain from the shift is a lower bound; the FE method "
+                 "point (case contact_path), so a shift lengthens it; above it the path is no "
+                 "longer cut, and the rack tip's reach past the rolling line, (h_a* - x) m, "
+                 "shrinks with x, so the ratio falls again: the shift that just removes the "
+                 "undercut also gives about the longest contact. The analytical tooth does not "
+                 "see the undercut thinning of the root (README), so it misses the part of the "
+                 "stiffness gain that comes from removing it; the FE method "
                  "(stiffness = \"fe\" in the study file) has it.")
     else:
-        panels = [["mesh_stiffness_mean", "mesh_stiffness_min", "mesh_stiffness_max"],
-                  ["mesh_stiffness_amplitude_1_per_L", "mesh_stiffness_amplitude_1_per_p"],
-                  ["mesh_force_rms"]]
-        text = (f"From a {first:g} to a {last:g} mm bar the mean mesh stiffness goes from "
-                f"{_change(df, 'mesh_stiffness_mean', first, last)} N/um and the support "
-                f"line at 1/L from {_change(df, 'mesh_stiffness_amplitude_1_per_L', first, last)}"
-                " N/um: the rack section is the design key that flattens the support "
-                "modulation without adding supports.")
+        panels = stiffness_panels
+        text = (f"From a {first:g} to a {last:g} mm bar {changes()}: the rack section is the "
+                "design key that flattens the support modulation without adding supports.")
     if with_dynamics:
         text += (f" Mesh force RMS: {_change(df, 'mesh_force_rms', first, last)} kN over the "
                  "same range (dashed: the study's value at this grade).")
