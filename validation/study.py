@@ -551,7 +551,6 @@ def run_one(case: Case, stiffness: str, outputs) -> pd.DataFrame:
 
 
 def _task(case: Case, stiffness: str, outputs, digest: str):
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
     return digest, run_one(case, stiffness, outputs)
 
 

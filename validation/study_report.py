@@ -122,7 +122,7 @@ def _colname(quantity: str, unit: str | None = None) -> str:
     """Column name of an output in the report's tables: the quantity and its shown unit."""
     unit = _SHOWN[quantity][1] if quantity in _SHOWN else unit or ""
     suffix = _unit_suffix(unit)
-    return f"{quantity}_{suffix}" if suffix else quantity
+    return f"{quantity}_{suffix}" if suffix and not quantity.endswith(suffix) else quantity
 
 
 def _wide(table: pd.DataFrame, key: str) -> pd.DataFrame:
@@ -255,8 +255,16 @@ def _design_study(page, name, df, marks, with_dynamics, case) -> None:
         text = (f"From a {first:g} to a {last:g} mm bar {changes()}: the rack section is the "
                 "design key that flattens the support modulation without adding supports.")
     if with_dynamics:
-        text += (f" Mesh force RMS: {_change(df, 'mesh_force_rms', first, last)} kN over the "
-                 "same range (dashed: the study's value at this grade).")
+        rms = df[_col(df, "mesh_force_rms")].dropna()
+        text += (f" Mesh force RMS (10 s runs): {rms.iloc[0]:.3g} kN at {rms.index[0]:g}, "
+                 f"{rms.iloc[-1]:.3g} kN at {rms.index[-1]:g}, smallest {rms.min():.3g} kN at "
+                 f"{rms.idxmin():g}, largest {rms.max():.3g} kN at {rms.idxmax():g}")
+        if "mesh_force_rms" in marks:
+            text += f" (dashed: the study's {marks['mesh_force_rms'][0]:.3g} kN at this grade)"
+        text += (". It does not simply follow the stiffness modulation; the likely cause is "
+                 "the mesh spring's resonance with the pinion against the bogie (README), "
+                 "which amplifies some mesh harmonics and support sidebands more than others."
+                 if not (rms.is_monotonic_increasing or rms.is_monotonic_decreasing) else ".")
     else:
         text += (" (Mesh force RMS: not run; <code>rackdyn report --dynamics-studies</code>.)")
     _plot(page, df, panels, f"study_{name}", f"Design study {name}: outputs against "
@@ -345,9 +353,14 @@ def _screening(page, case, out, dynamics, workers, progress, marks) -> None:
                 "the study's value (diamond) where the study gives one.")
     page.table(sp, "screening_ranges", f"Range of each output over the {len(set(table.run))} "
                f"screening runs ({fixed}) against the study")
-    top = {o: order_o for o in outputs
-           for order_o in [mu[o].sort_values(ascending=False).index[0]]}
-    lines = [f"{_SHOWN.get(o, (o,))[0]}: {top[o]}" for o in outputs]
+    lines = []
+    for o in outputs:
+        label, unit, scale = _SHOWN.get(o, (o, "", 1.0))
+        first = mu[o].sort_values(ascending=False)
+        y = table[table.quantity == o].value
+        lines.append(f"{label}: {first.index[0]} (mu* {first.iloc[0] * scale:.3g} {unit}; the "
+                     f"output spans {(y.max() - y.min()) / max(abs(y.mean()), 1e-30):.1%} of "
+                     "its mean over the runs)")
     msg = "Input that moves each output most: " + "; ".join(lines) + ". "
     for o in ("mesh_force_rms", "mesh_force_mean"):
         if o in sp.index and np.isfinite(sp.loc[o, "study"]):
