@@ -204,6 +204,21 @@ def test_morris_study_ranks_an_input_without_effect_last(tmp_path):
     assert (tmp_path / "sensitivity.csv").exists()
 
 
+def test_sobol_study_gives_all_variance_to_the_only_input_that_matters(tmp_path):
+    """The contact ratio depends on the profile shift, not on the rack bar height: ST = 0
+    for the bar exactly (its runs repeat the same value), S1 + ST of the shift near 1."""
+    study = parse_study({
+        "study": {"design": "sobol", "outputs": ["contact_ratio"], "samples": 64, "seed": 2},
+        "inputs": {"rack.base_height_mm": {"range": [60.0, 100.0]},
+                   "gear.profile_shift_coefficient": {"range": [0.0, 0.2]}}})
+    res = run_study(study, default_case(), tmp_path, progress=False)
+    assert res.table.run.nunique() == 64 * 4
+    s = res.sensitivity.set_index(["input", "index"]).value
+    assert s[("rack.base_height_mm", "ST")] == pytest.approx(0.0, abs=1e-12)
+    assert s[("gear.profile_shift_coefficient", "ST")] == pytest.approx(1.0, abs=0.1)
+    assert s[("gear.profile_shift_coefficient", "S1")] == pytest.approx(1.0, abs=0.1)
+
+
 @pytest.mark.slow
 def test_dynamics_outputs_chain_the_simulation(tmp_path):
     """Mean mesh force against statics: (m g sin(theta) + running resistance) / pinions /
