@@ -7,7 +7,8 @@ processes, from a cold start (new output directory, empty in-process stiffness m
 the wall time, the time per run and the extrapolation to the issue's 8 inputs x 10
 trajectories = 90 runs (linear in the run count: every run is one independent simulation of
 the same length). It names the time-loop kernel it ran on and the machine load (the other core
-may be busy on a shared machine).
+may be busy on a shared machine), and, less dependent on that load, the CPU time per run and
+what 90 runs would take on otherwise idle cores.
 
     python -m rackdyn.validation.bench_study [--trajectories N] [--workers N] [--out DIR]
 """
@@ -19,6 +20,7 @@ import dataclasses
 import os
 import tempfile
 import time
+import warnings
 
 TARGET_INPUTS, TARGET_TRAJECTORIES, TARGET_S = 8, 10, 600.0
 
@@ -34,6 +36,18 @@ def kernel_name() -> str:
     compiled = "@njit" in src or "@numba." in src or "@nb." in src
     return (f"{integrator.__name__}.integrate "
             f"({'numba-compiled loop' if compiled else 'NumPy loop, not compiled'})")
+
+
+def _cpu_seconds() -> float:
+    """User + system CPU time of this process and its finished children (the pool's
+    workers are joined when the study's pool closes)."""
+    import resource
+
+    t = 0.0
+    for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN):
+        r = resource.getrusage(who)
+        t += r.ru_utime + r.ru_stime
+    return t
 
 
 def main(argv=None) -> int:
@@ -58,9 +72,13 @@ def main(argv=None) -> int:
     print(f"load before: {os.getloadavg()[0]:.2f} (1 min average, {os.cpu_count()} cores)")
     with tempfile.TemporaryDirectory() as tmp:
         out = args.out or tmp
+        cpu0 = _cpu_seconds()
         t0 = time.perf_counter()
-        run_study(study, default_case(), out, workers=args.workers, progress=True)
+        with warnings.catch_warnings():  # one trajectory has no spread: sigma is nan
+            warnings.simplefilter("ignore", RuntimeWarning)
+            run_study(study, default_case(), out, workers=args.workers, progress=True)
         wall = time.perf_counter() - t0
+        cpu = _cpu_seconds() - cpu0
     target_runs = TARGET_TRAJECTORIES * (TARGET_INPUTS + 1)
     per_run = wall / runs
     print(f"wall time {wall:.1f} s, {per_run:.2f} s per run ({per_run * args.workers:.2f} s "
@@ -69,6 +87,10 @@ def main(argv=None) -> int:
     print(f"extrapolated to {TARGET_INPUTS} inputs x {TARGET_TRAJECTORIES} trajectories = "
           f"{target_runs} runs: {est:.0f} s = {est / 60:.1f} min (target {TARGET_S / 60:.0f} "
           f"min: {'met' if est < TARGET_S else 'NOT met'})")
+    idle = cpu / runs * target_runs / max(args.workers, 1)
+    print(f"CPU time {cpu:.1f} s ({cpu / runs:.2f} s per run, this process and its workers): "
+          f"{target_runs} runs on {args.workers} otherwise idle cores would take about "
+          f"{idle:.0f} s = {idle / 60:.1f} min (target: {'met' if idle < TARGET_S else 'NOT met'})")
     return 0
 
 
