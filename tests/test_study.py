@@ -86,6 +86,10 @@ def grid(**inputs):
       "inputs": {"rack.base_height_mm": {"values": [60.0]}}}, "design"),
     ({"study": {"design": "morris", "outputs": ["contact_ratio"]},
       "inputs": {"rack.base_height_mm": {"values": [60.0, 80.0]}}}, "range"),
+    ({"study": {"design": "sobol", "outputs": ["contact_ratio"], "samples": 100},
+      "inputs": {"rack.base_height_mm": {"range": [60.0, 80.0]}}}, "samples = 100"),
+    ({"study": {"design": "morris", "outputs": ["contact_ratio"], "levels": 3},
+      "inputs": {"rack.base_height_mm": {"range": [60.0, 80.0]}}}, "levels = 3"),
     ({"study": {"design": "grid", "outputs": ["contact_ratio"]}, "inputs": {
         "supports.spacing_mm": {"values": [400.0, 800.0]},
         "rack.teeth": {"values": [16, 24, 32], "with": "supports.spacing_mm"}}}, "same count"),

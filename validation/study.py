@@ -362,6 +362,10 @@ def parse_study(data: Mapping[str, Any], source: str = "<dict>") -> Study:
             kw[name] = _whole(f"[study] {name}", head[name], lo)
     if design == "morris" and kw.get("levels", 4) % 2:
         raise StudyError(f"[study] levels = {kw['levels']}: Morris needs an even level count")
+    n = kw.get("samples", 256)
+    if design == "sobol" and n & (n - 1):
+        raise StudyError(f"[study] samples = {n}: the Sobol' sequence needs a power of 2 "
+                         f"(e.g. {1 << (n.bit_length() - 1)} or {1 << n.bit_length()})")
     return Study(design, tuple(str(o) for o in outputs), inputs, method, dict(fixed),
                  str(head.get("name", Path(source).stem)), source=source,
                  planned=tuple(planned), **kw)
