@@ -82,3 +82,11 @@ def test_report_sections_of_the_stiffness_studies(tmp_path):
     assert k.is_monotonic_decreasing and k.max() < 1748.0
     inputs = pd.read_csv(tmp_path / "tables" / "screening_inputs.csv", index_col=0)
     assert "vehicle.mesh_damping_ratio" in inputs.index
+
+
+def test_report_command_offers_the_dynamics_studies():
+    from rackdyn.validation.cli import build_parser
+
+    args = build_parser().parse_args(["report", "--out", "r", "--dynamics-studies"])
+    assert args.dynamics_studies is True
+    assert build_parser().parse_args(["report", "--out", "r"]).dynamics_studies is False
