@@ -242,6 +242,27 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_study(args) -> int:
+    from . import limits
+    from .study import load_study, run_study
+
+    limits.check_output(args.out, kind="dir")
+    case = load_case(args.case)
+    study = load_study(args.study)
+    res = run_study(study, case, args.out, workers=args.workers, scheduler=args.scheduler)
+    runs = res.table["run"].nunique()
+    print(f"study {study.name} ({study.design}): {runs} runs, {len(res.table)} rows -> "
+          f"{args.out}/study.csv")
+    if res.sensitivity is not None:
+        main = "mu_star" if study.design == "morris" else "ST"
+        sel = res.sensitivity[res.sensitivity["index"] == main]
+        for output, grp in sel.groupby("output", sort=False):
+            order = ", ".join(grp.sort_values("rank").input)
+            print(f"  {output}: by {main}: {order}")
+        print(f"  indices -> {args.out}/sensitivity.csv")
+    return 0
+
+
 def cmd_report(args) -> int:
     from . import limits
 
@@ -251,7 +272,8 @@ def cmd_report(args) -> int:
     limits.check_sweep_request(case, args.methods, grades, speeds, args.duration, args.workers,
                                args.max_memory)
     index = rackdyn.build_report(case, args.out, args.methods, grades=grades, speeds=speeds,
-                                 duration=args.duration, workers=args.workers, fresh=args.fresh)
+                                 duration=args.duration, workers=args.workers, fresh=args.fresh,
+                                 dynamics_studies=args.dynamics_studies)
     print(f"report: {index}")
     return 0
 
@@ -327,9 +349,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_sweep)
 
+    p = sub.add_parser("study", help="design study or sensitivity analysis over case keys")
+    _add_case(p)
+    p.add_argument("study", metavar="STUDY.toml",
+                   help="study file: inputs (values or ranges), design, outputs")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="processes (default: all cores if the outputs need the dynamics)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run the study's runs on this Dask cluster")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.set_defaults(func=cmd_study)
+
     p = sub.add_parser("report", help="the whole comparison report (HTML, PNG, CSV)")
     _add_case(p)
     _add_sweep_options(p)
+    p.add_argument("--dynamics-studies", action="store_true",
+                   help="also run the dynamics design studies and the sensitivity screening "
+                        "(about 10 minutes on 2 cores)")
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_report)
 

@@ -34,16 +34,14 @@ import pandas as pd
 from rackdyn.meshes.case import Case
 from rackdyn.meshes.files import atomic_write_bytes, atomic_write_text
 
+from .study_report import reference_table
+
 __all__ = ["build_report", "STUDY"]
 
 #: Values the study reports (SPEC section 5), grade sweep at 30 km/h: mesh force mean and
-#: RMS at 50 and 250 permille (kN), "rising about linearly" in between.
-STUDY = {
-    "mesh_force_mean": {50.0: 6.0e3, 250.0: 27.0e3},
-    "mesh_force_rms": {50.0: 1.02e3, 250.0: 4.40e3},
-    "sperling_max": 2.5,
-    "derailment_coefficient_max": 0.8,
-}
+#: RMS at 50 and 250 permille (N), "rising about linearly" in between, and its limits; read
+#: from the one data file ``validation/study_values.toml``.
+STUDY = reference_table()
 
 #: Sweep quantities shown in the report: (quantity, label, unit, scale).
 QUANTITIES = [
@@ -162,7 +160,8 @@ def build_report(case: Case, out_dir: str | os.PathLike,
                  methods: Sequence[str] = ("analytical", "fe", "iso"), *,
                  grades: Sequence[float] | None = None, speeds: Sequence[float] | None = None,
                  duration: float | None = None, workers: int | None = None,
-                 progress: bool = True, fresh: bool = False) -> Path:
+                 progress: bool = True, fresh: bool = False,
+                 dynamics_studies: bool = False) -> Path:
     """Build the whole comparison report; returns the path of ``index.html``.
 
     The sweep's parts go to ``out_dir/sweep`` and are resumed or refused as in
@@ -179,6 +178,8 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     workers : processes for the sweep (default: all cores)
     progress : print the stages and show progress bars
     fresh : discard sweep results of other inputs in ``out_dir/sweep`` instead of refusing
+    dynamics_studies : also run the dynamics design studies and the sensitivity screening
+        (:mod:`rackdyn.validation.study_report`; about 10 minutes on 2 cores)
     """
     import matplotlib
 
@@ -392,6 +393,11 @@ def build_report(case: Case, out_dir: str | os.PathLike,
 
     add_drive_section(page, case, series[methods[0]], STUDY["mesh_force_mean"],
                       duration=duration, speeds=speeds)
+    _stage("design studies and sensitivity", t0)
+    from .study_report import add_study_sections
+
+    add_study_sections(page, case, out, dynamics=dynamics_studies, workers=workers,
+                       progress=progress)
     index = page.write("rackdyn comparison report")
     _stage(f"report written: {index}", t0)
     return index
