@@ -123,7 +123,8 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         _k("helix_angle_deg", "deg", DEG, 0.0, 45.0),
         _k("cutter_tip_radius_coefficient", "", 1.0, 0.0, 0.6),
         _k("pinion_bore_radius_mm", "mm", MM, 0.0, 10000.0, lo_open=True),
-        _k("contact_path", kind="str", choices=("limit_at_base_tangent", "full_addendum")),
+        _k("contact_path", kind="str", choices=("form_circle", "limit_at_base_tangent",
+                                               "full_addendum")),
     ),
     "rack": (
         _k("teeth", "", 1.0, 6, 2000, kind="int"),

@@ -35,17 +35,50 @@ def test_radii_match_hand_calculation(geo):
     assert geo.base_pitch == pytest.approx(math.pi * M * math.cos(A))
 
 
-def test_contact_ratio_limited_and_full(geo):
+def test_contact_ratio_starts_at_the_form_circle(geo):
+    """Path from the pinion's form circle (r_F = 340.02 mm, SPEC section 2) to its tip."""
     r = Z * M / 2
     rb, ra = r * math.cos(A), r + 0.9 * M
     approach_tip = math.sqrt(ra**2 - rb**2) - rb * math.tan(A)
     pb = math.pi * M * math.cos(A)
-    eps_limited = (approach_tip + r * math.sin(A)) / pb
+    # the published r_F to 0.01 mm; along the line of action that is +-0.13 mm
+    s_form = r * math.sin(A) - math.sqrt(0.34002**2 - rb**2)  # 13.7 mm before the tangent point
+    assert r * math.sin(A) - s_form == pytest.approx(13.7e-3, abs=0.1e-3)
+    assert geo.form_radius == pytest.approx(0.34002, abs=0.005e-3)
+    assert geo.s_start == pytest.approx(s_form, abs=0.13e-3)
+    assert geo.contact_ratio == pytest.approx((s_form + approach_tip) / pb, abs=1.4e-3)
+    assert 1.58 < geo.contact_ratio < 1.59
     eps_full = (approach_tip + 0.9 * M / math.sin(A)) / pb
-    assert geo.contact_ratio == pytest.approx(eps_limited, rel=1e-9)
-    assert geo.contact_ratio == pytest.approx(1.73, abs=0.01)
     assert geo.contact_ratio_full_addendum == pytest.approx(eps_full, rel=1e-9)
     assert geo.contact_ratio_full_addendum == pytest.approx(2.07, abs=0.01)
+    assert "form circle" in geo.start_reason and "tip circle" in geo.end_reason
+
+
+def test_base_tangent_limit_is_kept_as_an_option():
+    g = pinion_rack_geometry(default_case().replace("gear", contact_path="limit_at_base_tangent"))
+    r = Z * M / 2
+    rb, ra = r * math.cos(A), r + 0.9 * M
+    approach_tip = math.sqrt(ra**2 - rb**2) - rb * math.tan(A)
+    eps = (approach_tip + r * math.sin(A)) / (math.pi * M * math.cos(A))
+    assert g.contact_ratio == pytest.approx(eps, rel=1e-9)
+    assert g.contact_ratio == pytest.approx(1.726, abs=1e-3)
+    assert any("undercut trochoid" in n for n in g.notes)
+
+
+def test_form_circle_without_undercut_is_the_cutter_flank_end():
+    """No undercut (x = 0.3): the involute is generated down to the point the cutter flank's
+    tangent point with its tip round cuts, depth h_fP - rho (1 - sin a) below the datum, i.e.
+    s_F = (h_fP - rho (1 - sin a) - x m) / sin a on the line of action (by hand), and the
+    path starts there, before the rack tip line (h_a - x m) / sin a."""
+    g = pinion_rack_geometry(default_case().replace("gear", profile_shift_coefficient=0.3))
+    x, rho = 0.3, 0.25 * M
+    s_f = (1.066 * M - rho * (1 - math.sin(A)) - x * M) / math.sin(A)
+    rb = Z * M / 2 * math.cos(A)
+    assert g.form_radius == pytest.approx(math.hypot(rb, Z * M / 2 * math.sin(A) - s_f),
+                                          rel=1e-7)
+    assert g.s_start == pytest.approx(s_f, rel=1e-6)
+    assert g.s_start < (0.9 - x) * M / math.sin(A)
+    assert g.limited and "form circle" in g.start_reason
 
 
 def test_undercut_and_interference_reported(geo):
@@ -54,7 +87,7 @@ def test_undercut_and_interference_reported(geo):
     assert geo.min_shift_no_undercut == pytest.approx(0.256, abs=1e-3)
     text = geometry_summary(geo)
     assert "UNDERCUT" in text and "INTERFERENCE" in text and "RESOLUTION" in text
-    assert "1.726" in text
+    assert "1.585" in text and "form circle" in text and "340.02" in text
 
 
 def test_full_addendum_is_reachable_by_choice():
