@@ -12,12 +12,21 @@ is a right-hand side of that one factorisation (:mod:`rackdyn.fem.solvers`).
   ``[supports]`` stiffnesses, spread over the patch as a Winkler layer; the lateral direction
   stays held). The rack compliance matrix couples all pairs loaded at a position (the rack
   body carries them together).
-* Pinion: a sector of three teeth clamped at its bore, the sector cuts free. Unit line loads
-  along ``+n`` on the drive flanks of the three teeth at ``n_radii`` contact radii that cover
-  the path of contact; the full compliance matrix between every loaded tooth and radius is
-  kept (rim coupling between neighbouring teeth), and interpolated to the contact radii of
-  each position. By the pinion's rotational symmetry the pair nearest to the pitch point is
-  put on the middle tooth and its neighbours on the adjacent teeth.
+* Pinion: a sector of :func:`pinion_sector_teeth` teeth (11 for the default case) clamped at
+  its bore, the sector cuts free, the teeth ``|i| <= max_pairs`` meshed fine, the others
+  coarse. Unit line loads along ``+n`` on the drive flank of the MIDDLE tooth only, at
+  ``n_radii`` contact radii from the pinion tip circle down to the form circle (the whole
+  active flank, no clamping), read out on the middle tooth and on the ``max_pairs - 1``
+  teeth on each side. By the pinion's rotational symmetry the compliance between a pair on
+  pinion tooth p and a pair on tooth q depends only on q - p, so every tooth, whichever pair
+  it carries, is represented by the middle tooth; the read-out teeth have ``SECTOR_MARGIN``
+  teeth on each side before a free cut.
+  (A three-tooth sector loaded on its outer teeth made them 17-35 % softer than the middle
+  one, with steps in k_m where pairs changed teeth; the sector-independence is tested in
+  ``tests/test_fe_stiffness.py``.) The grid is interpolated to the contact points of each
+  position: the self-compliance of a pair along the diagonal of the grid (a cubic spline
+  through the diagonal entries, exact at the nodes), the coupling between pairs on different
+  teeth bilinearly.
 * Mesh: ``C = C_rack + C_pinion + I / k_h`` over the pairs in contact and
   ``k_mesh = 1^T C^-1 1`` (:mod:`rackdyn.fem.load_sharing`).
 
@@ -67,12 +76,15 @@ from .load_sharing import mesh_stiffness_from_compliance
 from .tooth_compliance import hertz_compliance
 
 __all__ = ["FeBody", "build_rack_body", "build_pinion_body", "chord_measure_matrix",
-           "line_load_matrix", "rack_compliance", "pinion_compliance_grid", "fe_curve",
-           "FeTimings"]
+           "line_load_matrix", "rack_compliance", "pinion_compliance_grid",
+           "pinion_compliance_at", "pinion_sector_teeth", "fe_curve", "FeTimings"]
 
 #: Samples along the face width (per line) and along a chord; Gauss points per segment.
 N_WIDTH = 12
 N_CHORD = 16
+
+#: Identifies the FE model in the cache key (bump when the model changes its numbers).
+FE_MODEL = "pinion-middle-tooth-sector-1"
 
 
 @dataclass
@@ -219,13 +231,31 @@ def build_rack_body(case: Case, size: float, element: str, bay: int | None,
     return _assemble_body("rack", mesh, case, element, fixed, springs, timings)
 
 
+#: Teeth between the outermost read-out tooth and a free sector cut. Measured (hex20, 15 mm,
+#: 9-tooth sector): a loaded tooth with 1, 2, 3 teeth between it and the cut is 8-15 %,
+#: 2-4.5 %, 0.5-0.9 % more compliant than the middle tooth; the effect falls about 4x per tooth,
+#: so with 4 the read-out teeth are within about 0.2 % of a full ring.
+SECTOR_MARGIN = 4
+
+
+def pinion_sector_teeth(geo: PinionRackGeometry) -> int:
+    """Teeth of the FE pinion sector, ``2 (max_pairs - 1 + SECTOR_MARGIN) + 1`` (11 for the
+    default case): the loaded middle tooth, the ``max_pairs - 1`` read-out teeth on each side
+    that can carry the other pairs in contact, and ``SECTOR_MARGIN`` teeth beyond them so
+    that no free cut is near a tooth that is loaded or read."""
+    return 2 * (geo.max_pairs - 1 + SECTOR_MARGIN) + 1
+
+
 def build_pinion_body(case: Case, size: float, element: str,
-                      timings: FeTimings) -> tuple[FeBody, object]:
-    """Mesh, assemble, clamp (bore) and factor the three-tooth pinion sector."""
+                      timings: FeTimings, teeth: int | None = None) -> tuple[FeBody, object]:
+    """Mesh, assemble, clamp (bore) and factor the pinion sector (``teeth`` teeth, default
+    :func:`pinion_sector_teeth`)."""
     from rackdyn.meshes.pinion_mesh import build_pinion_mesh
 
+    geo = pinion_rack_geometry(case)
+    teeth = pinion_sector_teeth(geo) if teeth is None else teeth
     t0 = time.perf_counter()
-    mesh = build_pinion_mesh(case, size=size, teeth=3)
+    mesh = build_pinion_mesh(case, size=size, teeth=teeth, refine=geo.max_pairs)
     timings.mesh += time.perf_counter() - t0
     return _assemble_body("pinion", mesh, case, element, [("bore", "xyz")], [], timings)
 
@@ -250,7 +280,7 @@ def rack_compliance(body: FeBody, geo: PinionRackGeometry, contact_x, contact_y,
     half = geo.pitch / 4.0 + (geo.dedendum - (contact_y[active] - geo.rack_root_y)) * math.tan(a)
     ends = pts - np.column_stack([2.0 * half, np.zeros(len(pts))])
     dirs = np.broadcast_to(n_dir, (len(pts), 3))
-    G = _loaded_readouts(body, geo, pts, ends, dirs, timings, progress)
+    G = _readouts(body, geo, (pts, dirs), (pts, ends, dirs), timings, progress)
     n, k = active.shape
     slot = np.zeros((n, k), dtype=int)
     slot[idx[:, 0], idx[:, 1]] = np.arange(len(idx))
@@ -260,15 +290,16 @@ def rack_compliance(body: FeBody, geo: PinionRackGeometry, contact_x, contact_y,
     return 0.5 * (C + C.transpose(0, 2, 1))
 
 
-def _loaded_readouts(body, geo, pts, ends, dirs, timings, progress) -> np.ndarray:
-    """Chord read-out of every contact under the unit line load of every contact (m/N).
+def _readouts(body, geo, loads, reads, timings, progress) -> np.ndarray:
+    """Chord read-outs (n_read, n_load) in m/N under unit line loads.
 
-    Entry (a, b): read-out of contact a (chord from ``pts[a]`` to ``ends[a]``) under the load
-    of contact b. Loads within 5 % of a module of the meshed flank are snapped onto it.
+    ``loads = (points, directions)``, ``reads = (points, chord ends, directions)``; entry
+    (a, b) is the read-out a (chord from its point to its end) under the load b. Loads and
+    read-outs within 5 % of a module of the meshed flank are snapped onto it.
     """
     tol = 0.05 * geo.module
-    F = line_load_matrix(body.basis, pts, dirs, geo.face_width, tol)
-    Mv = chord_measure_matrix(body.basis, pts, ends, dirs, geo.face_width, tol)
+    F = line_load_matrix(body.basis, *loads, geo.face_width, tol)
+    Mv = chord_measure_matrix(body.basis, *reads, geo.face_width, tol)
     t0 = time.perf_counter()
     U = _solve_chunked(body, F, progress)
     timings.solves += time.perf_counter() - t0
@@ -324,26 +355,36 @@ def _pinion_flank(geo: PinionRackGeometry, radius, tooth: int):
 
 
 def pinion_radius_grid(geo: PinionRackGeometry, n_radii: int) -> np.ndarray:
-    """Contact coordinates s (m) along the line of action covering the path of contact."""
+    """Contact coordinates s (m) along the line of action covering the whole path of contact,
+    from the pinion tip (s_end) to the form circle (s_start)."""
     return np.linspace(geo.s_end, geo.s_start, n_radii)
 
 
 def pinion_compliance_grid(body: FeBody, geo: PinionRackGeometry, s_grid, timings: FeTimings,
-                           progress=None) -> np.ndarray:
-    """Pinion compliance between drive-flank loads: array (3, n_s, 3, n_s) in m/N.
+                           progress=None, loaded: int = 0, reach: int | None = None
+                           ) -> np.ndarray:
+    """Pinion compliance grid G (2 reach + 1, n_s, n_s) in m/N.
 
-    Index (a, i, b, j): read-out on tooth a - 1 at s_grid[i] under a unit load on tooth b - 1
-    at s_grid[j] (teeth -1, 0, +1 of the sector).
+    G[reach + d, i, j]: read-out on sector tooth ``loaded + d`` at s_grid[i] under a unit load
+    on tooth ``loaded`` at s_grid[j] (default: the middle tooth; reach = max_pairs - 1). The
+    contact radii are those of the line of action, sqrt(r_b^2 + (r sin a - s)^2), down to the
+    form circle at s_start: the meshed involute starts there, so no radius is clamped.
     """
+    reach = geo.max_pairs - 1 if reach is None else reach
     rho = pinion_contact_radius(geo, s_grid)
-    # keep the read-out chord on the meshed involute (form circle just above the base circle)
-    rho = np.maximum(rho, geo.base_radius * (1 + 2e-3))
-    pts, dirs, ends = zip(*(_pinion_flank(geo, rho, t) for t in (-1, 0, 1)), strict=True)
-    pts, dirs, ends = np.vstack(pts), np.vstack(dirs), np.vstack(ends)
-    C = _loaded_readouts(body, geo, pts, ends, dirs, timings, progress)
-    C = 0.5 * (C + C.T)
+    load_pts, load_dirs, _ = _pinion_flank(geo, rho, loaded)
+    reads = [_pinion_flank(geo, rho, loaded + d) for d in range(-reach, reach + 1)]
+    read = tuple(np.vstack([r[i] for r in reads]) for i in (0, 2, 1))  # points, ends, dirs
+    G = _readouts(body, geo, (load_pts, load_dirs), read, timings, progress)
     n = len(s_grid)
-    return np.asarray(C).reshape(3, n, 3, n)
+    return G.reshape(2 * reach + 1, n, n)
+
+
+def _pair_grid(grid_C, d: int) -> np.ndarray:
+    """Symmetrised compliance (n_s, n_s) between a read-out tooth p and a loaded tooth
+    p - d: (G_d + G_{-d}^T) / 2 (the chord read-out is not the load's work-conjugate)."""
+    reach = (grid_C.shape[0] - 1) // 2
+    return 0.5 * (grid_C[reach + d] + grid_C[reach - d].T)
 
 
 def _interp_weights(grid, s):
@@ -356,34 +397,52 @@ def _interp_weights(grid, s):
 def pinion_compliance_at(grid_C, s_grid, s, tooth):
     """Pinion compliance matrices (n, k, k) for contacts at ``s`` on sector teeth ``tooth``.
 
-    Bilinear interpolation of the grid in (s_i, s_j). ``tooth`` entries in {-1, 0, 1}.
+    ``tooth`` (n, k): tooth offsets of the pairs from the middle tooth, |offset| <= reach.
+    The self-compliance of a pair (a = b) is a cubic spline through the diagonal G_0(i, i)
+    (exact at the nodes; a bilinear patch would mix in the smaller (i, i+1) entries and
+    under-read it between nodes); the coupling of pairs on different teeth is bilinear in
+    (s_a, s_b). ``s`` must lie on the grid's span (the path of contact).
     """
+    from scipy.interpolate import CubicSpline
+
+    tol = 1e-9 * (s_grid[-1] - s_grid[0])
+    if np.any((s < s_grid[0] - tol) | (s > s_grid[-1] + tol)):
+        raise ValueError("pinion contact s outside the compliance grid (the path of contact)")
+    reach = (grid_C.shape[0] - 1) // 2
+    if np.any(np.abs(tooth) > reach):
+        raise ValueError(f"pinion tooth offsets beyond the read-out reach {reach}")
     i0, w = _interp_weights(s_grid, s)
-    t = tooth + 1
     n, k = s.shape
     C = np.zeros((n, k, k))
+    diag = CubicSpline(s_grid, np.diagonal(_pair_grid(grid_C, 0)))
     for a in range(k):
+        C[:, a, a] = diag(np.clip(s[:, a], s_grid[0], s_grid[-1]))
         for b in range(k):
-            ta, tb = t[:, a], t[:, b]
-            acc = 0.0
-            for da, wa in ((0, 1 - w[:, a]), (1, w[:, a])):
-                for db, wb in ((0, 1 - w[:, b]), (1, w[:, b])):
-                    acc = acc + wa * wb * grid_C[ta, i0[:, a] + da, tb, i0[:, b] + db]
+            if a == b:
+                continue
+            acc = np.zeros(n)
+            for d in np.unique(tooth[:, a] - tooth[:, b]):
+                G = _pair_grid(grid_C, int(d))
+                sel = (tooth[:, a] - tooth[:, b]) == d
+                for da, wa in ((0, 1 - w[:, a]), (1, w[:, a])):
+                    for db, wb in ((0, 1 - w[:, b]), (1, w[:, b])):
+                        acc = acc + np.where(sel, wa * wb * G[i0[:, a] + da, i0[:, b] + db], 0.0)
             C[:, a, b] = acc
     return C
 
 
-def _sector_teeth(s, active):
-    """Sector tooth of each active pair: the pair nearest the pitch point on the middle tooth.
+def _sector_teeth(s, active, reach: int = 1):
+    """Tooth offset of each pair from the pair nearest the pitch point (pinion tooth i meshes
+    rack tooth k + i when the reference tooth meshes k; columns ordered by rack tooth).
 
-    Columns are ordered by rack tooth index (ascending), and pinion tooth i meshes rack tooth
-    k + i when the middle tooth meshes k.
+    Only differences of offsets matter (rotational symmetry); inactive columns are clipped to
+    the read-out reach and masked by the caller.
     """
     n, k = s.shape
     dist = np.where(active, np.abs(s), np.inf)
     mid = np.argmin(dist, axis=1)
     tooth = np.arange(k)[None, :] - mid[:, None]
-    return np.clip(tooth, -1, 1)
+    return np.clip(tooth, -reach, reach)
 
 
 # ----------------------------------------------------------------------------- curve
@@ -395,12 +454,12 @@ def fe_compliances(case: Case, positions, size: float, element: str, bay, n_radi
     geo = pinion_rack_geometry(case)
     cs = contact_states(geo, positions)
     key = fe_cache.cache_key(case, positions=positions, size=size, element=element, bay=bay,
-                             n_radii=n_radii)
+                             n_radii=n_radii, model=FE_MODEL)
     hit = fe_cache.load(key)
     if hit is not None:
         return cs, hit, True
     timings = FeTimings()
-    bar = _progress_bar(progress, int(cs.active.sum()) + 3 * n_radii)
+    bar = _progress_bar(progress, int(cs.active.sum()) + n_radii)
     try:
         rack, _ = build_rack_body(case, size, element, bay, timings)
         C_rack = rack_compliance(rack, geo, cs.contact_x, cs.contact_y, cs.active, timings, bar)
@@ -453,8 +512,10 @@ def fe_curve(case: Case, span: str = "bay", n_positions: int | None = None,
         X = np.asarray(positions, dtype=float)
     refine = bay if span == "bay" else None
     cs, res, cached = fe_compliances(case, X, size, element, refine, progress=progress)
-    tooth = _sector_teeth(cs.s, cs.active)
-    C_p = pinion_compliance_at(res["pinion_grid"], res["s_grid"], cs.s, tooth)
+    reach = (res["pinion_grid"].shape[0] - 1) // 2
+    tooth = _sector_teeth(cs.s, cs.active, reach)
+    s_on_path = np.where(cs.active, cs.s, res["s_grid"][0])
+    C_p = pinion_compliance_at(res["pinion_grid"], res["s_grid"], s_on_path, tooth)
     hz = hertz_compliance(case.material.youngs_modulus, case.material.poisson_ratio,
                           geo.face_width)
     both = cs.active[:, :, None] & cs.active[:, None, :]

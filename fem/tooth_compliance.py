@@ -33,23 +33,44 @@ Fillet foundation (Sainsot, Velex & Duverger 2004)
 1/k_f = cos^2(beta)/(E L) [L* (u_f/S_f)^2 + M* (u_f/S_f) + P* (1 + Q* tan^2 beta)],
 X* = A/theta_f^2 + B h_fi^2 + C h_fi/theta_f + D/theta_f + E h_fi + F, h_fi = r_f / r_int,
 u_f: distance from the root circle to where the line of force crosses the centreline,
-S_f = 2 r_f theta_f the root arc thickness. Applied to the pinion only: the formula is fitted to
-gear bodies (circular rims); the rack's body is the beam of :mod:`rackdyn.fem.rack_beam`. The rack
-tooth's local root (foundation) compliance has no published closed form here and is left out;
+S_f = 2 r_f theta_f the root arc thickness. The coefficient table was fitted on solid and
+rimmed standard gears (:data:`SAINSOT_RANGE`); outside that range the formula extrapolates and
+:func:`sainsot_fillet_compliance` warns (:class:`SainsotRangeWarning`). The default pinion
+(z = 22 at 14 deg, theta_f = 0.0821 rad, h_fi = 1.664) lies just past the largest fitted
+theta_f.
+Hand value of the polynomial (theta_f = 0.05 rad, h_fi = 2, terms A/theta^2, B h^2, C h/theta,
+D/theta, E h, F): L* = -0.022296 - 0.007994 - 0.009206 + 0.095404 + 0.0542 + 6.8045 =
+6.914608; M* = 0.240444 + 0.1124 - 0.333724 - 0.198512 + 0.3248 + 0.9086 = 1.054008;
+P* = -0.203808 + 0.742 + 0.000215 + 1.066 + 0.579 + 0.9236 = 3.107007; Q* = -0.024817 +
+0.036356 - 0.016386 + 0.156594 - 0.2944 + 0.6904 = 0.547747. With beta = 0.2 rad and
+u_f/S_f = 1.5: bracket = 6.914608 * 2.25 + 1.054008 * 1.5 + 3.107007 (1 + 0.547747 *
+0.041091) = 20.315818, cos^2 beta = 0.960530, so 1/k_f = 0.960530 * 20.315818 / (210e9 *
+0.06) = 1.54870e-9 m/N (checked in ``tests/test_tooth_compliance.py``).
+Applied to the pinion only: the formula is fitted to gear bodies (circular rims); the rack's
+body is the beam of :mod:`rackdyn.fem.rack_beam`. The rack tooth's local root (foundation)
+compliance has no published closed form here and is left out;
 the FE comparison measures what this omission costs.
 
 Hertz (SPEC section 3): k_h = pi E L / (4 (1 - nu^2)), constant along the path (line contact
-of two bodies of the same material, Yang & Lin 1987).
+of two bodies of the same material, Yang & Lin 1987). Hand value for steel (E = 210 GPa,
+nu = 0.3) over L = 60 mm: pi * 210e9 * 0.06 = 3.958407e10, / (4 * 0.91 = 3.64) =
+1.087474e10 N/m (10,875 N/um), i.e. 9.19562e-11 m/N; a 10 kN load flattens the contact by
+0.920 um.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
 __all__ = [
     "SAINSOT_COEFFICIENTS",
+    "SAINSOT_RANGE",
+    "SainsotRangeWarning",
+    "sainsot_coefficient",
+    "sainsot_fillet_kernel",
     "cantilever_compliance",
     "pinion_tooth_compliance",
     "rack_tooth_compliance",
@@ -65,6 +86,18 @@ SAINSOT_COEFFICIENTS = {
     "P": (-50.952e-5, 185.50e-3, 0.0538e-4, 53.300e-3, 0.2895, 0.9236),
     "Q": (-6.2042e-5, 9.0889e-3, -4.0964e-4, 7.8297e-3, -0.1472, 0.6904),
 }
+
+#: Range of the fit: Sainsot, Velex & Duverger (2004) fitted the table on FE models of standard
+#: gears (basic rack 20 deg, h_a* = 1, c* = 0.25) of 25 to 250 teeth with h_fi = r_f / r_int
+#: from 1.4 to 7 (as cited in the literature that uses the table; the original's table of the
+#: fitting set was not available to re-check here). The theta_f bounds are theta_f =
+#: asin(r_b sin psi_b / r_f) of that rack at z = 250 and z = 25.
+SAINSOT_RANGE = {"theta_f": (0.0201, 0.0811), "h_fi": (1.4, 7.0)}
+
+
+class SainsotRangeWarning(UserWarning):
+    """Sainsot's fillet coefficients are evaluated outside the range they were fitted on."""
+
 
 _GAUSS_N = 24
 
@@ -168,6 +201,24 @@ def sainsot_coefficient(name: str, theta_f: float, h_fi: float) -> float:
     return A / theta_f**2 + B * h_fi**2 + C * h_fi / theta_f + D / theta_f + E * h_fi + F
 
 
+def sainsot_fillet_kernel(ratio, beta, theta_f: float, h_fi: float, youngs_modulus: float,
+                          face_width: float):
+    """1/k_f = cos^2(beta)/(E L) [L* r^2 + M* r + P* (1 + Q* tan^2 beta)] in m/N (Sainsot et al.
+    2004), with r = u_f / S_f (``ratio``) and the coefficients at (theta_f, h_fi); warns
+    (:class:`SainsotRangeWarning`) outside :data:`SAINSOT_RANGE`."""
+    for name, value in (("theta_f", theta_f), ("h_fi", h_fi)):
+        lo, hi = SAINSOT_RANGE[name]
+        if not lo <= value <= hi:
+            warnings.warn(
+                f"Sainsot fillet coefficients evaluated at {name} = {value:.4g}, outside the "
+                f"fitted range [{lo:g}, {hi:g}]: the fillet-foundation term extrapolates",
+                SainsotRangeWarning, stacklevel=3)
+    Ls, Ms, Ps, Qs = (sainsot_coefficient(k, theta_f, h_fi) for k in "LMPQ")
+    ratio, beta = np.asarray(ratio, dtype=float), np.asarray(beta, dtype=float)
+    return (np.cos(beta) ** 2 / (youngs_modulus * face_width)
+            * (Ls * ratio**2 + Ms * ratio + Ps * (1.0 + Qs * np.tan(beta) ** 2)))
+
+
 def sainsot_fillet_compliance(contact_radius, base_radius, root_radius, base_half_angle,
                               bore_radius, youngs_modulus, face_width):
     """Fillet-foundation compliance (m/N) of the pinion tooth, Sainsot et al. (2004).
@@ -175,20 +226,16 @@ def sainsot_fillet_compliance(contact_radius, base_radius, root_radius, base_hal
     theta_f is the half-angle of the tooth at the root circle, from the straight-segment
     thickness (the base-circle half-thickness h_b: sin theta_f = h_b / r_f); S_f = 2 r_f
     theta_f; u_f = y_cross - r_f cos theta_f with y_cross where the line of force crosses the
-    centreline; h_fi = r_f / r_int (r_int: bore radius).
+    centreline; h_fi = r_f / r_int (r_int: bore radius). See :func:`sainsot_fillet_kernel`.
     """
     xc, yc, beta = _pinion_load_point(contact_radius, base_radius, base_half_angle)
     hb = base_radius * math.sin(base_half_angle)
     rf = root_radius
     theta_f = math.asin(min(hb / rf, 1.0))
-    h_fi = rf / bore_radius
-    s_f = 2.0 * rf * theta_f
     y_cross = yc - xc * np.tan(beta)
     u_f = y_cross - rf * math.cos(theta_f)
-    ratio = u_f / s_f
-    Ls, Ms, Ps, Qs = (sainsot_coefficient(k, theta_f, h_fi) for k in "LMPQ")
-    return (np.cos(beta) ** 2 / (youngs_modulus * face_width)
-            * (Ls * ratio**2 + Ms * ratio + Ps * (1.0 + Qs * np.tan(beta) ** 2)))
+    return sainsot_fillet_kernel(u_f / (2.0 * rf * theta_f), beta, theta_f, rf / bore_radius,
+                                 youngs_modulus, face_width)
 
 
 def rack_tooth_compliance(load_height, pitch, datum_height, pressure_angle, youngs_modulus,

@@ -202,7 +202,7 @@ def _estimated_cells(geo: PinionRackGeometry, teeth: int, size: float) -> float:
 
 
 def build_pinion_mesh(case: Case, size: float | None = None, teeth: int = 3, *,
-                      verbose: bool = False) -> meshio.Mesh:
+                      refine: int | None = None, verbose: bool = False) -> meshio.Mesh:
     """All-hexahedral mesh of a ``teeth``-tooth pinion sector (frame: module docstring).
 
     Parameters
@@ -211,6 +211,8 @@ def build_pinion_mesh(case: Case, size: float | None = None, teeth: int = 3, *,
     size : m, optional -- element size at the drive flanks (default
         ``case.stiffness.fe_mesh_size``); every other size is a fixed multiple of it
     teeth : odd number of teeth >= 3 (and < the pinion's tooth count)
+    refine : the teeth ``|i| <= refine`` get the fine size (default: every tooth); the others
+        only carry their neighbours' rim and are meshed at ``BODY_FACTOR size``
     verbose : print gmsh's log
 
     Returns
@@ -244,7 +246,8 @@ def build_pinion_mesh(case: Case, size: float | None = None, teeth: int = 3, *,
                         "land): reduce the cutter tip radius coefficient")
     with gmsh_errors("pinion section", h), gmsh_session("pinion", verbose) as gmsh:
         surface, groups, tooth_curves = _section(gmsh, geo, prof, idx)
-        _size_field(gmsh, groups, tooth_curves, idx, geo.module, h)
+        fine = idx if refine is None else idx[np.abs(idx) <= refine]
+        _size_field(gmsh, groups, tooth_curves, fine, geo.module, h)
         return build_extruded_mesh(gmsh, surface, groups, geo.face_width,
                                    z_layers(geo.face_width, h))
 
@@ -319,8 +322,8 @@ def _section(gmsh, geo: PinionRackGeometry, prof: ToothProfile, idx: np.ndarray)
 
 
 def _size_field(gmsh, groups, tooth_curves, idx, module: float, h: float) -> None:
-    """Background size: ``h`` at the drive flanks, ``TOOTH_FACTOR h`` across the teeth,
-    graded to ``BODY_FACTOR h`` towards the bore."""
+    """Background size: ``h`` at the drive flanks of teeth ``idx``, ``TOOTH_FACTOR h`` across
+    them, graded to ``BODY_FACTOR h`` towards the bore and the other teeth."""
     f = gmsh.model.mesh.field
     drive = [groups[f"drive_flank_{i}"][0] for i in idx]
     teeth = [c for i in idx for c in tooth_curves[int(i)]]

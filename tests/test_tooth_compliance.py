@@ -5,12 +5,14 @@ import math
 import numpy as np
 import pytest
 from rackdyn.fem.tooth_compliance import (
+    SainsotRangeWarning,
     cantilever_compliance,
     hertz_compliance,
     pinion_tooth_compliance,
     rack_tooth_compliance,
     sainsot_coefficient,
     sainsot_fillet_compliance,
+    sainsot_fillet_kernel,
     tian_pinion_compliance,
 )
 
@@ -72,31 +74,55 @@ def test_compliance_grows_toward_the_tip():
     assert np.all(np.diff(rack) > 0)
 
 
-def test_hertz_formula():
-    assert hertz_compliance(E, NU, B) == pytest.approx(4 * (1 - NU**2) / (math.pi * E * B))
+def test_hertz_against_hand_value():
+    """Steel, 60 mm face: k_h = pi 210e9 0.06 / 3.64 = 1.087474e10 N/m (hand, docstring)."""
+    assert 1.0 / hertz_compliance(E, NU, B) == pytest.approx(1.087474e10, rel=1e-6)
+    assert 10e3 * hertz_compliance(E, NU, B) == pytest.approx(0.920e-6, rel=1e-3)  # 10 kN
 
 
-def test_sainsot_coefficients_polynomial():
-    theta, hfi = 0.08, 1.6
-    A, Bc, C, D, Ec, F = -5.574e-5, -1.9986e-3, -2.3015e-4, 4.7702e-3, 0.0271, 6.8045
-    hand = A / theta**2 + Bc * hfi**2 + C * hfi / theta + D / theta + Ec * hfi + F
-    assert sainsot_coefficient("L", theta, hfi) == pytest.approx(hand)
+def test_sainsot_coefficients_against_hand_values():
+    """theta_f = 0.05 rad, h_fi = 2: the six terms summed by hand (module docstring)."""
+    hand = {"L": 6.914608, "M": 1.054008, "P": 3.107007, "Q": 0.547747}
+    for name, value in hand.items():
+        assert sainsot_coefficient(name, 0.05, 2.0) == pytest.approx(value, abs=2e-6)
 
 
-def test_fillet_term_formula_at_one_point():
+def test_sainsot_kernel_against_hand_value():
+    c = sainsot_fillet_kernel(1.5, 0.2, 0.05, 2.0, E, B)
+    assert c == pytest.approx(1.54870e-9, rel=1e-5)
+
+
+def test_fillet_geometry_from_the_base_circle_tangent():
+    """u_f from an independent construction: the line of force is the tangent to the base
+    circle through the contact point (it touches it at polar angle psi_b - tan a_c from the
+    centreline), intersected with the centreline."""
     rb, psi_b, rf, rint = 0.33974, 0.07637, 0.3162, 0.19
     rc = 0.36
     ac = math.acos(rb / rc)
     psi = psi_b - (math.tan(ac) - ac)
-    xc, yc, beta = rc * math.sin(psi), rc * math.cos(psi), math.tan(ac) - psi_b
+    cx, cy = rc * math.sin(psi), rc * math.cos(psi)
+    tx, ty = rb * math.sin(psi_b - math.tan(ac)), rb * math.cos(psi_b - math.tan(ac))
+    assert (cx - tx) * tx + (cy - ty) * ty == pytest.approx(0.0, abs=1e-12)  # tangent at T
+    y_cross = cy - cx * (cy - ty) / (cx - tx)  # the line C-T at x = 0
     theta_f = math.asin(rb * math.sin(psi_b) / rf)
-    uf = yc - xc * math.tan(beta) - rf * math.cos(theta_f)
-    sf = 2 * rf * theta_f
-    hfi = rf / rint
-    L, M, P, Q = (sainsot_coefficient(k, theta_f, hfi) for k in "LMPQ")
-    hand = math.cos(beta) ** 2 / (E * B) * (L * (uf / sf) ** 2 + M * uf / sf
-                                             + P * (1 + Q * math.tan(beta) ** 2))
-    assert sainsot_fillet_compliance(np.array(rc), rb, rf, psi_b, rint, E, B) == pytest.approx(hand)
+    beta = math.atan2(cy - ty, cx - tx)  # angle of the force to the centreline normal (x)
+    ratio = (y_cross - rf * math.cos(theta_f)) / (2 * rf * theta_f)
+    want = sainsot_fillet_kernel(ratio, beta, theta_f, rf / rint, E, B)
+    with pytest.warns(SainsotRangeWarning):
+        got = sainsot_fillet_compliance(np.array(rc), rb, rf, psi_b, rint, E, B)
+    assert got == pytest.approx(want, rel=1e-9)
+
+
+def test_sainsot_warns_outside_the_fitted_range():
+    with pytest.warns(SainsotRangeWarning, match="theta_f = 0.09"):
+        sainsot_fillet_kernel(1.0, 0.2, 0.09, 2.0, E, B)
+    with pytest.warns(SainsotRangeWarning, match="h_fi = 1.2"):
+        sainsot_fillet_kernel(1.0, 0.2, 0.05, 1.2, E, B)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sainsot_fillet_kernel(1.0, 0.2, 0.05, 2.0, E, B)  # inside: silent
 
 
 def test_bad_inputs():
