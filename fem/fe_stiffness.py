@@ -97,10 +97,12 @@ class FeTimings:
     solves: float = 0.0
     n_rhs: int = 0
     dofs: dict = field(default_factory=dict)
+    loads: float = 0.0  # building the load and read-out vectors (locating their points)
 
     def as_dict(self) -> dict:
         return {"mesh_s": self.mesh, "assembly_s": self.assembly,
-                "factorisation_s": self.factorisation, "solves_s": self.solves,
+                "factorisation_s": self.factorisation, "loads_s": self.loads,
+                "solves_s": self.solves,
                 "rhs": self.n_rhs, **{f"dofs_{k}": v for k, v in self.dofs.items()}}
 
 
@@ -121,6 +123,13 @@ class FeBody:
         u = np.zeros((self.basis.N, B.shape[1]))
         u[self.free] = self.factor.solve(B)
         return u
+
+    def readouts(self, measures: sp.spmatrix, loads: sp.spmatrix, progress=None) -> np.ndarray:
+        """``measures^T K^-1 loads`` (m_measures x m_loads) over the free dofs, in m/N for unit
+        loads (:meth:`rackdyn.fem.solvers.Factorization.bilinear`)."""
+        A = measures[self.free].toarray()
+        B = loads[self.free].toarray()
+        return self.factor.bilinear(A, B, progress=progress)
 
 
 def _gauss_segments(n: int):
@@ -298,22 +307,15 @@ def _readouts(body, geo, loads, reads, timings, progress) -> np.ndarray:
     read-outs within 5 % of a module of the meshed flank are snapped onto it.
     """
     tol = 0.05 * geo.module
+    t0 = time.perf_counter()
     F = line_load_matrix(body.basis, *loads, geo.face_width, tol)
     Mv = chord_measure_matrix(body.basis, *reads, geo.face_width, tol)
+    timings.loads += time.perf_counter() - t0
     t0 = time.perf_counter()
-    U = _solve_chunked(body, F, progress)
+    G = body.readouts(Mv, F, progress)
     timings.solves += time.perf_counter() - t0
     timings.n_rhs += F.shape[1]
-    return np.asarray(Mv.T @ U)
-
-
-def _solve_chunked(body: FeBody, F, progress, chunk: int = 32) -> np.ndarray:
-    cols = []
-    for start in range(0, F.shape[1], chunk):
-        cols.append(body.solve(F[:, start:start + chunk]))
-        if progress is not None:
-            progress.update(min(chunk, F.shape[1] - start))
-    return np.hstack(cols)
+    return G
 
 
 # ----------------------------------------------------------------------------- pinion

@@ -94,3 +94,27 @@ def test_bad_rhs_shape(system):
     fact = solvers.factorize(system[0], "splu")
     with pytest.raises(ValueError, match="B must have shape"):
         fact.solve(np.ones(3))
+
+
+@pytest.mark.parametrize("method", [m for m in solvers.available_methods() if m != "amg-cg"])
+def test_bilinear_is_a_transpose_inverse_b(system, method, monkeypatch):
+    """A^T K^-1 B against a dense inverse, with forward substitutions only (pardiso) and with
+    full solves (HALF_SOLVES off); a progress counter sees every column of B."""
+    K, B, _ = system
+    A = np.random.default_rng(1).standard_normal((K.shape[0], 7))
+    want = A.T @ np.linalg.solve(K.toarray(), B)
+    fact = solvers.factorize(K, method)
+
+    class Count:
+        n = 0
+
+        def update(self, k):
+            Count.n += k
+
+    got = fact.bilinear(A, B, chunk=2, progress=Count())
+    assert got.shape == (7, B.shape[1]) and Count.n == B.shape[1]
+    assert np.allclose(got, want, rtol=1e-9, atol=1e-12 * np.abs(want).max())
+    monkeypatch.setattr(solvers, "HALF_SOLVES", False)
+    assert np.allclose(fact.bilinear(A, B), got, rtol=1e-9, atol=1e-12 * np.abs(want).max())
+    with pytest.raises(ValueError, match="A and B must have shape"):
+        fact.bilinear(A[:3], B)

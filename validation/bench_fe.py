@@ -1,10 +1,15 @@
 """Benchmark: the default-size FE stiffness curve of one support bay, geometry to CSV.
 
-Run ``python -m rackdyn.validation.bench_fe [--size MM] [--solvers]``. Prints the wall time of each
-stage (mesh, assembly, factorisation, solves), the peak resident memory, and the ratio of
-"factor once, solve every position" against "refactor for every position" (estimated from
-the measured factorisation and solve times). Targets (issue 3): under 3 minutes and 8 GiB
-for 20 positions per pitch at the default size, ratio well over 10x.
+Run ``python -m rackdyn.validation.bench_fe [--size MM] [--check] [--solvers]``. Prints the
+machine load, the wall time of each stage (mesh, assembly, factorisation, load and read-out
+vectors, solves), the peak resident memory, and the ratio of "factor once, solve every
+position" against "refactor for every position" (estimated from the measured factorisation
+and solve times). Target (issue 9): under 20 s geometry to CSV at the default size.
+
+The read-outs ``Mv^T K^-1 F`` are formed from forward substitutions only
+(:meth:`rackdyn.fem.solvers.Factorization.bilinear`). ``--check`` computes the curve a second
+time with full solves (``solvers.HALF_SOLVES = False``) and prints the largest relative
+difference of the mesh stiffness (target: below 1e-6).
 
 ``--solvers`` also times the sparse solvers that are installed on the rack model at the
 given size (direct: PARDISO, SuperLU, CHOLMOD; iterative: AMG-preconditioned CG on two
@@ -21,12 +26,14 @@ import tempfile
 import time
 from pathlib import Path
 
+TARGET_S = 20.0
+
 
 def _peak_rss_gib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
 
 
-def run_curve(size_mm: float | None) -> None:
+def _curve(size_mm: float | None):
     from rackdyn.fem.fe_stiffness import fe_curve
     from rackdyn.meshes.case import default_case
 
@@ -34,10 +41,18 @@ def run_curve(size_mm: float | None) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["RACKDYN_CACHE_DIR"] = tmp
         t0 = time.perf_counter()
-        curve = fe_curve(case, size=None if size_mm is None else size_mm * 1e-3, progress=True)
-        out = Path(tmp) / "fe.csv"
-        curve.write_csv(out)
+        curve = fe_curve(case, size=None if size_mm is None else size_mm * 1e-3, progress=False)
+        curve.write_csv(Path(tmp) / "fe.csv")
         total = time.perf_counter() - t0
+    return curve, total
+
+
+def run_curve(size_mm: float | None, check: bool = False) -> None:
+    import numpy as np
+
+    print(f"load average before: {', '.join(f'{x:.2f}' for x in os.getloadavg())} "
+          f"({os.cpu_count()} cores)")
+    curve, total = _curve(size_mm)
     t = curve.metadata["timings"]
     n_pos = len(curve.position)
     once = t["factorisation_s"] + t["solves_s"]
@@ -45,18 +60,30 @@ def run_curve(size_mm: float | None) -> None:
     print(f"FE curve: {n_pos} positions over one support bay, mesh size "
           f"{curve.metadata['mesh_size_m'] * 1e3:g} mm, element {curve.metadata['element']}")
     print(f"  dofs: rack {t['dofs_rack']:,}, pinion {t['dofs_pinion']:,}; "
-          f"right-hand sides {t['rhs']}")
-    for stage in ("mesh", "assembly", "factorisation", "solves"):
+          f"unit loads {t['rhs']}")
+    for stage in ("mesh", "assembly", "factorisation", "loads", "solves"):
         print(f"  {stage:<14}{t[stage + '_s']:8.1f} s")
-    print(f"  total (geometry to CSV) {total:.1f} s   target < 180 s: "
-          f"{'met' if total < 180 else 'MISSED'}")
-    print(f"  peak resident memory {_peak_rss_gib():.2f} GiB   target < 8 GiB: "
-          f"{'met' if _peak_rss_gib() < 8 else 'MISSED'}")
+    print(f"  total (geometry to CSV) {total:.1f} s   target < {TARGET_S:g} s: "
+          f"{'met' if total < TARGET_S else 'MISSED'}")
+    print(f"  load average after: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"  peak resident memory {_peak_rss_gib():.2f} GiB")
     print(f"  factor once + solves {once:.1f} s; refactor per position (estimated "
           f"{n_pos} x {t['factorisation_s']:.1f} s + solves) {refactor:.0f} s: "
           f"ratio {refactor / once:.0f}x")
     print(f"  mean mesh stiffness {curve.mean / 1e6:.1f} N/um, peak-to-peak "
           f"{curve.peak_to_peak / 1e6:.1f} N/um")
+    if check:
+        from rackdyn.fem import solvers
+
+        solvers.HALF_SOLVES = False
+        try:
+            full, total_full = _curve(size_mm)
+        finally:
+            solvers.HALF_SOLVES = True
+        rel = np.max(np.abs(curve.mesh_stiffness / full.mesh_stiffness - 1.0))
+        print(f"  check: full solves {total_full:.1f} s (solves "
+              f"{full.metadata['timings']['solves_s']:.1f} s); largest relative difference "
+              f"of k_m {rel:.1e}   target < 1e-6: {'met' if rel < 1e-6 else 'MISSED'}")
 
 
 def run_solvers(size_mm: float) -> None:
@@ -104,8 +131,10 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", type=float, default=None, help="mesh size in mm (default: case)")
     ap.add_argument("--solvers", action="store_true", help="also time the sparse solvers")
+    ap.add_argument("--check", action="store_true",
+                    help="recompute with full solves and compare the curves")
     args = ap.parse_args(argv)
-    run_curve(args.size)
+    run_curve(args.size, args.check)
     if args.solvers:
         run_solvers(12.0)
         run_solvers(args.size or 6.0)
