@@ -664,18 +664,24 @@ def _inverse_map(
     ok = np.ones(m, dtype=bool)
     if m == 0:
         return x, ok
+    # Newton on the pairs still moving only (a pair stops once its step is below 1e-13;
+    # far candidates that never settle run all iterations): profiled at 15 s of the default
+    # FE curve when every pair iterated until the slowest one had converged.
+    act = np.arange(m)
     for _ in range(iterations):
-        phi, dphi = _reference_basis(elem, x)
-        r = target - np.einsum("ige,ge->ie", nodes, phi)
-        jac = np.einsum("ige,gke->eik", nodes, dphi)
+        xa, na = x[:, act], nodes[:, :, act]
+        phi, dphi = _reference_basis(elem, xa)
+        r = target[:, act] - np.einsum("ige,ge->ie", na, phi)
+        jac = np.einsum("ige,gke->eik", na, dphi)
         det = np.linalg.det(jac)
         good = np.abs(det) > 1e-300
-        dx = np.zeros((3, m))
+        dx = np.zeros((3, act.size))
         if np.any(good):
             dx[:, good] = np.linalg.solve(jac[good], r[:, good].T[:, :, None])[:, :, 0].T
-        ok &= good
-        x = np.clip(x + dx, -2.0, 3.0)
-        if np.max(np.abs(dx)) < 1e-13:
+        ok[act] &= good
+        x[:, act] = np.clip(xa + dx, -2.0, 3.0)
+        act = act[good & (np.max(np.abs(dx), axis=0) >= 1e-13)]
+        if act.size == 0:
             break
     phi, _ = _reference_basis(elem, x)
     residual = np.linalg.norm(target - np.einsum("ige,ge->ie", nodes, phi), axis=0)

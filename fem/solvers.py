@@ -200,9 +200,14 @@ def _require(method: str):
     """Import the backend of a method or raise SolverUnavailableError naming the install."""
     try:
         if method == "pardiso":
+            import os
+
             import pypardiso
 
-            pypardiso.PyPardisoSolver()  # loads MKL; fails if mkl_rt is missing
+            solver = pypardiso.PyPardisoSolver()  # loads MKL; fails if mkl_rt is missing
+            # pypardiso globs sys.prefix for mkl_rt on every new solver (0.7 s each, 5 s of
+            # the default FE curve when profiled): give later solvers the path it found
+            os.environ.setdefault("PYPARDISO_MKL_RT", solver.libmkl._name)
             return pypardiso
         if method == "cholmod":
             from sksparse import cholmod
