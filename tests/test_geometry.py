@@ -158,3 +158,21 @@ def test_no_undercut_with_shift_generated_profile_is_involute():
 def test_positions_must_be_finite(geo):
     with pytest.raises(ValueError, match="finite"):
         contact_states(geo, [0.1, math.nan])
+
+
+def test_active_profile_rack_tip_round_and_bad_input():
+    """A rack tip round of radius rho ends the rack's straight flank rho (1 - sin a) below its
+    tip line; with x = 0.3 and rho = 0.3 m that comes before the pinion's form circle."""
+    from rackdyn.meshes.geometry import active_profile
+
+    g = pinion_rack_geometry(default_case().replace("gear", profile_shift_coefficient=0.3))
+    rho = 0.3 * M
+    act = active_profile(g, "form_circle", rack_tip_round=rho)
+    hand = ((0.9 - 0.3) * M - rho * (1 - math.sin(A))) / math.sin(A)
+    assert act.s_start == pytest.approx(hand, rel=1e-12) and hand < g.s_pinion_form
+    assert "tip round" in act.start_reason and act.s_end == g.s_pinion_tip
+    assert active_profile(g, "full_addendum").s_start == pytest.approx(g.s_rack_tip)
+    with pytest.raises(ValueError, match="contact_path"):
+        active_profile(g, "somewhere")
+    with pytest.raises(ValueError, match="rack_tip_round"):
+        active_profile(g, rack_tip_round=-1.0)
