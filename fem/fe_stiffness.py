@@ -62,7 +62,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
-from rackdyn.meshes.case import Case
+from rackdyn.meshes.case import Case, CaseError
 from rackdyn.meshes.geometry import (
     PinionRackGeometry,
     contact_states,
@@ -454,6 +454,14 @@ def fe_compliances(case: Case, positions, size: float, element: str, bay, n_radi
                    progress: bool = True):
     """Rack and pinion compliance matrices at every position (cached)."""
     geo = pinion_rack_geometry(case)
+    if geo.s_start > geo.s_base_tangent + 1e-12:
+        raise CaseError(
+            f"[gear] contact_path = {case.gear.contact_path!r}: the path of contact starts at "
+            f"s = {geo.s_start * 1e3:.2f} mm, past the pinion's base-tangent point "
+            f"({geo.s_base_tangent * 1e3:.2f} mm) where the pinion has no involute; the FE "
+            f"pinion is loaded on its involute only (use 'form_circle', or a profile shift "
+            f"x >= {geo.min_shift_no_undercut:.3f} with 'full_addendum')"
+        )
     cs = contact_states(geo, positions)
     key = fe_cache.cache_key(case, positions=positions, size=size, element=element, bay=bay,
                              n_radii=n_radii, model=FE_MODEL)

@@ -2,7 +2,8 @@
 
 The 3D stiffness method (SPEC section 3) solves the same reduced stiffness matrix for every
 mesh position: ``factorize`` it once and call ``.solve(B)`` with a dense block of right-hand
-sides.
+sides, or ``.bilinear(A, B)`` for read-outs ``A^T K^-1 B`` (forward substitutions only where
+the backend exposes them).
 
 Methods
 -------

@@ -299,3 +299,11 @@ def test_fe_and_analytical_switch_pairs_at_the_form_circle_limit(coarse):
     diag = np.diagonal(res["pinion_grid"][reach])[last]
     # no frozen values: each grid step changes the compliance (a clamped radius repeated them)
     assert np.all(np.abs(np.diff(diag)) > 1e-3 * diag[:-1])
+
+
+def test_fe_refuses_a_path_beyond_the_involute():
+    case = default_case().replace("gear", contact_path="full_addendum")
+    from rackdyn.meshes.case import CaseError
+
+    with pytest.raises(CaseError, match="contact_path = 'full_addendum'.*base-tangent"):
+        fe_curve(case, size=0.015, n_positions=4, progress=False)
