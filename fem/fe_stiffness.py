@@ -411,8 +411,9 @@ def pinion_compliance_at(grid_C, s_grid, s, tooth):
     if np.any((s < s_grid[0] - tol) | (s > s_grid[-1] + tol)):
         raise ValueError("pinion contact s outside the compliance grid (the path of contact)")
     reach = (grid_C.shape[0] - 1) // 2
-    if np.any(np.abs(tooth) > reach):
-        raise ValueError(f"pinion tooth offsets beyond the read-out reach {reach}")
+    if np.any(np.abs(tooth) > reach) or np.any(np.ptp(tooth, axis=1) > reach):
+        raise ValueError(f"pinion tooth offsets (or their differences) beyond the read-out "
+                         f"reach {reach}")
     i0, w = _interp_weights(s_grid, s)
     n, k = s.shape
     C = np.zeros((n, k, k))

@@ -136,6 +136,8 @@ def test_pinion_interpolation_exact_at_nodes_and_unbiased_between():
     assert between[0, 0, 1] == pytest.approx(0.5 * (sym[3, 7] + sym[4, 7]), rel=1e-12)
     with pytest.raises(ValueError, match="outside"):
         pinion_compliance_at(G, s_grid, np.array([[0.2, 0.0]]), tooth)
+    with pytest.raises(ValueError, match="reach 1"):
+        pinion_compliance_at(G, s_grid, np.array([[0.0, 0.01]]), np.array([[-1, 1]]))
 
 
 @pytest.mark.slow
