@@ -83,7 +83,10 @@ DEFAULT_INTORDER = {"hex8": 3, "hex20": 5, "hex27": 5}
 """Default cell quadrature order per element (2^3, 3^3 and 3^3 Gauss points)."""
 
 _COMPONENTS = {"x": 0, "y": 1, "z": 2}
-_ASSEMBLY_CHUNK_BYTES = 2**27  # element-matrix block per assembly chunk (128 MiB)
+#: Element-matrix block per assembly chunk (16 MiB). Measured on the 6 mm rack (165k dofs,
+#: hex20): 128 MiB 5.8 s CPU, 32 MiB 3.3 s, 8 MiB 3.2 s, 2 MiB 3.0 s (smaller temporaries stay
+#: in cache; per-chunk overhead grows below a few MiB).
+_ASSEMBLY_CHUNK_BYTES = 2**24
 _INSIDE_EPS = 1e-9  # reference-coordinate slack for "point inside element"
 
 
@@ -336,7 +339,7 @@ def assemble_stiffness(
 ) -> tuple[sp.csr_matrix, Basis]:
     """Assemble the linear-elastic stiffness matrix on a hexahedral mesh.
 
-    Vectorised over elements (chunks of about 128 MiB of element matrices); the element
+    Vectorised over elements (chunks of about 16 MiB of element matrices); the element
     matrices are accumulated straight into the CSR storage of K.
 
     Parameters

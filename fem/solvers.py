@@ -137,7 +137,7 @@ class Factorization:
         self.n_solved += block.shape[1]
         return x[:, 0] if b.ndim == 1 else x
 
-    def bilinear(self, A: np.ndarray, B: np.ndarray, chunk: int = 32,
+    def bilinear(self, A: np.ndarray, B: np.ndarray, chunk: int = 64,
                  progress=None) -> np.ndarray:
         """``A^T K^-1 B`` (m_A x m_B), e.g. read-outs (m/N) of unit loads ``B`` by ``A``.
 
@@ -146,6 +146,8 @@ class Factorization:
         model (165k dofs, 80 M factor non-zeros, 192 loads and read-outs): 11 s against 42 s
         for the full solves, the same numbers to 2e-12 relative. Other backends solve
         ``K X = B`` and return ``A^T X``. ``progress.update(n)`` is called per chunk of B.
+        Columns go to the backend ``chunk`` at a time (each call passes over the whole factor;
+        on the rack 16, 32, 64 and 192 columns took 13.1, 8.7, 5.6 and 7.9 s).
         """
         a = np.asarray(A, dtype=float)
         b = np.asarray(B, dtype=float)
