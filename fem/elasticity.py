@@ -83,7 +83,10 @@ DEFAULT_INTORDER = {"hex8": 3, "hex20": 5, "hex27": 5}
 """Default cell quadrature order per element (2^3, 3^3 and 3^3 Gauss points)."""
 
 _COMPONENTS = {"x": 0, "y": 1, "z": 2}
-_ASSEMBLY_CHUNK_BYTES = 2**27  # element-matrix block per assembly chunk (128 MiB)
+#: Element-matrix block per assembly chunk (16 MiB). Measured on the 6 mm rack (165k dofs,
+#: hex20): 128 MiB 5.8 s CPU, 32 MiB 3.3 s, 8 MiB 3.2 s, 2 MiB 3.0 s (smaller temporaries stay
+#: in cache; per-chunk overhead grows below a few MiB).
+_ASSEMBLY_CHUNK_BYTES = 2**24
 _INSIDE_EPS = 1e-9  # reference-coordinate slack for "point inside element"
 
 
@@ -336,7 +339,7 @@ def assemble_stiffness(
 ) -> tuple[sp.csr_matrix, Basis]:
     """Assemble the linear-elastic stiffness matrix on a hexahedral mesh.
 
-    Vectorised over elements (chunks of about 128 MiB of element matrices); the element
+    Vectorised over elements (chunks of about 16 MiB of element matrices); the element
     matrices are accumulated straight into the CSR storage of K.
 
     Parameters
@@ -664,18 +667,24 @@ def _inverse_map(
     ok = np.ones(m, dtype=bool)
     if m == 0:
         return x, ok
+    # Newton on the pairs still moving only (a pair stops once its step is below 1e-13;
+    # far candidates that never settle run all iterations): profiled at 15 s of the default
+    # FE curve when every pair iterated until the slowest one had converged.
+    act = np.arange(m)
     for _ in range(iterations):
-        phi, dphi = _reference_basis(elem, x)
-        r = target - np.einsum("ige,ge->ie", nodes, phi)
-        jac = np.einsum("ige,gke->eik", nodes, dphi)
+        xa, na = x[:, act], nodes[:, :, act]
+        phi, dphi = _reference_basis(elem, xa)
+        r = target[:, act] - np.einsum("ige,ge->ie", na, phi)
+        jac = np.einsum("ige,gke->eik", na, dphi)
         det = np.linalg.det(jac)
         good = np.abs(det) > 1e-300
-        dx = np.zeros((3, m))
+        dx = np.zeros((3, act.size))
         if np.any(good):
             dx[:, good] = np.linalg.solve(jac[good], r[:, good].T[:, :, None])[:, :, 0].T
-        ok &= good
-        x = np.clip(x + dx, -2.0, 3.0)
-        if np.max(np.abs(dx)) < 1e-13:
+        ok[act] &= good
+        x[:, act] = np.clip(xa + dx, -2.0, 3.0)
+        act = act[good & (np.max(np.abs(dx), axis=0) >= 1e-13)]
+        if act.size == 0:
             break
     phi, _ = _reference_basis(elem, x)
     residual = np.linalg.norm(target - np.einsum("ige,ge->ie", nodes, phi), axis=0)

@@ -155,7 +155,8 @@ def test_profile_shift_grid_against_the_undercut_limit(tmp_path):
     assert list(t["undercut"]) == [1.0, 1.0, 0.0]
     limit = 0.9 - 22 * math.sin(math.radians(14.0)) ** 2 / 2
     assert t["min_shift_no_undercut"].to_numpy() == pytest.approx(limit, abs=2e-3)
-    assert t.loc[0.0, "contact_ratio"] == pytest.approx(1.726, abs=1e-3)  # README, hand-checked
+    # SPEC section 2: the path starts at the form circle r_F = 340.02 mm: contact ratio ~1.585
+    assert t.loc[0.0, "contact_ratio"] == pytest.approx(1.585, abs=2e-3)
     assert set(res.table.columns) == {"run", "gear.profile_shift_coefficient", "quantity",
                                       "value", "unit", "input_hash"}
     assert res.table.set_index("quantity").loc["mesh_stiffness_mean", "unit"].iloc[0] == "N/m"

@@ -44,14 +44,19 @@ FE_REFERENCE_SIZE_M, FE_REFERENCE_DOFS, FE_DOF_EXPONENT = 0.006, 164_856, 2.0
 #: 48-62 s). Sparse direct factorisation of a 3D mesh fills like dofs^(4/3) (nested
 #: dissection, George 1973) and costs like dofs^2 in time.
 FE_REFERENCE_BYTES, FE_REFERENCE_SECONDS = 2.0 * GIB, 62.0
-#: Fixed memory of one simulation process (system, statics, kernels; measured 23 MB) and per
-#: irregularity sample (x, four profiles and five cubic splines of 4 coefficients: 31 floats).
-SIM_FIXED_BYTES, BYTES_PER_TRACK_SAMPLE = 64e6, 31 * 8.0
-#: Copies of a recorded history: the integrator's array, the DataFrame, the Parquet buffer.
-HISTORY_COPIES = 3
-#: Seconds per time step and operating point (40-50 us measured, batch of 4 at load 2.5),
-#: and the set-up of a run (statics and stability limit, about 2 s).
-SECONDS_PER_STEP, SIM_SETUP_SECONDS = 5e-5, 2.0
+#: Fixed memory of one simulation process (system, statics, kernels, and the dense
+#: eigenproblem of the stability limit: a 169 MB tracemalloc peak measured for a 1 s run with
+#: the compiled loop, the same for 5 s) and per irregularity sample (x, four profiles and five
+#: cubic splines of 4 coefficients: 31 floats).
+SIM_FIXED_BYTES, BYTES_PER_TRACK_SAMPLE = 192e6, 31 * 8.0
+#: Copies of a recorded history: the compiled loop's record, the channel arrays of the
+#: DataFrame, the Arrow table and the Parquet buffer (measured growth 12.9 MB per simulated
+#: second at 5 kHz and 80 channels, i.e. about 4 copies).
+HISTORY_COPIES = 4
+#: Seconds per time step and operating point (compiled Zhai loop: about 2 us per step plus
+#: recording, 8 us per step wall at load 7 through ``rackdyn simulate``), and the set-up of a
+#: run (statics and stability limit, about 2 s).
+SECONDS_PER_STEP, SIM_SETUP_SECONDS = 1e-5, 2.0
 #: Mesh command: bytes per estimated FE dof of gmsh, meshio, the checks and the writer
 #: (measured: 67 MB peak RSS growth for the rack at 6 mm, all teeth refined, 23,298 nodes).
 MESH_BYTES_PER_DOF = 400.0
