@@ -1,0 +1,624 @@
+"""Flexible ballasted track with the rack on the sleepers, over a window that moves with the car.
+
+Model (Zhai's vehicle-track coupled model, ballasted track; Zhai, Wang & Lin, J. Sound Vib.
+270 (2004) 673-683; Zhai, *Vehicle-Track Coupled Dynamics*, 2020, ch. 2; SPEC section 4b)
+------------------------------------------------------------------------------------------
+* **Rails** (left, right): Euler-Bernoulli beams in vertical bending (w, w'), lateral bending
+  (v, v') and axial extension (u) -- cubic Hermite elements for the bending, linear elements
+  for the axial part, ``rail_elements_per_bay`` elements between two sleepers. Torsion is left
+  out (the lateral contact acts at the rail axis).
+* **Rail seats**: vertical pad (k_p, c_p) from the rail to the half sleeper under it, lateral
+  and longitudinal fastening (k_fy, c_fy; k_fx, c_fx) from the rail to the sleeper.
+* **Sleepers** (rigid): vertical motion of each half sleeper (Zhai's half-sleeper masses, which
+  together carry the sleeper's heave and roll), one lateral and one longitudinal motion with
+  the whole sleeper mass. Laterally and longitudinally the sleeper rests on the ballast
+  (lateral and longitudinal ballast resistance, k_by c_by, k_bx c_bx, to the ground).
+* **Ballast** blocks under each half sleeper (m_b; k_b c_b to the sleeper), with shear springs
+  (k_w, c_w) to the neighbouring blocks on the same side and the subgrade (k_f, c_f) below.
+* **Rack**: segments of ``rack.teeth`` pitches (2.4 m), axial bars and vertical beams with
+  **one element per sleeper bay** (nodes on the rack supports = on every sleeper), bolted to
+  the sleeper at every support node through the rack fastener: vertical (k_rz, c_rz) to the
+  sleeper's centre (the mean of its two half sleepers), longitudinal (k_rx, c_rx) on the bar's
+  bottom-fibre displacement u + (h/2) w' to the sleeper. Segments are separate bars (the joint
+  gap is open; each end has its own fastener, so a joint sleeper carries two).
+
+Nothing counted twice (the rack)
+--------------------------------
+The mesh stiffness k_m(x) (rackdyn.fem.analytical / fe_stiffness) already holds the rack bar's
+deflection between *rigid* supports; its rigid support patches hold the bar's bottom fibre
+(w and the axial displacement) over 80 mm, i.e. each bay is (almost) clamped at both ends. A
+cubic Hermite / linear element is the exact static solution of a bay for *nodal* motion
+(w, w', u at its ends), and the consistent nodal loads of a point load are the clamped bay's
+end reactions. So the exact static displacement of the rack under a tooth force splits into
+
+    (clamped-bay deflection: in k_m)  +  (Hermite interpolation of the nodal motion: here)
+
+and the dynamic rack carries only the support motion and the axial dynamics, with no local
+compliance of its own. ``tests/test_flexible.py`` proves it against the independent rack-bar
+code (rackdyn.fem.rack_beam): compliance with elastic supports minus compliance with rigid ones
+equals the track's point compliance W K^-1 W^T of this model.
+
+The rails' deflection between sleepers is handled the same way, but here nothing else holds
+it: the contact weights give the nodal (Hermite) part and :meth:`FlexibleTrack.
+local_compliance` the clamped-element part a^3 b^3 / (3 EI l^3) (Roark, fixed-fixed beam,
+point load), which the contact sees in series with its own spring. With it the static
+deflection under a wheel is exact for any element size.
+
+State, window and contacts
+--------------------------
+q_track is measured from the track's static equilibrium under its **own weight** (gravity on the
+track's masses is then balanced inside the track and does not appear; the vehicle's loads
+reach the track only through the contacts). Degrees of freedom are grouped in **blocks** of one
+rack segment (``segment_bays`` sleeper bays): rails, sleepers, ballast and rack of that
+length. The window holds ``n_blocks`` blocks; K, C and M depend only on block indices, so
+moving the window forward by k segments is the explicit operation :func:`shift_state`: drop
+the k rearmost blocks, renumber, and append k blocks at rest in their static state (zero).
+Window-local x runs from the window's rear end; ``origin`` is its track position.
+
+For the time loop the track is: a diagonal mass ``mass`` (lumped: translations m l / 2, rotations
+m l^3 / 78 per element end, Hinton, Rock & Zienkiewicz 1976), sparse ``stiffness`` and
+``damping`` (CSR), and contact weights (:meth:`FlexibleTrack.contact_weights`): for each
+channel a fixed-width row of DOF indices and weights so that
+
+    contact displacement d = W(x) q_track (+ local_compliance(x) F),   track load = W(x)^T F.
+
+Channels: rail vertical and rail lateral under each wheel, rack longitudinal (at the contact
+height above the bar axis: u - e w') and rack vertical under each pinion.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from rackdyn.meshes.case import Case
+from rackdyn.meshes.geometry import pinion_rack_geometry
+
+__all__ = [
+    "ContactWeights",
+    "FlexibleTrack",
+    "FlexibleTrackParameters",
+    "RAIL_COMPONENTS",
+    "build_flexible_track",
+    "flexible_parameters",
+    "hermite",
+    "shift_state",
+    "window_blocks",
+]
+
+RAIL_COMPONENTS = ("w", "w'", "v", "v'", "u")
+"""Rail node DOFs: vertical w (up), its slope, lateral v (left), its slope, axial u (forward)."""
+SLEEPER_COMPONENTS = ("z_left", "z_right", "y", "x")
+RACK_COMPONENTS = ("u", "w", "w'")
+WIDTH = 6
+"""Entries per contact-weight row (rack longitudinal: 2 axial + 4 bending)."""
+
+
+@dataclass(frozen=True)
+class FlexibleTrackParameters:
+    """Flexible-track data in SI (per rail seat unless stated). Build with
+    :func:`flexible_parameters`; tests replace single fields (dataclasses.replace).
+
+    Attributes
+    ----------
+    gauge, bay : m -- rail distance (lateral position +-gauge/2), sleeper spacing L
+    rail_E : Pa; rail_area : m^2; rail_Iy, rail_Iz : m^4 (vertical, lateral bending);
+    rail_mass : kg/m
+    pad_k, pad_c : N/m, N s/m -- rail pad and fastening, vertical
+    fast_ky, fast_cy, fast_kx, fast_cx : N/m, N s/m -- fastening, lateral and longitudinal
+    half_sleeper_mass : kg (the lateral/longitudinal sleeper mass is twice this)
+    ballast_mass, ballast_k, ballast_c : kg, N/m, N s/m -- block under a half sleeper
+    shear_k, shear_c : N/m, N s/m -- between neighbouring ballast blocks
+    subgrade_k, subgrade_c : N/m, N s/m -- under a ballast block
+    sleeper_ky, sleeper_cy, sleeper_kx, sleeper_cx : N/m, N s/m -- lateral / longitudinal
+        ballast resistance per sleeper
+    rack_E : Pa; rack_area : m^2; rack_I : m^4; rack_mass : kg/m (bar and teeth)
+    rack_fastener_offset : m -- fastener below the bar axis (h/2: the bottom face)
+    rack_fastener_length : m -- fastener (support patch) length along the rack, l_f: its
+        vertical stiffness spread over l_f resists the bar's rotation with k_rz l_f^2 / 12
+    rack_contact_height : m -- tooth force above the bar axis (pitch line), e
+    rack_kz, rack_cz, rack_kx, rack_cx : N/m, N s/m -- rack fastener per support
+    segment_bays : bays per rack segment (= DOF block); joint_gap : m
+    rail_elements : rail elements per bay
+    """
+
+    gauge: float
+    bay: float
+    rail_E: float
+    rail_area: float
+    rail_Iy: float
+    rail_Iz: float
+    rail_mass: float
+    pad_k: float
+    pad_c: float
+    fast_ky: float
+    fast_cy: float
+    fast_kx: float
+    fast_cx: float
+    half_sleeper_mass: float
+    ballast_mass: float
+    ballast_k: float
+    ballast_c: float
+    shear_k: float
+    shear_c: float
+    subgrade_k: float
+    subgrade_c: float
+    sleeper_ky: float
+    sleeper_cy: float
+    sleeper_kx: float
+    sleeper_cx: float
+    rack_E: float
+    rack_area: float
+    rack_I: float
+    rack_mass: float
+    rack_fastener_offset: float
+    rack_fastener_length: float
+    rack_contact_height: float
+    rack_kz: float
+    rack_cz: float
+    rack_kx: float
+    rack_cx: float
+    segment_bays: int
+    joint_gap: float
+    rail_elements: int
+    window_margin: float
+
+
+def flexible_parameters(case: Case) -> FlexibleTrackParameters:
+    """The flexible-track parameters of a case ([track] keys, rack from [rack]/[supports]).
+
+    The sleeper spacing is the rack support spacing (the rack sits on every sleeper, SPEC
+    section 4b); the rack segment must span a whole number of bays from a support at its start.
+    Rack bar: the solid bar below the root line (face width x base height) in bending and
+    extension; its mass adds the teeth, counted as filling half the pitch over their depth.
+    """
+    t, sup, mat = case.track, case.supports, case.material
+    geo = pinion_rack_geometry(case)
+    bays = geo.rack_length / sup.spacing
+    if abs(bays - round(bays)) > 1e-4 or sup.first_support > 1e-9:
+        raise ValueError(
+            f"[track] model = 'flexible' needs the rack segment ({geo.rack_length * 1e3:g} mm) "
+            f"to span a whole number of support bays ([supports] spacing_mm = "
+            f"{sup.spacing * 1e3:g}) from a support at its start (first_support_mm = "
+            f"{sup.first_support * 1e3:g}; allowed: 0)"
+        )
+    b, h = geo.face_width, geo.rack_base_height
+    depth = geo.addendum + geo.dedendum
+    axis_y = geo.rack_root_y - h / 2.0
+    return FlexibleTrackParameters(
+        gauge=t.gauge, bay=sup.spacing,
+        rail_E=t.rail_youngs_modulus, rail_area=t.rail_area, rail_Iy=t.rail_vertical_inertia,
+        rail_Iz=t.rail_lateral_inertia, rail_mass=t.rail_mass_per_length,
+        pad_k=t.seat_pad_stiffness, pad_c=t.seat_pad_damping,
+        fast_ky=t.seat_fastening_lateral_stiffness, fast_cy=t.seat_fastening_lateral_damping,
+        fast_kx=t.seat_fastening_longitudinal_stiffness,
+        fast_cx=t.seat_fastening_longitudinal_damping,
+        half_sleeper_mass=t.half_sleeper_mass,
+        ballast_mass=t.ballast_block_mass, ballast_k=t.ballast_block_stiffness,
+        ballast_c=t.ballast_block_damping, shear_k=t.ballast_shear_stiffness,
+        shear_c=t.ballast_shear_damping, subgrade_k=t.subgrade_block_stiffness,
+        subgrade_c=t.subgrade_block_damping,
+        sleeper_ky=t.sleeper_lateral_resistance, sleeper_cy=t.sleeper_lateral_damping,
+        sleeper_kx=t.sleeper_longitudinal_resistance,
+        sleeper_cx=t.sleeper_longitudinal_damping,
+        rack_E=mat.youngs_modulus, rack_area=b * h, rack_I=b * h**3 / 12.0,
+        rack_mass=mat.density * b * (h + 0.5 * depth),
+        rack_fastener_offset=h / 2.0, rack_fastener_length=sup.patch_length,
+        rack_contact_height=-axis_y,
+        rack_kz=t.rack_fastener_vertical_stiffness, rack_cz=t.rack_fastener_vertical_damping,
+        rack_kx=t.rack_fastener_longitudinal_stiffness,
+        rack_cx=t.rack_fastener_longitudinal_damping,
+        segment_bays=int(round(bays)), joint_gap=t.rack_joint_gap,
+        rail_elements=t.rail_elements_per_bay, window_margin=t.track_window_margin,
+    )
+
+
+def hermite(xi, length):
+    """Cubic Hermite shape functions and their x-derivatives on an element of ``length`` (m).
+
+    Returns ``(n, dn)``, each (..., 4), for the DOFs (w_1, w'_1, w_2, w'_2) at the local
+    coordinate ``xi`` in [0, 1] (the exact Euler-Bernoulli deflection of a span loaded only
+    at its ends; e.g. Przemieniecki, *Theory of Matrix Structural Analysis*, 1968, ch. 5).
+    """
+    xi = np.asarray(xi, dtype=float)
+    l = length
+    n = np.stack([1 - 3 * xi**2 + 2 * xi**3, l * (xi - 2 * xi**2 + xi**3),
+                  3 * xi**2 - 2 * xi**3, l * (xi**3 - xi**2)], axis=-1)
+    dn = np.stack([(6 * xi**2 - 6 * xi) / l, 1 - 4 * xi + 3 * xi**2,
+                   (6 * xi - 6 * xi**2) / l, 3 * xi**2 - 2 * xi], axis=-1)
+    return n, dn
+
+
+def _beam_matrices(EI, EA, m, l):
+    """Element stiffness (w1, w'1, w2, w'2) and (u1, u2), and the lumped (HRZ) masses."""
+    kb = EI / l**3 * np.array([[12, 6 * l, -12, 6 * l], [6 * l, 4 * l * l, -6 * l, 2 * l * l],
+                               [-12, -6 * l, 12, -6 * l], [6 * l, 2 * l * l, -6 * l, 4 * l * l]])
+    ka = EA / l * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    # Hinton-Rock-Zienkiewicz lumping: consistent diagonal (156, 4 l^2) scaled to m l
+    mb = m * l / 2.0 * np.array([1.0, l * l / 39.0, 1.0, l * l / 39.0])
+    return kb, ka, mb
+
+
+@dataclass(frozen=True)
+class ContactWeights:
+    """Contact rows: displacement d_c = sum_k weight[c, k] q[index[c, k]] (m).
+
+    Attributes
+    ----------
+    index : (n_ch, 6) int; weight : (n_ch, 6) float -- unused entries have weight 0
+    local : (n_ch,) m/N -- the contact point's compliance within its element (series)
+    """
+
+    index: np.ndarray
+    weight: np.ndarray
+    local: np.ndarray
+
+    def matrix(self, n_dof: int) -> sp.csr_matrix:
+        """W as a sparse (n_ch, n_dof) matrix."""
+        n_ch = self.index.shape[0]
+        rows = np.repeat(np.arange(n_ch), self.index.shape[1])
+        return sp.csr_matrix((self.weight.ravel(), (rows, self.index.ravel())),
+                             shape=(n_ch, n_dof))
+
+
+@dataclass(frozen=True, eq=False)
+class FlexibleTrack:
+    """The windowed flexible track (SI). Build with :func:`build_flexible_track`.
+
+    Attributes
+    ----------
+    params : FlexibleTrackParameters
+    n_blocks, block_size : window length in rack segments; DOFs per segment
+    n_dof : int
+    mass : (n_dof,) kg or kg m^2 -- diagonal
+    stiffness, damping : CSR (n_dof, n_dof) N/m, N s/m
+    dof_names : tuple of str
+    """
+
+    params: FlexibleTrackParameters
+    n_blocks: int
+    block_size: int
+    n_dof: int
+    mass: np.ndarray
+    stiffness: sp.csr_matrix
+    damping: sp.csr_matrix
+    dof_names: tuple[str, ...]
+
+    # ---- layout -------------------------------------------------------------------------
+    @property
+    def block_length(self) -> float:
+        """Length of one block (a rack segment), m."""
+        return self.params.segment_bays * self.params.bay
+
+    @property
+    def length(self) -> float:
+        """Window length, m (the rails end at the last rail node, one element short of it)."""
+        return self.n_blocks * self.block_length
+
+    @property
+    def element_length(self) -> float:
+        return self.params.bay / self.params.rail_elements
+
+    @property
+    def n_sleepers(self) -> int:
+        return self.n_blocks * self.params.segment_bays
+
+    def _nodes_per_block(self) -> int:
+        return self.params.segment_bays * self.params.rail_elements
+
+    def rail_dof(self, rail, node, comp):
+        """Global index of rail DOF ``comp`` (index in RAIL_COMPONENTS) at rail node ``node``."""
+        npb = self._nodes_per_block()
+        node = np.asarray(node)
+        return (node // npb) * self.block_size + (rail * npb + node % npb) * 5 + comp
+
+    def sleeper_dof(self, sleeper, comp):
+        """Global index of sleeper DOF ``comp`` (SLEEPER_COMPONENTS index)."""
+        nsb, npb = self.params.segment_bays, self._nodes_per_block()
+        sleeper = np.asarray(sleeper)
+        return (sleeper // nsb) * self.block_size + 10 * npb + 4 * (sleeper % nsb) + comp
+
+    def ballast_dof(self, sleeper, side):
+        """Global index of the ballast block under sleeper ``sleeper``, side 0 left / 1 right."""
+        nsb, npb = self.params.segment_bays, self._nodes_per_block()
+        sleeper = np.asarray(sleeper)
+        return (sleeper // nsb) * self.block_size + 10 * npb + 4 * nsb + 2 * (sleeper % nsb) \
+            + side
+
+    def rack_dof(self, block, node, comp):
+        """Global index of rack DOF ``comp`` (RACK_COMPONENTS) at node 0..segment_bays of block."""
+        nsb, npb = self.params.segment_bays, self._nodes_per_block()
+        return np.asarray(block) * self.block_size + 10 * npb + 6 * nsb + 3 * np.asarray(node) \
+            + comp
+
+    # ---- contacts -----------------------------------------------------------------------
+    def _check_inside(self, x, what, hi):
+        x = np.asarray(x, dtype=float)
+        if np.any(x < 0.0) or np.any(x > hi):
+            raise ValueError(
+                f"{what} contact at window position {np.min(x):.3f}..{np.max(x):.3f} m lies "
+                f"outside the track window [0, {hi:.3f}] m (shift the window: shift_state)"
+            )
+        return x
+
+    def rail_weights(self, x, rail, lateral=False) -> ContactWeights:
+        """Rows for the rail's vertical (or lateral) displacement at window positions ``x`` (m).
+
+        ``rail``: 0 left, 1 right (array like ``x``). Hermite interpolation of the element
+        holding x; ``local`` = a^3 b^3 / (3 EI l^3), the clamped element's deflection under a
+        unit point load (Roark's Formulas, fixed-fixed beam; exact for Euler-Bernoulli).
+        """
+        p = self.params
+        l = self.element_length
+        n_nodes = self.n_blocks * self._nodes_per_block()
+        x = self._check_inside(x, "rail", (n_nodes - 1) * l)
+        rail = np.broadcast_to(np.asarray(rail), x.shape)
+        el = np.clip(np.floor(x / l).astype(int), 0, n_nodes - 2)
+        xi = x / l - el
+        n, _ = hermite(xi, l)
+        c0 = 2 if lateral else 0
+        idx = np.zeros((*x.shape, WIDTH), dtype=np.int64)
+        wt = np.zeros((*x.shape, WIDTH))
+        for k, (node_off, comp) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
+            idx[..., k] = self.rail_dof(rail, el + node_off, c0 + comp)
+            wt[..., k] = n[..., k]
+        EI = p.rail_E * (p.rail_Iz if lateral else p.rail_Iy)
+        local = (xi * (1 - xi)) ** 3 * l**3 / (3.0 * EI)
+        return ContactWeights(idx, wt, local)
+
+    def rack_weights(self, x, longitudinal) -> ContactWeights:
+        """Rows for the rack's displacement under the pinion at window positions ``x`` (m).
+
+        Longitudinal (forward) at the contact height e above the bar axis: u - e w', or
+        vertical (up) w; both interpolated in the bay (one element per bay) holding x. No local
+        compliance: the bay's own deflection is in k_m(x) (see the module docstring).
+        """
+        p = self.params
+        x = self._check_inside(x, "rack", self.length)
+        bay = np.clip(np.floor(x / p.bay).astype(int), 0, self.n_sleepers - 1)
+        xi = x / p.bay - bay
+        block, j = bay // p.segment_bays, bay % p.segment_bays
+        n, dn = hermite(xi, p.bay)
+        idx = np.zeros((*x.shape, WIDTH), dtype=np.int64)
+        wt = np.zeros((*x.shape, WIDTH))
+        bend = ((0, 1), (0, 2), (1, 1), (1, 2))  # (node offset, comp): w1, w'1, w2, w'2
+        for k, (off, comp) in enumerate(bend):
+            idx[..., k] = self.rack_dof(block, j + off, comp)
+            wt[..., k] = -p.rack_contact_height * dn[..., k] if longitudinal else n[..., k]
+        if longitudinal:
+            for k, off in ((4, 0), (5, 1)):
+                idx[..., k] = self.rack_dof(block, j + off, 0)
+            wt[..., 4] = 1.0 - xi
+            wt[..., 5] = xi
+        return ContactWeights(idx, wt, np.zeros(x.shape))
+
+    def contact_weights(self, x_wheels, wheel_rails, x_pinions) -> ContactWeights:
+        """All channels, in this order: rail vertical under each wheel, rail lateral under each
+        wheel, rack longitudinal under each pinion, rack vertical under each pinion."""
+        parts = [self.rail_weights(x_wheels, wheel_rails), self.rail_weights(
+            x_wheels, wheel_rails, lateral=True), self.rack_weights(x_pinions, True),
+            self.rack_weights(x_pinions, False)]
+        return ContactWeights(*(np.concatenate([getattr(w, f) for w in parts])
+                                for f in ("index", "weight", "local")))
+
+    # ---- statics and forces -------------------------------------------------------------
+    def static_response(self, weights: ContactWeights, forces) -> np.ndarray:
+        """Static q (m, rad) under contact forces (N, along each channel): K q = W^T F."""
+        load = weights.matrix(self.n_dof).T @ np.asarray(forces, dtype=float)
+        return spla.spsolve(self.stiffness.tocsc(), load)
+
+    def subgrade_forces(self, q, v=None) -> np.ndarray:
+        """Force of each ballast block on the subgrade (N, down positive), (n_sleepers, 2)."""
+        p = self.params
+        s = np.arange(self.n_sleepers)
+        idx = np.stack([self.ballast_dof(s, 0), self.ballast_dof(s, 1)], axis=-1)
+        f = -p.subgrade_k * q[idx]
+        return f if v is None else f - p.subgrade_c * v[idx]
+
+    def ballast_forces(self, q, v=None) -> np.ndarray:
+        """Force of each half sleeper on its ballast block (N, down positive), (n_sleepers, 2)."""
+        p = self.params
+        s = np.arange(self.n_sleepers)
+        zs = np.stack([self.sleeper_dof(s, 0), self.sleeper_dof(s, 1)], axis=-1)
+        zb = np.stack([self.ballast_dof(s, 0), self.ballast_dof(s, 1)], axis=-1)
+        f = -p.ballast_k * (q[zs] - q[zb])
+        return f if v is None else f - p.ballast_c * (v[zs] - v[zb])
+
+    def sleeper_longitudinal_forces(self, q, v=None) -> np.ndarray:
+        """Force of each sleeper on the ballast along the track (N, forward), (n_sleepers,)."""
+        p = self.params
+        ix = self.sleeper_dof(np.arange(self.n_sleepers), 3)
+        f = p.sleeper_kx * q[ix]
+        return f if v is None else f + p.sleeper_cx * v[ix]
+
+    def rack_fastener_forces(self, q, v=None) -> tuple[np.ndarray, np.ndarray]:
+        """Forces of the rack on each fastener (N): (longitudinal forward, vertical up), each
+        (n_blocks, segment_bays + 1); a node without a sleeper (window front) gives 0."""
+        p = self.params
+        nsb = p.segment_bays
+        blk, node = np.meshgrid(np.arange(self.n_blocks), np.arange(nsb + 1), indexing="ij")
+        sl = blk * nsb + node
+        has = sl < self.n_sleepers
+        slc = np.minimum(sl, self.n_sleepers - 1)
+        out = []
+        for vec, kx, kz in ((q, p.rack_kx, p.rack_kz), (v, p.rack_cx, p.rack_cz)):
+            if vec is None:
+                continue
+            ub = vec[self.rack_dof(blk, node, 0)] + p.rack_fastener_offset * vec[
+                self.rack_dof(blk, node, 2)]
+            fx = kx * (ub - vec[self.sleeper_dof(slc, 3)])
+            zs = 0.5 * (vec[self.sleeper_dof(slc, 0)] + vec[self.sleeper_dof(slc, 1)])
+            fz = kz * (vec[self.rack_dof(blk, node, 1)] - zs)
+            out.append((np.where(has, fx, 0.0), np.where(has, fz, 0.0)))
+        fx = sum(o[0] for o in out)
+        fz = sum(o[1] for o in out)
+        return fx, fz
+
+    def highest_frequency(self) -> float:
+        """Largest undamped natural frequency omega_max (rad/s) of the track alone: Zhai's
+        explicit scheme needs dt < 2 / omega_max (rackdyn.rom.dynamics.integrator)."""
+        minv = sp.diags(1.0 / np.sqrt(self.mass))
+        a = (minv @ self.stiffness @ minv).tocsc()
+        lam = spla.eigsh(a, k=1, which="LA", return_eigenvectors=False, tol=1e-6)
+        return float(math.sqrt(lam[0]))
+
+
+class _Assembly:
+    """Triplet lists for K and C and a mass vector."""
+
+    def __init__(self, n):
+        self.rows, self.cols, self.k, self.c = [], [], [], []
+        self.mass = np.zeros(n)
+
+    def matrix(self, dofs, kmat, cmat=None):
+        dofs = np.asarray(dofs)
+        r, c = np.meshgrid(dofs, dofs, indexing="ij")
+        self.rows.append(r.ravel())
+        self.cols.append(c.ravel())
+        self.k.append(np.asarray(kmat, dtype=float).ravel())
+        self.c.append(np.zeros(r.size) if cmat is None else np.asarray(cmat, float).ravel())
+
+    def link(self, dofs, coeffs, k, c):
+        """A spring-damper on the relative coordinate a = sum(coeffs * q[dofs])."""
+        g = np.asarray(coeffs, dtype=float)
+        self.matrix(dofs, k * np.outer(g, g), c * np.outer(g, g))
+
+    def build(self, n):
+        r, c = np.concatenate(self.rows), np.concatenate(self.cols)
+        k = sp.csr_matrix((np.concatenate(self.k), (r, c)), shape=(n, n))
+        d = sp.csr_matrix((np.concatenate(self.c), (r, c)), shape=(n, n))
+        k.eliminate_zeros()
+        d.eliminate_zeros()
+        return k, d
+
+
+def window_blocks(params: FlexibleTrackParameters, contact_span: float) -> int:
+    """Blocks (rack segments) in a window that keeps ``params.window_margin`` of track behind
+    the rearmost and ahead of the foremost contact (``contact_span`` m apart), for any shift
+    phase: ceil((span + 2 margin) / segment) + 1."""
+    seg = params.segment_bays * params.bay
+    return int(math.ceil((contact_span + 2.0 * params.window_margin) / seg - 1e-12)) + 1
+
+
+def build_flexible_track(params: FlexibleTrackParameters, n_blocks: int) -> FlexibleTrack:
+    """Assemble the flexible track over ``n_blocks`` rack segments (see the module docstring).
+
+    Parameters
+    ----------
+    params : FlexibleTrackParameters
+    n_blocks : int -- window length in segments (:func:`window_blocks`)
+    """
+    p = params
+    if n_blocks < 2:
+        raise ValueError(f"n_blocks = {n_blocks!r}: the window needs at least 2 rack segments")
+    if p.rail_elements < 1 or p.segment_bays < 1:
+        raise ValueError("rail_elements and segment_bays must be >= 1")
+    nsb, ne = p.segment_bays, p.rail_elements
+    npb = nsb * ne
+    block_size = 10 * npb + 4 * nsb + 2 * nsb + 3 * (nsb + 1)
+    n = n_blocks * block_size
+    trk = FlexibleTrack(p, n_blocks, block_size, n, np.zeros(n), None, None, ())
+    asm = _Assembly(n)
+    l = p.bay / ne
+    n_nodes = n_blocks * npb
+    n_sl = n_blocks * nsb
+    # rails: vertical (w, w'), lateral (v, v'), axial (u)
+    for rail in (0, 1):
+        for EI, c0 in ((p.rail_E * p.rail_Iy, 0), (p.rail_E * p.rail_Iz, 2)):
+            kb, ka, mb = _beam_matrices(EI, p.rail_E * p.rail_area, p.rail_mass, l)
+            for e in range(n_nodes - 1):
+                dofs = [trk.rail_dof(rail, e, c0), trk.rail_dof(rail, e, c0 + 1),
+                        trk.rail_dof(rail, e + 1, c0), trk.rail_dof(rail, e + 1, c0 + 1)]
+                asm.matrix(dofs, kb)
+                asm.mass[dofs] += mb
+        for e in range(n_nodes - 1):
+            dofs = [trk.rail_dof(rail, e, 4), trk.rail_dof(rail, e + 1, 4)]
+            asm.matrix(dofs, ka)
+            asm.mass[dofs] += p.rail_mass * l / 2.0
+    # rail seats, sleepers, ballast
+    for s in range(n_sl):
+        for rail in (0, 1):
+            node = s * ne
+            asm.link([trk.rail_dof(rail, node, 0), trk.sleeper_dof(s, rail)], [1, -1],
+                     p.pad_k, p.pad_c)
+            asm.link([trk.rail_dof(rail, node, 2), trk.sleeper_dof(s, 2)], [1, -1],
+                     p.fast_ky, p.fast_cy)
+            asm.link([trk.rail_dof(rail, node, 4), trk.sleeper_dof(s, 3)], [1, -1],
+                     p.fast_kx, p.fast_cx)
+            zb = trk.ballast_dof(s, rail)
+            asm.link([trk.sleeper_dof(s, rail), zb], [1, -1], p.ballast_k, p.ballast_c)
+            asm.link([zb], [1], p.subgrade_k, p.subgrade_c)
+            if s + 1 < n_sl:
+                asm.link([zb, trk.ballast_dof(s + 1, rail)], [1, -1], p.shear_k, p.shear_c)
+            asm.mass[trk.sleeper_dof(s, rail)] += p.half_sleeper_mass
+            asm.mass[zb] += p.ballast_mass
+        asm.link([trk.sleeper_dof(s, 2)], [1], p.sleeper_ky, p.sleeper_cy)
+        asm.link([trk.sleeper_dof(s, 3)], [1], p.sleeper_kx, p.sleeper_cx)
+        asm.mass[trk.sleeper_dof(s, 2)] += 2 * p.half_sleeper_mass
+        asm.mass[trk.sleeper_dof(s, 3)] += 2 * p.half_sleeper_mass
+    # rack segments: one element per bay, a fastener at every node that has a sleeper
+    kb, ka, mb = _beam_matrices(p.rack_E * p.rack_I, p.rack_E * p.rack_area, p.rack_mass, p.bay)
+    for b in range(n_blocks):
+        for j in range(nsb):
+            bend = [trk.rack_dof(b, j, 1), trk.rack_dof(b, j, 2), trk.rack_dof(b, j + 1, 1),
+                    trk.rack_dof(b, j + 1, 2)]
+            asm.matrix(bend, kb)
+            asm.mass[bend] += mb
+            ax = [trk.rack_dof(b, j, 0), trk.rack_dof(b, j + 1, 0)]
+            asm.matrix(ax, ka)
+            asm.mass[ax] += p.rack_mass * p.bay / 2.0
+        for j in range(nsb + 1):
+            s = b * nsb + j
+            if s >= n_sl:
+                continue
+            asm.link([trk.rack_dof(b, j, 1), trk.sleeper_dof(s, 0), trk.sleeper_dof(s, 1)],
+                     [1.0, -0.5, -0.5], p.rack_kz, p.rack_cz)
+            asm.link([trk.rack_dof(b, j, 0), trk.rack_dof(b, j, 2), trk.sleeper_dof(s, 3)],
+                     [1.0, p.rack_fastener_offset, -1.0], p.rack_kx, p.rack_cx)
+            # the vertical stiffness spread over the patch resists rotation (sleeper pitch in
+            # the ballast is not a DOF: the patch's rotation is taken against the ground)
+            arm = p.rack_fastener_length**2 / 12.0
+            asm.link([trk.rack_dof(b, j, 2)], [1.0], p.rack_kz * arm, p.rack_cz * arm)
+    # the last rail node of the window has no element ahead: it stays as it is (free end)
+    k, c = asm.build(n)
+    return replace(trk, mass=asm.mass, stiffness=k, damping=c, dof_names=_names(trk))
+
+
+def _names(trk: FlexibleTrack) -> tuple[str, ...]:
+    names = [""] * trk.n_dof
+    ne, nsb = trk.params.rail_elements, trk.params.segment_bays
+    for rail, side in ((0, "left"), (1, "right")):
+        for node in range(trk.n_blocks * nsb * ne):
+            for c, comp in enumerate(RAIL_COMPONENTS):
+                names[int(trk.rail_dof(rail, node, c))] = f"rail_{side}[{node}].{comp}"
+    for s in range(trk.n_sleepers):
+        for c, comp in enumerate(SLEEPER_COMPONENTS):
+            names[int(trk.sleeper_dof(s, c))] = f"sleeper[{s}].{comp}"
+        for side, name in ((0, "left"), (1, "right")):
+            names[int(trk.ballast_dof(s, side))] = f"ballast_{name}[{s}].z"
+    for b in range(trk.n_blocks):
+        for j in range(nsb + 1):
+            for c, comp in enumerate(RACK_COMPONENTS):
+                names[int(trk.rack_dof(b, j, c))] = f"rack[{b}][{j}].{comp}"
+    return tuple(names)
+
+
+def shift_state(arr, n_shift: int, block_size: int) -> np.ndarray:
+    """The window moved forward by ``n_shift`` rack segments: the explicit state operation.
+
+    Along the last axis (the track DOFs) the first ``n_shift`` blocks are dropped, the rest
+    move back by ``n_shift`` blocks, and ``n_shift`` new blocks at the front start at 0 (the
+    static state under the track's own weight, at rest). Works for q, q', q'' and any stored
+    previous acceleration alike; the window origin advances by n_shift segments.
+    """
+    arr = np.asarray(arr)
+    if n_shift < 0:
+        raise ValueError(f"n_shift = {n_shift!r}: the window only moves forward (>= 0)")
+    out = np.zeros_like(arr)
+    cut = n_shift * block_size
+    if cut < arr.shape[-1]:
+        out[..., : arr.shape[-1] - cut] = arr[..., cut:]
+    return out

@@ -1,0 +1,130 @@
+"""Point receptance of the flexible track (rail and rack), and the closed forms beside it.
+
+* :func:`point_receptance` -- the discrete model's receptance at a contact channel,
+  H(omega) = w (K + i omega C - omega^2 M)^-1 w^T + local compliance (m/N), w the channel's
+  contact weights (rackdyn.rom.track.flexible).
+* Closed forms of the continuously supported track (smeared supports, no sleeper passing):
+  - :func:`seat_dynamic_stiffness`: the support column under one rail seat (pad, half
+    sleeper, ballast block, subgrade; Zhai's layers without the ballast shear);
+  - :func:`beam_on_foundation_receptance`: an infinite Euler-Bernoulli beam on a foundation
+    of (complex) modulus s(omega) = k(omega) - m omega^2 per length; statically
+    w_0 = P beta / (2 k), beta = (k / 4 EI)^(1/4) (Hetenyi, *Beams on Elastic Foundation*,
+    1946; SPEC 4b);
+  - :func:`bar_on_foundation_receptance`: an infinite bar (EA) on a longitudinal foundation,
+    statically 1 / (2 sqrt(EA k_f)) (SPEC 4b);
+  - :func:`pinned_pinned_frequency`: the rail's bending mode between two sleepers,
+    f = (pi / L)^2 sqrt(EI / m) / (2 pi) (Euler-Bernoulli; e.g. Knothe & Grassie, Vehicle
+    System Dynamics 22 (1993) 209-262).
+
+Derivation of the dynamic beam formula (the static one is its omega -> 0 limit): for x > 0
+w = A e^(-a x) + B e^(-b x) with a, b the two roots of r^4 = -s / EI with positive real part;
+symmetry w'(0) = 0 and the shear jump EI w'''(0+) = P / 2 give w(0) = P / (2 EI a b (a + b)).
+For s = k > 0 real, a, b = beta (1 +- i) and this is P / (8 EI beta^3) = P beta / (2 k).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .flexible import ContactWeights, FlexibleTrack, FlexibleTrackParameters
+
+__all__ = [
+    "bar_on_foundation_receptance",
+    "beam_on_foundation_receptance",
+    "pinned_pinned_frequency",
+    "point_receptance",
+    "rack_foundation_stiffness",
+    "seat_dynamic_stiffness",
+]
+
+
+def point_receptance(track: FlexibleTrack, weights: ContactWeights, frequency) -> np.ndarray:
+    """Receptance (m/N, complex) of the windowed track at each channel row of ``weights``.
+
+    Parameters
+    ----------
+    track : FlexibleTrack
+    weights : ContactWeights -- rows as given by ``track.rail_weights`` / ``rack_weights``
+    frequency : array of Hz (0 allowed: the static compliance)
+
+    Returns
+    -------
+    (n_freq, n_ch) complex: displacement of channel c per unit force at channel c.
+    """
+    wmat = weights.matrix(track.n_dof)
+    rhs = wmat.T.toarray()
+    out = []
+    for f in np.atleast_1d(np.asarray(frequency, dtype=float)):
+        om = 2.0 * math.pi * f
+        dyn = (track.stiffness + 1j * om * track.damping - om**2 * sp.diags(track.mass)).tocsc()
+        sol = spla.splu(dyn).solve(rhs.astype(complex))
+        out.append(np.einsum("ij,ji->i", wmat.toarray(), sol) + weights.local)
+    return np.array(out)
+
+
+def seat_dynamic_stiffness(params: FlexibleTrackParameters, frequency) -> np.ndarray:
+    """Dynamic stiffness (N/m, complex) of the support column under one rail seat.
+
+    Pad (k_p + i w c_p) on the half sleeper (m_s), on the ballast spring (k_b + i w c_b), on
+    the ballast block (m_b), on the subgrade (k_f + i w c_f); the ballast shear is left out.
+    """
+    p = params
+    om = 2.0 * math.pi * np.asarray(frequency, dtype=float)
+    pad = p.pad_k + 1j * om * p.pad_c
+    bal = p.ballast_k + 1j * om * p.ballast_c
+    below = p.subgrade_k + 1j * om * p.subgrade_c - p.ballast_mass * om**2
+    sleeper = -p.half_sleeper_mass * om**2 + 1.0 / (1.0 / bal + 1.0 / below)
+    return 1.0 / (1.0 / pad + 1.0 / sleeper)
+
+
+def beam_on_foundation_receptance(bending_stiffness, mass_per_length, foundation,
+                                  frequency) -> np.ndarray:
+    """Point receptance (m/N) of an infinite Euler-Bernoulli beam on a foundation.
+
+    Parameters
+    ----------
+    bending_stiffness : EI, N m^2
+    mass_per_length : m, kg/m
+    foundation : k(omega), N/m^2 (complex allowed), per length, broadcast with frequency
+    frequency : Hz
+    """
+    om = 2.0 * math.pi * np.asarray(frequency, dtype=float)
+    s = np.asarray(foundation, dtype=complex) - mass_per_length * om**2
+    roots = np.stack([np.sqrt(np.sqrt(-s / bending_stiffness + 0j) * np.exp(1j * k * math.pi))
+                      for k in (0, 1)], axis=0)
+    # the four roots of r^4 = -s/EI are +-sqrt(+-sqrt(-s/EI)); keep the two with Re > 0
+    roots = np.where(roots.real < 0, -roots, roots)
+    a, b = roots[0], roots[1]
+    return 1.0 / (2.0 * bending_stiffness * a * b * (a + b))
+
+
+def bar_on_foundation_receptance(axial_stiffness, mass_per_length, foundation,
+                                 frequency) -> np.ndarray:
+    """Point receptance (m/N) of an infinite bar (EA) on a longitudinal foundation k(omega)
+    (N/m^2): EA u'' = (k - m omega^2) u, u = U e^(-lambda |x|), 2 EA lambda U = P."""
+    om = 2.0 * math.pi * np.asarray(frequency, dtype=float)
+    s = np.asarray(foundation, dtype=complex) - mass_per_length * om**2
+    lam = np.sqrt(s / axial_stiffness + 0j)
+    lam = np.where(lam.real < 0, -lam, lam)
+    return 1.0 / (2.0 * axial_stiffness * lam)
+
+
+def rack_foundation_stiffness(params: FlexibleTrackParameters, frequency=0.0) -> np.ndarray:
+    """Longitudinal foundation of the rack per length (N/m^2, complex): the rack fastener in
+    series with the sleeper (mass and longitudinal ballast resistance), per bay. The rails'
+    longitudinal fastening is left out (it adds the rails' own axial spreading)."""
+    p = params
+    om = 2.0 * math.pi * np.asarray(frequency, dtype=float)
+    fast = p.rack_kx + 1j * om * p.rack_cx
+    sleeper = p.sleeper_kx + 1j * om * p.sleeper_cx - 2.0 * p.half_sleeper_mass * om**2
+    return 1.0 / (1.0 / fast + 1.0 / sleeper) / p.bay
+
+
+def pinned_pinned_frequency(bending_stiffness, mass_per_length, bay) -> float:
+    """Euler-Bernoulli pinned-pinned frequency (Hz) of a rail over a sleeper bay:
+    f = (pi / L)^2 sqrt(EI / m) / (2 pi)."""
+    return (math.pi / bay) ** 2 * math.sqrt(bending_stiffness / mass_per_length) / (2 * math.pi)
