@@ -6,7 +6,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-import scipy.linalg
 import scipy.sparse.linalg as spla
 from rackdyn.fem.rack_beam import build_rack_beam
 from rackdyn.meshes.case import CaseError, default_case, parse_case
@@ -18,6 +17,7 @@ from rackdyn.rom.track.flexible import (
     shift_state,
     window_blocks,
 )
+from rackdyn.rom.track.receptance import held_rail_frequency
 
 CASE = default_case()
 P = flexible_parameters(CASE)
@@ -82,14 +82,8 @@ def test_pinned_pinned_frequency_converges_to_euler():
     price of a diagonal mass and dt = 1e-4 s, see the README), from below with 2 and more."""
     f_euler = (math.pi / P.bay) ** 2 * math.sqrt(P.rail_E * P.rail_Iy / P.rail_mass) / (2 * math.pi)
     assert f_euler == pytest.approx(1200.6, abs=0.1)
-    errors = {}
-    for ne in (2, 4, 8):
-        trk = build_flexible_track(replace(P, rail_elements=ne), 3)
-        nodes = np.arange((trk.n_sleepers - 1) * ne + 1)  # up to the last sleeper
-        dofs = [int(trk.rail_dof(0, g, c)) for g in nodes for c in (0, 1) if c or g % ne]
-        k = trk.stiffness[dofs][:, dofs].toarray()
-        lam = scipy.linalg.eigh(k, np.diag(trk.mass[dofs]), eigvals_only=True)[0]
-        errors[ne] = math.sqrt(lam) / (2 * math.pi) / f_euler - 1.0
+    errors = {ne: held_rail_frequency(replace(P, rail_elements=ne)) / f_euler - 1.0
+              for ne in (2, 4, 8)}
     assert abs(errors[4]) < 0.005 and abs(errors[8]) < 0.005
     assert abs(errors[2]) < 0.035
 
@@ -190,6 +184,21 @@ def test_static_global_balance():
     # all of the rack's load passes its fasteners
     assert fx.sum() == pytest.approx(forces[16:18].sum(), rel=1e-9)
     assert fz.sum() == pytest.approx(forces[18:].sum(), rel=1e-9)
+
+
+def test_rack_joints_stay_open_under_the_pinion_force():
+    """The pinion pushes its segment downhill: the joint behind it (downhill) closes by the
+    segment's displacement relative to its neighbour, far less than the 3 mm gap; joints far
+    from the pinions keep their gap."""
+    trk, w, forces = _loaded()
+    q = trk.static_response(w, forces)
+    opening = trk.joint_openings(q)
+    gap = trk.params.joint_gap
+    loaded = int((6.0 * trk.block_length + 0.17 + 1.1) // trk.block_length)  # pinion 1
+    closure = gap - opening[loaded - 1]
+    u = q[trk.rack_dof(loaded, 0, 0)] - q[trk.rack_dof(loaded - 1, trk.params.segment_bays, 0)]
+    assert closure == pytest.approx(-u, rel=1e-12) and 0.0 < closure < 0.2 * gap
+    assert opening[0] == pytest.approx(gap, abs=1e-3 * gap)
 
 
 def test_window_shift_moves_the_state_with_the_track():
@@ -294,3 +303,11 @@ def test_case_keys_and_errors():
     odd = parse_case({"supports": {"spacing_mm": 700.0, "count": 4}})
     with pytest.raises(ValueError, match="whole number of support bays"):
         flexible_parameters(odd)
+
+
+def test_simulation_refuses_the_flexible_track_until_it_is_coupled():
+    from rackdyn.rom.dynamics.system import build_system
+
+    case = parse_case({"track": {"model": "flexible"}})
+    with pytest.raises(CaseError, match=r"\[track\] model = 'flexible'.*allowed here: 'lumped'"):
+        build_system(case, 0.1, 30 / 3.6, 8e8)

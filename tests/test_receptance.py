@@ -15,6 +15,7 @@ from rackdyn.rom.track.receptance import (
     point_receptance,
     rack_foundation_stiffness,
     seat_dynamic_stiffness,
+    standard_channels,
 )
 
 P = flexible_parameters(default_case())
@@ -83,15 +84,6 @@ def test_rack_receptance_follows_the_bar_on_a_foundation():
     assert np.all(np.abs(np.abs(h) / np.abs(closed) - 1) < 0.05)
 
 
-def _channels(trk, x):
-    """Rail vertical over a sleeper and mid-bay, rail lateral (same), rack along and up."""
-    rows = [trk.rail_weights(x + np.array([0.0, 0.3]), np.array([0, 0])),
-            trk.rail_weights(x + np.array([0.0, 0.3]), np.array([0, 0]), lateral=True),
-            trk.rack_weights(x + np.array([0.3]), True),
-            trk.rack_weights(x + np.array([0.3]), False)]
-    return np.hstack([point_receptance(trk, w, FREQ) for w in rows])
-
-
 @pytest.mark.slow
 def test_convergence_in_element_size():
     """Halving the rail element (1 -> 2 per bay): the vertical rail and both rack receptances
@@ -99,8 +91,8 @@ def test_convergence_in_element_size():
     sleepers, 9.5 % at 200 Hz (its own pinned-pinned mode is at 503 Hz), is within 2 % up to
     100 Hz."""
     x = 8 * 2.4
-    h1 = _channels(build_flexible_track(P, 16), x)
-    h2 = _channels(build_flexible_track(replace(P, rail_elements=2), 16), x)
+    h1 = standard_channels(build_flexible_track(P, 16), x, FREQ)
+    h2 = standard_channels(build_flexible_track(replace(P, rail_elements=2), 16), x, FREQ)
     change = np.abs(np.abs(h1) / np.abs(h2) - 1)
     low = FREQ <= 200
     assert np.all(change[low][:, [0, 1, 4, 5]] < 0.02), change
@@ -116,6 +108,6 @@ def test_convergence_in_window_length():
     for margin in (P.window_margin, 2 * P.window_margin):
         p = replace(P, window_margin=margin)
         trk = build_flexible_track(p, window_blocks(p, 0.0))
-        out.append(_channels(trk, math.ceil(margin / 2.4) * 2.4 + 0.6))
+        out.append(standard_channels(trk, math.ceil(margin / 2.4) * 2.4 + 0.6, FREQ))
     change = np.abs(np.abs(out[0]) / np.abs(out[1]) - 1)
     assert np.all(change < 0.02), change

@@ -457,6 +457,16 @@ class FlexibleTrack:
         fz = sum(o[1] for o in out)
         return fx, fz
 
+    def joint_openings(self, q) -> np.ndarray:
+        """Opening of each rack joint (m), (n_blocks - 1,): the gap plus the relative axial
+        displacement of the two bar ends. The joints are modelled open (separate bars); an
+        opening at or below 0 means the gap has closed and the model no longer holds there."""
+        nsb = self.params.segment_bays
+        blocks = np.arange(self.n_blocks - 1)
+        ahead = q[..., self.rack_dof(blocks + 1, 0, 0)]
+        behind = q[..., self.rack_dof(blocks, nsb, 0)]
+        return self.params.joint_gap + ahead - behind
+
     def highest_frequency(self) -> float:
         """Largest undamped natural frequency omega_max (rad/s) of the track alone: Zhai's
         explicit scheme needs dt < 2 / omega_max (rackdyn.rom.dynamics.integrator)."""

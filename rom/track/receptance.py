@@ -27,18 +27,26 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .flexible import ContactWeights, FlexibleTrack, FlexibleTrackParameters
+from .flexible import (
+    ContactWeights,
+    FlexibleTrack,
+    FlexibleTrackParameters,
+    build_flexible_track,
+)
 
 __all__ = [
     "bar_on_foundation_receptance",
     "beam_on_foundation_receptance",
+    "held_rail_frequency",
     "pinned_pinned_frequency",
     "point_receptance",
     "rack_foundation_stiffness",
     "seat_dynamic_stiffness",
+    "standard_channels",
 ]
 
 
@@ -128,3 +136,28 @@ def pinned_pinned_frequency(bending_stiffness, mass_per_length, bay) -> float:
     """Euler-Bernoulli pinned-pinned frequency (Hz) of a rail over a sleeper bay:
     f = (pi / L)^2 sqrt(EI / m) / (2 pi)."""
     return (math.pi / bay) ** 2 * math.sqrt(bending_stiffness / mass_per_length) / (2 * math.pi)
+
+
+def standard_channels(track: FlexibleTrack, x: float, frequency) -> np.ndarray:
+    """Receptances (n_freq, 6) of the channels the convergence studies compare, at window
+    position ``x`` (m, on a sleeper): rail vertical over the sleeper and 0.3 m on, rail lateral
+    (same two), rack longitudinal and rack vertical 0.3 m on (left rail)."""
+    xs = x + np.array([0.0, 0.3])
+    rows = [track.rail_weights(xs, np.array([0, 0])),
+            track.rail_weights(xs, np.array([0, 0]), lateral=True),
+            track.rack_weights(np.array([x + 0.3]), True),
+            track.rack_weights(np.array([x + 0.3]), False)]
+    return np.hstack([point_receptance(track, w, frequency) for w in rows])
+
+
+def held_rail_frequency(params: FlexibleTrackParameters) -> float:
+    """Lowest vertical bending frequency (Hz) of the discretised rail held (w = 0) at every
+    sleeper of a 3-segment window, up to its last sleeper: the discrete model's pinned-pinned
+    frequency, to compare with :func:`pinned_pinned_frequency`."""
+    trk = build_flexible_track(params, 3)
+    ne = params.rail_elements
+    nodes = np.arange((trk.n_sleepers - 1) * ne + 1)
+    dofs = [int(trk.rail_dof(0, g, c)) for g in nodes for c in (0, 1) if c or g % ne]
+    lam = scipy.linalg.eigh(trk.stiffness[dofs][:, dofs].toarray(), np.diag(trk.mass[dofs]),
+                            eigvals_only=True)[0]
+    return math.sqrt(lam) / (2.0 * math.pi)
