@@ -111,3 +111,13 @@ def test_convergence_in_window_length():
         out.append(standard_channels(trk, math.ceil(margin / 2.4) * 2.4 + 0.6, FREQ))
     change = np.abs(np.abs(out[0]) / np.abs(out[1]) - 1)
     assert np.all(change < 0.02), change
+
+
+def test_receptance_table_for_the_report():
+    from rackdyn.validation.flexible_track import receptance_table
+
+    df = receptance_table(default_case(), [0.0, 100.0])
+    assert df.index.name == "frequency_Hz" and all(c.endswith("_m_per_N") for c in df.columns)
+    # statically the rail with ballast shear is a little stiffer than the shear-free beam
+    ratio = df["rail_vertical_over_sleeper_m_per_N"] / df["closed_form_beam_on_foundation_m_per_N"]
+    assert 0.85 < ratio.loc[0.0] < 1.0

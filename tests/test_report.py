@@ -34,3 +34,4 @@ def test_small_report_is_complete(tmp_path):
     assert {"model_kN", "study_kN", "ratio_model_to_study"} <= set(cmp.columns)
     assert len(cmp) == 2 * 2 * 2  # mean and RMS, 2 grades, 2 methods
     assert "Comparison with the study" in text and "f_m" in text
+    assert "figures/track_receptance.png" in refs and "tables/track_receptance.csv" in refs

@@ -22,6 +22,7 @@ import time
 from dataclasses import replace
 
 import numpy as np
+import pandas as pd
 from rackdyn.meshes.case import default_case
 from rackdyn.rom.track.flexible import build_flexible_track, flexible_parameters, window_blocks
 from rackdyn.rom.track.receptance import (
@@ -100,6 +101,54 @@ def closed_forms(p) -> None:
               f"{abs(hr[i]):10.3e} {abs(hrc[i]):10.3e} {abs(hx[i]):13.3e}")
     print("   (rack x, track: the default track with 2.4 m segments and the rails' fastening,"
           " at a mid-bay contact)")
+
+
+def receptance_table(case, frequency=None) -> pd.DataFrame:
+    """Point receptance magnitudes (m/N) of the case's flexible track and the closed forms.
+
+    Columns: the model's rail vertical receptance over a sleeper and mid-bay, rack
+    longitudinal and vertical (mid-bay) on a 16-segment window; the infinite beam on the
+    smeared seat columns (Hetenyi's beam with the dynamic seat stiffness; no ballast shear) and
+    the infinite rack bar on the smeared fastener-sleeper-ballast foundation (no rails, no
+    joints). Index: frequency_Hz.
+    """
+    p = flexible_parameters(case)
+    f = np.linspace(0.0, 300.0, 61) if frequency is None else np.asarray(frequency, float)
+    trk = build_flexible_track(p, 16)
+    h = standard_channels(trk, 8 * trk.block_length, f)
+    beam = beam_on_foundation_receptance(p.rail_E * p.rail_Iy, p.rail_mass,
+                                         seat_dynamic_stiffness(p, f) / p.bay, f)
+    bar = bar_on_foundation_receptance(p.rack_E * p.rack_area, p.rack_mass,
+                                       rack_foundation_stiffness(p, f), f)
+    return pd.DataFrame({
+        "rail_vertical_over_sleeper_m_per_N": np.abs(h[:, 0]),
+        "rail_vertical_mid_bay_m_per_N": np.abs(h[:, 1]),
+        "rack_longitudinal_mid_bay_m_per_N": np.abs(h[:, 4]),
+        "rack_vertical_mid_bay_m_per_N": np.abs(h[:, 5]),
+        "closed_form_beam_on_foundation_m_per_N": np.abs(beam),
+        "closed_form_bar_on_foundation_m_per_N": np.abs(bar),
+    }, index=pd.Index(f, name="frequency_Hz"))
+
+
+def receptance_figure(df: pd.DataFrame):
+    """Figure of :func:`receptance_table`: rail (left) and rack (right), model and closed form."""
+    import matplotlib.pyplot as plt
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8), sharey=True)
+    f = df.index.to_numpy()
+    a1.semilogy(f, df["rail_vertical_over_sleeper_m_per_N"], label="model, over a sleeper")
+    a1.semilogy(f, df["rail_vertical_mid_bay_m_per_N"], label="model, mid-bay")
+    a1.semilogy(f, df["closed_form_beam_on_foundation_m_per_N"], "k--",
+                label="beam on smeared seats (no ballast shear)")
+    a1.set(xlabel="frequency [Hz]", ylabel="|receptance| [m/N]", title="rail, vertical")
+    a2.semilogy(f, df["rack_longitudinal_mid_bay_m_per_N"], label="model, along the rack")
+    a2.semilogy(f, df["rack_vertical_mid_bay_m_per_N"], label="model, vertical")
+    a2.semilogy(f, df["closed_form_bar_on_foundation_m_per_N"], "k--",
+                label="long bar on smeared sleepers (no rails, no joints)")
+    a2.set(xlabel="frequency [Hz]", title="rack under the pinion (support motion only)")
+    for ax in (a1, a2):
+        ax.legend(fontsize=7)
+    return fig
 
 
 def main(argv=None) -> int:

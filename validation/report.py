@@ -350,6 +350,19 @@ def build_report(case: Case, out_dir, methods=("analytical", "fe", "iso"), *,
     page.table(worst, "ride_safety_worst", "Largest Sperling index and Q/P over both sweeps "
                "against the study's statements (Sperling below 2.5, Q/P below 0.8)")
     page.p(_discussion(case, curves, cmp_df, worst))
+
+    # 7. flexible track (issue 11): point receptance with the closed forms
+    _stage("flexible track receptance", t0)
+    from .flexible_track import receptance_figure, receptance_table
+
+    page.h("7. Flexible track: point receptance")
+    rec = receptance_table(case)
+    page.figure(receptance_figure(rec), "track_receptance", "Point receptance of the flexible "
+                "track (rackdyn.rom.track.flexible) with the closed forms: the rail against the "
+                "infinite beam on the smeared seat columns, the rack (its support motion; its "
+                "bending between supports is in k_m) against the long bar on the smeared "
+                "sleepers. The time loop still uses the lumped track.")
+    page.table(rec, "track_receptance", "Point receptance magnitudes [m/N]", "%.4e")
     index = page.write("rackdyn comparison report")
     _stage(f"report written: {index}", t0)
     return index
