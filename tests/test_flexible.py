@@ -28,7 +28,8 @@ def _compliance(trk, weights):
     """Static point compliance (m/N) of each channel row under a unit force on it alone."""
     out = []
     for i in range(weights.index.shape[0]):
-        w = type(weights)(weights.index[i:i + 1], weights.weight[i:i + 1], weights.local[i:i + 1])
+        w = type(weights)(weights.index[i:i + 1], weights.weight[i:i + 1],
+                          weights.local[i:i + 1], weights.slope[i:i + 1])
         q = trk.static_response(w, [1.0])
         out.append((w.matrix(trk.n_dof) @ q)[0] + w.local[0])
     return np.array(out)
@@ -242,54 +243,82 @@ def test_highest_frequency_allows_the_default_time_step():
 
 
 def test_moving_load_is_quasi_static_and_window_shift_leaves_no_jump():
-    """A constant 35 kN wheel load and a pinion's 35 kN tangential force moving at 30 km/h over
-    the windowed track (Zhai's explicit scheme, dt = 1e-4 s; the window moves one segment
-    whenever the load is a segment further than the margin from its rear): the deflection under
+    """A constant 35 kN wheel load and a pinion's 35 kN tangential force moving at 30 km/h from
+    track position 100 m (Zhai's explicit scheme, dt = 1e-4 s; the window follows
+    ``window_origin`` and moves by whole segments with ``shift_state``): the deflection under
     the load follows the static one within 2 % (quasi-static) and the shift leaves no jump."""
     p = replace(P, window_margin=10.0)
     trk = build_flexible_track(p, window_blocks(p, 0.0))
     v, dt = 30.0 / 3.6, 1e-4
-    minv = 1.0 / trk.mass
-    k, c = trk.stiffness, trk.damping
     forces = np.array([-35e3, -35e3])
-    x_load = 10.2  # window position
+    x_track = 100.0
+    origin = trk.window_origin(x_track)
 
     def weights(x):
-        r = trk.rail_weights(np.array([x]), np.array([0]))
-        a = trk.rack_weights(np.array([x]), True)
-        return type(r)(np.concatenate([r.index, a.index]), np.concatenate([r.weight, a.weight]),
-                       np.concatenate([r.local, a.local]))
+        return trk.contact_weights(np.array([x]), np.array([0]), np.array([x]))
 
-    q = trk.static_response(weights(x_load), forces)
+    def pick(w):  # rail vertical and rack longitudinal channels only
+        keep = [0, 2]
+        return type(w)(w.index[keep], w.weight[keep], w.local[keep], w.slope[keep])
+
+    q = trk.static_response(pick(weights(x_track - origin)), forces)
     qd = np.zeros_like(q)
     acc_prev = None
     disp, ratio, shifts = [], [], []
     n_steps = int(round(2.5 * trk.block_length / (v * dt)))
     for n in range(n_steps):
-        wm = weights(x_load).matrix(trk.n_dof)
-        acc = minv * (wm.T @ forces - k @ q - c @ qd)
+        acc = trk.accelerations(q, qd, pick(weights(x_track - origin)), forces)
         if acc_prev is None:  # first step: psi = phi = 0
             q, qd = q + qd * dt + 0.5 * acc * dt**2, qd + acc * dt
         else:  # Zhai 1996, psi = phi = 1/2
             q = q + qd * dt + (acc - 0.5 * acc_prev) * dt**2
             qd = qd + (1.5 * acc - 0.5 * acc_prev) * dt
         acc_prev = acc
-        x_load += v * dt
-        if x_load >= p.window_margin + trk.block_length:
-            q, qd, acc_prev = (shift_state(a, 1, trk.block_size) for a in (q, qd, acc_prev))
-            x_load -= trk.block_length
+        x_track += v * dt
+        new = trk.window_origin(x_track)
+        if new != origin:
+            k = round((new - origin) / trk.block_length)
+            q, qd, acc_prev = (shift_state(a, k, trk.block_size) for a in (q, qd, acc_prev))
+            origin = new
             shifts.append(n)
-        w = weights(x_load)
-        disp.append(w.matrix(trk.n_dof) @ q)
-        after_joint = (x_load % trk.block_length) < 0.4  # ringing after the load jumps a joint
-        if n % 100 == 0 and n > 1000 and not after_joint:
-            ratio.append(disp[-1] / (w.matrix(trk.n_dof) @ trk.static_response(w, forces)))
+        w = pick(weights(x_track - origin))
+        disp.append(w.displacement(q))
+        after_joint = (x_track % trk.block_length) < 0.4  # ringing after the load jumps a joint
+        if n % 100 == 0 and n > 1000 and not after_joint:  # after the start transient
+            ratio.append(disp[-1] / w.displacement(trk.static_response(w, forces)))
     assert shifts, "the window never moved"
     assert np.all(np.abs(np.array(ratio) - 1.0) < 0.02), np.abs(np.array(ratio) - 1).max(axis=0)
     step = np.abs(np.diff(np.array(disp), axis=0))
     others = np.delete(step, shifts, axis=0)[1000:].max(axis=0)
     for s in shifts:
         assert np.all(step[s - 1] <= 1.5 * others), (step[s - 1], others)
+
+
+def test_contact_rate_has_the_convective_term():
+    """d/dt (W(x(t)) q(t)) = W q' + v (dW/dx) q: against a central difference of W(x) q along
+    a static deflection shape, for every channel kind."""
+    trk, w, forces = _loaded()
+    q = trk.static_response(w, forces)
+    x0 = 6.0 * trk.block_length + 0.17 + np.array([0.05, 0.3, 2.51, 10.2])
+    rails, xp = np.array([0, 1, 0, 1]), x0[[0, 2]] + 1.1
+    h, v = 1e-5, 8.3
+    num = (trk.contact_weights(x0 + h, rails, xp + h).displacement(q)
+           - trk.contact_weights(x0 - h, rails, xp - h).displacement(q)) / (2 * h) * v
+    got = trk.contact_weights(x0, rails, xp).rate(q, np.zeros_like(q), v)
+    assert np.allclose(got, num, rtol=1e-5, atol=1e-9 * np.abs(num).max())
+    # and W^T F is the transpose of W q: virtual work
+    qq = np.random.default_rng(1).normal(size=trk.n_dof)
+    f = np.random.default_rng(2).normal(size=w.index.shape[0])
+    assert w.load(f, trk.n_dof) @ qq == pytest.approx(f @ w.displacement(qq), rel=1e-12)
+
+
+def test_window_origin_follows_the_rack_joints():
+    trk = build_flexible_track(P, 4)
+    seg = trk.block_length
+    assert trk.window_origin(100.0) == pytest.approx(math.floor((100.0 - 40.0) / seg) * seg)
+    o = trk.window_origin(100.0)
+    assert 40.0 <= 100.0 - o < 40.0 + seg
+    assert trk.window_origin(100.0 + seg) == pytest.approx(o + seg)
 
 
 def test_case_keys_and_errors():

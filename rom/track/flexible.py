@@ -64,6 +64,37 @@ channel a fixed-width row of DOF indices and weights so that
 
 Channels: rail vertical and rail lateral under each wheel, rack longitudinal (at the contact
 height above the bar axis: u - e w') and rack vertical under each pinion.
+
+Coupling to the time loop (not done yet: the interface for the kernel of issue 10)
+----------------------------------------------------------------------------------
+The track is linear; only the contact rows move. With the sign conventions of
+rackdyn.rom.dynamics.system (z up, y left, x forward = uphill; wheel w, side s = +1 left):
+
+1. DOFs: append q_track to q (``mass`` to the diagonal mass, ``stiffness``/``damping`` to the
+   constant sparse rows of Z); drop the lumped columns (rom.track.lumped) when
+   ``[track] model = "flexible"``; no gravity on q_track (self-weight state).
+2. Every step, window positions x = x_track(contact, t) - origin of the 8 wheels (rail 0 left,
+   1 right) and the pinions give ``W = contact_weights(x_w, rails, x_p)`` (n_ch x 6 indices,
+   weights, slopes; a few Hermite values per contact, no table in memory). Channels:
+   Hertz compression  += W_rz q  (z_r of the lumped rail; with ``local`` c_l in series:
+   delta_H + c_l (delta_H / G)^(3/2) = delta, a scalar Newton solve per wheel, or the
+   linearised c_l k_H correction), lateral offset  -= W_ry q, transmission error
+   += cos(a) W_rx q + sin(a) W_rz,rack q, its rate += the same with ``rate(q, q', v)``.
+3. Forces on the track (``load`` = W^T F): rail vertical -N_w; rail lateral
+   s lambda N_w - F_cy,w + F_fl,w; rack longitudinal -cos(a) F_m; rack vertical -sin(a) F_m.
+4. After each step: ``o = window_origin(x_rear)``; if it moved by k segments,
+   ``shift_state`` on the track parts of q, q', and Zhai's stored previous q'' (the loop
+   keeps A_{n-1}), and origin = o.
+5. Statics: the vehicle's equilibrium with the track in series (``static_response`` under the
+   static contact forces, two or three fixed-point passes); stability: the track alone has
+   omega_max = 17.1e3 rad/s at one rail element per bay (dt < 1.17e-4 s), 66.6e3 at two.
+6. Outputs: W_rz q under each wheel (rail deflection), W_rx q and W_rz q under each pinion
+   (rack), ``rack_fastener_forces`` and ``joint_openings``.
+
+In issue 10's compiled loop (per-row sparse channel rows B and force rows Z) the moving part is
+the contact rows: (n_ch x 6) index/weight/slope tables refreshed each step by a compiled
+:func:`hermite` evaluation, read by the channel and force kernels, instead of a (steps, nnz)
+table (20 s at 1e-4 s would need 0.4 GB).
 """
 
 from __future__ import annotations
@@ -85,6 +116,7 @@ __all__ = [
     "build_flexible_track",
     "flexible_parameters",
     "hermite",
+    "hermite_curvature",
     "shift_state",
     "window_blocks",
 ]
@@ -232,6 +264,14 @@ def hermite(xi, length):
     return n, dn
 
 
+def hermite_curvature(xi, length):
+    """Second x-derivatives (..., 4) of :func:`hermite`'s shape functions (1/m^2, 1/m)."""
+    xi = np.asarray(xi, dtype=float)
+    l = length
+    return np.stack([(12 * xi - 6) / l**2, (6 * xi - 4) / l, (6 - 12 * xi) / l**2,
+                     (6 * xi - 2) / l], axis=-1)
+
+
 def _beam_matrices(EI, EA, m, l):
     """Element stiffness (w1, w'1, w2, w'2) and (u1, u2), and the lumped (HRZ) masses."""
     kb = EI / l**3 * np.array([[12, 6 * l, -12, 6 * l], [6 * l, 4 * l * l, -6 * l, 2 * l * l],
@@ -250,11 +290,31 @@ class ContactWeights:
     ----------
     index : (n_ch, 6) int; weight : (n_ch, 6) float -- unused entries have weight 0
     local : (n_ch,) m/N -- the contact point's compliance within its element (series)
+    slope : (n_ch, 6) 1/m -- d weight / dx at the contact point: a contact moving at speed
+        v_c sees the rate d/dt (W q) = W q' + v_c (dW/dx) q (the convective term)
     """
 
     index: np.ndarray
     weight: np.ndarray
     local: np.ndarray
+    slope: np.ndarray
+
+    def displacement(self, q) -> np.ndarray:
+        """Contact displacements W q (n_ch,) of the track state q (m)."""
+        return np.einsum("ck,ck->c", self.weight, np.asarray(q)[self.index])
+
+    def rate(self, q, v, contact_speed) -> np.ndarray:
+        """Rates d/dt (W(x(t)) q) = W q' + v_c (dW/dx) q (n_ch,) for contacts moving along the
+        track at ``contact_speed`` (m/s, scalar or (n_ch,))."""
+        q, v = np.asarray(q), np.asarray(v)
+        return (np.einsum("ck,ck->c", self.weight, v[self.index])
+                + contact_speed * np.einsum("ck,ck->c", self.slope, q[self.index]))
+
+    def load(self, forces, n_dof: int) -> np.ndarray:
+        """Generalised track load W^T F (n_dof,) of contact forces F (n_ch,) along the
+        channels (N)."""
+        f = self.weight * np.asarray(forces, dtype=float)[:, None]
+        return np.bincount(self.index.ravel(), weights=f.ravel(), minlength=n_dof)
 
     def matrix(self, n_dof: int) -> sp.csr_matrix:
         """W as a sparse (n_ch, n_dof) matrix."""
@@ -358,16 +418,18 @@ class FlexibleTrack:
         rail = np.broadcast_to(np.asarray(rail), x.shape)
         el = np.clip(np.floor(x / l).astype(int), 0, n_nodes - 2)
         xi = x / l - el
-        n, _ = hermite(xi, l)
+        n, dn = hermite(xi, l)
         c0 = 2 if lateral else 0
         idx = np.zeros((*x.shape, WIDTH), dtype=np.int64)
         wt = np.zeros((*x.shape, WIDTH))
+        sl = np.zeros((*x.shape, WIDTH))
         for k, (node_off, comp) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
             idx[..., k] = self.rail_dof(rail, el + node_off, c0 + comp)
             wt[..., k] = n[..., k]
+            sl[..., k] = dn[..., k]
         EI = p.rail_E * (p.rail_Iz if lateral else p.rail_Iy)
         local = (xi * (1 - xi)) ** 3 * l**3 / (3.0 * EI)
-        return ContactWeights(idx, wt, local)
+        return ContactWeights(idx, wt, local, sl)
 
     def rack_weights(self, x, longitudinal) -> ContactWeights:
         """Rows for the rack's displacement under the pinion at window positions ``x`` (m).
@@ -382,18 +444,24 @@ class FlexibleTrack:
         xi = x / p.bay - bay
         block, j = bay // p.segment_bays, bay % p.segment_bays
         n, dn = hermite(xi, p.bay)
+        ddn = hermite_curvature(xi, p.bay)
         idx = np.zeros((*x.shape, WIDTH), dtype=np.int64)
         wt = np.zeros((*x.shape, WIDTH))
+        sl = np.zeros((*x.shape, WIDTH))
+        e = p.rack_contact_height
         bend = ((0, 1), (0, 2), (1, 1), (1, 2))  # (node offset, comp): w1, w'1, w2, w'2
         for k, (off, comp) in enumerate(bend):
             idx[..., k] = self.rack_dof(block, j + off, comp)
-            wt[..., k] = -p.rack_contact_height * dn[..., k] if longitudinal else n[..., k]
+            wt[..., k] = -e * dn[..., k] if longitudinal else n[..., k]
+            sl[..., k] = -e * ddn[..., k] if longitudinal else dn[..., k]
         if longitudinal:
             for k, off in ((4, 0), (5, 1)):
                 idx[..., k] = self.rack_dof(block, j + off, 0)
             wt[..., 4] = 1.0 - xi
             wt[..., 5] = xi
-        return ContactWeights(idx, wt, np.zeros(x.shape))
+            sl[..., 4] = -1.0 / p.bay
+            sl[..., 5] = 1.0 / p.bay
+        return ContactWeights(idx, wt, np.zeros(x.shape), sl)
 
     def contact_weights(self, x_wheels, wheel_rails, x_pinions) -> ContactWeights:
         """All channels, in this order: rail vertical under each wheel, rail lateral under each
@@ -402,7 +470,22 @@ class FlexibleTrack:
             x_wheels, wheel_rails, lateral=True), self.rack_weights(x_pinions, True),
             self.rack_weights(x_pinions, False)]
         return ContactWeights(*(np.concatenate([getattr(w, f) for w in parts])
-                                for f in ("index", "weight", "local")))
+                                for f in ("index", "weight", "local", "slope")))
+
+    # ---- time loop ----------------------------------------------------------------------
+    def accelerations(self, q, v, weights: ContactWeights, forces) -> np.ndarray:
+        """q'' = M^-1 (W^T F - K q - C q') of the track alone under contact forces F (N)."""
+        load = weights.load(forces, self.n_dof)
+        return (load - self.stiffness @ q - self.damping @ v) / self.mass
+
+    def window_origin(self, x_rear: float) -> float:
+        """Track position (m) of the window's rear end for the rearmost contact at track
+        position ``x_rear``: the last rack joint at least ``window_margin`` behind it (the
+        window's segments are the rack's real segments, joints at multiples of the segment
+        length from the rack's start, x = 0). Moving the window from origin a to origin b is
+        ``shift_state(..., round((b - a) / block_length), block_size)``."""
+        seg = self.block_length
+        return math.floor((x_rear - self.params.window_margin) / seg + 1e-12) * seg
 
     # ---- statics and forces -------------------------------------------------------------
     def static_response(self, weights: ContactWeights, forces) -> np.ndarray:
