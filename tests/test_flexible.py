@@ -107,7 +107,7 @@ def test_rack_segment_longitudinal_stiffness_by_hand_statics():
     of four bar springs EA/L with a fastener k to the ground at each of the five nodes. By hand
     (series-parallel reduction from the far end): k_4 = k, k_j = k + 1/(L/EA + 1/k_{j+1})."""
     p = replace(P, sleeper_kx=RIGID, fast_kx=1e-6, rack_contact_height=0.0,
-                rack_fastener_offset=0.0)
+                rack_fastener_offset=0.0, rack_load_spread=0.0)  # all on the segment ahead
     trk = build_flexible_track(p, 3)
     bar = p.rack_E * p.rack_area / p.bay
     kj = p.rack_kx
@@ -334,9 +334,21 @@ def test_case_keys_and_errors():
         flexible_parameters(odd)
 
 
-def test_simulation_refuses_the_flexible_track_until_it_is_coupled():
-    from rackdyn.rom.dynamics.system import build_system
-
-    case = parse_case({"track": {"model": "flexible"}})
-    with pytest.raises(CaseError, match=r"\[track\] model = 'flexible'.*allowed here: 'lumped'"):
-        build_system(case, 0.1, 30 / 3.6, 8e8)
+def test_pinion_load_passes_a_rack_joint_gradually():
+    """Across a joint the load moves from one segment to the next over epsilon_alpha p: the
+    rows sum the two segments' rows with weights (1 - lambda, lambda); the displacement under
+    the pinion is continuous in x, and at the joint half the load is on each segment."""
+    trk, w, forces = _loaded()
+    q = trk.static_response(w, forces)
+    joint = 6 * trk.block_length
+    spread = trk.params.rack_load_spread
+    assert spread == pytest.approx(1.726 * 0.1, rel=0.01)
+    x = joint + np.linspace(-0.6, 0.6, 241)
+    for longitudinal in (True, False):
+        d = trk.rack_weights(x, longitudinal).displacement(q)
+        assert np.max(np.abs(np.diff(d))) < 0.02 * np.abs(d).max()
+    half = trk.rack_weights(np.array([joint]), True)
+    fx, _ = trk.rack_fastener_forces(trk.static_response(
+        type(half)(half.index, half.weight, half.local, half.slope), [1.0]))
+    assert fx[5].sum() == pytest.approx(0.5, rel=1e-3) and fx[6].sum() == pytest.approx(0.5,
+                                                                                      rel=1e-3)

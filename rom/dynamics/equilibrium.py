@@ -97,7 +97,10 @@ def _initial_state(system: CoupledSystem, stiffness, offset: np.ndarray) -> np.n
     for j, pin in enumerate(system.vehicle.pinions):
         ca = np.cos(pin.pressure_angle)
         normal = system.controller.tangential_force / ca
-        state[lay.X.start + system.vehicle.pinion_dof(j)] = normal / k[j] / (pin.pitch_radius * ca)
+        # the mesh compressed by its static force, net of any offset of the transmission error
+        # (e.g. the flexible rack's static displacement, rackdyn.rom.dynamics.flexible_coupling)
+        state[lay.X.start + system.vehicle.pinion_dof(j)] = (
+            (normal / k[j] - offset[lay.MD][j]) / (pin.pitch_radius * ca))
     return state
 
 

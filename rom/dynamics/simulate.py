@@ -62,6 +62,12 @@ from rackdyn.rom.contact.mesh_force import (
     tabulate_stiffness,
 )
 from rackdyn.rom.dynamics.equilibrium import Equilibrium, linearise, static_equilibrium
+from rackdyn.rom.dynamics.flexible_coupling import (
+    FlexibleKernel,
+    couple_flexible,
+    flexible_equilibrium,
+    track_stability_limit,
+)
 from rackdyn.rom.dynamics.integrator import (
     StabilityLimit,
     check_time_step,
@@ -201,6 +207,8 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
         raise ValueError(f"stiffness has minimum {k_lo:.4g} N/m; allowed: k(x) > 0 N/m")
     systems = [build_system(case, g, v, k0) for g, v in zip(grades, speeds, strict=True)]
     kernel = BatchKernel(systems, k_fast)
+    flexible = case.track.model == "flexible"  # issue 11: rackdyn.rom.dynamics.flexible_coupling
+    couplings = [couple_flexible(s) for s in systems] if flexible else None
     n_settle = int(round(settle / dt))
     n_steps = n_settle + int(round(duration / dt))
     t_start = -n_settle * dt
@@ -224,20 +232,33 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
         x_ref = s_ref[..., None] + pin_x
         return np.concatenate([f3 * z, f3 * y, f3 * zr, dzr, x_ref], axis=-1)
 
+    base_kernel = kernel
+
     def offsets(steps):
-        return kernel.offsets(excitation_vectors(steps))
+        return base_kernel.offsets(excitation_vectors(steps))
 
     off0 = kernel.offsets(excitation_vectors([0], rough=False))[0]  # statics: smooth track
-    equilibria, limits = [], []
+    equilibria, limits, tracks, forces = [], [], [], []
     pitch = pinion_rack_geometry(case).pitch
     k_max = StiffnessTable.constant(k_hi)
     for b, sys in enumerate(systems):
-        eq = static_equilibrium(sys, k_fast, off0[b])
+        if flexible:
+            cp = couplings[b]
+            eq, q_track = flexible_equilibrium(cp, k_fast, off0[b], sys.speed * t_start)
+            tracks.append(q_track)
+            forces.append(cp.contact_forces(eq.state, len(cp.cos_a)))
+            sys = cp.system
+        else:
+            eq = static_equilibrium(sys, k_fast, off0[b])
         equilibria.append(eq)
         lim = stability_limit(linearise(sys, k_max.evaluate_space, eq), sys.mass,
                               sys.dof_names)
+        if flexible:
+            lim = track_stability_limit(lim, cp.track)
         limits.append(lim)
         check_time_step(dt, lim, sys.speed / pitch)
+    if flexible:
+        kernel = FlexibleKernel(couplings, k_fast, tracks, forces, dt, t_start)
     meta = {
         "time_step_s": dt, "duration_s": duration, "settling_time_s": settle, "seed": seed,
         "track_class": cls, "irregularity": bool(irregularity),
@@ -304,7 +325,7 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
                            prep.record_start, prep.record_every, show)
     wall = time.perf_counter() - started
     times = (steps - prep.record_start) * prep.time_step
-    names = prep.systems[0].output_names
+    names = prep.systems[0].output_names + getattr(prep.kernel, "track_output_names", ())
     results = []
     for b, sys in enumerate(prep.systems):
         hist = pd.DataFrame(out[b], columns=list(names))

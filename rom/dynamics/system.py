@@ -45,7 +45,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from rackdyn.meshes.case import Case, CaseError
+from rackdyn.meshes.case import Case
 from rackdyn.rom.contact.mesh_force import mesh_damping
 from rackdyn.rom.contact.wheel_rail import WheelRailParameters, wheel_rail_parameters
 from rackdyn.rom.track.lumped import SIDES, TrackModel, build_track
@@ -236,12 +236,6 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float) -> Coup
     CoupledSystem
     """
     _check_speed_grade(float(grade), float(speed))
-    if case.track.model != "lumped":  # issue 11: the flexible track is not in the time loop yet
-        raise CaseError(
-            f"[track] model = {case.track.model!r}: the time loop couples only the lumped track "
-            "so far (rackdyn.rom.track.flexible is built and checked on its own); allowed "
-            "here: 'lumped'"
-        )
     if not (math.isfinite(mesh_k0) and mesh_k0 > 0.0):
         raise ValueError(f"mesh_k0={mesh_k0!r} is not allowed; allowed: a stiffness > 0 N/m")
     veh = build_vehicle(case)

@@ -125,8 +125,9 @@ RAIL_COMPONENTS = ("w", "w'", "v", "v'", "u")
 """Rail node DOFs: vertical w (up), its slope, lateral v (left), its slope, axial u (forward)."""
 SLEEPER_COMPONENTS = ("z_left", "z_right", "y", "x")
 RACK_COMPONENTS = ("u", "w", "w'")
-WIDTH = 6
-"""Entries per contact-weight row (rack longitudinal: 2 axial + 4 bending)."""
+WIDTH = 12
+"""Entries per contact-weight row (rack longitudinal: 2 axial + 4 bending, on two segments
+while the pinion crosses a joint; rail rows use the first 4)."""
 
 
 @dataclass(frozen=True)
@@ -152,6 +153,8 @@ class FlexibleTrackParameters:
     rack_fastener_length : m -- fastener (support patch) length along the rack, l_f: its
         vertical stiffness spread over l_f resists the bar's rotation with k_rz l_f^2 / 12
     rack_contact_height : m -- tooth force above the bar axis (pitch line), e
+    rack_load_spread : m -- length over which the tooth pairs in contact spread the pinion's
+        load along the rack, epsilon_alpha p: the transition across a joint
     rack_kz, rack_cz, rack_kx, rack_cx : N/m, N s/m -- rack fastener per support
     segment_bays : bays per rack segment (= DOF block); joint_gap : m
     rail_elements : rail elements per bay
@@ -189,6 +192,7 @@ class FlexibleTrackParameters:
     rack_fastener_offset: float
     rack_fastener_length: float
     rack_contact_height: float
+    rack_load_spread: float
     rack_kz: float
     rack_cz: float
     rack_kx: float
@@ -239,7 +243,7 @@ def flexible_parameters(case: Case) -> FlexibleTrackParameters:
         rack_E=mat.youngs_modulus, rack_area=b * h, rack_I=b * h**3 / 12.0,
         rack_mass=mat.density * b * (h + 0.5 * depth),
         rack_fastener_offset=h / 2.0, rack_fastener_length=sup.patch_length,
-        rack_contact_height=-axis_y,
+        rack_contact_height=-axis_y, rack_load_spread=geo.contact_ratio * geo.pitch,
         rack_kz=t.rack_fastener_vertical_stiffness, rack_cz=t.rack_fastener_vertical_damping,
         rack_kx=t.rack_fastener_longitudinal_stiffness,
         rack_cx=t.rack_fastener_longitudinal_damping,
@@ -431,23 +435,17 @@ class FlexibleTrack:
         local = (xi * (1 - xi)) ** 3 * l**3 / (3.0 * EI)
         return ContactWeights(idx, wt, local, sl)
 
-    def rack_weights(self, x, longitudinal) -> ContactWeights:
-        """Rows for the rack's displacement under the pinion at window positions ``x`` (m).
-
-        Longitudinal (forward) at the contact height e above the bar axis: u - e w', or
-        vertical (up) w; both interpolated in the bay (one element per bay) holding x. No local
-        compliance: the bay's own deflection is in k_m(x) (see the module docstring).
-        """
+    def _rack_segment_weights(self, x, longitudinal):
+        """Rows (..., 6) of the rack element holding x, (index, weight, slope)."""
         p = self.params
-        x = self._check_inside(x, "rack", self.length)
         bay = np.clip(np.floor(x / p.bay).astype(int), 0, self.n_sleepers - 1)
         xi = x / p.bay - bay
         block, j = bay // p.segment_bays, bay % p.segment_bays
         n, dn = hermite(xi, p.bay)
         ddn = hermite_curvature(xi, p.bay)
-        idx = np.zeros((*x.shape, WIDTH), dtype=np.int64)
-        wt = np.zeros((*x.shape, WIDTH))
-        sl = np.zeros((*x.shape, WIDTH))
+        idx = np.zeros((*x.shape, 6), dtype=np.int64)
+        wt = np.zeros((*x.shape, 6))
+        sl = np.zeros((*x.shape, 6))
         e = p.rack_contact_height
         bend = ((0, 1), (0, 2), (1, 1), (1, 2))  # (node offset, comp): w1, w'1, w2, w'2
         for k, (off, comp) in enumerate(bend):
@@ -461,16 +459,52 @@ class FlexibleTrack:
             wt[..., 5] = xi
             sl[..., 4] = -1.0 / p.bay
             sl[..., 5] = 1.0 / p.bay
-        return ContactWeights(idx, wt, np.zeros(x.shape), sl)
+        return idx, wt, sl
+
+    def rack_weights(self, x, longitudinal) -> ContactWeights:
+        """Rows for the rack's displacement under the pinion at window positions ``x`` (m).
+
+        Longitudinal (forward) at the contact height e above the bar axis: u - e w', or
+        vertical (up) w; both interpolated in the bay (one element per bay) holding x. No local
+        compliance: the bay's own deflection is in k_m(x) (see the module docstring).
+
+        Crossing a joint J, the tooth pairs in contact (spread over ``rack_load_spread`` =
+        epsilon_alpha p along the rack) sit on both segments: the load passes linearly from
+        the end of one to the start of the next, fraction lambda = (x - J) / spread + 1/2 on
+        the next (clipped to 0..1), and the displacement is the same blend (virtual work).
+        """
+        p = self.params
+        x = self._check_inside(x, "rack", self.length)
+        seg = self.block_length
+        joint = np.round(x / seg) * seg
+        spread = p.rack_load_spread
+        if spread > 0:
+            lam = np.clip((x - joint) / spread + 0.5, 0.0, 1.0)
+        else:
+            lam = (x >= joint).astype(float)
+        lam = np.where(joint <= 0.0, 1.0, np.where(joint >= self.length, 0.0, lam))
+        xa = np.where(lam < 1.0, np.minimum(x, joint - 1e-9), x)  # on the segment behind
+        xb = np.where(lam > 0.0, np.maximum(x, joint), x)  # on the segment ahead
+        ia, wa, sa = self._rack_segment_weights(np.clip(xa, 0.0, self.length), longitudinal)
+        ib, wb, sb = self._rack_segment_weights(np.clip(xb, 0.0, self.length), longitudinal)
+        inside = ((lam > 0.0) & (lam < 1.0)).astype(float) / max(spread, 1e-300)
+        la, lb = (1.0 - lam)[..., None], lam[..., None]
+        slope_a = la * sa * (x < joint)[..., None] - inside[..., None] * wa
+        slope_b = lb * sb * (x >= joint)[..., None] + inside[..., None] * wb
+        return ContactWeights(np.concatenate([ia, ib], axis=-1),
+                              np.concatenate([la * wa, lb * wb], axis=-1),
+                              np.zeros(x.shape), np.concatenate([slope_a, slope_b], axis=-1))
 
     def contact_weights(self, x_wheels, wheel_rails, x_pinions) -> ContactWeights:
         """All channels, in this order: rail vertical under each wheel, rail lateral under each
-        wheel, rack longitudinal under each pinion, rack vertical under each pinion."""
+        wheel, rack longitudinal under each pinion, rack vertical under each pinion. Positions
+        may carry leading axes (e.g. steps): rows (..., n_ch, 6), local (..., n_ch)."""
         parts = [self.rail_weights(x_wheels, wheel_rails), self.rail_weights(
             x_wheels, wheel_rails, lateral=True), self.rack_weights(x_pinions, True),
             self.rack_weights(x_pinions, False)]
-        return ContactWeights(*(np.concatenate([getattr(w, f) for w in parts])
-                                for f in ("index", "weight", "local", "slope")))
+        return ContactWeights(*(np.concatenate([getattr(w, f) for w in parts], axis=ax)
+                                for f, ax in (("index", -2), ("weight", -2), ("local", -1),
+                                              ("slope", -2))))
 
     # ---- time loop ----------------------------------------------------------------------
     def accelerations(self, q, v, weights: ContactWeights, forces) -> np.ndarray:
