@@ -52,7 +52,7 @@ from rackdyn.rom.track.flexible import (
 from rackdyn.rom.track.lumped import SIDES
 
 __all__ = ["FlexibleCoupling", "FlexibleKernel", "couple_flexible", "flexible_equilibrium",
-           "track_stability_limit"]
+           "rack_contact_step_limit", "track_stability_limit"]
 
 CHUNK = 2000
 """Steps per precomputed block of contact rows."""
@@ -311,21 +311,20 @@ class FlexibleKernel:
             col = n_base
             out[b, col:col + n_w] = d[:n_w]
             col += n_w
-            fx, fz = cp.track.rack_fastener_forces(self._q_eval[b])
             s = self._s(b, self.step - 1)
+            blk, node = _nearest_support(cp, s + cp.system.pinion_x - self.origin[b])
+            fx, fz = cp.track.rack_fastener_forces(self._q_eval[b], blocks=blk, nodes=node)
             for j in range(n_p):
-                node = _nearest_support(cp, s + cp.system.pinion_x[j] - self.origin[b])
-                out[b, col:col + 4] = (d[2 * n_w + j], d[2 * n_w + n_p + j], fx[node],
-                                       fz[node])
+                out[b, col:col + 4] = (d[2 * n_w + j], d[2 * n_w + n_p + j], fx[j], fz[j])
                 col += 4
             out[b, col] = cp.track.joint_openings(self._q_eval[b]).min()
 
 
-def _nearest_support(cp: FlexibleCoupling, x_window: float) -> tuple[int, int]:
-    """(block, node) of the rack support nearest to window position x (m)."""
+def _nearest_support(cp: FlexibleCoupling, x_window) -> tuple[np.ndarray, np.ndarray]:
+    """(block, node) arrays of the rack supports nearest to window positions x (m)."""
     p = cp.track.params
-    bay = int(round(x_window / p.bay))
-    block = min(bay // p.segment_bays, cp.track.n_blocks - 1)
+    bay = np.rint(np.asarray(x_window) / p.bay).astype(int)
+    block = np.minimum(bay // p.segment_bays, cp.track.n_blocks - 1)
     return block, bay - block * p.segment_bays
 
 
@@ -334,18 +333,54 @@ TRACK_DAMPING_RATIO = 0.05
 fastenings: c / (2 m omega) = 50e3 / (2 x 29.6 kg x 17.1e3 rad/s) = 0.05)."""
 
 
-def track_stability_limit(limit: StabilityLimit, track: FlexibleTrack) -> StabilityLimit:
-    """The vehicle's limit (its lumped track frozen) combined with the track's own:
-    Omega_c(zeta) / omega_max of the track's highest mode (rackdyn.rom.dynamics.integrator),
-    zeta = TRACK_DAMPING_RATIO. The coupling through the Hertz springs adds ~6e3 rad/s on a
-    rail node's vertical motion, far from the axial mode that sets omega_max."""
-    omega = track.highest_frequency()
-    bound = float(zhai_critical_omega(TRACK_DAMPING_RATIO)) / omega
+def rack_contact_step_limit(cp: FlexibleCoupling, mesh_stiffness_max: float) -> float:
+    """Largest stable dt (s) of the mesh spring-damper on the rack's contact point.
+
+    The mesh damper c_m is sized for the pinion; on the rack side it acts on the contact
+    point's small effective mass m_c = 1 / (g^T M^-1 g) (g = cos a W_x + sin a W_z, the contact
+    row along the line of action; ~14 kg at a segment end) with the mesh spring k_m and the
+    rack's local stiffness k_l = g^T M^-1 K M^-1 g m_c^2 (the Rayleigh quotient of the
+    contact-localised shape M^-1 g). Zhai's scheme loses stability at z = -1 when
+    Omega^2 + 8 zeta Omega = 4 (rackdyn.rom.dynamics.integrator), i.e.
+    a dt^2 + b dt = 4 with a = (k_m + k_l) / m_c, b = 4 c_m / m_c. Smallest over a segment.
+    Measured on the default case: 9.0e-5 s; the run chatters at 1e-4 s (the mesh force
+    alternates 0 / 36 kN step by step) and is clean at 5e-5 s.
+    """
+    trk = cp.track
+    x = trk.block_length * (1.0 + np.linspace(0.0, 1.0, 201))
+    wx, wz = trk.rack_weights(x, True), trk.rack_weights(x, False)
+    rows = np.repeat(np.arange(x.size), wx.index.shape[1])
+    c_m = float(np.max(cp.system.mesh_damping))
+    best = np.inf
+    for ca, sa in zip(cp.cos_a, cp.sin_a, strict=True):
+        g = np.zeros((x.size, trk.n_dof))
+        np.add.at(g, (rows, wx.index.ravel()), ca * wx.weight.ravel())
+        np.add.at(g, (rows, wz.index.ravel()), sa * wz.weight.ravel())
+        gm = g / trk.mass
+        m_c = 1.0 / np.einsum("ij,ij->i", gm, g)
+        k_l = np.einsum("ij,ij->i", gm, (trk.stiffness @ gm.T).T) * m_c**2
+        a = (mesh_stiffness_max + k_l) / m_c
+        b = 4.0 * c_m / m_c
+        best = min(best, float(np.min((-b + np.sqrt(b * b + 16.0 * a)) / (2.0 * a))))
+    return best
+
+
+def track_stability_limit(limit: StabilityLimit, cp: FlexibleCoupling,
+                          mesh_stiffness_max: float) -> StabilityLimit:
+    """The vehicle's limit (its lumped track frozen) combined with the track's own two:
+    Omega_c(zeta) / omega_max of the track's highest mode (rackdyn.rom.dynamics.integrator;
+    zeta = TRACK_DAMPING_RATIO, the rails' axial mode at one element per bay) and the mesh
+    spring-damper on the rack contact (:func:`rack_contact_step_limit`)."""
+    omega = cp.track.highest_frequency()
+    bounds = [(float(zhai_critical_omega(TRACK_DAMPING_RATIO)) / omega,
+               "flexible track (rails, axial)", omega / (2 * math.pi), TRACK_DAMPING_RATIO),
+              (rack_contact_step_limit(cp, mesh_stiffness_max),
+               "mesh spring-damper on the rack contact", 0.0, 1.0)]
+    bound, what, freq, zeta = min(bounds)
     if bound >= limit.time_step:
         return limit
     return dataclasses.replace(
         limit, time_step=bound, modal_estimate=min(limit.modal_estimate, bound),
-        undamped_bound=min(limit.undamped_bound, 2.0 / omega), omega_max=max(limit.omega_max,
-                                                                            omega),
-        mode_frequency_hz=omega / (2 * math.pi), mode_damping_ratio=TRACK_DAMPING_RATIO,
-        mode_dof="flexible track (rails, axial)", critical_state="flexible track")
+        undamped_bound=min(limit.undamped_bound, 2.0 / omega),
+        omega_max=max(limit.omega_max, omega), mode_frequency_hz=freq,
+        mode_damping_ratio=zeta, mode_dof=what, critical_state=what)

@@ -254,7 +254,7 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
         lim = stability_limit(linearise(sys, k_max.evaluate_space, eq), sys.mass,
                               sys.dof_names)
         if flexible:
-            lim = track_stability_limit(lim, cp.track)
+            lim = track_stability_limit(lim, cp, k_hi)
         limits.append(lim)
         check_time_step(dt, lim, sys.speed / pitch)
     if flexible:

@@ -101,6 +101,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
@@ -507,10 +508,15 @@ class FlexibleTrack:
                                               ("slope", -2))))
 
     # ---- time loop ----------------------------------------------------------------------
+    @cached_property
+    def _inv_mass_kc(self) -> sp.csr_matrix:
+        """M^-1 [K C] as one sparse matrix (one product per step)."""
+        return (sp.diags(1.0 / self.mass) @ sp.hstack([self.stiffness, self.damping])).tocsr()
+
     def accelerations(self, q, v, weights: ContactWeights, forces) -> np.ndarray:
         """q'' = M^-1 (W^T F - K q - C q') of the track alone under contact forces F (N)."""
         load = weights.load(forces, self.n_dof)
-        return (load - self.stiffness @ q - self.damping @ v) / self.mass
+        return load / self.mass - self._inv_mass_kc @ np.concatenate([q, v])
 
     def window_origin(self, x_rear: float) -> float:
         """Track position (m) of the window's rear end for the rearmost contact at track
@@ -551,28 +557,32 @@ class FlexibleTrack:
         f = p.sleeper_kx * q[ix]
         return f if v is None else f + p.sleeper_cx * v[ix]
 
-    def rack_fastener_forces(self, q, v=None) -> tuple[np.ndarray, np.ndarray]:
-        """Forces of the rack on each fastener (N): (longitudinal forward, vertical up), each
-        (n_blocks, segment_bays + 1); a node without a sleeper (window front) gives 0."""
+    def rack_fastener_forces(self, q, v=None, blocks=None, nodes=None):
+        """Forces of the rack on its fasteners (N): (longitudinal forward, vertical up).
+
+        All fasteners, each array (n_blocks, segment_bays + 1), or those at ``blocks``,
+        ``nodes`` (arrays of equal shape); a node without a sleeper (window front) gives 0.
+        """
         p = self.params
         nsb = p.segment_bays
-        blk, node = np.meshgrid(np.arange(self.n_blocks), np.arange(nsb + 1), indexing="ij")
+        if blocks is None:
+            blocks, nodes = np.meshgrid(np.arange(self.n_blocks), np.arange(nsb + 1),
+                                        indexing="ij")
+        blk, node = np.asarray(blocks), np.asarray(nodes)
         sl = blk * nsb + node
         has = sl < self.n_sleepers
         slc = np.minimum(sl, self.n_sleepers - 1)
-        out = []
+        fx = np.zeros(blk.shape)
+        fz = np.zeros(blk.shape)
         for vec, kx, kz in ((q, p.rack_kx, p.rack_kz), (v, p.rack_cx, p.rack_cz)):
             if vec is None:
                 continue
             ub = vec[self.rack_dof(blk, node, 0)] + p.rack_fastener_offset * vec[
                 self.rack_dof(blk, node, 2)]
-            fx = kx * (ub - vec[self.sleeper_dof(slc, 3)])
+            fx += kx * (ub - vec[self.sleeper_dof(slc, 3)])
             zs = 0.5 * (vec[self.sleeper_dof(slc, 0)] + vec[self.sleeper_dof(slc, 1)])
-            fz = kz * (vec[self.rack_dof(blk, node, 1)] - zs)
-            out.append((np.where(has, fx, 0.0), np.where(has, fz, 0.0)))
-        fx = sum(o[0] for o in out)
-        fz = sum(o[1] for o in out)
-        return fx, fz
+            fz += kz * (vec[self.rack_dof(blk, node, 1)] - zs)
+        return np.where(has, fx, 0.0), np.where(has, fz, 0.0)
 
     def joint_openings(self, q) -> np.ndarray:
         """Opening of each rack joint (m), (n_blocks - 1,): the gap plus the relative axial

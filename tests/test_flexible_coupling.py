@@ -1,0 +1,141 @@
+"""The flexible track in the time loop (rackdyn.rom.dynamics.flexible_coupling): statics
+against static balance and the series mesh-track compliance, a smooth run against the static
+mesh force, convergence in element size and window length."""
+
+import math
+
+import numpy as np
+import pytest
+from rackdyn.meshes.case import default_case
+from rackdyn.meshes.geometry import pinion_rack_geometry
+from rackdyn.rom.contact.mesh_force import StiffnessTable, tabulate_stiffness
+from rackdyn.rom.dynamics.flexible_coupling import couple_flexible, flexible_equilibrium
+from rackdyn.rom.dynamics.simulate import simulate
+from rackdyn.rom.dynamics.system import BatchKernel, build_system
+from rackdyn.rom.vehicle.bodies import GRAVITY
+
+CASE = default_case().replace("track", model="flexible")
+K_MESH = 8e8  # N/m, constant mesh stiffness (statics and smooth runs)
+DT = 5e-5  # s: the flexible track's step (the mesh damper on the rack contact: 9.0e-5 s)
+
+
+@pytest.fixture(scope="module")
+def statics():
+    grade, speed = 0.1, 30 / 3.6
+    system = build_system(CASE, grade, speed, K_MESH)
+    cp = couple_flexible(system)
+    k = tabulate_stiffness(StiffnessTable.constant(K_MESH))
+    e = np.zeros((1, 1, 16 + 3 * len(system.pinion_x)))
+    e[..., -len(system.pinion_x):] = system.pinion_x
+    off0 = BatchKernel([system], k).offsets(e)[0, 0]
+    eq, q = flexible_equilibrium(cp, k, off0, 0.0)
+    return system, cp, eq, q
+
+
+def test_static_balance_of_vehicle_and_track(statics):
+    """Sum of subgrade (and ballast) forces = the wheels' normal loads + the mesh's separating
+    forces; sum of the sleepers' longitudinal forces = the pinions' tangential forces = grade
+    force + running resistance; both to 0.1 % (smooth track, at rest in the moving frame)."""
+    system, cp, eq, q = statics
+    lay = system.layout
+    trk = cp.track
+    normal = eq.state[lay.NF].sum()
+    fm = eq.state[lay.FM]
+    separating = (cp.sin_a * fm).sum()
+    tangential = (cp.cos_a * fm).sum()
+    assert trk.subgrade_forces(q).sum() == pytest.approx(normal + separating, rel=1e-3)
+    assert trk.ballast_forces(q).sum() == pytest.approx(normal + separating, rel=1e-3)
+    assert trk.sleeper_longitudinal_forces(q).sum() == pytest.approx(-tangential, rel=1e-3)
+    m = system.vehicle.total_mass
+    theta = math.atan(system.grade)
+    need = m * GRAVITY * (math.sin(theta) + 2e-3 * math.cos(theta))
+    assert tangential == pytest.approx(need, rel=1e-3)
+
+
+def test_mesh_compression_plus_rack_deflection_is_the_series_compliance(statics):
+    """Under the static pinion force F the pinion's approach along the line of action is the
+    mesh compression F / k_m plus the rack's deflection: c F from its own force, c the track's
+    point compliance along the line of action (unit force alone: c = g^T K^-1 g,
+    g = -(cos a W_x + sin a W_z)), plus what the other loads (wheels, other pinion) do there.
+    To 1e-6: the track adds its own compliance and nothing else."""
+    system, cp, eq, q = statics
+    lay = system.layout
+    trk = cp.track
+    fm = eq.state[lay.FM]
+    te = eq.state[lay.QC][lay.MD][0]
+    assert te == pytest.approx(fm[0] / K_MESH, rel=1e-6)  # the mesh spring's compression
+    _, xw, xp = cp.window_positions(np.array([0.0]))
+    w = trk.contact_weights(xw[0], cp.wheel_rails, xp[0])
+    n_p = len(cp.cos_a)
+    ix, iz = 16, 16 + n_p  # pinion 1's rack channels
+
+    def along(qq):  # rack displacement at pinion 1 towards the pinion (along +n)
+        d = w.displacement(qq)
+        return cp.cos_a[0] * d[ix] + cp.sin_a[0] * d[iz]
+
+    unit = np.zeros(w.index.shape[0])
+    unit[ix], unit[iz] = -cp.cos_a[0], -cp.sin_a[0]
+    c = -along(trk.static_response(w, unit))
+    forces = cp.contact_forces(eq.state, n_p)
+    others = forces.copy()
+    others[[ix, iz]] = 0.0
+    cross = -along(trk.static_response(w, others))
+    approach = te - along(q)  # pinion displacement along -n: mesh compression + rack's retreat
+    assert approach == pytest.approx(fm[0] / K_MESH + c * fm[0] + cross, rel=1e-6)
+    assert c > 2.0 / K_MESH  # the rack on its sleepers is softer than the mesh
+    # the other loads are not small: the car's weight sags the sleepers and the rack with them
+    assert abs(cross) > 0.1 * c * fm[0]
+
+
+def test_smooth_run_keeps_the_static_mesh_force():
+    """Smooth track, constant mesh stiffness, 1 s at 30 km/h on the flexible track: the mean
+    pinion tangential force equals the grade force plus the running resistance (the static
+    check the README quotes for the lumped track), the run stays finite."""
+    r = simulate(CASE, K_MESH, duration=1.0, progress=False, irregularity=False,
+                 settling_time=0.3, time_step=DT)
+    h = r.histories
+    geo = pinion_rack_geometry(CASE)
+    m = 28973.0
+    theta = math.atan(CASE.operation.grade)
+    need = m * GRAVITY * (math.sin(theta) + 2e-3 * math.cos(theta)) / 2
+    tangential = h["mesh_tangential_force_1_N"].mean()
+    assert tangential == pytest.approx(need, rel=0.01)
+    assert np.all(np.isfinite(h.to_numpy()))
+    assert h["rail_deflection_1_left_m"].mean() < 0 and h["rack_joint_min_opening_m"].min() > 0
+    assert geo.contact_ratio > 1
+
+
+def _rms(case, seconds=1.5, dt=DT):
+    r = simulate(case, K_MESH, duration=seconds, progress=False, settling_time=0.3,
+                 time_step=dt)
+    h = r.histories
+    cols = ["mesh_force_1_N", "wheel_vertical_force_1_left_N",
+            "car_body_acceleration_vertical_centre_m_per_s2", "rail_deflection_1_left_m"]
+    return h[cols].std(ddof=0).to_numpy()
+
+
+@pytest.mark.slow
+def test_rms_converges_in_window_length():
+    """Doubling the track kept beyond the contacts (40 -> 80 m) changes the RMS values of a
+    rough-track run by less than 2 %."""
+    a = _rms(CASE)
+    b = _rms(CASE.replace("track", track_window_margin=80.0))
+    assert np.all(np.abs(a / b - 1) < 0.02), a / b - 1
+
+
+@pytest.mark.slow
+def test_rms_converges_in_element_size():
+    """Halving the rail elements (1 -> 2 per bay, dt 5e-5 -> 2.5e-5 s as the stability limit
+    requires) changes the RMS values of a rough-track run by less than 2 %."""
+    a = _rms(CASE)
+    b = _rms(CASE.replace("track", rail_elements_per_bay=2), dt=2.5e-5)
+    assert np.all(np.abs(a / b - 1) < 0.02), a / b - 1
+
+
+def test_default_step_is_refused_on_the_flexible_track():
+    """The mesh spring-damper on the rack's light contact point needs dt < 9.0e-5 s: the
+    default 1e-4 s is refused with the limit named (it chatters: the mesh force alternates
+    between 0 and 36 kN from step to step)."""
+    with pytest.raises(ValueError, match="mesh spring-damper on the rack contact"):
+        simulate(CASE, K_MESH, duration=0.01, progress=False, settling_time=0.0)
+    assert default_case().track.model == "lumped"
