@@ -361,7 +361,7 @@ def build_report(case: Case, out_dir, methods=("analytical", "fe", "iso"), *,
                 "track (rackdyn.rom.track.flexible) with the closed forms: the rail against the "
                 "infinite beam on the smeared seat columns, the rack (its support motion; its "
                 "bending between supports is in k_m) against the long bar on the smeared "
-                "sleepers. The time loop still uses the lumped track.")
+                "sleepers. The report's sweeps use the case's track model.")
     page.table(rec, "track_receptance", "Point receptance magnitudes [m/N]", "%.4e")
     index = page.write("rackdyn comparison report")
     _stage(f"report written: {index}", t0)

@@ -346,12 +346,17 @@ def rack_contact_step_limit(cp: FlexibleCoupling, mesh_stiffness_max: float) -> 
     Measured on the default case: 9.0e-5 s; the run chatters at 1e-4 s (the mesh force
     alternates 0 / 36 kN step by step) and is clean at 5e-5 s.
     """
+    return _rack_contact_limit(cp, mesh_stiffness_max)[0]
+
+
+def _rack_contact_limit(cp: FlexibleCoupling, mesh_stiffness_max: float):
+    """(dt limit s, frequency Hz, damping ratio) of :func:`rack_contact_step_limit`."""
     trk = cp.track
     x = trk.block_length * (1.0 + np.linspace(0.0, 1.0, 201))
     wx, wz = trk.rack_weights(x, True), trk.rack_weights(x, False)
     rows = np.repeat(np.arange(x.size), wx.index.shape[1])
     c_m = float(np.max(cp.system.mesh_damping))
-    best = np.inf
+    best = (np.inf, 0.0, 0.0)
     for ca, sa in zip(cp.cos_a, cp.sin_a, strict=True):
         g = np.zeros((x.size, trk.n_dof))
         np.add.at(g, (rows, wx.index.ravel()), ca * wx.weight.ravel())
@@ -361,7 +366,10 @@ def rack_contact_step_limit(cp: FlexibleCoupling, mesh_stiffness_max: float) -> 
         k_l = np.einsum("ij,ij->i", gm, (trk.stiffness @ gm.T).T) * m_c**2
         a = (mesh_stiffness_max + k_l) / m_c
         b = 4.0 * c_m / m_c
-        best = min(best, float(np.min((-b + np.sqrt(b * b + 16.0 * a)) / (2.0 * a))))
+        dt = (-b + np.sqrt(b * b + 16.0 * a)) / (2.0 * a)
+        i = int(np.argmin(dt))
+        best = min(best, (float(dt[i]), float(np.sqrt(a[i]) / (2 * math.pi)),
+                          float(b[i] / (8.0 * np.sqrt(a[i])))))
     return best
 
 
@@ -374,8 +382,9 @@ def track_stability_limit(limit: StabilityLimit, cp: FlexibleCoupling,
     omega = cp.track.highest_frequency()
     bounds = [(float(zhai_critical_omega(TRACK_DAMPING_RATIO)) / omega,
                "flexible track (rails, axial)", omega / (2 * math.pi), TRACK_DAMPING_RATIO),
-              (rack_contact_step_limit(cp, mesh_stiffness_max),
-               "mesh spring-damper on the rack contact", 0.0, 1.0)]
+              (*_rack_contact_limit(cp, mesh_stiffness_max)[:1],
+               "mesh spring-damper on the rack contact",
+               *_rack_contact_limit(cp, mesh_stiffness_max)[1:])]
     bound, what, freq, zeta = min(bounds)
     if bound >= limit.time_step:
         return limit

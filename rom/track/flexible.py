@@ -65,8 +65,9 @@ channel a fixed-width row of DOF indices and weights so that
 Channels: rail vertical and rail lateral under each wheel, rack longitudinal (at the contact
 height above the bar axis: u - e w') and rack vertical under each pinion.
 
-Coupling to the time loop (not done yet: the interface for the kernel of issue 10)
-----------------------------------------------------------------------------------
+Coupling to the time loop (done for the NumPy kernel in rackdyn.rom.dynamics.flexible_coupling;
+the interface for the compiled kernel of issue 10)
+-------------------------------------------------------------------------------------------
 The track is linear; only the contact rows move. With the sign conventions of
 rackdyn.rom.dynamics.system (z up, y left, x forward = uphill; wheel w, side s = +1 left):
 
@@ -87,7 +88,9 @@ rackdyn.rom.dynamics.system (z up, y left, x forward = uphill; wheel w, side s =
    keeps A_{n-1}), and origin = o.
 5. Statics: the vehicle's equilibrium with the track in series (``static_response`` under the
    static contact forces, two or three fixed-point passes); stability: the track alone has
-   omega_max = 17.1e3 rad/s at one rail element per bay (dt < 1.17e-4 s), 66.6e3 at two.
+   omega_max = 17.1e3 rad/s at one rail element per bay (dt < 1.17e-4 s), 66.6e3 at two; the
+   mesh spring-damper on the rack's light contact point (~14 kg) needs dt < 9.0e-5 s
+   (rackdyn.rom.dynamics.flexible_coupling.rack_contact_step_limit).
 6. Outputs: W_rz q under each wheel (rail deflection), W_rx q and W_rz q under each pinion
    (rack), ``rack_fastener_forces`` and ``joint_openings``.
 
