@@ -139,3 +139,14 @@ def test_default_step_is_refused_on_the_flexible_track():
     with pytest.raises(ValueError, match="mesh spring-damper on the rack contact"):
         simulate(CASE, K_MESH, duration=0.01, progress=False, settling_time=0.0)
     assert default_case().track.model == "lumped"
+
+
+def test_a_batch_runs_each_point_as_alone():
+    from rackdyn.rom.dynamics.simulate import simulate_batch
+
+    kw = dict(duration=0.05, progress=False, settling_time=0.02, time_step=DT)
+    both = simulate_batch(CASE, K_MESH, [0.05, 0.2], 30 / 3.6, **kw)
+    alone = simulate(CASE, K_MESH, 0.2, 30 / 3.6, **kw)
+    cols = ["mesh_force_1_N", "rail_deflection_2_right_m", "rack_longitudinal_displacement_2_m"]
+    assert np.allclose(both[1].histories[cols], alone.histories[cols], rtol=1e-9, atol=1e-12)
+    assert both[0].histories["mesh_force_1_N"].mean() < alone.histories["mesh_force_1_N"].mean()

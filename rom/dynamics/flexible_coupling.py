@@ -71,6 +71,8 @@ class FlexibleCoupling:
     track : FlexibleTrack
     rail_dofs : (16,) int -- frozen rail DOFs: z of the 8 wheels, then y
     rail_kinematics : (16, nq) -- their displacement rows of B (channel per unit rail motion)
+    rail_velocity_kinematics : (16, nq) -- their velocity rows of B (zero in the current kernel:
+        the rail's velocity is left out of the creepages)
     rail_forces : (A.start - FC.start, 16) -- contact rows of the original Z on them
     wheel_rails : (8,) int -- rail (0 left, 1 right) of each wheel
     cos_a, sin_a : (P,) -- pinion pressure angle
