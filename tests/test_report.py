@@ -51,6 +51,7 @@ def test_small_report_is_complete(small_report):
     sweep = pd.read_csv(tmp_path / "tables" / "drive_mounting_speed_sweep.csv")
     assert set(sweep.mounting) == {"bogie frame", "leading axle"} and len(sweep) == 4
     assert "Drive configurations" in text and "study's 6.0 kN lies" in text
+    assert "figures/track_receptance.png" in refs and "tables/track_receptance.csv" in refs
 
 
 #: Flags for a headless Chromium that talks to nothing but the page (no sandbox: CI runs as

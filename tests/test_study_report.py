@@ -70,7 +70,7 @@ def test_report_sections_of_the_stiffness_studies(tmp_path):
     page = _Page(tmp_path)
     add_study_sections(page, default_case(), tmp_path, dynamics=False, progress=False)
     text = "\n".join(page.parts)
-    assert "7.1 Rack support spacing" in text and "8. Sensitivity" in text
+    assert "9.1 Rack support spacing" in text and "10. Sensitivity" in text
     assert "--dynamics-studies" in text  # the dynamics runs are only offered
     for name in STIFFNESS_STUDIES:
         assert (tmp_path / "figures" / f"study_{name}.png").exists()

@@ -233,7 +233,7 @@ def add_drive_section(page, case: Case, stiffness, study_mean: dict, *,
     """Report section "Drive configurations" (page: rackdyn.validation.report's page)."""
     import matplotlib.pyplot as plt
 
-    page.h("7. Drive configurations")
+    page.h("8. Drive configurations")
     table = configuration_table(case, stiffness, study_mean)
     page.table(table, "drive_configurations",
                "Mean mesh force per pinion and axle load transfer (leading minus trailing "

@@ -12,9 +12,12 @@ From one case (default: the study's) it builds
    figure and a table;
 6. the comparison with the values the study reports (SPEC section 5) side by side with the
    ratio, and the static balance check;
-7. the drive configurations (rackdyn.validation.drive_report): mean mesh force and axle load
+7. the flexible track's point receptance (rail, rack) with the closed forms
+   (rackdyn.validation.flexible_track);
+8. the drive configurations (rackdyn.validation.drive_report): mean mesh force and axle load
    transfer per configuration at 50 and 250 permille beside the study's mean force, and the
    speed sweep with the pinion on the bogie frame against the pinion on an axle;
+9.-10. the design studies and the sensitivity screening (rackdyn.validation.study_report);
 
 as a self-contained HTML page (``index.html``) with PNG figures (``figures/``) and CSV tables
 (``tables/``). Every file is written through a temporary file and a rename.
@@ -197,7 +200,7 @@ def build_report(case: Case, out_dir: str | os.PathLike,
         raise ValueError(
             "case.vehicle.traction_mode='adhesion' is not allowed for the report (it compares "
             "mesh forces, and adhesion-only traction engages no pinion); allowed: 'rack' or "
-            "'mixed' (the report's section 7 shows the adhesion-only drive)"
+            "'mixed' (the report's section 8 shows the adhesion-only drive)"
         )
     t0 = time.perf_counter()
     out = Path(out_dir)
@@ -388,6 +391,19 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     page.table(worst, "ride_safety_worst", "Largest Sperling index and Q/P over both sweeps "
                "against the study's statements (Sperling below 2.5, Q/P below 0.8)")
     page.p(_discussion(case, curves, cmp_df, worst))
+
+    # flexible track (issue 11): point receptance with the closed forms
+    _stage("flexible track receptance", t0)
+    from .flexible_track import receptance_figure, receptance_table
+
+    page.h("7. Flexible track: point receptance")
+    rec = receptance_table(case)
+    page.figure(receptance_figure(rec), "track_receptance", "Point receptance of the flexible "
+                "track (rackdyn.rom.track.flexible) with the closed forms: the rail against the "
+                "infinite beam on the smeared seat columns, the rack (its support motion; its "
+                "bending between supports is in k_m) against the long bar on the smeared "
+                "sleepers. The report's sweeps use the case's track model.")
+    page.table(rec, "track_receptance", "Point receptance magnitudes [m/N]", "%.4e")
     _stage("drive configurations", t0)
     from .drive_report import add_drive_section
 

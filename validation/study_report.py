@@ -3,13 +3,13 @@
 :func:`add_study_sections` appends two sections to the report page of
 :mod:`rackdyn.validation.report`:
 
-7. **Design studies**: support spacing, profile shift and rack bar section, each a figure, a
+9. **Design studies**: support spacing, profile shift and rack bar section, each a figure, a
    table (CSV) and a sentence computed from its numbers. The stiffness-only studies
    (``validation/studies/<name>.toml``) always run (analytical method, a few seconds); their
    dynamics versions (``<name>_dynamics.toml``, 10 s runs at the case's operating point) run
    with ``rackdyn report --dynamics-studies``, or are shown when their results are already in
    ``<report>/studies/`` for this case (``rackdyn study FILE --out <report>/studies/<name>``).
-8. **Sensitivity of the disagreements with the study**: the Morris screening of
+10. **Sensitivity of the disagreements with the study**: the Morris screening of
    ``studies/screening.toml`` (inputs the study does not give, ranges with sources), its ranking
    (mu*) and the range each output takes over the screening runs, with the study's value
    marked; run with the dynamics studies (about 10 minutes on 2 cores with today's kernel).
@@ -182,7 +182,7 @@ def add_study_sections(page, case, out_dir, *, dynamics: bool = False, workers=N
         marks["mesh_force_rms"] = (ref_rms * 1e-3, f"study at {g:g} permille (interpolated)")
     if ref_mean is not None:
         marks["mesh_force_mean"] = (ref_mean * 1e-3, f"study at {g:g} permille (interpolated)")
-    page.h("7. Design studies")
+    page.h("9. Design studies")
     page.p("Each study changes one design key of the case (study files in "
            "<code>validation/studies/</code>; run any of them alone with <code>rackdyn study "
            "FILE --out DIR</code>). Stiffness: analytical method over one support bay. The "
@@ -190,9 +190,9 @@ def add_study_sections(page, case, out_dir, *, dynamics: bool = False, workers=N
            f"{g:g} permille and {v:g} km/h) come from the <code>*_dynamics</code> studies, "
            "which run with <code>rackdyn report --dynamics-studies</code>.")
     for name, title, key in (
-            ("support_spacing", "7.1 Rack support spacing", "supports.spacing_mm"),
-            ("profile_shift", "7.2 Pinion profile shift", "gear.profile_shift_coefficient"),
-            ("rack_section", "7.3 Rack bar section", "rack.base_height_mm")):
+            ("support_spacing", "9.1 Rack support spacing", "supports.spacing_mm"),
+            ("profile_shift", "9.2 Pinion profile shift", "gear.profile_shift_coefficient"),
+            ("rack_section", "9.3 Rack bar section", "rack.base_height_mm")):
         page.h(title, 3)
         _, res = _result(name, case, out, True, workers, progress)
         df = _wide(res.table, key)
@@ -277,7 +277,7 @@ def _design_study(page, name, df, marks, with_dynamics, case) -> None:
 def _screening(page, case, out, dynamics, workers, progress, marks) -> None:
     from .study import load_study
 
-    page.h("8. Sensitivity of the disagreements with the study")
+    page.h("10. Sensitivity of the disagreements with the study")
     study = load_study(study_file("screening"))
     rows = [{"input": i.key, "what": i.label, "low": i.lo, "high": i.hi, "source": i.source}
             for i in study.inputs]
