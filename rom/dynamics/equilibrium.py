@@ -188,13 +188,17 @@ def linearise(system: CoupledSystem, stiffness, equilibrium: Equilibrium) -> np.
     lay = system.layout
     n = lay.n
     size = 2 * n + N_CREEP
-    kernel = BatchKernel([system] * (2 * size), stiffness)
+    # One kernel of this system, evaluated row by row: the rows are independent
+    # (compiled.evaluate_batch loops over them), and a kernel of 2 size copies of the system
+    # cost 0.1-0.2 s of stacking per call, more than the evaluations (profiled, issue 10).
+    kernel = BatchKernel([system], stiffness)
     scale = np.concatenate([np.full(n, 1e-9), np.full(n, 1e-7), np.full(N_CREEP, 1e-3)])
     block = np.repeat(equilibrium.state[None, :], 2 * size, axis=0)
     idx = np.arange(size)
     block[idx, idx] += scale
     block[size + idx, idx] -= scale
-    off = np.broadcast_to(equilibrium.offset, (2 * size, equilibrium.offset.size))
-    kernel.evaluate(block, off)
+    off = equilibrium.offset[None, :]
+    for i in range(2 * size):
+        kernel.evaluate(block[i : i + 1], off)
     deriv = np.hstack([block[:, lay.V], block[:, lay.A], block[:, lay.DFC]])
     return ((deriv[:size] - deriv[size:]) / (2.0 * scale[:, None])).T

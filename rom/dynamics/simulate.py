@@ -85,6 +85,9 @@ __all__ = [
 PROGRESS_MIN_STEPS = 20_000
 """Runs with fewer steps show no progress bar."""
 
+SUMMARY_BLOCK = 16
+"""Channels reduced together by :func:`summarise` (bounds its temporaries)."""
+
 
 @dataclass(frozen=True, eq=False)
 class SimulationResult:
@@ -254,8 +257,13 @@ def summarise(histories: pd.DataFrame) -> pd.DataFrame:
     """Mean and RMS about the mean (rackdyn.rom.metrics.rms_about_mean) of every channel."""
     data = histories.drop(columns=["time_s"], errors="ignore")
     values = data.to_numpy()  # (time, channel): reduce along the contiguous time axis
+    # Blocks of SUMMARY_BLOCK channels: the same sums (each channel is reduced alone, along
+    # time), but temporaries of ~13 MB instead of the whole record (124 MB for 20 s of 155
+    # channels at 5 kHz), which cost 0.4-0.6 s of page faults per run (profiled, issue 10).
+    rms = np.concatenate([rms_about_mean(values[:, j:j + SUMMARY_BLOCK], axis=0)
+                          for j in range(0, values.shape[1], SUMMARY_BLOCK)] or [np.empty(0)])
     return pd.DataFrame(
-        {"mean": values.mean(axis=0), "rms_about_mean": rms_about_mean(values, axis=0)},
+        {"mean": values.mean(axis=0), "rms_about_mean": rms},
         index=pd.Index(data.columns, name="quantity"),
     )
 
