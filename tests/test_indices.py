@@ -8,9 +8,13 @@ import numpy as np
 import pandas as pd
 import pytest
 from rackdyn.meshes.case import default_case
-from rackdyn.rom.dynamics.simulate import simulate
+from rackdyn.rom.dynamics.simulate import simulate, simulate_batch
 from rackdyn.rom.stiffness.fourier import fit_fourier
-from rackdyn.validation.indices import axle_load_transfer_statics, simulation_indices
+from rackdyn.validation.indices import (
+    axle_load_transfer_statics,
+    index_channels,
+    simulation_indices,
+)
 
 CASE = default_case()
 
@@ -84,3 +88,17 @@ def test_wheel_load_reduction_is_against_the_wheels_own_mean():
     rows = dict((r[0], r[1]) for r in simulation_indices(
         _hist(np.zeros(n), p, np.zeros(n), p), CASE, 0.1, 1.0))
     assert rows["wheel_load_reduction_rate_max"] == pytest.approx(0.2, rel=1e-3)
+
+
+def test_index_channels_are_all_the_indices_read():
+    """A sweep records only index_channels (rackdyn.validation.sweep.run_points): the indices
+    of those histories must be those of the full histories, value for value, and fewer
+    channels must actually be recorded."""
+    kw = dict(duration=1.0, settling_time=0.1, progress=False)
+    full = simulate_batch(CASE, series(), 0.1, 30 / 3.6, **kw)[0]
+    part = simulate_batch(CASE, series(), 0.1, 30 / 3.6, channels=index_channels, **kw)[0]
+    assert 1 < part.histories.shape[1] < full.histories.shape[1]
+    want = simulation_indices(full.histories, CASE, 0.1, 30 / 3.6)
+    got = simulation_indices(part.histories, CASE, 0.1, 30 / 3.6)
+    assert [q for q, _, _ in got] == [q for q, _, _ in want]
+    assert [v for _, v, _ in got] == [v for _, v, _ in want]

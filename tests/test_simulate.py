@@ -182,6 +182,25 @@ def test_batch_equals_single_runs():
                                rtol=1e-9, atol=1e-9)
 
 
+def test_a_channel_subset_records_the_same_values_in_its_order():
+    """channels= records only the chosen outputs; each equals the full run's column exactly
+    (every output is its own sparse row), whether named or chosen by a callable."""
+    series = modulated_series()
+    full = simulate_batch(CASE, series, [0.05, 0.2], V30, duration=0.2, progress=False)
+    names = ["wheel_vertical_force_2_right_N", "mesh_force_1_N"]
+    for chosen in (names, lambda all_names: [n for n in all_names if n in names][::-1]):
+        part = simulate_batch(CASE, series, [0.05, 0.2], V30, duration=0.2, progress=False,
+                              channels=chosen)
+        for f, p in zip(full, part, strict=True):
+            assert list(p.histories.columns) == ["time_s", *names]
+            pd.testing.assert_frame_equal(p.histories, f.histories[["time_s", *names]])
+            assert list(p.summary.index) == names
+    for bad in (["mesh_force_9_N"], [], ["mesh_force_1_N", "mesh_force_1_N"]):
+        with pytest.raises(ValueError, match="channels"):
+            simulate_batch(CASE, series, 0.1, V30, duration=0.05, progress=False,
+                           channels=bad)
+
+
 def test_write_simulation_writes_both_files_atomically(tmp_path):
     res = simulate(CASE, 1e9, duration=0.05, progress=False)
     paths = write_simulation(res, tmp_path / "run")

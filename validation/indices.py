@@ -38,9 +38,34 @@ from rackdyn.rom import metrics
 from rackdyn.rom.vehicle.bodies import build_vehicle
 from rackdyn.rom.vehicle.traction import normal_weight
 
-__all__ = ["STATIC_WHEELSET_LOAD_NOTE", "axle_load_transfer_statics", "simulation_indices"]
+__all__ = ["STATIC_WHEELSET_LOAD_NOTE", "axle_load_transfer_statics", "index_channels",
+           "simulation_indices"]
 
 STATIC_WHEELSET_LOAD_NOTE = "static wheelset load P0 = m g cos(theta) / (number of wheelsets)"
+
+
+#: Channels :func:`simulation_indices` reads (regular expressions, full match); a sweep records
+#: only these for the points whose histories are not kept (:func:`index_channels`).
+MESH_FORCE = r"mesh_force_\d+_N"
+PINION_ACCELERATION = r"pinion_angular_acceleration_\d+_rad_per_s2"
+WHEEL_VERTICAL_FORCE = r"wheel_vertical_force_\d+_(left|right)_N"
+WHEEL_LATERAL_FORCE = r"wheel_lateral_force_\d+_(left|right)_N"
+LATERAL_DISPLACEMENT = r"wheel_rail_lateral_displacement_\d+_(left|right)_m"
+FLANGE_FORCE = r"flange_force_\d+_(left|right)_N"
+CAR_BODY_ACCELERATION = (r"car_body_acceleration_(vertical|lateral)_(front|centre|rear)_m_per_s2"
+                         r"|car_body_acceleration_longitudinal_centre_m_per_s2")
+_INDEX_CHANNELS = re.compile("|".join(f"(?:{p})" for p in (
+    MESH_FORCE, PINION_ACCELERATION, WHEEL_VERTICAL_FORCE, WHEEL_LATERAL_FORCE,
+    LATERAL_DISPLACEMENT, FLANGE_FORCE, CAR_BODY_ACCELERATION)))
+
+
+def index_channels(names) -> list[str]:
+    """The channels of ``names`` that :func:`simulation_indices` reads, in their order.
+
+    For ``simulate_batch(..., channels=index_channels)``: the indices of those histories are
+    those of the full histories (tests/test_indices.py), for a third of the recording cost.
+    """
+    return [n for n in names if _INDEX_CHANNELS.fullmatch(n)]
 
 
 def _cols(hist: pd.DataFrame, pattern: str) -> list[str]:
@@ -56,7 +81,7 @@ def simulation_indices(hist: pd.DataFrame, case, grade: float, speed: float) -> 
     vehicle = build_vehicle(case)
     p0_wheelset = normal_weight(vehicle.total_mass, grade) / len(vehicle.wheelset_x)
 
-    mesh = _cols(hist, r"mesh_force_\d+_N")
+    mesh = _cols(hist, MESH_FORCE)
     fm = hist[mesh].to_numpy().T
     for name, f in zip(mesh, fm, strict=True):
         i = name.split("_")[2]
@@ -65,11 +90,11 @@ def simulation_indices(hist: pd.DataFrame, case, grade: float, speed: float) -> 
     if mesh:  # no pinion with adhesion-only traction (rackdyn.rom.vehicle.drive)
         rows += [("mesh_force_mean", float(fm.mean()), "N"),
                  ("mesh_force_rms", float(np.mean(metrics.rms_about_mean(fm))), "N")]
-        acc = hist[_cols(hist, r"pinion_angular_acceleration_\d+_rad_per_s2")].to_numpy().T
+        acc = hist[_cols(hist, PINION_ACCELERATION)].to_numpy().T
         rows.append(("pinion_angular_acceleration_rms",
                      float(np.max(metrics.rms_about_mean(acc))), "rad/s^2"))
 
-    pv = _cols(hist, r"wheel_vertical_force_\d+_(left|right)_N")
+    pv = _cols(hist, WHEEL_VERTICAL_FORCE)
     P = hist[pv].to_numpy().T
     Q = hist[[c.replace("vertical", "lateral") for c in pv]].to_numpy().T
     rows += [("wheel_vertical_force_max", float(P.max()), "N"),
@@ -103,10 +128,10 @@ def simulation_indices(hist: pd.DataFrame, case, grade: float, speed: float) -> 
     reduction = metrics.wheel_load_reduction_rate(P)
     rows.append(("wheel_load_reduction_rate_max", float(np.max(reduction)), "-"))
 
-    lat = _cols(hist, r"wheel_rail_lateral_displacement_\d+_(left|right)_m")
+    lat = _cols(hist, LATERAL_DISPLACEMENT)
     if lat:
         y = hist[lat].to_numpy().T.reshape(n_ws, 2, -1).mean(axis=1)
-        fl = hist[_cols(hist, r"flange_force_\d+_(left|right)_N")].to_numpy().T
+        fl = hist[_cols(hist, FLANGE_FORCE)].to_numpy().T
         touch = np.any(fl.reshape(n_ws, 2, -1) != 0.0, axis=1)
         for j in range(n_ws):
             rows += [(f"wheelset_{j + 1}_lateral_displacement_rms",

@@ -105,11 +105,14 @@ def run_points(case: Case, stiffness, points, duration=None, seed=None,
     """
     from rackdyn.rom.dynamics.simulate import simulate_batch
 
-    from .indices import simulation_indices
+    from .indices import index_channels, simulation_indices
 
+    # a batch without kept histories records only what the indices read (a third of the
+    # channels: recording, DataFrame and summary cost follow the channel count; issue 10)
+    keep = any(p in keep_histories for p in points)
     results = simulate_batch(case, stiffness, [p.grade for p in points],
                              [p.speed for p in points], duration=duration, seed=seed,
-                             progress=False)
+                             progress=False, channels=None if keep else index_channels)
     out = []
     for point, res in zip(points, results, strict=True):
         rows = simulation_indices(res.histories, case, point.grade, point.speed)

@@ -173,8 +173,11 @@ def zhai_steps(state, prev, offsets, first_step, last_step, dt, record_start, re
     last_step : int
         Final step index of the run: evaluated and recorded, not advanced.
     record_start, record_every : int
-        Steps record_start + k record_every are recorded into hist[k_rec, b, :].
-    hist : (records, batch, n_out)
+        Steps record_start + k record_every are recorded into hist[b, :, k_rec].
+    hist : (batch, n_out, records)
+        Channel-major, so that each operating point's (records, n_out) history is one
+        Fortran-ordered block that pandas takes without a copy (issue 10: the transposing
+        copy cost 0.1 s per point, a fifth of the time loop).
 
     Returns
     -------
@@ -199,11 +202,11 @@ def zhai_steps(state, prev, offsets, first_step, last_step, dt, record_start, re
                          l_val[b], f_ptr, f_idx, f_val[b], f0[b], inv_mass, wp[b], cm[b], side,
                          period, step, values)
             if rec:
-                for o in range(hist.shape[2]):
+                for o in range(hist.shape[1]):
                     acc = o_off[b, o]
                     for k in range(o_ptr[o], o_ptr[o + 1]):
                         acc += o_val[b, k] * row[o_idx[k]]
-                    hist[k_rec, b, o] = acc
+                    hist[b, o, k_rec] = acc
             if s == last_step:
                 continue
             pb = prev[b]

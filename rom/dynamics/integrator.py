@@ -400,12 +400,13 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
                 outputs = kernel.outputs_reference if reference else kernel.outputs
                 _loop(state, lay, n_steps, offsets, evaluate, outputs, rec_steps, hist,
                       np.empty((b, n_out)), work, dt, bar)
+                hist = np.moveaxis(hist, 0, 1)
             else:
                 hist = _compiled_loop(kernel, state, n_steps, offsets, record_start,
                                       record_every, rec_steps.size, n_out, dt, bar)
         finally:
             bar.close()
-    return rec_steps, np.moveaxis(hist, 0, 1)
+    return rec_steps, hist
 
 
 def _check_chunk(state, lay, last, dt) -> None:
@@ -426,7 +427,7 @@ def _compiled_loop(kernel, state, n_steps, offsets, record_start, record_every, 
     lay = kernel.layout
     if not state.flags.c_contiguous:
         raise ValueError("state is not C-contiguous; allowed: a C-contiguous float array")
-    hist = np.empty((n_rec, state.shape[0], n_out))
+    hist = np.empty((state.shape[0], n_out, n_rec))  # channel-major (compiled.zhai_steps)
     prev = np.empty((state.shape[0], lay.n + lay.FC.stop - lay.FC.start))
     args = kernel.kernel_arguments()
     o_args = kernel.output_arguments()
@@ -438,7 +439,7 @@ def _compiled_loop(kernel, state, n_steps, offsets, record_start, record_every, 
                            int(record_every), hist, k_rec, *o_args, *args)
         bar.update(steps.size)
         _check_chunk(state, lay, steps[-1], dt)
-    return hist
+    return hist.transpose(0, 2, 1)  # (batch, records, n_out), each point Fortran-ordered
 
 
 def _loop(state, lay, n_steps, offsets, evaluate, outputs, rec_steps, hist, out_row, work, dt,

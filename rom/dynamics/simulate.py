@@ -42,6 +42,7 @@ Summary: mean and RMS about the mean of every channel (rackdyn.rom.metrics.rms_a
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -177,8 +178,9 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
             duration: float | None = None, seed: int | None = None,
             time_step: float | None = None, track_class: int | None = None,
             irregularity: bool = True, output_every: int | None = None,
-            settling_time: float | None = None) -> Prepared:
-    """Assemble, solve the statics and check the step for a batch (arguments of simulate)."""
+            settling_time: float | None = None, channels=None) -> Prepared:
+    """Assemble, solve the statics and check the step for a batch (arguments of simulate;
+    ``channels`` as in :func:`simulate_batch`)."""
     if not isinstance(case, Case):
         raise ValueError(f"case={case!r} is not allowed; allowed: a rackdyn.meshes.case.Case")
     k_obj = _as_stiffness(stiffness)
@@ -206,6 +208,8 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
     if k_lo <= 0.0:
         raise ValueError(f"stiffness has minimum {k_lo:.4g} N/m; allowed: k(x) > 0 N/m")
     systems = [build_system(case, g, v, k0) for g, v in zip(grades, speeds, strict=True)]
+    if channels is not None:
+        systems = _select_channels(systems, channels)
     kernel = BatchKernel(systems, k_fast)
     n_settle = int(round(settle / dt))
     n_steps = n_settle + int(round(duration / dt))
@@ -253,6 +257,25 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
                     meta)
 
 
+def _select_channels(systems, channels):
+    """The systems recording only ``channels`` (names, or a callable of all the names)."""
+    names = systems[0].output_names
+    chosen = list(channels(names) if callable(channels) else channels)
+    where = {n: i for i, n in enumerate(names)}
+    unknown = [c for c in chosen if c not in where]
+    if unknown or not chosen or len(set(chosen)) != len(chosen):
+        raise ValueError(
+            f"channels={chosen[:5]!r}{' ...' if len(chosen) > 5 else ''} is not allowed "
+            f"(unknown: {unknown[:5]!r}); allowed: distinct names among the "
+            f"{len(names)} output channels (rackdyn.rom.dynamics.system), at least one")
+    idx = np.array([where[c] for c in chosen])
+    # each output is its own sparse row of the output matrix: a subset records the same values
+    return [dataclasses.replace(s, output_names=tuple(chosen),
+                                output_matrix=np.ascontiguousarray(s.output_matrix[:, idx]),
+                                output_offset=np.ascontiguousarray(s.output_offset[idx]))
+            for s in systems]
+
+
 def summarise(histories: pd.DataFrame) -> pd.DataFrame:
     """Mean and RMS about the mean (rackdyn.rom.metrics.rms_about_mean) of every channel."""
     data = histories.drop(columns=["time_s"], errors="ignore")
@@ -273,7 +296,8 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
                    progress: bool = True, time_step: float | None = None,
                    track_class: int | None = None, irregularity: bool = True,
                    output_every: int | None = None,
-                   settling_time: float | None = None) -> list[SimulationResult]:
+                   settling_time: float | None = None,
+                   channels=None) -> list[SimulationResult]:
     """Simulate several operating points of one case as one batch (leading case axis).
 
     Parameters
@@ -285,6 +309,11 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
     duration, seed, progress, time_step, track_class, irregularity, output_every,
     settling_time
         As in :func:`simulate`.
+    channels : sequence of str or callable, optional
+        Record only these output channels (names), or those a callable returns given all
+        the names (e.g. :func:`rackdyn.validation.indices.index_channels`, what a sweep's
+        indices read); default all. Fewer channels: less recording, smaller histories
+        (issue 10); the recorded values are the same.
 
     Returns
     -------
@@ -304,7 +333,8 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
     speeds = [_speed(s) for s in speeds.ravel()]
     prep = prepare(case, stiffness, grades, speeds, duration=duration, seed=seed,
                    time_step=time_step, track_class=track_class, irregularity=irregularity,
-                   output_every=output_every, settling_time=settling_time)
+                   output_every=output_every, settling_time=settling_time,
+                   channels=channels)
     state = np.stack([eq.state for eq in prep.equilibria])
     started, cpu_started = time.perf_counter(), time.process_time()
     show = bool(progress) and prep.n_steps >= PROGRESS_MIN_STEPS
@@ -316,7 +346,7 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
     names = prep.systems[0].output_names
     results = []
     for b, sys in enumerate(prep.systems):
-        hist = pd.DataFrame(out[b], columns=list(names))
+        hist = pd.DataFrame(out[b], columns=list(names), copy=False)  # a view (integrate)
         hist.insert(0, "time_s", times)
         lim = prep.limits[b]
         meta = dict(prep.metadata)
