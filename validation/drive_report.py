@@ -22,6 +22,7 @@ Two results (rackdyn.validation.report calls :func:`add_drive_section`):
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pandas as pd
@@ -183,8 +184,27 @@ def study_position_text(table: pd.DataFrame, study_mean: dict) -> str:
             "rack-only with one pinion on the bogie frame; no share is fitted.")
 
 
+#: Channels the mounting sweep reads (summary RMS); only these are recorded.
+_MOUNTING_CHANNELS = (r"mesh_force_\d+_N", r"pinion_angular_acceleration_\d+_rad_per_s2",
+                      r"wheel_vertical_force_\d_(left|right)_N")
+
+
+def _mounting_channels(names) -> list[str]:
+    rx = re.compile("|".join(f"(?:{p})" for p in _MOUNTING_CHANNELS))
+    return [n for n in names if rx.fullmatch(n)]
+
+
+def _mounting_rms(case: Case, stiffness, grade, speeds, duration) -> list:
+    """RMS about the mean of the read channels per speed, for one mounting (a pool task)."""
+    from rackdyn.rom.dynamics.simulate import simulate_batch
+
+    results = simulate_batch(case, stiffness, grades=grade, speeds=speeds, duration=duration,
+                             progress=False, channels=_mounting_channels)
+    return [res.summary["rms_about_mean"] for res in results]
+
+
 def mounting_speed_sweep(case: Case, stiffness, speeds=None, grade: float | None = None,
-                         duration: float | None = None) -> pd.DataFrame:
+                         duration: float | None = None, workers: int = 1) -> pd.DataFrame:
     """Speed sweep with the pinion on the bogie frame and on the leading axle.
 
     ``speeds`` in m/s (default: the case's speed sweep), ``grade`` tan(theta) (default: the
@@ -194,13 +214,14 @@ def mounting_speed_sweep(case: Case, stiffness, speeds=None, grade: float | None
     (largest pinion), ``wheel_vertical_force_rms_kN`` (mean over the 8 wheels) and
     ``wheel_vertical_force_rms_max_kN`` (largest wheel) and
     ``wheel_vertical_force_rms_wheelset_1_kN`` (the leading wheelset, which carries the
-    axle-mounted pinion).
+    axle-mounted pinion). ``workers`` > 1: the two mountings run on that many processes
+    (rackdyn.validation.sweep.map_tasks); the values do not depend on it.
     """
-    from rackdyn.rom.dynamics.simulate import simulate_batch
+    from .sweep import map_tasks
 
     speeds = [float(s) for s in (case.operation.speed_sweep if speeds is None else speeds)]
     grade = case.operation.grade if grade is None else grade
-    rows = []
+    variants = {}
     for mounting in ("bogie", "axle"):
         changes = {"pinion_mounting": mounting}
         if mounting == "axle":
@@ -208,16 +229,19 @@ def mounting_speed_sweep(case: Case, stiffness, speeds=None, grade: float | None
             changes["pinion_axle"] = "leading"
         else:
             changes["pinion_offset"] = 0.0
-        var = case.replace("vehicle", **changes)
-        results = simulate_batch(var, stiffness, grades=grade,
-                                 speeds=speeds, duration=duration,
-                                 progress=False)
-        for v, res in zip(speeds, results, strict=True):
-            rms = res.summary["rms_about_mean"]
+        variants[mounting] = case.replace("vehicle", **changes)
+    done = {}
+    tasks = [(mounting, var, stiffness, grade, speeds, duration)
+             for mounting, var in variants.items()]
+    map_tasks(_tagged_mounting_rms, tasks, lambda r: done.update([r]),
+              workers=max(1, min(int(workers or 1), len(tasks))))
+    rows = []
+    for mounting in variants:
+        for v, rms in zip(speeds, done[mounting], strict=True):
             pick = rms.index.str
-            mesh = rms[pick.fullmatch(r"mesh_force_\d+_N")]
-            acc = rms[pick.fullmatch(r"pinion_angular_acceleration_\d+_rad_per_s2")]
-            wheel = rms[pick.fullmatch(r"wheel_vertical_force_\d_(left|right)_N")]
+            mesh = rms[pick.fullmatch(_MOUNTING_CHANNELS[0])]
+            acc = rms[pick.fullmatch(_MOUNTING_CHANNELS[1])]
+            wheel = rms[pick.fullmatch(_MOUNTING_CHANNELS[2])]
             first = rms[pick.fullmatch(r"wheel_vertical_force_1_(left|right)_N")]
             rows.append({"mounting": "bogie frame" if mounting == "bogie" else "leading axle",
                          "speed_kmh": round(3.6 * v, 9), "mesh_force_rms_kN": mesh.mean() / 1e3,
@@ -228,8 +252,12 @@ def mounting_speed_sweep(case: Case, stiffness, speeds=None, grade: float | None
     return pd.DataFrame(rows).set_index(["mounting", "speed_kmh"])
 
 
+def _tagged_mounting_rms(mounting, *args):
+    return mounting, _mounting_rms(*args)
+
+
 def add_drive_section(page, case: Case, stiffness, study_mean: dict, *,
-                      duration: float | None = None, speeds=None) -> None:
+                      duration: float | None = None, speeds=None, workers: int = 1) -> None:
     """Report section "Drive configurations" (page: rackdyn.validation.report's page)."""
     import matplotlib.pyplot as plt
 
@@ -243,7 +271,7 @@ def add_drive_section(page, case: Case, stiffness, study_mean: dict, *,
                "with the study's mean mesh force beside them; P0 = m g cos(theta) / 4; "
                "adhesion limit 500 permille: the wheels hold up to the model's largest grade")
     page.p(study_position_text(table, study_mean))
-    sweep = mounting_speed_sweep(case, stiffness, speeds, duration=duration)
+    sweep = mounting_speed_sweep(case, stiffness, speeds, duration=duration, workers=workers)
     page.table(sweep, "drive_mounting_speed_sweep",
                f"Pinion on the bogie frame against the pinion on the leading axle, speed sweep "
                f"at {case.operation.grade * 1e3:g} permille (RMS about the mean)")

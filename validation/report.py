@@ -392,7 +392,8 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     from .drive_report import add_drive_section
 
     add_drive_section(page, case, series[methods[0]], STUDY["mesh_force_mean"],
-                      duration=duration, speeds=speeds)
+                      duration=duration, speeds=speeds,
+                      workers=workers or os.cpu_count() or 1)
     _stage("design studies and sensitivity", t0)
     from .study_report import add_study_sections
 
