@@ -28,7 +28,6 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 from rackdyn.rom.arrays import finite_array as _finite_array
-from scipy import signal
 
 __all__ = [
     "AxleLoadTransfer",
@@ -188,6 +187,10 @@ def amplitude_spectrum(
     dt = _positive_scalar(dt, "dt")
     _choice(detrend, "detrend", ("constant", "linear", "none"))
     n = arr.shape[-1]
+    # imported here: scipy.signal costs 0.7 s of import, a quarter of `rackdyn simulate`'s
+    # fixed cost, and the simulation never calls it (issue 10)
+    from scipy import signal
+
     try:
         w = signal.get_window(window, n, fftbins=True)
     except (ValueError, TypeError) as exc:
