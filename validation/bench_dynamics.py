@@ -18,7 +18,10 @@ Prints, for the default case at its default time step:
   stiffness and its fit, simulation, Parquet output) against ``--duration 1``, so that the
   cost per simulated second of the command is their difference / 19 s;
 * the time per operating point of a batch (grades 50-250 permille at 30 km/h plus
-  100 permille at 20 km/h).
+  100 permille at 20 km/h), recording every channel and, as a sweep does
+  (rackdyn.validation.sweep.run_points), only the channels the indices read
+  (rackdyn.validation.indices.index_channels), with the indices computed;
+* beside each, the figure measured before the issue-10 speed work (:data:`BEFORE`).
 
 The mesh stiffness is a synthetic support-modulated Fourier series (1/p and 1/L terms and
 their products); the cost of a step does not depend on the stiffness content (the series is
@@ -51,6 +54,13 @@ def synthetic_series(pitch: float = 0.1, spacing: float = 0.6, k0: float = 1.0e9
     k = k0 * (1 + 0.15 * np.cos(2 * np.pi * x / pitch))
     k *= 1 + 0.05 * np.cos(2 * np.pi * x / spacing)
     return fit_fourier(x, k, pitch, spacing)
+
+
+#: Figures of this benchmark on c83bac9 (before the issue-10 work on the overhead around the
+#: loop), measured at load average 1.9-2.3 on the shared 2-core machine, 2026-12-15 [s]
+#: (sweep_batch: best of 2; the other figures: one run of this benchmark).
+BEFORE = {"whole_call": 0.862, "cli_fixed": 2.07, "cli_per_s": 0.044, "batch_whole": 6.58,
+          "sweep_batch": 6.63}
 
 
 _FIRST_CALL = (
@@ -136,7 +146,8 @@ def main(argv=None) -> None:
           f"({1e6 * loop / (sim / dt):.2f} us/step); for {args.duration:g} s: {loop * rec:.3f} s")
     print(f"  time loop CPU time {cpu:7.3f} s (process time: what the run itself used, less "
           f"sensitive to the other core's load)")
-    print(f"  whole call {total:7.3f} s   (assembly, irregularity, statics, stability check)")
+    print(f"  whole call {total:7.3f} s   (assembly, irregularity, statics, stability check; "
+          f"before {BEFORE['whole_call']:.2f} s)")
     print(f"  target: {args.duration:g} s in < {0.02 * args.duration:.2f} s of time loop "
           f"(50x real time): {'met' if loop * rec < 0.02 * args.duration else 'NOT met'}")
 
@@ -145,7 +156,9 @@ def main(argv=None) -> None:
         per_s = (t20 - t1) / (args.duration - 1.0)
         print(f"rackdyn simulate from outside: --duration 1 {t1:.2f} s, --duration "
               f"{args.duration:g} {t20:.2f} s -> {per_s:.3f} s per simulated second "
-              f"({1.0 / per_s:.0f}x real time) after a fixed {t1 - per_s:.2f} s  [{_load()}]")
+              f"({1.0 / per_s:.0f}x real time) after a fixed {t1 - per_s:.2f} s  [{_load()}]; "
+              f"before {BEFORE['cli_per_s']:.3f} s per simulated second after "
+              f"{BEFORE['cli_fixed']:.2f} s")
 
     grades = list(np.linspace(0.05, 0.25, max(args.batch - 1, 1)))[: args.batch]
     speeds = [30 / 3.6] * len(grades)
@@ -160,7 +173,18 @@ def main(argv=None) -> None:
     n = len(out)
     print(f"batch of {n}: time loop {loop_b:.2f} s ({loop_b / n:.3f} s per case, "
           f"real-time factor per case {loop_b / n / sim:.4f}); whole call {total_b:.2f} s  "
-          f"[{_load()}]")
+          f"[{_load()}]; before {BEFORE['batch_whole']:.2f} s")
+    from rackdyn.validation.indices import index_channels, simulation_indices
+
+    t0 = time.perf_counter()
+    out = simulate_batch(case, series, grades, speeds, duration=args.duration, progress=False,
+                         channels=index_channels)
+    for g, v, res in zip(grades, speeds, out, strict=True):
+        simulation_indices(res.histories, case, g, v)
+    total_s = time.perf_counter() - t0
+    print(f"batch of {n} as a sweep records it ({out[0].histories.shape[1] - 1} channels) "
+          f"with its indices: {total_s:.2f} s ({total_s / n:.3f} s per case)  [{_load()}]; "
+          f"before (all channels) {BEFORE['sweep_batch']:.2f} s")
 
     if args.profile:
         prof = cProfile.Profile()
