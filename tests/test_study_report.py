@@ -49,7 +49,7 @@ def test_screening_ranges_have_sources_and_planned_inputs_wait_for_their_keys():
     assert study.fixed["operation.speed_kmh"] == 30.0
     assert all(i.source and i.label and i.lo < i.hi for i in study.inputs)
     planned = {k for k, _, _ in study.planned}
-    assert "track.ballast_longitudinal_resistance_MN_per_m" in planned
+    assert "track.sleeper_longitudinal_resistance_MN_per_m" in planned
 
 
 def test_a_planned_input_joins_once_its_key_exists_and_it_has_a_range():
