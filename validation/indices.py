@@ -35,7 +35,7 @@ import re
 import numpy as np
 import pandas as pd
 from rackdyn.rom import metrics
-from rackdyn.rom.vehicle.bodies import build_vehicle
+from rackdyn.rom.vehicle.bodies import GRAVITY, build_vehicle
 from rackdyn.rom.vehicle.traction import normal_weight
 
 __all__ = ["STATIC_WHEELSET_LOAD_NOTE", "axle_load_transfer_statics", "index_channels",
@@ -244,7 +244,7 @@ def axle_load_transfer_statics(case, grade: float) -> dict:
             f"traction_rod_height={v.traction_rod_height!r} m is not allowed for the hand "
             "statics; allowed: the secondary suspension height"
         )
-    g = 9.81
+    g = GRAVITY
     th = math.atan(grade)
     s, c = math.sin(th), math.cos(th)
     mc, mb, mw = v.car_body_mass, v.bogie_mass, v.wheelset_mass
