@@ -178,3 +178,19 @@ def test_a_perturbation_decays_to_rest():
     fm = out[0][:, names.index("mesh_force_1_N")]
     static = prep.equilibria[0].state[lay.FM.start]
     assert fm[-1] == pytest.approx(static, rel=1e-4)
+
+
+def test_zhai_update_is_exact_for_constant_acceleration():
+    """Constant A: x = x0 + v0 t + A t^2 / 2 and v = v0 + A t exactly (psi = phi = 1/2 and the
+    first step psi = phi = 0 both reproduce uniform acceleration)."""
+    dt, n, a = 1e-3, 50, np.array([2.0, -3.0])
+    x, v = np.array([1.0, 0.0]), np.array([0.5, 4.0])
+    x0, v0 = x.copy(), v.copy()
+    prev = None
+    for _ in range(n):
+        acc = a.copy()
+        ig.zhai_update(x, v, acc, prev, dt)
+        prev = acc
+    t = n * dt
+    np.testing.assert_allclose(x, x0 + v0 * t + 0.5 * a * t**2, rtol=1e-12)
+    np.testing.assert_allclose(v, v0 + a * t, rtol=1e-12)

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from rackdyn.rom.dynamics.equilibrium import Equilibrium, static_equilibrium
-from rackdyn.rom.dynamics.integrator import StabilityLimit, zhai_critical_omega
+from rackdyn.rom.dynamics.integrator import StabilityLimit, zhai_critical_omega, zhai_update
 from rackdyn.rom.dynamics.system import N_WHEELS, BatchKernel, CoupledSystem
 from rackdyn.rom.track.flexible import (
     FlexibleTrack,
@@ -296,11 +296,7 @@ class FlexibleKernel:
             forces = cp.contact_forces(state[b], self.n_p)
             self._forces[b] = forces
             acc[b] = cp.track.accelerations(self.q[b], self.v[b], rows[b], forces)
-        # Zhai (1996), psi = phi = 1/2, as rackdyn.rom.dynamics.integrator (first step 0, 0)
-        prev = acc if self.prev is None else self.prev
-        dt = self.dt
-        self.q += (self.v + (acc - 0.5 * prev) * dt) * dt
-        self.v += (1.5 * acc - 0.5 * prev) * dt
+        zhai_update(self.q, self.v, acc, self.prev, self.dt)  # Zhai (1996), psi = phi = 1/2
         self.prev = acc
         self.step += 1
 

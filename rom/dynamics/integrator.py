@@ -82,6 +82,7 @@ __all__ = [
     "stability_limit",
     "zhai_amplification",
     "zhai_critical_omega",
+    "zhai_update",
 ]
 
 MESH_STEPS_PER_PERIOD = 20
@@ -110,6 +111,21 @@ def single_thread_blas():
     except ImportError:
         return contextlib.nullcontext()
     return threadpool_limits(limits=1, user_api="blas")
+
+
+def zhai_update(x: np.ndarray, v: np.ndarray, acc: np.ndarray, prev: np.ndarray | None,
+                dt: float) -> None:
+    """One step of Zhai's explicit scheme (psi = phi = 1/2) on arrays, in place.
+
+    X += V dt + (A_n - A_{n-1}/2) dt^2, V += (3/2 A_n - 1/2 A_{n-1}) dt; ``prev`` None (the
+    first step) takes A_{-1} = A_n, i.e. psi = phi = 0 (module docstring). For linear DOFs that
+    advance beside the vehicle's state, e.g. the flexible track
+    (rackdyn.rom.dynamics.flexible_coupling); the vehicle's own loops are the compiled one and
+    :func:`_loop`.
+    """
+    prev = acc if prev is None else prev
+    x += (v + (acc - 0.5 * prev) * dt) * dt
+    v += (1.5 * acc - 0.5 * prev) * dt
 
 
 def zhai_critical_omega(zeta) -> np.ndarray:
