@@ -83,10 +83,6 @@ DEFAULT_INTORDER = {"hex8": 3, "hex20": 5, "hex27": 5}
 """Default cell quadrature order per element (2^3, 3^3 and 3^3 Gauss points)."""
 
 _COMPONENTS = {"x": 0, "y": 1, "z": 2}
-#: Element-matrix block per assembly chunk (16 MiB). Measured on the 6 mm rack (165k dofs,
-#: hex20): 128 MiB 5.8 s CPU, 32 MiB 3.3 s, 8 MiB 3.2 s, 2 MiB 3.0 s (smaller temporaries stay
-#: in cache; per-chunk overhead grows below a few MiB).
-_ASSEMBLY_CHUNK_BYTES = 2**24
 _INSIDE_EPS = 1e-9  # reference-coordinate slack for "point inside element"
 
 
@@ -256,41 +252,6 @@ def _jacobians(nodes: np.ndarray, dphi_geo: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------- stiffness
 
 
-def _element_blocks(
-    nodes: np.ndarray,
-    dphi_geo: np.ndarray,
-    dphi: np.ndarray,
-    weights: np.ndarray,
-    lam: float,
-    mu: float,
-    first_element: int,
-) -> np.ndarray:
-    """Element stiffness blocks K[e, a, b, i, j] (N/m) for a chunk of elements.
-
-    K_ab,ij = ∫ λ ∂_i N_a ∂_j N_b + μ ∂_j N_a ∂_i N_b + μ δ_ij ∇N_a·∇N_b dV.
-    """
-    jac = _jacobians(nodes, dphi_geo)
-    det = np.linalg.det(jac)
-    sign = np.sign(det)
-    bad = ~np.all(sign == sign[:, :1], axis=1) | np.any(det == 0.0, axis=1)
-    if np.any(bad):
-        e = first_element + int(np.flatnonzero(bad)[0])
-        raise ValueError(
-            f"mesh has {int(bad.sum())} element(s) with a vanishing or sign-changing Jacobian "
-            f"determinant (first: element {e}); fix the mesh"
-        )
-    inv = np.linalg.inv(jac)
-    grad = np.einsum("eqki,akq->eqai", inv, dphi, optimize=True)  # physical gradients
-    ne, nq, nb, _ = grad.shape
-    scaled = (grad * np.sqrt(np.abs(det) * weights)[:, :, None, None]).reshape(ne, nq, nb * 3)
-    t = np.matmul(scaled.transpose(0, 2, 1), scaled).reshape(ne, nb, 3, nb, 3)
-    t = t.transpose(0, 1, 3, 2, 4)  # t[e, a, b, i, j] = ∫ ∂_i N_a ∂_j N_b
-    lap = np.einsum("eabii->eab", t)
-    blocks = lam * t + mu * t.swapaxes(3, 4)
-    blocks += mu * lap[:, :, :, None, None] * np.eye(3)
-    return 0.5 * (blocks + blocks.transpose(0, 2, 1, 4, 3))  # exact symmetry
-
-
 def _block_pattern(node_dofs: np.ndarray, n_nodes: int) -> sp.csr_matrix:
     """Node-to-node sparsity pattern (sorted CSR) from element node dofs (nb, ne)."""
     nb, ne = node_dofs.shape
@@ -303,31 +264,50 @@ def _block_pattern(node_dofs: np.ndarray, n_nodes: int) -> sp.csr_matrix:
     return pattern
 
 
-def _csr_layout(pattern: sp.csr_matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """CSR structure of the 3 x 3-blocked matrix on a node pattern.
+def _assemble(basis, youngs_modulus, poisson_ratio, intorder, keep, upper: bool):
+    """Stiffness on the kept dofs ``keep`` (sorted; None: all), full or upper triangle.
 
-    Returns ``indptr``, ``indices`` of the dof matrix and, per block k, the position of its
-    (0, 0) entry in the dof CSR data (``base``) and the length of its dof rows (``rowlen``):
-    entry (i, j) of block k sits at ``base[k] + i * rowlen[k] + j``.
+    The element matrices and their scatter into the CSR storage are the compiled kernels of
+    :mod:`rackdyn.fem.hex_assembly`.
     """
-    counts = np.diff(pattern.indptr).astype(np.int64)
-    block_row = np.repeat(np.arange(pattern.shape[0]), counts)
-    first = pattern.indptr[:-1].astype(np.int64)
-    rowlen = (3 * counts)[block_row]
-    base = 9 * first[block_row] + 3 * (np.arange(pattern.nnz, dtype=np.int64) - first[block_row])
-    indptr = np.empty(3 * pattern.shape[0] + 1, dtype=np.int64)
-    indptr[0] = 0
-    indptr[1:] = np.cumsum(np.repeat(3 * counts, 3))
-    indices = np.empty(9 * pattern.nnz, dtype=np.int32)
-    comp = np.arange(3)
-    step = max(1, 2**24 // 9)
-    for k0 in range(0, pattern.nnz, step):
-        k = np.arange(k0, min(k0 + step, pattern.nnz))
-        pos = base[k, None, None] + comp[:, None] * rowlen[k, None, None] + comp[None, :]
-        indices[pos] = np.broadcast_to(
-            3 * pattern.indices[k, None, None] + comp[None, :], pos.shape
+    from skfem.quadrature import get_quadrature
+
+    from .hex_assembly import csr_layout, scatter_elasticity
+
+    lam, mu = lame_parameters(youngs_modulus, poisson_ratio)
+    mesh = basis.mesh
+    elem = _scalar_element(basis)
+    name = next(k for k, v in ELEMENTS.items() if type(elem) is v)
+    order = _intorder(name, intorder)
+    xq, wq = get_quadrature(mesh.refdom, order)
+    _, dphi_geo = _reference_basis(mesh.elem(), xq)
+    _, dphi = _reference_basis(elem, xq)
+
+    vdofs = basis.dofs.element_dofs  # (3 nb, ne), local row 3 a + c
+    node_dofs = vdofs[0::3] // 3
+    if not all(np.array_equal(vdofs[c::3], 3 * node_dofs + c) for c in range(3)):
+        raise RuntimeError("unexpected vector dof numbering in scikit-fem (expected 3 s + c)")
+    n_nodes = basis.N // 3
+    pattern = _block_pattern(node_dofs, n_nodes)
+    dof_map = np.full(basis.N, -1, dtype=np.int64)
+    keep = np.arange(basis.N) if keep is None else keep
+    dof_map[keep] = np.arange(keep.size)
+    indptr, indices, slot = csr_layout(pattern.indptr, pattern.indices, dof_map, keep.size,
+                                       upper)
+    data = np.zeros(indices.size)
+    n_bad, first = scatter_elasticity(
+        data, np.ascontiguousarray(mesh.doflocs, dtype=float), mesh.dofs.element_dofs,
+        node_dofs, dphi_geo, dphi, wq, lam, mu, pattern.indptr, pattern.indices, slot,
+        not upper)
+    if n_bad:
+        raise ValueError(
+            f"mesh has {n_bad} element(s) with a vanishing or sign-changing Jacobian "
+            f"determinant (first: element {first}); fix the mesh"
         )
-    return indptr, indices, base, rowlen
+    del slot, pattern
+    K = sp.csr_matrix((data, indices, indptr), shape=(keep.size, keep.size))
+    K.has_sorted_indices = True
+    return K
 
 
 def assemble_stiffness(
@@ -339,8 +319,9 @@ def assemble_stiffness(
 ) -> tuple[sp.csr_matrix, Basis]:
     """Assemble the linear-elastic stiffness matrix on a hexahedral mesh.
 
-    Vectorised over elements (chunks of about 16 MiB of element matrices); the element
-    matrices are accumulated straight into the CSR storage of K.
+    Element by element in the compiled kernel of :mod:`rackdyn.fem.hex_assembly` (one BLAS
+    product per element, each entry added straight into its CSR slot; node pairs computed
+    once and written to both triangles, so K is exactly symmetric).
 
     Parameters
     ----------
@@ -370,46 +351,46 @@ def assemble_stiffness(
         Bad material data, element name, quadrature order, or an element whose Jacobian
         determinant vanishes or changes sign.
     """
-    lam, mu = lame_parameters(youngs_modulus, poisson_ratio)
+    lame_parameters(youngs_modulus, poisson_ratio)  # validates before the basis is built
     _check_mesh(mesh)
     name = _element_name(element)
-    order = _intorder(name, intorder)
+    _intorder(name, intorder)
     basis = dof_basis(mesh, name)
-    from skfem.quadrature import get_quadrature
+    return _assemble(basis, youngs_modulus, poisson_ratio, intorder, None, False), basis
 
-    xq, wq = get_quadrature(mesh.refdom, order)
-    _, dphi_geo = _reference_basis(mesh.elem(), xq)
-    _, dphi = _reference_basis(element_for(name), xq)
 
-    vdofs = basis.dofs.element_dofs  # (3 nb, ne), local row 3 a + c
-    node_dofs = vdofs[0::3] // 3
-    if not all(np.array_equal(vdofs[c::3], 3 * node_dofs + c) for c in range(3)):
-        raise RuntimeError("unexpected vector dof numbering in scikit-fem (expected 3 s + c)")
-    n_nodes = basis.N // 3
-    pattern = _block_pattern(node_dofs, n_nodes)
-    indptr, indices, base, rowlen = _csr_layout(pattern)
-    keys_pattern = np.repeat(np.arange(n_nodes, dtype=np.int64), np.diff(pattern.indptr))
-    keys_pattern = keys_pattern * n_nodes + pattern.indices
-    del pattern
+def assemble_free_upper(basis, youngs_modulus: float, poisson_ratio: float, free: np.ndarray,
+                        intorder: int | None = None) -> sp.csr_matrix:
+    """Upper triangle of the stiffness restricted to the free dofs, ``triu(K[free][:, free])``.
 
-    data = np.zeros(indices.size)
-    nb, ne = node_dofs.shape
-    chunk = max(1, _ASSEMBLY_CHUNK_BYTES // (nb * nb * 9 * 8))
-    geo = mesh.dofs.element_dofs
-    comp = np.arange(3)
-    for e0 in range(0, ne, chunk):
-        sl = slice(e0, min(e0 + chunk, ne))
-        blocks = _element_blocks(
-            mesh.doflocs[:, geo[:, sl]], dphi_geo, dphi, wq[None, :], lam, mu, e0
-        )
-        nd = node_dofs[:, sl].T.astype(np.int64)  # (nc, nb)
-        keys = (nd[:, :, None] * n_nodes + nd[:, None, :]).ravel()
-        k = np.searchsorted(keys_pattern, keys)
-        pos = base[k, None, None] + comp[:, None] * rowlen[k, None, None] + comp[None, :]
-        np.add.at(data, pos.ravel(), blocks.ravel())
-    K = sp.csr_matrix((data, indices, indptr), shape=(basis.N, basis.N))
-    K.has_sorted_indices = True
-    return K, basis
+    What a Cholesky solver reads (PARDISO mtype 2), built without the full matrix: on the
+    default rack (165k dofs) it saves the ``K[free][:, free]`` extraction and the triangle
+    copy (about 1.5 s) and half the scatter.  The values are those of
+    :func:`assemble_stiffness`, added in the same order (bitwise equal; tested).
+
+    Parameters
+    ----------
+    basis : skfem.CellBasis
+        The dof basis of the mesh (:func:`dof_basis`), whose element gives the displacement
+        interpolation.
+    youngs_modulus, poisson_ratio : float
+        E in Pa and ν, see :func:`lame_parameters`.
+    free : array_like of int
+        Sorted unique free dof indices (e.g. from :func:`free_dofs`).
+    intorder : int, optional
+        Cell quadrature order, see :func:`assemble_stiffness`.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix, shape (n_free, n_free)
+        Entries on and above the diagonal, N/m; sorted indices.
+    """
+    _check_vector_basis(basis)
+    keep = np.asarray(free, dtype=np.int64).ravel()
+    if keep.size == 0 or keep[0] < 0 or keep[-1] >= basis.N or np.any(np.diff(keep) <= 0):
+        raise ValueError(f"free must be sorted unique dof indices in 0..{basis.N - 1}, "
+                         f"got {keep.size} value(s)")
+    return _assemble(basis, youngs_modulus, poisson_ratio, intorder, keep, True)
 
 
 def strain_energy(K: sp.spmatrix, u: np.ndarray) -> float | np.ndarray:

@@ -187,25 +187,33 @@ def chord_measure_matrix(basis, starts, ends, directions, face_width, tolerance)
 def _assemble_body(name, mesh, case, element, fixed_facets, springs, timings):
     from skfem.io.meshio import from_meshio
 
-    from .elasticity import assemble_stiffness, fixed_dofs, free_dofs, surface_spring_matrix
+    from .elasticity import (
+        assemble_free_upper,
+        dof_basis,
+        fixed_dofs,
+        free_dofs,
+        surface_spring_matrix,
+    )
     from .solvers import factorize
 
     t0 = time.perf_counter()
     skm = from_meshio(mesh, ignore_orientation=True)
-    K, basis = assemble_stiffness(skm, case.material.youngs_modulus,
-                                  case.material.poisson_ratio, element)
-    for facets, stiffness in springs:
-        K = K + surface_spring_matrix(basis, facets, stiffness)
+    basis = dof_basis(skm, element)
     fixed = np.unique(np.concatenate(
         [fixed_dofs(basis, f, comps) for f, comps in fixed_facets]))
     free = free_dofs(basis, fixed)
-    Kf = K[free][:, free].tocsr()
+    # only the upper triangle of K[free][:, free]: what the Cholesky factorisation reads
+    Kf = assemble_free_upper(basis, case.material.youngs_modulus, case.material.poisson_ratio,
+                             free)
+    for facets, stiffness in springs:
+        Kf = Kf + sp.triu(surface_spring_matrix(basis, facets, stiffness)[free][:, free])
+    Kf = Kf.tocsr()
     timings.assembly += time.perf_counter() - t0
     t0 = time.perf_counter()
-    fac = factorize(Kf)
+    fac = factorize(Kf, upper=True)
     timings.factorisation += time.perf_counter() - t0
     timings.dofs[name] = int(len(free))
-    return FeBody(name, basis, free, fac, K.shape[0]), skm
+    return FeBody(name, basis, free, fac, basis.N), skm
 
 
 def _support_names(skm):

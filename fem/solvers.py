@@ -262,9 +262,9 @@ def _check_matrix(K) -> sp.csr_matrix:
     return K
 
 
-def _factor_pardiso(K: sp.csr_matrix):
+def _factor_pardiso(K: sp.csr_matrix, is_upper: bool = False):
     pypardiso = _require("pardiso")
-    upper = sp.triu(K, format="csr")
+    upper = K if is_upper else sp.triu(K, format="csr")
     upper.sort_indices()
     solver = pypardiso.PyPardisoSolver(mtype=2, size_limit_storage=0)
     solver.factorize(upper)
@@ -359,6 +359,7 @@ def factorize(
     rtol: float = 1e-10,
     maxiter: int = 500,
     permc_spec: str = "COLAMD",
+    upper: bool = False,
 ) -> Factorization:
     """Factorise a symmetric positive-definite matrix once for many right-hand sides.
 
@@ -383,6 +384,10 @@ def factorize(
         splu only: SuperLU column ordering.  "COLAMD" measured best on hex20 elasticity
         (47k dofs: 7.6 s and 60 M factor non-zeros, against 23 s and 100 M for
         "MMD_AT_PLUS_A" and 24 s and 110 M for "MMD_ATA").
+    upper : bool
+        ``K_free`` holds only the upper triangle (with the diagonal), e.g. from
+        :func:`rackdyn.fem.elasticity.assemble_free_upper`: pardiso factors it as it is (no
+        triangle copy); the other backends rebuild the full matrix ``U + U^T - diag(U)``.
 
     Returns
     -------
@@ -397,7 +402,13 @@ def factorize(
         The requested backend is not installed (message says how to install it).
     """
     K = _check_matrix(K_free)
+    if upper:
+        K.sort_indices()  # then each row's first column is its smallest (rows are non-empty)
+        if np.any(K.indices[K.indptr[:-1]] < np.arange(K.shape[0])):
+            raise ValueError("K_free has entries below the diagonal but upper=True was given")
     chosen = resolve_method(method, K.shape[0])
+    if upper and chosen != "pardiso":
+        K = (K + K.T - sp.diags(K.diagonal())).tocsr()
     if not (isinstance(rtol, float | int) and 0 < rtol < 1):
         raise ValueError(f"rtol must be a number in (0, 1), got {rtol!r}")
     if isinstance(block_size, bool) or not isinstance(block_size, int) or block_size < 1:
@@ -407,7 +418,7 @@ def factorize(
     t0 = time.perf_counter()
     half = None
     if chosen == "pardiso":
-        solve, info, release, half = _factor_pardiso(K)
+        solve, info, release, half = _factor_pardiso(K, upper)
     elif chosen == "cholmod":
         solve, info, release = _factor_cholmod(K)
     elif chosen == "splu":

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 from rackdyn.fem import elasticity as el
 from skfem import MeshHex, MeshHex2, asm
@@ -127,6 +128,43 @@ def test_assembly_equals_scikit_fem(mesh_factory, element):
     assert K.shape == (basis.N, basis.N)
     assert abs(K - reference).max() < 1e-12 * abs(reference).max()
     assert abs(K - K.T).max() == 0.0
+
+
+@pytest.mark.parametrize(("mesh_factory", "element"), [(_distorted, "hex20"), (_curved, "hex27")])
+def test_free_upper_assembly_equals_scikit_fem_restricted(mesh_factory, element):
+    # reference: scikit-fem's own assembly, restricted to the free dofs, upper triangle
+    mesh = mesh_factory()
+    basis = el.dof_basis(mesh, element)
+    free = el.clamp(basis, lambda x: np.isclose(x[0], x[0].min()))
+    U = el.assemble_free_upper(basis, 2.0, 0.3, free)
+    lam, mu = el.lame_parameters(2.0, 0.3)
+    reference = asm(linear_elasticity(lam, mu), el.vector_basis(mesh, element)).tocsr()
+    expected = sp.triu(reference[free][:, free], format="csr")
+    assert U.shape == (free.size, free.size) and U.has_sorted_indices
+    assert sp.tril(U, -1).nnz == 0
+    assert abs(U - expected).max() < 1e-12 * abs(expected).max()
+    # the same additions in the same order as the full matrix: bitwise equal
+    K, _ = el.assemble_stiffness(mesh, 2.0, 0.3, element)
+    assert (sp.triu(K[free][:, free], format="csr") != U).nnz == 0
+
+
+def test_free_upper_assembly_rejects_unsorted_free():
+    basis = el.dof_basis(_block(1, 1, 1))
+    with pytest.raises(ValueError, match="free must be sorted unique dof indices"):
+        el.assemble_free_upper(basis, 1.0, 0.3, np.array([3, 1, 2]))
+    with pytest.raises(ValueError, match="free must be sorted unique dof indices"):
+        el.assemble_free_upper(basis, 1.0, 0.3, np.array([0, basis.N]))
+
+
+def test_assembly_rejects_a_folded_element():
+    # pull one corner of the unit cube through the opposite face: the Jacobian determinant
+    # changes sign inside the element
+    mesh = _block(1, 1, 1)
+    p = mesh.p.copy()
+    corner = np.flatnonzero(np.all(np.isclose(p, 1.0), axis=0))[0]
+    p[:, corner] = [-0.5, -0.5, -0.5]
+    with pytest.raises(ValueError, match="vanishing or sign-changing Jacobian"):
+        el.assemble_stiffness(MeshHex(p, mesh.t), 1.0, 0.3)
 
 
 def test_assemble_rejects_bad_arguments():

@@ -44,6 +44,20 @@ def test_available_method_solves_block_and_vector(system, method):
         fact.solve(B)
 
 
+@pytest.mark.parametrize("method", [m for m in solvers.available_methods() if m != "amg-cg"])
+def test_upper_triangle_input_solves_the_full_system(system, method):
+    K, B, _ = system
+    fact = solvers.factorize(sp.triu(K, format="csr"), method, upper=True)
+    assert np.all(_relative_residual(K, fact.solve(B), B) < 1e-8)
+    fact.release()
+
+
+def test_upper_flag_rejects_a_lower_triangle(system):
+    K = system[0]
+    with pytest.raises(ValueError, match="below the diagonal but upper=True"):
+        solvers.factorize(K, "splu", upper=True)
+
+
 def test_splu_and_amg_are_always_there():
     assert {"splu", "amg-cg"} <= set(solvers.available_methods())
 
