@@ -203,13 +203,22 @@ def _require(method: str):
     """Import the backend of a method or raise SolverUnavailableError naming the install."""
     try:
         if method == "pardiso":
+            import glob
             import os
+            import sys
 
             import pypardiso
 
+            # pypardiso globs all of sys.prefix recursively for mkl_rt when
+            # PYPARDISO_MKL_RT is unset (0.7 s per new solver; 5 s of the default FE curve
+            # when profiled): look in sys.prefix/lib first (where the mkl wheel puts it)
+            if "PYPARDISO_MKL_RT" not in os.environ:
+                found = sorted(glob.glob(os.path.join(sys.prefix, "lib", "libmkl_rt.so*")),
+                               key=len)
+                if found:
+                    os.environ["PYPARDISO_MKL_RT"] = found[0]
             solver = pypardiso.PyPardisoSolver()  # loads MKL; fails if mkl_rt is missing
-            # pypardiso globs sys.prefix for mkl_rt on every new solver (0.7 s each, 5 s of
-            # the default FE curve when profiled): give later solvers the path it found
+            # give later solvers the path it found
             os.environ.setdefault("PYPARDISO_MKL_RT", solver.libmkl._name)
             return pypardiso
         if method == "cholmod":
@@ -262,12 +271,57 @@ def _check_matrix(K) -> sp.csr_matrix:
     return K
 
 
+def _pardiso_caller(solver, upper: sp.csr_matrix):
+    """``call(phase, b)``: one MKL PARDISO call on ``upper`` (b Fortran-ordered, n x m).
+
+    pypardiso's ``_call_pardiso`` converts the index arrays to 1-based int32 and copies the
+    result to C order on every call (12 M entries on the default rack, 11 calls: about 1 s
+    of the FE curve); here the 1-based indices are made once and the result stays in
+    Fortran order. The argument list is MKL's ``pardiso`` (oneMKL Developer Reference,
+    "pardiso"): pt, maxfct, mnum, mtype, phase, n, a, ia, ja, perm, nrhs, iparm, msglvl, b,
+    x, error. Returns None when this pypardiso does not expose the MKL entry point.
+    """
+    import ctypes
+
+    needed = ("_mkl_pardiso", "pt", "_pt_type", "iparm", "perm", "mtype")
+    if not all(hasattr(solver, a) for a in needed):
+        return None
+    ia = upper.indptr.astype(np.int32) + 1
+    ja = upper.indices.astype(np.int32) + 1
+    data = np.ascontiguousarray(upper.data, dtype=np.float64)
+    i32 = ctypes.POINTER(ctypes.c_int32)
+    f64 = ctypes.POINTER(ctypes.c_double)
+
+    def call(phase: int, b: np.ndarray) -> np.ndarray:
+        rhs = np.asfortranarray(b, dtype=np.float64)
+        x = np.zeros_like(rhs, order="F")
+        error = ctypes.c_int32(0)
+        solver._mkl_pardiso(
+            solver.pt.ctypes.data_as(ctypes.POINTER(solver._pt_type[0])),
+            ctypes.byref(ctypes.c_int32(1)), ctypes.byref(ctypes.c_int32(1)),
+            ctypes.byref(ctypes.c_int32(solver.mtype)), ctypes.byref(ctypes.c_int32(phase)),
+            ctypes.byref(ctypes.c_int32(upper.shape[0])), data.ctypes.data_as(f64),
+            ia.ctypes.data_as(i32), ja.ctypes.data_as(i32), solver.perm.ctypes.data_as(i32),
+            ctypes.byref(ctypes.c_int32(1 if rhs.ndim == 1 else rhs.shape[1])),
+            solver.iparm.ctypes.data_as(i32), ctypes.byref(ctypes.c_int32(0)),
+            rhs.ctypes.data_as(f64), x.ctypes.data_as(f64), ctypes.byref(error))
+        if error.value != 0:
+            raise RuntimeError(f"PARDISO phase {phase} failed with MKL error {error.value}")
+        return x
+
+    return call
+
+
 def _factor_pardiso(K: sp.csr_matrix, is_upper: bool = False):
     pypardiso = _require("pardiso")
     upper = K if is_upper else sp.triu(K, format="csr")
     upper.sort_indices()
     solver = pypardiso.PyPardisoSolver(mtype=2, size_limit_storage=0)
-    solver.factorize(upper)
+    call = _pardiso_caller(solver, upper)
+    if call is None:
+        solver.factorize(upper)
+    else:
+        call(12, np.zeros((upper.shape[0], 1), order="F"))  # analysis + numerical factor
     # MKL iparm (1-based as in pypardiso): 15 peak symbolic memory, 16 permanent memory,
     # 17 numerical factorisation memory (kB), 18 non-zeros in the factor
     info = {
@@ -277,21 +331,18 @@ def _factor_pardiso(K: sp.csr_matrix, is_upper: bool = False):
     }
 
     def solve(b):
-        rhs = np.asfortranarray(b)
-        if hasattr(solver, "_call_pardiso"):  # skip pypardiso's per-call matrix hashing
-            solver.set_phase(33)
-            return solver._call_pardiso(upper, rhs)
-        return solver.solve(upper, rhs)
+        if call is None:
+            return solver.solve(upper, np.asfortranarray(b))
+        return call(33, b)
 
     def half(b):
         # forward substitution only (MKL phase 331): y = L^-1 P b with P K P^T = L L^T
-        solver.set_phase(331)
-        return solver._call_pardiso(upper, np.asfortranarray(b))
+        return call(331, b)
 
     def release():
         solver.free_memory(everything=True)
 
-    return solve, info, release, (half if hasattr(solver, "_call_pardiso") else None)
+    return solve, info, release, (None if call is None else half)
 
 
 def _factor_cholmod(K: sp.csr_matrix):

@@ -52,6 +52,21 @@ def test_upper_triangle_input_solves_the_full_system(system, method):
     fact.release()
 
 
+@pytest.mark.skipif("pardiso" not in solvers.available_methods(), reason="no pypardiso")
+def test_pardiso_without_the_mkl_entry_point_uses_pypardiso_public_api(system, monkeypatch):
+    # a pypardiso whose solver object does not expose MKL's pardiso: the public
+    # factorize/solve path is used, and bilinear falls back to full solves
+    assert solvers._pardiso_caller(object(), sp.eye(3, format="csr")) is None
+    monkeypatch.setattr(solvers, "_pardiso_caller", lambda solver, upper: None)
+    K, B, _ = system
+    fact = solvers.factorize(K, "pardiso")
+    assert np.all(_relative_residual(K, fact.solve(B), B) < 1e-8)
+    A = B[:, :2]
+    np.testing.assert_allclose(fact.bilinear(A, B), A.T @ np.linalg.solve(K.toarray(), B),
+                               rtol=1e-9)
+    fact.release()
+
+
 def test_upper_flag_rejects_a_lower_triangle(system):
     K = system[0]
     with pytest.raises(ValueError, match="below the diagonal but upper=True"):
