@@ -210,7 +210,7 @@ def _assemble_body(name, mesh, case, element, fixed_facets, springs, timings):
     Kf = Kf.tocsr()
     timings.assembly += time.perf_counter() - t0
     t0 = time.perf_counter()
-    fac = factorize(Kf, upper=True)
+    fac = factorize(Kf, upper=True, dof_groups=free // 3)  # ordered on the mesh nodes
     timings.factorisation += time.perf_counter() - t0
     timings.dofs[name] = int(len(free))
     return FeBody(name, basis, free, fac, basis.N), skm

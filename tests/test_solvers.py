@@ -67,6 +67,41 @@ def test_pardiso_without_the_mkl_entry_point_uses_pypardiso_public_api(system, m
     fact.release()
 
 
+def test_group_graph_of_a_block_matrix():
+    # 3 groups of rows {0, 1}, {2}, {3, 4}; group 0 couples group 2, group 1 couples nothing
+    pattern = np.zeros((3, 3), dtype=bool)
+    pattern[0, 2] = pattern[2, 0] = True
+    np.fill_diagonal(pattern, True)
+    groups = np.array([0, 0, 1, 2, 2])
+    dense = pattern[groups][:, groups].astype(float) + np.eye(5)
+    G = solvers._group_graph(sp.triu(dense, format="csr"), groups)
+    assert G.shape == (3, 3)
+    np.testing.assert_array_equal(G.toarray() != 0, np.triu(pattern))
+
+
+@pytest.mark.skipif("pardiso" not in solvers.available_methods(), reason="no pypardiso")
+def test_pardiso_with_node_ordering_solves_and_keeps_the_fill(system):
+    K, B, _ = system
+    plain = solvers.factorize(K, "pardiso")
+    grouped = solvers.factorize(sp.triu(K, format="csr"), "pardiso", upper=True,
+                                dof_groups=np.arange(K.shape[0]) // 3)
+    assert np.all(_relative_residual(K, grouped.solve(B), B) < 1e-8)
+    # a node-based nested dissection is as good as the dof-based one: within 10 % of fill
+    assert grouped.info["nnz_factor"] < 1.1 * plain.info["nnz_factor"]
+    np.testing.assert_allclose(grouped.bilinear(B, B), plain.bilinear(B, B), rtol=1e-9)
+    plain.release()
+    grouped.release()
+
+
+def test_dof_groups_must_be_non_decreasing(system):
+    K = system[0]
+    groups = np.arange(K.shape[0]) // 3
+    with pytest.raises(ValueError, match="dof_groups must be"):
+        solvers.factorize(K, "splu", dof_groups=groups[::-1].copy())
+    with pytest.raises(ValueError, match="dof_groups must be"):
+        solvers.factorize(K, "splu", dof_groups=groups[:-1])
+
+
 def test_upper_flag_rejects_a_lower_triangle(system):
     K = system[0]
     with pytest.raises(ValueError, match="below the diagonal but upper=True"):
