@@ -2,7 +2,8 @@
 
 Run ``python -m rackdyn.validation.bench_fe [--size MM] [--check] [--solvers]``. Prints the
 machine load, the wall time of each stage (mesh, assembly, factorisation, load and read-out
-vectors, solves), the peak resident memory, and the ratio of "factor once, solve every
+vectors, solves), the process CPU time (all threads; steadier than the wall time when
+the machine is shared), the peak resident memory, and the ratio of "factor once, solve every
 position" against "refactor for every position" (estimated from the measured factorisation
 and solve times). Target (issue 9): under 20 s geometry to CSV at the default size.
 
@@ -40,10 +41,11 @@ def _curve(size_mm: float | None):
     case = default_case()
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["RACKDYN_CACHE_DIR"] = tmp
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         curve = fe_curve(case, size=None if size_mm is None else size_mm * 1e-3, progress=False)
         curve.write_csv(Path(tmp) / "fe.csv")
         total = time.perf_counter() - t0
+        curve.metadata["cpu_s"] = time.process_time() - c0
     return curve, total
 
 
@@ -65,6 +67,8 @@ def run_curve(size_mm: float | None, check: bool = False) -> None:
         print(f"  {stage:<14}{t[stage + '_s']:8.1f} s")
     print(f"  total (geometry to CSV) {total:.1f} s   target < {TARGET_S:g} s: "
           f"{'met' if total < TARGET_S else 'MISSED'}")
+    print(f"  CPU time of the process (all threads) {curve.metadata['cpu_s']:.1f} s: on a "
+          f"shared machine the wall time above is at least this / {os.cpu_count()}")
     print(f"  load average after: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print(f"  peak resident memory {_peak_rss_gib():.2f} GiB")
     print(f"  factor once + solves {once:.1f} s; refactor per position (estimated "
