@@ -244,11 +244,6 @@ def _reference_basis(elem, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return phi, dphi
 
 
-def _jacobians(nodes: np.ndarray, dphi_geo: np.ndarray) -> np.ndarray:
-    """Jacobians dx/dX, shape (ne, nq, 3, 3), from nodes (3, ng, ne) and dphi (ng, 3, nq)."""
-    return np.einsum("ige,gkq->eqik", nodes, dphi_geo, optimize=True)
-
-
 # ----------------------------------------------------------------------------- stiffness
 
 
