@@ -8,7 +8,9 @@ the backend exposes them).
 Methods
 -------
 ``"pardiso"``   Intel MKL PARDISO through ``pypardiso`` (optional dependency), real SPD
-                (mtype 2) Cholesky on the upper triangle, METIS ordering, multithreaded.
+                (mtype 2) Cholesky on the upper triangle, METIS ordering (of the node graph
+                with ``dof_groups``; the triangle as given with ``upper=True``),
+                multithreaded; MKL called directly (``_pardiso_caller``).
 ``"cholmod"``   CHOLMOD supernodal Cholesky through ``scikit-sparse`` (optional; needs
                 SuiteSparse headers to build, did not build on the development machine).
 ``"splu"``      SciPy SuperLU without pivoting (``diag_pivot_thresh=0``, ``SymmetricMode``,
