@@ -8,7 +8,9 @@ the backend exposes them).
 Methods
 -------
 ``"pardiso"``   Intel MKL PARDISO through ``pypardiso`` (optional dependency), real SPD
-                (mtype 2) Cholesky on the upper triangle, METIS ordering, multithreaded.
+                (mtype 2) Cholesky on the upper triangle, METIS ordering (of the node graph
+                with ``dof_groups``; the triangle as given with ``upper=True``),
+                multithreaded; MKL called directly (``_pardiso_caller``).
 ``"cholmod"``   CHOLMOD supernodal Cholesky through ``scikit-sparse`` (optional; needs
                 SuiteSparse headers to build, did not build on the development machine).
 ``"splu"``      SciPy SuperLU without pivoting (``diag_pivot_thresh=0``, ``SymmetricMode``,
@@ -203,13 +205,22 @@ def _require(method: str):
     """Import the backend of a method or raise SolverUnavailableError naming the install."""
     try:
         if method == "pardiso":
+            import glob
             import os
+            import sys
 
             import pypardiso
 
+            # pypardiso globs all of sys.prefix recursively for mkl_rt when
+            # PYPARDISO_MKL_RT is unset (0.7 s per new solver; 5 s of the default FE curve
+            # when profiled): look in sys.prefix/lib first (where the mkl wheel puts it)
+            if "PYPARDISO_MKL_RT" not in os.environ:
+                found = sorted(glob.glob(os.path.join(sys.prefix, "lib", "libmkl_rt.so*")),
+                               key=len)
+                if found:
+                    os.environ["PYPARDISO_MKL_RT"] = found[0]
             solver = pypardiso.PyPardisoSolver()  # loads MKL; fails if mkl_rt is missing
-            # pypardiso globs sys.prefix for mkl_rt on every new solver (0.7 s each, 5 s of
-            # the default FE curve when profiled): give later solvers the path it found
+            # give later solvers the path it found
             os.environ.setdefault("PYPARDISO_MKL_RT", solver.libmkl._name)
             return pypardiso
         if method == "cholmod":
@@ -262,12 +273,123 @@ def _check_matrix(K) -> sp.csr_matrix:
     return K
 
 
-def _factor_pardiso(K: sp.csr_matrix):
+def _pardiso_caller(solver, upper: sp.csr_matrix):
+    """``call(phase, b)``: one MKL PARDISO call on ``upper`` (b Fortran-ordered, n x m).
+
+    pypardiso's ``_call_pardiso`` converts the index arrays to 1-based int32 and copies the
+    result to C order on every call (12 M entries on the default rack, 11 calls: about 1 s
+    of the FE curve); here the 1-based indices are made once and the result stays in
+    Fortran order. The argument list is MKL's ``pardiso`` (oneMKL Developer Reference,
+    "pardiso"): pt, maxfct, mnum, mtype, phase, n, a, ia, ja, perm, nrhs, iparm, msglvl, b,
+    x, error. Returns None when this pypardiso does not expose the MKL entry point.
+    """
+    import ctypes
+
+    needed = ("_mkl_pardiso", "pt", "_pt_type", "iparm", "perm", "mtype")
+    if not all(hasattr(solver, a) for a in needed):
+        return None
+    ia = upper.indptr.astype(np.int32) + 1
+    ja = upper.indices.astype(np.int32) + 1
+    data = np.ascontiguousarray(upper.data, dtype=np.float64)
+    i32 = ctypes.POINTER(ctypes.c_int32)
+    f64 = ctypes.POINTER(ctypes.c_double)
+
+    def call(phase: int, b: np.ndarray) -> np.ndarray:
+        rhs = np.asfortranarray(b, dtype=np.float64)
+        x = np.zeros_like(rhs, order="F")
+        error = ctypes.c_int32(0)
+        solver._mkl_pardiso(
+            solver.pt.ctypes.data_as(ctypes.POINTER(solver._pt_type[0])),
+            ctypes.byref(ctypes.c_int32(1)), ctypes.byref(ctypes.c_int32(1)),
+            ctypes.byref(ctypes.c_int32(solver.mtype)), ctypes.byref(ctypes.c_int32(phase)),
+            ctypes.byref(ctypes.c_int32(upper.shape[0])), data.ctypes.data_as(f64),
+            ia.ctypes.data_as(i32), ja.ctypes.data_as(i32), solver.perm.ctypes.data_as(i32),
+            ctypes.byref(ctypes.c_int32(1 if rhs.ndim == 1 else rhs.shape[1])),
+            solver.iparm.ctypes.data_as(i32), ctypes.byref(ctypes.c_int32(0)),
+            rhs.ctypes.data_as(f64), x.ctypes.data_as(f64), ctypes.byref(error))
+        if error.value != 0:
+            raise RuntimeError(f"PARDISO phase {phase} failed with MKL error {error.value}")
+        return x
+
+    return call
+
+
+def _group_graph(upper: sp.csr_matrix, groups: np.ndarray) -> sp.csr_matrix:
+    """Upper triangle of the graph of row groups (e.g. the mesh nodes of 3D elasticity).
+
+    ``groups`` (n,): group of each row, non-decreasing. The columns of a group's first row,
+    mapped to their groups, are its neighbours: exact when every pair of coupled groups
+    couples all their rows, as the node blocks of an elasticity matrix do (otherwise the
+    graph misses edges, which gives a valid ordering with more fill).
+    """
+    change = np.r_[True, groups[1:] != groups[:-1]]
+    starts = np.flatnonzero(change)
+    gid = np.cumsum(change) - 1  # compact group index of every row
+    ng = starts.size
+    lo = upper.indptr[starts].astype(np.int64)
+    lens = upper.indptr[starts + 1].astype(np.int64) - lo
+    idx = np.repeat(lo - np.cumsum(np.r_[0, lens[:-1]]), lens) + np.arange(lens.sum())
+    cols = gid[upper.indices[idx]]
+    rows = np.repeat(np.arange(ng), lens)
+    keep = np.r_[True, (cols[1:] != cols[:-1]) | (rows[1:] != rows[:-1])]
+    rows, cols = rows[keep], cols[keep]
+    indptr = np.r_[0, np.cumsum(np.bincount(rows, minlength=ng))]
+    # values only make the pattern a diagonally dominant SPD matrix; the analysis phase
+    # that orders it does not use them
+    data = np.where(rows == cols, float(lens.max() + 1), -1.0)
+    return sp.csr_matrix((data, cols.astype(np.int32), indptr), shape=(ng, ng))
+
+
+def _init_iparm(solver) -> None:
+    """MKL defaults for a real SPD matrix in ``solver.iparm`` (``pardisoinit``), so that
+    single entries can then be set (with iparm[0] = 0 MKL ignores all of them)."""
+    import ctypes
+
+    solver.libmkl.pardisoinit(solver.pt.ctypes.data_as(ctypes.POINTER(solver._pt_type[0])),
+                              ctypes.byref(ctypes.c_int32(2)),
+                              solver.iparm.ctypes.data_as(ctypes.POINTER(ctypes.c_int32)))
+
+
+def _group_ordering(pypardiso, upper: sp.csr_matrix, groups: np.ndarray) -> np.ndarray:
+    """Fill-reducing permutation of the rows (0-based, ``perm[new] = old``) from PARDISO's
+    own nested dissection (METIS) on the group graph, each group's rows kept together.
+
+    On the default rack (165k dofs, 55k nodes) the ordering of the dof matrix took 3.4 s
+    of the 5.3 s analysis; on the node graph, 9x fewer non-zeros, about 1 s, with the same
+    factor size (80 M non-zeros).
+    """
+    G = _group_graph(upper, groups)
+    solver = pypardiso.PyPardisoSolver(mtype=2, size_limit_storage=0)
+    _init_iparm(solver)
+    solver.iparm[4] = 2  # return the computed permutation in perm (MKL iparm[4] = 2)
+    solver.perm = np.zeros(G.shape[0], dtype=np.int32)
+    call = _pardiso_caller(solver, G)
+    try:
+        call(11, np.zeros((G.shape[0], 1), order="F"))  # analysis (ordering) only
+        gperm = solver.perm.astype(np.int64) - 1  # 1-based in MKL
+    finally:
+        solver.free_memory(everything=True)
+    change = np.r_[True, groups[1:] != groups[:-1]]
+    rank = np.empty(G.shape[0], dtype=np.int64)
+    rank[gperm] = np.arange(G.shape[0])
+    return np.argsort(rank[np.cumsum(change) - 1], kind="stable")
+
+
+def _factor_pardiso(K: sp.csr_matrix, is_upper: bool = False, groups=None):
     pypardiso = _require("pardiso")
-    upper = sp.triu(K, format="csr")
+    upper = K if is_upper else sp.triu(K, format="csr")
     upper.sort_indices()
     solver = pypardiso.PyPardisoSolver(mtype=2, size_limit_storage=0)
-    solver.factorize(upper)
+    call = _pardiso_caller(solver, upper)
+    if call is None:
+        solver.factorize(upper)
+    else:
+        if groups is not None and hasattr(solver.libmkl, "pardisoinit"):
+            perm = _group_ordering(pypardiso, upper, groups)
+            _init_iparm(solver)
+            solver.iparm[4] = 1  # user permutation in perm (MKL iparm[4] = 1), 1-based
+            solver.perm = (perm + 1).astype(np.int32)
+        call(12, np.zeros((upper.shape[0], 1), order="F"))  # analysis + numerical factor
     # MKL iparm (1-based as in pypardiso): 15 peak symbolic memory, 16 permanent memory,
     # 17 numerical factorisation memory (kB), 18 non-zeros in the factor
     info = {
@@ -277,21 +399,18 @@ def _factor_pardiso(K: sp.csr_matrix):
     }
 
     def solve(b):
-        rhs = np.asfortranarray(b)
-        if hasattr(solver, "_call_pardiso"):  # skip pypardiso's per-call matrix hashing
-            solver.set_phase(33)
-            return solver._call_pardiso(upper, rhs)
-        return solver.solve(upper, rhs)
+        if call is None:
+            return solver.solve(upper, np.asfortranarray(b))
+        return call(33, b)
 
     def half(b):
         # forward substitution only (MKL phase 331): y = L^-1 P b with P K P^T = L L^T
-        solver.set_phase(331)
-        return solver._call_pardiso(upper, np.asfortranarray(b))
+        return call(331, b)
 
     def release():
         solver.free_memory(everything=True)
 
-    return solve, info, release, (half if hasattr(solver, "_call_pardiso") else None)
+    return solve, info, release, (None if call is None else half)
 
 
 def _factor_cholmod(K: sp.csr_matrix):
@@ -359,6 +478,8 @@ def factorize(
     rtol: float = 1e-10,
     maxiter: int = 500,
     permc_spec: str = "COLAMD",
+    upper: bool = False,
+    dof_groups: np.ndarray | None = None,
 ) -> Factorization:
     """Factorise a symmetric positive-definite matrix once for many right-hand sides.
 
@@ -383,6 +504,16 @@ def factorize(
         splu only: SuperLU column ordering.  "COLAMD" measured best on hex20 elasticity
         (47k dofs: 7.6 s and 60 M factor non-zeros, against 23 s and 100 M for
         "MMD_AT_PLUS_A" and 24 s and 110 M for "MMD_ATA").
+    upper : bool
+        ``K_free`` holds only the upper triangle (with the diagonal), e.g. from
+        :func:`rackdyn.fem.elasticity.assemble_free_upper`: pardiso factors it as it is (no
+        triangle copy); the other backends rebuild the full matrix ``U + U^T - diag(U)``.
+    dof_groups : ndarray of int, shape (n,), optional
+        pardiso only: the group of every row, non-decreasing, e.g. the mesh node of each
+        free dof (``free // 3``). The fill-reducing ordering is then computed on the graph of
+        the groups (a third of the rows and a ninth of the non-zeros for 3D elasticity) and
+        expanded, which saves most of the ordering time; the factor differs from the
+        default one only in rounding.
 
     Returns
     -------
@@ -397,7 +528,19 @@ def factorize(
         The requested backend is not installed (message says how to install it).
     """
     K = _check_matrix(K_free)
+    if upper:
+        K.sort_indices()  # then each row's first column is its smallest (rows are non-empty)
+        if np.any(K.indices[K.indptr[:-1]] < np.arange(K.shape[0])):
+            raise ValueError("K_free has entries below the diagonal but upper=True was given")
     chosen = resolve_method(method, K.shape[0])
+    if dof_groups is not None:
+        dof_groups = np.asarray(dof_groups)
+        if (dof_groups.shape != (K.shape[0],) or not np.issubdtype(dof_groups.dtype, np.integer)
+                or np.any(np.diff(dof_groups) < 0)):
+            raise ValueError(f"dof_groups must be {K.shape[0]} non-decreasing integers (one "
+                             f"group per row), got shape {dof_groups.shape}")
+    if upper and chosen != "pardiso":
+        K = (K + K.T - sp.diags(K.diagonal())).tocsr()
     if not (isinstance(rtol, float | int) and 0 < rtol < 1):
         raise ValueError(f"rtol must be a number in (0, 1), got {rtol!r}")
     if isinstance(block_size, bool) or not isinstance(block_size, int) or block_size < 1:
@@ -407,7 +550,7 @@ def factorize(
     t0 = time.perf_counter()
     half = None
     if chosen == "pardiso":
-        solve, info, release, half = _factor_pardiso(K)
+        solve, info, release, half = _factor_pardiso(K, upper, dof_groups)
     elif chosen == "cholmod":
         solve, info, release = _factor_cholmod(K)
     elif chosen == "splu":
