@@ -143,7 +143,8 @@ def rms_about_mean(x, axis: int = -1) -> np.ndarray:
     """
     arr = _finite_array(x, "x", min_ndim=1)
     dev = arr - arr.mean(axis=axis, keepdims=True)
-    return np.sqrt(np.mean(dev * dev, axis=axis))
+    dev *= dev  # in place: one temporary of the signal's size, not two (the same values)
+    return np.sqrt(np.mean(dev, axis=axis))
 
 
 def amplitude_spectrum(

@@ -48,6 +48,9 @@ from rackdyn.rom.track.excitation import ramp_scalar, spline_slope, spline_value
 __all__ = [
     "LAYOUT_FIELDS",
     "WHEEL_PARAMETERS",
+    "entry_accelerations",
+    "entry_channels",
+    "entry_rows",
     "evaluate_batch",
     "evaluate_row",
     "excitation_offsets",
@@ -123,6 +126,54 @@ def row_accelerations(row, li, l_ptr, l_idx, l_val, f_ptr, f_idx, f_val, f0, inv
         row[a0 + i] = s * inv_mass[i]
 
 
+@njit(cache=True)
+def entry_rows(ptr):
+    """Row of every entry of a compressed pattern (ptr of length rows + 1) -> (ptr[-1],) int64.
+
+    The entry-ordered form of the sparse products of :func:`zhai_steps` (see
+    :func:`entry_channels`).
+    """
+    rows = np.empty(ptr[-1], np.int64)
+    for i in range(ptr.size - 1):
+        for k in range(ptr[i], ptr[i + 1]):
+            rows[k] = i
+    return rows
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def entry_channels(row, off, li, ch_rows, ch_idx, ch_val):
+    """:func:`row_channels` by entries: one flat loop over the nonzeros of B.
+
+    Same sums in the same order as :func:`row_channels` (each channel starts at its offset and
+    adds its entries in pattern order), so the same bits (tests/test_compiled.py). Why a
+    second form: the compressed form's inner loops have 0-6 entries, and the exit of each
+    short loop of varying length is a mispredicted branch; one loop over all entries with
+    the row of each entry (:func:`entry_rows`) has none. Profiled (issue 10): 13 % of the
+    time loop. The compressed form stays the interface (evaluate_row, the statics).
+    """
+    qc0, nq = li[12], li[19]
+    for c in range(nq):
+        row[qc0 + c] = off[c]
+    for k in range(ch_rows.size):
+        row[qc0 + ch_rows[k]] += ch_val[k] * row[ch_idx[k]]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def entry_accelerations(row, li, l_rows, l_idx, l_val, f_rows, f_idx, f_val, f0, inv_mass):
+    """:func:`row_accelerations` by entries (same sums in the same order, see
+    :func:`entry_channels`); the A part of the row is the accumulator."""
+    n, v0, a0 = li[0], li[3], li[10]
+    for i in range(n):
+        row[a0 + i] = f0[i]
+    for k in range(l_rows.size):
+        j = l_idx[k]
+        row[a0 + l_rows[k]] += l_val[k, 0] * row[j] + l_val[k, 1] * row[v0 + j]
+    for k in range(f_rows.size):
+        row[a0 + f_rows[k]] += f_val[k] * row[f_idx[k]]
+    for i in range(n):
+        row[a0 + i] *= inv_mass[i]
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def evaluate_row(row, off, li, ch_ptr, ch_idx, ch_val, l_ptr, l_idx, l_val, f_ptr, f_idx, f_val,
                  f0, inv_mass, wp, cm, side, period, step, values):
@@ -193,20 +244,28 @@ def zhai_steps(state, prev, offsets, first_step, last_step, dt, record_start, re
     v0, a0 = li[3], li[10]
     ny = n + 2 * N_WHEELS
     n_batch = state.shape[0]
+    n_out = hist.shape[1]
+    ch_rows, l_rows, f_rows = entry_rows(ch_ptr), entry_rows(l_ptr), entry_rows(f_ptr)
+    o_rows = entry_rows(o_ptr)
+    out = np.empty(n_out)
     for i in range(offsets.shape[0]):
         s = first_step + i
         rec = s >= record_start and (s - record_start) % record_every == 0
         for b in range(n_batch):
             row = state[b]
-            evaluate_row(row, offsets[i, b], li, ch_ptr, ch_idx, ch_val[b], l_ptr, l_idx,
-                         l_val[b], f_ptr, f_idx, f_val[b], f0[b], inv_mass, wp[b], cm[b], side,
-                         period, step, values)
+            # evaluate_row by entries (entry_channels: the same sums, faster)
+            entry_channels(row, offsets[i, b], li, ch_rows, ch_idx, ch_val[b])
+            row_contact(row, li, wp[b], cm[b], side, period, step, values)
+            entry_accelerations(row, li, l_rows, l_idx, l_val[b], f_rows, f_idx, f_val[b],
+                                f0[b], inv_mass)
             if rec:
-                for o in range(hist.shape[1]):
-                    acc = o_off[b, o]
-                    for k in range(o_ptr[o], o_ptr[o + 1]):
-                        acc += o_val[b, k] * row[o_idx[k]]
-                    hist[b, o, k_rec] = acc
+                ob, ov = o_off[b], o_val[b]
+                for o in range(n_out):
+                    out[o] = ob[o]
+                for k in range(o_rows.size):
+                    out[o_rows[k]] += ov[k] * row[o_idx[k]]
+                for o in range(n_out):
+                    hist[b, o, k_rec] = out[o]
             if s == last_step:
                 continue
             pb = prev[b]

@@ -92,8 +92,9 @@ __all__ = [
 PROGRESS_MIN_STEPS = 20_000
 """Runs with fewer steps show no progress bar."""
 
-SUMMARY_BLOCK = 16
-"""Channels reduced together by :func:`summarise` (bounds its temporaries)."""
+SUMMARY_BLOCK_BYTES = 1 << 20
+"""Bytes of history reduced together by :func:`summarise`: the channels of one block and the
+temporaries of the reduction stay in the cache (1 MiB, against a 2-4 MiB L2 cache)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -301,13 +302,17 @@ def summarise(histories: pd.DataFrame) -> pd.DataFrame:
     """Mean and RMS about the mean (rackdyn.rom.metrics.rms_about_mean) of every channel."""
     data = histories.drop(columns=["time_s"], errors="ignore")
     values = data.to_numpy()  # (time, channel): reduce along the contiguous time axis
-    # Blocks of SUMMARY_BLOCK channels: the same sums (each channel is reduced alone, along
-    # time), but temporaries of ~13 MB instead of the whole record (124 MB for 20 s of 155
-    # channels at 5 kHz), which cost 0.4-0.6 s of page faults per run (profiled, issue 10).
-    rms = np.concatenate([rms_about_mean(values[:, j:j + SUMMARY_BLOCK], axis=0)
-                          for j in range(0, values.shape[1], SUMMARY_BLOCK)] or [np.empty(0)])
+    # Blocks of whole channels of about SUMMARY_BLOCK_BYTES: the same sums (each channel is
+    # reduced alone, along time), but every pass of the mean and of rms_about_mean over a
+    # block reads it from the cache rather than from memory. Profiled (issue 10): blocks of
+    # 16 channels (13 MB at 20 s, 5 kHz) took 0.10 s for 40 s simulated, one channel at a
+    # time 0.05 s, the means inside the loop instead of a pass of their own saves 0.01 s more.
+    width = max(1, SUMMARY_BLOCK_BYTES // max(8 * values.shape[0], 1))
+    blocks = [values[:, j:j + width] for j in range(0, values.shape[1], width)]
+    mean = np.concatenate([b.mean(axis=0) for b in blocks] or [np.empty(0)])
+    rms = np.concatenate([rms_about_mean(b, axis=0) for b in blocks] or [np.empty(0)])
     return pd.DataFrame(
-        {"mean": values.mean(axis=0), "rms_about_mean": rms},
+        {"mean": mean, "rms_about_mean": rms},
         index=pd.Index(data.columns, name="quantity"),
     )
 
