@@ -137,3 +137,63 @@ def test_compiled_excitation_offsets_equal_the_spline_evaluation():
     got = prep.offsets(steps)[:, 0, :]
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
     assert kernel.layout.nq == got.shape[1]
+
+
+def _random_pattern(rng, rows, cols, empty_every=3):
+    """A random compressed-row pattern (ptr, idx) with some empty rows."""
+    counts = rng.integers(0, 7, rows)
+    counts[::empty_every] = 0
+    ptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    idx = np.concatenate([rng.choice(cols, c, replace=False) for c in counts]).astype(np.int64)
+    return ptr, idx
+
+
+def test_products_by_entries_equal_the_dense_products_and_the_row_form():
+    """entry_channels / entry_accelerations (the time loop's form) against the dense products
+    B^T [q, q'] + offset and M^-1 (F_0 - K q - C q' + F z) on random patterns with empty rows:
+    equal to rounding, and bit for bit to row_channels / row_accelerations (the same sums in
+    the same order)."""
+    from rackdyn.rom.dynamics import compiled
+
+    rng = np.random.default_rng(5)
+    prep = prepare(CASE, series(), [0.1], [30 / 3.6], duration=0.01, settling_time=0.0)
+    li = prep.kernel.kernel_arguments()[0]
+    n, nq, v0, a0, qc0, size = li[0], li[19], li[3], li[10], li[12], li[20]
+    f_lo = li[4]  # the force columns start at F_c and end before q''
+    row = rng.standard_normal(size)
+    ch_ptr, ch_idx = _random_pattern(rng, nq, 2 * n)
+    ch_val = rng.standard_normal(ch_idx.size)
+    off = rng.standard_normal(nq)
+    l_ptr, l_idx = _random_pattern(rng, n, n)
+    l_val = rng.standard_normal((l_idx.size, 2))
+    f_ptr, f_idx = _random_pattern(rng, n, a0 - f_lo)
+    f_idx += f_lo
+    f_val = rng.standard_normal(f_idx.size)
+    f0, inv_mass = rng.standard_normal(n), rng.random(n) + 0.5
+
+    dense_b = np.zeros((nq, 2 * n))
+    dense_k = np.zeros((n, 2 * n))
+    dense_f = np.zeros((n, size))
+    for i in range(nq):
+        dense_b[i, ch_idx[ch_ptr[i]:ch_ptr[i + 1]]] = ch_val[ch_ptr[i]:ch_ptr[i + 1]]
+    for i in range(n):
+        sl = slice(l_ptr[i], l_ptr[i + 1])
+        dense_k[i, l_idx[sl]] = l_val[sl, 0]
+        dense_k[i, n + l_idx[sl]] = l_val[sl, 1]
+        dense_f[i, f_idx[f_ptr[i]:f_ptr[i + 1]]] = f_val[f_ptr[i]:f_ptr[i + 1]]
+
+    by_rows, by_entries = row.copy(), row.copy()
+    compiled.row_channels(by_rows, off, li, ch_ptr, ch_idx, ch_val)
+    compiled.entry_channels(by_entries, off, li, compiled.entry_rows(ch_ptr), ch_idx, ch_val)
+    expected = dense_b @ row[:2 * n] + off
+    np.testing.assert_allclose(by_entries[qc0:qc0 + nq], expected, rtol=1e-13, atol=1e-13)
+    assert np.array_equal(by_entries, by_rows)
+
+    args = (l_idx, l_val, f_ptr, f_idx, f_val, f0, inv_mass)
+    compiled.row_accelerations(by_rows, li, l_ptr, *args)
+    compiled.entry_accelerations(by_entries, li, compiled.entry_rows(l_ptr), l_idx, l_val,
+                                 compiled.entry_rows(f_ptr), f_idx, f_val, f0, inv_mass)
+    head = np.concatenate([row[:v0], row[v0:v0 + n]])
+    expected = inv_mass * (f0 + dense_k @ head + dense_f @ row)
+    np.testing.assert_allclose(by_entries[a0:a0 + n], expected, rtol=1e-12, atol=1e-12)
+    assert np.array_equal(by_entries, by_rows)

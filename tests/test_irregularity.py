@@ -211,3 +211,18 @@ def test_uniform_grid_recurrence_equals_the_cosine_series():
     ref = sample_irregularity("alignment", moved, 5, seed=3)
     keep = np.arange(x.size) != 5
     assert np.max(np.abs(z - ref)[keep]) < 1e-12 * np.std(ref)
+
+
+@pytest.mark.parametrize("n_components", [3, 2047])
+def test_recurrence_with_components_left_over_from_groups_of_four(n_components):
+    """The recurrence advances four components together and the rest one by one: with 3 and
+    2047 components (none / 511 groups of four, 3 left over) it still gives the cosine series
+    (the non-uniform grid) to rounding."""
+    x = 0.075 * np.arange(-100, 1500)
+    z = sample_irregularity("vertical", x, 5, seed=4, n_components=n_components)
+    moved = x.copy()
+    moved[5] += 1e-6
+    ref = sample_irregularity("vertical", moved, 5, seed=4, n_components=n_components)
+    keep = np.arange(x.size) != 5
+    assert np.std(ref) > 0.0
+    assert np.max(np.abs(z - ref)[keep]) < 1e-12 * np.std(ref)

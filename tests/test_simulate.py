@@ -217,6 +217,21 @@ def test_write_simulation_writes_both_files_atomically(tmp_path):
     assert isinstance(res, SimulationResult)
 
 
+def test_histories_parquet_is_the_file_pandas_conversion_writes(tmp_path):
+    """write_simulation builds the Arrow table over the NumPy columns without a copy: the file
+    holds the table pyarrow's own pandas conversion makes (data, pandas metadata), plus the
+    run metadata, and reads back as the same frame with its time column first."""
+    import pyarrow as pa
+
+    res = simulate(CASE, 1e9, duration=0.05, progress=False)
+    path = write_simulation(res, tmp_path / "run")["histories"]
+    back = pq.read_table(path)
+    ref = pa.Table.from_pandas(res.histories, preserve_index=False)
+    assert back.equals(ref)
+    assert back.schema.metadata[b"pandas"] == ref.schema.metadata[b"pandas"]
+    assert back.column_names[0] == "time_s"
+
+
 @pytest.mark.parametrize(
     "kwargs, word",
     [({"grade": 100.0}, "grade"), ({"speed": 100.0}, "speed"), ({"seed": -1}, "seed"),

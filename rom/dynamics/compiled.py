@@ -300,6 +300,7 @@ def excitation_offsets(out, steps, t_start, dt, speeds, wheel_x, pin_x, rough, r
     n_w = wheel_x.size
     n_p = pin_x.size
     e = np.empty(2 * n_w + 3 * n_p)
+    e_rows = entry_rows(e_ptr)  # by entries, as in zhai_steps (entry_channels)
     for i in range(steps.size):
         t = t_start + steps[i] * dt
         fac, rate = ramp_scalar(t, ramp_start, ramp_length)
@@ -327,8 +328,8 @@ def excitation_offsets(out, steps, t_start, dt, speeds, wheel_x, pin_x, rough, r
                     e[2 * n_w + j] = 0.0
                     e[2 * n_w + n_p + j] = 0.0
                 e[2 * n_w + 2 * n_p + j] = xp
+            ob, eb = out[i, b], e_val[b]
             for q in range(c0.shape[1]):
-                acc = c0[b, q]
-                for k in range(e_ptr[q], e_ptr[q + 1]):
-                    acc += e_val[b, k] * e[e_idx[k]]
-                out[i, b, q] = acc
+                ob[q] = c0[b, q]
+            for k in range(e_rows.size):
+                ob[e_rows[k]] += eb[k] * e[e_idx[k]]

@@ -470,7 +470,15 @@ def write_simulation(result: SimulationResult, out_dir) -> dict[str, Path]:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        table = pa.Table.from_pandas(result.histories, preserve_index=False)
+        hist = result.histories
+        # The columns as Arrow arrays over the NumPy memory (no copy) under the schema
+        # from_pandas gives (its pandas metadata included): the same file as
+        # pa.Table.from_pandas(hist), which copied the whole record (0.03 s per 20 s
+        # simulated, issue 10; tests/test_simulate.py compares the two).
+        schema = pa.Schema.from_pandas(hist.iloc[:0], preserve_index=False)
+        table = pa.Table.from_arrays([pa.array(hist.iloc[:, j].to_numpy())
+                                      for j in range(hist.shape[1])],
+                                     schema=schema)
         table = table.replace_schema_metadata({**(table.schema.metadata or {}),
                                                b"rackdyn": meta.encode()})
         # float channels: dictionary encoding never pays and costs 10x the write time

@@ -377,9 +377,18 @@ def _series_uniform(x0, dx, n, omega, phase, amp):
     """The same trigonometric series on a uniform grid x0 + i dx, by rotating each component's
     phasor by exp(i Omega dx) from point to point (restarted exactly every _RESTART points,
     so the rounding error stays below ~_RESTART machine epsilons of the amplitude): the
-    series at a few flops per term instead of a cosine."""
+    series at a few flops per term instead of a cosine.
+
+    Four components advance together (:func:`_rotate_four`): their four recurrences are
+    independent, so the processor overlaps them, where one recurrence at a time waited for
+    each rotation to finish (issue 10: the set-up of a run scaled with the track length at
+    0.0025 s per simulated second). Each point still adds its components in index order,
+    so the sums, and the bits, are those of one component at a time."""
     z = np.zeros(n)
-    for k in range(omega.size):
+    grouped = omega.size - omega.size % 4
+    for k in range(0, grouped, 4):
+        _rotate_four(z, x0, dx, omega[k:k + 4], phase[k:k + 4], amp[k:k + 4])
+    for k in range(grouped, omega.size):
         cs, sn = np.cos(omega[k] * dx), np.sin(omega[k] * dx)
         a = amp[k]
         for i0 in range(0, n, _RESTART):
@@ -389,6 +398,36 @@ def _series_uniform(x0, dx, n, omega, phase, amp):
                 z[i] += a * c
                 c, s = c * cs - s * sn, s * cs + c * sn
     return z
+
+
+@njit(cache=True)
+def _rotate_four(z, x0, dx, omega, phase, amp):
+    """Add four components (omega, phase, amp of length 4) to z, as :func:`_series_uniform`."""
+    cs0, sn0 = np.cos(omega[0] * dx), np.sin(omega[0] * dx)
+    cs1, sn1 = np.cos(omega[1] * dx), np.sin(omega[1] * dx)
+    cs2, sn2 = np.cos(omega[2] * dx), np.sin(omega[2] * dx)
+    cs3, sn3 = np.cos(omega[3] * dx), np.sin(omega[3] * dx)
+    a0, a1, a2, a3 = amp[0], amp[1], amp[2], amp[3]
+    n = z.size
+    for i0 in range(0, n, _RESTART):
+        x = x0 + i0 * dx
+        ang0 = omega[0] * x + phase[0]
+        ang1 = omega[1] * x + phase[1]
+        ang2 = omega[2] * x + phase[2]
+        ang3 = omega[3] * x + phase[3]
+        c0, s0 = np.cos(ang0), np.sin(ang0)
+        c1, s1 = np.cos(ang1), np.sin(ang1)
+        c2, s2 = np.cos(ang2), np.sin(ang2)
+        c3, s3 = np.cos(ang3), np.sin(ang3)
+        for i in range(i0, min(i0 + _RESTART, n)):
+            zi = z[i] + a0 * c0
+            zi += a1 * c1
+            zi += a2 * c2
+            z[i] = zi + a3 * c3
+            c0, s0 = c0 * cs0 - s0 * sn0, s0 * cs0 + c0 * sn0
+            c1, s1 = c1 * cs1 - s1 * sn1, s1 * cs1 + c1 * sn1
+            c2, s2 = c2 * cs2 - s2 * sn2, s2 * cs2 + c2 * sn2
+            c3, s3 = c3 * cs3 - s3 * sn3, s3 * cs3 + c3 * sn3
 
 
 def _fft_sample(x, kind, track_class, w_lo, w_hi, lam_max, rng):
