@@ -72,6 +72,10 @@ N/m, 1/s)."""
 
 N_WHEELS = 8
 
+RECORD_BLOCK = 64
+"""Records :func:`zhai_steps` gathers before storing them channel by channel."""
+
+
 
 @njit(cache=True, inline="always", error_model="numpy")
 def row_channels(row, off, li, ch_ptr, ch_idx, ch_val):
@@ -247,7 +251,11 @@ def zhai_steps(state, prev, offsets, first_step, last_step, dt, record_start, re
     n_out = hist.shape[1]
     ch_rows, l_rows, f_rows = entry_rows(ch_ptr), entry_rows(l_ptr), entry_rows(f_ptr)
     o_rows = entry_rows(o_ptr)
-    out = np.empty(n_out)
+    # Records gather record-major in buf and go to the channel-major hist RECORD_BLOCK at a
+    # time: storing one record straight into hist touches n_out pages (one per channel),
+    # which cost 0.30-0.35 us per step at 20 s simulated against 0.17-0.19 us (issue 10).
+    buf = np.empty((n_batch, RECORD_BLOCK, n_out))
+    k_buf = k_rec
     for i in range(offsets.shape[0]):
         s = first_step + i
         rec = s >= record_start and (s - record_start) % record_every == 0
@@ -259,31 +267,53 @@ def zhai_steps(state, prev, offsets, first_step, last_step, dt, record_start, re
             entry_accelerations(row, li, l_rows, l_idx, l_val[b], f_rows, f_idx, f_val[b],
                                 f0[b], inv_mass)
             if rec:
-                ob, ov = o_off[b], o_val[b]
+                out, ob, ov = buf[b, k_rec - k_buf], o_off[b], o_val[b]
                 for o in range(n_out):
                     out[o] = ob[o]
                 for k in range(o_rows.size):
                     out[o_rows[k]] += ov[k] * row[o_idx[k]]
-                for o in range(n_out):
-                    hist[b, o, k_rec] = out[o]
             if s == last_step:
                 continue
             pb = prev[b]
             if s == 0:
                 for m in range(ny):
                     pb[m] = row[a0 + m]
-            for m in range(n):
-                h = row[a0 + m] - 0.5 * pb[m]
-                row[m] += (h * dt + row[v0 + m]) * dt
-            for m in range(ny):
-                d = row[a0 + m]
-                row[v0 + m] += (d * 0.5 + (d - 0.5 * pb[m])) * dt
-                pb[m] = d
+            _zhai_update(row[:n], row[v0:v0 + ny], row[a0:a0 + ny], pb, dt)
         if rec:
             k_rec += 1
+            if k_rec - k_buf == RECORD_BLOCK:
+                _flush_records(hist, buf, k_buf, k_rec)
+                k_buf = k_rec
         if s == last_step:
             break
+    _flush_records(hist, buf, k_buf, k_rec)
     return k_rec
+
+
+@njit(cache=True, inline="always")
+def _flush_records(hist, buf, k_from, k_to):
+    """hist[b, o, k_from:k_to] = buf[b, :k_to - k_from, o] (channel by channel)."""
+    for b in range(hist.shape[0]):
+        for o in range(hist.shape[1]):
+            h, src = hist[b, o], buf[b]
+            for r in range(k_to - k_from):
+                h[k_from + r] = src[r, o]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _zhai_update(x, y, d, prev, dt):
+    """Zhai's step in place: x += (d - prev/2) dt^2 + y dt over x's DOFs, then
+    y += (3/2 d - 1/2 prev) dt and prev = d (the module docstring of
+    rackdyn.rom.dynamics.integrator; the same arithmetic as integrator.zhai_update, written
+    element by element). On separate views of the row, so that the compiler sees three arrays
+    (measured 5-10 % of the loop against indexing one row at three offsets)."""
+    for m in range(x.size):
+        h = d[m] - 0.5 * prev[m]
+        x[m] += (h * dt + y[m]) * dt
+    for m in range(y.size):
+        dm = d[m]
+        y[m] += (dm * 0.5 + (dm - 0.5 * prev[m])) * dt
+        prev[m] = dm
 
 
 @njit(cache=True, error_model="numpy")
