@@ -3,9 +3,11 @@
 Run ``python -m rackdyn.validation.bench_dynamics`` (options: ``--duration S`` simulated time after
 settling, default 20; ``--batch N`` operating points in the batch run, default 6;
 ``--profile`` adds a cProfile of a 2 s run, top entries by internal time; ``--no-cli`` skips
-the ``rackdyn simulate`` subprocess runs).
+the ``rackdyn simulate`` subprocess runs; ``--repeats N`` runs of each command duration).
 
-Prints, for the default case at its default time step:
+Prints, for the default case pinned to what the figures are about: the lumped track
+(``track.model = "lumped"``) at dt = 1e-4 s (:data:`PINNED_CASE_TOML`, also the case file of
+the ``rackdyn simulate`` runs; the default track model may change):
 
 * the compile time of the numba kernels (a fresh ``NUMBA_CACHE_DIR`` in a subprocess: the
   first call of a new installation) against the cached first call (the same subprocess
@@ -14,9 +16,12 @@ Prints, for the default case at its default time step:
   equilibrium, stability check included) for ``--duration`` s, and the real-time factor
   (wall time / simulated time; target: 20 s simulated in under 0.4 s of time loop, i.e.
   >= 50 times faster than real time);
-* ``rackdyn simulate --duration 20`` from outside (a new process: imports, case, analytical
-  stiffness and its fit, simulation, Parquet output) against ``--duration 1``, so that the
-  cost per simulated second of the command is their difference / 19 s;
+* ``rackdyn simulate`` from outside (a new process: imports, case, analytical stiffness and
+  its fit, simulation, Parquet output) for --duration 5, 10, 20 and 40 s, each ``--repeats``
+  times (default 2), with the least-squares fit cost = fixed + slope * duration of the wall
+  time and of the process's CPU time (user + system): the slope is the cost per simulated
+  second (target 0.02 s, 50x real time), the fixed part the imports, statics and
+  compile-cache load;
 * the time per operating point of a batch (grades 50-250 permille at 30 km/h plus
   100 permille at 20 km/h), recording every channel and, as a sweep does
   (rackdyn.validation.sweep.run_points), only the channels the indices read
@@ -39,11 +44,12 @@ for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
 import argparse  # noqa: E402
 import cProfile  # noqa: E402
 import io  # noqa: E402
+import math  # noqa: E402
 import pstats  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
-from rackdyn.meshes.case import default_case  # noqa: E402
+from rackdyn.meshes.case import parse_case  # noqa: E402
 from rackdyn.rom.dynamics.simulate import simulate, simulate_batch  # noqa: E402
 from rackdyn.rom.stiffness.fourier import fit_fourier  # noqa: E402
 
@@ -63,12 +69,32 @@ BEFORE = {"whole_call": 0.862, "cli_fixed": 2.07, "cli_per_s": 0.044, "batch_who
           "sweep_batch": 6.63}
 
 
+PINNED_CASE_TOML = """\
+# The case of the dynamics benchmark: the default case on the lumped track at dt = 1e-4 s
+# (pinned: the default track model and step may change; the figures are about this one).
+[track]
+model = "lumped"
+
+[operation]
+time_step_s = 1.0e-4
+"""
+
+CLI_DURATIONS = (5.0, 10.0, 20.0, 40.0)
+"""--duration values [s] of the ``rackdyn simulate`` runs whose cost is fitted."""
+
+
+def pinned_case():
+    """The default case with :data:`PINNED_CASE_TOML` (lumped track, dt = 1e-4 s)."""
+    import tomllib
+
+    return parse_case(tomllib.loads(PINNED_CASE_TOML), source="bench_dynamics")
+
+
 _FIRST_CALL = (
     "import time; t = time.perf_counter(); "
-    "from rackdyn.meshes.case import default_case; "
     "from rackdyn.rom.dynamics.simulate import simulate; "
-    "from rackdyn.validation.bench_dynamics import synthetic_series; "
-    "simulate(default_case(), synthetic_series(), duration=0.1, settling_time=0.0, "
+    "from rackdyn.validation.bench_dynamics import pinned_case, synthetic_series; "
+    "simulate(pinned_case(), synthetic_series(), duration=0.1, settling_time=0.0, "
     "progress=False); print(time.perf_counter() - t)"
 )
 
@@ -89,8 +115,15 @@ def first_call_times() -> tuple[float, float]:
     return out[0], out[1]
 
 
-def cli_times(duration: float) -> tuple[float, float]:
-    """Wall time [s] of ``rackdyn simulate`` for 1 s and for ``duration`` s (new processes)."""
+def cli_runs(durations=CLI_DURATIONS, repeats: int = 2) -> list[tuple[float, float, float]]:
+    """(duration [s], wall [s], CPU [s]) of ``rackdyn simulate --duration d`` in new processes.
+
+    The case file is :data:`PINNED_CASE_TOML`; the durations alternate in order (up, then
+    down) so that a change of the machine's load spreads over all of them. CPU time: user +
+    system time of the finished child (``resource.getrusage``), less sensitive than the wall
+    time to the other core's load.
+    """
+    import resource
     import shutil
     import subprocess
     import sys
@@ -98,14 +131,39 @@ def cli_times(duration: float) -> tuple[float, float]:
 
     exe = shutil.which("rackdyn")
     cmd = [exe] if exe else [sys.executable, "-m", "rackdyn.validation.cli"]
-    out = []
+    runs = []
     with tempfile.TemporaryDirectory() as tmp:
-        for d in (1.0, duration):
-            t0 = time.perf_counter()
-            subprocess.run(cmd + ["simulate", "--duration", str(d), "--out", f"{tmp}/{d}"],
-                           check=True, capture_output=True, text=True)
-            out.append(time.perf_counter() - t0)
-    return out[0], out[1]
+        case = os.path.join(tmp, "case.toml")
+        with open(case, "w", encoding="utf-8") as fh:
+            fh.write(PINNED_CASE_TOML)
+        order = list(durations)
+        for r in range(repeats):
+            for d in order if r % 2 == 0 else order[::-1]:
+                before = resource.getrusage(resource.RUSAGE_CHILDREN)
+                t0 = time.perf_counter()
+                subprocess.run(cmd + ["simulate", "--case", case, "--duration", str(d),
+                                      "--out", os.path.join(tmp, f"{d}-{r}")],
+                               check=True, capture_output=True, text=True)
+                wall = time.perf_counter() - t0
+                after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+                runs.append((float(d), wall, cpu))
+    return runs
+
+
+def fit_cost(durations, times) -> tuple[float, float, float]:
+    """Least-squares cost = fixed + slope * duration: (fixed [s], slope [s/s], its standard
+    error [s/s]; nan with fewer than three runs)."""
+    d = np.asarray(durations, float)
+    t = np.asarray(times, float)
+    a = np.column_stack([np.ones_like(d), d])
+    coef, *_ = np.linalg.lstsq(a, t, rcond=None)
+    dof = d.size - 2
+    if dof < 1:
+        return float(coef[0]), float(coef[1]), math.nan
+    resid = t - a @ coef
+    cov = np.linalg.inv(a.T @ a) * float(resid @ resid) / dof
+    return float(coef[0]), float(coef[1]), float(math.sqrt(cov[1, 1]))
 
 
 def _load() -> str:
@@ -119,8 +177,10 @@ def main(argv=None) -> None:
     parser.add_argument("--batch", type=int, default=6, help="operating points in a batch")
     parser.add_argument("--profile", action="store_true", help="cProfile a 2 s run")
     parser.add_argument("--no-cli", action="store_true", help="skip the rackdyn simulate runs")
+    parser.add_argument("--repeats", type=int, default=2,
+                        help="runs of each rackdyn simulate duration")
     args = parser.parse_args(argv)
-    case = default_case()
+    case = pinned_case()
     series = synthetic_series()
     dt = case.operation.time_step
 
@@ -128,11 +188,11 @@ def main(argv=None) -> None:
     print(f"first call in a new process (0.1 s simulated): {compile_s:.2f} s compiling the "
           f"numba kernels, {cached_s:.2f} s with the cache  [{_load()}]")
 
-    simulate(case, series, duration=0.1, progress=False)  # load the kernels in this process
+    simulate(case, series, duration=0.1, progress=False, time_step=dt)  # load the kernels
     best = None
     for _ in range(3):
         t0 = time.perf_counter()
-        res = simulate(case, series, duration=args.duration, progress=False)
+        res = simulate(case, series, duration=args.duration, progress=False, time_step=dt)
         total = time.perf_counter() - t0
         if best is None or res.metadata["wall_time_s"] < best[0]:
             best = (res.metadata["wall_time_s"], total, res)
@@ -152,13 +212,20 @@ def main(argv=None) -> None:
           f"(50x real time): {'met' if loop * rec < 0.02 * args.duration else 'NOT met'}")
 
     if not args.no_cli:
-        t1, t20 = cli_times(args.duration)
-        per_s = (t20 - t1) / (args.duration - 1.0)
-        print(f"rackdyn simulate from outside: --duration 1 {t1:.2f} s, --duration "
-              f"{args.duration:g} {t20:.2f} s -> {per_s:.3f} s per simulated second "
-              f"({1.0 / per_s:.0f}x real time) after a fixed {t1 - per_s:.2f} s  [{_load()}]; "
-              f"before {BEFORE['cli_per_s']:.3f} s per simulated second after "
-              f"{BEFORE['cli_fixed']:.2f} s")
+        runs = cli_runs(CLI_DURATIONS, args.repeats)
+        durations = [r[0] for r in runs]
+        print(f"rackdyn simulate from outside (track.model = lumped, dt = {dt:g} s), "
+              f"{len(runs)} runs of --duration {', '.join(f'{d:g}' for d in CLI_DURATIONS)} "
+              f"s (+ {case.operation.settling_time:g} s settling)  [{_load()}]:")
+        for label, col in (("wall", 1), ("CPU ", 2)):
+            fixed, slope, err = fit_cost(durations, [r[col] for r in runs])
+            print(f"  {label} time = {fixed:.2f} s + {slope:.4f} (+- {err:.4f}) s per "
+                  f"simulated second ({1.0 / slope:.0f}x real time; target 0.02 s: "
+                  f"{'met' if slope <= 0.02 else 'NOT met'})")
+        print("  runs (duration s, wall s, CPU s): "
+              + ", ".join(f"({d:g}, {w:.2f}, {c:.2f})" for d, w, c in runs))
+        print(f"  before: {BEFORE['cli_per_s']:.3f} s per simulated second after "
+              f"{BEFORE['cli_fixed']:.2f} s (difference of a 1 s and a 20 s run)")
 
     grades = list(np.linspace(0.05, 0.25, max(args.batch - 1, 1)))[: args.batch]
     speeds = [30 / 3.6] * len(grades)
@@ -167,7 +234,8 @@ def main(argv=None) -> None:
         speeds.append(20 / 3.6)
     grades, speeds = grades[: args.batch], speeds[: args.batch]
     t0 = time.perf_counter()
-    out = simulate_batch(case, series, grades, speeds, duration=args.duration, progress=False)
+    out = simulate_batch(case, series, grades, speeds, duration=args.duration, progress=False,
+                         time_step=dt)
     total_b = time.perf_counter() - t0
     loop_b = out[0].metadata["wall_time_s"]
     n = len(out)
@@ -178,7 +246,7 @@ def main(argv=None) -> None:
 
     t0 = time.perf_counter()
     out = simulate_batch(case, series, grades, speeds, duration=args.duration, progress=False,
-                         channels=index_channels)
+                         time_step=dt, channels=index_channels)
     for g, v, res in zip(grades, speeds, out, strict=True):
         simulation_indices(res.histories, case, g, v)
     total_s = time.perf_counter() - t0
@@ -189,7 +257,7 @@ def main(argv=None) -> None:
     if args.profile:
         prof = cProfile.Profile()
         prof.enable()
-        simulate(case, series, duration=2.0, progress=False)
+        simulate(case, series, duration=2.0, progress=False, time_step=dt)
         prof.disable()
         buf = io.StringIO()
         pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(12)

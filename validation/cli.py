@@ -210,9 +210,14 @@ def cmd_simulate(args) -> int:
     check_adhesion(case, grade)  # refuse an impossible drive before computing any stiffness
     limits.check_simulation_request(case, args.stiffness, args.duration, speed,
                                     args.max_memory)
-    model = stiffness_model(case, args.stiffness)
-    result = rackdyn.simulate(case, model, grade, speed, duration=args.duration,
-                              seed=args.seed, progress=True)
+    from rackdyn.rom.dynamics.integrator import single_thread_blas
+
+    # One BLAS thread: the Fourier fit's least squares took 2.8 s instead of 0.3 s with
+    # threads spinning on a busy 2-core machine (issue 10, the command's fixed cost).
+    with single_thread_blas():
+        model = stiffness_model(case, args.stiffness)
+        result = rackdyn.simulate(case, model, grade, speed, duration=args.duration,
+                                  seed=args.seed, progress=True)
     paths = write_simulation(result, args.out)
     s = result.summary
     meta = result.metadata
