@@ -481,8 +481,11 @@ def write_simulation(result: SimulationResult, out_dir) -> dict[str, Path]:
                                      schema=schema)
         table = table.replace_schema_metadata({**(table.schema.metadata or {}),
                                                b"rackdyn": meta.encode()})
-        # float channels: dictionary encoding never pays and costs 10x the write time
-        pq.write_table(table, tmp, use_dictionary=False)
+        # float channels: dictionary encoding never pays and costs 10x the write time; no
+        # compression either: snappy made the file of 20 s 9 % smaller (59 instead of 65 MB)
+        # and cost 0.0016 s CPU per simulated second, 8 % of the command's 0.02 s budget
+        # (issue 10). The data are the same; pass the file through a compressor if needed.
+        pq.write_table(table, tmp, use_dictionary=False, compression="none")
 
     def write_csv(tmp):
         with open(tmp, "w", encoding="utf-8", newline="") as fh:
