@@ -251,53 +251,53 @@ def zhai_steps(state, prev, offsets, first_step, last_step, dt, record_start, re
     n_out = hist.shape[1]
     ch_rows, l_rows, f_rows = entry_rows(ch_ptr), entry_rows(l_ptr), entry_rows(f_ptr)
     o_rows = entry_rows(o_ptr)
+    # The operating points of the batch are independent: each runs the whole chunk in turn,
+    # so that its views (row parts, parameters) are made once per chunk, not at every step.
     # Records gather record-major in buf and go to the channel-major hist RECORD_BLOCK at a
     # time: storing one record straight into hist touches n_out pages (one per channel),
     # which cost 0.30-0.35 us per step at 20 s simulated against 0.17-0.19 us (issue 10).
-    buf = np.empty((n_batch, RECORD_BLOCK, n_out))
-    k_buf = k_rec
-    for i in range(offsets.shape[0]):
-        s = first_step + i
-        rec = s >= record_start and (s - record_start) % record_every == 0
-        for b in range(n_batch):
-            row = state[b]
+    buf = np.empty((RECORD_BLOCK, n_out))
+    k_next = k_rec
+    for b in range(n_batch):
+        row, pb, hb = state[b], prev[b], hist[b]
+        x, y, d = row[:n], row[v0:v0 + ny], row[a0:a0 + ny]
+        off_b, chv, lv, fv, f0b = offsets[:, b], ch_val[b], l_val[b], f_val[b], f0[b]
+        wpb, cmb, ob, ov = wp[b], cm[b], o_off[b], o_val[b]
+        k = k_buf = k_rec
+        for i in range(offsets.shape[0]):
+            s = first_step + i
             # evaluate_row by entries (entry_channels: the same sums, faster)
-            entry_channels(row, offsets[i, b], li, ch_rows, ch_idx, ch_val[b])
-            row_contact(row, li, wp[b], cm[b], side, period, step, values)
-            entry_accelerations(row, li, l_rows, l_idx, l_val[b], f_rows, f_idx, f_val[b],
-                                f0[b], inv_mass)
-            if rec:
-                out, ob, ov = buf[b, k_rec - k_buf], o_off[b], o_val[b]
+            entry_channels(row, off_b[i], li, ch_rows, ch_idx, chv)
+            row_contact(row, li, wpb, cmb, side, period, step, values)
+            entry_accelerations(row, li, l_rows, l_idx, lv, f_rows, f_idx, fv, f0b, inv_mass)
+            if s >= record_start and (s - record_start) % record_every == 0:
+                out = buf[k - k_buf]
                 for o in range(n_out):
                     out[o] = ob[o]
-                for k in range(o_rows.size):
-                    out[o_rows[k]] += ov[k] * row[o_idx[k]]
+                for e in range(o_rows.size):
+                    out[o_rows[e]] += ov[e] * row[o_idx[e]]
+                k += 1
+                if k - k_buf == RECORD_BLOCK:
+                    _flush_records(hb, buf, k_buf, k)
+                    k_buf = k
             if s == last_step:
-                continue
-            pb = prev[b]
+                break
             if s == 0:
                 for m in range(ny):
-                    pb[m] = row[a0 + m]
-            _zhai_update(row[:n], row[v0:v0 + ny], row[a0:a0 + ny], pb, dt)
-        if rec:
-            k_rec += 1
-            if k_rec - k_buf == RECORD_BLOCK:
-                _flush_records(hist, buf, k_buf, k_rec)
-                k_buf = k_rec
-        if s == last_step:
-            break
-    _flush_records(hist, buf, k_buf, k_rec)
-    return k_rec
+                    pb[m] = d[m]
+            _zhai_update(x, y, d, pb, dt)
+        _flush_records(hb, buf, k_buf, k)
+        k_next = k
+    return k_next
 
 
 @njit(cache=True, inline="always")
 def _flush_records(hist, buf, k_from, k_to):
-    """hist[b, o, k_from:k_to] = buf[b, :k_to - k_from, o] (channel by channel)."""
-    for b in range(hist.shape[0]):
-        for o in range(hist.shape[1]):
-            h, src = hist[b, o], buf[b]
-            for r in range(k_to - k_from):
-                h[k_from + r] = src[r, o]
+    """hist[o, k_from:k_to] = buf[:k_to - k_from, o] (channel by channel)."""
+    for o in range(hist.shape[0]):
+        h = hist[o]
+        for r in range(k_to - k_from):
+            h[k_from + r] = buf[r, o]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
