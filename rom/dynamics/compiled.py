@@ -16,7 +16,10 @@ One step of one row (:func:`evaluate_row`):
 
 :func:`zhai_steps` advances a batch over a chunk of steps with Zhai's explicit scheme
 (rackdyn.rom.dynamics.integrator) and records the outputs (sparse rows over the state row)
-without leaving compiled code. The static equilibrium and the linearisation evaluate the
+without leaving compiled code. It runs the products of :func:`evaluate_row` by entries
+(:func:`entry_channels`, :func:`entry_accelerations`: the same sums in the same order, one
+flat loop over the nonzeros instead of one short loop per row; issue 10) and calls the same
+:func:`row_contact`. The static equilibrium and the linearisation evaluate the
 same :func:`evaluate_batch`, so all three see identical physics.
 
 Interface for extra linear DOFs (the flexible track of issue 11)
