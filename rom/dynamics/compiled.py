@@ -16,7 +16,10 @@ One step of one row (:func:`evaluate_row`):
 
 :func:`zhai_steps` advances a batch over a chunk of steps with Zhai's explicit scheme
 (rackdyn.rom.dynamics.integrator) and records the outputs (sparse rows over the state row)
-without leaving compiled code. The static equilibrium and the linearisation evaluate the
+without leaving compiled code. It runs the products of :func:`evaluate_row` by entries
+(:func:`entry_channels`, :func:`entry_accelerations`: the same sums in the same order, one
+flat loop over the nonzeros instead of one short loop per row; issue 10) and calls the same
+:func:`row_contact`. The static equilibrium and the linearisation evaluate the
 same :func:`evaluate_batch`, so all three see identical physics.
 
 Interface for extra linear DOFs (the flexible track of issue 11)
@@ -48,6 +51,9 @@ from rackdyn.rom.track.excitation import ramp_scalar, spline_slope, spline_value
 __all__ = [
     "LAYOUT_FIELDS",
     "WHEEL_PARAMETERS",
+    "entry_accelerations",
+    "entry_channels",
+    "entry_rows",
     "evaluate_batch",
     "evaluate_row",
     "excitation_offsets",
@@ -68,6 +74,10 @@ WHEEL_PARAMETERS = ("hertz_g", "reference_load", "f11", "f22", "f23", "f33", "fr
 N/m, 1/s)."""
 
 N_WHEELS = 8
+
+RECORD_BLOCK = 64
+"""Records :func:`zhai_steps` gathers before storing them channel by channel."""
+
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -121,6 +131,54 @@ def row_accelerations(row, li, l_ptr, l_idx, l_val, f_ptr, f_idx, f_val, f0, inv
         for k in range(f_ptr[i], f_ptr[i + 1]):
             s += f_val[k] * row[f_idx[k]]
         row[a0 + i] = s * inv_mass[i]
+
+
+@njit(cache=True)
+def entry_rows(ptr):
+    """Row of every entry of a compressed pattern (ptr of length rows + 1) -> (ptr[-1],) int64.
+
+    The entry-ordered form of the sparse products of :func:`zhai_steps` (see
+    :func:`entry_channels`).
+    """
+    rows = np.empty(ptr[-1], np.int64)
+    for i in range(ptr.size - 1):
+        for k in range(ptr[i], ptr[i + 1]):
+            rows[k] = i
+    return rows
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def entry_channels(row, off, li, ch_rows, ch_idx, ch_val):
+    """:func:`row_channels` by entries: one flat loop over the nonzeros of B.
+
+    Same sums in the same order as :func:`row_channels` (each channel starts at its offset and
+    adds its entries in pattern order), so the same bits (tests/test_compiled.py). Why a
+    second form: the compressed form's inner loops have 0-6 entries, and the exit of each
+    short loop of varying length is a mispredicted branch; one loop over all entries with
+    the row of each entry (:func:`entry_rows`) has none. Profiled (issue 10): 13 % of the
+    time loop. The compressed form stays the interface (evaluate_row, the statics).
+    """
+    qc0, nq = li[12], li[19]
+    for c in range(nq):
+        row[qc0 + c] = off[c]
+    for k in range(ch_rows.size):
+        row[qc0 + ch_rows[k]] += ch_val[k] * row[ch_idx[k]]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def entry_accelerations(row, li, l_rows, l_idx, l_val, f_rows, f_idx, f_val, f0, inv_mass):
+    """:func:`row_accelerations` by entries (same sums in the same order, see
+    :func:`entry_channels`); the A part of the row is the accumulator."""
+    n, v0, a0 = li[0], li[3], li[10]
+    for i in range(n):
+        row[a0 + i] = f0[i]
+    for k in range(l_rows.size):
+        j = l_idx[k]
+        row[a0 + l_rows[k]] += l_val[k, 0] * row[j] + l_val[k, 1] * row[v0 + j]
+    for k in range(f_rows.size):
+        row[a0 + f_rows[k]] += f_val[k] * row[f_idx[k]]
+    for i in range(n):
+        row[a0 + i] *= inv_mass[i]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -193,38 +251,72 @@ def zhai_steps(state, prev, offsets, first_step, last_step, dt, record_start, re
     v0, a0 = li[3], li[10]
     ny = n + 2 * N_WHEELS
     n_batch = state.shape[0]
-    for i in range(offsets.shape[0]):
-        s = first_step + i
-        rec = s >= record_start and (s - record_start) % record_every == 0
-        for b in range(n_batch):
-            row = state[b]
-            evaluate_row(row, offsets[i, b], li, ch_ptr, ch_idx, ch_val[b], l_ptr, l_idx,
-                         l_val[b], f_ptr, f_idx, f_val[b], f0[b], inv_mass, wp[b], cm[b], side,
-                         period, step, values)
-            if rec:
-                for o in range(hist.shape[1]):
-                    acc = o_off[b, o]
-                    for k in range(o_ptr[o], o_ptr[o + 1]):
-                        acc += o_val[b, k] * row[o_idx[k]]
-                    hist[b, o, k_rec] = acc
+    n_out = hist.shape[1]
+    ch_rows, l_rows, f_rows = entry_rows(ch_ptr), entry_rows(l_ptr), entry_rows(f_ptr)
+    o_rows = entry_rows(o_ptr)
+    # The operating points of the batch are independent: each runs the whole chunk in turn,
+    # so that its views (row parts, parameters) are made once per chunk, not at every step.
+    # Records gather record-major in buf and go to the channel-major hist RECORD_BLOCK at a
+    # time: storing one record straight into hist touches n_out pages (one per channel),
+    # which cost 0.30-0.35 us per step at 20 s simulated against 0.17-0.19 us (issue 10).
+    buf = np.empty((RECORD_BLOCK, n_out))
+    k_next = k_rec
+    for b in range(n_batch):
+        row, pb, hb = state[b], prev[b], hist[b]
+        x, y, d = row[:n], row[v0:v0 + ny], row[a0:a0 + ny]
+        off_b, chv, lv, fv, f0b = offsets[:, b], ch_val[b], l_val[b], f_val[b], f0[b]
+        wpb, cmb, ob, ov = wp[b], cm[b], o_off[b], o_val[b]
+        k = k_buf = k_rec
+        for i in range(offsets.shape[0]):
+            s = first_step + i
+            # evaluate_row by entries (entry_channels: the same sums, faster)
+            entry_channels(row, off_b[i], li, ch_rows, ch_idx, chv)
+            row_contact(row, li, wpb, cmb, side, period, step, values)
+            entry_accelerations(row, li, l_rows, l_idx, lv, f_rows, f_idx, fv, f0b, inv_mass)
+            if s >= record_start and (s - record_start) % record_every == 0:
+                out = buf[k - k_buf]
+                for o in range(n_out):
+                    out[o] = ob[o]
+                for e in range(o_rows.size):
+                    out[o_rows[e]] += ov[e] * row[o_idx[e]]
+                k += 1
+                if k - k_buf == RECORD_BLOCK:
+                    _flush_records(hb, buf, k_buf, k)
+                    k_buf = k
             if s == last_step:
-                continue
-            pb = prev[b]
+                break
             if s == 0:
                 for m in range(ny):
-                    pb[m] = row[a0 + m]
-            for m in range(n):
-                h = row[a0 + m] - 0.5 * pb[m]
-                row[m] += (h * dt + row[v0 + m]) * dt
-            for m in range(ny):
-                d = row[a0 + m]
-                row[v0 + m] += (d * 0.5 + (d - 0.5 * pb[m])) * dt
-                pb[m] = d
-        if rec:
-            k_rec += 1
-        if s == last_step:
-            break
-    return k_rec
+                    pb[m] = d[m]
+            _zhai_update(x, y, d, pb, dt)
+        _flush_records(hb, buf, k_buf, k)
+        k_next = k
+    return k_next
+
+
+@njit(cache=True, inline="always")
+def _flush_records(hist, buf, k_from, k_to):
+    """hist[o, k_from:k_to] = buf[:k_to - k_from, o] (channel by channel)."""
+    for o in range(hist.shape[0]):
+        h = hist[o]
+        for r in range(k_to - k_from):
+            h[k_from + r] = buf[r, o]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _zhai_update(x, y, d, prev, dt):
+    """Zhai's step in place: x += (d - prev/2) dt^2 + y dt over x's DOFs, then
+    y += (3/2 d - 1/2 prev) dt and prev = d (the module docstring of
+    rackdyn.rom.dynamics.integrator; the same arithmetic as integrator.zhai_update, written
+    element by element). On separate views of the row, so that the compiler sees three arrays
+    (measured 5-10 % of the loop against indexing one row at three offsets)."""
+    for m in range(x.size):
+        h = d[m] - 0.5 * prev[m]
+        x[m] += (h * dt + y[m]) * dt
+    for m in range(y.size):
+        dm = d[m]
+        y[m] += (dm * 0.5 + (dm - 0.5 * prev[m])) * dt
+        prev[m] = dm
 
 
 @njit(cache=True, error_model="numpy")
@@ -241,6 +333,7 @@ def excitation_offsets(out, steps, t_start, dt, speeds, wheel_x, pin_x, rough, r
     n_w = wheel_x.size
     n_p = pin_x.size
     e = np.empty(2 * n_w + 3 * n_p)
+    e_rows = entry_rows(e_ptr)  # by entries, as in zhai_steps (entry_channels)
     for i in range(steps.size):
         t = t_start + steps[i] * dt
         fac, rate = ramp_scalar(t, ramp_start, ramp_length)
@@ -268,8 +361,8 @@ def excitation_offsets(out, steps, t_start, dt, speeds, wheel_x, pin_x, rough, r
                     e[2 * n_w + j] = 0.0
                     e[2 * n_w + n_p + j] = 0.0
                 e[2 * n_w + 2 * n_p + j] = xp
+            ob, eb = out[i, b], e_val[b]
             for q in range(c0.shape[1]):
-                acc = c0[b, q]
-                for k in range(e_ptr[q], e_ptr[q + 1]):
-                    acc += e_val[b, k] * e[e_idx[k]]
-                out[i, b, q] = acc
+                ob[q] = c0[b, q]
+            for k in range(e_rows.size):
+                ob[e_rows[k]] += eb[k] * e[e_idx[k]]

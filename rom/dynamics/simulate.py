@@ -92,8 +92,9 @@ __all__ = [
 PROGRESS_MIN_STEPS = 20_000
 """Runs with fewer steps show no progress bar."""
 
-SUMMARY_BLOCK = 16
-"""Channels reduced together by :func:`summarise` (bounds its temporaries)."""
+SUMMARY_BLOCK_BYTES = 1 << 20
+"""Bytes of history reduced together by :func:`summarise`: the channels of one block and the
+temporaries of the reduction stay in the cache (1 MiB, against a 2-4 MiB L2 cache)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -301,13 +302,17 @@ def summarise(histories: pd.DataFrame) -> pd.DataFrame:
     """Mean and RMS about the mean (rackdyn.rom.metrics.rms_about_mean) of every channel."""
     data = histories.drop(columns=["time_s"], errors="ignore")
     values = data.to_numpy()  # (time, channel): reduce along the contiguous time axis
-    # Blocks of SUMMARY_BLOCK channels: the same sums (each channel is reduced alone, along
-    # time), but temporaries of ~13 MB instead of the whole record (124 MB for 20 s of 155
-    # channels at 5 kHz), which cost 0.4-0.6 s of page faults per run (profiled, issue 10).
-    rms = np.concatenate([rms_about_mean(values[:, j:j + SUMMARY_BLOCK], axis=0)
-                          for j in range(0, values.shape[1], SUMMARY_BLOCK)] or [np.empty(0)])
+    # Blocks of whole channels of about SUMMARY_BLOCK_BYTES: the same sums (each channel is
+    # reduced alone, along time), but every pass of the mean and of rms_about_mean over a
+    # block reads it from the cache rather than from memory. Profiled (issue 10): blocks of
+    # 16 channels (13 MB at 20 s, 5 kHz) took 0.10 s for 40 s simulated, one channel at a
+    # time 0.05 s, the means inside the loop instead of a pass of their own saves 0.01 s more.
+    width = max(1, SUMMARY_BLOCK_BYTES // max(8 * values.shape[0], 1))
+    blocks = [values[:, j:j + width] for j in range(0, values.shape[1], width)]
+    mean = np.concatenate([b.mean(axis=0) for b in blocks] or [np.empty(0)])
+    rms = np.concatenate([rms_about_mean(b, axis=0) for b in blocks] or [np.empty(0)])
     return pd.DataFrame(
-        {"mean": values.mean(axis=0), "rms_about_mean": rms},
+        {"mean": mean, "rms_about_mean": rms},
         index=pd.Index(data.columns, name="quantity"),
     )
 
@@ -465,11 +470,22 @@ def write_simulation(result: SimulationResult, out_dir) -> dict[str, Path]:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        table = pa.Table.from_pandas(result.histories, preserve_index=False)
+        hist = result.histories
+        # The columns as Arrow arrays over the NumPy memory (no copy) under the schema
+        # from_pandas gives (its pandas metadata included): the same file as
+        # pa.Table.from_pandas(hist), which copied the whole record (0.03 s per 20 s
+        # simulated, issue 10; tests/test_simulate.py compares the two).
+        schema = pa.Schema.from_pandas(hist.iloc[:0], preserve_index=False)
+        table = pa.Table.from_arrays([pa.array(hist.iloc[:, j].to_numpy())
+                                      for j in range(hist.shape[1])],
+                                     schema=schema)
         table = table.replace_schema_metadata({**(table.schema.metadata or {}),
                                                b"rackdyn": meta.encode()})
-        # float channels: dictionary encoding never pays and costs 10x the write time
-        pq.write_table(table, tmp, use_dictionary=False)
+        # float channels: dictionary encoding never pays and costs 10x the write time; no
+        # compression either: snappy made the file of 20 s 9 % smaller (59 instead of 65 MB)
+        # and cost 0.0016 s CPU per simulated second, 8 % of the command's 0.02 s budget
+        # (issue 10). The data are the same; pass the file through a compressor if needed.
+        pq.write_table(table, tmp, use_dictionary=False, compression="none")
 
     def write_csv(tmp):
         with open(tmp, "w", encoding="utf-8", newline="") as fh:
