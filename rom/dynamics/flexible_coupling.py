@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 from rackdyn.rom.dynamics.equilibrium import Equilibrium, static_equilibrium
 from rackdyn.rom.dynamics.integrator import StabilityLimit, zhai_critical_omega, zhai_update
-from rackdyn.rom.dynamics.system import N_WHEELS, BatchKernel, CoupledSystem
+from rackdyn.rom.dynamics.system import N_WHEELS, BatchKernel, CoupledSystem, _sparse_columns
 from rackdyn.rom.track.flexible import (
     FlexibleTrack,
     build_flexible_track,
@@ -51,8 +51,8 @@ from rackdyn.rom.track.flexible import (
 )
 from rackdyn.rom.track.lumped import SIDES
 
-__all__ = ["FlexibleCoupling", "FlexibleKernel", "couple_flexible", "flexible_equilibrium",
-           "rack_contact_step_limit", "track_stability_limit"]
+__all__ = ["CompiledFlexibleKernel", "FlexibleCoupling", "FlexibleKernel", "couple_flexible",
+           "flexible_equilibrium", "rack_contact_step_limit", "track_stability_limit"]
 
 CHUNK = 2000
 """Steps per precomputed block of contact rows."""
@@ -316,6 +316,66 @@ class FlexibleKernel:
                 out[b, col:col + 4] = (d[2 * n_w + j], d[2 * n_w + n_p + j], fx[j], fz[j])
                 col += 4
             out[b, col] = cp.track.joint_openings(self._q_eval[b]).min()
+
+
+class CompiledFlexibleKernel(FlexibleKernel):
+    """:class:`FlexibleKernel`'s step in compiled code (rackdyn.rom.dynamics.compiled_track).
+
+    ``compiled_loop`` is what rackdyn.rom.dynamics.integrator.integrate runs (chunks of
+    CHUNK_STEPS steps, like the lumped loop); ``integrate(..., reference=True)`` runs the
+    inherited NumPy ``evaluate``/``outputs`` instead, the reference the compiled loop is tested
+    against (tests/test_compiled_track.py). One case per batch, so one track for all rows.
+    """
+
+    def __init__(self, couplings, stiffness, q_track, forces, time_step, t_start):
+        super().__init__(couplings, stiffness, q_track, forces, time_step, t_start)
+        from rackdyn.rom.dynamics.compiled_track import track_arrays
+
+        cps = self.couplings
+        self.track_arguments = track_arrays(cps[0].track, self.n_p)
+        self.rail_arguments = (
+            *_sparse_columns(np.stack([c.rail_kinematics.T for c in cps])),
+            *_sparse_columns(np.stack([c.rail_velocity_kinematics.T for c in cps])),
+            *_sparse_columns(np.stack([c.rail_forces for c in cps])))
+        s0 = cps[0].system
+        self.contact_arguments = (
+            np.array([c.system.speed for c in cps]), np.ascontiguousarray(s0.wheel_x, float),
+            np.ascontiguousarray(s0.pinion_x, float), cps[0].wheel_rails.astype(np.int64),
+            cps[0].cos_a, cps[0].sin_a)
+
+    # integrate(..., reference=True) calls these: the NumPy step of FlexibleKernel
+    evaluate_reference = FlexibleKernel.evaluate
+    outputs_reference = FlexibleKernel.outputs
+
+    def compiled_loop(self, state, n_steps, offsets, record_start, record_every, n_rec, dt,
+                      bar):
+        """Advance ``state`` (batch, size) and the track over steps 0..n_steps; the recorded
+        outputs (batch, n_rec, n_out) as integrator.integrate returns them."""
+        from rackdyn.rom.dynamics.compiled_track import flexible_steps
+        from rackdyn.rom.dynamics.integrator import CHUNK_STEPS, _check_chunk
+
+        lay = self.layout
+        if not state.flags.c_contiguous:
+            raise ValueError("state is not C-contiguous; allowed: a C-contiguous float array")
+        n_out = self.output_matrix.shape[-1]
+        hist = np.empty((state.shape[0], n_out, n_rec))  # channel-major (compiled.zhai_steps)
+        prev = np.empty((state.shape[0], lay.n + lay.FC.stop - lay.FC.start))
+        tp, ta = np.zeros_like(self.q), np.zeros_like(self.q)
+        args = self.kernel.kernel_arguments()
+        o_args = self.kernel.output_arguments()
+        k_rec = 0
+        for c0 in range(0, n_steps + 1, CHUNK_STEPS):
+            steps = np.arange(c0, min(c0 + CHUNK_STEPS, n_steps + 1))
+            off = np.ascontiguousarray(offsets(steps), dtype=float)
+            k_rec = flexible_steps(state, prev, off, int(c0), int(n_steps), float(dt),
+                                   self.t_start, int(record_start), int(record_every), hist,
+                                   k_rec, *o_args, *args, self.q, self.v, tp, ta, self.origin,
+                                   self._forces, self._d, *self.contact_arguments,
+                                   *self.track_arguments, *self.rail_arguments)
+            bar.update(steps.size)
+            _check_chunk(state, lay, steps[-1], dt)
+        self.step = n_steps + 1
+        return hist.transpose(0, 2, 1)  # (batch, records, n_out), each point Fortran-ordered
 
 
 def _nearest_support(cp: FlexibleCoupling, x_window) -> tuple[np.ndarray, np.ndarray]:

@@ -404,7 +404,10 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
     # a diverging run overflows before it is caught at the end of its chunk: no warnings
     with single_thread_blas(), np.errstate(over="ignore", invalid="ignore"):
         try:
-            if not compiled:
+            if hasattr(kernel, "compiled_loop") and not reference:  # the flexible track
+                hist = kernel.compiled_loop(state, n_steps, offsets, record_start,
+                                            record_every, rec_steps.size, dt, bar)
+            elif not compiled:
                 hist = np.empty((rec_steps.size, b, n_out))
                 x = state[:, lay.X]
                 v = state[:, lay.V]

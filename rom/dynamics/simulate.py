@@ -65,7 +65,7 @@ from rackdyn.rom.contact.mesh_force import (
 from rackdyn.rom.dynamics.compiled import excitation_offsets
 from rackdyn.rom.dynamics.equilibrium import Equilibrium, linearise, static_equilibrium
 from rackdyn.rom.dynamics.flexible_coupling import (
-    FlexibleKernel,
+    CompiledFlexibleKernel,
     couple_flexible,
     flexible_equilibrium,
     track_stability_limit,
@@ -265,7 +265,9 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
         limits.append(lim)
         check_time_step(dt, lim, sys.speed / pitch)
     if flexible:
-        kernel = FlexibleKernel(couplings, k_fast, tracks, forces, dt, t_start)
+        # the compiled loop (rackdyn.rom.dynamics.compiled_track); reference=True in integrate
+        # runs FlexibleKernel's NumPy step on the same object
+        kernel = CompiledFlexibleKernel(couplings, k_fast, tracks, forces, dt, t_start)
     meta = {
         "time_step_s": dt, "duration_s": duration, "settling_time_s": settle, "seed": seed,
         "track_class": cls, "irregularity": bool(irregularity),

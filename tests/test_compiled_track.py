@@ -1,0 +1,133 @@
+"""Tests of rackdyn.rom.dynamics.compiled_track: the compiled contact rows against the NumPy
+``contact_weights``/``hermite`` (the plain formula), Zhai's compiled step against
+integrator.zhai_update, and the whole compiled flexible loop against the NumPy
+FlexibleKernel (the reference), window shifts included."""
+
+import numpy as np
+import pytest
+from rackdyn.meshes.case import default_case
+from rackdyn.rom.dynamics.compiled_track import (
+    WIDTH,
+    contact_rows,
+    hermite_values,
+    track_arrays,
+    window_origin,
+    zhai_advance,
+)
+from rackdyn.rom.dynamics.flexible_coupling import CompiledFlexibleKernel
+from rackdyn.rom.dynamics.integrator import integrate, zhai_update
+from rackdyn.rom.dynamics.simulate import prepare
+from rackdyn.rom.stiffness.fourier import fit_fourier
+from rackdyn.rom.track.flexible import (
+    build_flexible_track,
+    flexible_parameters,
+    hermite,
+    hermite_curvature,
+)
+
+CASE = default_case().replace("track", model="flexible")
+DT = 5e-5  # s, below the flexible track's limit (9.0e-5 s)
+
+
+@pytest.fixture(scope="module")
+def track():
+    return build_flexible_track(flexible_parameters(CASE), 8)
+
+
+def test_hermite_values_are_the_shape_functions():
+    xi = np.linspace(0.0, 1.0, 37)
+    n, dn = hermite(xi, 0.6)
+    ddn = hermite_curvature(xi, 0.6)
+    got = np.array([hermite_values(x, 0.6) for x in xi])
+    assert np.allclose(got, np.concatenate([n, dn, ddn], axis=1), rtol=1e-14, atol=1e-14)
+
+
+def _dense(index, weight, n_dof):
+    out = np.zeros((index.shape[0], n_dof))
+    for c in range(index.shape[0]):
+        np.add.at(out[c], index[c], weight[c])
+    return out
+
+
+def test_contact_rows_equal_the_numpy_contact_weights(track):
+    """Rail (vertical, lateral), rack (longitudinal, vertical) rows, their slopes and the
+    local compliance at positions over element ends, mid-bay and across the rack joints'
+    blend (the first joint in the window, at 2.4 m, and joints further on)."""
+    seg = track.block_length
+    rng = np.random.default_rng(3)
+    ti, tf = track_arrays(track, 2)[:2]
+    rails = np.array([w % 2 for w in range(8)], np.int64)
+    positions = [np.concatenate([[0.0, 0.3, 0.6, seg], rng.uniform(0.0, track.length - 0.7, 4)])
+                 for _ in range(3)]
+    for j in range(1, 6):  # a pinion around each joint, inside and outside the blend
+        positions.append(np.full(8, j * seg) + np.linspace(-0.2, 0.2, 8))
+    for xw in positions:
+        xp = np.array([xw[3], xw[6]])
+        ref = track.contact_weights(xw, rails, xp)
+        idx = np.zeros((20, WIDTH), np.int64)
+        wt, sl, local = np.zeros((20, WIDTH)), np.zeros((20, WIDTH)), np.zeros(20)
+        contact_rows(xw, rails, xp, ti, tf, idx, wt, sl, local)
+        n = track.n_dof
+        assert np.allclose(_dense(idx, wt, n), _dense(ref.index, ref.weight, n), atol=1e-13)
+        assert np.allclose(_dense(idx, sl, n), _dense(ref.index, ref.slope, n), atol=1e-11)
+        assert np.allclose(local, ref.local, rtol=1e-13, atol=0.0)
+    # the window's rear end: the last joint at least the margin behind the rear contact
+    assert window_origin(100.0, tf) == track.window_origin(100.0)
+    assert window_origin(3 * seg + track.params.window_margin, tf) == pytest.approx(3 * seg)
+
+
+def test_track_arrays_hold_k_and_c(track):
+    """The paired (K, C) values on one CSR pattern give K q + C v exactly."""
+    _, _, ptr, idx, val, inv_mass = track_arrays(track, 2)
+    rng = np.random.default_rng(0)
+    q, v = rng.normal(size=track.n_dof), rng.normal(size=track.n_dof)
+    rows = np.repeat(np.arange(track.n_dof), np.diff(ptr))
+    got = np.bincount(rows, val[:, 0] * q[idx] + val[:, 1] * v[idx], minlength=track.n_dof)
+    assert np.allclose(got, track.stiffness @ q + track.damping @ v, rtol=1e-12, atol=1e-6)
+    assert np.allclose(inv_mass * track.mass, 1.0)
+
+
+def test_zhai_advance_is_the_scheme():
+    """The compiled step against integrator.zhai_update (first step and a later one)."""
+    rng = np.random.default_rng(1)
+    x, y, a = rng.normal(size=3), rng.normal(size=5), rng.normal(size=5)
+    prev = rng.normal(size=5)
+    for first in (True, False):
+        xr, yr = x.copy(), y[:3].copy()
+        zhai_update(xr, yr, a[:3], None if first else prev[:3].copy(), 1e-3)
+        xc, yc, pc = x.copy(), y.copy(), prev.copy()
+        zhai_advance(xc, yc, a, pc, first, 1e-3)
+        assert np.allclose(xc, xr, rtol=1e-15) and np.allclose(yc[:3], yr, rtol=1e-15)
+        assert np.array_equal(pc, a)
+
+
+def _series():
+    x = np.arange(0.0, 0.6, 0.6 / 1200)
+    k = 8e8 * (1 + 0.15 * np.cos(2 * np.pi * x / 0.1)) * (1 + 0.05 * np.cos(2 * np.pi * x / 0.6))
+    return fit_fourier(x, k, 0.1, 0.6)
+
+
+def test_compiled_flexible_loop_equals_the_numpy_kernel():
+    """0.6 s simulated (0.1 s settling) on rough track, a batch of two operating points at 30
+    and 35 km/h (each window moves by two rack segments): the compiled loop's outputs -- the
+    vehicle's and the track's -- agree with FlexibleKernel's NumPy step to 1e-9 relative to
+    each channel's range, and both windows end at the same place."""
+    runs, kernels = [], []
+    for reference in (False, True):
+        prep = prepare(CASE, _series(), [0.1, 0.2], [30 / 3.6, 35 / 3.6], duration=0.5,
+                       settling_time=0.1, time_step=DT)
+        assert isinstance(prep.kernel, CompiledFlexibleKernel)
+        start = prep.kernel.origin.copy()
+        state = np.stack([eq.state for eq in prep.equilibria])
+        _, out = integrate(prep.kernel, state, prep.time_step, prep.n_steps, prep.offsets,
+                           prep.record_start, prep.record_every, reference=reference)
+        shifts = (prep.kernel.origin - start) / prep.kernel.couplings[0].track.block_length
+        assert np.all(shifts >= 2)
+        runs.append(out)
+        kernels.append(prep.kernel)
+    fast, ref = runs
+    assert fast.shape == ref.shape and fast.shape[2] == len(
+        prep.systems[0].output_names) + len(prep.kernel.track_output_names)
+    scale = np.abs(ref).max(axis=1, keepdims=True) + 1e-30
+    assert np.max(np.abs(fast - ref) / scale) < 1e-9
+    assert np.array_equal(kernels[0].origin, kernels[1].origin)
