@@ -10,6 +10,8 @@ from rackdyn.rom.dynamics.compiled_track import (
     WIDTH,
     contact_rows,
     hermite_values,
+    permute,
+    track_accelerations,
     track_arrays,
     window_origin,
     zhai_advance,
@@ -66,25 +68,36 @@ def test_contact_rows_equal_the_numpy_contact_weights(track):
         ref = track.contact_weights(xw, rails, xp)
         idx = np.zeros((20, WIDTH), np.int64)
         wt, sl, local = np.zeros((20, WIDTH)), np.zeros((20, WIDTH)), np.zeros(20)
-        contact_rows(xw, rails, xp, ti, tf, idx, wt, sl, local)
+        contact_rows(xw, rails, xp, ti, tf, 0, idx, wt, sl, local)
         n = track.n_dof
         assert np.allclose(_dense(idx, wt, n), _dense(ref.index, ref.weight, n), atol=1e-13)
         assert np.allclose(_dense(idx, sl, n), _dense(ref.index, ref.slope, n), atol=1e-11)
         assert np.allclose(local, ref.local, rtol=1e-13, atol=0.0)
+        # the loop's numbering (DOF-type major with ghosts) is the same rows permuted
+        idx_p = np.zeros_like(idx)
+        contact_rows(xw, rails, xp, ti, tf, track.n_blocks + 2, idx_p, wt, sl, local)
+        perm = permute(np.arange(n), track.block_size, track.n_blocks)
+        assert np.array_equal(idx_p[wt != 0], perm[idx[wt != 0]])
     # the window's rear end: the last joint at least the margin behind the rear contact
     assert window_origin(100.0, tf) == track.window_origin(100.0)
     assert window_origin(3 * seg + track.params.window_margin, tf) == pytest.approx(3 * seg)
 
 
-def test_track_arrays_hold_k_and_c(track):
-    """The paired (K, C) values on one CSR pattern give K q + C v exactly."""
-    _, _, ptr, idx, val, inv_mass = track_arrays(track, 2)
+def test_track_accelerations_are_m_inverse_of_load_minus_kq_minus_cv(track):
+    """The block stencil (interior blocks) and the end rows, on DOF-type-major vectors, give
+    M^-1 (F - K q - C q') of the assembled sparse K, C and M."""
+    ti, _, inv_mass, *sten = track_arrays(track, 2)
+    perm = permute(np.arange(track.n_dof), track.block_size, track.n_blocks)
     rng = np.random.default_rng(0)
-    q, v = rng.normal(size=track.n_dof), rng.normal(size=track.n_dof)
-    rows = np.repeat(np.arange(track.n_dof), np.diff(ptr))
-    got = np.bincount(rows, val[:, 0] * q[idx] + val[:, 1] * v[idx], minlength=track.n_dof)
-    assert np.allclose(got, track.stiffness @ q + track.damping @ v, rtol=1e-12, atol=1e-6)
-    assert np.allclose(inv_mass * track.mass, 1.0)
+    q, v, f = (rng.normal(size=track.n_dof) for _ in range(3))
+    want = (f - track.stiffness @ q - track.damping @ v) / track.mass
+    size = track.block_size * (track.n_blocks + 2)
+    acc, qp, vp = np.zeros(size), np.zeros(size), np.zeros(size)
+    acc[perm], qp[perm], vp[perm] = f, q, v
+    track_accelerations(acc, qp, vp, ti, inv_mass, *sten)
+    scale = np.abs(track.stiffness @ q / track.mass).max()
+    assert np.max(np.abs(acc[perm] - want)) < 1e-12 * scale
+    assert len(set(perm)) == track.n_dof and np.all(acc[np.setdiff1d(np.arange(size), perm)] == 0)
 
 
 def test_zhai_advance_is_the_scheme():

@@ -36,7 +36,8 @@ from numba import njit
 from rackdyn.rom.dynamics.compiled import N_WHEELS, evaluate_row
 
 __all__ = ["TRACK_FLOATS", "TRACK_INTS", "contact_rows", "flexible_steps", "hermite_values",
-           "track_arrays", "window_origin", "zhai_advance"]
+           "permute", "track_accelerations", "track_arrays", "window_origin",
+           "zhai_advance"]
 
 TRACK_INTS = ("n_blocks", "block_size", "nodes_per_block", "segment_bays", "n_sleepers",
               "n_dof", "n_pinions")
@@ -50,26 +51,91 @@ WIDTH = 12
 
 
 def track_arrays(track, n_pinions: int) -> tuple:
-    """(ti, tf, k_ptr, k_idx, k_val, inv_mass) of a FlexibleTrack for :func:`flexible_steps`.
+    """Data of a FlexibleTrack for :func:`flexible_steps`: (ti, tf, inv_mass, *stencil).
 
-    K and C on one CSR pattern (the union; C's is a subset of K's): k_val[k] = (K_ij, C_ij).
+    Inside the compiled loop the track's vectors are held **DOF-type major** with a ghost block
+    at each end: track DOF g sits at ``(g % block_size) (n_blocks + 2) + g // block_size + 1``
+    (:func:`permute`), so one DOF type runs contiguously over the blocks and the ghosts (always
+    0) stand for the track beyond the window. K and C depend only on block indices
+    (rackdyn.rom.track.flexible), so the interior block rows of K and C are one **stencil**
+    -- (local row, local column, block offset; K and C values) -- read off a middle block row
+    of the assembled matrices; -(K q + C q') is then one contiguous loop over all blocks per
+    stencil entry (vectorised), plus the sparse remainder K - S, C - S' (S the stencil on the
+    whole window: only the end blocks' rows, e.g. the free rail end) as compressed rows
+    (:func:`track_accelerations`). ``inv_mass`` is in the same order (0 on the ghosts).
     """
     p = track.params
-    ti = np.array([track.n_blocks, track.block_size, p.segment_bays * p.rail_elements,
-                   p.segment_bays, track.n_sleepers, track.n_dof, n_pinions], np.int64)
+    nb, bs, n = track.n_blocks, track.block_size, track.n_dof
+    if nb < 3:
+        raise ValueError(f"n_blocks = {nb}: the compiled flexible loop needs at least 3")
+    ti = np.array([nb, bs, p.segment_bays * p.rail_elements, p.segment_bays,
+                   track.n_sleepers, n, n_pinions], np.int64)
     tf = np.array([track.element_length, p.bay, track.block_length, track.length,
                    p.window_margin, p.rail_E * p.rail_Iy, p.rail_E * p.rail_Iz,
                    p.rack_contact_height, p.rack_load_spread, p.rack_kx, p.rack_kz,
                    p.rack_fastener_offset, p.joint_gap])
+    perm = permute(np.arange(n), bs, nb)
+    size = bs * (nb + 2)
     k, c = sp.csr_matrix(track.stiffness), sp.csr_matrix(track.damping)
-    pattern = (abs(k) + abs(c)).tocsr()
+    both = sp.coo_matrix(abs(k) + abs(c))
+    middle = nb // 2
+    sel = both.row // bs == middle
+    rows, cols = both.row[sel], both.col[sel]
+    sten = np.stack([rows % bs, cols % bs, cols // bs - middle], axis=-1).astype(np.int64)
+    val = np.stack([np.asarray(m[rows, cols]).ravel() for m in (k, c)], axis=-1)
+    # the stencil on every block of the window (columns outside it dropped), as matrices
+    blocks = np.arange(nb)
+    r = (blocks[:, None] * bs + sten[None, :, 0]).ravel()
+    cb = blocks[:, None] + sten[None, :, 2]
+    cc = (cb * bs + sten[None, :, 1]).ravel()
+    inside = ((cb >= 0) & (cb < nb)).ravel()
+    rest = []
+    for m, v in ((k, val[:, 0]), (c, val[:, 1])):
+        s_mat = sp.csr_matrix((np.tile(v, nb)[inside], (r[inside], cc[inside])), shape=(n, n))
+        d = sp.coo_matrix(m - s_mat)
+        d.data[np.abs(d.data) <= 1e-14 * abs(m).max()] = 0.0  # round-off of equal sums
+        d.eliminate_zeros()
+        rest.append(sp.csr_matrix((d.data, (perm[d.row], perm[d.col])), shape=(size, size)))
+    pattern = sp.csr_matrix(abs(rest[0]) + abs(rest[1]))
     pattern.sort_indices()
-    rows = np.repeat(np.arange(track.n_dof), np.diff(pattern.indptr))
-    cols = pattern.indices
-    val = np.stack([np.asarray(k[rows, cols]).ravel(), np.asarray(c[rows, cols]).ravel()],
-                   axis=-1)
-    return (ti, tf, pattern.indptr.astype(np.int64), cols.astype(np.int64),
-            np.ascontiguousarray(val), 1.0 / track.mass)
+    e_rows = np.flatnonzero(np.diff(pattern.indptr))
+    ptr = np.append(pattern.indptr[e_rows], pattern.indptr[-1]).astype(np.int64)
+    rr = np.repeat(e_rows, np.diff(ptr))
+    e_val = np.stack([np.asarray(m[rr, pattern.indices]).ravel() for m in rest], axis=-1)
+    inv_mass = np.zeros(size)
+    inv_mass[perm] = 1.0 / track.mass
+    return (ti, tf, inv_mass, sten, np.ascontiguousarray(val), e_rows.astype(np.int64), ptr,
+            pattern.indices.astype(np.int64), np.ascontiguousarray(e_val))
+
+
+def permute(g, block_size: int, n_blocks: int):
+    """Position of track DOF g (block-major numbering) in the compiled loop's DOF-type-major
+    vectors of size block_size (n_blocks + 2): (g % block_size) (n_blocks + 2) +
+    g // block_size + 1 (a ghost block at each end)."""
+    return (g % block_size) * (n_blocks + 2) + g // block_size + 1
+
+
+@njit(cache=True)
+def track_accelerations(acc, q, v, ti, inv_mass, sten, val, e_rows, e_ptr, e_idx, e_val):
+    """acc = M^-1 (acc - K q - C q') in place (acc holds the load W^T F on entry; all vectors
+    DOF-type major with ghosts, :func:`track_arrays`)."""
+    nbp = ti[0] + 2
+    one, last = np.uint64(1), np.uint64(nbp - 1)  # unsigned: no negative-index wraparound,
+    for e in range(val.shape[0]):                 # so the inner loop vectorises (3-4x)
+        i0 = np.uint64(sten[e, 0] * nbp)
+        j0 = np.uint64(sten[e, 1] * nbp + sten[e, 2])
+        kv, cv = val[e, 0], val[e, 1]
+        for b in range(one, last):
+            acc[i0 + b] -= kv * q[j0 + b] + cv * v[j0 + b]
+    for r in range(e_rows.size):
+        m = e_rows[r]
+        a = acc[m]
+        for k in range(e_ptr[r], e_ptr[r + 1]):
+            g = e_idx[k]
+            a -= e_val[k, 0] * q[g] + e_val[k, 1] * v[g]
+        acc[m] = a
+    for m in range(acc.size):
+        acc[m] *= inv_mass[m]
 
 
 @njit(cache=True, inline="always")
@@ -86,20 +152,24 @@ def hermite_values(xi, length):
 
 
 @njit(cache=True, inline="always")
-def _rail_dof(ti, rail, node, comp):
-    npb = ti[2]
-    return (node // npb) * ti[1] + (rail * npb + node % npb) * 5 + comp
+def _index(ti, nbp, block, local):
+    """Index of the DOF ``local`` of ``block``: block-major (FlexibleTrack's numbering) for
+    nbp = 0, else DOF-type major with ghosts (:func:`permute`, nbp = n_blocks + 2)."""
+    if nbp == 0:
+        return block * ti[1] + local
+    return local * nbp + block + 1
 
 
 @njit(cache=True, inline="always")
-def _sleeper_dof(ti, sleeper, comp):
-    nsb, npb = ti[3], ti[2]
-    return (sleeper // nsb) * ti[1] + 10 * npb + 4 * (sleeper % nsb) + comp
+def _rack_local(ti, node, comp):
+    """Local index in its block of rack DOF ``comp`` at node 0..segment_bays (rack_dof)."""
+    return 10 * ti[2] + 6 * ti[3] + 3 * node + comp
 
 
 @njit(cache=True, inline="always")
-def _rack_dof(ti, block, node, comp):
-    return block * ti[1] + 10 * ti[2] + 6 * ti[3] + 3 * node + comp
+def _sleeper_local(ti, sleeper_in_block, comp):
+    """Local index of sleeper DOF ``comp`` (sleeper_dof)."""
+    return 10 * ti[2] + 4 * sleeper_in_block + comp
 
 
 @njit(cache=True, inline="always")
@@ -110,34 +180,38 @@ def window_origin(rear, tf):
     return math.floor((rear - tf[4]) / seg + 1e-12) * seg
 
 
-@njit(cache=True)
-def _rail_row(x, rail, lateral, ti, tf, idx, wt, sl, c):
-    """Row c: the rail's vertical (lateral) displacement at window position x (m); returns
-    the clamped-element compliance (m/N). FlexibleTrack.rail_weights."""
+@njit(cache=True, inline="always")
+def _rail_rows(x, rail, ti, tf, nbp, idx, wt, sl, cz, cy):
+    """Rows cz (vertical) and cy (lateral): the rail's displacement at window position x (m)
+    (FlexibleTrack.rail_weights: the Hermite element holding x); returns the clamped-element
+    compliances a^3 b^3 / (3 EI l^3) (m/N; Roark, fixed-fixed beam), vertical and lateral."""
     l = tf[0]
-    n_nodes = ti[0] * ti[2]
+    npb = ti[2]
     el = int(math.floor(x / l))
-    el = min(max(el, 0), n_nodes - 2)
+    el = min(max(el, 0), ti[0] * npb - 2)
     xi = x / l - el
     h = hermite_values(xi, l)
-    c0 = 2 if lateral else 0
     for k in range(4):
-        idx[c, k] = _rail_dof(ti, rail, el + k // 2, c0 + k % 2)
-        wt[c, k] = h[k]
-        sl[c, k] = h[4 + k]
-    for k in range(4, WIDTH):
-        idx[c, k] = 0
-        wt[c, k] = 0.0
-        sl[c, k] = 0.0
-    ei = tf[6] if lateral else tf[5]
+        node = el + k // 2
+        local = (rail * npb + node % npb) * 5 + k % 2
+        g = _index(ti, nbp, node // npb, local)
+        g2 = _index(ti, nbp, node // npb, local + 2)
+        idx[cz, k], wt[cz, k], sl[cz, k] = g, h[k], h[4 + k]
+        idx[cy, k], wt[cy, k], sl[cy, k] = g2, h[k], h[4 + k]
+    for c in (cz, cy):
+        for k in range(4, WIDTH):
+            idx[c, k] = idx[c, 0]
+            wt[c, k] = 0.0
+            sl[c, k] = 0.0
     a = xi * (1 - xi)
-    return a * a * a * l * l * l / (3.0 * ei)
+    a = a * a * a * l * l * l / 3.0
+    return a / tf[5], a / tf[6]
 
 
-@njit(cache=True)
-def _rack_segment(x, longitudinal, ti, tf, idx, wt, sl, c, k0):
-    """Entries k0..k0+5 of row c: the rack element holding x (unblended).
-    FlexibleTrack._rack_segment_weights."""
+@njit(cache=True, inline="always")
+def _rack_segment(x, ti, tf, nbp, idx, wt, sl, cx, cz, k0):
+    """Entries k0..k0+5 of rows cx (longitudinal, u - e w') and cz (vertical, w): the rack
+    element holding x, unblended (FlexibleTrack._rack_segment_weights)."""
     bay_l = tf[1]
     nsb = ti[3]
     bay = int(math.floor(x / bay_l))
@@ -147,30 +221,23 @@ def _rack_segment(x, longitudinal, ti, tf, idx, wt, sl, c, k0):
     h = hermite_values(xi, bay_l)
     e = tf[7]
     for k in range(4):
-        idx[c, k0 + k] = _rack_dof(ti, block, j + k // 2, 1 + k % 2)
-        if longitudinal:
-            wt[c, k0 + k] = -e * h[4 + k]
-            sl[c, k0 + k] = -e * h[8 + k]
-        else:
-            wt[c, k0 + k] = h[k]
-            sl[c, k0 + k] = h[4 + k]
-    if longitudinal:
-        idx[c, k0 + 4] = _rack_dof(ti, block, j, 0)
-        idx[c, k0 + 5] = _rack_dof(ti, block, j + 1, 0)
-        wt[c, k0 + 4] = 1.0 - xi
-        wt[c, k0 + 5] = xi
-        sl[c, k0 + 4] = -1.0 / bay_l
-        sl[c, k0 + 5] = 1.0 / bay_l
-    else:
-        for k in range(4, 6):
-            idx[c, k0 + k] = 0
-            wt[c, k0 + k] = 0.0
-            sl[c, k0 + k] = 0.0
+        g = _index(ti, nbp, block, _rack_local(ti, j + k // 2, 1 + k % 2))
+        idx[cx, k0 + k], wt[cx, k0 + k], sl[cx, k0 + k] = g, -e * h[4 + k], -e * h[8 + k]
+        idx[cz, k0 + k], wt[cz, k0 + k], sl[cz, k0 + k] = g, h[k], h[4 + k]
+    for k in range(2):
+        idx[cx, k0 + 4 + k] = _index(ti, nbp, block, _rack_local(ti, j + k, 0))
+        idx[cz, k0 + 4 + k] = idx[cz, k0]
+        wt[cz, k0 + 4 + k] = 0.0
+        sl[cz, k0 + 4 + k] = 0.0
+    wt[cx, k0 + 4] = 1.0 - xi
+    wt[cx, k0 + 5] = xi
+    sl[cx, k0 + 4] = -1.0 / bay_l
+    sl[cx, k0 + 5] = 1.0 / bay_l
 
 
-@njit(cache=True)
-def _rack_row(x, longitudinal, ti, tf, idx, wt, sl, c):
-    """Row c: the rack's longitudinal (vertical) displacement under a pinion at window
+@njit(cache=True, inline="always")
+def _rack_rows(x, ti, tf, nbp, idx, wt, sl, cx, cz):
+    """Rows cx, cz: the rack's longitudinal and vertical displacement under a pinion at window
     position x (m), blended across a joint over the load spread (FlexibleTrack.rack_weights:
     fraction lambda = (x - J) / spread + 1/2 on the segment ahead, clipped to 0..1)."""
     seg, length, spread = tf[2], tf[3], tf[8]
@@ -185,35 +252,35 @@ def _rack_row(x, longitudinal, ti, tf, idx, wt, sl, c):
         lam = 0.0
     xa = min(x, joint - 1e-9) if lam < 1.0 else x
     xb = max(x, joint) if lam > 0.0 else x
-    _rack_segment(min(max(xa, 0.0), length), longitudinal, ti, tf, idx, wt, sl, c, 0)
-    _rack_segment(min(max(xb, 0.0), length), longitudinal, ti, tf, idx, wt, sl, c, 6)
+    _rack_segment(min(max(xa, 0.0), length), ti, tf, nbp, idx, wt, sl, cx, cz, 0)
+    _rack_segment(min(max(xb, 0.0), length), ti, tf, nbp, idx, wt, sl, cx, cz, 6)
     inside = 1.0 / max(spread, 1e-300) if 0.0 < lam < 1.0 else 0.0
     behind = 1.0 if x < joint else 0.0
     la, lb = 1.0 - lam, lam
-    for k in range(6):
-        wa, wb = wt[c, k], wt[c, 6 + k]
-        sl[c, k] = la * sl[c, k] * behind - inside * wa
-        sl[c, 6 + k] = lb * sl[c, 6 + k] * (1.0 - behind) + inside * wb
-        wt[c, k] = la * wa
-        wt[c, 6 + k] = lb * wb
+    for c in (cx, cz):
+        for k in range(6):
+            wa, wb = wt[c, k], wt[c, 6 + k]
+            sl[c, k] = la * sl[c, k] * behind - inside * wa
+            sl[c, 6 + k] = lb * sl[c, 6 + k] * (1.0 - behind) + inside * wb
+            wt[c, k] = la * wa
+            wt[c, 6 + k] = lb * wb
 
 
 @njit(cache=True)
-def contact_rows(x_wheels, wheel_rails, x_pinions, ti, tf, idx, wt, sl, local):
-    """All contact rows at window positions (m), in place: rows (n_ch, WIDTH) of DOF indices,
-    weights and slopes (1/m), ``local`` (n_ch,) m/N. Channels as
-    FlexibleTrack.contact_weights: rail vertical per wheel, rail lateral per wheel, rack
-    longitudinal per pinion, rack vertical per pinion."""
+def contact_rows(x_wheels, wheel_rails, x_pinions, ti, tf, nbp, idx, wt, sl, local):
+    """All contact rows at window positions (m), in place: rows (n_ch, WIDTH) of DOF indices
+    (block-major for nbp = 0, else DOF-type major, :func:`_index`), weights and slopes (1/m),
+    ``local`` (n_ch,) m/N. Channels as FlexibleTrack.contact_weights: rail vertical per wheel,
+    rail lateral per wheel, rack longitudinal per pinion, rack vertical per pinion. Unused
+    entries have weight 0 (and a valid index)."""
     n_w, n_p = x_wheels.size, x_pinions.size
     for w in range(n_w):
-        local[w] = _rail_row(x_wheels[w], wheel_rails[w], False, ti, tf, idx, wt, sl, w)
-        local[n_w + w] = _rail_row(x_wheels[w], wheel_rails[w], True, ti, tf, idx, wt, sl,
-                                   n_w + w)
+        local[w], local[n_w + w] = _rail_rows(x_wheels[w], wheel_rails[w], ti, tf, nbp, idx,
+                                              wt, sl, w, n_w + w)
     for j in range(n_p):
         c = 2 * n_w + j
-        _rack_row(x_pinions[j], True, ti, tf, idx, wt, sl, c)
+        _rack_rows(x_pinions[j], ti, tf, nbp, idx, wt, sl, c, c + n_p)
         local[c] = 0.0
-        _rack_row(x_pinions[j], False, ti, tf, idx, wt, sl, c + n_p)
         local[c + n_p] = 0.0
 
 
@@ -234,21 +301,25 @@ def zhai_advance(x, y, a, prev, first, dt):
 
 
 @njit(cache=True, inline="always")
-def _shift(arr, cut):
-    """shift_state in place on one row: drop the first ``cut`` entries, zeros at the end."""
-    n = arr.size
-    for m in range(n - cut):
-        arr[m] = arr[m + cut]
-    for m in range(max(n - cut, 0), n):
-        arr[m] = 0.0
+def _shift(arr, k, nb):
+    """shift_state in place on a DOF-type-major vector with ghosts: every DOF type moves back
+    by k blocks, the k front blocks start at 0."""
+    nbp = nb + 2
+    for i0 in range(1, arr.size, nbp):
+        for b in range(nb - k):
+            arr[i0 + b] = arr[i0 + b + k]
+        for b in range(max(nb - k, 0), nb):
+            arr[i0 + b] = 0.0
 
 
 @njit(cache=True)
 def _track_outputs(out, col, q, d, s, pinion_x, origin, ti, tf, n_w):
     """Track outputs into out[col:]: rail deflection per wheel, per pinion the rack's
     longitudinal and vertical displacement and the fastener forces (longitudinal, vertical)
-    at the support nearest to it, then the smallest joint opening (FlexibleKernel.outputs)."""
+    at the support nearest to it, then the smallest joint opening (FlexibleKernel.outputs;
+    q DOF-type major)."""
     n_p, nsb, n_blocks = pinion_x.size, ti[3], ti[0]
+    nbp = n_blocks + 2
     for w in range(n_w):
         out[col + w] = d[w]
     col += n_w
@@ -256,23 +327,25 @@ def _track_outputs(out, col, q, d, s, pinion_x, origin, ti, tf, n_w):
         bay = int(np.rint((s + pinion_x[j] - origin) / tf[1]))
         blk = min(bay // nsb, n_blocks - 1)
         node = bay - blk * nsb
-        sl = blk * nsb + node
         fx = 0.0
         fz = 0.0
-        if sl < ti[4]:
-            ub = q[_rack_dof(ti, blk, node, 0)] + tf[11] * q[_rack_dof(ti, blk, node, 2)]
-            fx = tf[9] * (ub - q[_sleeper_dof(ti, sl, 3)])
-            zs = 0.5 * (q[_sleeper_dof(ti, sl, 0)] + q[_sleeper_dof(ti, sl, 1)])
-            fz = tf[10] * (q[_rack_dof(ti, blk, node, 1)] - zs)
+        if blk * nsb + node < ti[4]:  # a sleeper under it (none at the window's front end)
+            sb, sn = blk + node // nsb, node % nsb  # the sleeper's block and place in it
+            ub = q[_index(ti, nbp, blk, _rack_local(ti, node, 0))] + tf[11] * q[
+                _index(ti, nbp, blk, _rack_local(ti, node, 2))]
+            fx = tf[9] * (ub - q[_index(ti, nbp, sb, _sleeper_local(ti, sn, 3))])
+            zs = 0.5 * (q[_index(ti, nbp, sb, _sleeper_local(ti, sn, 0))]
+                        + q[_index(ti, nbp, sb, _sleeper_local(ti, sn, 1))])
+            fz = tf[10] * (q[_index(ti, nbp, blk, _rack_local(ti, node, 1))] - zs)
         out[col] = d[2 * n_w + j]
         out[col + 1] = d[2 * n_w + n_p + j]
         out[col + 2] = fx
         out[col + 3] = fz
         col += 4
     low = np.inf
+    ahead, behind = _rack_local(ti, 0, 0) * nbp + 1, _rack_local(ti, nsb, 0) * nbp + 1
     for blk in range(n_blocks - 1):
-        o = tf[12] + q[_rack_dof(ti, blk + 1, 0, 0)] - q[_rack_dof(ti, blk, nsb, 0)]
-        low = min(low, o)
+        low = min(low, tf[12] + q[ahead + blk + 1] - q[behind + blk])
     out[col] = low
 
 
@@ -281,9 +354,9 @@ def flexible_steps(state, prev, offsets, first_step, last_step, dt, t_start, rec
                    record_every, hist, k_rec, o_ptr, o_idx, o_val, o_off, li, ch_ptr, ch_idx,
                    ch_val, l_ptr, l_idx, l_val, f_ptr, f_idx, f_val, f0, inv_mass, wp, cm,
                    side, period, step, values, tq, tv, tp, ta, origin, forces, disp, speeds,
-                   wheel_x, pinion_x, wheel_rails, cos_a, sin_a, ti, tf, k_ptr, k_idx, k_val,
-                   t_inv_mass, rk_ptr, rk_idx, rk_val, rv_ptr, rv_idx, rv_val, rf_ptr, rf_idx,
-                   rf_val):
+                   wheel_x, pinion_x, wheel_rails, cos_a, sin_a, ti, tf, t_inv_mass, sten,
+                   t_val, e_rows, e_ptr, e_idx, e_val, rk_ptr, rk_idx, rk_val, rv_ptr, rv_idx,
+                   rv_val, rf_ptr, rf_idx, rf_val):
     """Evaluate and advance vehicle and track over the steps first_step .. first_step + m - 1.
 
     Parameters
@@ -294,8 +367,9 @@ def flexible_steps(state, prev, offsets, first_step, last_step, dt, t_start, rec
         frozen); ``hist`` has the base outputs then the track outputs (:func:`_track_outputs`).
     t_start : float
         Time of step 0 (s): contacts at s = v (t_start + step dt) + x_contact.
-    tq, tv, tp, ta : (batch, n_dof)
-        Track q, q', previous q'' and q'' (work), in the window of ``origin`` (batch,) m.
+    tq, tv, tp, ta : (batch, block_size (n_blocks + 2))
+        Track q, q', previous q'' and q'' (work), DOF-type major (:func:`permute`), in the
+        window of ``origin`` (batch,) m.
     forces : (batch, n_ch)
         Contact forces on the track of the last step (N; the local compliance's lag).
     disp : (batch, n_ch)
@@ -303,8 +377,8 @@ def flexible_steps(state, prev, offsets, first_step, last_step, dt, t_start, rec
     speeds, wheel_x, pinion_x, wheel_rails, cos_a, sin_a
         Row speeds (m/s), contact positions from the vehicle centre (m), wheels' rails,
         pinion pressure angle.
-    ti, tf, k_ptr, k_idx, k_val, t_inv_mass
-        :func:`track_arrays`.
+    ti, tf, t_inv_mass, sten .. e_val
+        :func:`track_arrays` (track vectors DOF-type major, :func:`permute`).
     rk_*, rv_*
         Frozen rail DOFs' displacement and velocity rows of B (compressed over the 16 rail
         channels; values per row b) -- the channel offsets of d and of the rates.
@@ -324,8 +398,7 @@ def flexible_steps(state, prev, offsets, first_step, last_step, dt, t_start, rec
     n_w, n_p = wheel_x.size, pinion_x.size
     n_r = 2 * n_w
     n_ch = n_r + 2 * n_p
-    nt = ti[5]
-    bs = ti[1]
+    nb = ti[0]
     seg = tf[2]
     n_base = o_ptr.size - 1
     idx = np.zeros((n_ch, WIDTH), np.int64)
@@ -353,20 +426,20 @@ def flexible_steps(state, prev, offsets, first_step, last_step, dt, t_start, rec
                 rear = min(rear, s + pinion_x[j])
             org = window_origin(rear, tf)
             if org != origin[b]:
-                cut = int(np.rint((org - origin[b]) / seg)) * bs
-                _shift(q, cut)
-                _shift(v, cut)
-                _shift(pq, cut)
+                k = int(np.rint((org - origin[b]) / seg))
+                _shift(q, k, nb)
+                _shift(v, k, nb)
+                _shift(pq, k, nb)
                 origin[b] = org
             for w in range(n_w):
                 xw[w] = s + wheel_x[w] - org
             for j in range(n_p):
                 xp[j] = s + pinion_x[j] - org
-            contact_rows(xw, wheel_rails, xp, ti, tf, idx, wt, sl, local)
+            contact_rows(xw, wheel_rails, xp, ti, tf, nb + 2, idx, wt, sl, local)
             for c in range(n_ch):
                 dc = local[c] * fb[c]
                 rc = 0.0
-                for k in range(WIDTH):
+                for k in range(4 if c < n_r else WIDTH):  # rail rows use 4 entries
                     g = idx[c, k]
                     dc += wt[c, k] * q[g]
                     rc += wt[c, k] * v[g] + speed * sl[c, k] * q[g]
@@ -404,17 +477,13 @@ def flexible_steps(state, prev, offsets, first_step, last_step, dt, t_start, rec
             for j in range(n_p):
                 fb[n_r + j] = -cos_a[j] * row[fm0 + j]
                 fb[n_r + n_p + j] = -sin_a[j] * row[fm0 + j]
-            for m in range(nt):
+            for m in range(acc.size):
                 acc[m] = 0.0
             for c in range(n_ch):
-                for k in range(WIDTH):
+                for k in range(4 if c < n_r else WIDTH):
                     acc[idx[c, k]] += wt[c, k] * fb[c]
-            for m in range(nt):
-                a = acc[m]
-                for k in range(k_ptr[m], k_ptr[m + 1]):
-                    g = k_idx[k]
-                    a -= k_val[k, 0] * q[g] + k_val[k, 1] * v[g]
-                acc[m] = a * t_inv_mass[m]
+            track_accelerations(acc, q, v, ti, t_inv_mass, sten, t_val, e_rows, e_ptr, e_idx,
+                                e_val)
             if s_i == last_step:
                 continue
             zhai_advance(row[:n], row[v0:v0 + ny], row[a0:a0 + ny], prev[b], s_i == 0, dt)

@@ -351,7 +351,7 @@ class CompiledFlexibleKernel(FlexibleKernel):
                       bar):
         """Advance ``state`` (batch, size) and the track over steps 0..n_steps; the recorded
         outputs (batch, n_rec, n_out) as integrator.integrate returns them."""
-        from rackdyn.rom.dynamics.compiled_track import flexible_steps
+        from rackdyn.rom.dynamics.compiled_track import flexible_steps, permute
         from rackdyn.rom.dynamics.integrator import CHUNK_STEPS, _check_chunk
 
         lay = self.layout
@@ -360,7 +360,11 @@ class CompiledFlexibleKernel(FlexibleKernel):
         n_out = self.output_matrix.shape[-1]
         hist = np.empty((state.shape[0], n_out, n_rec))  # channel-major (compiled.zhai_steps)
         prev = np.empty((state.shape[0], lay.n + lay.FC.stop - lay.FC.start))
-        tp, ta = np.zeros_like(self.q), np.zeros_like(self.q)
+        ti = self.track_arguments[0]
+        perm = permute(np.arange(self.q.shape[1]), int(ti[1]), int(ti[0]))
+        size = (int(ti[0]) + 2) * int(ti[1])  # DOF-type major, a ghost block at each end
+        q, v, tp, ta = (np.zeros((self.q.shape[0], size)) for _ in range(4))
+        q[:, perm], v[:, perm] = self.q, self.v
         args = self.kernel.kernel_arguments()
         o_args = self.kernel.output_arguments()
         k_rec = 0
@@ -369,11 +373,12 @@ class CompiledFlexibleKernel(FlexibleKernel):
             off = np.ascontiguousarray(offsets(steps), dtype=float)
             k_rec = flexible_steps(state, prev, off, int(c0), int(n_steps), float(dt),
                                    self.t_start, int(record_start), int(record_every), hist,
-                                   k_rec, *o_args, *args, self.q, self.v, tp, ta, self.origin,
+                                   k_rec, *o_args, *args, q, v, tp, ta, self.origin,
                                    self._forces, self._d, *self.contact_arguments,
                                    *self.track_arguments, *self.rail_arguments)
             bar.update(steps.size)
             _check_chunk(state, lay, steps[-1], dt)
+        self.q[...], self.v[...] = q[:, perm], v[:, perm]
         self.step = n_steps + 1
         return hist.transpose(0, 2, 1)  # (batch, records, n_out), each point Fortran-ordered
 
