@@ -16,7 +16,9 @@ from rackdyn.rom.dynamics.integrator import integrate
 from rackdyn.rom.dynamics.simulate import prepare, simulate
 from rackdyn.rom.stiffness.fourier import fit_fourier
 
-CASE = default_case()
+# the lumped track's checks, at its step of 1e-4 s (the defaults before issue 11 made the
+# flexible track the default)
+CASE = default_case().replace("track", model="lumped").replace("operation", time_step=1e-4)
 
 
 def series(k0=1e9, pitch=0.1, spacing=0.6):
@@ -87,7 +89,7 @@ _MUTANT = textwrap.dedent("""
     from rackdyn.rom.stiffness.fourier import fit_fourier
     x = np.arange(0.0, 0.6, 0.0005)
     k = 1e9 * (1 + 0.15 * np.cos(2 * np.pi * x / 0.1)) * (1 + 0.05 * np.cos(2 * np.pi * x / 0.6))
-    r = simulate(default_case(), fit_fourier(x, k, 0.1, 0.6), duration=0.3, settling_time=0.2,
+    r = simulate(CASE, fit_fourier(x, k, 0.1, 0.6), duration=0.3, settling_time=0.2,
                  progress=False)
     h = r.histories
     cols = [c for c in h.columns if c.startswith("wheel_lateral_force_")]

@@ -135,7 +135,7 @@ def test_compiled_flexible_loop_equals_the_numpy_kernel():
         _, out = integrate(prep.kernel, state, prep.time_step, prep.n_steps, prep.offsets,
                            prep.record_start, prep.record_every, reference=reference)
         shifts = (prep.kernel.origin - start) / prep.kernel.couplings[0].track.block_length
-        assert np.all(shifts >= 2)
+        assert np.all(np.rint(shifts) >= 2)
         runs.append(out)
         kernels.append(prep.kernel)
     fast, ref = runs

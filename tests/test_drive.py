@@ -20,7 +20,9 @@ from rackdyn.rom.vehicle.drive import (
 )
 from rackdyn.validation.drive_report import configuration_table, static_channels
 
-CASE = default_case()
+# the lumped track's checks, at its step of 1e-4 s (the defaults before issue 11 made the
+# flexible track the default)
+CASE = default_case().replace("track", model="lumped").replace("operation", time_step=1e-4)
 SPEED = 30 / 3.6
 K_MESH = 8e8  # constant mesh stiffness [N/m]: the statics do not depend on k_m
 

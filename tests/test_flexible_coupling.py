@@ -3,6 +3,7 @@ against static balance and the series mesh-track compliance, a smooth run agains
 mesh force, convergence in element size and window length."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ from rackdyn.rom.contact.mesh_force import StiffnessTable, tabulate_stiffness
 from rackdyn.rom.dynamics.flexible_coupling import couple_flexible, flexible_equilibrium
 from rackdyn.rom.dynamics.simulate import simulate
 from rackdyn.rom.dynamics.system import BatchKernel, build_system
+from rackdyn.rom.stiffness.fourier import fit_fourier
 from rackdyn.rom.vehicle.bodies import GRAVITY
 
 CASE = default_case().replace("track", model="flexible")
@@ -105,21 +107,32 @@ def test_smooth_run_keeps_the_static_mesh_force():
     assert geo.contact_ratio > 1
 
 
-def _rms(case, seconds=1.5, dt=DT):
-    r = simulate(case, K_MESH, duration=seconds, progress=False, settling_time=0.3,
-                 time_step=dt)
+def _rms(case, seconds=1.5, dt=DT, stiffness=K_MESH, speed=None):
+    r = simulate(case, stiffness, speed=speed, duration=seconds, progress=False,
+                 settling_time=0.3, time_step=dt)
     h = r.histories
     cols = ["mesh_force_1_N", "wheel_vertical_force_1_left_N",
-            "car_body_acceleration_vertical_centre_m_per_s2", "rail_deflection_1_left_m"]
+            "car_body_acceleration_vertical_centre_m_per_s2", "rail_deflection_1_left_m",
+            "rack_longitudinal_displacement_1_m", "pinion_angular_acceleration_1_rad_per_s2"]
     return h[cols].std(ddof=0).to_numpy()
 
 
 @pytest.mark.slow
 def test_rms_converges_in_window_length():
-    """Doubling the track kept beyond the contacts (40 -> 80 m) changes the RMS values of a
-    rough-track run by less than 2 %."""
-    a = _rms(CASE)
-    b = _rms(CASE.replace("track", track_window_margin=80.0))
+    """Doubling the track kept beyond the contacts (the default 40 m -> 80 m) changes the
+    RMS values of a rough-track run by less than 2 %, at 10 km/h (the slowest sweep speed and
+    the slowest convergence: the mesh frequency, 28 Hz, is near the sleepers' longitudinal
+    resonance on the ballast, so the rails carry the longitudinal wave far) with a
+    support-modulated mesh stiffness, and at 30 km/h with a constant one."""
+    assert CASE.track.track_window_margin == 40.0
+    x = np.arange(0.0, 0.6, 0.6 / 1200)
+    k = K_MESH * (1 + 0.15 * np.cos(2 * np.pi * x / 0.1)) * (1 + 0.05 * np.cos(2 * np.pi * x / 0.6))
+    series = fit_fourier(x, k, 0.1, 0.6)
+    long = CASE.replace("track", track_window_margin=80.0)
+    a = _rms(CASE, 3.0, stiffness=series, speed=10 / 3.6)
+    b = _rms(long, 3.0, stiffness=series, speed=10 / 3.6)
+    assert np.all(np.abs(a / b - 1) < 0.02), a / b - 1
+    a, b = _rms(CASE), _rms(long)
     assert np.all(np.abs(a / b - 1) < 0.02), a / b - 1
 
 
@@ -132,13 +145,21 @@ def test_rms_converges_in_element_size():
     assert np.all(np.abs(a / b - 1) < 0.02), a / b - 1
 
 
-def test_default_step_is_refused_on_the_flexible_track():
-    """The mesh spring-damper on the rack's light contact point needs dt < 9.0e-5 s: the
-    default 1e-4 s is refused with the limit named (it chatters: the mesh force alternates
-    between 0 and 36 kN from step to step)."""
+def test_the_default_is_the_flexible_track_at_an_accepted_step():
+    """The default case runs the flexible track at a step its limit accepts without a warning
+    (6e-5 s), compiled; the former default 1e-4 s is refused with the limit named (the mesh
+    spring-damper on the rack's light contact point needs dt < 8.5e-5 s: at 1e-4 s the mesh
+    force alternates between 0 and 36 kN from step to step)."""
+    case = default_case()
+    assert case.track.model == "flexible" and case.operation.time_step == 6e-5
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = simulate(case, K_MESH, duration=0.01, progress=False, settling_time=0.0)
+    assert 6e-5 / r.metadata["stability_limit_s"] < 0.9
+    assert "rail_deflection_1_left_m" in r.histories
     with pytest.raises(ValueError, match="mesh spring-damper on the rack contact"):
-        simulate(CASE, K_MESH, duration=0.01, progress=False, settling_time=0.0)
-    assert default_case().track.model == "lumped"
+        simulate(case, K_MESH, duration=0.01, progress=False, settling_time=0.0,
+                 time_step=1e-4)
 
 
 def test_a_batch_runs_each_point_as_alone():

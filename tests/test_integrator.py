@@ -10,7 +10,9 @@ from rackdyn.rom.dynamics import integrator as ig
 from rackdyn.rom.dynamics.simulate import prepare
 from rackdyn.rom.dynamics.system import Layout
 
-CASE = default_case()
+# the lumped track's checks, at its step of 1e-4 s (the defaults before issue 11 made the
+# flexible track the default)
+CASE = default_case().replace("track", model="lumped").replace("operation", time_step=1e-4)
 
 
 def amplification(omega_dt, zeta):

@@ -20,7 +20,9 @@ from rackdyn.rom.dynamics.simulate import (
 )
 from rackdyn.rom.stiffness.fourier import fit_fourier
 
-CASE = default_case()
+# the lumped track's checks, at its step of 1e-4 s (the defaults before issue 11 made the
+# flexible track the default)
+CASE = default_case().replace("track", model="lumped").replace("operation", time_step=1e-4)
 G = 9.81
 MASS = 28973.0
 V30 = 30 / 3.6

@@ -3,7 +3,8 @@
 Run ``python -m rackdyn.validation.bench_dynamics`` (options: ``--duration S`` simulated time after
 settling, default 20; ``--batch N`` operating points in the batch run, default 6;
 ``--profile`` adds a cProfile of a 2 s run, top entries by internal time; ``--no-cli`` skips
-the ``rackdyn simulate`` subprocess runs).
+the ``rackdyn simulate`` subprocess runs; ``--flexible-only`` runs only the flexible-track
+section, :func:`flexible_figures`).
 
 Prints, for the default case at its default time step:
 
@@ -119,7 +120,12 @@ def main(argv=None) -> None:
     parser.add_argument("--batch", type=int, default=6, help="operating points in a batch")
     parser.add_argument("--profile", action="store_true", help="cProfile a 2 s run")
     parser.add_argument("--no-cli", action="store_true", help="skip the rackdyn simulate runs")
+    parser.add_argument("--flexible-only", action="store_true",
+                        help="only the flexible-track figures (issue 11)")
     args = parser.parse_args(argv)
+    if args.flexible_only:
+        flexible_figures(args.duration)
+        return
     case = default_case()
     series = synthetic_series()
     dt = case.operation.time_step
@@ -194,6 +200,45 @@ def main(argv=None) -> None:
         buf = io.StringIO()
         pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(12)
         print(buf.getvalue())
+    flexible_figures(args.duration)
+
+
+def flexible_figures(duration: float) -> None:
+    """The flexible track's compiled loop (issue 11; rackdyn.rom.dynamics.compiled_track): one
+    run of ``duration`` s on ``[track] model = "flexible"`` at the case's time step (or the
+    flexible default 6e-5 s when the case's step is above the flexible limit), best of 2;
+    target: 20 s simulated in < 4 s of time loop on one core (5x faster than real time)."""
+    from rackdyn.rom.track.flexible import flexible_parameters, window_blocks
+
+    case = default_case().replace("track", model="flexible")
+    dt = min(case.operation.time_step, 6e-5)
+    series = synthetic_series()
+    simulate(case, series, duration=0.1, progress=False, time_step=dt)  # load the kernels
+    best = None
+    for _ in range(2):
+        t0 = time.perf_counter()
+        res = simulate(case, series, duration=duration, progress=False, time_step=dt)
+        total = time.perf_counter() - t0
+        if best is None or res.metadata["cpu_time_s"] < best[0]:
+            best = (res.metadata["cpu_time_s"], total, res)
+    cpu, total, res = best
+    loop, sim = res.metadata["wall_time_s"], res.metadata["simulated_time_s"]
+    steps = int(round(sim / dt))
+    from rackdyn.rom.dynamics.system import build_system
+
+    p = flexible_parameters(case)
+    sys_ = build_system(case, case.operation.grade, case.operation.speed, 1e9)
+    ends = np.concatenate([sys_.wheel_x, sys_.pinion_x])
+    span = float(ends.max() - ends.min())  # m, first to last contact
+    print(f"flexible track: {sim:.2f} s simulated at dt = {dt:g} s ({steps} steps), window "
+          f"{window_blocks(p, span)} rack segments (margin {p.window_margin:g} m), best of 2  "
+          f"[{_load()}]")
+    print(f"  time loop  {loop:7.3f} s wall, {cpu:.3f} s CPU ({1e6 * cpu / steps:.2f} us/step);"
+          f" real-time factor {cpu / sim:.3f} (CPU); whole call {total:.2f} s")
+    rec = duration / sim
+    print(f"  target: {duration:g} s in < {0.2 * duration:.1f} s of time loop (5x real time, "
+          f"one core): {'met' if cpu * rec < 0.2 * duration else 'NOT met'} (CPU "
+          f"{cpu * rec:.2f} s, wall {loop * rec:.2f} s for {duration:g} s)")
 
 
 if __name__ == "__main__":

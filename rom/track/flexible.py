@@ -602,7 +602,10 @@ class FlexibleTrack:
         explicit scheme needs dt < 2 / omega_max (rackdyn.rom.dynamics.integrator)."""
         minv = sp.diags(1.0 / np.sqrt(self.mass))
         a = (minv @ self.stiffness @ minv).tocsc()
-        lam = spla.eigsh(a, k=1, which="LA", return_eigenvectors=False, tol=1e-6)
+        # a fixed start vector: ARPACK's random one changed the last digits from run to run
+        # (and with them the run's metadata, tests/test_determinism.py)
+        v0 = np.linspace(1.0, 2.0, a.shape[0])
+        lam = spla.eigsh(a, k=1, which="LA", return_eigenvectors=False, tol=1e-6, v0=v0)
         return float(math.sqrt(lam[0]))
 
 
