@@ -83,6 +83,8 @@ def track_arrays(track, n_pinions: int) -> tuple:
     rows, cols = both.row[sel], both.col[sel]
     sten = np.stack([rows % bs, cols % bs, cols // bs - middle], axis=-1).astype(np.int64)
     val = np.stack([np.asarray(m[rows, cols]).ravel() for m in (k, c)], axis=-1)
+    order = np.argsort(val[:, 1] != 0.0, kind="stable")  # undamped entries first
+    sten, val = sten[order], val[order]
     # the stencil on every block of the window (columns outside it dropped), as matrices
     blocks = np.arange(nb)
     r = (blocks[:, None] * bs + sten[None, :, 0]).ravel()
@@ -118,15 +120,20 @@ def permute(g, block_size: int, n_blocks: int):
 @njit(cache=True)
 def track_accelerations(acc, q, v, ti, inv_mass, sten, val, e_rows, e_ptr, e_idx, e_val):
     """acc = M^-1 (acc - K q - C q') in place (acc holds the load W^T F on entry; all vectors
-    DOF-type major with ghosts, :func:`track_arrays`)."""
+    DOF-type major with ghosts, :func:`track_arrays`; stencil entries without damping first,
+    then the paired ones)."""
     nbp = ti[0] + 2
     one, last = np.uint64(1), np.uint64(nbp - 1)  # unsigned: no negative-index wraparound,
-    for e in range(val.shape[0]):                 # so the inner loop vectorises (3-4x)
+    for e in range(val.shape[0]):                 # so the inner loops vectorise (3-4x)
         i0 = np.uint64(sten[e, 0] * nbp)
         j0 = np.uint64(sten[e, 1] * nbp + sten[e, 2])
         kv, cv = val[e, 0], val[e, 1]
-        for b in range(one, last):
-            acc[i0 + b] -= kv * q[j0 + b] + cv * v[j0 + b]
+        if cv == 0.0:
+            for b in range(one, last):
+                acc[i0 + b] -= kv * q[j0 + b]
+        else:
+            for b in range(one, last):
+                acc[i0 + b] -= kv * q[j0 + b] + cv * v[j0 + b]
     for r in range(e_rows.size):
         m = e_rows[r]
         a = acc[m]
@@ -142,13 +149,15 @@ def track_accelerations(acc, q, v, ti, inv_mass, sten, val, e_rows, e_ptr, e_idx
 def hermite_values(xi, length):
     """Cubic Hermite shape functions, their first and second x-derivatives at xi in [0, 1]
     (12 values: n1..n4, dn1..dn4, ddn1..ddn4): rackdyn.rom.track.flexible.hermite and
-    hermite_curvature (Przemieniecki 1968, ch. 5)."""
+    hermite_curvature (Przemieniecki 1968, ch. 5); divisions by the length as products with
+    its reciprocal (to the last bit or two the same)."""
     l = length
+    il = 1.0 / l
+    il2 = il * il
     x2, x3 = xi * xi, xi * xi * xi
     return (1 - 3 * x2 + 2 * x3, l * (xi - 2 * x2 + x3), 3 * x2 - 2 * x3, l * (x3 - x2),
-            (6 * x2 - 6 * xi) / l, 1 - 4 * xi + 3 * x2, (6 * xi - 6 * x2) / l, 3 * x2 - 2 * xi,
-            (12 * xi - 6) / (l * l), (6 * xi - 4) / l, (6 - 12 * xi) / (l * l),
-            (6 * xi - 2) / l)
+            (6 * x2 - 6 * xi) * il, 1 - 4 * xi + 3 * x2, (6 * xi - 6 * x2) * il, 3 * x2 - 2 * xi,
+            (12 * xi - 6) * il2, (6 * xi - 4) * il, (6 - 12 * xi) * il2, (6 * xi - 2) * il)
 
 
 @njit(cache=True, inline="always")
@@ -288,13 +297,19 @@ def contact_rows(x_wheels, wheel_rails, x_pinions, ti, tf, nbp, idx, wt, sl, loc
 def zhai_advance(x, y, a, prev, first, dt):
     """Zhai's explicit step (1996, psi = phi = 1/2) in place: x += (y + (a - prev/2) dt) dt on
     the first len(x) entries, y += (3/2 a - 1/2 prev) dt, prev = a; ``first`` takes prev = a
-    (psi = phi = 0). As rackdyn.rom.dynamics.integrator.zhai_update."""
+    (psi = phi = 0). As rackdyn.rom.dynamics.integrator.zhai_update (one pass over x: y is
+    read before its update)."""
     if first:
         for m in range(a.size):
             prev[m] = a[m]
-    for m in range(x.size):
-        x[m] += ((a[m] - 0.5 * prev[m]) * dt + y[m]) * dt
-    for m in range(a.size):
+    nx = x.size
+    for m in range(nx):
+        d = a[m]
+        h = d - 0.5 * prev[m]
+        x[m] += (h * dt + y[m]) * dt
+        y[m] += (d * 0.5 + h) * dt
+        prev[m] = d
+    for m in range(nx, a.size):
         d = a[m]
         y[m] += (d * 0.5 + (d - 0.5 * prev[m])) * dt
         prev[m] = d
