@@ -205,13 +205,13 @@ def main(argv=None) -> None:
 
 def flexible_figures(duration: float) -> None:
     """The flexible track's compiled loop (issue 11; rackdyn.rom.dynamics.compiled_track): one
-    run of ``duration`` s on ``[track] model = "flexible"`` at the case's time step (or the
-    flexible default 6e-5 s when the case's step is above the flexible limit), best of 2;
+    run of ``duration`` s on ``[track] model = "flexible"`` at the default case's time step,
+    best of 2 by CPU time;
     target: 20 s simulated in < 4 s of time loop on one core (5x faster than real time)."""
     from rackdyn.rom.track.flexible import flexible_parameters, window_blocks
 
     case = default_case().replace("track", model="flexible")
-    dt = min(case.operation.time_step, 6e-5)
+    dt = case.operation.time_step
     series = synthetic_series()
     simulate(case, series, duration=0.1, progress=False, time_step=dt)  # load the kernels
     best = None

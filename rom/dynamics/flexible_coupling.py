@@ -26,15 +26,15 @@ rack displaced by the track's static response to the contact forces, by fixed-po
 the forces (the wheel loads and the mesh force hardly depend on the track's deflection: the
 suspension is soft, the mesh force is the controller's static force), to 1e-9 m.
 
-Merging with the compiled kernel of issue 10: its per-row sparse B and Z take the same three
-pieces -- the frozen lumped columns (or no lumped track), the rail rows of B times W q added to
-the channels, and W^T F onto the track's sparse rows -- with the (n_ch x 6) contact tables
-refreshed per step (rackdyn.rom.track.flexible, module docstring).
+The time loop that runs: :class:`CompiledFlexibleKernel` (rackdyn.rom.dynamics.compiled_track:
+the same step in numba, the vehicle by compiled.evaluate_row, the contact rows refreshed per
+step); :class:`FlexibleKernel` is its NumPy reference (``integrate(..., reference=True)``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
@@ -117,13 +117,20 @@ def _frozen_columns(system: CoupledSystem) -> np.ndarray:
     return np.arange(veh.n_dof, system.n)
 
 
+@functools.lru_cache(maxsize=4)
+def _track(params, n_blocks: int) -> FlexibleTrack:
+    """The assembled window (1.2 s of Python assembly), shared by the points of a batch or a
+    sweep: it depends only on the case's track parameters and the window length."""
+    return build_flexible_track(params, n_blocks)
+
+
 def couple_flexible(system: CoupledSystem) -> FlexibleCoupling:
     """Freeze the lumped track of ``system`` and build the flexible track window for it."""
     case = system.case
     params = flexible_parameters(case)
     span = float(max(system.wheel_x.max(), system.pinion_x.max())
                  - min(system.wheel_x.min(), system.pinion_x.min()))
-    track = build_flexible_track(params, window_blocks(params, span))
+    track = _track(params, window_blocks(params, span))
     lay = system.layout
     frozen = _frozen_columns(system)
     rail = np.array([system.dof(f"rail_{w // 2 + 1}_{SIDES[w % 2]}.{c}")
@@ -443,11 +450,10 @@ def track_stability_limit(limit: StabilityLimit, cp: FlexibleCoupling,
     zeta = TRACK_DAMPING_RATIO, the rails' axial mode at one element per bay) and the mesh
     spring-damper on the rack contact (:func:`rack_contact_step_limit`)."""
     omega = cp.track.highest_frequency()
+    rack = _rack_contact_limit(cp, mesh_stiffness_max)
     bounds = [(float(zhai_critical_omega(TRACK_DAMPING_RATIO)) / omega,
                "flexible track (rails, axial)", omega / (2 * math.pi), TRACK_DAMPING_RATIO),
-              (*_rack_contact_limit(cp, mesh_stiffness_max)[:1],
-               "mesh spring-damper on the rack contact",
-               *_rack_contact_limit(cp, mesh_stiffness_max)[1:])]
+              (rack[0], "mesh spring-damper on the rack contact", *rack[1:])]
     bound, what, freq, zeta = min(bounds)
     if bound >= limit.time_step:
         return limit

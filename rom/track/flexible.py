@@ -600,6 +600,11 @@ class FlexibleTrack:
     def highest_frequency(self) -> float:
         """Largest undamped natural frequency omega_max (rad/s) of the track alone: Zhai's
         explicit scheme needs dt < 2 / omega_max (rackdyn.rom.dynamics.integrator)."""
+        return self._omega_max
+
+    @cached_property
+    def _omega_max(self) -> float:
+        """:meth:`highest_frequency`, computed once per track (an ARPACK solve, ~0.3 s)."""
         minv = sp.diags(1.0 / np.sqrt(self.mass))
         a = (minv @ self.stiffness @ minv).tocsc()
         # a fixed start vector: ARPACK's random one changed the last digits from run to run
