@@ -171,3 +171,23 @@ def test_a_batch_runs_each_point_as_alone():
     cols = ["mesh_force_1_N", "rail_deflection_2_right_m", "rack_longitudinal_displacement_2_m"]
     assert np.allclose(both[1].histories[cols], alone.histories[cols], rtol=1e-9, atol=1e-12)
     assert both[0].histories["mesh_force_1_N"].mean() < alone.histories["mesh_force_1_N"].mean()
+
+
+def test_adhesion_only_drive_runs_on_the_flexible_track():
+    """No pinion (traction_mode = adhesion): the window follows the wheels alone, there is no
+    rack-contact limit, the run stays finite and the wheels sag the rails; the statics'
+    channels (base outputs only) come out of the same kernel."""
+    from rackdyn.validation.drive_report import static_channels
+
+    case = CASE.replace("vehicle", traction_mode="adhesion")
+    r = simulate(case, K_MESH, duration=0.05, progress=False, settling_time=0.02, time_step=DT)
+    h = r.histories
+    assert np.all(np.isfinite(h.to_numpy())) and h["rail_deflection_1_left_m"].mean() < 0
+    assert "rack contact" not in r.metadata["stability_limiting_mode"]
+    assert not any(c.startswith("mesh_force_") for c in h.columns)
+    static = static_channels(case, K_MESH, 0.05, 20 / 3.6)
+    m = build_system(case, 0.05, 20 / 3.6, K_MESH).vehicle.total_mass
+    theta = math.atan(0.05)
+    total = sum(static[f"wheel_vertical_force_{j}_{s}_N"] for j in range(1, 5)
+                for s in ("left", "right"))
+    assert total == pytest.approx(m * GRAVITY * math.cos(theta), rel=1e-3)

@@ -99,7 +99,7 @@ class FlexibleCoupling:
         s = np.asarray(s, dtype=float)
         xw = s[:, None] + self.system.wheel_x
         xp = s[:, None] + self.system.pinion_x
-        rear = np.minimum(xw.min(axis=1), xp.min(axis=1))
+        rear = np.concatenate([xw, xp], axis=1).min(axis=1)  # no pinion: adhesion-only
         seg = self.track.block_length
         origin = np.floor((rear - self.track.params.window_margin) / seg + 1e-12) * seg
         return origin, xw - origin[:, None], xp - origin[:, None]
@@ -128,8 +128,8 @@ def couple_flexible(system: CoupledSystem) -> FlexibleCoupling:
     """Freeze the lumped track of ``system`` and build the flexible track window for it."""
     case = system.case
     params = flexible_parameters(case)
-    span = float(max(system.wheel_x.max(), system.pinion_x.max())
-                 - min(system.wheel_x.min(), system.pinion_x.min()))
+    ends = np.concatenate([system.wheel_x, system.pinion_x])  # no pinion: adhesion-only
+    span = float(ends.max() - ends.min())
     track = _track(params, window_blocks(params, span))
     lay = system.layout
     frozen = _frozen_columns(system)
@@ -308,8 +308,13 @@ class FlexibleKernel:
         self.step += 1
 
     def outputs(self, state, out):
+        """Base outputs then the track outputs of the last evaluation into out (batch, n_out);
+        an ``out`` of only the base outputs' width gets those (e.g. the statics' channels,
+        rackdyn.validation.drive_report.static_channels)."""
         n_base = self.kernel.output_matrix.shape[-1]  # (batch, size, n_out)
         self.kernel.outputs(state, out[:, :n_base])
+        if out.shape[1] == n_base:
+            return
         n_w, n_p = N_WHEELS, self.n_p
         for b, cp in enumerate(self.couplings):
             d = self._d[b]
@@ -425,8 +430,10 @@ def _rack_contact_limit(cp: FlexibleCoupling, mesh_stiffness_max: float):
     x = trk.block_length * (1.0 + np.linspace(0.0, 1.0, 201))
     wx, wz = trk.rack_weights(x, True), trk.rack_weights(x, False)
     rows = np.repeat(np.arange(x.size), wx.index.shape[1])
-    c_m = float(np.max(cp.system.mesh_damping))
     best = (np.inf, 0.0, 0.0)
+    if not len(cp.cos_a):
+        return best  # adhesion-only: no mesh on the rack
+    c_m = float(np.max(cp.system.mesh_damping))
     for ca, sa in zip(cp.cos_a, cp.sin_a, strict=True):
         g = np.zeros((x.size, trk.n_dof))
         np.add.at(g, (rows, wx.index.ravel()), ca * wx.weight.ravel())
