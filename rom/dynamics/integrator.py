@@ -380,7 +380,9 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
         of CHUNK_STEPS steps). True: the former NumPy loop over
         ``kernel.evaluate_reference`` (dense products), kept as the test reference. A kernel
         without ``kernel_arguments`` (any object with ``evaluate``, ``outputs``,
-        ``layout`` and ``output_matrix``, e.g. a test oscillator) runs the NumPy loop.
+        ``layout`` and ``output_matrix``, e.g. a test oscillator) runs the NumPy loop; a
+        kernel with ``compiled_loop`` (the flexible track,
+        rackdyn.rom.dynamics.flexible_coupling.CompiledFlexibleKernel) runs that.
 
     Returns
     -------
