@@ -17,8 +17,8 @@ the same step without leaving compiled code. Per step and operating point (row b
    d/dt (W q) = W q' + v (dW/dx) q;
 4. the vehicle by rackdyn.rom.dynamics.compiled.evaluate_row (called, not copied);
 5. the contact forces on the track (the frozen rail DOFs' generalised forces; -(cos a, sin a)
-   F_m on the rack) and the track's q'' = M^-1 (W^T F - K q - C q') over one CSR pattern
-   holding K and C as paired values;
+   F_m on the rack) and the track's q'' = M^-1 (W^T F - K q - C q'), K and C applied as one
+   block stencil on DOF-type-major vectors (:func:`track_arrays`, :func:`track_accelerations`);
 6. recording (base outputs, then the track outputs of FlexibleKernel) and Zhai's update
    (Zhai 1996, psi = phi = 1/2; the first step psi = phi = 0) of vehicle and track.
 
@@ -34,9 +34,10 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit
 from rackdyn.rom.dynamics.compiled import N_WHEELS, evaluate_row
+from rackdyn.rom.track.flexible import WIDTH  # entries per contact row
 
-__all__ = ["TRACK_FLOATS", "TRACK_INTS", "contact_rows", "flexible_steps", "hermite_values",
-           "permute", "track_accelerations", "track_arrays", "window_origin",
+__all__ = ["TRACK_FLOATS", "TRACK_INTS", "WIDTH", "contact_rows", "flexible_steps",
+           "hermite_values", "permute", "track_accelerations", "track_arrays", "window_origin",
            "zhai_advance"]
 
 TRACK_INTS = ("n_blocks", "block_size", "nodes_per_block", "segment_bays", "n_sleepers",
@@ -46,8 +47,6 @@ TRACK_FLOATS = ("element_length", "bay", "block_length", "length", "window_margi
                 "rail_EI_vertical", "rail_EI_lateral", "rack_contact_height",
                 "rack_load_spread", "rack_kx", "rack_kz", "rack_fastener_offset", "joint_gap")
 """Order of the float track vector ``tf`` (SI: m, N m^2, N/m)."""
-WIDTH = 12
-"""Entries per contact row (as rackdyn.rom.track.flexible.WIDTH)."""
 
 
 def track_arrays(track, n_pinions: int) -> tuple:
