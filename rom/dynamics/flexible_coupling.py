@@ -26,22 +26,22 @@ rack displaced by the track's static response to the contact forces, by fixed-po
 the forces (the wheel loads and the mesh force hardly depend on the track's deflection: the
 suspension is soft, the mesh force is the controller's static force), to 1e-9 m.
 
-Merging with the compiled kernel of issue 10: its per-row sparse B and Z take the same three
-pieces -- the frozen lumped columns (or no lumped track), the rail rows of B times W q added to
-the channels, and W^T F onto the track's sparse rows -- with the (n_ch x 6) contact tables
-refreshed per step (rackdyn.rom.track.flexible, module docstring).
+The time loop that runs: :class:`CompiledFlexibleKernel` (rackdyn.rom.dynamics.compiled_track:
+the same step in numba, the vehicle by compiled.evaluate_row, the contact rows refreshed per
+step); :class:`FlexibleKernel` is its NumPy reference (``integrate(..., reference=True)``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 from rackdyn.rom.dynamics.equilibrium import Equilibrium, static_equilibrium
 from rackdyn.rom.dynamics.integrator import StabilityLimit, zhai_critical_omega, zhai_update
-from rackdyn.rom.dynamics.system import N_WHEELS, BatchKernel, CoupledSystem
+from rackdyn.rom.dynamics.system import N_WHEELS, BatchKernel, CoupledSystem, _sparse_columns
 from rackdyn.rom.track.flexible import (
     FlexibleTrack,
     build_flexible_track,
@@ -51,8 +51,8 @@ from rackdyn.rom.track.flexible import (
 )
 from rackdyn.rom.track.lumped import SIDES
 
-__all__ = ["FlexibleCoupling", "FlexibleKernel", "couple_flexible", "flexible_equilibrium",
-           "rack_contact_step_limit", "track_stability_limit"]
+__all__ = ["CompiledFlexibleKernel", "FlexibleCoupling", "FlexibleKernel", "couple_flexible",
+           "flexible_equilibrium", "rack_contact_step_limit", "track_stability_limit"]
 
 CHUNK = 2000
 """Steps per precomputed block of contact rows."""
@@ -99,7 +99,7 @@ class FlexibleCoupling:
         s = np.asarray(s, dtype=float)
         xw = s[:, None] + self.system.wheel_x
         xp = s[:, None] + self.system.pinion_x
-        rear = np.minimum(xw.min(axis=1), xp.min(axis=1))
+        rear = np.concatenate([xw, xp], axis=1).min(axis=1)  # no pinion: adhesion-only
         seg = self.track.block_length
         origin = np.floor((rear - self.track.params.window_margin) / seg + 1e-12) * seg
         return origin, xw - origin[:, None], xp - origin[:, None]
@@ -117,13 +117,20 @@ def _frozen_columns(system: CoupledSystem) -> np.ndarray:
     return np.arange(veh.n_dof, system.n)
 
 
+@functools.lru_cache(maxsize=4)
+def _track(params, n_blocks: int) -> FlexibleTrack:
+    """The assembled window (1.2 s of Python assembly), shared by the points of a batch or a
+    sweep: it depends only on the case's track parameters and the window length."""
+    return build_flexible_track(params, n_blocks)
+
+
 def couple_flexible(system: CoupledSystem) -> FlexibleCoupling:
     """Freeze the lumped track of ``system`` and build the flexible track window for it."""
     case = system.case
     params = flexible_parameters(case)
-    span = float(max(system.wheel_x.max(), system.pinion_x.max())
-                 - min(system.wheel_x.min(), system.pinion_x.min()))
-    track = build_flexible_track(params, window_blocks(params, span))
+    ends = np.concatenate([system.wheel_x, system.pinion_x])  # no pinion: adhesion-only
+    span = float(ends.max() - ends.min())
+    track = _track(params, window_blocks(params, span))
     lay = system.layout
     frozen = _frozen_columns(system)
     rail = np.array([system.dof(f"rail_{w // 2 + 1}_{SIDES[w % 2]}.{c}")
@@ -301,8 +308,13 @@ class FlexibleKernel:
         self.step += 1
 
     def outputs(self, state, out):
+        """Base outputs then the track outputs of the last evaluation into out (batch, n_out);
+        an ``out`` of only the base outputs' width gets those (e.g. the statics' channels,
+        rackdyn.validation.drive_report.static_channels)."""
         n_base = self.kernel.output_matrix.shape[-1]  # (batch, size, n_out)
         self.kernel.outputs(state, out[:, :n_base])
+        if out.shape[1] == n_base:
+            return
         n_w, n_p = N_WHEELS, self.n_p
         for b, cp in enumerate(self.couplings):
             d = self._d[b]
@@ -316,6 +328,71 @@ class FlexibleKernel:
                 out[b, col:col + 4] = (d[2 * n_w + j], d[2 * n_w + n_p + j], fx[j], fz[j])
                 col += 4
             out[b, col] = cp.track.joint_openings(self._q_eval[b]).min()
+
+
+class CompiledFlexibleKernel(FlexibleKernel):
+    """:class:`FlexibleKernel`'s step in compiled code (rackdyn.rom.dynamics.compiled_track).
+
+    ``compiled_loop`` is what rackdyn.rom.dynamics.integrator.integrate runs (chunks of
+    CHUNK_STEPS steps, like the lumped loop); ``integrate(..., reference=True)`` runs the
+    inherited NumPy ``evaluate``/``outputs`` instead, the reference the compiled loop is tested
+    against (tests/test_compiled_track.py). One case per batch, so one track for all rows.
+    """
+
+    def __init__(self, couplings, stiffness, q_track, forces, time_step, t_start):
+        super().__init__(couplings, stiffness, q_track, forces, time_step, t_start)
+        from rackdyn.rom.dynamics.compiled_track import track_arrays
+
+        cps = self.couplings
+        self.track_arguments = track_arrays(cps[0].track, self.n_p)
+        self.rail_arguments = (
+            *_sparse_columns(np.stack([c.rail_kinematics.T for c in cps])),
+            *_sparse_columns(np.stack([c.rail_velocity_kinematics.T for c in cps])),
+            *_sparse_columns(np.stack([c.rail_forces for c in cps])))
+        s0 = cps[0].system
+        self.contact_arguments = (
+            np.array([c.system.speed for c in cps]), np.ascontiguousarray(s0.wheel_x, float),
+            np.ascontiguousarray(s0.pinion_x, float), cps[0].wheel_rails.astype(np.int64),
+            cps[0].cos_a, cps[0].sin_a)
+
+    # integrate(..., reference=True) calls these: the NumPy step of FlexibleKernel
+    evaluate_reference = FlexibleKernel.evaluate
+    outputs_reference = FlexibleKernel.outputs
+
+    def compiled_loop(self, state, n_steps, offsets, record_start, record_every, n_rec, dt,
+                      bar):
+        """Advance ``state`` (batch, size) and the track over steps 0..n_steps; the recorded
+        outputs (batch, n_rec, n_out) as integrator.integrate returns them."""
+        from rackdyn.rom.dynamics.compiled_track import flexible_steps, permute
+        from rackdyn.rom.dynamics.integrator import CHUNK_STEPS, _check_chunk
+
+        lay = self.layout
+        if not state.flags.c_contiguous:
+            raise ValueError("state is not C-contiguous; allowed: a C-contiguous float array")
+        n_out = self.output_matrix.shape[-1]
+        hist = np.empty((state.shape[0], n_out, n_rec))  # channel-major (compiled.zhai_steps)
+        prev = np.empty((state.shape[0], lay.n + lay.FC.stop - lay.FC.start))
+        ti = self.track_arguments[0]
+        perm = permute(np.arange(self.q.shape[1]), int(ti[1]), int(ti[0]))
+        size = (int(ti[0]) + 2) * int(ti[1])  # DOF-type major, a ghost block at each end
+        q, v, tp, ta = (np.zeros((self.q.shape[0], size)) for _ in range(4))
+        q[:, perm], v[:, perm] = self.q, self.v
+        args = self.kernel.kernel_arguments()
+        o_args = self.kernel.output_arguments()
+        k_rec = 0
+        for c0 in range(0, n_steps + 1, CHUNK_STEPS):
+            steps = np.arange(c0, min(c0 + CHUNK_STEPS, n_steps + 1))
+            off = np.ascontiguousarray(offsets(steps), dtype=float)
+            k_rec = flexible_steps(state, prev, off, int(c0), int(n_steps), float(dt),
+                                   self.t_start, int(record_start), int(record_every), hist,
+                                   k_rec, *o_args, *args, q, v, tp, ta, self.origin,
+                                   self._forces, self._d, *self.contact_arguments,
+                                   *self.track_arguments, *self.rail_arguments)
+            bar.update(steps.size)
+            _check_chunk(state, lay, steps[-1], dt)
+        self.q[...], self.v[...] = q[:, perm], v[:, perm]
+        self.step = n_steps + 1
+        return hist.transpose(0, 2, 1)  # (batch, records, n_out), each point Fortran-ordered
 
 
 def _nearest_support(cp: FlexibleCoupling, x_window) -> tuple[np.ndarray, np.ndarray]:
@@ -353,8 +430,10 @@ def _rack_contact_limit(cp: FlexibleCoupling, mesh_stiffness_max: float):
     x = trk.block_length * (1.0 + np.linspace(0.0, 1.0, 201))
     wx, wz = trk.rack_weights(x, True), trk.rack_weights(x, False)
     rows = np.repeat(np.arange(x.size), wx.index.shape[1])
-    c_m = float(np.max(cp.system.mesh_damping))
     best = (np.inf, 0.0, 0.0)
+    if not len(cp.cos_a):
+        return best  # adhesion-only: no mesh on the rack
+    c_m = float(np.max(cp.system.mesh_damping))
     for ca, sa in zip(cp.cos_a, cp.sin_a, strict=True):
         g = np.zeros((x.size, trk.n_dof))
         np.add.at(g, (rows, wx.index.ravel()), ca * wx.weight.ravel())
@@ -378,11 +457,10 @@ def track_stability_limit(limit: StabilityLimit, cp: FlexibleCoupling,
     zeta = TRACK_DAMPING_RATIO, the rails' axial mode at one element per bay) and the mesh
     spring-damper on the rack contact (:func:`rack_contact_step_limit`)."""
     omega = cp.track.highest_frequency()
+    rack = _rack_contact_limit(cp, mesh_stiffness_max)
     bounds = [(float(zhai_critical_omega(TRACK_DAMPING_RATIO)) / omega,
                "flexible track (rails, axial)", omega / (2 * math.pi), TRACK_DAMPING_RATIO),
-              (*_rack_contact_limit(cp, mesh_stiffness_max)[:1],
-               "mesh spring-damper on the rack contact",
-               *_rack_contact_limit(cp, mesh_stiffness_max)[1:])]
+              (rack[0], "mesh spring-damper on the rack contact", *rack[1:])]
     bound, what, freq, zeta = min(bounds)
     if bound >= limit.time_step:
         return limit

@@ -380,7 +380,9 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
         of CHUNK_STEPS steps). True: the former NumPy loop over
         ``kernel.evaluate_reference`` (dense products), kept as the test reference. A kernel
         without ``kernel_arguments`` (any object with ``evaluate``, ``outputs``,
-        ``layout`` and ``output_matrix``, e.g. a test oscillator) runs the NumPy loop.
+        ``layout`` and ``output_matrix``, e.g. a test oscillator) runs the NumPy loop; a
+        kernel with ``compiled_loop`` (the flexible track,
+        rackdyn.rom.dynamics.flexible_coupling.CompiledFlexibleKernel) runs that.
 
     Returns
     -------
@@ -404,7 +406,10 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
     # a diverging run overflows before it is caught at the end of its chunk: no warnings
     with single_thread_blas(), np.errstate(over="ignore", invalid="ignore"):
         try:
-            if not compiled:
+            if hasattr(kernel, "compiled_loop") and not reference:  # the flexible track
+                hist = kernel.compiled_loop(state, n_steps, offsets, record_start,
+                                            record_every, rec_steps.size, dt, bar)
+            elif not compiled:
                 hist = np.empty((rec_steps.size, b, n_out))
                 x = state[:, lay.X]
                 v = state[:, lay.V]

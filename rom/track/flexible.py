@@ -600,9 +600,17 @@ class FlexibleTrack:
     def highest_frequency(self) -> float:
         """Largest undamped natural frequency omega_max (rad/s) of the track alone: Zhai's
         explicit scheme needs dt < 2 / omega_max (rackdyn.rom.dynamics.integrator)."""
+        return self._omega_max
+
+    @cached_property
+    def _omega_max(self) -> float:
+        """:meth:`highest_frequency`, computed once per track (an ARPACK solve, ~0.3 s)."""
         minv = sp.diags(1.0 / np.sqrt(self.mass))
         a = (minv @ self.stiffness @ minv).tocsc()
-        lam = spla.eigsh(a, k=1, which="LA", return_eigenvectors=False, tol=1e-6)
+        # a fixed start vector: ARPACK's random one changed the last digits from run to run
+        # (and with them the run's metadata, tests/test_determinism.py)
+        v0 = np.linspace(1.0, 2.0, a.shape[0])
+        lam = spla.eigsh(a, k=1, which="LA", return_eigenvectors=False, tol=1e-6, v0=v0)
         return float(math.sqrt(lam[0]))
 
 
