@@ -90,6 +90,34 @@ def test_wheel_load_reduction_is_against_the_wheels_own_mean():
     assert rows["wheel_load_reduction_rate_max"] == pytest.approx(0.2, rel=1e-3)
 
 
+def test_rack_fastener_indices_of_known_histories():
+    """Two pinions' fasteners over whole periods: -3 kN +- 2 kN sine and -1 kN +- 4 kN
+    cosine (longitudinal), the vertical a constant -2.5 kN: largest |F| 5 kN (3 + 2; 1 + 4),
+    mean the average of the means, RMS about each mean A / sqrt(2) averaged."""
+    n = 1000
+    t = np.arange(n) / n
+    p = np.full(n, 40e3)
+    hist = _hist(np.zeros(n), p, np.zeros(n), p)
+    hist["rack_fastener_longitudinal_force_1_N"] = -3e3 + 2e3 * np.sin(2 * np.pi * 4 * t)
+    hist["rack_fastener_longitudinal_force_2_N"] = -1e3 + 4e3 * np.cos(2 * np.pi * 4 * t)
+    hist["rack_fastener_vertical_force_1_N"] = np.full(n, -2.5e3)
+    hist["rack_fastener_vertical_force_2_N"] = np.full(n, -2.5e3)
+    rows = {q: (v, u) for q, v, u in simulation_indices(hist, CASE, 0.1, 1.0)}
+    assert rows["rack_fastener_longitudinal_force_max"][0] == pytest.approx(5e3)
+    assert rows["rack_fastener_longitudinal_force_mean"][0] == pytest.approx(-2e3)
+    assert rows["rack_fastener_longitudinal_force_rms"][0] == pytest.approx(
+        (2e3 + 4e3) / 2 / math.sqrt(2))
+    assert rows["rack_fastener_vertical_force_max"] == (pytest.approx(2.5e3), "N")
+    assert rows["rack_fastener_vertical_force_rms"][0] == pytest.approx(0.0, abs=1e-9)
+    assert set(index_channels(hist.columns)) >= {f"rack_fastener_{d}_force_{j}_N"
+                                                 for d in ("longitudinal", "vertical")
+                                                 for j in (1, 2)}
+    # the lumped track has no fasteners: no such rows
+    rows = {q for q, _, _ in simulation_indices(_hist(np.zeros(n), p, np.zeros(n), p), CASE,
+                                                0.1, 1.0)}
+    assert not any(q.startswith("rack_fastener") for q in rows)
+
+
 def test_index_channels_are_all_the_indices_read():
     """A sweep records only index_channels (rackdyn.validation.sweep.run_points): the indices
     of those histories must be those of the full histories, value for value, and fewer

@@ -1,6 +1,7 @@
 """Design studies: the SALib wrappers against known indices, study files, runs, resume, CLI."""
 
 import math
+import re
 import subprocess
 import sys
 from types import SimpleNamespace
@@ -100,6 +101,65 @@ def grid(**inputs):
 def test_bad_study_files_are_refused_naming_the_key(data, needle):
     with pytest.raises(StudyError, match=needle.replace(".", r"\.")):
         parse_study(data)
+
+
+def dyn(outputs, fixed=None, **inputs):
+    return {"study": {"design": "grid", "outputs": outputs}, "fixed": fixed or {},
+            "inputs": inputs or {"rack.base_height_mm": {"values": [60.0]}}}
+
+
+@pytest.mark.parametrize("data, needle", [
+    (dyn(["rack_fastener_vertical_force_max"]),
+     "'rack_fastener_vertical_force_max' exists on the flexible track only (track.model is "
+     "not set); set \"track.model\" = \"flexible\""),
+    (dyn(["mesh_force_rms", "rack_fastener_longitudinal_force_rms"], {"track.model": "lumped"}),
+     "'rack_fastener_longitudinal_force_rms' exists on the flexible track only (track.model = "
+     "'lumped')"),
+    (dyn(["rack_fastener_vertical_force_mean"],
+         **{"track.model": {"values": ["lumped", "flexible"]}}), "(track.model varies)"),
+    (dyn(["mesh_force_rms"], **{"track.sleeper_longitudinal_resistance_MN_per_m": {
+        "values": [6.0, 18.0]}}),
+     "[inputs.\"track.sleeper_longitudinal_resistance_MN_per_m\"] acts on the flexible track "
+     "only"),
+    (dyn(["mesh_force_rms"], {"track.model": "lumped"},
+         **{"track.rack_fastener_vertical_stiffness_MN_per_m": {"values": [100.0]}}),
+     "track.rack_fastener_vertical_stiffness_MN_per_m"),
+    (dyn(["mesh_force_rms"], {"track.model": "flexible"},
+         **{"supports.vertical_stiffness_MN_per_m": {"values": [100.0, 500.0]}}),
+     "supports.vertical_stiffness_MN_per_m: elastic rack supports"),
+    (dyn(["mesh_force_rms"], {"track.model": "flexible",
+                              "supports.longitudinal_stiffness_MN_per_m": 300.0}),
+     "supports.longitudinal_stiffness_MN_per_m: elastic"),
+])
+def test_flexible_track_outputs_and_inputs_need_the_model_named(data, needle):
+    """Fastener forces exist only on the flexible track, and its keys act only there: a study
+    names track.model = "flexible" itself (the case's default may change)."""
+    with pytest.raises(StudyError, match=re.escape(needle)):
+        parse_study(data)
+
+
+def test_flexible_track_studies_are_accepted():
+    s = parse_study(dyn(["rack_fastener_vertical_force_max", "mesh_force_rms"],
+                        {"track.model": "flexible"},
+                        **{"track.sleeper_longitudinal_resistance_MN_per_m": {
+                            "values": [6.0, 18.0]}}))
+    assert s.track_model == "flexible" and s.needs == {"dynamics"}
+    # a stiffness-only study may vary a flexible key: nothing runs on any track
+    s = parse_study({"study": {"design": "grid", "outputs": ["mesh_stiffness_mean"]}, "inputs": {
+        "track.rack_fastener_vertical_stiffness_MN_per_m": {"values": [100.0]}}})
+    assert s.track_model is None
+    # supports kept rigid (inf) on the flexible track are fine
+    assert parse_study(dyn(["mesh_force_rms"], {"track.model": "flexible",
+                                                "supports.vertical_stiffness_MN_per_m": math.inf}))
+
+
+def test_a_flexible_output_of_a_lumped_case_is_refused_by_the_run():
+    """The API path (a case built elsewhere): the run refuses before simulating anything."""
+    from rackdyn.validation.study import run_one
+
+    with pytest.raises(StudyError, match="track.model = 'lumped'.*flexible"):
+        run_one(default_case().replace("track", model="lumped"), "analytical",
+                ["rack_fastener_vertical_force_max"])
 
 
 def test_grid_points_combine_groups_and_zip_followers():
@@ -244,6 +304,29 @@ def test_dynamics_outputs_chain_the_simulation(tmp_path):
     assert (t["mesh_force_rms"] > 0).all()
 
 
+@pytest.mark.slow
+def test_rack_fastener_forces_of_a_flexible_study_against_the_mesh_force(tmp_path):
+    """Static balance of the rack segment under a pinion: its fasteners together carry the
+    mesh force's longitudinal (F cos alpha, backward: the pinion climbs by pushing the rack
+    downhill) and vertical (F sin alpha, down: the separating force) components, so the mean
+    force on the fastener nearest the pinion points that way and is a share of them."""
+    study = parse_study({
+        "study": {"design": "grid", "outputs": [
+            "mesh_force_mean", "rack_fastener_longitudinal_force_mean",
+            "rack_fastener_vertical_force_mean", "rack_fastener_vertical_force_max"]},
+        "fixed": {"track.model": "flexible", "operation.time_step_s": 5e-5,
+                  "operation.duration_s": 0.5, "operation.settling_time_s": 0.2},
+        "inputs": {"operation.grade_permille": {"values": [100.0]}}})
+    res = run_study(study, default_case(), tmp_path, workers=1, progress=False)
+    v = res.table.set_index("quantity").value
+    alpha = math.radians(14.0)
+    f = v["mesh_force_mean"]
+    assert -f * math.cos(alpha) < v["rack_fastener_longitudinal_force_mean"] < 0.0
+    assert -f * math.sin(alpha) < v["rack_fastener_vertical_force_mean"] < 0.0
+    assert v["rack_fastener_vertical_force_max"] > -v["rack_fastener_vertical_force_mean"]
+    assert set(res.table.unit[res.table.quantity.str.startswith("rack_fastener")]) == {"N"}
+
+
 # --------------------------------------------------------------------------- command line
 
 
@@ -264,6 +347,17 @@ def test_cli_refuses_bad_study_files_with_status_2(tmp_path, body, needle):
     assert proc.returncode == 2
     assert needle in proc.stderr and "supports.spacing" in proc.stderr
     assert "Traceback" not in proc.stderr
+    assert not (tmp_path / "out" / "study.csv").exists()
+
+
+def test_cli_refuses_a_flexible_output_on_the_lumped_track_with_status_2(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('[study]\ndesign = "grid"\noutputs = ["rack_fastener_vertical_force_max"]\n'
+                    '[fixed]\n"track.model" = "lumped"\n'
+                    '[inputs."supports.spacing_mm"]\nvalues = [600.0]\n')
+    proc = run_cli("study", str(path), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "rack_fastener_vertical_force_max" in proc.stderr and "track.model" in proc.stderr
     assert not (tmp_path / "out" / "study.csv").exists()
 
 

@@ -24,7 +24,14 @@ Every value comes from :mod:`rackdyn.rom.metrics` applied to the simulated histo
   floor points, and the largest;
 * axle load transfer between the leading and the trailing wheelset of each bogie from the
   mean wheelset loads of the run: difference in N and in % of the static wheelset load, and
-  the hand statics (:func:`axle_load_transfer_statics`) with its split beside it.
+  the hand statics (:func:`axle_load_transfer_statics`) with its split beside it;
+* rack fastener forces (flexible track only, ``track.model = "flexible"``: the channels
+  ``rack_fastener_{longitudinal,vertical}_force_<j>_N`` of
+  :class:`rackdyn.rom.dynamics.flexible_coupling.FlexibleKernel`, the force of the rack on the
+  fastener of the support nearest to pinion j, forward / up positive, about the track's
+  self-weight state): per direction the largest magnitude over the pinions and the run
+  (``_max``, the design load of a fastener), the mean over the pinions and the run (``_mean``,
+  signed) and the RMS about each pinion's mean averaged over the pinions (``_rms``), in N.
 """
 
 from __future__ import annotations
@@ -52,11 +59,12 @@ WHEEL_VERTICAL_FORCE = r"wheel_vertical_force_\d+_(left|right)_N"
 WHEEL_LATERAL_FORCE = r"wheel_lateral_force_\d+_(left|right)_N"
 LATERAL_DISPLACEMENT = r"wheel_rail_lateral_displacement_\d+_(left|right)_m"
 FLANGE_FORCE = r"flange_force_\d+_(left|right)_N"
+RACK_FASTENER_FORCE = r"rack_fastener_(longitudinal|vertical)_force_\d+_N"
 CAR_BODY_ACCELERATION = (r"car_body_acceleration_(vertical|lateral)_(front|centre|rear)_m_per_s2"
                          r"|car_body_acceleration_longitudinal_centre_m_per_s2")
 _INDEX_CHANNELS = re.compile("|".join(f"(?:{p})" for p in (
     MESH_FORCE, PINION_ACCELERATION, WHEEL_VERTICAL_FORCE, WHEEL_LATERAL_FORCE,
-    LATERAL_DISPLACEMENT, FLANGE_FORCE, CAR_BODY_ACCELERATION)))
+    LATERAL_DISPLACEMENT, FLANGE_FORCE, CAR_BODY_ACCELERATION, RACK_FASTENER_FORCE)))
 
 
 def index_channels(names) -> list[str]:
@@ -162,6 +170,8 @@ def simulation_indices(hist: pd.DataFrame, case, grade: float, speed: float) -> 
         rows.append(("car_body_acceleration_longitudinal_centre_rms",
                      float(metrics.rms_about_mean(hist[col].to_numpy())), "m/s^2"))
 
+    rows += _rack_fastener_rows(hist)
+
     loads = P.reshape(n_ws, 2, -1).sum(axis=1)  # wheelset loads, front to rear
     # hand statics of every drive configuration (rackdyn.rom.vehicle.drive); the split into
     # parts below exists for the default drive only (axle_load_transfer_statics)
@@ -182,6 +192,21 @@ def simulation_indices(hist: pd.DataFrame, case, grade: float, speed: float) -> 
     for part in ("traction_rod", "bogie_grade", "rack_tangential", "separating_offset"):
         rows.append((f"axle_load_transfer_{part}", hand[part], "N"))
     rows.append(("mesh_separating_force_per_pinion", hand["separating_force"], "N"))
+    return rows
+
+
+def _rack_fastener_rows(hist: pd.DataFrame) -> list[tuple]:
+    """Rack fastener force indices (module docstring); none on the lumped track."""
+    rows: list[tuple] = []
+    for direction in ("longitudinal", "vertical"):
+        cols = _cols(hist, RACK_FASTENER_FORCE.replace("(longitudinal|vertical)", direction))
+        if not cols:
+            continue
+        f = hist[cols].to_numpy().T
+        rows += [(f"rack_fastener_{direction}_force_max", float(np.abs(f).max()), "N"),
+                 (f"rack_fastener_{direction}_force_mean", float(f.mean()), "N"),
+                 (f"rack_fastener_{direction}_force_rms",
+                  float(np.mean(metrics.rms_about_mean(f))), "N")]
     return rows
 
 

@@ -119,6 +119,9 @@ STIFFNESS_OUTPUTS = {
     "mesh_stiffness_amplitude_1_per_L": "N/m",  # spectral line at the support spacing
     "mesh_stiffness_amplitude_1_per_p": "N/m",  # spectral line at the tooth pitch
 }
+#: Dynamics outputs that only the flexible track gives (rack fastener forces,
+#: rackdyn.validation.indices): a study asking for one names ``track.model = "flexible"``.
+FLEXIBLE_OUTPUT = r"rack_fastener_(longitudinal|vertical)_force_(max|mean|rms)"
 #: Outputs of the dynamics: quantities of rackdyn.validation.indices.simulation_indices.
 DYNAMICS_OUTPUTS = {
     r"mesh_force_(\d+_)?(mean|rms)": "N",
@@ -132,8 +135,21 @@ DYNAMICS_OUTPUTS = {
     r"sperling_(vertical|lateral)_(front|centre|rear|max)": "-",
     r"axle_load_transfer_bogie_\d+": "N",
     r"axle_load_transfer_bogie_\d+_percent": "%",
+    FLEXIBLE_OUTPUT: "N",
 }
 OUTPUTS = {**GEOMETRY_OUTPUTS, **STIFFNESS_OUTPUTS}
+
+#: Case keys that act only on the flexible track (rackdyn.rom.track.flexible; the [track]
+#: keys issue 11 brought): a dynamics study varying one must name ``track.model = "flexible"``
+#: in its [fixed] table, or its elementary effects would be zero by construction.
+FLEXIBLE_INPUT = (r"track\.(rail_(youngs_modulus|area|vertical_inertia|lateral_inertia|"
+                  r"mass_per_length)|seat_|half_sleeper_|ballast_(block|shear)_|"
+                  r"subgrade_block_|sleeper_(lateral|longitudinal)_|rack_fastener_|"
+                  r"rack_joint_|rail_elements_|track_window_).*")
+#: Keys of elastic rack supports in the mesh stiffness: on the flexible track the fastener is
+#: a spring of the track and k_m(x) must keep rigid supports (rackdyn.rom.track.flexible,
+#: "Nothing counted twice"), so a flexible-track study may not vary or set them.
+SUPPORT_STIFFNESS_INPUT = r"supports\.(vertical|longitudinal)_stiffness_MN_per_m"
 
 
 class StudyError(ValueError):
@@ -151,13 +167,17 @@ def output_unit(name: str) -> str:
 
     known = list(OUTPUTS) + ["mesh_force_mean", "mesh_force_rms",
                              "pinion_angular_acceleration_rms",
-                             "axle_load_transfer_bogie_1_percent"]
+                             "axle_load_transfer_bogie_1_percent",
+                             "rack_fastener_vertical_force_max",
+                             "rack_fastener_longitudinal_force_max"]
     close = difflib.get_close_matches(name, known, n=1)
     hint = f" (did you mean {close[0]!r}?)" if close else ""
     raise StudyError(f"[study] outputs: unknown output {name!r}{hint}; allowed: "
                      f"{', '.join(OUTPUTS)}, or a quantity of the dynamics "
                      "(mesh_force_mean, mesh_force_rms, pinion_angular_acceleration_rms, "
-                     "axle_load_transfer_bogie_<i>[_percent], sperling_..., ...)")
+                     "axle_load_transfer_bogie_<i>[_percent], sperling_..., "
+                     "rack_fastener_<longitudinal|vertical>_force_<max|mean|rms> on the "
+                     "flexible track, ...)")
 
 
 def _needs(name: str) -> str:
@@ -204,6 +224,14 @@ class Study:
     def needs(self) -> set[str]:
         """The chains the outputs need: a subset of {"geometry", "stiffness", "dynamics"}."""
         return {_needs(o) for o in self.outputs}
+
+    @property
+    def track_model(self) -> str | None:
+        """The track model the study names in [fixed] (``track.model``), "varied" if it is
+        an input, None if the study leaves it to the case."""
+        if any(i.key == "track.model" for i in self.inputs):
+            return "varied"
+        return self.fixed.get("track.model")
 
     @property
     def bounds(self) -> dict[str, tuple[float, float]]:
@@ -356,6 +384,7 @@ def parse_study(data: Mapping[str, Any], source: str = "<dict>") -> Study:
             raise StudyError(f"[inputs.\"{inp.key}\"] has {len(inp.values)} values, "
                              f"{inp.together_with} has {len(leader.values)}: inputs varied "
                              "together need the same count")
+    _check_track_model(fixed, inputs, [str(o) for o in outputs])
     kw = {}
     for name, lo in (("trajectories", 2), ("levels", 2), ("samples", 2), ("seed", 0)):
         if name in head:
@@ -369,6 +398,34 @@ def parse_study(data: Mapping[str, Any], source: str = "<dict>") -> Study:
     return Study(design, tuple(str(o) for o in outputs), inputs, method, dict(fixed),
                  str(head.get("name", Path(source).stem)), source=source,
                  planned=tuple(planned), **kw)
+
+
+def _check_track_model(fixed, inputs, outputs) -> None:
+    """Flexible-track outputs and inputs need ``track.model = "flexible"`` named in [fixed]
+    (never the case's default, which may change); the flexible track refuses elastic supports
+    in k_m (they would count the fastener twice)."""
+    keys = [i.key for i in inputs]
+    model = "varied" if "track.model" in keys else fixed.get("track.model")
+    need = "set \"track.model\" = \"flexible\" in the study's [fixed] table"
+    for o in outputs:
+        if re.fullmatch(FLEXIBLE_OUTPUT, o) and model != "flexible":
+            now = ("track.model varies" if model == "varied" else
+                   f"track.model = {model!r}" if model else "track.model is not set")
+            raise StudyError(f"[study] outputs: {o!r} exists on the flexible track only "
+                             f"({now}); {need}")
+    if {_needs(o) for o in outputs} & {"dynamics"} and model not in ("flexible", "varied"):
+        for key in keys:
+            if re.fullmatch(FLEXIBLE_INPUT, key):
+                raise StudyError(f"[inputs.\"{key}\"] acts on the flexible track only (track."
+                                 f"model = {model!r} {'in [fixed]' if model else 'not set'});"
+                                 f" {need}")
+    if model == "flexible":
+        for key in keys + [k for k, v in fixed.items() if v != math.inf]:
+            if re.fullmatch(SUPPORT_STIFFNESS_INPUT, key):
+                raise StudyError(f"{key}: elastic rack supports in the mesh stiffness are "
+                                 "not allowed on the flexible track, whose rack fasteners "
+                                 "already hold them (vary track.rack_fastener_vertical_"
+                                 "stiffness_MN_per_m / _longitudinal_ instead); allowed: inf")
 
 
 def load_study(path) -> Study:
@@ -533,6 +590,11 @@ def _stiffness_rows(curve, case: Case) -> dict[str, float]:
 def run_one(case: Case, stiffness: str, outputs) -> pd.DataFrame:
     """The requested outputs of one case: rows (quantity, value, unit), in ``outputs`` order."""
     needs = {_needs(o) for o in outputs}
+    flexible = [o for o in outputs if re.fullmatch(FLEXIBLE_OUTPUT, o)]
+    if flexible and case.track.model != "flexible":
+        raise StudyError(f"output {flexible[0]!r} exists on the flexible track only (this "
+                         f"case: track.model = {case.track.model!r}); set \"track.model\" = "
+                         "\"flexible\" in the study's [fixed] table")
     values: dict[str, float] = {}
     if "geometry" in needs:
         from rackdyn.meshes.geometry import pinion_rack_geometry
