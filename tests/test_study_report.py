@@ -39,17 +39,35 @@ def test_packaged_study_files_are_valid(name):
     study = load_study(study_file(name))
     assert study.name == name and study.inputs
     if name != "screening":
-        assert study.design == "grid" and "dynamics" not in study.needs or "_dynamics" in name
+        assert (study.design == "grid" and "dynamics" not in study.needs
+                or name.endswith(("_dynamics", "_flexible")))
 
 
-def test_screening_ranges_have_sources_and_planned_inputs_wait_for_their_keys():
+def test_screening_ranges_have_sources_and_it_runs_on_the_flexible_track():
+    """Issue 13: at 100 permille and 30 km/h, the flexible track named by the study file
+    (its fastener, ballast and rail fastening keys act only there), every range sourced."""
     study = load_study(study_file("screening"))
     assert study.design == "morris" and study.trajectories == 10
     assert study.fixed["operation.grade_permille"] == 100.0
     assert study.fixed["operation.speed_kmh"] == 30.0
+    assert study.track_model == "flexible"
     assert all(i.source and i.label and i.lo < i.hi for i in study.inputs)
-    planned = {k for k, _, _ in study.planned}
-    assert "track.sleeper_longitudinal_resistance_MN_per_m" in planned
+    keys = {i.key for i in study.inputs}
+    assert {"track.rack_fastener_vertical_stiffness_MN_per_m",
+            "track.rack_fastener_longitudinal_stiffness_MN_per_m",
+            "track.sleeper_longitudinal_resistance_MN_per_m",
+            "track.seat_fastening_longitudinal_stiffness_MN_per_m"} <= keys
+    assert len(keys) >= 8 and not study.planned
+    # no elastic supports in k_m on the flexible track: the fastener is the track's spring
+    assert not any(k.startswith("supports.") for k in keys)
+
+
+def test_support_spacing_on_the_flexible_track_asks_for_the_fastener_forces():
+    study = load_study(study_file("support_spacing_flexible"))
+    assert study.track_model == "flexible"
+    assert {"rack_fastener_longitudinal_force_max", "rack_fastener_vertical_force_max"} <= set(
+        study.outputs)
+    assert study.inputs[0].values == (400.0, 500.0, 600.0, 700.0, 800.0, 900.0, 1000.0)
 
 
 def test_a_planned_input_joins_once_its_key_exists_and_it_has_a_range():

@@ -4,15 +4,18 @@
 :mod:`rackdyn.validation.report`:
 
 9. **Design studies**: support spacing, profile shift and rack bar section, each a figure, a
-   table (CSV) and a sentence computed from its numbers. The stiffness-only studies
-   (``validation/studies/<name>.toml``) always run (analytical method, a few seconds); their
-   dynamics versions (``<name>_dynamics.toml``, 10 s runs at the case's operating point) run
-   with ``rackdyn report --dynamics-studies``, or are shown when their results are already in
+   table (CSV) and a sentence computed from its numbers; the support spacing also on the
+   flexible track (``support_spacing_flexible.toml``): the rack fastener forces. The
+   stiffness-only studies (``validation/studies/<name>.toml``) always run (analytical
+   method, a few seconds); their dynamics versions (``<name>_dynamics.toml``,
+   ``support_spacing_flexible.toml``; 10 s runs at the case's operating point) run with
+   ``rackdyn report --dynamics-studies``, or are shown when their results are already in
    ``<report>/studies/`` for this case (``rackdyn study FILE --out <report>/studies/<name>``).
 10. **Sensitivity of the disagreements with the study**: the Morris screening of
    ``studies/screening.toml`` (inputs the study does not give, ranges with sources), its ranking
    (mu*) and the range each output takes over the screening runs, with the study's value
-   marked; run with the dynamics studies (about 10 minutes on 2 cores with today's kernel).
+   marked; on the flexible track (its fastener, ballast and rail fastening inputs act only
+   there); run with the dynamics studies.
 
 The study's reported values are read from ``validation/study_values.toml``
 (:func:`study_values`, :func:`study_reference`); :data:`rackdyn.validation.report.STUDY` is
@@ -33,8 +36,8 @@ __all__ = ["study_file", "study_values", "study_reference", "reference_table",
            "add_study_sections", "STIFFNESS_STUDIES", "DYNAMICS_STUDIES"]
 
 STIFFNESS_STUDIES = ("support_spacing", "profile_shift", "rack_section")
-DYNAMICS_STUDIES = ("support_spacing_dynamics", "profile_shift_dynamics",
-                    "rack_section_dynamics", "screening")
+DYNAMICS_STUDIES = ("support_spacing_dynamics", "support_spacing_flexible",
+                    "profile_shift_dynamics", "rack_section_dynamics", "screening")
 
 #: Columns shown in the report: output -> (label, unit shown, scale from SI).
 _SHOWN = {
@@ -50,6 +53,9 @@ _SHOWN = {
     "mesh_force_rms": ("mesh force, RMS", "kN", 1e-3),
     "pinion_angular_acceleration_rms": ("pinion angular acceleration, RMS", "rad/s^2", 1.0),
     "axle_load_transfer_bogie_1_percent": ("axle load transfer, front bogie", "% of P0", 1.0),
+    **{f"rack_fastener_{d}_force_{s}": (f"rack fastener force, {d}, {w}", "kN", 1e-3)
+       for d in ("longitudinal", "vertical")
+       for s, w in (("max", "largest |F|"), ("mean", "mean"), ("rms", "RMS"))},
 }
 
 
@@ -201,6 +207,10 @@ def add_study_sections(page, case, out_dir, *, dynamics: bool = False, workers=N
             extra = _wide(dyn.table, key)
             df = df.join(extra[[c for c in extra.columns if c not in df.columns]], how="left")
         _design_study(page, name, df, marks, dyn is not None, case)
+        if name == "support_spacing":
+            _, flex = _result("support_spacing_flexible", case, out, dynamics, workers,
+                              progress)
+            _fastener_study(page, flex, key, g, v)
     _screening(page, case, out, dynamics, workers, progress, marks)
 
 
@@ -226,8 +236,8 @@ def _design_study(page, name, df, marks, with_dynamics, case) -> None:
                      "engagement line at 1/p. ")
         text += ("Closer supports are the lever on the support modulation, i.e. on the "
                  "sidebands f_m +- f_r of the mesh force.")
-        text += (" Rack fastener forces are not computed yet: the rack is fixed in space in "
-                 "today's dynamics; the rack on the sleepers (issue 11) will give them.")
+        text += (" The rack fastener forces need the rack on the sleepers: flexible track, "
+                 "below.")
     elif name == "profile_shift":
         panels = [["contact_ratio", "undercut", "interference"],
                   ["mesh_stiffness_mean", "mesh_stiffness_amplitude_1_per_p"],
@@ -274,6 +284,54 @@ def _design_study(page, name, df, marks, with_dynamics, case) -> None:
     page.p(text)
 
 
+def _fastener_study(page, res, key, grade, speed) -> None:
+    """Support spacing on the flexible track: the rack fastener forces (table, figure and a
+    sentence from the numbers), or the command that runs it."""
+    page.p("<b>Rack fastener forces</b> (flexible track: the rack bolted to every sleeper, "
+           "the sleeper spacing being the support spacing; <code>studies/"
+           "support_spacing_flexible.toml</code>, 10 s at "
+           f"{grade:g} permille and {speed:g} km/h): the force of the rack on the fastener of "
+           "the support nearest to each pinion, forward / up positive, about the track's "
+           "self-weight state.")
+    if res is None:
+        page.p("Not run in this report: <code>rackdyn report --dynamics-studies</code> runs "
+               "it, or <code>rackdyn study validation/studies/support_spacing_flexible.toml "
+               "--out &lt;report&gt;/studies/support_spacing_flexible</code> beforehand.")
+        return
+    df = _wide(res.table, key)
+    df = df.rename(columns={c: c.replace("mesh_force", "mesh_force_flexible")
+                            for c in df.columns if c.startswith("mesh_force")})
+    panels = [[f"rack_fastener_{d}_force_{s}" for s in ("max", "mean", "rms")]
+              for d in ("longitudinal", "vertical")]
+    _plot(page, df, panels, "study_support_spacing_flexible", "Rack fastener forces against "
+          "the support (and sleeper) spacing, flexible track: largest |F|, mean and RMS.")
+    page.table(df, "study_support_spacing_flexible", "Support spacing on the flexible track "
+               "(one row per design; units in the column names)")
+    page.p(_fastener_sentence(df))
+
+
+def _fastener_sentence(df: pd.DataFrame) -> str:
+    """What the fastener table says, from its numbers."""
+    first, last = df.index[0], df.index[-1]
+    parts, ratios = [], []
+    for d in ("longitudinal", "vertical"):
+        peak = df[_col(df, f"rack_fastener_{d}_force_max")]
+        mean = df[_col(df, f"rack_fastener_{d}_force_mean")]
+        trend = "rises" if peak.iloc[-1] > peak.iloc[0] else "falls"
+        parts.append(f"the largest {d} fastener force {trend} from {peak.iloc[0]:.3g} kN at "
+                     f"L = {first:g} mm to {peak.iloc[-1]:.3g} kN at {last:g} mm (largest "
+                     f"{peak.max():.3g} kN at {peak.idxmax():g} mm; mean {mean.iloc[0]:.3g} "
+                     f"to {mean.iloc[-1]:.3g} kN)")
+        ratios.append((peak / mean.abs()).agg(["min", "max"]))
+    text = "Over the spacings studied " + "; ".join(parts) + ". "
+    lo = min(r["min"] for r in ratios)
+    hi = max(r["max"] for r in ratios)
+    text += (f"The peaks are {lo:.2g} to {hi:.2g} times the mean force: a fastener and its "
+             "bolts are to be sized (and checked for fatigue) on the dynamic peaks, not on "
+             "the static share of the tractive and separating force.")
+    return text
+
+
 def _screening(page, case, out, dynamics, workers, progress, marks) -> None:
     from .study import load_study
 
@@ -286,13 +344,14 @@ def _screening(page, case, out, dynamics, workers, progress, marks) -> None:
     page.table(pd.DataFrame(rows).set_index("input"), "screening_inputs",
                "Screened inputs (the study gives none of them) and their plausible ranges, "
                "in the units of the case keys")
-    fixed = ", ".join(f"{k} = {v:g}" for k, v in study.fixed.items())
+    fixed = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+                      for k, v in study.fixed.items())
     _, res = _result("screening", case, out, dynamics, workers, progress)
     if res is None:
         page.p(f"Morris screening ({study.trajectories} trajectories, "
                f"{study.trajectories * (len(study.inputs) + 1)} dynamics runs at {fixed}): not "
-               "run in this report; <code>rackdyn report --dynamics-studies</code> runs it "
-               "(about 10 minutes on 2 cores), or <code>rackdyn study "
+               "run in this report; <code>rackdyn report --dynamics-studies</code> runs it, "
+               "or <code>rackdyn study "
                "validation/studies/screening.toml --out &lt;report&gt;/studies/screening</code> "
                "beforehand.")
         return
