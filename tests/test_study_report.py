@@ -108,3 +108,41 @@ def test_report_command_offers_the_dynamics_studies():
     args = build_parser().parse_args(["report", "--out", "r", "--dynamics-studies"])
     assert args.dynamics_studies is True
     assert build_parser().parse_args(["report", "--out", "r"]).dynamics_studies is False
+
+
+@pytest.mark.slow
+def test_report_sections_with_the_flexible_track_studies(tmp_path, monkeypatch):
+    """The packaged flexible-track studies, shortened (0.2 s runs, 2 trajectories), through
+    the report: the fastener table in kN with its sentence, and the screening's ranking with
+    the flexible-track inputs in it."""
+    from rackdyn.validation import study_report
+
+    short = tmp_path / "studies"
+    short.mkdir()
+    for name in ("support_spacing_flexible", "screening"):
+        text = study_file(name).read_text()
+        for old, new in (('"operation.duration_s" = 10.0', '"operation.duration_s" = 0.2\n'
+                          '"operation.settling_time_s" = 0.05'),
+                         ("trajectories = 10", "trajectories = 2"), ("steps = 7", "steps = 2")):
+            text = text.replace(old, new)
+        (short / f"{name}.toml").write_text(text)
+    real = study_report.study_file
+    monkeypatch.setattr(study_report, "study_file", lambda n: short / f"{n}.toml"
+                        if (short / f"{n}.toml").exists() else real(n))
+    page = _Page(tmp_path)
+    out = tmp_path / "report"
+    for name in ("support_spacing_flexible", "screening"):
+        study_report._result(name, default_case(), out, True, 2, False)
+    add_study_sections(page, default_case(), out, dynamics=False, progress=False)
+    text = "\n".join(page.parts)
+    fasteners = pd.read_csv(tmp_path / "tables" / "study_support_spacing_flexible.csv",
+                            index_col=0)
+    assert list(fasteners.index) == [400.0, 1000.0]
+    assert (fasteners["rack_fastener_vertical_force_max_kN"] > 0).all()
+    assert (fasteners["rack_fastener_vertical_force_mean_kN"] < 0).all()  # pushed down
+    assert "largest vertical fastener force" in text and "times the mean force" in text
+    ranking = pd.read_csv(tmp_path / "tables" / "screening_ranking.csv", index_col=0)
+    assert "track.sleeper_longitudinal_resistance_MN_per_m" in ranking.index
+    assert "rack_fastener_vertical_force_max_rank" in ranking.columns
+    ranges = pd.read_csv(tmp_path / "tables" / "screening_ranges.csv", index_col=0)
+    assert ranges.loc["mesh_force_rms", "study"] == pytest.approx(1.02 + (4.40 - 1.02) / 4)

@@ -2,11 +2,12 @@
 90 dynamics runs of 10 s, target under 10 minutes on 2 cores).
 
 Runs the screening of ``validation/studies/screening.toml`` (its inputs, 10 s at 100 permille and
-30 km/h) with ``--trajectories`` trajectories (default 2: a scaled-down run) on ``--workers``
-processes, from a cold start (new output directory, empty in-process stiffness memo), and prints
-the wall time, the time per run and the extrapolation to the issue's 8 inputs x 10
-trajectories = 90 runs (linear in the run count: every run is one independent simulation of
-the same length). It names the time-loop kernel it ran on and the machine load (the other core
+30 km/h, on the track model and time step the file names: the flexible track at 3e-5 s) with
+``--trajectories`` trajectories (default 2: a scaled-down run) on ``--workers`` processes, from
+a cold start (new output directory, empty in-process stiffness memo), and prints the wall time,
+the time per run and the extrapolation to the issue's 8 inputs x 10 trajectories = 90 runs
+(linear in the run count: every run is one independent simulation of the same length).
+It names the time-loop kernel it ran on and the machine load (the other core
 may be busy on a shared machine), and, less dependent on that load, the CPU time per run and
 what 90 runs would take on otherwise idle cores.
 
@@ -25,16 +26,23 @@ import warnings
 TARGET_INPUTS, TARGET_TRAJECTORIES, TARGET_S = 8, 10, 600.0
 
 
-def kernel_name() -> str:
-    """The time loop the dynamics runs on: the integrator module and whether it is compiled
-    (its source has numba decorators)."""
+def kernel_name(track_model: str = "lumped") -> str:
+    """The time loop the dynamics runs on: the module of the track model's loop
+    (rackdyn.rom.dynamics.compiled.zhai_steps for the lumped track, compiled_track.
+    flexible_steps for the flexible one) and whether it is compiled (its source has numba
+    decorators)."""
+    import importlib
     import inspect
 
-    from rackdyn.rom.dynamics import integrator
-
-    src = inspect.getsource(integrator)
+    name, what = (("compiled_track", "flexible_steps") if track_model == "flexible" else
+                  ("compiled", "zhai_steps"))
+    try:
+        module = importlib.import_module(f"rackdyn.rom.dynamics.{name}")
+    except ImportError:  # no compiled loop: the NumPy step of rackdyn.rom.dynamics.integrator
+        module, what = importlib.import_module("rackdyn.rom.dynamics.integrator"), "integrate"
+    src = inspect.getsource(module)
     compiled = "@njit" in src or "@numba." in src or "@nb." in src
-    return (f"{integrator.__name__}.integrate "
+    return (f"{module.__name__}.{what} "
             f"({'numba-compiled loop' if compiled else 'NumPy loop, not compiled'})")
 
 
@@ -68,7 +76,10 @@ def main(argv=None) -> int:
     print(f"Morris screening: {d} inputs ({', '.join(i.key for i in study.inputs)}), "
           f"{args.trajectories} trajectories = {runs} runs of "
           f"{study.fixed['operation.duration_s']:g} s, {args.workers} workers")
-    print(f"kernel: {kernel_name()}")
+    track = study.fixed.get("track.model", default_case().track.model)
+    dt = study.fixed.get("operation.time_step_s", default_case().operation.time_step)
+    print(f"track model: {track}, time step {dt:g} s")
+    print(f"kernel: {kernel_name(track)}")
     print(f"load before: {os.getloadavg()[0]:.2f} (1 min average, {os.cpu_count()} cores)")
     with tempfile.TemporaryDirectory() as tmp:
         out = args.out or tmp

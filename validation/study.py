@@ -55,9 +55,17 @@ Study file format::
     label = "..."                           # listed as not varied; once the key exists and
                                             # the entry has a range, varied like [inputs]
 
+Flexible track: the rack fastener forces (``rack_fastener_{longitudinal,vertical}_force_
+{max,mean,rms}``, :mod:`rackdyn.validation.indices`) exist only with ``track.model =
+"flexible"``, and the flexible track's own keys (:data:`FLEXIBLE_INPUT`) act only there: a
+study asking for one names ``"track.model" = "flexible"`` in its [fixed] table (never the
+case's default, which may change), and may then not make the rack supports of k_m elastic
+(:data:`SUPPORT_STIFFNESS_INPUT`: the track's fasteners hold them).
+
 Refused, with the key named (:class:`StudyError`): unknown tables, study keys, case keys or
-outputs; an empty list of values; an empty (lo = hi) or reversed (lo > hi) range; a range
-on a text key; ``with`` outside a grid or with a different count; values that make an
+outputs; a flexible-track output or input without ``track.model = "flexible"`` in [fixed];
+an empty list of values; an empty (lo = hi) or reversed (lo > hi) range; a range on a text
+key; ``with`` outside a grid or with a different count; values that make an
 invalid case (the case's own message, with the run's inputs).
 """
 
