@@ -39,17 +39,35 @@ def test_packaged_study_files_are_valid(name):
     study = load_study(study_file(name))
     assert study.name == name and study.inputs
     if name != "screening":
-        assert study.design == "grid" and "dynamics" not in study.needs or "_dynamics" in name
+        assert (study.design == "grid" and "dynamics" not in study.needs
+                or name.endswith(("_dynamics", "_flexible")))
 
 
-def test_screening_ranges_have_sources_and_planned_inputs_wait_for_their_keys():
+def test_screening_ranges_have_sources_and_it_runs_on_the_flexible_track():
+    """Issue 13: at 100 permille and 30 km/h, the flexible track named by the study file
+    (its fastener, ballast and rail fastening keys act only there), every range sourced."""
     study = load_study(study_file("screening"))
     assert study.design == "morris" and study.trajectories == 10
     assert study.fixed["operation.grade_permille"] == 100.0
     assert study.fixed["operation.speed_kmh"] == 30.0
+    assert study.track_model == "flexible"
     assert all(i.source and i.label and i.lo < i.hi for i in study.inputs)
-    planned = {k for k, _, _ in study.planned}
-    assert "track.sleeper_longitudinal_resistance_MN_per_m" in planned
+    keys = {i.key for i in study.inputs}
+    assert {"track.rack_fastener_vertical_stiffness_MN_per_m",
+            "track.rack_fastener_longitudinal_stiffness_MN_per_m",
+            "track.sleeper_longitudinal_resistance_MN_per_m",
+            "track.seat_fastening_longitudinal_stiffness_MN_per_m"} <= keys
+    assert len(keys) >= 8 and not study.planned
+    # no elastic supports in k_m on the flexible track: the fastener is the track's spring
+    assert not any(k.startswith("supports.") for k in keys)
+
+
+def test_support_spacing_on_the_flexible_track_asks_for_the_fastener_forces():
+    study = load_study(study_file("support_spacing_flexible"))
+    assert study.track_model == "flexible"
+    assert {"rack_fastener_longitudinal_force_max", "rack_fastener_vertical_force_max"} <= set(
+        study.outputs)
+    assert study.inputs[0].values == (400.0, 500.0, 600.0, 700.0, 800.0, 900.0, 1000.0)
 
 
 def test_a_planned_input_joins_once_its_key_exists_and_it_has_a_range():
@@ -90,3 +108,41 @@ def test_report_command_offers_the_dynamics_studies():
     args = build_parser().parse_args(["report", "--out", "r", "--dynamics-studies"])
     assert args.dynamics_studies is True
     assert build_parser().parse_args(["report", "--out", "r"]).dynamics_studies is False
+
+
+@pytest.mark.slow
+def test_report_sections_with_the_flexible_track_studies(tmp_path, monkeypatch):
+    """The packaged flexible-track studies, shortened (0.2 s runs, 2 trajectories), through
+    the report: the fastener table in kN with its sentence, and the screening's ranking with
+    the flexible-track inputs in it."""
+    from rackdyn.validation import study_report
+
+    short = tmp_path / "studies"
+    short.mkdir()
+    for name in ("support_spacing_flexible", "screening"):
+        text = study_file(name).read_text()
+        for old, new in (('"operation.duration_s" = 10.0', '"operation.duration_s" = 0.2\n'
+                          '"operation.settling_time_s" = 0.05'),
+                         ("trajectories = 10", "trajectories = 2"), ("steps = 7", "steps = 2")):
+            text = text.replace(old, new)
+        (short / f"{name}.toml").write_text(text)
+    real = study_report.study_file
+    monkeypatch.setattr(study_report, "study_file", lambda n: short / f"{n}.toml"
+                        if (short / f"{n}.toml").exists() else real(n))
+    page = _Page(tmp_path)
+    out = tmp_path / "report"
+    for name in ("support_spacing_flexible", "screening"):
+        study_report._result(name, default_case(), out, True, 2, False)
+    add_study_sections(page, default_case(), out, dynamics=False, progress=False)
+    text = "\n".join(page.parts)
+    fasteners = pd.read_csv(tmp_path / "tables" / "study_support_spacing_flexible.csv",
+                            index_col=0)
+    assert list(fasteners.index) == [400.0, 1000.0]
+    assert (fasteners["rack_fastener_vertical_force_max_kN"] > 0).all()
+    assert (fasteners["rack_fastener_vertical_force_mean_kN"] < 0).all()  # pushed down
+    assert "largest vertical fastener force" in text and "times the mean force" in text
+    ranking = pd.read_csv(tmp_path / "tables" / "screening_ranking.csv", index_col=0)
+    assert "track.sleeper_longitudinal_resistance_MN_per_m" in ranking.index
+    assert "rack_fastener_vertical_force_max_rank" in ranking.columns
+    ranges = pd.read_csv(tmp_path / "tables" / "screening_ranges.csv", index_col=0)
+    assert ranges.loc["mesh_force_rms", "study"] == pytest.approx(1.02 + (4.40 - 1.02) / 4)
