@@ -39,7 +39,7 @@ from rackdyn.meshes.files import atomic_write_bytes, atomic_write_text
 
 from .study_report import reference_table
 
-__all__ = ["build_report", "STUDY"]
+__all__ = ["build_report", "STUDY", "study_comparison", "study_value"]
 
 #: Values the study reports (SPEC section 5), grade sweep at 30 km/h: mesh force mean and
 #: RMS at 50 and 250 permille (N), "rising about linearly" in between, and its limits; read
@@ -146,6 +146,27 @@ def study_value(quantity: str, grade_permille: float) -> float:
     return v0 + (v1 - v0) * (grade_permille - g0) / (g1 - g0)
 
 
+def study_comparison(table: pd.DataFrame) -> pd.DataFrame:
+    """The grade sweep's mesh force mean and RMS against the study, with the ratios.
+
+    ``table``: a tidy sweep table (rackdyn.validation.sweep.collect). Index (quantity,
+    grade_permille, method); columns ``model_kN``, ``study_kN`` (:func:`study_value`) and
+    ``ratio_model_to_study``.
+    """
+    from .sweep import pivot
+
+    rows = []
+    for quantity in ("mesh_force_mean", "mesh_force_rms"):
+        df = pivot(table, "grade", quantity)
+        for g in df.index:
+            ref_v = study_value(quantity, g)
+            for m in df.columns:
+                rows.append({"quantity": quantity, "grade_permille": g, "method": m,
+                             "model_kN": df.loc[g, m] / 1e3, "study_kN": ref_v / 1e3,
+                             "ratio_model_to_study": df.loc[g, m] / ref_v})
+    return pd.DataFrame(rows).set_index(["quantity", "grade_permille", "method"])
+
+
 def static_mesh_force(case: Case, grade: float) -> float:
     """Mean normal mesh force per pinion (N) that statics requires on a grade.
 
@@ -164,7 +185,10 @@ def build_report(case: Case, out_dir: str | os.PathLike,
                  grades: Sequence[float] | None = None, speeds: Sequence[float] | None = None,
                  duration: float | None = None, workers: int | None = None,
                  progress: bool = True, fresh: bool = False,
-                 dynamics_studies: bool = False) -> Path:
+                 dynamics_studies: bool = False, comparison_method: str | None = None,
+                 comparison_duration: float | None = None,
+                 rom_error_track: str = "flexible",
+                 rom_error_targets_percent: Sequence[float] = (1.0,)) -> Path:
     """Build the whole comparison report; returns the path of ``index.html``.
 
     The sweep's parts go to ``out_dir/sweep`` and are resumed or refused as in
@@ -183,6 +207,15 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     fresh : discard sweep results of other inputs in ``out_dir/sweep`` instead of refusing
     dynamics_studies : also run the dynamics design studies and the sensitivity screening
         (:mod:`rackdyn.validation.study_report`; about 10 minutes on 2 cores)
+    comparison_method : stiffness method of the lumped-against-flexible sweeps, the flexible
+        spectrum and the flexible comparison with the study (default: the first of
+        ``methods``)
+    comparison_duration : simulated time per run of those sweeps and of the ROM error runs
+        [s] (default: ``duration``, else the case's)
+    rom_error_track : track model of the ROM error runs, "lumped" or "flexible" (named
+        explicitly, never the case's default)
+    rom_error_targets_percent : further Fourier RMS residual targets [% of k0] whose series
+        the ROM error study also runs (beside the case's target and the full table)
     """
     import matplotlib
 
@@ -191,11 +224,18 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     from rackdyn.fem.curve import curve_positions
     from rackdyn.fem.methods import stiffness_curve
     from rackdyn.meshes.geometry import geometry_summary, pinion_rack_geometry
-    from rackdyn.rom.metrics import amplitude_spectrum, find_mesh_peaks
     from rackdyn.rom.stiffness.model import fit_curve
 
     from .sweep import OperatingPoint, histories_path, pivot, run_sweep
+    from .track_comparison import history_spectrum, mesh_peaks
 
+    comparison_method = methods[0] if comparison_method is None else comparison_method
+    if comparison_method not in methods:
+        raise ValueError(f"comparison_method={comparison_method!r} is not allowed; allowed: "
+                         f"one of the report's methods {tuple(methods)}")
+    if rom_error_track not in ("lumped", "flexible"):
+        raise ValueError(f"rom_error_track={rom_error_track!r} is not allowed; allowed: "
+                         "'lumped' or 'flexible'")
     if case.vehicle.traction_mode == "adhesion":
         raise ValueError(
             "case.vehicle.traction_mode='adhesion' is not allowed for the report (it compares "
@@ -298,6 +338,10 @@ def build_report(case: Case, out_dir: str | os.PathLike,
                 "fewest terms reaching the case's RMS target).")
     page.table(pd.DataFrame(fit_rows).set_index("method"), "fourier_fit",
                "Fourier fit residuals (coefficients: tables/fourier_<method>.csv)")
+    _stage(f"ROM error: series against table ({rom_error_track} track)", t0)
+    _rom_error_section(page, case, curves, series, rom_error_track,
+                       comparison_duration or duration, rom_error_targets_percent,
+                       workers or os.cpu_count() or 1)
 
     # 4 + 5. sweeps (with the reference point's histories)
     _stage("sweeps (grade and speed, every method)", t0)
@@ -318,15 +362,13 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     peak_tables = []
     for ax, pt in zip(axes[:, 0], ref, strict=True):
         hist = pd.read_parquet(histories_path(out / "sweep", pt))
-        dt = float(np.median(np.diff(hist["time_s"].to_numpy())))
-        freq, amp = amplitude_spectrum(hist["mesh_force_1_N"].to_numpy(), dt, window="hann")
+        freq, amp = history_spectrum(hist)
         ax.semilogy(freq, amp / 1e3, lw=0.8, label=pt.method)
         for k in range(-2, 3):
             ax.axvline(f_m + k * f_r, color="r" if k == 0 else "orange", lw=0.7, ls="--")
         ax.set(ylabel="amplitude [kN]", xlim=(0, 2.5 * f_m))
         ax.legend(loc="upper right")
-        pk = find_mesh_peaks(freq, amp, f_m, f_r, n_sidebands=2, n_support_harmonics=2,
-                             units="N")
+        pk = mesh_peaks(freq, amp, v, p, L)
         pk.insert(0, "method", pt.method)
         peak_tables.append(pk)
     axes[-1, 0].set(xlabel="frequency [Hz]")
@@ -360,16 +402,7 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     # 6. comparison with the study
     _stage("comparison with the study", t0)
     page.h("6. Comparison with the study")
-    rows = []
-    for quantity in ("mesh_force_mean", "mesh_force_rms"):
-        df = pivot(table, "grade", quantity)
-        for g in df.index:
-            ref_v = study_value(quantity, g)
-            for m in df.columns:
-                rows.append({"quantity": quantity, "grade_permille": g, "method": m,
-                             "model_kN": df.loc[g, m] / 1e3, "study_kN": ref_v / 1e3,
-                             "ratio_model_to_study": df.loc[g, m] / ref_v})
-    cmp_df = pd.DataFrame(rows).set_index(["quantity", "grade_permille", "method"])
+    cmp_df = study_comparison(table)
     page.table(cmp_df, "study_comparison", "Grade sweep at the case speed against the study "
                "(study values between 50 and 250 permille interpolated linearly, as the study "
                "describes them)")
@@ -396,7 +429,8 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     _stage("flexible track receptance", t0)
     from .flexible_track import receptance_figure, receptance_table
 
-    page.h("7. Flexible track: point receptance")
+    page.h("7. Flexible track")
+    page.h("7.1 Point receptance", 3)
     rec = receptance_table(case)
     page.figure(receptance_figure(rec), "track_receptance", "Point receptance of the flexible "
                 "track (rackdyn.rom.track.flexible) with the closed forms: the rail against the "
@@ -404,6 +438,11 @@ def build_report(case: Case, out_dir: str | os.PathLike,
                 "bending between supports is in k_m) against the long bar on the smeared "
                 "sleepers. The report's sweeps use the case's track model.")
     page.table(rec, "track_receptance", "Point receptance magnitudes [m/N]", "%.4e")
+    _stage("lumped against flexible track", t0)
+    _track_sections(page, case, out, comparison_method, series[comparison_method], rec, table,
+                    grades=grades, speeds=speeds, duration=duration,
+                    comparison_duration=comparison_duration, workers=workers,
+                    progress=progress, fresh=fresh)
     _stage("drive configurations", t0)
     from .drive_report import add_drive_section
 
@@ -418,6 +457,101 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     index = page.write("rackdyn comparison report")
     _stage(f"report written: {index}", t0)
     return index
+
+
+def _rom_error_section(page, case, curves, series, track, duration, targets, workers):
+    """Section 3's ROM error table (rackdyn.validation.rom_error) on the named track."""
+    from .rom_error import rom_error_table, rom_error_text
+    from .track_comparison import track_case
+
+    page.h("The reduced-order model's own error: series against the full table", 3)
+    err = rom_error_table(track_case(case, track), curves, series, duration=duration,
+                          targets_percent=targets, workers=workers)
+    page.table(err, "rom_error", f"Mesh force RMS and pinion angular acceleration RMS with "
+               f"the fitted Fourier series against the full stiffness table, each method, "
+               f"{case.operation.grade * 1e3:g} permille at {case.operation.speed * 3.6:g} km/h,"
+               f" {track} track; error = 100 (series / table - 1) [%]; terms: series terms or "
+               f"table samples")
+    page.p(html.escape(rom_error_text(err, track)))
+
+
+def _track_sections(page, case, out, method, series, rec, main_table, *, grades, speeds,
+                    duration,
+                    comparison_duration, workers, progress, fresh):
+    """Sections 7.2-7.4: lumped against flexible, the flexible spectrum, flexible vs study."""
+    import matplotlib.pyplot as plt
+    from rackdyn.meshes.geometry import pinion_rack_geometry
+    from rackdyn.rom.contact.mesh_force import mean_stiffness
+
+    from . import track_comparison as tc
+
+    dur = comparison_duration or duration
+    reuse = (case, out / "sweep", duration, main_table)  # the report's sweep, if the same
+    table = tc.run_track_sweeps(case, out, method, series, grades=grades, speeds=speeds,
+                                duration=dur, workers=workers, progress=progress,
+                                fresh=fresh, reuse=reuse)
+    op = case.operation
+    page.h("7.2 Lumped against flexible track: the sweeps side by side", 3)
+    page.p(f"The {method} stiffness series on both track models (each named explicitly; "
+           f"the flexible track at dt = {tc.track_case(case, 'flexible').operation.time_step:g}"
+           f" s, the lumped at {tc.track_case(case, 'lumped').operation.time_step:g} s), "
+           f"{dur or op.duration:g} s per run, same irregularity sample.")
+    wide = {}
+    for sweep, label in (("grade", f"grade [permille] at {op.speed * 3.6:g} km/h"),
+                         ("speed", f"speed [km/h] at {op.grade * 1e3:g} permille")):
+        wide[sweep] = tc.side_by_side(table, sweep)
+        page.figure(tc.comparison_figure(wide[sweep], label), f"track_comparison_{sweep}",
+                    f"{sweep.capitalize()} sweep on the lumped and the flexible track "
+                    f"({method} stiffness)")
+        page.table(wide[sweep], f"track_comparison_{sweep}", f"{sweep.capitalize()} sweep, "
+                   f"lumped and flexible track side by side ({method}; units in the column "
+                   f"names; ratio flexible / lumped)")
+    rack_compliance = float(rec.loc[0.0, "rack_longitudinal_mid_bay_m_per_N"])  # static
+    page.p(tc.comparison_text(wide["grade"], wide["speed"], method, mean_stiffness(series),
+                              rack_compliance))
+
+    page.h("7.3 Mesh force spectrum on the flexible track", 3)
+    geo = pinion_rack_geometry(case)
+    v, p, L = op.speed, geo.pitch, case.supports.spacing
+    fig, axes = plt.subplots(2, 1, figsize=(9, 5.2), sharex=True)
+    peaks = []
+    for ax, model in zip(axes, ("flexible", "lumped"), strict=True):
+        hist = tc.reference_histories(case, out, method, model, reuse, dur)
+        freq, amp = tc.history_spectrum(hist)
+        ax.semilogy(freq, amp / 1e3, lw=0.8, label=f"{model} track")
+        for k in range(-2, 3):
+            ax.axvline(v / p + k * v / L, color="r" if k == 0 else "orange", lw=0.7, ls="--")
+        ax.set(ylabel="amplitude [kN]", xlim=(0, 2.5 * v / p))
+        ax.legend(loc="upper right")
+        pk = tc.mesh_peaks(freq, amp, v, p, L)
+        pk.insert(0, "track_model", model)
+        peaks.append(pk)
+    axes[-1].set(xlabel="frequency [Hz]")
+    page.figure(fig, "mesh_force_spectrum_flexible", f"Front pinion mesh force spectrum "
+                f"({method}, {op.grade * 1e3:g} permille, {v * 3.6:g} km/h, Hann window) on "
+                f"the flexible track (top) and the lumped track (bottom); red: f_m = v/p = "
+                f"{v / p:.2f} Hz, orange: f_m +- f_r, f_m +- 2 f_r (f_r = v/L = {v / L:.2f} Hz)")
+    cols = ["track_model", "label", "nominal_frequency_Hz", "found", "found_frequency_Hz",
+            "amplitude", "peak_to_background"]
+    page.table(pd.concat(peaks, ignore_index=True)[cols].set_index(["track_model", "label"]),
+               "mesh_force_peaks_flexible", "Located mesh force peaks on both tracks "
+               "(amplitude in N)")
+
+    page.h("7.4 The flexible track's grade sweep against the study", 3)
+    cmp = pd.concat({m: study_comparison(table[table.track_model == m])
+                     for m in ("flexible", "lumped")}, names=["track_model"])
+    page.table(cmp, "study_comparison_flexible", f"Grade sweep at {v * 3.6:g} km/h, mesh force "
+               f"mean and RMS against the study ({method}; nothing tuned), flexible track "
+               f"first, the lumped beside it")
+    r = cmp.loc["flexible"]["ratio_model_to_study"]
+    rl = cmp.loc["lumped"]["ratio_model_to_study"]
+    page.p(f"On the flexible track the mean mesh force is "
+           f"{r.loc['mesh_force_mean'].min():.2f}-{r.loc['mesh_force_mean'].max():.2f} times "
+           f"the study's (statics, as on the lumped track: "
+           f"{rl.loc['mesh_force_mean'].min():.2f}-{rl.loc['mesh_force_mean'].max():.2f}), "
+           f"the RMS {r.loc['mesh_force_rms'].min():.2f}-{r.loc['mesh_force_rms'].max():.2f} "
+           f"times (lumped: {rl.loc['mesh_force_rms'].min():.2f}-"
+           f"{rl.loc['mesh_force_rms'].max():.2f}).")
 
 
 def _discussion(case, curves, cmp_df, worst) -> str:
