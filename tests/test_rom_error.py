@@ -72,3 +72,11 @@ def test_text_names_the_worst_method():
     text = rom_error_text(t, "flexible")
     assert "most for the iso curve (30.0 %" in text
     assert "analytical: 15 terms" in text
+    more = pd.DataFrame({"terms": [20], "fit_rms_residual_percent_of_k0": [2.8],
+                         "mesh_force_rms_error_percent": [3.0],
+                         "pinion_angular_acceleration_rms_error_percent": [3.0]},
+                        index=pd.MultiIndex.from_tuples([("iso", "series at 1 %")],
+                                                        names=["method", "stiffness"]))
+    text = rom_error_text(pd.concat([t, more]), "flexible")
+    assert "iso 20 terms +3.0 %" in text
+    assert "the iso curve keeps 2.8 % residual with all 20 terms (target 1 %)" in text

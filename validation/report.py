@@ -4,7 +4,9 @@ From one case (default: the study's) it builds
 
 1. the geometry summary;
 2. the mesh stiffness curves of the three methods over a support bay and their spectra;
-3. the Fourier fit of each curve and its residual;
+3. the Fourier fit of each curve and its residual, and the reduced-order model's own error:
+   mesh force and pinion acceleration RMS with the series against the full stiffness table
+   per method, on a named track model (rackdyn.validation.rom_error);
 4. the mesh force spectra at the case's operating point with f_m and the sidebands
    f_m +- k f_r marked, and the located peaks;
 5. the grade and speed sweeps (mesh force mean and RMS, pinion angular acceleration RMS,
@@ -12,8 +14,11 @@ From one case (default: the study's) it builds
    figure and a table;
 6. the comparison with the values the study reports (SPEC section 5) side by side with the
    ratio, and the static balance check;
-7. the flexible track's point receptance (rail, rack) with the closed forms
-   (rackdyn.validation.flexible_track);
+7. the flexible track: its point receptance (rail, rack) with the closed forms
+   (rackdyn.validation.flexible_track); the grade and speed sweeps of one method on the
+   lumped and the flexible track side by side with a paragraph from their numbers, the mesh
+   force spectrum on both tracks with f_m and its sidebands, and the flexible grade sweep
+   against the study with the ratios (rackdyn.validation.track_comparison);
 8. the drive configurations (rackdyn.validation.drive_report): mean mesh force and axle load
    transfer per configuration at 50 and 250 permille beside the study's mean force, and the
    speed sweep with the pinion on the bogie frame against the pinion on an axle;

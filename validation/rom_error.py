@@ -122,4 +122,11 @@ def rom_error_text(table: pd.DataFrame, track_model: str) -> str:
                           f"{table.loc[(m, s), 'mesh_force_rms_error_percent']:+.1f} %"
                           for m, s in more)
         text += f"; with more terms: {cells}"
+        short = [(m, s) for m, s in more if table.loc[(m, s), "fit_rms_residual_percent_of_k0"]
+                 > float(s.split()[-2]) * (1 + 1e-9)]
+        if short:
+            text += ". Not reachable with the case's harmonic orders: " + ", ".join(
+                f"the {m} curve keeps {table.loc[(m, s), 'fit_rms_residual_percent_of_k0']:.1f} %"
+                f" residual with all {int(table.loc[(m, s), 'terms'])} terms (target {s[10:]})"
+                for m, s in short)
     return text + "."
