@@ -273,7 +273,8 @@ def cmd_report(args) -> int:
                                args.max_memory)
     index = rackdyn.build_report(case, args.out, args.methods, grades=grades, speeds=speeds,
                                  duration=args.duration, workers=args.workers, fresh=args.fresh,
-                                 dynamics_studies=args.dynamics_studies)
+                                 dynamics_studies=args.dynamics_studies,
+                                 comparison_duration=args.comparison_duration)
     print(f"report: {index}")
     return 0
 
@@ -366,6 +367,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dynamics-studies", action="store_true",
                    help="also run the dynamics design studies and the sensitivity screening "
                         "(about 10 minutes on 2 cores)")
+    p.add_argument("--comparison-duration", type=_key_type("operation", "duration_s"),
+                   metavar="S", help="simulated time per run of the lumped-against-flexible "
+                   "sweeps and the ROM error runs (default: --duration, else the case's)")
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_report)
 
