@@ -48,6 +48,7 @@ def test_simulate_with_a_curve_file(tmp_path):
     (["stiffness", "--method", "iso", "--size", "5", "--out", "x.csv"], "--size applies"),
     (["geometry", "--case", "nope.toml"], "does not exist"),
     (["report", "--comparison-duration", "-1", "--out", "r"], "-1 s is not allowed"),
+    (["report", "--rom-error-duration", "0", "--out", "r"], "0 s is not allowed"),
 ])
 def test_bad_input_exits_2_without_traceback(tmp_path, args, needle):
     proc = subprocess.run([sys.executable, "-m", "rackdyn.validation.cli", *args], cwd=tmp_path,

@@ -24,7 +24,8 @@ def small_report(tmp_path_factory):
     """A small report (two methods, two grades, two speeds, 0.5 s runs): index.html's path."""
     out = tmp_path_factory.mktemp("report")
     return build_report(default_case(), out, ("analytical", "iso"), grades=[0.05, 0.25],
-                        speeds=[20 / 3.6, 30 / 3.6], duration=0.5, workers=1, progress=False)
+                        speeds=[20 / 3.6, 30 / 3.6], duration=0.5, workers=1, progress=False,
+                        rom_error_duration=0.5)
 
 
 @pytest.mark.slow
@@ -52,6 +53,26 @@ def test_small_report_is_complete(small_report):
     assert set(sweep.mounting) == {"bogie frame", "leading axle"} and len(sweep) == 4
     assert "Drive configurations" in text and "study's 6.0 kN lies" in text
     assert "figures/track_receptance.png" in refs and "tables/track_receptance.csv" in refs
+    # issue 11: lumped against flexible at every point of both sweeps, the flexible spectrum,
+    # the flexible grade sweep against the study, the ROM error of every method
+    for sweep, points in (("grade", {50.0, 250.0}), ("speed", {20.0, 30.0})):
+        side = pd.read_csv(tmp_path / "tables" / f"track_comparison_{sweep}.csv")
+        assert set(side.iloc[:, 0]) == points
+        both = [c for c in side.columns if c.startswith("mesh_force_rms_")]
+        assert {"mesh_force_rms_lumped_N", "mesh_force_rms_flexible_N"} <= set(both)
+        assert side[both].notna().all().all()
+        assert f"figures/track_comparison_{sweep}.png" in refs
+    peaks = pd.read_csv(tmp_path / "tables" / "mesh_force_peaks_flexible.csv")
+    assert set(peaks.track_model) == {"lumped", "flexible"}
+    f_m = peaks[(peaks.track_model == "flexible") & (peaks.label == "f_m")]
+    assert f_m.nominal_frequency_Hz.iloc[0] == pytest.approx(30 / 3.6 / 0.1, rel=1e-3)  # %.4g
+    flex = pd.read_csv(tmp_path / "tables" / "study_comparison_flexible.csv")
+    assert set(flex.track_model) == {"flexible", "lumped"} and len(flex) == 2 * 2 * 2
+    err = pd.read_csv(tmp_path / "tables" / "rom_error.csv")
+    assert set(err.method) == {"analytical", "iso"}
+    assert {"series", "table"} <= set(err.stiffness)
+    assert (err[err.stiffness == "table"].mesh_force_rms_error_percent == 0).all()
+    assert "What the flexible track changes" in text and "flexible track at the case" in text
 
 
 #: Flags for a headless Chromium that talks to nothing but the page (no sandbox: CI runs as

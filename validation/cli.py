@@ -274,7 +274,8 @@ def cmd_report(args) -> int:
     index = rackdyn.build_report(case, args.out, args.methods, grades=grades, speeds=speeds,
                                  duration=args.duration, workers=args.workers, fresh=args.fresh,
                                  dynamics_studies=args.dynamics_studies,
-                                 comparison_duration=args.comparison_duration)
+                                 comparison_duration=args.comparison_duration,
+                                 rom_error_duration=args.rom_error_duration)
     print(f"report: {index}")
     return 0
 
@@ -369,7 +370,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "(about 10 minutes on 2 cores)")
     p.add_argument("--comparison-duration", type=_key_type("operation", "duration_s"),
                    metavar="S", help="simulated time per run of the lumped-against-flexible "
-                   "sweeps and the ROM error runs (default: --duration, else the case's)")
+                   "sweeps (default: --duration, else the case's)")
+    p.add_argument("--rom-error-duration", type=_key_type("operation", "duration_s"),
+                   metavar="S", help="simulated time per run of the ROM error study, Fourier "
+                   "series against the full stiffness table (default: 5 s)")
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_report)
 

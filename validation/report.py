@@ -44,12 +44,19 @@ from rackdyn.meshes.files import atomic_write_bytes, atomic_write_text
 
 from .study_report import reference_table
 
-__all__ = ["build_report", "STUDY", "study_comparison", "study_value"]
+__all__ = ["build_report", "ROM_ERROR_DURATION_S", "STUDY", "study_comparison", "study_value"]
 
 #: Values the study reports (SPEC section 5), grade sweep at 30 km/h: mesh force mean and
 #: RMS at 50 and 250 permille (N), "rising about linearly" in between, and its limits; read
 #: from the one data file ``validation/study_values.toml``.
 STUDY = reference_table()
+
+#: Simulated time of each ROM error run [s] (rackdyn.validation.rom_error): 9 flexible-track
+#: runs (3 methods x series, finer series, table) of 5 s cost about 40 s of CPU (the compiled
+#: flexible loop: 15.5 s per 20 s simulated at load 7 on 2 cores), 20 s runs would cost
+#: 150 s; over 5 s at 30 km/h the pinion crosses 70 support bays, and series and table see
+#: the same irregularity sample.
+ROM_ERROR_DURATION_S = 5.0
 
 #: Sweep quantities shown in the report: (quantity, label, unit, scale).
 QUANTITIES = [
@@ -193,6 +200,7 @@ def build_report(case: Case, out_dir: str | os.PathLike,
                  dynamics_studies: bool = False, comparison_method: str | None = None,
                  comparison_duration: float | None = None,
                  rom_error_track: str = "flexible",
+                 rom_error_duration: float | None = None,
                  rom_error_targets_percent: Sequence[float] = (1.0,)) -> Path:
     """Build the whole comparison report; returns the path of ``index.html``.
 
@@ -215,10 +223,13 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     comparison_method : stiffness method of the lumped-against-flexible sweeps, the flexible
         spectrum and the flexible comparison with the study (default: the first of
         ``methods``)
-    comparison_duration : simulated time per run of those sweeps and of the ROM error runs
-        [s] (default: ``duration``, else the case's)
+    comparison_duration : simulated time per run of those sweeps [s] (default: ``duration``,
+        else the case's)
     rom_error_track : track model of the ROM error runs, "lumped" or "flexible" (named
         explicitly, never the case's default)
+    rom_error_duration : simulated time per ROM error run [s] (default
+        :data:`ROM_ERROR_DURATION_S`; series and table run the same irregularity sample, so
+        their difference needs no 20 s average)
     rom_error_targets_percent : further Fourier RMS residual targets [% of k0] whose series
         the ROM error study also runs (beside the case's target and the full table)
     """
@@ -345,7 +356,7 @@ def build_report(case: Case, out_dir: str | os.PathLike,
                "Fourier fit residuals (coefficients: tables/fourier_<method>.csv)")
     _stage(f"ROM error: series against table ({rom_error_track} track)", t0)
     _rom_error_section(page, case, curves, series, rom_error_track,
-                       comparison_duration or duration, rom_error_targets_percent,
+                       rom_error_duration or ROM_ERROR_DURATION_S, rom_error_targets_percent,
                        workers or os.cpu_count() or 1)
 
     # 4 + 5. sweeps (with the reference point's histories)
@@ -475,8 +486,8 @@ def _rom_error_section(page, case, curves, series, track, duration, targets, wor
     page.table(err, "rom_error", f"Mesh force RMS and pinion angular acceleration RMS with "
                f"the fitted Fourier series against the full stiffness table, each method, "
                f"{case.operation.grade * 1e3:g} permille at {case.operation.speed * 3.6:g} km/h,"
-               f" {track} track; error = 100 (series / table - 1) [%]; terms: series terms or "
-               f"table samples")
+               f" {track} track, {duration:g} s per run; error = 100 (series / table - 1) [%]; "
+               f"terms: series terms or table samples")
     page.p(html.escape(rom_error_text(err, track)))
 
 
