@@ -47,11 +47,12 @@ __all__ = [
 #: The two track models, in the order the tables show them.
 TRACK_MODELS = ("lumped", "flexible")
 
-#: Time step of the flexible track's runs when the case's is larger [s]. The mesh damper
-#: (sized for the pinion) also acts on the rack's light contact point: with k_m that local
-#: spring-damper needs dt < 9.0e-5 s (7.3e-5 s with the ISO stiffness); 5e-5 s runs clean
-#: (measured, README "Flexible track"). simulate refuses a larger step, naming the limit.
-FLEXIBLE_TIME_STEP_S = 5.0e-5
+#: Time step of the flexible track's runs when the case's is larger [s]: the default case's
+#: (meshes/default_case.toml). The mesh damper (sized for the pinion) also acts on the rack's
+#: light contact point, whose stability limit is 7.3e-5 s with the ISO stiffness (8.0e-5 FE,
+#: 8.5e-5 analytical; measured by the run's check, rom.dynamics.flexible_coupling); 6e-5 s is
+#: below 90 % of all three. simulate refuses a larger step, naming the limit.
+FLEXIBLE_TIME_STEP_S = 6.0e-5
 
 #: Quantities compared (sweep table names, rackdyn.validation.indices): (quantity, label).
 COMPARISON_QUANTITIES = (
