@@ -269,3 +269,13 @@ def test_indices_of_an_axle_mounted_drive_use_its_hand_statics():
     assert rows["axle_load_transfer_bogie_1_hand"] == pytest.approx(hand[0])
     assert rows["axle_load_transfer_bogie_1"] == pytest.approx(hand[0], rel=5e-3)
     assert "axle_load_transfer_traction_rod" not in rows  # the split is the default drive's
+
+
+def test_static_channels_on_the_flexible_track_hold_the_hand_statics():
+    # the flexible kernel appends its track channels to the vehicle's; the statics are the
+    # same hand statics (the track carries the loads, it does not change them)
+    case = default_case().replace("track", model="flexible").replace("operation",
+                                                                     time_step=6e-5)
+    values = static_channels(case, K_MESH, 0.25, SPEED)
+    assert any(k.startswith("rack_") or k.startswith("rail_") for k in values)
+    _assert_statics(case, 0.25, *_mean_channels(values, 2))

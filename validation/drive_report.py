@@ -73,7 +73,8 @@ def static_channels(case: Case, stiffness, grade: float, speed: float) -> dict:
 
     prep = prepare(case, stiffness, [grade], [speed], duration=1e-3, irregularity=False)
     state = prep.equilibria[0].state[None].copy()
-    names = prep.systems[0].output_names
+    # the flexible track's kernel appends its own channels (rackdyn.rom.dynamics.simulate)
+    names = prep.systems[0].output_names + getattr(prep.kernel, "track_output_names", ())
     out = np.empty((1, len(names)))
     prep.kernel.outputs(state, out)
     return dict(zip(names, out[0], strict=True))
