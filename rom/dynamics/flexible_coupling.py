@@ -26,15 +26,15 @@ rack displaced by the track's static response to the contact forces, by fixed-po
 the forces (the wheel loads and the mesh force hardly depend on the track's deflection: the
 suspension is soft, the mesh force is the controller's static force), to 1e-9 m.
 
-Merging with the compiled kernel of issue 10: its per-row sparse B and Z take the same three
-pieces -- the frozen lumped columns (or no lumped track), the rail rows of B times W q added to
-the channels, and W^T F onto the track's sparse rows -- with the (n_ch x 6) contact tables
-refreshed per step (rackdyn.rom.track.flexible, module docstring).
+The time loop that runs: :class:`CompiledFlexibleKernel` (rackdyn.rom.dynamics.compiled_track:
+the same step in numba, the vehicle by compiled.evaluate_row, the contact rows refreshed per
+step); :class:`FlexibleKernel` is its NumPy reference (``integrate(..., reference=True)``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
@@ -99,7 +99,7 @@ class FlexibleCoupling:
         s = np.asarray(s, dtype=float)
         xw = s[:, None] + self.system.wheel_x
         xp = s[:, None] + self.system.pinion_x
-        rear = np.minimum(xw.min(axis=1), xp.min(axis=1))
+        rear = np.concatenate([xw, xp], axis=1).min(axis=1)  # no pinion: adhesion-only
         seg = self.track.block_length
         origin = np.floor((rear - self.track.params.window_margin) / seg + 1e-12) * seg
         return origin, xw - origin[:, None], xp - origin[:, None]
@@ -117,13 +117,20 @@ def _frozen_columns(system: CoupledSystem) -> np.ndarray:
     return np.arange(veh.n_dof, system.n)
 
 
+@functools.lru_cache(maxsize=4)
+def _track(params, n_blocks: int) -> FlexibleTrack:
+    """The assembled window (1.2 s of Python assembly), shared by the points of a batch or a
+    sweep: it depends only on the case's track parameters and the window length."""
+    return build_flexible_track(params, n_blocks)
+
+
 def couple_flexible(system: CoupledSystem) -> FlexibleCoupling:
     """Freeze the lumped track of ``system`` and build the flexible track window for it."""
     case = system.case
     params = flexible_parameters(case)
-    span = float(max(system.wheel_x.max(), system.pinion_x.max())
-                 - min(system.wheel_x.min(), system.pinion_x.min()))
-    track = build_flexible_track(params, window_blocks(params, span))
+    ends = np.concatenate([system.wheel_x, system.pinion_x])  # no pinion: adhesion-only
+    span = float(ends.max() - ends.min())
+    track = _track(params, window_blocks(params, span))
     lay = system.layout
     frozen = _frozen_columns(system)
     rail = np.array([system.dof(f"rail_{w // 2 + 1}_{SIDES[w % 2]}.{c}")
@@ -301,8 +308,13 @@ class FlexibleKernel:
         self.step += 1
 
     def outputs(self, state, out):
+        """Base outputs then the track outputs of the last evaluation into out (batch, n_out);
+        an ``out`` of only the base outputs' width gets those (e.g. the statics' channels,
+        rackdyn.validation.drive_report.static_channels)."""
         n_base = self.kernel.output_matrix.shape[-1]  # (batch, size, n_out)
         self.kernel.outputs(state, out[:, :n_base])
+        if out.shape[1] == n_base:
+            return
         n_w, n_p = N_WHEELS, self.n_p
         for b, cp in enumerate(self.couplings):
             d = self._d[b]
@@ -418,8 +430,10 @@ def _rack_contact_limit(cp: FlexibleCoupling, mesh_stiffness_max: float):
     x = trk.block_length * (1.0 + np.linspace(0.0, 1.0, 201))
     wx, wz = trk.rack_weights(x, True), trk.rack_weights(x, False)
     rows = np.repeat(np.arange(x.size), wx.index.shape[1])
-    c_m = float(np.max(cp.system.mesh_damping))
     best = (np.inf, 0.0, 0.0)
+    if not len(cp.cos_a):
+        return best  # adhesion-only: no mesh on the rack
+    c_m = float(np.max(cp.system.mesh_damping))
     for ca, sa in zip(cp.cos_a, cp.sin_a, strict=True):
         g = np.zeros((x.size, trk.n_dof))
         np.add.at(g, (rows, wx.index.ravel()), ca * wx.weight.ravel())
@@ -443,11 +457,10 @@ def track_stability_limit(limit: StabilityLimit, cp: FlexibleCoupling,
     zeta = TRACK_DAMPING_RATIO, the rails' axial mode at one element per bay) and the mesh
     spring-damper on the rack contact (:func:`rack_contact_step_limit`)."""
     omega = cp.track.highest_frequency()
+    rack = _rack_contact_limit(cp, mesh_stiffness_max)
     bounds = [(float(zhai_critical_omega(TRACK_DAMPING_RATIO)) / omega,
                "flexible track (rails, axial)", omega / (2 * math.pi), TRACK_DAMPING_RATIO),
-              (*_rack_contact_limit(cp, mesh_stiffness_max)[:1],
-               "mesh spring-damper on the rack contact",
-               *_rack_contact_limit(cp, mesh_stiffness_max)[1:])]
+              (rack[0], "mesh spring-damper on the rack contact", *rack[1:])]
     bound, what, freq, zeta = min(bounds)
     if bound >= limit.time_step:
         return limit
