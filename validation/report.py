@@ -480,7 +480,7 @@ def _rom_error_section(page, case, curves, series, track, duration, targets, wor
     from .rom_error import rom_error_table, rom_error_text
     from .track_comparison import track_case
 
-    page.h("The reduced-order model's own error: series against the full table", 3)
+    page.h("3.1 The reduced-order model's own error: series against the full table", 3)
     err = rom_error_table(track_case(case, track), curves, series, duration=duration,
                           targets_percent=targets, workers=workers)
     page.table(err, "rom_error", f"Mesh force RMS and pinion angular acceleration RMS with "
@@ -492,8 +492,7 @@ def _rom_error_section(page, case, curves, series, track, duration, targets, wor
 
 
 def _track_sections(page, case, out, method, series, rec, main_table, *, grades, speeds,
-                    duration,
-                    comparison_duration, workers, progress, fresh):
+                    duration, comparison_duration, workers, progress, fresh):
     """Sections 7.2-7.4: lumped against flexible, the flexible spectrum, flexible vs study."""
     import matplotlib.pyplot as plt
     from rackdyn.meshes.geometry import pinion_rack_geometry
