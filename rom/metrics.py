@@ -40,6 +40,7 @@ __all__ = [
     "max_wheelset_lateral_force",
     "nadal_limit",
     "rms_about_mean",
+    "mean_and_rms_about_mean",
     "running_mean",
     "samples_for_distance",
     "sperling_correction_factor",
@@ -141,10 +142,34 @@ def rms_about_mean(x, axis: int = -1) -> np.ndarray:
     numpy.ndarray or float
         RMS about the mean, in the unit of ``x``; ``axis`` removed.
     """
+    return mean_and_rms_about_mean(x, axis)[1]
+
+
+def mean_and_rms_about_mean(x, axis: int = -1) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and RMS about the mean (:func:`rms_about_mean`) from one computation of the mean.
+
+    ``mean = mean(x)``, ``RMS = sqrt(mean((x - mean)**2))`` along ``axis`` (SPEC section 5).
+    The one place of the formula: :func:`rms_about_mean` returns the second value, and the
+    summary of a simulation (rackdyn.rom.dynamics.simulate.summarise) takes both from here
+    without a second pass for the mean (issue 10).
+
+    Parameters
+    ----------
+    x : array_like
+        Signal, any unit; finite values.
+    axis : int, default -1
+        Axis along which the mean is taken (time).
+
+    Returns
+    -------
+    (numpy.ndarray or float, numpy.ndarray or float)
+        Mean and RMS about the mean, in the unit of ``x``; ``axis`` removed.
+    """
     arr = _finite_array(x, "x", min_ndim=1)
-    dev = arr - arr.mean(axis=axis, keepdims=True)
+    mean = arr.mean(axis=axis, keepdims=True)
+    dev = arr - mean
     dev *= dev  # in place: one temporary of the signal's size, not two (the same values)
-    return np.sqrt(np.mean(dev, axis=axis))
+    return np.squeeze(mean, axis=axis)[()], np.sqrt(np.mean(dev, axis=axis))
 
 
 def amplitude_spectrum(

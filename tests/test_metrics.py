@@ -48,6 +48,24 @@ def test_rms_about_mean_of_sine_plus_offset():
     np.testing.assert_allclose(rms, [a / np.sqrt(2), 2 * a / np.sqrt(2)], rtol=1e-12)
 
 
+
+def test_mean_and_rms_about_mean_of_sine_plus_offset():
+    """Whole periods: the mean is the offset and the RMS a / sqrt(2), along either axis."""
+    a, offset = 3.0, 7.0
+    x = np.stack([offset + a * np.sin(2 * np.pi * 2.0 * T),
+                  -offset + 2 * a * np.cos(2 * np.pi * T)])
+    mean, rms = metrics.mean_and_rms_about_mean(x)
+    np.testing.assert_allclose(mean, [offset, -offset], rtol=1e-12)
+    np.testing.assert_allclose(rms, [a / np.sqrt(2), 2 * a / np.sqrt(2)], rtol=1e-12)
+    mean_t, rms_t = metrics.mean_and_rms_about_mean(x.T, axis=0)
+    np.testing.assert_allclose(mean_t, mean, rtol=1e-12)
+    np.testing.assert_allclose(rms_t, rms, rtol=1e-12)
+    m1, r1 = metrics.mean_and_rms_about_mean(x[0])
+    assert np.ndim(m1) == 0 and np.ndim(r1) == 0
+    assert m1 == pytest.approx(offset, rel=1e-12) and r1 == pytest.approx(a / np.sqrt(2), rel=1e-12)
+    with pytest.raises(ValueError, match="x"):
+        metrics.mean_and_rms_about_mean([1.0, np.nan])
+
 def test_amplitude_spectrum_reads_line_amplitude_and_drops_mean():
     x = 5.0 + 0.7 * np.cos(2 * np.pi * 12.0 * T) + 0.2 * np.sin(2 * np.pi * 30.0 * T)
     freq, amp = metrics.amplitude_spectrum(x, DT)

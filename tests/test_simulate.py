@@ -16,6 +16,7 @@ from rackdyn.rom.dynamics.simulate import (
     SimulationResult,
     simulate,
     simulate_batch,
+    summarise,
     write_simulation,
 )
 from rackdyn.rom.stiffness.fourier import fit_fourier
@@ -158,6 +159,31 @@ def test_histories_and_summary_layout():
     assert res.metadata["stability_limit_s"] > res.metadata["time_step_s"]
 
 
+
+def test_summary_is_the_mean_and_population_std_of_each_channel():
+    """summary: the mean and RMS about the mean of every channel to 1e-12 relative (the
+    population standard deviation, numpy.std with ddof = 0, as the independent reference),
+    for a simulation's own (Fortran-ordered) record and for a time-major frame from
+    elsewhere."""
+    res = simulate(CASE, StiffnessTable.constant(1e9), duration=0.2, progress=False)
+    values = res.histories.to_numpy()[:, 1:]
+    for frame in (res.histories, pd.DataFrame(np.ascontiguousarray(res.histories.to_numpy()),
+                                              columns=res.histories.columns)):
+        s = summarise(frame)
+        assert list(s.index) == list(res.histories.columns[1:])
+        np.testing.assert_allclose(s["mean"], values.mean(axis=0), rtol=1e-12, atol=0)
+        std = values.std(axis=0)
+        assert np.all(np.isclose(s["rms_about_mean"], std, rtol=1e-12,
+                                 atol=1e-12 * np.abs(values).max(axis=0)))
+        np.testing.assert_allclose(s["rms_about_mean"], metrics.rms_about_mean(values, axis=0),
+                                   rtol=1e-12, atol=0)
+    assert (res.summary["rms_about_mean"] > 0).sum() > 10  # fluctuating channels are checked
+    pd.testing.assert_frame_equal(res.summary, summarise(res.histories))
+    rng = np.random.default_rng(3)
+    other = pd.DataFrame(5.0 + rng.standard_normal((1000, 3)), columns=["a_m", "b_N", "c_N"])
+    s = summarise(other)
+    np.testing.assert_allclose(s["rms_about_mean"], other.std(ddof=0), rtol=1e-12)
+
 def test_output_interval_comes_from_the_case():
     assert CASE.operation.output_interval == 2e-4  # the default (typical)
     case = CASE.replace("operation", output_interval=5e-4)
@@ -248,3 +274,18 @@ def test_bad_stiffness_is_refused():
         simulate(CASE, "analytical", duration=0.05, progress=False)
     with pytest.raises(ValueError, match="stiffness"):
         simulate(CASE, -1.0, duration=0.05, progress=False)
+
+
+def test_histories_parquet_keeps_time_statistics_only(tmp_path):
+    """Row-group statistics are written for time_s (a reader's filter on time still prunes
+    row groups) and not for the channels (a pass of its own over the record, issue 10)."""
+    res = simulate(CASE, 1e9, duration=0.05, progress=False)
+    path = write_simulation(res, tmp_path / "run")["histories"]
+    meta = pq.ParquetFile(path).metadata.row_group(0)
+    names = [meta.column(i).path_in_schema for i in range(meta.num_columns)]
+    time_stats = meta.column(names.index("time_s")).statistics
+    assert time_stats.min == 0.0 and time_stats.max == pytest.approx(0.05)
+    assert meta.column(names.index("mesh_force_1_N")).statistics is None
+    late = pd.read_parquet(path, filters=[("time_s", ">=", 0.04)])
+    np.testing.assert_array_equal(late["time_s"], res.histories["time_s"][
+        res.histories["time_s"] >= 0.04])

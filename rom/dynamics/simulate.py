@@ -77,7 +77,7 @@ from rackdyn.rom.dynamics.integrator import (
     stability_limit,
 )
 from rackdyn.rom.dynamics.system import BatchKernel, CoupledSystem, build_system
-from rackdyn.rom.metrics import rms_about_mean
+from rackdyn.rom.metrics import mean_and_rms_about_mean
 from rackdyn.rom.track.excitation import build_excitation
 
 __all__ = [
@@ -91,11 +91,6 @@ __all__ = [
 
 PROGRESS_MIN_STEPS = 20_000
 """Runs with fewer steps show no progress bar."""
-
-SUMMARY_BLOCK_BYTES = 1 << 20
-"""Bytes of history reduced together by :func:`summarise`: the channels of one block and the
-temporaries of the reduction stay in the cache (1 MiB, against a 2-4 MiB L2 cache)."""
-
 
 @dataclass(frozen=True, eq=False)
 class SimulationResult:
@@ -299,18 +294,20 @@ def _select_channels(systems, channels):
 
 
 def summarise(histories: pd.DataFrame) -> pd.DataFrame:
-    """Mean and RMS about the mean (rackdyn.rom.metrics.rms_about_mean) of every channel."""
+    """Mean and RMS about the mean (rackdyn.rom.metrics.mean_and_rms_about_mean, the formula
+    of rms_about_mean) of every channel except ``time_s``."""
     data = histories.drop(columns=["time_s"], errors="ignore")
-    values = data.to_numpy()  # (time, channel): reduce along the contiguous time axis
-    # Blocks of whole channels of about SUMMARY_BLOCK_BYTES: the same sums (each channel is
-    # reduced alone, along time), but every pass of the mean and of rms_about_mean over a
-    # block reads it from the cache rather than from memory. Profiled (issue 10): blocks of
-    # 16 channels (13 MB at 20 s, 5 kHz) took 0.10 s for 40 s simulated, one channel at a
-    # time 0.05 s, the means inside the loop instead of a pass of their own saves 0.01 s more.
-    width = max(1, SUMMARY_BLOCK_BYTES // max(8 * values.shape[0], 1))
-    blocks = [values[:, j:j + width] for j in range(0, values.shape[1], width)]
-    mean = np.concatenate([b.mean(axis=0) for b in blocks] or [np.empty(0)])
-    rms = np.concatenate([rms_about_mean(b, axis=0) for b in blocks] or [np.empty(0)])
+    values = data.to_numpy()  # (time, channel); a view of a simulation's Fortran-ordered record
+    # Channel by channel along the contiguous time axis of each (values.T rows): one channel
+    # and its temporary (0.8 MB at 20 s, 5 kHz) stay in the cache for all three passes, and
+    # the mean is computed once. Profiled (issue 10, 20 s simulated, load 6): 0.024 s in
+    # blocks of whole channels of 1 MiB (before; the mean taken twice), 0.0134 s like this.
+    # The same reductions along the same contiguous axis: the same bits (tests/test_simulate.py).
+    # A history in C order (time-major, from elsewhere) is copied into channel rows first.
+    rows = values.T if values.flags.f_contiguous else np.ascontiguousarray(values.T)
+    mean, rms = np.empty(rows.shape[0]), np.empty(rows.shape[0])
+    for j, row in enumerate(rows):
+        mean[j], rms[j] = mean_and_rms_about_mean(row)
     return pd.DataFrame(
         {"mean": mean, "rms_about_mean": rms},
         index=pd.Index(data.columns, name="quantity"),
@@ -485,7 +482,12 @@ def write_simulation(result: SimulationResult, out_dir) -> dict[str, Path]:
         # compression either: snappy made the file of 20 s 9 % smaller (59 instead of 65 MB)
         # and cost 0.0016 s CPU per simulated second, 8 % of the command's 0.02 s budget
         # (issue 10). The data are the same; pass the file through a compressor if needed.
-        pq.write_table(table, tmp, use_dictionary=False, compression="none")
+        # Column statistics (min/max per row group) for time_s only: the one column a
+        # reader filters rows by; for the 80 float channels they were a pass of their own
+        # over the record (0.0006 s CPU per simulated second of the 0.02 s budget, profiled
+        # at 20 s simulated: 0.056 s with, 0.043 s without, issue 10).
+        pq.write_table(table, tmp, use_dictionary=False, compression="none",
+                       write_statistics=["time_s"])
 
     def write_csv(tmp):
         with open(tmp, "w", encoding="utf-8", newline="") as fh:
