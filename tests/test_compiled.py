@@ -45,6 +45,28 @@ def test_compiled_loop_equals_the_numpy_reference_over_one_second():
     assert fast.shape[1] == round(1.0 / (prep.time_step * prep.record_every)) + 1
 
 
+
+def test_compiled_loop_records_the_reference_steps_across_chunk_boundaries():
+    """Records every 7th step from step 123: the chunks of CHUNK_STEPS = 2000 steps start
+    between records (2000 - 123 is not a multiple of 7), and the compiled loop's counter of
+    the next recorded step must pick the steps np.arange(123, n + 1, 7) the reference
+    records."""
+    prep = prepare(CASE, series(), [0.1], [30 / 3.6], duration=0.45, settling_time=0.0123,
+                   output_every=7)
+    assert prep.record_start == 123 and prep.n_steps == 4623
+    start = np.stack([eq.state for eq in prep.equilibria])
+    runs = []
+    for reference in (False, True):
+        steps, out = integrate(prep.kernel, start.copy(), prep.time_step, prep.n_steps,
+                               prep.offsets, prep.record_start, prep.record_every,
+                               reference=reference)
+        runs.append(out)
+    np.testing.assert_array_equal(steps, np.arange(123, 4624, 7))
+    fast, ref = runs
+    assert fast.shape == ref.shape == (1, steps.size, ref.shape[2])
+    scale = np.abs(ref).max(axis=1, keepdims=True) + 1e-30
+    assert np.max(np.abs(fast - ref) / scale) < 1e-9
+
 def _lateral_rms(result):
     h = result.histories
     cols = [c for c in h.columns if c.startswith("wheel_lateral_force_")]
