@@ -22,6 +22,10 @@ the ``rackdyn simulate`` runs; the default track model may change):
   time and of the process's CPU time (user + system): the slope is the cost per simulated
   second (target 0.02 s, 50x real time), the fixed part the imports, statics and
   compile-cache load;
+* the CPU time of each stage of the command's work in this process (:func:`stage_costs`:
+  set-up, time loop, excitation offsets, summary, output files) at 5 and 40 s simulated and
+  its slope per simulated second: less noisy than the subprocess fit, whose figure moves by
+  +-30 % with the load of the shared machine;
 * the time per operating point of a batch (grades 50-250 permille at 30 km/h plus
   100 permille at 20 km/h), recording every channel and, as a sweep does
   (rackdyn.validation.sweep.run_points), only the channels the indices read
@@ -166,6 +170,59 @@ def fit_cost(durations, times) -> tuple[float, float, float]:
     return float(coef[0]), float(coef[1]), float(math.sqrt(cov[1, 1]))
 
 
+
+STAGE_DURATIONS = (5.0, 40.0)
+"""Simulated times [s] whose difference gives the per-stage cost per simulated second."""
+
+
+def stage_costs(case, series, durations=STAGE_DURATIONS, repeats: int = 3) -> dict:
+    """CPU time [s] of each stage of ``rackdyn simulate``'s work, in this process.
+
+    Stages: set-up (rackdyn.rom.dynamics.simulate.prepare: assembly, irregularity sampling,
+    statics, stability check), time loop (``cpu_time_s`` of the run: the compiled loop with
+    the excitation offsets of each chunk), of which the excitation offsets (``prep.offsets``
+    over every step, in chunks as the loop takes them), summary (``summarise``), output
+    (``write_simulation``: histories.parquet and summary.csv into a temporary directory).
+    Each stage is timed by ``time.process_time`` for each duration, ``repeats`` times in
+    alternating order; the least time of each is kept (the load of the other core only
+    adds). Returns {stage: (t_short [s], t_long [s], slope [s per simulated second])}, slope
+    = (t_long - t_short) / (long - short).
+    """
+    import tempfile
+
+    from rackdyn.rom.dynamics.integrator import CHUNK_STEPS
+    from rackdyn.rom.dynamics.simulate import prepare, summarise, write_simulation
+
+    best: dict = {}
+    op = case.operation
+    prepare(case, series, [op.grade], [op.speed], duration=0.1)  # load the kernels first
+    simulate(case, series, duration=0.1, progress=False)
+    for r in range(repeats):
+        for d in durations if r % 2 == 0 else durations[::-1]:
+            t = {}
+            c0 = time.process_time()
+            prep = prepare(case, series, [op.grade], [op.speed], duration=d)
+            t["set-up (prepare)"] = time.process_time() - c0
+            c0 = time.process_time()
+            for a in range(0, prep.n_steps + 1, CHUNK_STEPS):
+                prep.offsets(np.arange(a, min(a + CHUNK_STEPS, prep.n_steps + 1)))
+            t["  of which in the loop: excitation offsets"] = time.process_time() - c0
+            res = simulate(case, series, duration=d, progress=False)
+            t["time loop (offsets included)"] = res.metadata["cpu_time_s"]
+            c0 = time.process_time()
+            summarise(res.histories)
+            t["summary (mean, RMS)"] = time.process_time() - c0
+            with tempfile.TemporaryDirectory() as tmp:
+                c0 = time.process_time()
+                write_simulation(res, tmp)
+                t["histories.parquet + summary.csv"] = time.process_time() - c0
+            for k, v in t.items():
+                best[(k, d)] = min(v, best.get((k, d), math.inf))
+    lo, hi = min(durations), max(durations)
+    names = dict.fromkeys(k for k, _ in best)
+    return {k: (best[(k, lo)], best[(k, hi)], (best[(k, hi)] - best[(k, lo)]) / (hi - lo))
+            for k in names}
+
 def _load() -> str:
     one, five, fifteen = os.getloadavg()
     return f"load average {one:.2f} {five:.2f} {fifteen:.2f}"
@@ -210,6 +267,16 @@ def main(argv=None) -> None:
           f"before {BEFORE['whole_call']:.2f} s)")
     print(f"  target: {args.duration:g} s in < {0.02 * args.duration:.2f} s of time loop "
           f"(50x real time): {'met' if loop * rec < 0.02 * args.duration else 'NOT met'}")
+
+    stages = stage_costs(case, series, repeats=args.repeats)
+    lo, hi = STAGE_DURATIONS
+    print(f"CPU time per stage of the command's work, in process (least of {args.repeats} "
+          f"at {lo:g} and {hi:g} s simulated)  [{_load()}]:")
+    for name, (t_lo, t_hi, slope) in stages.items():
+        print(f"  {name:44s} {t_lo:6.3f} s {t_hi:6.3f} s  {slope:.4f} s per simulated second")
+    total = sum(v[2] for k, v in stages.items() if not k.startswith(" "))
+    print(f"  {'sum of the stages (offsets counted once)':44s} {'':17s} {total:.4f} s per "
+          f"simulated second (target 0.02 s; aim 0.018 s)")
 
     if not args.no_cli:
         runs = cli_runs(CLI_DURATIONS, args.repeats)
