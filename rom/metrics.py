@@ -151,14 +151,8 @@ def mean_and_rms_about_mean(x, axis: int = -1) -> tuple[np.ndarray, np.ndarray]:
     ``mean = mean(x)``, ``RMS = sqrt(mean((x - mean)**2))`` along ``axis`` (SPEC section 5).
     The one place of the formula: :func:`rms_about_mean` returns the second value, and the
     summary of a simulation (rackdyn.rom.dynamics.simulate.summarise) takes both from here
-    without a second pass for the mean (issue 10).
-
-    Parameters
-    ----------
-    x : array_like
-        Signal, any unit; finite values.
-    axis : int, default -1
-        Axis along which the mean is taken (time).
+    without a second pass for the mean (issue 10). Arguments as :func:`rms_about_mean`
+    (x finite, any unit; ``axis`` the time axis).
 
     Returns
     -------
