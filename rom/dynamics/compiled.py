@@ -267,18 +267,13 @@ def zhai_steps(state, prev, offsets, first_step, last_step, dt, record_start, re
         off_b, chv, lv, fv, f0b = offsets[:, b], ch_val[b], l_val[b], f_val[b], f0[b]
         wpb, cmb, ob, ov = wp[b], cm[b], o_off[b], o_val[b]
         k = k_buf = k_rec
-        # the next step to record (a counter rather than a modulo at every step)
-        s_rec = record_start
-        if first_step > record_start:
-            s_rec += -((record_start - first_step) // record_every) * record_every
         for i in range(offsets.shape[0]):
             s = first_step + i
             # evaluate_row by entries (entry_channels: the same sums, faster)
             entry_channels(row, off_b[i], li, ch_rows, ch_idx, chv)
             row_contact(row, li, wpb, cmb, side, period, step, values)
             entry_accelerations(row, li, l_rows, l_idx, lv, f_rows, f_idx, fv, f0b, inv_mass)
-            if s == s_rec:
-                s_rec += record_every
+            if s >= record_start and (s - record_start) % record_every == 0:
                 out = buf[k - k_buf]
                 for o in range(n_out):
                     out[o] = ob[o]
