@@ -61,6 +61,7 @@ __all__ = [
     "row_accelerations",
     "row_channels",
     "row_contact",
+    "zhai_advance",
     "zhai_steps",
 ]
 
@@ -285,10 +286,7 @@ def zhai_steps(state, prev, offsets, first_step, last_step, dt, record_start, re
                     k_buf = k
             if s == last_step:
                 break
-            if s == 0:
-                for m in range(ny):
-                    pb[m] = d[m]
-            _zhai_update(x, y, d, pb, dt)
+            zhai_advance(x, y, d, pb, s == 0, dt)
         _flush_records(hb, buf, k_buf, k)
         k_next = k
     return k_next
@@ -303,20 +301,26 @@ def _flush_records(hist, buf, k_from, k_to):
             h[k_from + r] = buf[r, o]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _zhai_update(x, y, d, prev, dt):
-    """Zhai's step in place: x += (d - prev/2) dt^2 + y dt over x's DOFs, then
-    y += (3/2 d - 1/2 prev) dt and prev = d (the module docstring of
-    rackdyn.rom.dynamics.integrator; the same arithmetic as integrator.zhai_update, written
-    element by element). On separate views of the row, so that the compiler sees three arrays
-    (measured 5-10 % of the loop against indexing one row at three offsets)."""
-    for m in range(x.size):
-        h = d[m] - 0.5 * prev[m]
+@njit(cache=True, inline="always")
+def zhai_advance(x, y, a, prev, first, dt):
+    """Zhai's explicit step (1996, psi = phi = 1/2) in place: x += (y + (a - prev/2) dt) dt on
+    the first len(x) entries, y += (3/2 a - 1/2 prev) dt, prev = a; ``first`` takes prev = a
+    (psi = phi = 0). As rackdyn.rom.dynamics.integrator.zhai_update (one pass over x: y is
+    read before its update)."""
+    if first:
+        for m in range(a.size):
+            prev[m] = a[m]
+    nx = x.size
+    for m in range(nx):
+        d = a[m]
+        h = d - 0.5 * prev[m]
         x[m] += (h * dt + y[m]) * dt
-    for m in range(y.size):
-        dm = d[m]
-        y[m] += (dm * 0.5 + (dm - 0.5 * prev[m])) * dt
-        prev[m] = dm
+        y[m] += (d * 0.5 + h) * dt
+        prev[m] = d
+    for m in range(nx, a.size):
+        d = a[m]
+        y[m] += (d * 0.5 + (d - 0.5 * prev[m])) * dt
+        prev[m] = d
 
 
 @njit(cache=True, error_model="numpy")

@@ -33,7 +33,7 @@ import math
 import numpy as np
 import scipy.sparse as sp
 from numba import njit
-from rackdyn.rom.dynamics.compiled import N_WHEELS, evaluate_row
+from rackdyn.rom.dynamics.compiled import N_WHEELS, evaluate_row, zhai_advance
 from rackdyn.rom.track.flexible import WIDTH  # entries per contact row
 
 __all__ = ["TRACK_FLOATS", "TRACK_INTS", "WIDTH", "contact_rows", "flexible_steps",
@@ -290,28 +290,6 @@ def contact_rows(x_wheels, wheel_rails, x_pinions, ti, tf, nbp, idx, wt, sl, loc
         _rack_rows(x_pinions[j], ti, tf, nbp, idx, wt, sl, c, c + n_p)
         local[c] = 0.0
         local[c + n_p] = 0.0
-
-
-@njit(cache=True, inline="always")
-def zhai_advance(x, y, a, prev, first, dt):
-    """Zhai's explicit step (1996, psi = phi = 1/2) in place: x += (y + (a - prev/2) dt) dt on
-    the first len(x) entries, y += (3/2 a - 1/2 prev) dt, prev = a; ``first`` takes prev = a
-    (psi = phi = 0). As rackdyn.rom.dynamics.integrator.zhai_update (one pass over x: y is
-    read before its update)."""
-    if first:
-        for m in range(a.size):
-            prev[m] = a[m]
-    nx = x.size
-    for m in range(nx):
-        d = a[m]
-        h = d - 0.5 * prev[m]
-        x[m] += (h * dt + y[m]) * dt
-        y[m] += (d * 0.5 + h) * dt
-        prev[m] = d
-    for m in range(nx, a.size):
-        d = a[m]
-        y[m] += (d * 0.5 + (d - 0.5 * prev[m])) * dt
-        prev[m] = d
 
 
 @njit(cache=True, inline="always")
