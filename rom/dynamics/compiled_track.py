@@ -15,7 +15,8 @@ the same step without leaving compiled code. Per step and operating point (row b
 3. the channel offsets: the frozen rail DOFs' rows of B times d = W q + c_l F, and the
    transmission error and its rate shifted by cos(a) W_x q + sin(a) W_z q and the same of
    d/dt (W q) = W q' + v (dW/dx) q;
-4. the vehicle by rackdyn.rom.dynamics.compiled.evaluate_row (called, not copied);
+4. the vehicle by rackdyn.rom.dynamics.compiled's row functions (called, not copied: evaluate_row in
+   the entry-ordered form zhai_steps runs, entry_channels, row_contact, entry_accelerations);
 5. the contact forces on the track (the frozen rail DOFs' generalised forces; -(cos a, sin a)
    F_m on the rack) and the track's q'' = M^-1 (W^T F - K q - C q'), K and C applied as one
    block stencil on DOF-type-major vectors (:func:`track_arrays`, :func:`track_accelerations`);
@@ -33,7 +34,14 @@ import math
 import numpy as np
 import scipy.sparse as sp
 from numba import njit
-from rackdyn.rom.dynamics.compiled import N_WHEELS, evaluate_row, zhai_advance
+from rackdyn.rom.dynamics.compiled import (
+    N_WHEELS,
+    entry_accelerations,
+    entry_channels,
+    entry_rows,
+    row_contact,
+    zhai_advance,
+)
 from rackdyn.rom.track.flexible import WIDTH  # entries per contact row
 
 __all__ = ["TRACK_FLOATS", "TRACK_INTS", "WIDTH", "contact_rows", "flexible_steps",
@@ -402,6 +410,7 @@ def flexible_steps(state, prev, offsets, first_step, last_step, dt, t_start, rec
     xw = np.empty(n_w)
     xp = np.empty(n_p)
     out = np.empty(hist.shape[1])
+    ch_rows, l_rows, f_rows = entry_rows(ch_ptr), entry_rows(l_ptr), entry_rows(f_ptr)
     for i in range(offsets.shape[0]):
         s_i = first_step + i
         rec = s_i >= record_start and (s_i - record_start) % record_every == 0
@@ -448,9 +457,12 @@ def flexible_steps(state, prev, offsets, first_step, last_step, dt, t_start, rec
                 cx, cz = n_r + j, n_r + n_p + j
                 off[md + j] += cos_a[j] * d[cx] + sin_a[j] * d[cz]
                 off[mr + j] += cos_a[j] * rate[cx] + sin_a[j] * rate[cz]
-            evaluate_row(row, off, li, ch_ptr, ch_idx, ch_val[b], l_ptr, l_idx, l_val[b],
-                         f_ptr, f_idx, f_val[b], f0[b], inv_mass, wp[b], cm[b], side, period,
-                         step, values)
+            # compiled.evaluate_row in its entry-ordered form (the same sums in the same
+            # order as zhai_steps runs them: channels, contact laws, accelerations)
+            entry_channels(row, off, li, ch_rows, ch_idx, ch_val[b])
+            row_contact(row, li, wp[b], cm[b], side, period, step, values)
+            entry_accelerations(row, li, l_rows, l_idx, l_val[b], f_rows, f_idx, f_val[b],
+                                f0[b], inv_mass)
             if rec:
                 for o in range(n_base):
                     a = o_off[b, o]
