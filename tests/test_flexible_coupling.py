@@ -54,6 +54,21 @@ def test_static_balance_of_vehicle_and_track(statics):
     assert tangential == pytest.approx(need, rel=1e-3)
 
 
+def test_rack_fasteners_carry_the_whole_mesh_force(statics):
+    """The rack bars touch nothing but their fasteners (open joints, self-weight state as the
+    reference), so in the statics the forces of the rack on all its fasteners add up to the
+    mesh force on the rack: longitudinal -sum cos(a) F_m (backward), vertical -sum sin(a) F_m
+    (down), to 1e-6 -- and the fastener nearest a pinion carries only part of it (the bar
+    spreads the load over its segment's supports)."""
+    system, cp, eq, q = statics
+    fm = eq.state[system.layout.FM]
+    fx, fz = cp.track.rack_fastener_forces(q)
+    assert cp.track.joint_openings(q).min() > 0.0  # the joints stay open: no other load path
+    assert fx.sum() == pytest.approx(-(cp.cos_a * fm).sum(), rel=1e-6)
+    assert fz.sum() == pytest.approx(-(cp.sin_a * fm).sum(), rel=1e-6)
+    assert np.abs(fx).max() < 0.5 * (cp.cos_a * fm).max()
+
+
 def test_mesh_compression_plus_rack_deflection_is_the_series_compliance(statics):
     """Under the static pinion force F the pinion's approach along the line of action is the
     mesh compression F / k_m plus the rack's deflection: c F from its own force, c the track's
