@@ -146,3 +146,13 @@ def test_report_sections_with_the_flexible_track_studies(tmp_path, monkeypatch):
     assert "rack_fastener_vertical_force_max_rank" in ranking.columns
     ranges = pd.read_csv(tmp_path / "tables" / "screening_ranges.csv", index_col=0)
     assert ranges.loc["mesh_force_rms", "study"] == pytest.approx(1.02 + (4.40 - 1.02) / 4)
+
+
+@pytest.mark.parametrize("name", DYNAMICS_STUDIES)
+def test_every_dynamics_study_names_its_track_and_a_stable_step(name):
+    """The report's dynamics studies name the track model and the time step instead of taking
+    the case's defaults: the default changed once (lumped -> flexible at 6e-5 s) and the
+    spacing study's 0.4 m bays then failed the stability check at the default step."""
+    study = load_study(study_file(name))
+    assert study.track_model in ("lumped", "flexible")
+    assert "operation.time_step_s" in study.fixed
