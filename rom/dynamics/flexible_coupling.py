@@ -308,13 +308,9 @@ class FlexibleKernel:
         self.step += 1
 
     def outputs(self, state, out):
-        """Base outputs then the track outputs of the last evaluation into out (batch, n_out);
-        an ``out`` of only the base outputs' width gets those (e.g. the statics' channels,
-        rackdyn.validation.drive_report.static_channels)."""
+        """Base outputs then the track outputs of the last evaluation into out (batch, n_out)."""
         n_base = self.kernel.output_matrix.shape[-1]  # (batch, size, n_out)
         self.kernel.outputs(state, out[:, :n_base])
-        if out.shape[1] == n_base:
-            return
         n_w, n_p = N_WHEELS, self.n_p
         for b, cp in enumerate(self.couplings):
             d = self._d[b]
