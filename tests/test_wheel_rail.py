@@ -21,6 +21,17 @@ def test_hertz_constant_and_force_follow_zhai():
     assert wr.hertz_force(0.0, g) == 0.0
 
 
+def test_hertz_cube_root_is_the_load_to_the_one_third():
+    """The loop's (N, N^(1/3)) from the one Hertz law: N by Zhai's delta = G P^(2/3), the root
+    against P^(1/3); no contact gives (0, 0)."""
+    g = wr.hertz_constant(0.43)
+    for load in (1e3, 35e3, 80e3):
+        normal, root = wr.hertz_force_and_cube_root(g * load ** (2 / 3), g)
+        assert normal == pytest.approx(load, rel=1e-12)
+        assert root == pytest.approx(load ** (1 / 3), rel=1e-12)
+    assert wr.hertz_force_and_cube_root(-1e-6, g) == (0.0, 0.0)
+
+
 def test_hertz_stiffness_is_the_derivative():
     g = wr.hertz_constant(0.43)
     d = g * 35e3 ** (2 / 3)
@@ -74,6 +85,25 @@ def test_creep_coefficients_scale_with_the_published_load_exponents():
         f0 = lin(xi, n0, coeff)[comp]
         f1 = lin(xi, n1, coeff)[comp]
         assert f1 / f0 == pytest.approx(ratio**exponent, rel=1e-6), coeff
+
+
+def test_creep_forces_at_a_given_load_root_scale_as_the_published_exponents():
+    """creep_forces_at (the loop's form, given (N/N_0)^(1/3)) at N = 2 N_0 and a root of
+    2^(1/3): f11 ~ N^(2/3), f23 ~ N, f33 ~ N^(4/3) against the forces at N_0 (root 1)."""
+    n0 = 30e3
+    f = (7e6, 6.3e6, 12e3, 30.0)
+    xi = (1e-7, 2e-7, 1e-7)
+    at0 = np.array(wr.creep_forces_at(*xi, n0, 1.0, *f, 1e6))  # mu huge: linear
+    at2 = np.array(wr.creep_forces_at(*xi, 2 * n0, 2 ** (1 / 3), *f, 1e6))
+    lin = lambda r: np.array([  # noqa: E731 -- Kalker's linear forces at scaling r = N/N_0
+        -f[0] * r ** (2 / 3) * xi[0],
+        -f[1] * r ** (2 / 3) * xi[1] - f[2] * r * xi[2],
+        f[2] * r * xi[1] - f[3] * r ** (4 / 3) * xi[2]])
+    eps = [wr.saturation_factor(math.hypot(*lin(r)[:2]), 1e6 * n) for r, n in ((1, n0),
+                                                                                (2, 2 * n0))]
+    np.testing.assert_allclose(at0, eps[0] * lin(1.0), rtol=1e-12)
+    np.testing.assert_allclose(at2, eps[1] * lin(2.0), rtol=1e-12)
+    assert wr.creep_forces_at(*xi, 0.0, 0.0, *f, 0.3) == (0.0, 0.0, 0.0)
 
 
 def test_flange_force_is_one_sided_per_wheel():

@@ -50,7 +50,9 @@ Contact laws (per wheel)
 Compiled laws
 -------------
 Each law is one small ``numba.njit(cache=True)`` function of scalars (:func:`hertz_force`,
-:func:`saturation_factor`, :func:`creep_forces`, :func:`flange_force`); the compiled time
+:func:`saturation_factor`, :func:`creep_forces`, :func:`flange_force`; the loop calls the
+forms that share the Hertz square root, :func:`hertz_force_and_cube_root` and
+:func:`creep_forces_at`, which the first two call in turn); the compiled time
 loop, the static equilibrium and the linearisation (all through
 rackdyn.rom.dynamics.compiled) and the tests call these same functions, so a test of a law
 reaches the simulation.
@@ -90,9 +92,11 @@ __all__ = [
     "SATURATION_CUBIC",
     "WheelRailParameters",
     "creep_forces",
+    "creep_forces_at",
     "flange_force",
     "hertz_constant",
     "hertz_force",
+    "hertz_force_and_cube_root",
     "hertz_stiffness",
     "saturation_factor",
     "wheel_rail_parameters",
@@ -133,12 +137,27 @@ def hertz_constant(radius: float) -> float:
 def hertz_force(compression: float, g: float) -> float:
     """Hertz normal force N = (max(delta, 0) / G)^(3/2) [N] of a compression delta [m].
 
-    G [m/N^(2/3)] from :func:`hertz_constant` (Zhai 2020, eq. (2.60)). Compiled scalar law.
+    G [m/N^(2/3)] from :func:`hertz_constant` (Zhai 2020, eq. (2.60)). Compiled scalar law
+    (:func:`hertz_force_and_cube_root` without the cube root).
+    """
+    return hertz_force_and_cube_root(compression, g)[0]
+
+
+@njit(cache=True, inline="always")
+def hertz_force_and_cube_root(compression: float, g: float):
+    """(N, N^(1/3)) [N, N^(1/3)] of :func:`hertz_force`: the one Hertz law.
+
+    N^(1/3) = sqrt(delta / G) comes with N = (delta / G)^(3/2) for the price of the square
+    root N needs anyway. The time loop scales the creep coefficients with (N/N_0)^(1/3)
+    (:func:`creep_forces_at`): from this root it needs no cube root per wheel, which was
+    half the cost of the contact laws (issue 10: 0.31 against 0.16 us per step for the 8
+    wheels and 2 pinions, profiled in isolation).
     """
     if compression <= 0.0:
-        return 0.0
+        return 0.0, 0.0
     d = compression / g
-    return d * math.sqrt(d)
+    root = math.sqrt(d)
+    return d * root, root
 
 
 def hertz_stiffness(load, g: float) -> np.ndarray:
@@ -193,13 +212,26 @@ def creep_forces(xi_x: float, xi_y: float, xi_sp: float, normal: float, referenc
     (float, float, float)
         Kalker linear forces with f11, f22 scaled by (N/N_0)^(2/3), f23 by N/N_0 and f33 by
         (N/N_0)^(4/3), then all three by :func:`saturation_factor` of hypot(F_x, F_y) and
-        mu N (Shen-Hedrick-Elkins).
+        mu N (Shen-Hedrick-Elkins): :func:`creep_forces_at` with (N/N_0)^(1/3) = cbrt(N/N_0).
     """
     if normal <= 0.0:
         return 0.0, 0.0, 0.0
-    r1 = normal / reference_load
-    c1 = np.cbrt(r1)
-    r23 = c1 * c1
+    return creep_forces_at(xi_x, xi_y, xi_sp, normal, np.cbrt(normal / reference_load),
+                           f11, f22, f23, f33, friction)
+
+
+@njit(cache=True, inline="always")
+def creep_forces_at(xi_x: float, xi_y: float, xi_sp: float, normal: float, load_root: float,
+                    f11: float, f22: float, f23: float, f33: float, friction: float):
+    """:func:`creep_forces` given load_root = (N/N_0)^(1/3) [-] beside N [N]: the one creep law.
+
+    The time loop takes the root from the Hertz law (:func:`hertz_force_and_cube_root`,
+    root / N_0^(1/3)) instead of a cube root per wheel and step.
+    """
+    if normal <= 0.0:
+        return 0.0, 0.0, 0.0
+    r23 = load_root * load_root
+    r1 = r23 * load_root
     fx = -f11 * r23 * xi_x
     fy = -f22 * r23 * xi_y - f23 * r1 * xi_sp
     mz = f23 * r1 * xi_y - f33 * r23 * r23 * xi_sp

@@ -45,7 +45,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 from rackdyn.rom.contact.mesh_force import mesh_force, table_stiffness
-from rackdyn.rom.contact.wheel_rail import creep_forces, flange_force, hertz_force
+from rackdyn.rom.contact.wheel_rail import creep_forces_at, flange_force, hertz_force_and_cube_root
 from rackdyn.rom.track.excitation import ramp_scalar, spline_slope, spline_value
 
 __all__ = [
@@ -100,12 +100,14 @@ def row_contact(row, li, wp, cm, side, period, step, values):
         li[11], li[12]
     hz, lat, cr, md, mr, mx = qc0 + li[13], qc0 + li[14], qc0 + li[15], qc0 + li[16], \
         qc0 + li[17], qc0 + li[18]
+    inv_root0 = 1.0 / np.cbrt(wp[1])  # N_0^(-1/3): (N/N_0)^(1/3) from the Hertz root
     for w in range(N_WHEELS):
-        normal = hertz_force(row[hz + w], wp[0])
+        normal, root = hertz_force_and_cube_root(row[hz + w], wp[0])
         row[nf0 + w] = normal
         row[fl0 + w] = flange_force(row[lat + w], side[w], wp[7], wp[8])
-        fx, fy, mz = creep_forces(row[cr + 3 * w], row[cr + 3 * w + 1], row[cr + 3 * w + 2],
-                                  normal, wp[1], wp[2], wp[3], wp[4], wp[5], wp[6])
+        fx, fy, mz = creep_forces_at(row[cr + 3 * w], row[cr + 3 * w + 1], row[cr + 3 * w + 2],
+                                     normal, root * inv_root0, wp[2], wp[3], wp[4], wp[5],
+                                     wp[6])
         row[mz0 + w] = mz
         row[dfc0 + 2 * w] = (fx - row[fc0 + 2 * w]) * wp[9]
         row[dfc0 + 2 * w + 1] = (fy - row[fc0 + 2 * w + 1]) * wp[9]
