@@ -255,7 +255,10 @@ def test_histories_parquet_is_the_file_pandas_conversion_writes(tmp_path):
     path = write_simulation(res, tmp_path / "run")["histories"]
     back = pq.read_table(path)
     ref = pa.Table.from_pandas(res.histories, preserve_index=False)
-    assert back.equals(ref)
+    assert back.equals(ref.cast(pa.schema([f.with_nullable(False) for f in ref.schema],
+                                          metadata=ref.schema.metadata)))
+    assert not any(f.nullable for f in back.schema)  # no definition levels to write
+    pd.testing.assert_frame_equal(pq.read_table(path).to_pandas(), res.histories)
     assert back.schema.metadata[b"pandas"] == ref.schema.metadata[b"pandas"]
     assert back.column_names[0] == "time_s"
 

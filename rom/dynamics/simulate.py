@@ -475,6 +475,12 @@ def write_simulation(result: SimulationResult, out_dir) -> dict[str, Path]:
         # pa.Table.from_pandas(hist), which copied the whole record (0.03 s per 20 s
         # simulated, issue 10; tests/test_simulate.py compares the two).
         schema = pa.Schema.from_pandas(hist.iloc[:0], preserve_index=False)
+        # Every column declared non-null (a history has no missing values; the loop stops on
+        # a non-finite state): the writer then encodes no definition levels, a pass of its
+        # own over every value (profiled with perf, issue 10: 7 % of write_table; the write
+        # of a 40 s record took 0.071 instead of 0.085 s, min of 10). Readers see the same
+        # values and the same pandas frame.
+        schema = pa.schema([f.with_nullable(False) for f in schema], metadata=schema.metadata)
         table = pa.Table.from_arrays([pa.array(hist.iloc[:, j].to_numpy())
                                       for j in range(hist.shape[1])],
                                      schema=schema)
