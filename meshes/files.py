@@ -11,6 +11,16 @@ from pathlib import Path
 __all__ = ["atomic_write", "atomic_write_text", "atomic_write_bytes"]
 
 
+def _process_umask() -> int:
+    """The process's umask (os.umask can only be read by setting it: set and restore once)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _process_umask()
+
+
 def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> Path:
     """Call ``write(tmp_path)`` on a temporary file beside ``path``, then rename it to ``path``.
 
@@ -24,6 +34,9 @@ def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> Path:
     os.close(fd)
     try:
         write(tmp)
+        # mkstemp makes the file private (0600); a result file gets the mode any new file
+        # of the user gets (0666 less the umask, e.g. 0644), as if written in place.
+        os.chmod(tmp, 0o666 & ~_UMASK)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
