@@ -16,3 +16,16 @@ def test_stage_costs_times_every_stage_and_its_slope():
     for t_lo, t_hi, slope in costs.values():
         assert t_lo >= 0.0 and t_hi >= 0.0
         assert slope == pytest.approx((t_hi - t_lo) / 0.04)
+
+
+def test_least_time_fit_takes_the_least_run_of_each_duration():
+    """Runs of a cost 1 + 0.02 d with noise that only adds: the least per duration gives the
+    line back; the plain fit over all runs does not."""
+    from rackdyn.validation.bench_dynamics import fit_cost, least_time_fit
+
+    runs = [(d, 1 + 0.02 * d + extra, 1 + 0.02 * d + 2 * extra)
+            for d in (5.0, 20.0, 40.0) for extra in (0.0, 0.3 if d == 40.0 else 0.1)]
+    for column in (1, 2):
+        fixed, slope = least_time_fit(runs, column)
+        assert fixed == pytest.approx(1.0) and slope == pytest.approx(0.02)
+    assert fit_cost([r[0] for r in runs], [r[1] for r in runs])[1] > 0.021

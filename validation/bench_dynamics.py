@@ -172,6 +172,23 @@ def fit_cost(durations, times) -> tuple[float, float, float]:
 
 
 
+def least_time_fit(runs, column: int) -> tuple[float, float]:
+    """(fixed [s], slope [s/s]) of the least time per duration of ``runs`` (cli_runs rows;
+    ``column`` 1 wall, 2 CPU), fitted as :func:`fit_cost`.
+
+    The machine's noise only adds time: on this VM the first touch of fresh memory (the
+    kernel zeroing the pages of the history buffer, ``clear_page_erms`` in ``perf``) took
+    0.03-0.36 s for the same 128 MB from run to run, so the least time per duration is the
+    figure of the command's own work and the plain fit the figure of a typical run.
+    """
+    by: dict = {}
+    for row in runs:
+        by[row[0]] = min(row[column], by.get(row[0], math.inf))
+    d = sorted(by)
+    fixed, slope, _ = fit_cost(d, [by[x] for x in d])
+    return fixed, slope
+
+
 STAGE_DURATIONS = (5.0, 40.0)
 """Simulated times [s] whose difference gives the per-stage cost per simulated second."""
 
@@ -295,6 +312,9 @@ def main(argv=None) -> None:
             print(f"  {label} time = {fixed:.2f} s + {slope:.4f} (+- {err:.4f}) s per "
                   f"simulated second ({1.0 / slope:.0f}x real time; target 0.02 s: "
                   f"{'met' if slope <= 0.02 else 'NOT met'})")
+            lo_fixed, lo_slope = least_time_fit(runs, col)
+            print(f"    least of the {args.repeats} runs per duration: {lo_fixed:.2f} s + "
+                  f"{lo_slope:.4f} s per simulated second ({1.0 / lo_slope:.0f}x real time)")
         print("  runs (duration s, wall s, CPU s): "
               + ", ".join(f"({d:g}, {w:.2f}, {c:.2f})" for d, w, c in runs))
         print(f"  before: {BEFORE['cli_per_s']:.3f} s per simulated second after "
