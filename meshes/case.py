@@ -261,6 +261,7 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         _k("duration_s", "s", 1.0, 0.0, 3600.0, lo_open=True),
         _k("time_step_s", "s", 1.0, 0.0, 0.01, lo_open=True),
         _k("output_interval_s", "s", 1.0, 0.0, 0.01, lo_open=True),
+        _k("output_precision", kind="str", choices=("single", "double")),
         _k("settling_time_s", "s", 1.0, 0.0, 600.0),
         _k("irregularity_min_wavelength_m", "m", 1.0, 0.0, 1000.0, lo_open=True),
         _k("irregularity_max_wavelength_m", "m", 1.0, 0.0, 10000.0, lo_open=True),

@@ -48,10 +48,16 @@ def test_simulation_estimate_is_not_below_the_measured_peak(tmp_path):
                                           tmp_path))
     est = limits.simulation_estimate(CASE, 1.0, CASE.operation.speed, channels)
     assert peak <= est.bytes <= 20 * peak
-    # the recorded part grows with the duration as rows x channels x 8 bytes x copies
+    # the recorded part grows with the duration as rows x (channels x 4 bytes in single
+    # precision, the default, + 8 bytes of time_s) x copies; twice that per channel in double
+    assert CASE.operation.output_precision == "single"
     longer = limits.simulation_estimate(CASE, 101.0, CASE.operation.speed, channels)
     rows = 100.0 / CASE.operation.output_interval
-    assert longer.bytes - est.bytes >= rows * (channels + 1) * 8 * limits.HISTORY_COPIES
+    assert longer.bytes - est.bytes >= rows * (channels * 4 + 8) * limits.HISTORY_COPIES
+    double = CASE.replace("operation", output_precision="double")
+    grow = (limits.simulation_estimate(double, 101.0, CASE.operation.speed, channels).bytes
+            - limits.simulation_estimate(double, 1.0, CASE.operation.speed, channels).bytes)
+    assert grow >= rows * (channels + 1) * 8 * limits.HISTORY_COPIES
 
 
 @pytest.mark.slow

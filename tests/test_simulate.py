@@ -202,10 +202,13 @@ def test_output_interval_comes_from_the_case():
 
 
 def test_batch_equals_single_runs():
+    """The same point alone and in a batch: the same float64 record to 1e-9 (in single
+    precision a last-digit difference of the two computations may round either way)."""
     series = modulated_series()
-    pair = simulate_batch(CASE, series, [0.05, 0.1], [V30, 20 / 3.6], duration=0.3,
+    case = CASE.replace("operation", output_precision="double")
+    pair = simulate_batch(case, series, [0.05, 0.1], [V30, 20 / 3.6], duration=0.3,
                           progress=False)
-    one = simulate(CASE, series, grade=0.1, speed=20 / 3.6, duration=0.3, progress=False)
+    one = simulate(case, series, grade=0.1, speed=20 / 3.6, duration=0.3, progress=False)
     np.testing.assert_allclose(pair[1].histories.to_numpy(), one.histories.to_numpy(),
                                rtol=1e-9, atol=1e-9)
 
@@ -294,3 +297,37 @@ def test_histories_parquet_keeps_time_statistics_only(tmp_path):
     late = pd.read_parquet(path, filters=[("time_s", ">=", 0.04)])
     np.testing.assert_array_equal(late["time_s"], res.histories["time_s"][
         res.histories["time_s"] >= 0.04])
+
+
+def test_single_precision_record_is_the_double_record_rounded_once():
+    """output_precision = "single" (the default) stores each float64 output rounded to
+    float32 (the integration stays float64); time_s stays float64; the summary of the single
+    record agrees with the double one to float32 resolution; histories.parquet holds float32."""
+    assert default_case().operation.output_precision == "single"
+    series = modulated_series()
+    single = simulate(CASE, series, duration=0.2, progress=False)
+    double = simulate(CASE.replace("operation", output_precision="double"), series,
+                      duration=0.2, progress=False)
+    h1, h2 = single.histories, double.histories
+    assert h1["time_s"].dtype == np.float64 and h2["time_s"].dtype == np.float64
+    channels = [c for c in h1.columns if c != "time_s"]
+    assert all(h1[c].dtype == np.float32 for c in channels)
+    assert all(h2[c].dtype == np.float64 for c in channels)
+    np.testing.assert_array_equal(h1[channels].to_numpy(),
+                                  h2[channels].to_numpy().astype(np.float32))
+    np.testing.assert_array_equal(h1["time_s"], h2["time_s"])
+    scale = h2[channels].abs().max().to_numpy() + 1e-30
+    for col in ("mean", "rms_about_mean"):
+        diff = np.abs(single.summary[col].to_numpy() - double.summary[col].to_numpy())
+        assert np.all(diff <= 2e-7 * scale), col
+    assert single.metadata["output_precision"] == "single"
+
+
+def test_single_precision_histories_file_holds_float32(tmp_path):
+    import pyarrow as pa
+
+    res = simulate(CASE, 1e9, duration=0.02, progress=False)
+    back = pq.read_table(write_simulation(res, tmp_path / "run")["histories"])
+    assert back.schema.field("time_s").type == pa.float64()
+    assert back.schema.field("mesh_force_1_N").type == pa.float32()
+    pd.testing.assert_frame_equal(back.to_pandas(), res.histories)

@@ -183,7 +183,8 @@ def simulation_estimate(case, duration: float, speed: float, channels: int,
     steps = (op.settling_time + duration) / dt
     every = max(1, round(op.output_interval / dt))
     rows = duration / (every * dt) + 1
-    hist = rows * (channels + 1) * 8.0 * HISTORY_COPIES * batch
+    value_bytes = 4.0 if op.output_precision == "single" else 8.0  # + time_s in float64
+    hist = rows * (channels * value_bytes + 8.0) * HISTORY_COPIES * batch
     track = _track_samples(case, duration, speed) * BYTES_PER_TRACK_SAMPLE
     return Estimate(SIM_FIXED_BYTES + hist + track,
                     SIM_SETUP_SECONDS + steps * SECONDS_PER_STEP * batch,

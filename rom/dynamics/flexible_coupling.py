@@ -356,9 +356,10 @@ class CompiledFlexibleKernel(FlexibleKernel):
     outputs_reference = FlexibleKernel.outputs
 
     def compiled_loop(self, state, n_steps, offsets, record_start, record_every, n_rec, dt,
-                      bar):
+                      bar, output_dtype=np.float64):
         """Advance ``state`` (batch, size) and the track over steps 0..n_steps; the recorded
-        outputs (batch, n_rec, n_out) as integrator.integrate returns them."""
+        outputs (batch, n_rec, n_out) of ``output_dtype`` as integrator.integrate returns
+        them."""
         from rackdyn.rom.dynamics.compiled_track import flexible_steps, permute
         from rackdyn.rom.dynamics.integrator import CHUNK_STEPS, _check_chunk
 
@@ -366,7 +367,7 @@ class CompiledFlexibleKernel(FlexibleKernel):
         if not state.flags.c_contiguous:
             raise ValueError("state is not C-contiguous; allowed: a C-contiguous float array")
         n_out = self.output_matrix.shape[-1]
-        hist = np.empty((state.shape[0], n_out, n_rec))  # channel-major (compiled.zhai_steps)
+        hist = np.empty((state.shape[0], n_out, n_rec), output_dtype)  # channel-major
         prev = np.empty((state.shape[0], lay.n + lay.FC.stop - lay.FC.start))
         ti = self.track_arguments[0]
         perm = permute(np.arange(self.q.shape[1]), int(ti[1]), int(ti[0]))

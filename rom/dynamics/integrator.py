@@ -355,7 +355,7 @@ def check_time_step(time_step: float, limit: StabilityLimit, mesh_frequency: flo
 
 def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_start: int,
               record_every: int, progress: bool = False, description: str = "simulate",
-              reference: bool = False):
+              reference: bool = False, output_dtype=np.float64):
     """Advance a batch with Zhai's method and record the output channels.
 
     Parameters
@@ -375,6 +375,10 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
         Show a tqdm bar.
     description : str
         Bar label.
+    output_dtype : numpy dtype, default float64
+        Of the recorded outputs (float32: rackdyn.rom.dynamics.simulate with the case's
+        ``output_precision = "single"``). The state is integrated in float64 either way; each
+        recorded value is the float64 output rounded once, on its store into the record.
     reference : bool, default False
         False: the compiled loop (rackdyn.rom.dynamics.compiled.zhai_steps, one call per chunk
         of CHUNK_STEPS steps). True: the former NumPy loop over
@@ -408,9 +412,10 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
         try:
             if hasattr(kernel, "compiled_loop") and not reference:  # the flexible track
                 hist = kernel.compiled_loop(state, n_steps, offsets, record_start,
-                                            record_every, rec_steps.size, dt, bar)
+                                            record_every, rec_steps.size, dt, bar,
+                                            output_dtype)
             elif not compiled:
-                hist = np.empty((rec_steps.size, b, n_out))
+                hist = np.empty((rec_steps.size, b, n_out), output_dtype)
                 x = state[:, lay.X]
                 v = state[:, lay.V]
                 y = state[:, lay.V.start : lay.FC.stop]
@@ -424,7 +429,8 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
                 hist = np.moveaxis(hist, 0, 1)
             else:
                 hist = _compiled_loop(kernel, state, n_steps, offsets, record_start,
-                                      record_every, rec_steps.size, n_out, dt, bar)
+                                      record_every, rec_steps.size, n_out, dt, bar,
+                                      output_dtype)
         finally:
             bar.close()
     return rec_steps, hist
@@ -441,14 +447,14 @@ def _check_chunk(state, lay, last, dt) -> None:
 
 
 def _compiled_loop(kernel, state, n_steps, offsets, record_start, record_every, n_rec, n_out,
-                   dt, bar):
+                   dt, bar, output_dtype=np.float64):
     """Chunks of CHUNK_STEPS steps through rackdyn.rom.dynamics.compiled.zhai_steps."""
     from rackdyn.rom.dynamics.compiled import zhai_steps
 
     lay = kernel.layout
     if not state.flags.c_contiguous:
         raise ValueError("state is not C-contiguous; allowed: a C-contiguous float array")
-    hist = np.empty((state.shape[0], n_out, n_rec))  # channel-major (compiled.zhai_steps)
+    hist = np.empty((state.shape[0], n_out, n_rec), output_dtype)  # channel-major (zhai_steps)
     prev = np.empty((state.shape[0], lay.n + lay.FC.stop - lay.FC.start))
     args = kernel.kernel_arguments()
     o_args = kernel.output_arguments()

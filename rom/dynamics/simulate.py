@@ -28,6 +28,9 @@ Newton).
    case.operation.output_interval (rounded to a whole number of time steps, at least one).
    With T_s = 0 the irregularity is there from the first step (a start-up transient in the
    record; the statics are always solved on smooth track, where a static equilibrium exists).
+   The record holds case.operation.output_precision values: "single" (the default: float32,
+   each value the float64 output rounded once) or "double" (float64); the integration is
+   float64 either way (:data:`OUTPUT_DTYPES`).
 
 Histories: a DataFrame per operating point, ``time_s`` and the channels of
 rackdyn.rom.dynamics.system
@@ -174,6 +177,12 @@ class Prepared:
     track_class: int
     irregularity: bool
     metadata: dict
+    output_dtype: type = np.float64
+
+
+OUTPUT_DTYPES = {"single": np.float32, "double": np.float64}
+"""Record dtype of each ``[operation] output_precision`` (meshes/default_case.toml says why
+single is the default: half the memory and file, 7 significant digits)."""
 
 
 def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[float], *,
@@ -269,11 +278,11 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
         "track_class": cls, "irregularity": bool(irregularity),
         "output_interval_s": dt * output_every, "stiffness": repr(k_obj),
         "mesh_k0_N_per_m": k0, "mesh_k_min_N_per_m": k_lo, "mesh_k_max_N_per_m": k_hi,
-        "case_source": case.source,
+        "case_source": case.source, "output_precision": op.output_precision,
     }
     return Prepared(systems, kernel, k_fast, equilibria, limits, offsets, dt, n_steps,
                     n_settle, output_every, settle, duration, seed, cls, bool(irregularity),
-                    meta)
+                    meta, OUTPUT_DTYPES[op.output_precision])
 
 
 def _select_channels(systems, channels):
@@ -364,7 +373,8 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
     started, cpu_started = time.perf_counter(), time.process_time()
     show = bool(progress) and prep.n_steps >= PROGRESS_MIN_STEPS
     steps, out = integrate(prep.kernel, state, prep.time_step, prep.n_steps, prep.offsets,
-                           prep.record_start, prep.record_every, show)
+                           prep.record_start, prep.record_every, show,
+                           output_dtype=prep.output_dtype)
     wall = time.perf_counter() - started
     cpu = time.process_time() - cpu_started
     times = (steps - prep.record_start) * prep.time_step
