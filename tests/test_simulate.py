@@ -331,3 +331,18 @@ def test_single_precision_histories_file_holds_float32(tmp_path):
     assert back.schema.field("time_s").type == pa.float64()
     assert back.schema.field("mesh_force_1_N").type == pa.float32()
     pd.testing.assert_frame_equal(back.to_pandas(), res.histories)
+
+
+def test_single_precision_record_on_the_flexible_track_is_the_double_record_rounded():
+    """The same on the default (flexible) track, whose compiled loop records the track's
+    channels too (rackdyn.rom.dynamics.compiled_track)."""
+    case = default_case()
+    assert case.track.model == "flexible"
+    single = simulate(case, 9e8, duration=0.02, settling_time=0.0, progress=False)
+    double = simulate(case.replace("operation", output_precision="double"), 9e8, duration=0.02,
+                      settling_time=0.0, progress=False)
+    channels = [c for c in single.histories.columns if c != "time_s"]
+    assert any(c.startswith("rack_fastener") for c in channels)
+    assert all(single.histories[c].dtype == np.float32 for c in channels)
+    np.testing.assert_array_equal(single.histories[channels].to_numpy(),
+                                  double.histories[channels].to_numpy().astype(np.float32))
