@@ -49,8 +49,11 @@ def test_simulate_with_a_curve_file(tmp_path):
     (["geometry", "--case", "nope.toml"], "does not exist"),
     (["report", "--comparison-duration", "-1", "--out", "r"], "-1 s is not allowed"),
     (["report", "--rom-error-duration", "0", "--out", "r"], "0 s is not allowed"),
+    (["simulate", "--case", "elastic.toml", "--out", "d"], "count them twice"),
+    (["sweep", "--case", "elastic.toml", "--out", "d"], "count them twice"),
 ])
 def test_bad_input_exits_2_without_traceback(tmp_path, args, needle):
+    (tmp_path / "elastic.toml").write_text("[supports]\nvertical_stiffness_MN_per_m = 500.0\n")
     proc = subprocess.run([sys.executable, "-m", "rackdyn.validation.cli", *args], cwd=tmp_path,
                           capture_output=True, text=True, check=False)
     assert proc.returncode == 2, proc.stderr

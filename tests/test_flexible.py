@@ -356,3 +356,13 @@ def test_pinion_load_passes_a_rack_joint_gradually():
         type(half)(half.index, half.weight, half.local, half.slope), [1.0]))
     assert fx[5].sum() == pytest.approx(0.5, rel=1e-3) and fx[6].sum() == pytest.approx(0.5,
                                                                                       rel=1e-3)
+
+
+def test_elastic_supports_in_the_mesh_stiffness_are_refused_on_the_flexible_track():
+    """k_m with elastic supports plus the track's rack fasteners would count the supports'
+    springs twice: the case is refused, naming the key and what is allowed."""
+    case = default_case().replace("supports", vertical_stiffness=500e6)
+    assert case.track.model == "flexible"
+    with pytest.raises(ValueError, match=r"vertical_stiffness_MN_per_m = 500.*allowed: inf"):
+        flexible_parameters(case)
+    flexible_parameters(default_case())  # rigid supports (inf): accepted

@@ -332,9 +332,21 @@ def _model_estimate(case, spec: str) -> Estimate:
     return Estimate(0.0, 0.0, f"the curve {spec}")
 
 
+def check_dynamics_case(case) -> None:
+    """Refuse before any stiffness is computed what the dynamics would refuse after it: on
+    the flexible track its parameters (rackdyn.rom.track.flexible.flexible_parameters: the
+    rack segment in whole support bays, rigid supports in k_m). ValueError names the key."""
+    if case.track.model == "flexible":
+        from rackdyn.rom.track.flexible import flexible_parameters
+
+        flexible_parameters(case)
+
+
 def check_simulation_request(case, stiffness: str, duration: float | None,
                              speed: float | None, max_memory: float | None = None) -> Estimate:
-    """Refuse a simulation too large for the memory limit (``rackdyn simulate``)."""
+    """Refuse a simulation too large for the memory limit (``rackdyn simulate``), or of a case
+    the dynamics refuses (:func:`check_dynamics_case`)."""
+    check_dynamics_case(case)
     op = case.operation
     est = simulation_estimate(case, op.duration if duration is None else duration,
                               op.speed if speed is None else speed, output_channels(case))
@@ -345,8 +357,11 @@ def check_simulation_request(case, stiffness: str, duration: float | None,
 def check_sweep_request(case, methods, grades=None, speeds=None, duration=None,
                         workers: int | None = None, max_memory: float | None = None,
                         batch_size: int = 4) -> Estimate:
-    """Refuse a sweep too large for the memory limit (``rackdyn sweep`` and ``report``)."""
+    """Refuse a sweep too large for the memory limit (``rackdyn sweep`` and ``report``), or of
+    a case the dynamics refuses (:func:`check_dynamics_case`)."""
     from .sweep import sweep_points
+
+    check_dynamics_case(case)
 
     points, _ = sweep_points(case, methods, grades, speeds)
     op = case.operation

@@ -225,6 +225,17 @@ def flexible_parameters(case: Case) -> FlexibleTrackParameters:
             f"{sup.spacing * 1e3:g}) from a support at its start (first_support_mm = "
             f"{sup.first_support * 1e3:g}; allowed: 0)"
         )
+    elastic = {k: getattr(sup, k) for k in ("vertical_stiffness", "longitudinal_stiffness")
+               if math.isfinite(getattr(sup, k))}
+    if elastic:  # "Nothing counted twice" (module docstring)
+        given = ", ".join(f"{k}_MN_per_m = {v / 1e6:g}" for k, v in elastic.items())
+        raise ValueError(
+            f"[supports] {given}: elastic rack supports in the mesh stiffness are not allowed "
+            "with [track] model = 'flexible', whose rack fasteners are the supports' springs "
+            "(k_m would count them twice); allowed: inf (rigid) with the flexible track, or "
+            "[track] model = 'lumped' for a k_m with elastic supports (vary "
+            "track.rack_fastener_vertical_stiffness_MN_per_m / _longitudinal_ instead)"
+        )
     b, h = geo.face_width, geo.rack_base_height
     depth = geo.addendum + geo.dedendum
     axis_y = geo.rack_root_y - h / 2.0
