@@ -13,6 +13,7 @@ from rackdyn.rom.dynamics.compiled_track import (
     permute,
     track_accelerations,
     track_arrays,
+    track_load,
     window_origin,
     zhai_advance,
 )
@@ -84,20 +85,34 @@ def test_contact_rows_equal_the_numpy_contact_weights(track):
 
 
 def test_track_accelerations_are_m_inverse_of_load_minus_kq_minus_cv(track):
-    """The block stencil (interior blocks) and the end rows, on DOF-type-major vectors, give
-    M^-1 (F - K q - C q') of the assembled sparse K, C and M."""
-    ti, _, inv_mass, *sten = track_arrays(track, 2)
+    """The block stencil in row groups (interior blocks) and the end rows, on DOF-type-major
+    vectors, then the contact loads of the compiled contact rows, give M^-1 (W^T F - K q -
+    C q') of the assembled sparse K, C and M and the NumPy rows (``contact_weights``), with a
+    stale acc on entry (every DOF is written) and the ghosts left 0."""
+    ti, tf, inv_mass, *sten = track_arrays(track, 2)
     perm = permute(np.arange(track.n_dof), track.block_size, track.n_blocks)
     rng = np.random.default_rng(0)
-    q, v, f = (rng.normal(size=track.n_dof) for _ in range(3))
-    want = (f - track.stiffness @ q - track.damping @ v) / track.mass
+    q, v = (rng.normal(size=track.n_dof) for _ in range(2))
+    xw = rng.uniform(0.0, track.length - 0.7, 8)
+    rails = np.array([w % 2 for w in range(8)], np.int64)
+    xp = np.array([xw[3], track.block_length + 0.01])
+    forces = rng.normal(size=20) * 1e4
+    ref = track.contact_weights(xw, rails, xp)
+    load = _dense(ref.index, ref.weight, track.n_dof).T @ forces
+    want = (load - track.stiffness @ q - track.damping @ v) / track.mass
     size = track.block_size * (track.n_blocks + 2)
     acc, qp, vp = np.zeros(size), np.zeros(size), np.zeros(size)
-    acc[perm], qp[perm], vp[perm] = f, q, v
-    track_accelerations(acc, qp, vp, ti, inv_mass, *sten)
+    ghosts = np.setdiff1d(np.arange(size), perm)
+    acc[perm] = rng.normal(size=track.n_dof)  # last step's values: overwritten
+    qp[perm], vp[perm] = q, v
+    track_accelerations(acc, qp, vp, ti, *sten)
+    idx = np.zeros((20, WIDTH), np.int64)
+    wt, sl, local = np.zeros((20, WIDTH)), np.zeros((20, WIDTH)), np.zeros(20)
+    contact_rows(xw, rails, xp, ti, tf, track.n_blocks + 2, idx, wt, sl, local)
+    track_load(acc, idx, wt, forces, 16, inv_mass)
     scale = np.abs(track.stiffness @ q / track.mass).max()
     assert np.max(np.abs(acc[perm] - want)) < 1e-12 * scale
-    assert len(set(perm)) == track.n_dof and np.all(acc[np.setdiff1d(np.arange(size), perm)] == 0)
+    assert len(set(perm)) == track.n_dof and np.all(acc[ghosts] == 0)
 
 
 def test_zhai_advance_is_the_scheme():

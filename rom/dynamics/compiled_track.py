@@ -18,8 +18,9 @@ the same step without leaving compiled code. Per step and operating point (row b
 4. the vehicle by rackdyn.rom.dynamics.compiled's row functions (called, not copied: evaluate_row in
    the entry-ordered form zhai_steps runs, entry_channels, row_contact, entry_accelerations);
 5. the contact forces on the track (the frozen rail DOFs' generalised forces; -(cos a, sin a)
-   F_m on the rack) and the track's q'' = M^-1 (W^T F - K q - C q'), K and C applied as one
-   block stencil on DOF-type-major vectors (:func:`track_arrays`, :func:`track_accelerations`);
+   F_m on the rack) and the track's q'' = -M^-1 (K q + C q') + M^-1 W^T F, M^-1 K and M^-1 C
+   applied as one block stencil in row groups on DOF-type-major vectors (:func:`track_arrays`,
+   :func:`track_accelerations`), then the contact loads (:func:`track_load`);
 6. recording (base outputs, then the track outputs of FlexibleKernel) and Zhai's update
    (Zhai 1996, psi = phi = 1/2; the first step psi = phi = 0) of vehicle and track.
 
@@ -45,8 +46,8 @@ from rackdyn.rom.dynamics.compiled import (
 from rackdyn.rom.track.flexible import WIDTH  # entries per contact row
 
 __all__ = ["TRACK_FLOATS", "TRACK_INTS", "WIDTH", "contact_rows", "flexible_steps",
-           "hermite_values", "permute", "track_accelerations", "track_arrays", "window_origin",
-           "zhai_advance"]
+           "hermite_values", "permute", "track_accelerations", "track_arrays", "track_load",
+           "window_origin", "zhai_advance"]
 
 TRACK_INTS = ("n_blocks", "block_size", "nodes_per_block", "segment_bays", "n_sleepers",
               "n_dof", "n_pinions")
@@ -63,13 +64,24 @@ def track_arrays(track, n_pinions: int) -> tuple:
     Inside the compiled loop the track's vectors are held **DOF-type major** with a ghost block
     at each end: track DOF g sits at ``(g % block_size) (n_blocks + 2) + g // block_size + 1``
     (:func:`permute`), so one DOF type runs contiguously over the blocks and the ghosts (always
-    0) stand for the track beyond the window. K and C depend only on block indices
-    (rackdyn.rom.track.flexible), so the interior block rows of K and C are one **stencil**
-    -- (local row, local column, block offset; K and C values) -- read off a middle block row
-    of the assembled matrices; -(K q + C q') is then one contiguous loop over all blocks per
-    stencil entry (vectorised), plus the sparse remainder K - S, C - S' (S the stencil on the
-    whole window: only the end blocks' rows, e.g. the free rail end) as compressed rows
-    (:func:`track_accelerations`). ``inv_mass`` is in the same order (0 on the ghosts).
+    0) stand for the track beyond the window. K, C and the mass depend only on block indices
+    in the window's interior (rackdyn.rom.track.flexible), so the interior block rows of
+    M^-1 K and M^-1 C are one **stencil** -- (local row, local column, block offset; values)
+    read off a middle block row -- and -M^-1 (K q + C q') is one contiguous loop over all
+    blocks per stencil group (vectorised), plus the sparse remainder M^-1 K - S, M^-1 C - S'
+    (S the stencil on the whole window: only the end blocks' rows, e.g. the free rail end and
+    the end blocks' own masses) as compressed rows (:func:`track_accelerations`).
+
+    The stencil is stored as **row groups** (``g_idx`` (n, 3): the first vector position of
+    the row and of two columns, ``g_val`` (n, 4): k1, c1, k2, c2 of -M^-1 K, -M^-1 C,
+    ``g_kind`` (n,): bit 0 damped, bit 1 the row's first group): each local row's entries in
+    pairs, undamped ones first, so that a group loop reads and writes its row once for two
+    entries (a single entry is paired with a zero of its own column); the first group of a
+    row writes it, the others add to it. Measured against one loop per entry
+    (rackdyn.validation.bench_flexible_step): the pairs and the mass folded into the stencil
+    take the product from 5.6 to 3.7 us per step at 40 blocks, fused multiply-adds to 3.1.
+    ``inv_mass`` (0 on the ghosts, in the loop's order) scales the contact loads
+    (:func:`track_load`).
     """
     p = track.params
     nb, bs, n = track.n_blocks, track.block_size, track.n_dof
@@ -82,16 +94,18 @@ def track_arrays(track, n_pinions: int) -> tuple:
                    p.rack_contact_height, p.rack_load_spread, p.rack_kx, p.rack_kz,
                    p.rack_fastener_offset, p.joint_gap])
     perm = permute(np.arange(n), bs, nb)
-    size = bs * (nb + 2)
-    k, c = sp.csr_matrix(track.stiffness), sp.csr_matrix(track.damping)
+    nbp, size = nb + 2, bs * (nb + 2)
+    scale = sp.diags(1.0 / track.mass)
+    k, c = sp.csr_matrix(scale @ track.stiffness), sp.csr_matrix(scale @ track.damping)
     both = sp.coo_matrix(abs(k) + abs(c))
     middle = nb // 2
     sel = both.row // bs == middle
     rows, cols = both.row[sel], both.col[sel]
     sten = np.stack([rows % bs, cols % bs, cols // bs - middle], axis=-1).astype(np.int64)
+    if np.unique(sten[:, 0]).size != bs:  # each row's first group writes it (no zeroing)
+        raise ValueError("a track DOF without stiffness or damping: the stencil needs every "
+                         "local row")
     val = np.stack([np.asarray(m[rows, cols]).ravel() for m in (k, c)], axis=-1)
-    order = np.argsort(val[:, 1] != 0.0, kind="stable")  # undamped entries first
-    sten, val = sten[order], val[order]
     # the stencil on every block of the window (columns outside it dropped), as matrices
     blocks = np.arange(nb)
     r = (blocks[:, None] * bs + sten[None, :, 0]).ravel()
@@ -113,8 +127,30 @@ def track_arrays(track, n_pinions: int) -> tuple:
     e_val = np.stack([np.asarray(m[rr, pattern.indices]).ravel() for m in rest], axis=-1)
     inv_mass = np.zeros(size)
     inv_mass[perm] = 1.0 / track.mass
-    return (ti, tf, inv_mass, sten, np.ascontiguousarray(val), e_rows.astype(np.int64), ptr,
+    return (ti, tf, inv_mass, *_row_groups(sten, val, nbp), e_rows.astype(np.int64), ptr,
             pattern.indices.astype(np.int64), np.ascontiguousarray(e_val))
+
+
+def _row_groups(sten, val, nbp: int) -> tuple:
+    """The stencil (local row, local column, block offset; k, c) as the row groups of
+    :func:`track_arrays` (``g_idx``, ``g_val``, ``g_kind``) for rows of nbp positions."""
+    order = np.lexsort((sten[:, 2], sten[:, 1], val[:, 1] != 0.0, sten[:, 0]))
+    sten, val = sten[order], val[order]
+    g_idx, g_val, g_kind = [], [], []
+    for i in np.unique(sten[:, 0]):
+        mine = np.flatnonzero(sten[:, 0] == i)
+        for a in range(0, mine.size, 2):
+            pair = mine[a:a + 2]
+            cols = sten[pair, 1] * nbp + sten[pair, 2] + 1
+            kc = val[pair].ravel()
+            if pair.size == 1:  # a zero entry of the same column
+                cols = np.append(cols, cols[0])
+                kc = np.append(kc, [0.0, 0.0])
+            g_idx.append([i * nbp + 1, cols[0], cols[1]])
+            g_val.append(-kc)
+            g_kind.append(int(np.any(kc[1::2] != 0.0)) + 2 * (a == 0))
+    return (np.array(g_idx, np.int64), np.ascontiguousarray(g_val, dtype=float),
+            np.array(g_kind, np.int64))
 
 
 def permute(g, block_size: int, n_blocks: int):
@@ -124,23 +160,37 @@ def permute(g, block_size: int, n_blocks: int):
     return (g % block_size) * (n_blocks + 2) + g // block_size + 1
 
 
-@njit(cache=True)
-def track_accelerations(acc, q, v, ti, inv_mass, sten, val, e_rows, e_ptr, e_idx, e_val):
-    """acc = M^-1 (acc - K q - C q') in place (acc holds the load W^T F on entry; all vectors
-    DOF-type major with ghosts, :func:`track_arrays`; stencil entries without damping first,
-    then the paired ones)."""
-    nbp = ti[0] + 2
-    one, last = np.uint64(1), np.uint64(nbp - 1)  # unsigned: no negative-index wraparound,
-    for e in range(val.shape[0]):                 # so the inner loops vectorise (3-4x)
-        i0 = np.uint64(sten[e, 0] * nbp)
-        j0 = np.uint64(sten[e, 1] * nbp + sten[e, 2])
-        kv, cv = val[e, 0], val[e, 1]
-        if cv == 0.0:
-            for b in range(one, last):
-                acc[i0 + b] -= kv * q[j0 + b]
+@njit(cache=True, fastmath={"contract"})
+def track_accelerations(acc, q, v, ti, g_idx, g_val, g_kind, e_rows, e_ptr, e_idx, e_val):
+    """acc = -M^-1 (K q + C q') on the window's DOFs (all vectors DOF-type major with ghosts,
+    :func:`track_arrays`; the ghosts of acc are not written: they stay 0). The contact loads
+    M^-1 W^T F are added after it (:func:`track_load`).
+
+    The group loops are sums of products of the negated stencil values; ``fastmath`` allows
+    only ``contract`` (a * b + c as one fused multiply-add, rounded once): the loops are bound
+    by the floating-point ports, and the fused form takes them from 3.7 to 3.1 us per step
+    (rackdyn.validation.bench_flexible_step). No reassociation: the sums keep their order.
+    """
+    last = np.uint64(ti[0])  # unsigned: no negative-index wraparound, so the inner
+    zero = np.uint64(0)      # loops vectorise (3-4x)
+    for g in range(g_kind.size):
+        i0 = np.uint64(g_idx[g, 0])
+        j1, j2 = np.uint64(g_idx[g, 1]), np.uint64(g_idx[g, 2])
+        k1, c1, k2, c2 = g_val[g, 0], g_val[g, 1], g_val[g, 2], g_val[g, 3]
+        kind = g_kind[g]
+        if kind == 0:
+            for b in range(zero, last):
+                acc[i0 + b] = acc[i0 + b] + k1 * q[j1 + b] + k2 * q[j2 + b]
+        elif kind == 1:
+            for b in range(zero, last):
+                acc[i0 + b] = (acc[i0 + b] + k1 * q[j1 + b] + c1 * v[j1 + b]
+                               + k2 * q[j2 + b] + c2 * v[j2 + b])
+        elif kind == 2:
+            for b in range(zero, last):
+                acc[i0 + b] = k1 * q[j1 + b] + k2 * q[j2 + b]
         else:
-            for b in range(one, last):
-                acc[i0 + b] -= kv * q[j0 + b] + cv * v[j0 + b]
+            for b in range(zero, last):
+                acc[i0 + b] = k1 * q[j1 + b] + c1 * v[j1 + b] + k2 * q[j2 + b] + c2 * v[j2 + b]
     for r in range(e_rows.size):
         m = e_rows[r]
         a = acc[m]
@@ -148,8 +198,16 @@ def track_accelerations(acc, q, v, ti, inv_mass, sten, val, e_rows, e_ptr, e_idx
             g = e_idx[k]
             a -= e_val[k, 0] * q[g] + e_val[k, 1] * v[g]
         acc[m] = a
-    for m in range(acc.size):
-        acc[m] *= inv_mass[m]
+
+
+@njit(cache=True)
+def track_load(acc, idx, wt, forces, n_rail, inv_mass):
+    """acc += M^-1 W^T F: each contact row's entries (idx, wt: :func:`contact_rows`; the rail
+    rows' first 4) times its force on the track (N), divided by the DOF's mass."""
+    for c in range(forces.size):
+        for k in range(4 if c < n_rail else WIDTH):
+            g = idx[c, k]
+            acc[g] += wt[c, k] * forces[c] * inv_mass[g]
 
 
 @njit(cache=True, inline="always")
@@ -197,28 +255,33 @@ def window_origin(rear, tf):
 
 
 @njit(cache=True, inline="always")
-def _rail_rows(x, rail, ti, tf, nbp, idx, wt, sl, cz, cy):
-    """Rows cz (vertical) and cy (lateral): the rail's displacement at window position x (m)
-    (FlexibleTrack.rail_weights: the Hermite element holding x); returns the clamped-element
-    compliances a^3 b^3 / (3 EI l^3) (m/N; Roark, fixed-fixed beam), vertical and lateral."""
+def _rail_element(x, ti, tf):
+    """(element, xi): the rail's Hermite element holding window position x (m), clipped to
+    the window, and the local coordinate in it (FlexibleTrack.rail_weights)."""
+    l = tf[0]
+    el = int(math.floor(x / l))
+    el = min(max(el, 0), ti[0] * ti[2] - 2)
+    return el, x / l - el
+
+
+@njit(cache=True, inline="always")
+def _rail_rows(el, xi, h, rail, ti, tf, nbp, idx, wt, sl, cz, cy):
+    """Rows cz (vertical) and cy (lateral), entries 0..3: the rail's displacement in element
+    ``el`` at xi (:func:`_rail_element`; h = :func:`hermite_values` there;
+    FlexibleTrack.rail_weights). Returns the clamped-element compliances a^3 b^3 / (3 EI l^3)
+    (m/N; Roark, fixed-fixed beam), vertical and lateral. One integer division per row
+    (the element's block; its second node may sit in the next block)."""
     l = tf[0]
     npb = ti[2]
-    el = int(math.floor(x / l))
-    el = min(max(el, 0), ti[0] * npb - 2)
-    xi = x / l - el
-    h = hermite_values(xi, l)
+    blk = el // npb
+    first = el - blk * npb
     for k in range(4):
-        node = el + k // 2
-        local = (rail * npb + node % npb) * 5 + k % 2
-        g = _index(ti, nbp, node // npb, local)
-        g2 = _index(ti, nbp, node // npb, local + 2)
-        idx[cz, k], wt[cz, k], sl[cz, k] = g, h[k], h[4 + k]
-        idx[cy, k], wt[cy, k], sl[cy, k] = g2, h[k], h[4 + k]
-    for c in (cz, cy):
-        for k in range(4, WIDTH):
-            idx[c, k] = idx[c, 0]
-            wt[c, k] = 0.0
-            sl[c, k] = 0.0
+        node, block = first + k // 2, blk
+        if node == npb:
+            node, block = 0, blk + 1
+        local = (rail * npb + node) * 5 + k % 2
+        idx[cz, k], wt[cz, k], sl[cz, k] = _index(ti, nbp, block, local), h[k], h[4 + k]
+        idx[cy, k], wt[cy, k], sl[cy, k] = _index(ti, nbp, block, local + 2), h[k], h[4 + k]
     a = xi * (1 - xi)
     a = a * a * a * l * l * l / 3.0
     return a / tf[5], a / tf[6]
@@ -287,11 +350,18 @@ def contact_rows(x_wheels, wheel_rails, x_pinions, ti, tf, nbp, idx, wt, sl, loc
     """All contact rows at window positions (m), in place: rows (n_ch, WIDTH) of DOF indices
     (block-major for nbp = 0, else DOF-type major, :func:`_index`), weights and slopes (1/m),
     ``local`` (n_ch,) m/N. Channels as FlexibleTrack.contact_weights: rail vertical per wheel,
-    rail lateral per wheel, rack longitudinal per pinion, rack vertical per pinion. Unused
-    entries have weight 0 (and a valid index)."""
+    rail lateral per wheel, rack longitudinal per pinion, rack vertical per pinion. A rail row
+    has 4 entries: its entries 4.. are not written (pass zeroed arrays: weight 0 at index 0);
+    the rack rows' unused entries have weight 0 and a valid index. Wheels at the same position
+    as the wheel before them (an axle's two wheels) reuse its element and shape functions."""
     n_w, n_p = x_wheels.size, x_pinions.size
+    el, xi = 0, 0.0
+    h = hermite_values(0.0, tf[0])
     for w in range(n_w):
-        local[w], local[n_w + w] = _rail_rows(x_wheels[w], wheel_rails[w], ti, tf, nbp, idx,
+        if w == 0 or x_wheels[w] != x_wheels[w - 1]:
+            el, xi = _rail_element(x_wheels[w], ti, tf)
+            h = hermite_values(xi, tf[0])
+        local[w], local[n_w + w] = _rail_rows(el, xi, h, wheel_rails[w], ti, tf, nbp, idx,
                                               wt, sl, w, n_w + w)
     for j in range(n_p):
         c = 2 * n_w + j
@@ -354,9 +424,9 @@ def flexible_steps(state, prev, offsets, first_step, last_step, dt, t_start, rec
                    record_every, hist, k_rec, o_ptr, o_idx, o_val, o_off, li, ch_ptr, ch_idx,
                    ch_val, l_ptr, l_idx, l_val, f_ptr, f_idx, f_val, f0, inv_mass, wp, cm,
                    side, period, step, values, tq, tv, tp, ta, origin, forces, disp, speeds,
-                   wheel_x, pinion_x, wheel_rails, cos_a, sin_a, ti, tf, t_inv_mass, sten,
-                   t_val, e_rows, e_ptr, e_idx, e_val, rk_ptr, rk_idx, rk_val, rv_ptr, rv_idx,
-                   rv_val, rf_ptr, rf_idx, rf_val):
+                   wheel_x, pinion_x, wheel_rails, cos_a, sin_a, ti, tf, t_inv_mass, g_idx,
+                   g_val, g_kind, e_rows, e_ptr, e_idx, e_val, rk_ptr, rk_idx, rk_val, rv_ptr,
+                   rv_idx, rv_val, rf_ptr, rf_idx, rf_val):
     """Evaluate and advance vehicle and track over the steps first_step .. first_step + m - 1.
 
     Parameters
@@ -377,7 +447,7 @@ def flexible_steps(state, prev, offsets, first_step, last_step, dt, t_start, rec
     speeds, wheel_x, pinion_x, wheel_rails, cos_a, sin_a
         Row speeds (m/s), contact positions from the vehicle centre (m), wheels' rails,
         pinion pressure angle.
-    ti, tf, t_inv_mass, sten .. e_val
+    ti, tf, t_inv_mass, g_idx .. e_val
         :func:`track_arrays` (track vectors DOF-type major, :func:`permute`).
     rk_*, rv_*
         Frozen rail DOFs' displacement and velocity rows of B (compressed over the 16 rail
@@ -481,13 +551,9 @@ def flexible_steps(state, prev, offsets, first_step, last_step, dt, t_start, rec
             for j in range(n_p):
                 fb[n_r + j] = -cos_a[j] * row[fm0 + j]
                 fb[n_r + n_p + j] = -sin_a[j] * row[fm0 + j]
-            for m in range(acc.size):
-                acc[m] = 0.0
-            for c in range(n_ch):
-                for k in range(4 if c < n_r else WIDTH):
-                    acc[idx[c, k]] += wt[c, k] * fb[c]
-            track_accelerations(acc, q, v, ti, t_inv_mass, sten, t_val, e_rows, e_ptr, e_idx,
+            track_accelerations(acc, q, v, ti, g_idx, g_val, g_kind, e_rows, e_ptr, e_idx,
                                 e_val)
+            track_load(acc, idx, wt, fb, n_r, t_inv_mass)
             if s_i == last_step:
                 continue
             zhai_advance(row[:n], row[v0:v0 + ny], row[a0:a0 + ny], prev[b], s_i == 0, dt)
