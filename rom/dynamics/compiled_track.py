@@ -265,13 +265,11 @@ def _rail_element(x, ti, tf):
 
 
 @njit(cache=True, inline="always")
-def _rail_rows(el, xi, h, rail, ti, tf, nbp, idx, wt, sl, cz, cy):
+def _rail_rows(el, h, rail, ti, nbp, idx, wt, sl, cz, cy):
     """Rows cz (vertical) and cy (lateral), entries 0..3: the rail's displacement in element
-    ``el`` at xi (:func:`_rail_element`; h = :func:`hermite_values` there;
-    FlexibleTrack.rail_weights). Returns the clamped-element compliances a^3 b^3 / (3 EI l^3)
-    (m/N; Roark, fixed-fixed beam), vertical and lateral. One integer division per row
-    (the element's block; its second node may sit in the next block)."""
-    l = tf[0]
+    ``el`` (:func:`_rail_element`; h = :func:`hermite_values` at its xi;
+    FlexibleTrack.rail_weights). One integer division per row (the element's block; its
+    second node may sit in the next block)."""
     npb = ti[2]
     blk = el // npb
     first = el - blk * npb
@@ -282,6 +280,13 @@ def _rail_rows(el, xi, h, rail, ti, tf, nbp, idx, wt, sl, cz, cy):
         local = (rail * npb + node) * 5 + k % 2
         idx[cz, k], wt[cz, k], sl[cz, k] = _index(ti, nbp, block, local), h[k], h[4 + k]
         idx[cy, k], wt[cy, k], sl[cy, k] = _index(ti, nbp, block, local + 2), h[k], h[4 + k]
+
+
+@njit(cache=True, inline="always")
+def _rail_compliance(xi, tf):
+    """The clamped-element compliances a^3 b^3 / (3 EI l^3) (m/N; Roark, fixed-fixed beam) at
+    xi = a / l of the rail element, vertical and lateral."""
+    l = tf[0]
     a = xi * (1 - xi)
     a = a * a * a * l * l * l / 3.0
     return a / tf[5], a / tf[6]
@@ -318,7 +323,9 @@ def _rack_segment(x, ti, tf, nbp, idx, wt, sl, cx, cz, k0):
 def _rack_rows(x, ti, tf, nbp, idx, wt, sl, cx, cz):
     """Rows cx, cz: the rack's longitudinal and vertical displacement under a pinion at window
     position x (m), blended across a joint over the load spread (FlexibleTrack.rack_weights:
-    fraction lambda = (x - J) / spread + 1/2 on the segment ahead, clipped to 0..1)."""
+    fraction lambda = (x - J) / spread + 1/2 on the segment ahead, clipped to 0..1). Outside
+    the blend (lambda 0 or 1) the one segment under x fills entries 0..5 and entries 6..11
+    get weight 0."""
     seg, length, spread = tf[2], tf[3], tf[8]
     joint = np.rint(x / seg) * seg
     if spread > 0:
@@ -329,8 +336,18 @@ def _rack_rows(x, ti, tf, nbp, idx, wt, sl, cx, cz):
         lam = 1.0
     elif joint >= length:
         lam = 0.0
-    xa = min(x, joint - 1e-9) if lam < 1.0 else x
-    xb = max(x, joint) if lam > 0.0 else x
+    if lam == 0.0 or lam == 1.0:  # outside the blend (most steps): one segment, at x
+        _rack_segment(min(max(x, 0.0), length), ti, tf, nbp, idx, wt, sl, cx, cz, 0)
+        keep = (1.0 if x < joint else 0.0) if lam == 0.0 else (0.0 if x < joint else 1.0)
+        for c in (cx, cz):
+            for k in range(6):
+                sl[c, k] *= keep  # the blend's slope factor, (1 - lambda) behind or lambda ahead
+                idx[c, 6 + k] = idx[c, k]
+                wt[c, 6 + k] = 0.0
+                sl[c, 6 + k] = 0.0
+        return
+    xa = min(x, joint - 1e-9)
+    xb = max(x, joint)
     _rack_segment(min(max(xa, 0.0), length), ti, tf, nbp, idx, wt, sl, cx, cz, 0)
     _rack_segment(min(max(xb, 0.0), length), ti, tf, nbp, idx, wt, sl, cx, cz, 6)
     inside = 1.0 / max(spread, 1e-300) if 0.0 < lam < 1.0 else 0.0
@@ -357,12 +374,14 @@ def contact_rows(x_wheels, wheel_rails, x_pinions, ti, tf, nbp, idx, wt, sl, loc
     n_w, n_p = x_wheels.size, x_pinions.size
     el, xi = 0, 0.0
     h = hermite_values(0.0, tf[0])
+    lz, ly = 0.0, 0.0
     for w in range(n_w):
         if w == 0 or x_wheels[w] != x_wheels[w - 1]:
             el, xi = _rail_element(x_wheels[w], ti, tf)
             h = hermite_values(xi, tf[0])
-        local[w], local[n_w + w] = _rail_rows(el, xi, h, wheel_rails[w], ti, tf, nbp, idx,
-                                              wt, sl, w, n_w + w)
+            lz, ly = _rail_compliance(xi, tf)
+        _rail_rows(el, h, wheel_rails[w], ti, nbp, idx, wt, sl, w, n_w + w)
+        local[w], local[n_w + w] = lz, ly
     for j in range(n_p):
         c = 2 * n_w + j
         _rack_rows(x_pinions[j], ti, tf, nbp, idx, wt, sl, c, c + n_p)
