@@ -14,6 +14,7 @@ from rackdyn.rom.dynamics.compiled_track import (
     track_accelerations,
     track_arrays,
     track_load,
+    track_vectors,
     window_origin,
     zhai_advance,
 )
@@ -76,7 +77,7 @@ def test_contact_rows_equal_the_numpy_contact_weights(track):
         assert np.allclose(local, ref.local, rtol=1e-13, atol=0.0)
         # the loop's numbering (DOF-type major with ghosts) is the same rows permuted
         idx_p = np.zeros_like(idx)
-        contact_rows(xw, rails, xp, ti, tf, track.n_blocks + 2, idx_p, wt, sl, local)
+        contact_rows(xw, rails, xp, ti, tf, ti[7], idx_p, wt, sl, local)
         perm = permute(np.arange(n), track.block_size, track.n_blocks)
         assert np.array_equal(idx_p[wt != 0], perm[idx[wt != 0]])
     # the window's rear end: the last joint at least the margin behind the rear contact
@@ -100,15 +101,15 @@ def test_track_accelerations_are_m_inverse_of_load_minus_kq_minus_cv(track):
     ref = track.contact_weights(xw, rails, xp)
     load = _dense(ref.index, ref.weight, track.n_dof).T @ forces
     want = (load - track.stiffness @ q - track.damping @ v) / track.mass
-    size = track.block_size * (track.n_blocks + 2)
-    acc, qp, vp = np.zeros(size), np.zeros(size), np.zeros(size)
+    acc, qp, vp = (a[0] for a in track_vectors(1, track.block_size, track.n_blocks, 3))
+    size = acc.size
     ghosts = np.setdiff1d(np.arange(size), perm)
     acc[perm] = rng.normal(size=track.n_dof)  # last step's values: overwritten
     qp[perm], vp[perm] = q, v
     track_accelerations(acc, qp, vp, ti, *sten)
     idx = np.zeros((20, WIDTH), np.int64)
     wt, sl, local = np.zeros((20, WIDTH)), np.zeros((20, WIDTH)), np.zeros(20)
-    contact_rows(xw, rails, xp, ti, tf, track.n_blocks + 2, idx, wt, sl, local)
+    contact_rows(xw, rails, xp, ti, tf, ti[7], idx, wt, sl, local)
     track_load(acc, idx, wt, forces, 16, inv_mass)
     scale = np.abs(track.stiffness @ q / track.mass).max()
     assert np.max(np.abs(acc[perm] - want)) < 1e-12 * scale

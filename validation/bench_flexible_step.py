@@ -120,9 +120,10 @@ def step_parts(calls: int = 20000, repeats: int = 7) -> dict[str, float]:
     """CPU time (s) per call of each part of the step (module docstring), in step order."""
     a = captured_arguments()
     b = 0
-    q, v, acc, pq = (a[k][b].copy() for k in ("tq", "tv", "ta", "tp"))
     ti, tf = a["ti"], a["tf"]
-    nb = int(ti[0])
+    q, v, acc, pq = (x[0] for x in ct.track_vectors(1, int(ti[1]), int(ti[0])))  # aligned
+    for x, k in ((q, "tq"), (v, "tv"), (acc, "ta"), (pq, "tp")):
+        x[:] = a[k][b]
     track = tuple(a[k] for k in ("g_idx", "g_val", "g_kind", "e_rows", "e_ptr", "e_idx",
                                  "e_val"))
     n_w, n_p = a["wheel_x"].size, a["pinion_x"].size
@@ -138,10 +139,14 @@ def step_parts(calls: int = 20000, repeats: int = 7) -> dict[str, float]:
         if not record:
             args["record_start"] = 2**62
         steps = a["offsets"].shape[0]
+        vectors = ct.track_vectors(a["tq"].shape[0], int(ti[1]), int(ti[0]))  # aligned
 
         def run():
             fresh = [x.copy() if isinstance(x, np.ndarray) else x
                      for x in (args[k] for k in ARGUMENTS)]
+            for x, k in zip(vectors, ("tq", "tv", "tp", "ta"), strict=True):
+                x[...] = args[k]
+                fresh[ARGUMENTS.index(k)] = x
             ct.flexible_steps(*fresh)
         return _best(run, steps, repeats)
 
@@ -156,7 +161,7 @@ def step_parts(calls: int = 20000, repeats: int = 7) -> dict[str, float]:
             lambda: _repeat_load(calls, acc, idx, wt, a["forces"][b], 2 * n_w,
                                  a["t_inv_mass"]), calls, repeats),
         "contact_rows (W(x), 8 wheels + pinions)": _best(
-            lambda: _repeat_rows(calls, xw, a["wheel_rails"], xp, ti, tf, nb + 2, idx, wt, sl,
+            lambda: _repeat_rows(calls, xw, a["wheel_rails"], xp, ti, tf, ti[7], idx, wt, sl,
                                  local, ds), calls, repeats),
         "zhai_advance (track)": _best(
             lambda: _repeat_zhai(calls, q, v, acc, pq, a["dt"]), calls, repeats),

@@ -46,12 +46,18 @@ from rackdyn.rom.dynamics.compiled import (
 from rackdyn.rom.track.flexible import WIDTH  # entries per contact row
 
 __all__ = ["TRACK_FLOATS", "TRACK_INTS", "WIDTH", "contact_rows", "flexible_steps",
-           "hermite_values", "permute", "track_accelerations", "track_arrays", "track_load",
-           "window_origin", "zhai_advance"]
+           "ROW_START", "hermite_values", "permute", "row_stride", "track_accelerations",
+           "track_arrays", "track_load", "track_vectors", "window_origin", "zhai_advance"]
 
 TRACK_INTS = ("n_blocks", "block_size", "nodes_per_block", "segment_bays", "n_sleepers",
-              "n_dof", "n_pinions")
-"""Order of the integer track vector ``ti``."""
+              "n_dof", "n_pinions", "row_stride")
+"""Order of the integer track vector ``ti`` (row_stride: :func:`row_stride`)."""
+
+ROW_START = 4
+"""Position of block 0 in each DOF type's row of the loop's vectors (the ghost block before
+it at ROW_START - 1): with a row stride that is a multiple of 4 every row starts 32-byte
+aligned (4 doubles), which took the stencil from 3.1-3.2 to 2.6-2.7 us per step against
+rows of n_blocks + 2 starting at 1 (rackdyn.validation.bench_flexible_step)."""
 TRACK_FLOATS = ("element_length", "bay", "block_length", "length", "window_margin",
                 "rail_EI_vertical", "rail_EI_lateral", "rack_contact_height",
                 "rack_load_spread", "rack_kx", "rack_kz", "rack_fastener_offset", "joint_gap")
@@ -62,9 +68,10 @@ def track_arrays(track, n_pinions: int) -> tuple:
     """Data of a FlexibleTrack for :func:`flexible_steps`: (ti, tf, inv_mass, *stencil).
 
     Inside the compiled loop the track's vectors are held **DOF-type major** with a ghost block
-    at each end: track DOF g sits at ``(g % block_size) (n_blocks + 2) + g // block_size + 1``
-    (:func:`permute`), so one DOF type runs contiguously over the blocks and the ghosts (always
-    0) stand for the track beyond the window. K, C and the mass depend only on block indices
+    at each end: track DOF g sits at ``(g % block_size) stride + g // block_size + ROW_START``
+    (:func:`permute`, :func:`row_stride`), so one DOF type runs contiguously over the blocks,
+    each row 32-byte aligned, and the ghosts (always 0, like the padding between rows) stand
+    for the track beyond the window. K, C and the mass depend only on block indices
     in the window's interior (rackdyn.rom.track.flexible), so the interior block rows of
     M^-1 K and M^-1 C are one **stencil** -- (local row, local column, block offset; values)
     read off a middle block row -- and -M^-1 (K q + C q') is one contiguous loop over all
@@ -87,14 +94,15 @@ def track_arrays(track, n_pinions: int) -> tuple:
     nb, bs, n = track.n_blocks, track.block_size, track.n_dof
     if nb < 3:
         raise ValueError(f"n_blocks = {nb}: the compiled flexible loop needs at least 3")
+    stride = row_stride(nb)
     ti = np.array([nb, bs, p.segment_bays * p.rail_elements, p.segment_bays,
-                   track.n_sleepers, n, n_pinions], np.int64)
+                   track.n_sleepers, n, n_pinions, stride], np.int64)
     tf = np.array([track.element_length, p.bay, track.block_length, track.length,
                    p.window_margin, p.rail_E * p.rail_Iy, p.rail_E * p.rail_Iz,
                    p.rack_contact_height, p.rack_load_spread, p.rack_kx, p.rack_kz,
                    p.rack_fastener_offset, p.joint_gap])
     perm = permute(np.arange(n), bs, nb)
-    nbp, size = nb + 2, bs * (nb + 2)
+    size = _vector_size(bs, nb)
     scale = sp.diags(1.0 / track.mass)
     k, c = sp.csr_matrix(scale @ track.stiffness), sp.csr_matrix(scale @ track.damping)
     both = sp.coo_matrix(abs(k) + abs(c))
@@ -105,6 +113,8 @@ def track_arrays(track, n_pinions: int) -> tuple:
     if np.unique(sten[:, 0]).size != bs:  # each row's first group writes it (no zeroing)
         raise ValueError("a track DOF without stiffness or damping: the stencil needs every "
                          "local row")
+    if np.abs(sten[:, 2]).max() > 1:  # one ghost block at each end
+        raise ValueError("the track couples blocks further apart than neighbours")
     val = np.stack([np.asarray(m[rows, cols]).ravel() for m in (k, c)], axis=-1)
     # the stencil on every block of the window (columns outside it dropped), as matrices
     blocks = np.arange(nb)
@@ -127,13 +137,14 @@ def track_arrays(track, n_pinions: int) -> tuple:
     e_val = np.stack([np.asarray(m[rr, pattern.indices]).ravel() for m in rest], axis=-1)
     inv_mass = np.zeros(size)
     inv_mass[perm] = 1.0 / track.mass
-    return (ti, tf, inv_mass, *_row_groups(sten, val, nbp), e_rows.astype(np.int64), ptr,
+    return (ti, tf, inv_mass, *_row_groups(sten, val, stride), e_rows.astype(np.int64), ptr,
             pattern.indices.astype(np.int64), np.ascontiguousarray(e_val))
 
 
-def _row_groups(sten, val, nbp: int) -> tuple:
+def _row_groups(sten, val, stride: int) -> tuple:
     """The stencil (local row, local column, block offset; k, c) as the row groups of
-    :func:`track_arrays` (``g_idx``, ``g_val``, ``g_kind``) for rows of nbp positions."""
+    :func:`track_arrays` (``g_idx``, ``g_val``, ``g_kind``) for rows of ``stride``
+    positions."""
     order = np.lexsort((sten[:, 2], sten[:, 1], val[:, 1] != 0.0, sten[:, 0]))
     sten, val = sten[order], val[order]
     g_idx, g_val, g_kind = [], [], []
@@ -141,23 +152,49 @@ def _row_groups(sten, val, nbp: int) -> tuple:
         mine = np.flatnonzero(sten[:, 0] == i)
         for a in range(0, mine.size, 2):
             pair = mine[a:a + 2]
-            cols = sten[pair, 1] * nbp + sten[pair, 2] + 1
+            cols = sten[pair, 1] * stride + sten[pair, 2] + ROW_START
             kc = val[pair].ravel()
             if pair.size == 1:  # a zero entry of the same column
                 cols = np.append(cols, cols[0])
                 kc = np.append(kc, [0.0, 0.0])
-            g_idx.append([i * nbp + 1, cols[0], cols[1]])
+            g_idx.append([i * stride + ROW_START, cols[0], cols[1]])
             g_val.append(-kc)
             g_kind.append(int(np.any(kc[1::2] != 0.0)) + 2 * (a == 0))
     return (np.array(g_idx, np.int64), np.ascontiguousarray(g_val, dtype=float),
             np.array(g_kind, np.int64))
 
 
+def row_stride(n_blocks: int) -> int:
+    """Positions per DOF type in the loop's vectors: the n_blocks blocks from ROW_START, the
+    ghost blocks before and after them (the one after may be the next row's first, padding,
+    position), rounded up to a multiple of 4 doubles (32 bytes)."""
+    return 4 * ((ROW_START + n_blocks + 3) // 4)
+
+
+def _vector_size(block_size: int, n_blocks: int) -> int:
+    """Length of the loop's track vectors: block_size rows of :func:`row_stride` and the last
+    row's ghost after it, rounded to a multiple of 4."""
+    return block_size * row_stride(n_blocks) + 4
+
+
 def permute(g, block_size: int, n_blocks: int):
     """Position of track DOF g (block-major numbering) in the compiled loop's DOF-type-major
-    vectors of size block_size (n_blocks + 2): (g % block_size) (n_blocks + 2) +
-    g // block_size + 1 (a ghost block at each end)."""
-    return (g % block_size) * (n_blocks + 2) + g // block_size + 1
+    vectors (:func:`track_vectors`): (g % block_size) stride + g // block_size + ROW_START
+    (stride = :func:`row_stride`; a ghost block at each end of each row)."""
+    return (g % block_size) * row_stride(n_blocks) + g // block_size + ROW_START
+
+
+def track_vectors(n_rows: int, block_size: int, n_blocks: int, count: int = 4) -> list:
+    """``count`` zero arrays (n_rows, size) for the loop's track vectors (q, q', previous q'',
+    q''), the first row on a 64-byte boundary, so that every row of every DOF type starts
+    32-byte aligned (:data:`ROW_START`; the size is a multiple of 4)."""
+    size = _vector_size(block_size, n_blocks)
+    out = []
+    for _ in range(count):
+        buf = np.zeros(n_rows * size + 8)
+        lead = (-buf.ctypes.data % 64) // 8
+        out.append(buf[lead:lead + n_rows * size].reshape(n_rows, size))
+    return out
 
 
 @njit(cache=True, fastmath={"contract"})
@@ -228,10 +265,10 @@ def hermite_values(xi, length):
 @njit(cache=True, inline="always")
 def _index(ti, nbp, block, local):
     """Index of the DOF ``local`` of ``block``: block-major (FlexibleTrack's numbering) for
-    nbp = 0, else DOF-type major with ghosts (:func:`permute`, nbp = n_blocks + 2)."""
+    nbp = 0, else DOF-type major with ghosts (:func:`permute`, nbp = the row stride ti[7])."""
     if nbp == 0:
         return block * ti[1] + local
-    return local * nbp + block + 1
+    return local * nbp + block + ROW_START
 
 
 @njit(cache=True, inline="always")
@@ -390,11 +427,10 @@ def contact_rows(x_wheels, wheel_rails, x_pinions, ti, tf, nbp, idx, wt, sl, loc
 
 
 @njit(cache=True, inline="always")
-def _shift(arr, k, nb):
+def _shift(arr, k, nb, stride):
     """shift_state in place on a DOF-type-major vector with ghosts: every DOF type moves back
     by k blocks, the k front blocks start at 0."""
-    nbp = nb + 2
-    for i0 in range(1, arr.size, nbp):
+    for i0 in range(ROW_START, arr.size - 4, stride):
         for b in range(nb - k):
             arr[i0 + b] = arr[i0 + b + k]
         for b in range(max(nb - k, 0), nb):
@@ -408,7 +444,7 @@ def _track_outputs(out, col, q, d, s, pinion_x, origin, ti, tf, n_w):
     at the support nearest to it, then the smallest joint opening (FlexibleKernel.outputs;
     q DOF-type major)."""
     n_p, nsb, n_blocks = pinion_x.size, ti[3], ti[0]
-    nbp = n_blocks + 2
+    nbp = ti[7]
     for w in range(n_w):
         out[col + w] = d[w]
     col += n_w
@@ -432,7 +468,8 @@ def _track_outputs(out, col, q, d, s, pinion_x, origin, ti, tf, n_w):
         out[col + 3] = fz
         col += 4
     low = np.inf
-    ahead, behind = _rack_local(ti, 0, 0) * nbp + 1, _rack_local(ti, nsb, 0) * nbp + 1
+    ahead = _rack_local(ti, 0, 0) * nbp + ROW_START
+    behind = _rack_local(ti, nsb, 0) * nbp + ROW_START
     for blk in range(n_blocks - 1):
         low = min(low, tf[12] + q[ahead + blk + 1] - q[behind + blk])
     out[col] = low
@@ -456,8 +493,9 @@ def flexible_steps(state, prev, offsets, first_step, last_step, dt, t_start, rec
         frozen); ``hist`` has the base outputs then the track outputs (:func:`_track_outputs`).
     t_start : float
         Time of step 0 (s): contacts at s = v (t_start + step dt) + x_contact.
-    tq, tv, tp, ta : (batch, block_size (n_blocks + 2))
-        Track q, q', previous q'' and q'' (work), DOF-type major (:func:`permute`), in the
+    tq, tv, tp, ta : (batch, size)
+        Track q, q', previous q'' and q'' (work), DOF-type major (:func:`permute`,
+        :func:`track_vectors`), in the
         window of ``origin`` (batch,) m.
     forces : (batch, n_ch)
         Contact forces on the track of the last step (N; the local compliance's lag).
@@ -487,7 +525,7 @@ def flexible_steps(state, prev, offsets, first_step, last_step, dt, t_start, rec
     n_w, n_p = wheel_x.size, pinion_x.size
     n_r = 2 * n_w
     n_ch = n_r + 2 * n_p
-    nb = ti[0]
+    nb, stride = ti[0], ti[7]
     seg = tf[2]
     n_base = o_ptr.size - 1
     idx = np.zeros((n_ch, WIDTH), np.int64)
@@ -517,15 +555,15 @@ def flexible_steps(state, prev, offsets, first_step, last_step, dt, t_start, rec
             org = window_origin(rear, tf)
             if org != origin[b]:
                 k = int(np.rint((org - origin[b]) / seg))
-                _shift(q, k, nb)
-                _shift(v, k, nb)
-                _shift(pq, k, nb)
+                _shift(q, k, nb, stride)
+                _shift(v, k, nb, stride)
+                _shift(pq, k, nb, stride)
                 origin[b] = org
             for w in range(n_w):
                 xw[w] = s + wheel_x[w] - org
             for j in range(n_p):
                 xp[j] = s + pinion_x[j] - org
-            contact_rows(xw, wheel_rails, xp, ti, tf, nb + 2, idx, wt, sl, local)
+            contact_rows(xw, wheel_rails, xp, ti, tf, stride, idx, wt, sl, local)
             for c in range(n_ch):
                 dc = local[c] * fb[c]
                 rc = 0.0

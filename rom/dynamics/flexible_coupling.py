@@ -359,7 +359,7 @@ class CompiledFlexibleKernel(FlexibleKernel):
                       bar):
         """Advance ``state`` (batch, size) and the track over steps 0..n_steps; the recorded
         outputs (batch, n_rec, n_out) as integrator.integrate returns them."""
-        from rackdyn.rom.dynamics.compiled_track import flexible_steps, permute
+        from rackdyn.rom.dynamics.compiled_track import flexible_steps, permute, track_vectors
         from rackdyn.rom.dynamics.integrator import CHUNK_STEPS, _check_chunk
 
         lay = self.layout
@@ -370,8 +370,8 @@ class CompiledFlexibleKernel(FlexibleKernel):
         prev = np.empty((state.shape[0], lay.n + lay.FC.stop - lay.FC.start))
         ti = self.track_arguments[0]
         perm = permute(np.arange(self.q.shape[1]), int(ti[1]), int(ti[0]))
-        size = (int(ti[0]) + 2) * int(ti[1])  # DOF-type major, a ghost block at each end
-        q, v, tp, ta = (np.zeros((self.q.shape[0], size)) for _ in range(4))
+        # DOF-type major, a ghost block at each end of each DOF type's aligned row
+        q, v, tp, ta = track_vectors(self.q.shape[0], int(ti[1]), int(ti[0]))
         q[:, perm], v[:, perm] = self.q, self.v
         args = self.kernel.kernel_arguments()
         o_args = self.kernel.output_arguments()
