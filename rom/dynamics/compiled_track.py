@@ -56,8 +56,9 @@ TRACK_INTS = ("n_blocks", "block_size", "nodes_per_block", "segment_bays", "n_sl
 ROW_START = 4
 """Position of block 0 in each DOF type's row of the loop's vectors (the ghost block before
 it at ROW_START - 1): with a row stride that is a multiple of 4 every row starts 32-byte
-aligned (4 doubles), which took the stencil from 3.1-3.2 to 2.6-2.7 us per step against
-rows of n_blocks + 2 starting at 1 (rackdyn.validation.bench_flexible_step)."""
+aligned (4 doubles), which took the stencil from 3.3-3.4 to 2.8 us per step against rows of
+n_blocks + 2 starting at 1 (rackdyn.validation.bench_flexible_step; 3.1-3.2 to 2.6-2.7 in a
+layout test of the stencil alone)."""
 TRACK_FLOATS = ("element_length", "bay", "block_length", "length", "window_margin",
                 "rail_EI_vertical", "rail_EI_lateral", "rack_contact_height",
                 "rack_load_spread", "rack_kx", "rack_kz", "rack_fastener_offset", "joint_gap")
@@ -86,7 +87,8 @@ def track_arrays(track, n_pinions: int) -> tuple:
     entries (a single entry is paired with a zero of its own column); the first group of a
     row writes it, the others add to it. Measured against one loop per entry
     (rackdyn.validation.bench_flexible_step): the pairs and the mass folded into the stencil
-    take the product from 5.6 to 3.7 us per step at 40 blocks, fused multiply-adds to 3.1.
+    take the product from 5.6 to 3.7 us per step at 40 blocks, fused multiply-adds to 3.1-3.4,
+    the aligned rows (:data:`ROW_START`) to 2.8.
     ``inv_mass`` (0 on the ghosts, in the loop's order) scales the contact loads
     (:func:`track_load`).
     """
