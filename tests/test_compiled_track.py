@@ -56,7 +56,8 @@ def _dense(index, weight, n_dof):
 def test_contact_rows_equal_the_numpy_contact_weights(track):
     """Rail (vertical, lateral), rack (longitudinal, vertical) rows, their slopes and the
     local compliance at positions over element ends, mid-bay and across the rack joints'
-    blend (the first joint in the window, at 2.4 m, and joints further on)."""
+    blend (the first joint in the window, at 2.4 m, and joints further on), and for axles
+    (two wheels at one position)."""
     seg = track.block_length
     rng = np.random.default_rng(3)
     ti, tf = track_arrays(track, 2)[:2]
@@ -65,6 +66,9 @@ def test_contact_rows_equal_the_numpy_contact_weights(track):
                  for _ in range(3)]
     for j in range(1, 6):  # a pinion around each joint, inside and outside the blend
         positions.append(np.full(8, j * seg) + np.linspace(-0.2, 0.2, 8))
+    # axles: each wheel pair at one position on rails 0 and 1 (the second reuses the first's
+    # element and shape functions), one pair on a node, one on a block boundary
+    positions.append(np.repeat([0.15, seg, rng.uniform(0.0, track.length - 0.7), 5.1], 2))
     for xw in positions:
         xp = np.array([xw[3], xw[6]])
         ref = track.contact_weights(xw, rails, xp)
