@@ -29,3 +29,18 @@ def test_least_time_fit_takes_the_least_run_of_each_duration():
         fixed, slope = least_time_fit(runs, column)
         assert fixed == pytest.approx(1.0) and slope == pytest.approx(0.02)
     assert fit_cost([r[0] for r in runs], [r[1] for r in runs])[1] > 0.021
+
+
+def test_user_environment_undoes_the_benchmarks_own_thread_pinning(monkeypatch):
+    """The commands it times run as a user's would: a thread variable the user had keeps its
+    value, one the user had not set is removed (this process pins them all to 1)."""
+    import os
+
+    from rackdyn.validation import bench_dynamics as bench
+
+    assert os.environ["OMP_NUM_THREADS"] == "1"  # pinned at import
+    monkeypatch.setattr(bench, "_USER_THREADS", {"OMP_NUM_THREADS": None,
+                                                 "MKL_NUM_THREADS": "4"})
+    env = bench.user_environment()
+    assert "OMP_NUM_THREADS" not in env and env["MKL_NUM_THREADS"] == "4"
+    assert env["PATH"] == os.environ["PATH"]

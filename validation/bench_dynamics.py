@@ -4,7 +4,8 @@ Run ``python -m rackdyn.validation.bench_dynamics`` (options: ``--duration S`` s
 settling, default 20; ``--batch N`` operating points in the batch run, default 6;
 ``--profile`` adds a cProfile of a 2 s run, top entries by internal time; ``--no-cli`` skips
 the ``rackdyn simulate`` subprocess runs; ``--repeats N`` runs of each command duration;
-``--flexible-only`` runs only the flexible-track section, :func:`flexible_figures`).
+``--flexible-only`` runs only the flexible-track section, :func:`flexible_figures`;
+``--report`` also times a cold ``rackdyn report``, :func:`cold_report_time`, about 2-3 minutes).
 
 Prints, for the default case pinned to what the figures are about: the lumped track
 (``track.model = "lumped"``) at dt = 1e-4 s (:data:`PINNED_CASE_TOML`, also the case file of
@@ -42,8 +43,10 @@ beside the figures: on a shared machine the other core may be busy.
 
 import os
 
-for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
-             "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS"):
+_THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
+_USER_THREADS = {_var: os.environ.get(_var) for _var in _THREAD_VARS}
+for _var in _THREAD_VARS:
     os.environ[_var] = "1"
 
 import argparse  # noqa: E402
@@ -104,6 +107,43 @@ _FIRST_CALL = (
 )
 
 
+def user_environment() -> dict:
+    """The environment a user's command runs in: this process's, with the thread variables
+    this benchmark pins for itself (one BLAS thread) as they were before it pinned them."""
+    env = dict(os.environ)
+    for var, value in _USER_THREADS.items():
+        if value is None:
+            env.pop(var, None)
+        else:
+            env[var] = value
+    return env
+
+
+def cold_report_time() -> tuple[float, float]:
+    """(wall, CPU) [s] of ``rackdyn report`` from a cold start, install excluded: a new
+    process in the user's environment (:func:`user_environment`, both cores), an empty
+    ``RACKDYN_CACHE_DIR`` (the FE curve is computed), a new output directory; the numba cache
+    as installed (compiled on the first call of an installation, :func:`first_call_times`).
+    CPU: user + system time of the finished child and its workers."""
+    import resource
+    import shutil
+    import subprocess
+    import sys
+    import tempfile
+
+    exe = shutil.which("rackdyn")
+    cmd = [exe] if exe else [sys.executable, "-m", "rackdyn.validation.cli"]
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(user_environment(), RACKDYN_CACHE_DIR=os.path.join(tmp, "cache"))
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        subprocess.run(cmd + ["report", "--out", os.path.join(tmp, "report")], env=env,
+                       check=True, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
 def first_call_times() -> tuple[float, float]:
     """(compile, cached) wall time [s] of a first 0.1 s simulation in a new process."""
     import subprocess
@@ -148,7 +188,8 @@ def cli_runs(durations=CLI_DURATIONS, repeats: int = 2) -> list[tuple[float, flo
                 t0 = time.perf_counter()
                 subprocess.run(cmd + ["simulate", "--case", case, "--duration", str(d),
                                       "--out", os.path.join(tmp, f"{d}-{r}")],
-                               check=True, capture_output=True, text=True)
+                               check=True, capture_output=True, text=True,
+                               env=user_environment())
                 wall = time.perf_counter() - t0
                 after = resource.getrusage(resource.RUSAGE_CHILDREN)
                 cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -256,9 +297,12 @@ def main(argv=None) -> None:
                         help="runs of each rackdyn simulate duration")
     parser.add_argument("--flexible-only", action="store_true",
                         help="only the flexible-track figures (issue 11)")
+    parser.add_argument("--report", action="store_true",
+                        help="also time a cold rackdyn report (about 2-3 minutes)")
     args = parser.parse_args(argv)
     if args.flexible_only:
         flexible_figures(args.duration)
+        report_figure(args.report)
         return
     case = pinned_case()
     series = synthetic_series()
@@ -356,6 +400,22 @@ def main(argv=None) -> None:
         pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(12)
         print(buf.getvalue())
     flexible_figures(args.duration)
+    report_figure(args.report)
+
+
+#: Budget of a cold ``rackdyn report`` on 2 cores [s]: issue 11's 3 minutes with the flexible
+#: track the default (issue 10's 90 s was set for the lumped default, met at 58 s).
+REPORT_BUDGET_S = 180.0
+
+
+def report_figure(run: bool) -> None:
+    """Print the cold ``rackdyn report`` time (:func:`cold_report_time`) when ``run``."""
+    if not run:
+        return
+    wall, cpu = cold_report_time()
+    print(f"rackdyn report from a cold start (empty RACKDYN_CACHE_DIR, numba cache warm): "
+          f"{wall:.1f} s wall, {cpu:.1f} s CPU of both cores; target < {REPORT_BUDGET_S:.0f} s: "
+          f"{'met' if wall < REPORT_BUDGET_S else 'NOT met'}  [{_load()}]")
 
 
 def flexible_figures(duration: float) -> None:
