@@ -141,6 +141,7 @@ KILL_MID_WRITE = """
 import os, signal, sys
 import numpy as np
 from rackdyn.meshes.case import default_case
+from rackdyn.meshes.files import atomic_write
 from rackdyn.rom.stiffness.fourier import fit_fourier
 from rackdyn.validation import sweep
 
@@ -157,7 +158,7 @@ def write_then_die(path, text):
                 fh.write(text[: len(text) // 2])
                 fh.flush()
             os.kill(os.getpid(), signal.SIGKILL)
-        return sweep.atomic_write(path, half)
+        return atomic_write(path, half)
     return real(path, text)
 
 sweep.atomic_write_text = write_then_die
@@ -214,3 +215,22 @@ def test_report_refuses_a_sweep_of_other_inputs_before_computing(tmp_path, monke
     with pytest.raises(sweep.SweepInputsError, match="duration_s 9.0 -> 20.0"):
         report.build_report(case, tmp_path, ["iso"], progress=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep"]
+
+
+def test_kept_histories_are_written_as_rackdyn_simulate_writes_them(tmp_path, series):
+    """A kept point's histories: the one histories writer (simulate.write_histories), so the
+    file reads back as the run's frame, columns non-null and uncompressed."""
+    import pyarrow.parquet as pq
+    from rackdyn.meshes.case import default_case
+    from rackdyn.validation.sweep import histories_path
+
+    case = default_case().replace("track", model="lumped").replace("operation", time_step=1e-4)
+    point = OperatingPoint("analytical", 0.1, 30 / 3.6)
+    run_sweep(case, tmp_path, ["analytical"], [0.1], [30 / 3.6], duration=0.05, workers=1,
+              progress=False, stiffness={"analytical": series}, keep_histories=[point])
+    path = histories_path(tmp_path, point)
+    meta = pq.ParquetFile(path).metadata
+    assert meta.row_group(0).column(1).compression == "UNCOMPRESSED"
+    table = pq.read_table(path)
+    assert not any(f.nullable for f in table.schema)
+    assert "mesh_force_1_N" in table.column_names and table.num_rows == 251

@@ -42,7 +42,7 @@ from pathlib import Path
 import pandas as pd
 from rackdyn.fem.methods import METHODS
 from rackdyn.meshes.case import Case
-from rackdyn.meshes.files import atomic_write, atomic_write_text
+from rackdyn.meshes.files import atomic_write_text
 from rackdyn.meshes.provenance import code_version, stable_hash
 from rackdyn.rom.stiffness.model import method_series
 
@@ -130,11 +130,13 @@ def _worker_init() -> None:
 
 def _task(case, stiffness, points, duration, seed, history_paths):
     """One batch of points of one method; writes the kept histories; returns the rows."""
+    from rackdyn.rom.dynamics.simulate import write_histories
+
     keep = tuple(p for p in points if history_paths.get(p))
     done = run_points(case, stiffness, points, duration, seed, keep)
     for p, (_, hist) in zip(points, done, strict=True):
         if hist is not None:
-            atomic_write(history_paths[p], lambda tmp, h=hist: h.to_parquet(tmp, index=False))
+            write_histories(history_paths[p], hist)  # as rackdyn simulate writes them
     return [(p, df) for p, (df, _) in zip(points, done, strict=True)]
 
 

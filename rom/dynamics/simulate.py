@@ -455,6 +455,48 @@ def simulate(case: Case, stiffness, grade: float | None = None, speed: float | N
 _TIMINGS = ("wall_time_s", "cpu_time_s")
 
 
+def write_histories(path, histories: pd.DataFrame, metadata: dict | None = None) -> Path:
+    """Write a histories frame (``time_s`` and channels) to Parquet at ``path``, atomically.
+
+    ``metadata`` (str -> str) goes into the schema metadata beside pandas' own; the pandas
+    frame read back equals ``histories``. The one writer of histories
+    (:func:`write_simulation`, the kept points of rackdyn.validation.sweep).
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    def write_parquet(tmp):
+        hist = histories
+        # The columns as Arrow arrays over the NumPy memory (no copy) under the schema
+        # from_pandas gives (its pandas metadata included): the same file as
+        # pa.Table.from_pandas(hist), which copied the whole record (0.03 s per 20 s
+        # simulated, issue 10; tests/test_simulate.py compares the two).
+        schema = pa.Schema.from_pandas(hist.iloc[:0], preserve_index=False)
+        # Every column declared non-null (a history has no missing values; the loop stops on
+        # a non-finite state): the writer then encodes no definition levels, a pass of its
+        # own over every value (profiled with perf, issue 10: 7 % of write_table; the write
+        # of a 40 s record took 0.071 instead of 0.085 s, min of 10). Readers see the same
+        # values and the same pandas frame.
+        schema = pa.schema([f.with_nullable(False) for f in schema], metadata=schema.metadata)
+        table = pa.Table.from_arrays([pa.array(hist.iloc[:, j].to_numpy())
+                                      for j in range(hist.shape[1])],
+                                     schema=schema)
+        extra = {k.encode(): v.encode() for k, v in (metadata or {}).items()}
+        table = table.replace_schema_metadata({**(table.schema.metadata or {}), **extra})
+        # float channels: dictionary encoding never pays and costs 10x the write time; no
+        # compression either: snappy made the file of 20 s 9 % smaller (59 instead of 65 MB)
+        # and cost 0.0016 s CPU per simulated second, 8 % of the command's 0.02 s budget
+        # (issue 10). The data are the same; pass the file through a compressor if needed.
+        # Column statistics (min/max per row group) for time_s only: the one column a
+        # reader filters rows by; for the 80 float channels they were a pass of their own
+        # over the record (0.0006 s CPU per simulated second of the 0.02 s budget, profiled
+        # at 20 s simulated: 0.056 s with, 0.043 s without, issue 10).
+        pq.write_table(table, tmp, use_dictionary=False, compression="none",
+                       write_statistics=["time_s"])
+
+    return atomic_write(path, write_parquet)
+
+
 def write_simulation(result: SimulationResult, out_dir) -> dict[str, Path]:
     """Write ``histories.parquet`` and ``summary.csv`` into out_dir (each atomically).
 
@@ -475,44 +517,12 @@ def write_simulation(result: SimulationResult, out_dir) -> dict[str, Path]:
                       default=str, sort_keys=True)
     hist_path, sum_path = out / "histories.parquet", out / "summary.csv"
 
-    def write_parquet(tmp):
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        hist = result.histories
-        # The columns as Arrow arrays over the NumPy memory (no copy) under the schema
-        # from_pandas gives (its pandas metadata included): the same file as
-        # pa.Table.from_pandas(hist), which copied the whole record (0.03 s per 20 s
-        # simulated, issue 10; tests/test_simulate.py compares the two).
-        schema = pa.Schema.from_pandas(hist.iloc[:0], preserve_index=False)
-        # Every column declared non-null (a history has no missing values; the loop stops on
-        # a non-finite state): the writer then encodes no definition levels, a pass of its
-        # own over every value (profiled with perf, issue 10: 7 % of write_table; the write
-        # of a 40 s record took 0.071 instead of 0.085 s, min of 10). Readers see the same
-        # values and the same pandas frame.
-        schema = pa.schema([f.with_nullable(False) for f in schema], metadata=schema.metadata)
-        table = pa.Table.from_arrays([pa.array(hist.iloc[:, j].to_numpy())
-                                      for j in range(hist.shape[1])],
-                                     schema=schema)
-        table = table.replace_schema_metadata({**(table.schema.metadata or {}),
-                                               b"rackdyn": meta.encode()})
-        # float channels: dictionary encoding never pays and costs 10x the write time; no
-        # compression either: snappy made the file of 20 s 9 % smaller (59 instead of 65 MB)
-        # and cost 0.0016 s CPU per simulated second, 8 % of the command's 0.02 s budget
-        # (issue 10). The data are the same; pass the file through a compressor if needed.
-        # Column statistics (min/max per row group) for time_s only: the one column a
-        # reader filters rows by; for the 80 float channels they were a pass of their own
-        # over the record (0.0006 s CPU per simulated second of the 0.02 s budget, profiled
-        # at 20 s simulated: 0.056 s with, 0.043 s without, issue 10).
-        pq.write_table(table, tmp, use_dictionary=False, compression="none",
-                       write_statistics=["time_s"])
-
     def write_csv(tmp):
         with open(tmp, "w", encoding="utf-8", newline="") as fh:
             for key, value in sorted(result.metadata.items()):
                 fh.write(f"# {key}: {value}\n")
             result.summary.to_csv(fh)
 
-    atomic_write(hist_path, write_parquet)
+    write_histories(hist_path, result.histories, {"rackdyn": meta})
     atomic_write(sum_path, write_csv)
     return {"histories": hist_path, "summary": sum_path}
