@@ -6,6 +6,7 @@ import sys
 
 import pandas as pd
 import pytest
+
 from rackdyn.app.cli import main
 
 LUMPED = "[track]\nmodel = \"lumped\"\n[operation]\ntime_step_s = 1.0e-4\n"

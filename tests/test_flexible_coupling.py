@@ -14,7 +14,7 @@ from rackdyn.rom.constants import GRAVITY
 from rackdyn.rom.contact.mesh_force import tabulate_stiffness
 from rackdyn.rom.dynamics.flexible_coupling import couple_flexible, flexible_equilibrium
 from rackdyn.rom.dynamics.simulate import simulate
-from rackdyn.rom.dynamics.system import BatchKernel, build_system
+from rackdyn.rom.dynamics.system import build_system
 from rackdyn.rom.stiffness.lookup_table import StiffnessTable
 
 CASE = default_case().replace("track", model="flexible")

@@ -124,7 +124,8 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp):
         As rackdyn.rom.dynamics.compiled.zhai_steps (the vehicle with its lumped track
         frozen); ``rec.hist`` has the base outputs then the track outputs
         (rackdyn.rom.track.flexible_compiled.track_outputs); contacts at
-        s = v (run.t_start + step dt) + x_contact.
+        s(t) + x_contact with the reference's position s(t) and speed from the offsets'
+        channels TR (rackdyn.rom.vehicle.motion).
     trk : rackdyn.rom.track.flexible_compiled.TrackArrays
         The track (vectors DOF-type major).
     ts : TrackState
@@ -138,7 +139,7 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp):
         The next record index.
     """
     li, ti, tf = veh.li, trk.ti, trk.tf
-    first_step, last_step, dt, t_start = run.first, run.last, run.dt, run.t_start
+    first_step, last_step, dt = run.first, run.last, run.dt
     record_start, record_every, k_rec = run.record_start, run.record_every, run.k_rec
     hist = rec.hist
     o_ptr, o_idx, o_val, o_off = rec.o_ptr, rec.o_idx, rec.o_val, rec.o_off
@@ -147,8 +148,7 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp):
     wp, cm, side = con.wp, con.cm, con.side
     tq, tv, tp, ta, origin, forces, disp = ts.q, ts.v, ts.prev, ts.acc, ts.origin, \
         ts.forces, ts.disp
-    speeds, wheel_x, pinion_x, wheel_rails = cp.speeds, cp.wheel_x, cp.pinion_x, \
-        cp.wheel_rails
+    wheel_x, pinion_x, wheel_rails = cp.wheel_x, cp.pinion_x, cp.wheel_rails
     cos_a, sin_a = cp.cos_a, cp.sin_a
     rk_ptr, rk_idx, rk_val = cp.rk_ptr, cp.rk_idx, cp.rk_val
     rv_ptr, rv_idx, rv_val = cp.rv_ptr, cp.rv_idx, cp.rv_val

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 from rackdyn.meshes.case import Case
 from rackdyn.rom.vehicle.bodies import CAR, WHEELSETS, VehicleModel
-from rackdyn.rom.vehicle.drive import driven_wheelsets, drive_statics, wheel_speed_gains
+from rackdyn.rom.vehicle.drive import drive_statics, driven_wheelsets, wheel_speed_gains
 from rackdyn.rom.vehicle.traction import traction_controller, wheel_traction_share
 
 __all__ = ["Actuator", "actuators", "torque_dof_role"]
