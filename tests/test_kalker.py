@@ -111,3 +111,29 @@ def test_narrowest_row_approaches_kalkers_asymptotes():
     np.testing.assert_allclose(row[1:4], np.pi**2 / (4 * (1 - nu)), rtol=0.03)  # 1.7 %
     np.testing.assert_allclose(row[4:7], np.full(3, np.pi**2 / 4), rtol=0.04)  # 2.5 %
     np.testing.assert_allclose(row[10:13], np.pi**2 / (16 * (1 - nu) * 0.1), rtol=0.06)  # 5.2 %
+
+
+def test_load_exponents_follow_from_the_hertz_ellipse():
+    """f11, f22 ~ ab, f23 ~ (ab)^(3/2), f33 ~ (ab)^2 and Hertz's ab ~ N^(2/3): the exponents
+    of N read off the coefficients at 35 and 280 kN (ln ratio / ln 8) are the module's."""
+    lo = kalker.creep_coefficients(35e3, 0.43, math.inf, 0.3, 210e9, 0.3)
+    hi = kalker.creep_coefficients(8 * 35e3, 0.43, math.inf, 0.3, 210e9, 0.3)
+    read = [math.log(getattr(hi, f) / getattr(lo, f)) / math.log(8.0)
+            for f in ("f11", "f22", "f23", "f33")]
+    assert kalker.load_exponents() == pytest.approx(read, rel=1e-12)
+    assert read == pytest.approx([2 / 3, 2 / 3, 1.0, 4 / 3], rel=1e-12)
+
+
+def test_a_crowned_wheel_on_a_flat_rail_is_the_same_sphere():
+    """The wheel's transverse radius enters like the rail's: a wheel crowned to its rolling
+    radius on a flat-headed rail is the Hertz sphere of test above (Johnson 1985, eq. 4.22)."""
+    e, nu, n, r = 210e9, 0.3, 40e3, 0.4
+    a = (3 * n * r / (4 * e / (2 * (1 - nu * nu)))) ** (1 / 3)
+    ell = kalker.hertz_ellipse(n, r, r, math.inf, e, nu)
+    assert ell.a == pytest.approx(a, rel=1e-12) and ell.b == pytest.approx(a, rel=1e-12)
+
+
+def test_narrowest_spin_coefficient_approaches_kalkers_asymptote():
+    """Kalker (1967), g = a/b -> 0 at nu = 0: C23 = pi sqrt(g) / 3; the row g = 0.1 lies
+    within 0.9 % of it (measured)."""
+    assert kalker.KALKER_TABLE[0, 7] == pytest.approx(math.pi * math.sqrt(0.1) / 3, rel=0.045)

@@ -297,3 +297,27 @@ def test_non_positive_static_loads_are_rejected():
         running_safety.wheel_load_reduction_rate(-np.ones(3))
     with pytest.raises(ValueError, match="static_wheelset_load"):
         running_safety.axle_load_transfer(np.ones(3), np.ones(3), -1.0)
+
+
+def test_sperling_correction_factor_either_side_of_its_breaks():
+    """Sperling's F(f) (the study's brief, section 5) by hand just either side of each break:
+    vertical 0.325 f^2 to 5.9 Hz, 400 / f^2 to 20 Hz, then 1; lateral 0.8 f^2 to 5.4 Hz,
+    650 / f^2 to 26 Hz, then 1."""
+    f = np.array([5.6, 6.2, 19.0, 21.0])
+    np.testing.assert_allclose(ride_comfort.sperling_correction_factor(f, "vertical"),
+                               [0.325 * 5.6**2, 400 / 6.2**2, 400 / 19.0**2, 1.0], rtol=1e-15)
+    f = np.array([5.2, 5.7, 25.0, 27.0])
+    np.testing.assert_allclose(ride_comfort.sperling_correction_factor(f, "lateral"),
+                               [0.8 * 5.2**2, 650 / 5.7**2, 650 / 25.0**2, 1.0], rtol=1e-15)
+
+
+def test_sperling_band_is_half_a_hertz_to_thirty():
+    """A single line just inside each edge of the 0.5-30 Hz band counts by hand,
+    W = 0.896 (A^3 F / f)^(1/10) with A in cm/s^2; just outside it does not."""
+    t = np.arange(int(20.0 / DT)) * DT  # 20 s: 0.05 Hz lines, 0.55 and 29.5 Hz on them
+    for f, factor in ((0.55, 0.325 * 0.55**2), (29.5, 1.0)):
+        w = ride_comfort.sperling_index(0.3 * np.cos(2 * np.pi * f * t), DT)
+        assert w == pytest.approx(0.896 * (30.0**3 * factor / f) ** 0.1, rel=1e-13)  # exact
+    # outside: round-off to the power 0.3 only (measured 1.9e-4 at 30.5 Hz, 4.1e-5 at 0.45)
+    assert ride_comfort.sperling_index(0.3 * np.cos(2 * np.pi * 30.5 * t), DT) < 9.5e-4
+    assert ride_comfort.sperling_index(0.3 * np.cos(2 * np.pi * 0.45 * t), DT) < 2e-4
