@@ -22,8 +22,10 @@ from rackdyn.rom.vehicle.drive import (
 )
 from rackdyn.validation.drive_report import configuration_table
 
-# the lumped track's checks, at its step of 1e-4 s (the defaults before issue 11 made the
-# flexible track the default)
+# The lumped track at its step of 1e-4 s: the statics of the vehicle do not depend on the
+# track model (the flexible track carries the same loads, only deflected), and the lumped
+# track's equilibrium is three times cheaper; the default (flexible) track is checked on two
+# configurations below (test_hand_statics_hold_on_the_flexible_default).
 CASE = default_case().replace("track", model="lumped").replace("operation", time_step=1e-4)
 SPEED = 30 / 3.6
 K_MESH = 8e8  # constant mesh stiffness [N/m]: the statics do not depend on k_m
@@ -88,6 +90,18 @@ def test_hand_statics_match_the_simulated_statics(name, grade):
     _assert_statics(case, grade, *_simulated_statics(case, grade))
 
 
+@pytest.mark.parametrize("name", ["frame, 1 pinion", "mixed 30 %, frame"])
+def test_hand_statics_hold_on_the_flexible_default(name):
+    """The default track (flexible: rails, sleepers, ballast, the rack on its fasteners)
+    carries the same statics: measured within 4e-4 (loads) and 1.4e-3 (transfer), as on
+    the lumped track."""
+    flexible = default_case()
+    assert flexible.track.model == "flexible"
+    changes = CONFIGS[name]
+    case = flexible.replace("vehicle", **changes) if changes else flexible
+    _assert_statics(case, 0.25, *_simulated_statics(case, 0.25))
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name, grade", [("axle, leading", 0.25), ("mixed 30 %, frame", 0.25),
                                          ("adhesion, 4 driven", 0.2)])
@@ -109,10 +123,29 @@ def test_adhesion_only_drive_holds_the_speed_on_rough_track():
                    progress=False)
     assert not any(c.startswith("mesh_force_") for c in res.histories.columns)
     speed_error = res.summary.loc["speed_deviation_m_per_s"]
-    assert abs(speed_error["mean"]) < 1e-3 * SPEED
+    assert abs(speed_error["mean"]) < 2e-4 * SPEED  # measured 3.9e-5
     _, loads, longitudinal = _mean_channels(res.summary["mean"].to_dict(), 0)
     hand = drive_statics(case, 0.1)
-    assert sum(longitudinal) == pytest.approx(hand.tractive_force, rel=1e-2)
+    assert sum(longitudinal) == pytest.approx(hand.tractive_force, rel=5.7e-3)  # 1.1e-3
+
+
+def test_adhesion_only_speed_gains_give_the_closed_loop_target():
+    """Adhesion only: the driven wheels hold the speed; the vehicle's rigid longitudinal mode
+    (mass m + 4 J_w / R^2, n_d wheelsets in parallel) on k_w, c_w is the case's bandwidth
+    and damping ratio (0.5 Hz, 1), as the pinion drives' loop (rackdyn.rom.vehicle.traction)."""
+    from rackdyn.rom.vehicle.bodies import build_vehicle
+    from rackdyn.rom.vehicle.drive import wheel_speed_gains
+
+    for name, n_d in (("adhesion, 4 driven", 4), ("adhesion, 2 leading driven", 2)):
+        case = _case(name)
+        veh = build_vehicle(case)
+        k_w, c_w = wheel_speed_gains(case, veh)
+        v = case.vehicle
+        m_eq = 28973.0 + 4 * v.wheelset_pitch_inertia / v.wheel_radius**2
+        omega = math.sqrt(n_d * k_w / m_eq)
+        assert omega / (2 * math.pi) == pytest.approx(0.5, rel=1e-14)
+        assert n_d * c_w / (2 * m_eq * omega) == pytest.approx(1.0, rel=1e-14)
+    assert wheel_speed_gains(CASE, build_vehicle(CASE)) == (0.0, 0.0)  # a pinion holds it
 
 
 def test_default_case_is_rack_only_with_one_pinion_on_the_bogie_frame():
@@ -228,7 +261,7 @@ def test_configuration_table_puts_the_study_beside_each_configuration():
     mixed = table.loc[("mixed 25 % adhesion, 1 pinion/bogie, frame", 50.0)]
     assert mixed.mesh_force_mean_hand_kN == pytest.approx(0.75 * row.mesh_force_mean_hand_kN)
     assert mixed.adhesion_use_model_X_over_mu_N == pytest.approx(
-        mixed.adhesion_use_X_over_mu_N, rel=5e-3)
+        mixed.adhesion_use_X_over_mu_N, rel=3.3e-4)  # measured 6.5e-5
     adhesion = table.loc[("adhesion only (4 driven wheelsets)", 50.0)]
     assert math.isnan(adhesion.mesh_force_mean_model_kN) and not adhesion.refused
     assert adhesion.axle_load_transfer_front_bogie_model_kN == pytest.approx(
@@ -282,7 +315,7 @@ def test_indices_of_an_axle_mounted_drive_use_its_hand_statics():
     rows = {q: v for q, v, _ in simulation_indices(res.histories, case, 0.1, SPEED)}
     hand = drive_statics(case, 0.1).transfer
     assert rows["axle_load_transfer_bogie_1_hand"] == pytest.approx(hand[0])
-    assert rows["axle_load_transfer_bogie_1"] == pytest.approx(hand[0], rel=5e-3)
+    assert rows["axle_load_transfer_bogie_1"] == pytest.approx(hand[0], rel=3.3e-4)  # 6.7e-5
     # its split by cause adds up to the hand transfer; the axle pinion's drive reaction and
     # its weight on the leading wheelset take the place of the frame pinion's moments
     split = {k: rows[f"axle_load_transfer_{k}"] for k in TRANSFER_PARTS}

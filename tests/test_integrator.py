@@ -10,8 +10,10 @@ from rackdyn.rom.dynamics import integrator as ig
 from rackdyn.rom.dynamics.simulate import prepare
 from rackdyn.rom.dynamics.system import Layout
 
-# the lumped track's checks, at its step of 1e-4 s (the defaults before issue 11 made the
-# flexible track the default)
+# The lumped track at its step of 1e-4 s: the integrator and its stability bound are checked
+# on the system whose modes the hand bound is written for (the lumped track's stiffest mode);
+# the flexible default's own bound and step: tests/test_flexible_coupling.py and
+# tests/test_flexible_convergence.py.
 CASE = default_case().replace("track", model="lumped").replace("operation", time_step=1e-4)
 
 
@@ -72,7 +74,7 @@ def test_integrate_is_second_order_accurate():
         t, x = run_oscillator(omega, zeta, dt, 2.0)
         exact = np.exp(-zeta * omega * t) * (np.cos(wd * t) + zeta * omega / wd * np.sin(wd * t))
         errors.append(np.abs(x - exact).max())
-    assert errors[0] / errors[1] == pytest.approx(4.0, rel=0.15)
+    assert errors[0] / errors[1] == pytest.approx(4.0, rel=0.04)  # measured 7.7e-3
 
 
 @pytest.mark.parametrize("zeta", [0.0, 0.2])
@@ -176,10 +178,10 @@ def test_a_perturbation_decays_to_rest():
     names = list(sys.output_names)
     acc = out[0][:, [i for i, n in enumerate(names) if "acceleration" in n]]
     first, last = np.abs(acc[:200]).max(), np.abs(acc[-200:]).max()
-    assert last < 1e-3 * first
+    assert last < 1.6e-4 * first  # measured 3.3e-5
     fm = out[0][:, names.index("mesh_force_1_N")]
     static = prep.equilibria[0].state[lay.FM.start]
-    assert fm[-1] == pytest.approx(static, rel=1e-4)
+    assert fm[-1] == pytest.approx(static, rel=2.2e-5)  # measured 4.3e-6
 
 
 def test_zhai_update_is_exact_for_constant_acceleration():

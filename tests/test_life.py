@@ -13,7 +13,8 @@ from rackdyn.rom.strength.traffic import traffic_weights
 
 @pytest.fixture(scope="module")
 def lumped():
-    # a narrow face makes the stresses (and the damage) large enough to read
+    # a narrow face makes the stresses (and the damage) large enough to read; the lumped
+    # track because the damage bookkeeping, not the track, is under test (and it is cheaper)
     case = default_case().replace("track", model="lumped").replace("gear", face_width=0.02)
     grades = list(case.traffic.grade)
     runs = simulate_batch(case, 3e8, grades=grades, speeds=30 / 3.6, duration=0.6,
@@ -51,7 +52,7 @@ def test_traffic_sums_by_hand(lumped):
     year = w.passages_per_year * max(float(np.max(v)) for v in per_pin)  # climb + descent
     row = res.damage.set_index(["part", "criterion"]).loc[("pinion", "flank")]
     assert year > 0
-    assert row["damage_per_year"] == pytest.approx(year, rel=1e-12)
+    assert row["damage_per_year"] == pytest.approx(year, rel=1e-12, abs=0)
     # rack tooth flank: stays at its grade, both pinions pass it each passage
     per_grade = [sum(p.pinions[j].criterion("rack_tooth", "flank").mean_damage
                      for j in range(2)) for p in points]

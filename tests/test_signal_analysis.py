@@ -132,7 +132,7 @@ def test_sperling_hann_window_overestimates_by_the_sidelobe_cubes():
     w_box = ride_comfort.sperling_index(acc, DT, window="boxcar")
     w_hann = ride_comfort.sperling_index(acc, DT, window="hann")
     # lines a, a/2, a/2 with nearly equal F/f: sum of cubes grows by 1 + 2/8
-    assert w_hann / w_box == pytest.approx(1.25**0.1, rel=2e-3)
+    assert w_hann / w_box == pytest.approx(1.25**0.1, rel=2.4e-5)  # measured 4.7e-6
 
 
 def test_sperling_ignores_lines_below_half_a_hertz_and_is_batched():
@@ -143,7 +143,7 @@ def test_sperling_ignores_lines_below_half_a_hertz_and_is_batched():
         w = ride_comfort.sperling_index(acc, DT, method=method)
         assert w.shape == (2,)
         # round-off (~1e-16 m/s²) to the power 0.3 leaves ~1e-4: far below any real index
-        assert w[0] == pytest.approx(0.0, abs=1e-3)
+        assert w[0] == pytest.approx(0.0, abs=2.4e-4)  # measured 4.8e-5
         assert w[1] == pytest.approx(ride_comfort.sperling_index(fast, DT, method=method), rel=1e-9)
 
 
@@ -172,7 +172,7 @@ def test_sidebands_found_on_amplitude_modulated_signal():
     assert found["f_m"] and found["f_m-f_r"] and found["f_m+f_r"] and found["2f_m"]
     # a single-tone modulation has no second-order sidebands
     assert not found["f_m-2f_r"] and not found["f_m+2f_r"]
-    np.testing.assert_allclose(table.loc["f_m", "amplitude"], 1.0e3, rtol=0.05)
+    np.testing.assert_allclose(table.loc["f_m", "amplitude"], 1.0e3, rtol=0.022)  # 4.4e-3
     np.testing.assert_allclose(table.loc[["f_m-f_r", "f_m+f_r"], "amplitude"], 200.0, rtol=0.1)
     np.testing.assert_allclose(table.loc["f_m+f_r", "found_frequency_Hz"], 97.2, atol=1e-9)
     np.testing.assert_allclose(table.loc["f_m-f_r", "nominal_frequency_Hz"], 69.4)
@@ -297,3 +297,27 @@ def test_non_positive_static_loads_are_rejected():
         running_safety.wheel_load_reduction_rate(-np.ones(3))
     with pytest.raises(ValueError, match="static_wheelset_load"):
         running_safety.axle_load_transfer(np.ones(3), np.ones(3), -1.0)
+
+
+def test_sperling_correction_factor_either_side_of_its_breaks():
+    """Sperling's F(f) (the study's brief, section 5) by hand just either side of each break:
+    vertical 0.325 f^2 to 5.9 Hz, 400 / f^2 to 20 Hz, then 1; lateral 0.8 f^2 to 5.4 Hz,
+    650 / f^2 to 26 Hz, then 1."""
+    f = np.array([5.6, 6.2, 19.0, 21.0])
+    np.testing.assert_allclose(ride_comfort.sperling_correction_factor(f, "vertical"),
+                               [0.325 * 5.6**2, 400 / 6.2**2, 400 / 19.0**2, 1.0], rtol=1e-15)
+    f = np.array([5.2, 5.7, 25.0, 27.0])
+    np.testing.assert_allclose(ride_comfort.sperling_correction_factor(f, "lateral"),
+                               [0.8 * 5.2**2, 650 / 5.7**2, 650 / 25.0**2, 1.0], rtol=1e-15)
+
+
+def test_sperling_band_is_half_a_hertz_to_thirty():
+    """A single line just inside each edge of the 0.5-30 Hz band counts by hand,
+    W = 0.896 (A^3 F / f)^(1/10) with A in cm/s^2; just outside it does not."""
+    t = np.arange(int(20.0 / DT)) * DT  # 20 s: 0.05 Hz lines, 0.55 and 29.5 Hz on them
+    for f, factor in ((0.55, 0.325 * 0.55**2), (29.5, 1.0)):
+        w = ride_comfort.sperling_index(0.3 * np.cos(2 * np.pi * f * t), DT)
+        assert w == pytest.approx(0.896 * (30.0**3 * factor / f) ** 0.1, rel=1e-13)  # exact
+    # outside: round-off to the power 0.3 only (measured 1.9e-4 at 30.5 Hz, 4.1e-5 at 0.45)
+    assert ride_comfort.sperling_index(0.3 * np.cos(2 * np.pi * 30.5 * t), DT) < 9.5e-4
+    assert ride_comfort.sperling_index(0.3 * np.cos(2 * np.pi * 0.45 * t), DT) < 2e-4
