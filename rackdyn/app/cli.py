@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 import warnings
 from collections.abc import Sequence
 
@@ -292,6 +293,19 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_compile(args) -> int:
+    from .kernels import cached_kernels, compile_kernels
+
+    t0 = time.perf_counter()
+    done = compile_kernels(lambda text: print(f"compiling {text} ...", flush=True))
+    for name, seconds in done:
+        print(f"  {name}: {seconds:.1f} s")
+    kernels = cached_kernels()
+    print(f"{sum(1 for n in kernels.values() if n)} kernels compiled or loaded in "
+          f"{time.perf_counter() - t0:.1f} s; later runs load them from the cache")
+    return 0
+
+
 # --------------------------------------------------------------------------- parser
 
 
@@ -388,6 +402,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "series against the full stiffness table (default: 5 s)")
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("compile", help="compile the numba kernels ahead of the first run "
+                       "(once per installation; the wheel built by pip ships them)")
+    p.set_defaults(func=cmd_compile)
 
     p = sub.add_parser("mesh", help="build an all-hexahedral mesh of the pinion or the rack")
     _add_case(p)
