@@ -286,7 +286,8 @@ def rom_error_section(page, case: Case, curves: dict, series: dict, track: str,
 
 def mesh_spectra_section(page, case: Case, geo, histories: dict) -> None:
     """Section 4: the front pinion's mesh force spectrum at the case's operating point for
-    each method (``histories``: {method: histories DataFrame}), f_m and its sidebands marked,
+    each method (``histories``: {method: labelled histories, xarray.Dataset}), f_m and its
+    sidebands marked,
     and the located peaks (:func:`mesh_peaks`)."""
     import matplotlib.pyplot as plt
     from rackdyn.rom.analysis.spectra import channel_spectrum
@@ -301,7 +302,7 @@ def mesh_spectra_section(page, case: Case, geo, histories: dict) -> None:
                              squeeze=False)
     peak_tables = []
     for ax, (method, hist) in zip(axes[:, 0], histories.items(), strict=True):
-        freq, amp = channel_spectrum(hist)
+        freq, amp = channel_spectrum(hist, "mesh_force", pinion=1)
         ax.semilogy(freq, amp / 1e3, lw=0.8, label=method)
         shown = (freq > 0) & (freq <= 2.5 * f_m)
         log_floor(ax, float(np.max(amp[shown], initial=0.0)) / 1e3, FORCE_SPECTRUM_FLOOR)

@@ -261,7 +261,7 @@ def add_track_sections(page, case: Case, method: str, series, rec: pd.DataFrame,
     fig, axes = plt.subplots(2, 1, figsize=(9, 5.2), sharex=True)
     peaks = []
     for ax, model in zip(axes, ("flexible", "lumped"), strict=True):
-        freq, amp = channel_spectrum(histories[model])
+        freq, amp = channel_spectrum(histories[model], "mesh_force", pinion=1)
         ax.semilogy(freq, amp / 1e3, lw=0.8, label=f"{model} track")
         shown = (freq > 0) & (freq <= 2.5 * v / p)
         log_floor(ax, float(np.max(amp[shown], initial=0.0)) / 1e3, FORCE_SPECTRUM_FLOOR)

@@ -7,12 +7,16 @@ installation, and a first ``rackdyn report`` paid it with every worker process a
 
 :func:`compile_kernels` calls each kernel with the argument types a real run gives it, on the
 smallest inputs that do: a 0.01 s simulation on each track model (all channels and the
-channels a sweep records) and its static output channels, and the FE assembly of a 2 x 2 x 2 block (whole and upper
-triangle). The kernels are then in the cache and later runs load them (about 0.1-0.3 s).
-The same function runs while the wheel is built (``pip install .`` then ships the cache with
-the package; numba checks the cache against a hash of each source file, the processor and its
-own version, and compiles again where one differs) and from ``rackdyn compile`` (an editable
-install, another processor, a new numba).
+channels a sweep records) and its static output channels, and the FE assembly of a
+2 x 2 x 2 block (whole and upper triangle). The kernels are then in the cache and later runs
+load them (about 0.1-0.3 s). numba checks the cache against a hash of each source file, the
+processor and its own version, and compiles again where one differs (after an upgrade, on
+another processor): run ``rackdyn compile`` again then.
+
+Why not ship the cache in the wheel: a custom build backend that compiles during ``pip
+install`` was tried; it made the install depend on every runtime package at build time and
+the cache is valid only on the building machine's processor. Compiling ahead of time is one
+command and needs no build machinery.
 """
 
 from __future__ import annotations
