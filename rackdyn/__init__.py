@@ -27,7 +27,10 @@ name                      what it is (the one implementation it re-exports)
                           Fourier series of a curve, k(x) [N/m]
                           (:func:`rackdyn.rom.stiffness.model.fit_curve`)
 ``simulate``              ``(case, stiffness, grade=None [-], speed=None [m/s], duration=None
-                          [s], seed=None, ...)``: time histories, units in the column names
+                          [s], seed=None, ...)``: a result whose ``histories`` are an
+                          xarray Dataset (dims time, pinion, wheelset, side, ...; a ``units``
+                          attribute on every variable), with ``indices()``, ``spectrum()``,
+                          ``to_netcdf()``, ``to_parquet()``
                           (:func:`rackdyn.rom.dynamics.simulate.simulate`)
 ``sweep``                 ``(case, out_dir, methods, grades [-], speeds [m/s], ...)``: the
                           grade and speed sweeps as a tidy table (value, unit)
@@ -49,9 +52,9 @@ name                      what it is (the one implementation it re-exports)
                           (:func:`rackdyn.rom.analysis.indices.simulation_indices`)
 ``amplitude_spectrum``    ``(x, dt [s], window="boxcar")``: one-sided peak-amplitude spectrum,
                           frequencies [Hz] (:func:`rackdyn.rom.analysis.spectra.amplitude_spectrum`)
-``channel_spectrum``      ``(histories, channel="mesh_force_1_N", window="hann")``: the spectrum
-                          of one channel of a run (:func:`rackdyn.rom.analysis.spectra
-                          .channel_spectrum`)
+``channel_spectrum``      ``(histories, variable="mesh_force", window="hann", **coords)``:
+                          the spectrum of one channel of a run, e.g. ``pinion=1``
+                          (:func:`rackdyn.rom.analysis.spectra.channel_spectrum`)
 ``find_mesh_peaks``       ``(freq [Hz], spectrum, f_mesh [Hz], f_support [Hz], ...)``: the mesh
                           line, its sidebands and harmonics located in a spectrum
                           (:func:`rackdyn.rom.analysis.spectra.find_mesh_peaks`)
@@ -72,13 +75,19 @@ report's orchestration).
 from __future__ import annotations
 
 from importlib import import_module
-from importlib.metadata import PackageNotFoundError, version
 from typing import TYPE_CHECKING
 
-try:
-    __version__ = version("rackdyn")
-except PackageNotFoundError:  # running from a source tree that was not installed
-    __version__ = "0+unknown"
+
+def _version() -> str:
+    """The installed distribution's version (read on first use of ``rackdyn.__version__``:
+    importing importlib.metadata and scanning the installed distributions cost 20-70 ms of
+    every command's start)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("rackdyn")
+    except PackageNotFoundError:  # running from a source tree that was not installed
+        return "0+unknown"
 
 if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     from rackdyn.app.report import build_report
@@ -126,6 +135,9 @@ __all__ = [
 
 
 def __getattr__(name: str):
+    if name == "__version__":
+        globals()[name] = value = _version()
+        return value
     try:
         module, attr = _API[name]
     except KeyError:
@@ -136,4 +148,4 @@ def __getattr__(name: str):
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_API))
+    return sorted(set(globals()) | set(_API) | {"__version__"})

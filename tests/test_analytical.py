@@ -45,10 +45,17 @@ def test_without_rack_body_curve_has_pitch_period_only(case):
     assert np.allclose(k, k[0], rtol=1e-6)  # p = 100.00004 mm: 6 p differs from L by 0.2 um
 
 
-def test_mean_in_same_decade_as_iso(case):
-    curve = analytical_curve(case)
-    iso = iso_stiffness_for_case(case).mean_mesh_stiffness
-    assert 0.3 < curve.mean / iso < 3.0
+def test_single_pair_peak_is_near_isos_theoretical_single_stiffness(case):
+    """ISO 6336-1's theoretical single stiffness c'_th (its fit to the deformation of one
+    tooth pair of solid gears, before the correction C_M for measured values), corrected to
+    this basic rack by C_B, is the stiffest single pair: the analytical pair without the rack
+    body peaks 10.8 % above it in the single-pair zone (measured; 4.0 % above c'_th alone).
+    Different theories of the same teeth: within 15 %."""
+    iso = iso_stiffness_for_case(case)
+    theoretical = iso.single_theoretical * iso.c_b * 1e9 * case.gear.face_width  # N/m
+    curve = analytical_curve(case, include_rack_body=False, n_positions=600)
+    peak = curve.mesh_stiffness[curve.pairs_in_contact == 1].max()
+    assert peak == pytest.approx(theoretical, rel=0.15)  # measured +10.8 %
 
 
 def test_rack_body_softens_and_elastic_supports_soften_more(case):
@@ -59,7 +66,7 @@ def test_rack_body_softens_and_elastic_supports_soften_more(case):
     near_rigid = analytical_curve(case.replace("supports", vertical_stiffness=1e15,
                                                longitudinal_stiffness=1e15)).mean
     assert soft < rigid < no_body
-    assert near_rigid == pytest.approx(rigid, rel=1e-3)
+    assert near_rigid == pytest.approx(rigid, rel=9e-5)  # measured 1.9e-5
 
 
 def test_single_pair_is_series_of_compliances(case):
@@ -110,3 +117,26 @@ def test_full_addendum_case_has_three_pair_zones():
     curve = analytical_curve(case, n_positions=600)
     assert set(np.unique(curve.pairs_in_contact)) == {2, 3}
     assert math.isfinite(curve.mean)
+
+
+def test_single_pair_positions_carry_the_whole_load_through_that_pair(case):
+    """Load balance of the pairs: at every position the shares sum to 1; where one pair is
+    in contact it carries everything, so its pair stiffness (teeth, Hertz and the rack body
+    under it) is the mesh stiffness (measured to 2e-16)."""
+    curve = analytical_curve(case, n_positions=300)
+    np.testing.assert_allclose(curve.load_share.sum(axis=1), 1.0, rtol=1e-15)
+    single = curve.pairs_in_contact == 1
+    col = np.argmax(curve.load_share[single], axis=1)
+    np.testing.assert_allclose(curve.pair_stiffness[single, col], curve.mesh_stiffness[single],
+                               rtol=1e-15)
+
+
+def test_rack_body_axis_is_the_bars_mid_height(case):
+    """The beam's axis is the centroid of the bar below the rack root line: 60 mm high in
+    the default case, so 30 mm below the root line."""
+    from rackdyn.fem.analytical import rack_body_beam
+
+    geo = pinion_rack_geometry(case)
+    assert case.rack.base_height == pytest.approx(0.060)
+    assert rack_body_beam(case, geo).axis_y == pytest.approx(geo.rack_root_y - 0.030,
+                                                             abs=1e-15)

@@ -57,14 +57,14 @@ def stop_case(set_by="deceleration", mode="descent", **braking_keys):
 def descent_stop():
     """Emergency stop at 1.5 m/s^2 (0.5 s build-up) from 35 km/h on 250 permille."""
     case = stop_case()
-    return case, run(case, 0.25, 35 / 3.6, output_every=1).histories
+    return case, run(case, 0.25, 35 / 3.6, output_every=1)
 
 
 @pytest.fixture(scope="module")
 def brake_force_stop():
     """The same stop set by its brake force (120 kN), open loop."""
     case = stop_case("brake_force")
-    return case, run(case, 0.25, 35 / 3.6, output_every=1).histories
+    return case, run(case, 0.25, 35 / 3.6, output_every=1)
 
 
 @pytest.mark.parametrize("drive", [
@@ -80,7 +80,7 @@ def test_steady_descent_holds_the_hand_statics(drive, brake):
     case = BASE.replace("braking", mode="descent", brake=brake)
     if drive:
         case = case.replace("drive_train", **drive)
-    h = run(case, 0.25, 25 / 3.6, duration=0.3).histories
+    h = run(case, 0.25, 25 / 3.6, duration=0.3).to_dataframe()
     hand = drive_statics(case, 0.25, direction=-1)
     th = math.atan(0.25)
     w = 2e-3 * M * G * math.cos(th)
@@ -102,7 +102,8 @@ def test_energy_balance_of_a_stop(descent_stop, brake_force_stop):
     """From the brake application to the end of the hold: (1/2) m_eq v0^2 + m g sin(theta)
     (distance) = brake work -integral of sum T omega + W (distance), 0.5 %; measured
     2.0e-5 (deceleration set) and 1.7e-5 (brake force set)."""
-    for case, h in (descent_stop, brake_force_stop):
+    for case, res in (descent_stop, brake_force_stop):
+        h = res.to_dataframe()
         t = h.time_s.to_numpy()
         i0 = int(np.searchsorted(t, case.braking.event_time))
         v = (h.reference_speed_m_per_s + h.speed_deviation_m_per_s).to_numpy()
@@ -125,7 +126,7 @@ def test_stopping_distance_and_time_against_the_closed_form(descent_stop, brake_
     time (rackdyn.rom.vehicle.braking), 1 %. Deceleration set: 33.92 m, 6.73 s by hand
     (measured 2.2e-4, 1.0e-4). Brake force set (open loop, a = (F_B - m g s + W) / m_eq =
     1.373 m/s^2 from the vehicle's response): 36.84 m, 7.33 s (measured 6.5e-5, 1.0e-4)."""
-    for (case, h), a in ((descent_stop, 1.5), (brake_force_stop, None)):
+    for (case, res), a in ((descent_stop, 1.5), (brake_force_stop, None)):
         v0, t_b = 35 / 3.6, 0.5
         if a is None:
             th = math.atan(0.25)
@@ -133,7 +134,7 @@ def test_stopping_distance_and_time_against_the_closed_form(descent_stop, brake_
                  / braking.equivalent_mass(case))
         by_hand_s = v0 * v0 / (2 * a) + v0 * t_b / 2 - a * t_b * t_b / 24
         by_hand_t = v0 / a + t_b / 2
-        stop = simulated_stop(h, case.braking.event_time)
+        stop = simulated_stop(res.histories, case.braking.event_time)
         assert stop.distance == pytest.approx(by_hand_s, rel=1e-3)
         assert stop.time == pytest.approx(by_hand_t, rel=5e-4)
         assert stop.hold_drift < 0.02  # the brake holds the vehicle (m)
@@ -143,7 +144,7 @@ def test_climb_and_braked_descent_load_the_same_flank():
     """In both the rack pushes the pinion uphill (+x): the working flank, which bears on the
     downhill-facing rack flank; the reverse flank stays free (2 mm backlash)."""
     for mode in ("climb", "descent"):
-        h = run(BASE.replace("braking", mode=mode), 0.15, 25 / 3.6, duration=0.2).histories
+        h = run(BASE.replace("braking", mode=mode), 0.15, 25 / 3.6, duration=0.2).to_dataframe()
         for j in (1, 2):
             assert h[f"mesh_tangential_force_{j}_N"].min() > 0.0
             assert h[f"mesh_force_{j}_N"].min() > 0.0
@@ -157,7 +158,7 @@ def test_braking_a_climb_harder_than_gravity_loads_the_reverse_flank():
     (drive_statics, a_x = -1.5: F_t = -15.4 kN per pinion); measured 0.2 % in the middle of
     the stop."""
     case = stop_case(mode="climb")
-    h = run(case, 0.05, 25 / 3.6, output_every=1).histories
+    h = run(case, 0.05, 25 / 3.6, output_every=1).to_dataframe()
     hand = drive_statics(case, 0.05, direction=1, acceleration=-1.5)
     assert hand.pinion_tangential_force == pytest.approx(-15.4e3, rel=5e-3)
     t = h.time_s.to_numpy()
@@ -179,7 +180,7 @@ def test_a_fluctuation_larger_than_the_mean_strikes_the_reverse_flank():
     counts = {}
     for grade in (0.0, 0.1):
         h = run(BASE, grade, 30 / 3.6, duration=2.0, irregularity=True,
-                output_every=1).histories
+                output_every=1).to_dataframe()
         counts[grade] = [flank_contacts(h[f"mesh_force_{j}_N"].to_numpy(),
                                         h[f"reverse_flank_force_{j}_N"].to_numpy())
                          for j in (1, 2)]
@@ -273,7 +274,7 @@ def test_the_backlash_seen_in_the_contact():
     the transmission error delta, the lift dz and F_r give b_n back: the case's 2 mm at the
     pitch line times cos(alpha) (ISO/TR 10064-2), 1e-3 (measured 2e-6)."""
     case = stop_case(mode="climb")
-    h = run(case, 0.05, 25 / 3.6, output_every=1).histories
+    h = run(case, 0.05, 25 / 3.6, output_every=1).to_dataframe()
     t = h.time_s.to_numpy()
     full = (t > case.braking.event_time + 2.0) & (t < case.braking.event_time + 3.0)
     sa = math.sin(ALPHA)
@@ -325,7 +326,7 @@ def test_coasting_follows_gravity_and_the_running_resistance():
     the reference a_x = -(m g sin(theta) + d W) / m_eq of a climb (hand: 1.85 m/s^2 on 250
     permille): the speed deviation after 1 s of coasting is below 1 % of the speed lost."""
     case = BASE.replace("braking", event="coast")
-    h = run(case, 0.25, 30 / 3.6, duration=1.5).histories
+    h = run(case, 0.25, 30 / 3.6, duration=1.5).to_dataframe()
     th = math.atan(0.25)
     a = (M * G * math.sin(th) + 2e-3 * M * G * math.cos(th)) / braking.equivalent_mass(case)
     assert a == pytest.approx(1.85, abs=0.01)
@@ -347,7 +348,7 @@ def test_the_reverse_flank_pushes_the_rack_uphill_on_the_flexible_track():
     for mode, sign in (("climb", 1.0), ("descent", -1.0)):
         case = flexible.replace("braking", mode=mode, event="emergency_stop", hold_time=0.2)
         h = simulate(case, K_MESH, 0.05, 12 / 3.6, progress=False, irregularity=False,
-                     settling_time=0.2).histories
+                     settling_time=0.2).to_dataframe()
         t = h.time_s.to_numpy()
         full = (t > case.braking.event_time + 1.0) & (t < case.braking.event_time + 1.5)
         for j in (1, 2):

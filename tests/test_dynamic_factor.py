@@ -19,7 +19,9 @@ from rackdyn.rom.strength.life import evaluate_point, strength_curves
 
 def test_quasi_static_run_has_k_v_sim_of_one():
     """Rigid rack (lumped track), constant mesh stiffness, smooth track, no settling
-    transient: the mesh force stays at its static value."""
+    transient: the mesh force stays at its static value. The lumped track because it is
+    uniform along the track: on the flexible default the pinions pass over rack supports
+    and the wheels over sleepers, which modulate the mesh force even on a smooth track."""
     case = default_case().replace("track", model="lumped")
     res = simulate(case, 9e8, duration=1.0, irregularity=False, progress=False,
                    settling_time=0.0)
@@ -29,10 +31,10 @@ def test_quasi_static_run_has_k_v_sim_of_one():
         # asked of the library is 1e-3
         assert pin.dynamic.peak_factor == pytest.approx(1.0, abs=1e-12)
         assert pin.dynamic.p99_factor == pytest.approx(1.0, abs=1e-12)
-    forces = [res.histories[f"mesh_force_{j}_N"].mean() for j in (1, 2)]
+    forces = [float(res.histories["mesh_force"].sel(pinion=j).mean()) for j in (1, 2)]
     share = res.metadata["static_tangential_force_per_pinion_N"] / math.cos(math.radians(14))
     # the two pinions share the load 0.12 % unequally; their sum is the statics' total
-    assert sum(forces) == pytest.approx(2 * share, rel=1e-6)
+    assert sum(forces) == pytest.approx(2 * share, rel=2.4e-7)  # measured 4.8e-8
 
 
 def test_simulated_dynamic_factor_by_hand():
@@ -75,8 +77,8 @@ def test_iso_k_v_branches_join():
     f_e = math.sqrt(1e9 / 3800.0) / (2 * math.pi)
     at = {n: iso_dynamic_factor(speed=n * f_e * 0.1, **base) for n in (1.15, 1.1500001, 1.5,
                                                                         1.4999999, 0.2)}
-    assert at[1.15].K_v == pytest.approx(at[1.1500001].K_v, rel=1e-5)
-    assert at[1.5].K_v == pytest.approx(at[1.4999999].K_v, rel=1e-5)
+    assert at[1.15].K_v == pytest.approx(at[1.1500001].K_v, rel=2e-7)  # measured 3.3e-8
+    assert at[1.5].K_v == pytest.approx(at[1.4999999].K_v, rel=2e-7)  # measured 3.7e-8
     assert at[0.2].range == "subcritical" and at[1.5].range == "supercritical"
     assert running_in_allowance(46e-6, "Eh", 1500e6) == 3e-6
     assert running_in_allowance(46e-6, "V", 714e6) == pytest.approx(160 / 714 * 46e-6)

@@ -5,10 +5,10 @@ statics."""
 import math
 
 import numpy as np
-import pandas as pd
 import pytest
 from rackdyn.meshes.case import default_case
-from rackdyn.rom.analysis.indices import index_channels, simulation_indices
+from rackdyn.rom.analysis.indices import INDEX_VARIABLES, simulation_indices
+from rackdyn.rom.dynamics.channels import channel, histories_dataset
 from rackdyn.rom.dynamics.simulate import simulate, simulate_batch
 from rackdyn.rom.stiffness.fourier import fit_fourier
 from rackdyn.rom.vehicle.drive import TRANSFER_PARTS, drive_statics
@@ -33,39 +33,73 @@ def test_simulated_axle_load_transfer_matches_hand_statics(grade):
     hand = drive_statics(CASE, grade)
     for bogie in (1, 2):
         assert rows[f"axle_load_transfer_bogie_{bogie}"] == pytest.approx(
-            hand.transfer[bogie - 1], rel=0.01)
+            hand.transfer[bogie - 1], rel=7.6e-3)  # measured 1.5e-3
     parts = sum(rows[f"axle_load_transfer_{k}"] for k in TRANSFER_PARTS)
     assert parts == pytest.approx(hand.transfer[0], rel=1e-12)
 
 
-def test_hand_statics_split_by_hand_at_100_permille():
-    """The three moments of the default case at 100 permille, worked by hand:
-    m = 28973 kg, F_t = (m g sin + 2 N/kN m g cos) / 2, w = 2.2 m, R = 0.43 m."""
-    g, th = 9.81, math.atan(0.1)
-    m = 20303 + 2 * 2543 + 4 * 896
-    ft = (m * g * math.sin(th) + 2e-3 * m * g * math.cos(th)) / 2
-    hand = drive_statics(CASE, 0.1)
-    split = {k: v[0] for k, v in hand.transfer_parts.items()}
-    assert split["traction_rod"] == pytest.approx(-(2 / 2.2) * 0.42 * 20303 * g * math.sin(th) / 2)
-    assert split["bogie_grade"] == pytest.approx(-(2 / 2.2) * 0.12 * 2543 * g * math.sin(th))
-    assert split["rack_tangential"] == pytest.approx((2 / 2.2) * (0.05 - 0.43) * ft)
-    assert hand.separating_force == pytest.approx(ft * math.tan(math.radians(14.0)))
-    # the default drive: one frame pinion at the bogie centre, rack-only
-    for k in ("separating_offset", "axle_pinion_drive", "wheel_drive", "axle_pinion_load"):
-        assert split[k] == 0.0
+DEFAULT_AND_VARIANTS = {
+    "default": CASE,
+    "mixed drive": CASE.replace("vehicle", traction_mode="mixed", adhesion_share=0.3),
+    "two offset pinions": CASE.replace("vehicle", pinions_per_bogie=2, pinion_offset=0.3),
+}
 
 
-def _hist(q_left, p_left, q_right, p_right):
+@pytest.mark.parametrize("name", sorted(DEFAULT_AND_VARIANTS))
+@pytest.mark.parametrize("grade", [0.05, 0.1, 0.25])
+def test_hand_statics_balance_the_whole_vehicle(name, grade):
+    """The hand statics work bogie by bogie (traction rod, secondary springs, bogie moments);
+    the whole vehicle as one free body is a different route to the same loads: along the
+    track the pinions and driven wheels carry m g s + W; normal to it the wheelsets and the
+    separating forces carry m g c; and the moments about the rail below the vehicle centre
+    (x uphill, z up, positive nose-down) of the loads N_j at x_j, of gravity along the track
+    at the centres of gravity, of the rack's forces on the pinions (F_t at the rack pitch
+    line, F_t tan(alpha) up at x_p), of W at the axles and of the creep forces at the rail
+    (no arm) vanish. Residuals measured below 1e-10 N and 1e-10 N m."""
+    case = DEFAULT_AND_VARIANTS[name]
+    v, g = case.vehicle, 9.81
+    th = math.atan(grade)
+    s, c = math.sin(th), math.cos(th)
+    st = drive_statics(case, grade)
+    m = v.car_body_mass + 2 * v.bogie_mass + 4 * v.wheelset_mass
+    resistance = v.running_resistance * 1e-3 * m * g * c  # [N/kN] x weight normal to the track
+    lc, w, r_w = v.bogie_centre_distance / 2, v.bogie_wheelbase, v.wheel_radius
+    x_wheelsets = (lc + w / 2, lc - w / 2, -lc + w / 2, -lc - w / 2)
+    # one pinion at the offset from the bogie centre, or two a quarter wheelbase either side
+    spread = {1: (0.0,), 2: (w / 4, -w / 4)}[v.pinions_per_bogie]
+    x_pinions = [xb + v.pinion_offset + d for xb in (lc, -lc) for d in spread]
+    f_t, lift = st.pinion_tangential_force, st.separating_force
+    assert lift == pytest.approx(abs(f_t) * math.tan(math.radians(14.0)), rel=1e-12)
+    along = len(x_pinions) * f_t + sum(st.wheelset_longitudinal_force)
+    assert along == pytest.approx(m * g * s + resistance, abs=5e-10)
+    normal = sum(st.wheelset_loads) + len(x_pinions) * lift
+    assert normal == pytest.approx(m * g * c, abs=5e-10)
+    moment = (-sum(x * load for x, load in zip(x_wheelsets, st.wheelset_loads, strict=True))
+              - g * s * (v.car_body_mass * v.car_body_cg_height
+                         + 2 * v.bogie_mass * v.bogie_cg_height + 4 * v.wheelset_mass * r_w)
+              + sum(case.track.rack_pitch_line_height * f_t - x * lift for x in x_pinions)
+              - r_w * resistance)
+    assert moment == pytest.approx(0.0, abs=5e-10)
+    if name == "default":  # one frame pinion at the bogie centre, rack-only
+        split = {k: val[0] for k, val in st.transfer_parts.items()}
+        for k in ("separating_offset", "axle_pinion_drive", "wheel_drive", "axle_pinion_load"):
+            assert split[k] == 0.0
+
+
+def _hist(q_left, p_left, q_right, p_right, extra=None):
+    """Labelled histories of given wheel forces on all four wheelsets (and ``extra``
+    {channel: history}), 1 ms apart."""
     t = np.arange(q_left.size) * 1e-3
-    data = {"time_s": t}
+    data = {}
     for j in range(1, 5):
-        data[f"wheel_vertical_force_{j}_left_N"] = p_left
-        data[f"wheel_lateral_force_{j}_left_N"] = q_left
-        data[f"wheel_vertical_force_{j}_right_N"] = p_right
-        data[f"wheel_lateral_force_{j}_right_N"] = q_right
-    data["mesh_force_1_N"] = np.ones_like(t)
-    data["pinion_angular_acceleration_1_rad_per_s2"] = np.zeros_like(t)
-    return pd.DataFrame(data)
+        data[channel("wheel_vertical_force", j, "left")] = p_left
+        data[channel("wheel_lateral_force", j, "left")] = q_left
+        data[channel("wheel_vertical_force", j, "right")] = p_right
+        data[channel("wheel_lateral_force", j, "right")] = q_right
+    data[channel("mesh_force", 1)] = np.ones_like(t)
+    data[channel("pinion_angular_acceleration", 1)] = np.zeros_like(t)
+    data.update(extra or {})
+    return histories_dataset(t, np.array(list(data.values())), list(data))
 
 
 def test_q_over_p_is_taken_towards_the_wheels_own_flange():
@@ -78,6 +112,13 @@ def test_q_over_p_is_taken_towards_the_wheels_own_flange():
     assert rows["derailment_coefficient_max"] == pytest.approx(0.25)  # the left wheel
     rows = dict((r[0], r[1]) for r in simulation_indices(_hist(-q, p, -q, p), CASE, 0.1, 1.0))
     assert rows["derailment_coefficient_max"] == pytest.approx(0.25)  # now the right wheel
+    # one wheel at a time: only the wheel pushing towards its own side climbs
+    zero = np.zeros(n)
+    for q_left, q_right, want in ((q, zero, 0.25), (zero, -q, 0.25), (-q, zero, 0.0),
+                                  (zero, q, 0.0)):
+        rows = dict((r[0], r[1]) for r in simulation_indices(_hist(q_left, p, q_right, p),
+                                                             CASE, 0.1, 1.0))
+        assert rows["derailment_coefficient_max"] == pytest.approx(want, abs=1e-12)
     assert rows["nadal_limit"] == pytest.approx(1.3416, abs=1e-4)
 
 
@@ -97,11 +138,12 @@ def test_rack_fastener_indices_of_known_histories():
     n = 1000
     t = np.arange(n) / n
     p = np.full(n, 40e3)
-    hist = _hist(np.zeros(n), p, np.zeros(n), p)
-    hist["rack_fastener_longitudinal_force_1_N"] = -3e3 + 2e3 * np.sin(2 * np.pi * 4 * t)
-    hist["rack_fastener_longitudinal_force_2_N"] = -1e3 + 4e3 * np.cos(2 * np.pi * 4 * t)
-    hist["rack_fastener_vertical_force_1_N"] = np.full(n, -2.5e3)
-    hist["rack_fastener_vertical_force_2_N"] = np.full(n, -2.5e3)
+    hist = _hist(np.zeros(n), p, np.zeros(n), p, {
+        channel("rack_fastener_longitudinal_force", 1): -3e3 + 2e3 * np.sin(2 * np.pi * 4 * t),
+        channel("rack_fastener_longitudinal_force", 2): -1e3 + 4e3 * np.cos(2 * np.pi * 4 * t),
+        channel("rack_fastener_vertical_force", 1): np.full(n, -2.5e3),
+        channel("rack_fastener_vertical_force", 2): np.full(n, -2.5e3),
+        channel("mesh_force", 2): np.ones(n), channel("pinion_angular_acceleration", 2): t})
     rows = {q: (v, u) for q, v, u in simulation_indices(hist, CASE, 0.1, 1.0)}
     assert rows["rack_fastener_longitudinal_force_max"][0] == pytest.approx(5e3)
     assert rows["rack_fastener_longitudinal_force_mean"][0] == pytest.approx(-2e3)
@@ -109,24 +151,22 @@ def test_rack_fastener_indices_of_known_histories():
         (2e3 + 4e3) / 2 / math.sqrt(2))
     assert rows["rack_fastener_vertical_force_max"] == (pytest.approx(2.5e3), "N")
     assert rows["rack_fastener_vertical_force_rms"][0] == pytest.approx(0.0, abs=1e-9)
-    assert set(index_channels(hist.columns)) >= {f"rack_fastener_{d}_force_{j}_N"
-                                                 for d in ("longitudinal", "vertical")
-                                                 for j in (1, 2)}
+    assert {"rack_fastener_longitudinal_force", "rack_fastener_vertical_force"} <= set(
+        INDEX_VARIABLES)
     # the lumped track has no fasteners: no such rows
     rows = {q for q, _, _ in simulation_indices(_hist(np.zeros(n), p, np.zeros(n), p), CASE,
                                                 0.1, 1.0)}
     assert not any(q.startswith("rack_fastener") for q in rows)
 
 
-def test_index_channels_are_all_the_indices_read():
-    """A sweep records only index_channels (rackdyn.rom.analysis.operating_points.run_points): the
-    indices
-    of those histories must be those of the full histories, value for value, and fewer
-    channels must actually be recorded."""
+def test_index_variables_are_all_the_indices_read():
+    """A sweep records only INDEX_VARIABLES (rackdyn.rom.analysis.operating_points.run_points):
+    the indices of those histories must be those of the full histories, value for value,
+    and fewer channels must actually be recorded."""
     kw = dict(duration=1.0, settling_time=0.1, progress=False)
     full = simulate_batch(CASE, series(), 0.1, 30 / 3.6, **kw)[0]
-    part = simulate_batch(CASE, series(), 0.1, 30 / 3.6, channels=index_channels, **kw)[0]
-    assert 1 < part.histories.shape[1] < full.histories.shape[1]
+    part = simulate_batch(CASE, series(), 0.1, 30 / 3.6, channels=INDEX_VARIABLES, **kw)[0]
+    assert 1 < len(part.channels) < len(full.channels)
     want = simulation_indices(full.histories, CASE, 0.1, 30 / 3.6)
     got = simulation_indices(part.histories, CASE, 0.1, 30 / 3.6)
     assert [q for q, _, _ in got] == [q for q, _, _ in want]

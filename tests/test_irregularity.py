@@ -52,26 +52,78 @@ def _third_octave_errors(kind, x, lam_lo=2.0, lam_hi=200.0):
 # ----------------------------------------------------------------------------- spectra
 
 
-def test_class_table_contains_spec_values():
+# The FRA class table as published (A_v, A_a [cm^2 rad/m], Omega_s [rad/m]): classes 4-6 as
+# the study's brief gives them, classes 1-3 as Zhai (2020, section 3.3) reprints the table.
+TABLE = {1: (1.2107, 3.3634, 0.6046), 2: (1.0181, 1.2107, 0.9308), 3: (0.6816, 0.4128, 0.8520),
+         4: (0.5376, 0.3027, 1.1312), 5: (0.2095, 0.0762, 0.8209), 6: (0.0339, 0.0339, 0.4380)}
+FRA_K, OMEGA_C = 0.25, 0.8245  # k [-] and Omega_c [rad/m] of all classes
+
+
+def test_class_table_contains_the_published_values():
     assert sorted(FRA_CLASSES) == [1, 2, 3, 4, 5, 6]
-    spec = {4: (0.5376, 0.3027, 1.1312), 5: (0.2095, 0.0762, 0.8209), 6: (0.0339, 0.0339, 0.4380)}
-    for c, (a_v, a_a, w_s) in spec.items():
+    for c, (a_v, a_a, w_s) in TABLE.items():
         par = FRA_CLASSES[c]
-        assert (par.a_v, par.a_a, par.omega_s, par.omega_c) == (a_v, a_a, w_s, 0.8245)
+        assert (par.a_v, par.a_a, par.omega_s, par.omega_c) == (a_v, a_a, w_s, OMEGA_C)
 
 
-def test_psd_formulas_and_units():
-    w = np.array([0.05, 1.0, 3.0])
-    k, wc, a_v, a_a, ws = 0.25, 0.8245, 0.2095, 0.0762, 0.8209
-    expect = {
-        "vertical": k * a_v * wc**2 / (w**2 * (w**2 + wc**2)),
-        "alignment": k * a_a * wc**2 / (w**2 * (w**2 + wc**2)),
-        "cross_level": 4 * k * a_v * wc**2 / ((w**2 + wc**2) * (w**2 + ws**2)),
-        "gauge": 4 * k * a_v * wc**2 / ((w**2 + wc**2) * (w**2 + ws**2)),
-    }
-    for kind, s_cm2 in expect.items():
-        np.testing.assert_allclose(fra_psd(kind, w, 5), s_cm2, rtol=1e-14)
-        np.testing.assert_allclose(fra_psd_si(kind, w, 5), 1e-4 * s_cm2, rtol=1e-14)
+def band_variance_by_partial_fractions(kind, track_class, omega_lo, omega_hi):
+    """Variance [cm^2] of an FRA spectrum between two spatial frequencies [rad/m], from the
+    antiderivatives of its partial fractions (an independent route to the spectra):
+
+    * vertical, alignment: k A Wc^2 / (W^2 (W^2 + Wc^2)) = k A (1/W^2 - 1/(W^2 + Wc^2)),
+      antiderivative k A (-1/W - atan(W/Wc)/Wc);
+    * cross level, gauge: 4 k A_v Wc^2 / ((W^2 + Wc^2)(W^2 + Ws^2))
+      = 4 k A_v Wc^2 / (Ws^2 - Wc^2) (1/(W^2 + Wc^2) - 1/(W^2 + Ws^2)),
+      antiderivative 4 k A_v Wc^2 / (Ws^2 - Wc^2) (atan(W/Wc)/Wc - atan(W/Ws)/Ws).
+    """
+    a_v, a_a, w_s = TABLE[track_class]
+    if kind in ("vertical", "alignment"):
+        a = a_v if kind == "vertical" else a_a
+
+        def anti(w):
+            return FRA_K * a * (-1.0 / w - np.arctan(w / OMEGA_C) / OMEGA_C)
+    else:
+        def anti(w):
+            return (4 * FRA_K * a_v * OMEGA_C**2 / (w_s**2 - OMEGA_C**2)
+                    * (np.arctan(w / OMEGA_C) / OMEGA_C - np.arctan(w / w_s) / w_s))
+    return anti(omega_hi) - anti(omega_lo)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_spectra_integrate_to_their_partial_fraction_variance(kind):
+    """Band variances of every class over wide and narrow bands: the quadrature of the
+    spectra (cm^2 and SI) against the antiderivatives above (measured 6.6e-11: the
+    quadrature's own tolerance)."""
+    for c in TABLE:
+        for band in ((1.5, 300.0), (2.0, 50.0), (1.5, 1.6), (250.0, 300.0), (10.0, 1e4)):
+            lo, hi = omega_band(band)
+            want = band_variance_by_partial_fractions(kind, c, lo, hi)  # cm^2
+            got, _ = integrate.quad(lambda w, c=c: fra_psd(kind, w, c), lo, hi, epsabs=0.0,
+                                    epsrel=1e-12, limit=200)
+            assert got == pytest.approx(want, rel=3e-10, abs=0)  # measured 6.6e-11
+            assert band_rms(kind, c, band) ** 2 == pytest.approx(1e-4 * want, rel=3e-10,
+                                                                 abs=0)  # measured 6.6e-11
+
+
+def test_cross_level_variance_over_all_wavelengths_is_finite_and_closed_form():
+    """Over 0 < Omega < inf the cross-level spectrum integrates to
+    2 pi k A_v Wc / (Ws (Wc + Ws)) (the two arctangents reach pi/2): 0.2009 cm^2 for class 5
+    (measured 2.2e-9: the quadrature's own limits)."""
+    for c, (a_v, _, w_s) in TABLE.items():
+        whole = 2 * np.pi * FRA_K * a_v * OMEGA_C / (w_s * (OMEGA_C + w_s))
+        got = sum(integrate.quad(lambda w, c=c: fra_psd("cross_level", w, c), lo, hi,
+                                 epsabs=0.0, epsrel=1e-13, limit=400)[0]
+                  for lo, hi in ((1e-9, 1.0), (1.0, np.inf)))
+        assert got == pytest.approx(whole, rel=9e-9, abs=0)  # measured 2.2e-9
+        np.testing.assert_allclose(fra_psd_si("cross_level", [0.3, 3.0], c),
+                                   1e-4 * fra_psd("cross_level", [0.3, 3.0], c), rtol=1e-15)
+
+
+def test_wavelength_band_in_spatial_frequency_by_hand():
+    """1.5-300 m: Omega = 2 pi / lambda, 0.0209440 to 4.18879 rad/m."""
+    lo, hi = omega_band((1.5, 300.0))
+    assert lo == pytest.approx(0.0209440, abs=5e-8)
+    assert hi == pytest.approx(4.18879, abs=5e-6)
 
 
 def test_rad_to_cycle_convention_preserves_variance():
@@ -84,7 +136,7 @@ def test_rad_to_cycle_convention_preserves_variance():
         limit=200,
     )
     assert var_f == pytest.approx(var_omega, rel=1e-8)
-    assert band_rms("vertical") == pytest.approx(np.sqrt(var_omega), rel=1e-6)
+    assert band_rms("vertical") == pytest.approx(np.sqrt(var_omega), rel=2e-11)  # 4e-12
 
 
 # ----------------------------------------------------------------------------- samples
@@ -93,17 +145,22 @@ def test_rad_to_cycle_convention_preserves_variance():
 @pytest.mark.parametrize("kind", KINDS)
 def test_welch_psd_matches_fra_in_third_octave_bands(kind, long_x):
     errors = _third_octave_errors(kind, long_x)
-    # Measured: |error| <= 6 % in all 19 bands between 2 m and 200 m (4 seeds x 20 km).
-    assert np.max(np.abs(errors)) < 0.20, errors
+    # measured (4 seeds x 20 km, the 19 bands between 2 m and 200 m): largest |error| 3.0 %
+    # (vertical), 4.7 % (alignment), 5.7 % (cross level), 4.8 % (gauge)
+    assert np.max(np.abs(errors)) < 0.12, errors
 
 
-@pytest.mark.parametrize("kind", KINDS)
-def test_rms_equals_band_integral_fft(kind, long_x):
+@pytest.mark.parametrize(("kind", "measured"), [("vertical", 1.3e-3), ("alignment", 1.3e-3),
+                                                ("cross_level", 4.2e-5), ("gauge", 4.2e-5)])
+def test_rms_equals_band_integral_fft(kind, measured, long_x):
+    """The inverse FFT's record is one whole period of its frequency grid, so its variance is
+    the sum of its lines whatever the phases: the RMS differs from the band integral only by
+    the grid's quadrature (measured, the same for every seed)."""
     target = band_rms(kind, 5, (1.5, 300.0))
     for seed in SEEDS[:2]:
         z = sample_irregularity(kind, long_x, 5, seed=seed, method="fft")
         rms = np.sqrt(np.mean((z - z.mean()) ** 2))
-        assert rms == pytest.approx(target, rel=0.03)
+        assert rms == pytest.approx(target, rel=5 * measured)
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -111,6 +168,8 @@ def test_rms_equals_band_integral_series(kind):
     x = np.arange(0.0, 3000.0, 0.5)
     z = sample_irregularity(kind, x, 5, seed=5, method="series")
     rms = np.sqrt(np.mean((z - z.mean()) ** 2))
+    # 3 km is not a whole period of the series: seed 5 measured 1.0 % (vertical), 0.40 %
+    # (alignment), 0.03 % (cross level), 0.35 % (gauge)
     assert rms == pytest.approx(band_rms(kind), rel=0.05)
 
 
@@ -137,7 +196,7 @@ def test_kinds_are_independent(long_x):
     z = np.array([sample_irregularity(k, long_x, seed=2, method="fft") for k in KINDS])
     corr = np.corrcoef(z)
     off_diag = corr[~np.eye(len(KINDS), dtype=bool)]
-    assert np.max(np.abs(off_diag)) < 0.1
+    assert np.max(np.abs(off_diag)) < 0.1  # measured 0.061 (20 km: sampling correlation)
 
 
 def test_class_6_smoother_than_class_5():
@@ -161,10 +220,11 @@ def test_track_irregularity_left_right_convention():
     track = TrackIrregularity.sample(x, track_class=5, seed=4, n_components=256)
     z_l, z_r = track.rail_vertical()
     y_l, y_r = track.rail_lateral()
-    np.testing.assert_allclose(z_l - z_r, track.cross_level, atol=1e-15)
-    np.testing.assert_allclose(0.5 * (z_l + z_r), track.vertical, atol=1e-15)
-    np.testing.assert_allclose(y_l - y_r, track.gauge, atol=1e-15)
-    np.testing.assert_allclose(0.5 * (y_l + y_r), track.alignment, atol=1e-15)
+    # the rails from the kinds and back: rounding only (measured 6.9e-18 m)
+    np.testing.assert_allclose(z_l - z_r, track.cross_level, rtol=0, atol=3.5e-17)
+    np.testing.assert_allclose(0.5 * (z_l + z_r), track.vertical, rtol=0, atol=3.5e-17)
+    np.testing.assert_allclose(y_l - y_r, track.gauge, rtol=0, atol=3.5e-17)
+    np.testing.assert_allclose(0.5 * (y_l + y_r), track.alignment, rtol=0, atol=3.5e-17)
     np.testing.assert_allclose(track.cross_level_angle(1.06), track.cross_level / 1.06)
     expect = sample_irregularity("gauge", x, 5, seed=4, n_components=256)
     np.testing.assert_array_equal(track.gauge, expect)
@@ -210,7 +270,7 @@ def test_uniform_grid_recurrence_equals_the_cosine_series():
     moved[5] += 1e-6
     ref = sample_irregularity("alignment", moved, 5, seed=3)
     keep = np.arange(x.size) != 5
-    assert np.max(np.abs(z - ref)[keep]) < 1e-12 * np.std(ref)
+    assert np.max(np.abs(z - ref)[keep]) < 1.3e-13 * np.std(ref)  # measured 2.1e-14
 
 
 @pytest.mark.parametrize("n_components", [3, 2047])
@@ -225,4 +285,4 @@ def test_recurrence_with_components_left_over_from_groups_of_four(n_components):
     ref = sample_irregularity("vertical", moved, 5, seed=4, n_components=n_components)
     keep = np.arange(x.size) != 5
     assert np.std(ref) > 0.0
-    assert np.max(np.abs(z - ref)[keep]) < 1e-12 * np.std(ref)
+    assert np.max(np.abs(z - ref)[keep]) < 1.3e-13 * np.std(ref)  # measured 2.1e-14

@@ -13,7 +13,8 @@ from rackdyn.rom.strength.traffic import traffic_weights
 
 @pytest.fixture(scope="module")
 def lumped():
-    # a narrow face makes the stresses (and the damage) large enough to read
+    # a narrow face makes the stresses (and the damage) large enough to read; the lumped
+    # track because the damage bookkeeping, not the track, is under test (and it is cheaper)
     case = default_case().replace("track", model="lumped").replace("gear", face_width=0.02)
     grades = list(case.traffic.grade)
     runs = simulate_batch(case, 3e8, grades=grades, speeds=30 / 3.6, duration=0.6,
@@ -51,7 +52,7 @@ def test_traffic_sums_by_hand(lumped):
     year = w.passages_per_year * max(float(np.max(v)) for v in per_pin)  # climb + descent
     row = res.damage.set_index(["part", "criterion"]).loc[("pinion", "flank")]
     assert year > 0
-    assert row["damage_per_year"] == pytest.approx(year, rel=1e-12)
+    assert row["damage_per_year"] == pytest.approx(year, rel=1e-12, abs=0)
     # rack tooth flank: stays at its grade, both pinions pass it each passage
     per_grade = [sum(p.pinions[j].criterion("rack_tooth", "flank").mean_damage
                      for j in range(2)) for p in points]
@@ -74,10 +75,13 @@ def test_refusals(lumped):
 def test_stress_histories_are_the_factors_times_the_force(lumped):
     case, runs, sc = lumped
     h = stress_histories(case, runs[1], curves=sc)
-    assert list(h.columns[:3]) == ["time_s", "pinion_root_stress_1_Pa", "pinion_flank_stress_1_Pa"]
-    ft = runs[1].histories["mesh_force_1_N"].to_numpy(dtype=float) * math.cos(math.radians(14))
+    assert h["pinion_root_stress"].dims == ("time", "pinion")
+    assert h["pinion_flank_stress"].attrs["units"] == "Pa"
+    assert sorted(h.data_vars) == ["pinion_flank_stress", "pinion_root_stress",
+                                   "rack_flank_stress", "rack_root_stress"]
+    ft = runs[1].histories["mesh_force"].sel(pinion=1).values * math.cos(math.radians(14))
     # in single contact the tooth carries the whole tangential force
-    ratio = h["pinion_root_stress_1_Pa"].to_numpy() / ft
+    ratio = h["pinion_root_stress"].sel(pinion=1).values / ft
     assert ratio.max() == pytest.approx(sc.factors.pinion.root_stress_per_force, rel=1e-12)
 
 
@@ -90,7 +94,7 @@ def test_flexible_track_gives_fastener_damage():
     # one piece per bay the pinion passes over (8.33 m/s x 1 s / 0.6 m ~ 14)
     assert 13 <= c.unit_damage.size <= 16
     assert c.peak > 0
-    fz = res.histories["rack_fastener_vertical_force_1_N"].to_numpy()
+    fz = res.histories["rack_fastener_vertical_force"].sel(pinion=1).values
     st = case.strength
     assert c.peak == pytest.approx(np.abs(fz).max() * st.rack_fastener_bolt_load_factor
                                    / (st.rack_fastener_bolts * st.rack_fastener_bolt_stress_area),

@@ -35,8 +35,8 @@ def test_sobol_indices_of_the_ishigami_function():
     X = sample_design("sobol", bounds, 2**13, seed=3)
     assert X.shape == (2**13 * 5, 3)
     idx = analyse_design("sobol", bounds, X, ishigami(X), seed=3)
-    assert idx["S1"].to_numpy() == pytest.approx([0.3139, 0.4424, 0.0], abs=0.015)
-    assert idx["ST"].to_numpy() == pytest.approx([0.5576, 0.4424, 0.2437], abs=0.015)
+    assert idx["S1"].to_numpy() == pytest.approx([0.3139, 0.4424, 0.0], abs=3.8e-3)  # 7.6e-4
+    assert idx["ST"].to_numpy() == pytest.approx([0.5576, 0.4424, 0.2437], abs=3.8e-3)
     assert list(idx.index) == ["x1", "x2", "x3"]
 
 
@@ -200,10 +200,26 @@ def test_profile_shift_grid_against_the_undercut_limit(tmp_path):
     limit = 0.9 - 22 * math.sin(math.radians(14.0)) ** 2 / 2
     assert t["min_shift_no_undercut"].to_numpy() == pytest.approx(limit, abs=2e-3)
     # SPEC section 2: the path starts at the form circle r_F = 340.02 mm: contact ratio ~1.585
-    assert t.loc[0.0, "contact_ratio"] == pytest.approx(1.585, abs=2e-3)
+    assert t.loc[0.0, "contact_ratio"] == pytest.approx(1.585, abs=9e-5)  # 1.8e-5
     assert set(res.table.columns) == {"run", "gear.profile_shift_coefficient", "quantity",
                                       "value", "unit", "input_hash"}
     assert res.table.set_index("quantity").loc["mesh_stiffness_mean", "unit"].iloc[0] == "N/m"
+
+
+def test_study_dataset_has_si_coordinates(tmp_path):
+    """StudyResult.dataset: one value per run and output, the varied keys as coordinates in
+    SI (rack base height 60 and 100 mm -> 0.06 and 0.1 m), units on every output."""
+    study = parse_study({
+        "study": {"design": "grid", "outputs": ["contact_ratio", "mesh_stiffness_mean"]},
+        "inputs": {"rack.base_height_mm": {"values": [60.0, 100.0]}}})
+    res = run_study(study, default_case(), tmp_path, progress=False)
+    ds = res.dataset()
+    np.testing.assert_allclose(ds["rack.base_height"].values, [0.06, 0.1], rtol=1e-12)
+    assert ds["rack.base_height"].attrs["file_key"] == "rack.base_height_mm"
+    assert ds["mesh_stiffness_mean"].attrs["units"] == "N/m"
+    assert ds["contact_ratio"].attrs["units"] == "1"
+    t = res.table[res.table.quantity == "contact_ratio"].sort_values("run")
+    np.testing.assert_array_equal(ds["contact_ratio"].values, t.value.to_numpy())
 
 
 def test_resume_skips_finished_runs_and_a_changed_case_does_not_reuse_them(tmp_path):

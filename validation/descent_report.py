@@ -71,8 +71,7 @@ def descent_table(case: Case, stiffness, grades=None, speed=None) -> pd.DataFram
     for g, res in zip(grades, results, strict=True):
         st = mode_statics(c, g)
         h = res.histories
-        n_p = len([k for k in h.columns if k.startswith("mesh_tangential_force_")])
-        sim = np.mean([h[f"mesh_tangential_force_{j}_N"].mean() for j in range(1, n_p + 1)])
+        sim = float(h["mesh_tangential_force"].mean())  # over time and the pinions
         row = {"grade_permille": 1e3 * g, "braking_force_per_pinion_kN": sim / 1e3,
                "hand_statics_kN": st.pinion_tangential_force / 1e3}
         row.update(_scaled(braking_indices(c, h, abs(st.mesh_force))))

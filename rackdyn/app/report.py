@@ -31,11 +31,18 @@ import pandas as pd
 
 from rackdyn.fem.methods import METHODS
 from rackdyn.meshes.case import Case
-from rackdyn.meshes.files import atomic_write_bytes, atomic_write_text
+from rackdyn.meshes.files import atomic_write_bytes, atomic_write_text, deferred_writes
 from rackdyn.validation.reference import STUDY
 from rackdyn.validation.track_comparison import TRACK_MODELS, track_case
 
-__all__ = ["ROM_ERROR_DURATION_S", "build_report", "reference_histories", "run_track_sweeps"]
+__all__ = ["FIGURE_VARIABLES", "ROM_ERROR_DURATION_S", "build_report", "reference_histories",
+           "run_track_sweeps"]
+
+#: The variables of the kept histories the report's figures read (the front pinion's mesh
+#: force spectra, rackdyn.validation.sections and rackdyn.validation.track_comparison): what
+#: the report keeps of its reference points unless ``full_histories`` (all channels, about
+#: 40 MB per point of 20 s; the summary tables are complete either way).
+FIGURE_VARIABLES = ("mesh_force",)
 
 #: Simulated time of each ROM error run [s] (rackdyn.validation.rom_error): 9 flexible-track
 #: runs (3 methods x series, finer series, table) of 5 s cost about 40 s of CPU (the compiled
@@ -51,20 +58,35 @@ def _package_text(name: str) -> str:
 
 
 class _Page:
-    """Collects HTML sections, figures and tables in the output directory."""
+    """Collects HTML sections, figures and tables in the output directory.
+
+    Every heading gets an id (:func:`rackdyn.validation.sections.heading_id`: "6. Comparison
+    with the study" is ``#s6``) and an entry in the contents list; :meth:`top` adds HTML above
+    the contents (the case line and the summary, written last but shown first).
+    """
 
     def __init__(self, out: Path):
-        self.out = out
-        (out / "figures").mkdir(parents=True, exist_ok=True)
-        (out / "tables").mkdir(parents=True, exist_ok=True)
+        self.out = out  # figures/ and tables/ are made by the first file written in each
         self.parts: list[str] = []
+        self.tops: list[str] = []
+        self.headings: list[tuple[int, str, str]] = []  # (level, id, text)
         self.files: list[Path] = []
 
     def h(self, text: str, level: int = 2) -> None:
-        self.parts.append(f"<h{level}>{html.escape(text)}</h{level}>")
+        from rackdyn.validation.sections import heading_id
+
+        ident = heading_id(text)
+        if any(ident == i for _, i, _ in self.headings):
+            ident = f"{ident}-{len(self.headings)}"
+        self.headings.append((level, ident, text))
+        self.parts.append(f"<h{level} id='{ident}'>{html.escape(text)}</h{level}>")
 
     def p(self, text: str) -> None:
         self.parts.append(f"<p>{text}</p>")
+
+    def top(self, markup: str) -> None:
+        """HTML shown above the contents list, in the order given."""
+        self.tops.append(markup)
 
     def pre(self, text: str) -> None:
         self.parts.append(f"<pre>{html.escape(text)}</pre>")
@@ -93,10 +115,27 @@ class _Page:
         self.parts.append(f"<div class='table'><p class='caption'>{html.escape(caption)} "
                           f"(<a href='tables/{name}.csv'>CSV</a>)</p>{body}</div>")
 
+    def contents(self) -> str:
+        """The contents list: a link to every heading, subsections nested under theirs."""
+        def items(heads) -> str:
+            out, i = [], 0
+            while i < len(heads):
+                level, ident, text = heads[i]
+                j = i + 1
+                while j < len(heads) and heads[j][0] > level:
+                    j += 1
+                sub = items(heads[i + 1:j])
+                out.append(f"<li><a href='#{ident}'>{html.escape(text)}</a>"
+                           f"{f'<ul>{sub}</ul>' if sub else ''}</li>")
+                i = j
+            return "".join(out)
+
+        return f"<ul>{items(self.headings)}</ul>"
+
     def write(self, title: str) -> Path:
         page = string.Template(_package_text("report.html")).substitute(
             title=html.escape(title), style=_package_text("report.css").strip(),
-            body="\n".join(self.parts))
+            top="\n".join(self.tops), contents=self.contents(), body="\n".join(self.parts))
         path = self.out / "index.html"
         atomic_write_text(path, page)
         return path
@@ -115,7 +154,9 @@ def build_report(case: Case, out_dir: str | os.PathLike,
                  comparison_duration: float | None = None,
                  rom_error_track: str = "flexible",
                  rom_error_duration: float | None = None,
-                 rom_error_targets_percent: Sequence[float] = (1.0,)) -> Path:
+                 rom_error_targets_percent: Sequence[float] = (1.0,),
+                 max_memory: float | None = None,
+                 full_histories: bool = False) -> Path:
     """Build the whole comparison report; returns the path of ``index.html``.
 
     The sweep's parts go to ``out_dir/sweep`` and are resumed or refused as in
@@ -146,22 +187,26 @@ def build_report(case: Case, out_dir: str | os.PathLike,
         their difference needs no 20 s average)
     rom_error_targets_percent : further Fourier RMS residual targets [% of k0] whose series
         the ROM error study also runs (beside the case's target and the full table)
+    max_memory : memory limit [bytes] (default: this machine's memory)
+
+    Raises
+    ------
+    rackdyn.meshes.resources.MemoryLimitError, rackdyn.meshes.resources.DiskSpaceError
+        (ValueErrors) before any work: the report's estimate
+        (:func:`rackdyn.app.limits.report_estimate`) needs more memory than ``max_memory``
+        or more disk than is free where ``out_dir`` is; while writing: the disk filled up.
+        The page (``index.html``, ``figures/``, ``tables/``) is written as one group
+        (:func:`rackdyn.meshes.files.deferred_writes`): after a failure it is as it was
+        before the run, and the sweep and study parts that were done are kept, so a rerun
+        resumes from them.
+    full_histories : keep every channel of the reference points' histories (CLI
+        ``--full-histories``); default: only the :data:`FIGURE_VARIABLES` the figures read
+        (the folder stays under 30 MB)
     """
     import matplotlib
 
     matplotlib.use("Agg")
-    from rackdyn.fem.curve import curve_positions
-    from rackdyn.fem.methods import stiffness_curve
-    from rackdyn.meshes.geometry import pinion_rack_geometry
-    from rackdyn.rom.analysis.operating_points import OperatingPoint
-    from rackdyn.rom.stiffness.model import fit_curve
-    from rackdyn.validation import sections
-    from rackdyn.validation.descent_report import add_descent_section
-    from rackdyn.validation.drive_report import add_drive_section
-    from rackdyn.validation.study_report import add_study_sections
-    from rackdyn.validation.track_comparison import add_track_sections
-
-    from .sweep import check_sweep_dir, histories_path, run_sweep, sweep_inputs
+    from .sweep import check_sweep_dir, sweep_inputs
 
     comparison_method = methods[0] if comparison_method is None else comparison_method
     if comparison_method not in methods:
@@ -176,16 +221,52 @@ def build_report(case: Case, out_dir: str | os.PathLike,
             "mesh forces, and adhesion-only traction engages no pinion); allowed: 'rack' or "
             "'mixed' (the report's section 8 shows the adhesion-only drive)"
         )
+    from .limits import API, check_report_request
+
+    check_report_request(case, methods, grades, speeds, duration, workers, max_memory,
+                         out=out_dir, comparison_duration=comparison_duration, words=API,
+                         full_histories=full_histories)
     t0 = time.perf_counter()
     out = Path(out_dir)
     if not fresh:  # a sweep of other inputs is refused before any stiffness is computed
         check_sweep_dir(out / "sweep", sweep_inputs(case, duration))
+    with deferred_writes(out / "index.html", out / "figures", out / "tables"):
+        index = _build(case, out, methods=methods, grades=grades, speeds=speeds,
+                       duration=duration, workers=workers, progress=progress, fresh=fresh,
+                       dynamics_studies=dynamics_studies, comparison_method=comparison_method,
+                       comparison_duration=comparison_duration,
+                       rom_error_track=rom_error_track, rom_error_duration=rom_error_duration,
+                       rom_error_targets_percent=rom_error_targets_percent,
+                       max_memory=max_memory, full_histories=full_histories, t0=t0)
+    _stage(f"report written: {index}", t0)
+    return index
+
+
+def _build(case, out, *, methods, grades, speeds, duration, workers, progress, fresh,
+           dynamics_studies, comparison_method, comparison_duration, rom_error_track,
+           rom_error_duration, rom_error_targets_percent, max_memory, full_histories,
+           t0) -> Path:
+    """The report's work (arguments of :func:`build_report`); returns index.html's path."""
+    from rackdyn.fem.curve import curve_positions
+    from rackdyn.fem.methods import stiffness_curve
+    from rackdyn.meshes.geometry import pinion_rack_geometry
+    from rackdyn.rom.analysis.operating_points import OperatingPoint
+    from rackdyn.rom.dynamics.simulate import read_histories
+    from rackdyn.rom.stiffness.model import fit_curve
+    from rackdyn.validation import sections
+    from rackdyn.validation.descent_report import add_descent_section
+    from rackdyn.validation.drive_report import add_drive_section
+    from rackdyn.validation.study_report import add_study_sections
+    from rackdyn.validation.track_comparison import add_track_sections
+
+    from .sweep import histories_path, run_sweep
+
     page = _Page(out)
     geo = pinion_rack_geometry(case)
     op = case.operation
-    page.p(f"Case: <code>{html.escape(case.source)}</code>. Operating point of the spectra: "
+    page.top(f"<p>Case: <code>{html.escape(case.source)}</code>. Operating point of the spectra: "
            f"{op.grade * 1e3:g} permille at {op.speed * 3.6:g} km/h; FRA class "
-           f"{op.track_class}, seed {op.seed}, {duration or op.duration:g} s per run.")
+           f"{op.track_class}, seed {op.seed}, {duration or op.duration:g} s per run.</p>")
 
     _stage("geometry", t0)
     sections.geometry_section(page, geo)
@@ -196,7 +277,8 @@ def build_report(case: Case, out_dir: str | os.PathLike,
         n = None
         if m != "fe":
             n = len(curve_positions(geo, "bay", case.stiffness.positions_per_pitch))
-        curves[m] = stiffness_curve(case, m, "bay", n, progress=progress)
+        curves[m] = stiffness_curve(case, m, "bay", n, progress=progress,
+                                    max_memory=max_memory)
         series[m] = fit_curve(curves[m], case)
     sections.stiffness_section(page, case, geo, curves)
     sections.fourier_section(page, case, curves, series)
@@ -207,17 +289,19 @@ def build_report(case: Case, out_dir: str | os.PathLike,
 
     _stage("sweeps (grade and speed, every method)", t0)
     ref = [OperatingPoint(m, op.grade, op.speed) for m in methods]
+    kept = None if full_histories else FIGURE_VARIABLES
     table = run_sweep(case, out / "sweep", methods, grades, speeds, duration=duration,
                       workers=workers, progress=progress, stiffness=series, keep_histories=ref,
-                      fresh=fresh)
+                      history_variables=kept, fresh=fresh, max_memory=max_memory)
     page.files.append(out / "sweep" / "sweep.csv")
     _stage("mesh force spectra", t0)
     sections.mesh_spectra_section(page, case, geo, {
-        pt.method: pd.read_parquet(histories_path(out / "sweep", pt)) for pt in ref})
+        pt.method: read_histories(histories_path(out / "sweep", pt)) for pt in ref})
     sections.sweep_section(page, table)
 
     _stage("comparison with the study", t0)
     sections.study_comparison_section(page, case, table, curves)
+    sections.summary_section(page, case, table)
 
     _stage("flexible track receptance", t0)
     rec = sections.receptance_section(page, case)
@@ -227,7 +311,8 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     method = comparison_method
     track_table = run_track_sweeps(case, out, method, series[method], grades=grades,
                                    speeds=speeds, duration=dur, workers=workers,
-                                   progress=progress, fresh=fresh, reuse=reuse)
+                                   progress=progress, fresh=fresh, reuse=reuse,
+                                   max_memory=max_memory, history_variables=kept)
     add_track_sections(page, case, method, series[method], rec, track_table,
                        {model: reference_histories(case, out, method, model, reuse, dur)
                         for model in TRACK_MODELS}, dur)
@@ -243,9 +328,7 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     _stage("design studies and sensitivity", t0)
     add_study_sections(page, case, report_studies(case, out, dynamics=dynamics_studies,
                                                   workers=workers, progress=progress))
-    index = page.write("rackdyn comparison report")
-    _stage(f"report written: {index}", t0)
-    return index
+    return page.write("rackdyn comparison report")
 
 
 # --------------------------------------------------------------------------- the runs
@@ -253,7 +336,8 @@ def build_report(case: Case, out_dir: str | os.PathLike,
 
 def run_track_sweeps(case: Case, out_dir, method: str, series, *, grades=None, speeds=None,
                      duration=None, workers=None, progress=False, fresh=False,
-                     reuse: tuple | None = None) -> pd.DataFrame:
+                     reuse: tuple | None = None, max_memory: float | None = None,
+                     history_variables=None) -> pd.DataFrame:
     """Both sweeps of one stiffness method on both track models
     (rackdyn.validation.track_comparison.track_case).
 
@@ -262,7 +346,8 @@ def run_track_sweeps(case: Case, out_dir, method: str, series, *, grades=None, s
     (for the spectrum, :func:`reference_histories`). ``reuse = (case, dir, duration, table)``
     names a sweep already run over the same grades and speeds (the report's, with its tidy
     table and the reference histories of ``method``): a track model whose case and duration
-    are those takes its rows from that table, nothing reruns.
+    are those takes its rows from that table, nothing reruns. ``history_variables``: the
+    variables of the kept histories (None: all channels).
 
     Returns the tidy sweep table (rackdyn.app.sweep.collect) of both models with a first
     column ``track_model``.
@@ -278,7 +363,9 @@ def run_track_sweeps(case: Case, out_dir, method: str, series, *, grades=None, s
             table = run_sweep(c, Path(out_dir) / f"track_{model}", [method], grades, speeds,
                               duration=duration, workers=workers, progress=progress,
                               stiffness={method: series},
-                              keep_histories=[_reference(c, method)], fresh=fresh)
+                              keep_histories=[_reference(c, method)],
+                              history_variables=history_variables, fresh=fresh,
+                              max_memory=max_memory)
         table.insert(0, "track_model", model)
         frames.append(table)
     return pd.concat(frames, ignore_index=True)
@@ -295,14 +382,16 @@ def _reference(case: Case, method: str):
 
 
 def reference_histories(case: Case, out_dir, method: str, model: str,
-                        reuse: tuple | None = None, duration=None) -> pd.DataFrame:
-    """Histories of the case's operating point on ``model`` written by
-    :func:`run_track_sweeps` (same arguments)."""
+                        reuse: tuple | None = None, duration=None):
+    """Labelled histories (xarray.Dataset) of the case's operating point on ``model``
+    written by :func:`run_track_sweeps` (same arguments)."""
+    from rackdyn.rom.dynamics.simulate import read_histories
+
     from .sweep import histories_path
 
     c = track_case(case, model)
     folder = Path(reuse[1]) if _reused(reuse, c, duration) else Path(out_dir) / f"track_{model}"
-    return pd.read_parquet(histories_path(folder, _reference(c, method)))
+    return read_histories(histories_path(folder, _reference(c, method)))
 
 
 def study_result(name: str, case: Case, out: Path, run: bool, workers=None,

@@ -1,13 +1,13 @@
 """A simulated stop: stopping distance and time, peaks and dynamic factors from histories.
 
 The vehicle's along-track motion is the reference's plus the car body's deviation
-(rackdyn.rom.vehicle.motion; histories ``reference_position_m``, ``position_deviation_m``,
-``reference_speed_m_per_s``, ``speed_deviation_m_per_s``). A stop (rackdyn.rom.vehicle.braking)
-starts at the event time t_e; the vehicle stands still at the first sample after t_e where its
-speed v = v_ref + dv has fallen to :data:`STANDSTILL_SPEED` in magnitude or changed sign, the
-time in between interpolated linearly. Stopping distance: |s(t_stop) - s(t_e)|; stopping time:
-t_stop - t_e. Against the closed forms of rackdyn.rom.vehicle.braking (v0^2 / 2a plus the
-build-up term).
+(rackdyn.rom.vehicle.motion; the histories' variables ``reference_position``,
+``position_deviation``, ``reference_speed``, ``speed_deviation``, in m and m/s). A stop
+(rackdyn.rom.vehicle.braking) starts at the event time t_e; the vehicle stands still at the
+first sample after t_e where its speed v = v_ref + dv has fallen to :data:`STANDSTILL_SPEED`
+in magnitude or changed sign, the time in between interpolated linearly. Stopping distance:
+|s(t_stop) - s(t_e)|; stopping time: t_stop - t_e. Against the closed forms of
+rackdyn.rom.vehicle.braking (v0^2 / 2a plus the build-up term).
 
 The dynamic factor of a peak is the peak over the quasi-static value (e.g. the largest mesh
 force of a stop over the hand statics' mesh force at full deceleration,
@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 
 __all__ = ["STANDSTILL_SPEED", "SimulatedStop", "braking_indices", "simulated_stop"]
 
@@ -39,14 +38,19 @@ class SimulatedStop:
     hold_drift: float
 
 
-def simulated_stop(histories: pd.DataFrame, event_time: float) -> SimulatedStop:
-    """The stop in ``histories`` (time_s and the motion channels, module docstring) whose
-    brakes apply at ``event_time`` [s]. Raises ValueError if the vehicle never stands still."""
-    t = histories["time_s"].to_numpy(float)
-    v = (histories["reference_speed_m_per_s"].to_numpy(float)
-         + histories["speed_deviation_m_per_s"].to_numpy(float))
-    s = (histories["reference_position_m"].to_numpy(float)
-         + histories["position_deviation_m"].to_numpy(float))
+def _values(histories, variable: str, **coords) -> np.ndarray:
+    """One channel of the labelled histories over time, as float64 (rackdyn.rom.dynamics.
+    channels)."""
+    return np.asarray(histories[variable].sel(**coords).values, float)
+
+
+def simulated_stop(histories, event_time: float) -> SimulatedStop:
+    """The stop in ``histories`` (an xarray.Dataset with coordinate ``time`` [s] and the
+    motion variables, module docstring) whose brakes apply at ``event_time`` [s]. Raises
+    ValueError if the vehicle never stands still."""
+    t = np.asarray(histories["time"].values, float)
+    v = _values(histories, "reference_speed") + _values(histories, "speed_deviation")
+    s = _values(histories, "reference_position") + _values(histories, "position_deviation")
     i0 = int(np.searchsorted(t, event_time))
     if i0 >= t.size:
         raise ValueError(f"event_time={event_time!r} s is not allowed; allowed: within the "
@@ -71,7 +75,7 @@ def simulated_stop(histories: pd.DataFrame, event_time: float) -> SimulatedStop:
                          drift)
 
 
-def braking_indices(case, histories: pd.DataFrame, quasi_static_mesh_force: float) -> dict:
+def braking_indices(case, histories, quasi_static_mesh_force: float) -> dict:
     """Figures of a descent or stop run (SI): the peak mesh force over both flanks
     (``peak_mesh_force_N``) and its dynamic factor over the quasi-static normal force
     (``dynamic_factor``; rackdyn.rom.vehicle.braking.mode_statics at full deceleration), the
@@ -90,17 +94,16 @@ def braking_indices(case, histories: pd.DataFrame, quasi_static_mesh_force: floa
     mounts = mounting_of_pinions(case)
     n_p = sum(len(p) for _, p in mounts)
     pins = range(1, n_p + 1)
-    fw = np.array([histories[f"mesh_force_{j}_N"].to_numpy(float) for j in pins])
-    fr = np.array([histories[f"reverse_flank_force_{j}_N"].to_numpy(float) for j in pins])
-    lift = np.array([histories[f"pinion_lift_{j}_m"].to_numpy(float) for j in pins])
+    fw = np.array([_values(histories, "mesh_force", pinion=j) for j in pins])
+    fr = np.array([_values(histories, "reverse_flank_force", pinion=j) for j in pins])
+    lift = np.array([_values(histories, "pinion_lift", pinion=j) for j in pins])
     support = []
     for name, _ in mounts:
         if name.startswith("bogie"):
-            support.append(histories[f"primary_vertical_force_{name[-1]}_N"].to_numpy(float))
+            support.append(_values(histories, "primary_vertical_force", bogie=int(name[-1])))
         else:
-            j = name.split("_")[1]
-            support.append(histories[f"wheel_vertical_force_{j}_left_N"].to_numpy(float)
-                           + histories[f"wheel_vertical_force_{j}_right_N"].to_numpy(float))
+            j = int(name.split("_")[1])
+            support.append(_values(histories, "wheel_vertical_force", wheelset=j).sum(axis=1))
     margin = climb_out_margin(case, fw, np.array(support), lift, reverse_force=fr)
     peak = float(np.max(np.maximum(fw, fr)))
     impacts = sum(flank_contacts(fw[i], fr[i]).impacts for i in range(n_p))
@@ -115,12 +118,12 @@ def braking_indices(case, histories: pd.DataFrame, quasi_static_mesh_force: floa
         "max_sleeper_displacement_m": float("nan"),
         "max_rack_fastener_force_N": float("nan"),
     }
-    if "rack_longitudinal_displacement_1_m" in histories:
+    if "rack_longitudinal_displacement" in histories:
         k_fx = case.track.rack_fastener_longitudinal_stiffness
-        u = [histories[f"rack_longitudinal_displacement_{j}_m"].to_numpy(float)
-             - histories[f"rack_fastener_longitudinal_force_{j}_N"].to_numpy(float) / k_fx
+        u = [_values(histories, "rack_longitudinal_displacement", pinion=j)
+             - _values(histories, "rack_fastener_longitudinal_force", pinion=j) / k_fx
              for j in pins]
         out["max_sleeper_displacement_m"] = float(np.max(np.abs(u)))
         out["max_rack_fastener_force_N"] = float(np.max(np.abs(
-            [histories[f"rack_fastener_longitudinal_force_{j}_N"] for j in pins])))
+            [_values(histories, "rack_fastener_longitudinal_force", pinion=j) for j in pins])))
     return out

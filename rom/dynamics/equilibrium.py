@@ -31,10 +31,15 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from rackdyn.rom.contact.mesh_force import static_flank_compressions
-from rackdyn.rom.dynamics.system import N_CREEP, BatchKernel, CoupledSystem
+from rackdyn.rom.dynamics.kernel import BatchKernel
+from rackdyn.rom.dynamics.layout import N_CREEP, TR_SIGNALS
+
+if TYPE_CHECKING:
+    from rackdyn.rom.dynamics.system import CoupledSystem
 
 __all__ = ["Equilibrium", "linearise", "reference_lift", "reference_system",
            "spin_dofs", "static_equilibrium", "with_reference_lift"]
@@ -270,8 +275,6 @@ def reference_system(system: CoupledSystem) -> tuple[CoupledSystem, np.ndarray]:
     by a spring :data:`HOLD` to the ground (it carries nothing: no along-track load). Returns
     the system and (keep, add) (nq,) that turn the run's offsets into its: offset keep + add
     (no feed-forward, no running resistance, the mesh open)."""
-    from rackdyn.rom.dynamics.system import TR_SIGNALS
-
     lay, veh = system.layout, system.vehicle
     z = system.force_matrix.copy()
     z[lay.FM] = 0.0  # the pinions clear of the rack: the mesh does no work

@@ -66,6 +66,19 @@ from rackdyn.meshes.case import Case
 from rackdyn.meshes.geometry import pinion_rack_geometry
 from rackdyn.rom.contact.mesh_force import mesh_damping, normal_backlash
 from rackdyn.rom.contact.wheel_rail import WheelRailParameters, wheel_rail_parameters
+from rackdyn.rom.dynamics.channels import Channel, channel
+
+# the layout and the kernel have modules of their own (the static equilibrium uses them without
+# importing this builder, which calls it); their names stay importable from here
+from rackdyn.rom.dynamics.kernel import BatchKernel, _sparse_columns  # noqa: F401 (API)
+from rackdyn.rom.dynamics.layout import (  # noqa: F401 (API)
+    N_CREEP,
+    N_FEED_FORWARD,
+    N_WHEELS,
+    TR_SIGNALS,
+    WHEEL_SIDE,
+    Layout,
+)
 from rackdyn.rom.track.lumped import SIDES, TrackModel, build_track
 from rackdyn.rom.vehicle.actuators import Actuator, actuators
 from rackdyn.rom.vehicle.bodies import BOGIES, CAR, WHEELSETS, VehicleModel, build_vehicle
@@ -79,103 +92,6 @@ from rackdyn.rom.vehicle.traction import (
 )
 
 __all__ = ["BatchKernel", "CoupledSystem", "Layout", "TR_SIGNALS", "build_system"]
-
-N_WHEELS = 8
-N_CREEP = 2 * N_WHEELS
-WHEEL_SIDE = np.tile([1.0, -1.0], 4)
-"""+1 for left wheels, -1 for right wheels (wheel w = 2 (j-1) + side)."""
-
-TR_SIGNALS = ("acceleration", "speed", "position", "resistance_direction", "creep_slip_factor",
-              "creep_geometric_factor", "relaxation_factor", "feed_forward_switch",
-              "pi_switch")
-"""The reference motion's signals, channels TR in this order (rackdyn.rom.vehicle.motion):
-a_x [m/s^2], v [m/s], s [m], w = v / V [-], f_v [s/m], f_g [-], r_f [-], g_ff, g_pi."""
-
-N_FEED_FORWARD = 3
-"""Excitation entries of the feed-forward: g_ff, g_ff w, g_ff a_x (E weighs them by each
-actuator's T_g, T_w, T_a into its FF channel)."""
-
-
-@dataclass(frozen=True)
-class Layout:
-    """Positions in the per-case state row and in the channel vector (build with ``of``).
-
-    Row: X q, V q', FC creep states (wheel-major, (F_x, F_y) per wheel), then the algebraic
-    forces NF (Hertz), FL (flange), MZ (spin moment), FM (working-flank mesh force), KM (mesh
-    stiffness), FR (reverse-flank mesh force), TQ (actuator torques), IN (the two inputs
-    a_x and w of the reference motion), then the derivatives A q'' and DFC F_c', then QC the
-    channels. V and FC are adjacent (Y = [q', F_c], the states advanced with the velocity
-    formula), and so are A and DFC.
-    Channels (within QC): HZ compression, LAT lateral offset, CR creepages at v0 (wheel-major,
-    3 per wheel), MD transmission error, MR its rate, MX pinion rack position, LZ pinion lift
-    dz, LZR its rate, PI the actuators' PI torques, FF their feed-forward torques, SV and SG
-    the creepages' slip velocities and geometric parts (wheel-major, 3 per wheel; none at
-    constant speed), TR the reference motion's signals (:data:`TR_SIGNALS`).
-    Excitation vector e (length ne): z_irr (8), y_irr (8), z_rack (P), dz_rack/dt (P),
-    x_ref (P), then g_ff, g_ff w, g_ff a_x.
-    """
-
-    n: int
-    n_pinions: int
-    X: slice  # noqa: N815 - slices named after the symbols
-    V: slice  # noqa: N815
-    FC: slice  # noqa: N815
-    NF: slice  # noqa: N815
-    FL: slice  # noqa: N815
-    MZ: slice  # noqa: N815
-    FM: slice  # noqa: N815
-    KM: slice  # noqa: N815
-    A: slice  # noqa: N815
-    DFC: slice  # noqa: N815
-    QC: slice  # noqa: N815
-    HZ: slice  # noqa: N815
-    LAT: slice  # noqa: N815
-    CR: slice  # noqa: N815
-    MD: slice  # noqa: N815
-    MR: slice  # noqa: N815
-    MX: slice  # noqa: N815
-    size: int
-    nq: int
-    ne: int
-    n_actuators: int
-    FR: slice  # noqa: N815
-    TQ: slice  # noqa: N815
-    IN: slice  # noqa: N815
-    LZ: slice  # noqa: N815
-    LZR: slice  # noqa: N815
-    PI: slice  # noqa: N815
-    FF: slice  # noqa: N815
-    SV: slice  # noqa: N815
-    SG: slice  # noqa: N815
-    TR: slice  # noqa: N815
-
-    @classmethod
-    def of(cls, n: int, n_pinions: int, n_actuators: int | None = None,
-           variable_speed: bool = False) -> Layout:
-        """Layout for n mechanical DOFs, n_pinions pinions and n_actuators drive or brake
-        torques (default: one per pinion); ``variable_speed`` gives the creepages' slip and
-        geometric parts channels of their own (SV, SG; empty otherwise: a steady run does
-        not carry them)."""
-        n_a = n_pinions if n_actuators is None else n_actuators
-        n_sv = 3 * N_WHEELS if variable_speed else 0
-        sizes = (("X", n), ("V", n), ("FC", N_CREEP), ("NF", N_WHEELS), ("FL", N_WHEELS),
-                 ("MZ", N_WHEELS), ("FM", n_pinions), ("KM", n_pinions), ("FR", n_pinions),
-                 ("TQ", n_a), ("IN", 2), ("A", n), ("DFC", N_CREEP))
-        channels = (("HZ", N_WHEELS), ("LAT", N_WHEELS), ("CR", 3 * N_WHEELS),
-                    ("MD", n_pinions), ("MR", n_pinions), ("MX", n_pinions),
-                    ("LZ", n_pinions), ("LZR", n_pinions), ("PI", n_a), ("FF", n_a),
-                    ("SV", n_sv), ("SG", n_sv), ("TR", len(TR_SIGNALS)))
-        nq = sum(length for _, length in channels)
-        out, pos = {}, 0
-        for name, length in sizes + (("QC", nq),):
-            out[name] = slice(pos, pos + length)
-            pos += length
-        pos_q = 0
-        for name, length in channels:
-            out[name] = slice(pos_q, pos_q + length)
-            pos_q += length
-        return cls(n=n, n_pinions=n_pinions, size=pos, nq=nq, n_actuators=n_a,
-                   ne=2 * N_WHEELS + 3 * n_pinions + N_FEED_FORWARD, **out)
 
 
 @dataclass(frozen=True, eq=False)
@@ -217,7 +133,9 @@ class CoupledSystem:
         Vehicle coordinate of each wheel [m].
     pinion_x : numpy.ndarray (P,)
         Vehicle coordinate of each pinion centre [m].
-    output_names : tuple of str
+    output_channels : tuple of rackdyn.rom.dynamics.channels.Channel
+        The output channels (variable, coordinates; their flat names are
+        :attr:`output_names`), one per column of the output matrix.
     output_matrix : numpy.ndarray (layout.size, n_out)
     output_offset : numpy.ndarray (n_out,)
     direction : int
@@ -257,7 +175,7 @@ class CoupledSystem:
     relaxation_rate: float
     wheel_x: np.ndarray
     pinion_x: np.ndarray
-    output_names: tuple[str, ...] = field(default=())
+    output_channels: tuple[Channel, ...] = field(default=())
     output_matrix: np.ndarray | None = field(default=None, repr=False)
     output_offset: np.ndarray | None = field(default=None, repr=False)
     direction: int = 1
@@ -276,6 +194,12 @@ class CoupledSystem:
     @property
     def n(self) -> int:
         return self.layout.n
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        """Flat names of the output channels (``mesh_force_1_N``, ...; the wide table's
+        columns)."""
+        return tuple(c.name for c in self.output_channels)
 
     def dof(self, name: str) -> int:
         """Index of a DOF by name, e.g. "car_body.z", "pinion_1.rotation", "rail_1_left.z"."""
@@ -415,8 +339,8 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float, *,
         direction=direction, motion=motion, actuators=acts, statics=statics,
         backlash=float(backlash),
     )
-    o_names, o_mat, o_off = _outputs(system)
-    system = dataclasses.replace(system, output_names=o_names, output_matrix=o_mat,
+    o_channels, o_mat, o_off = _outputs(system)
+    system = dataclasses.replace(system, output_channels=o_channels, output_matrix=o_mat,
                                  output_offset=o_off)
     from rackdyn.rom.dynamics.equilibrium import with_reference_lift
 
@@ -559,13 +483,17 @@ def _channels(veh: VehicleModel, con: WheelRailParameters, lay: Layout, speed: f
 # ----------------------------------------------------------------------------- outputs
 
 
-def _outputs(sys: CoupledSystem) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
-    """Output channels as rows on the state row (+ a constant): names carry the units."""
-    lay, veh, con = sys.layout, sys.vehicle, sys.contact
-    names, rows, const = [], [], []
+def _outputs(sys: CoupledSystem) -> tuple[tuple[Channel, ...], np.ndarray, np.ndarray]:
+    """Output channels as rows on the state row (+ a constant).
 
-    def add(name, row, c=0.0):
-        names.append(name)
+    Each ``add(variable, coords, row)`` records one channel of a variable of
+    rackdyn.rom.dynamics.channels.VARIABLES (where its dimensions and unit are written).
+    """
+    lay, veh, con = sys.layout, sys.vehicle, sys.contact
+    chans, rows, const = [], [], []
+
+    def add(variable, coords, row, c=0.0):
+        chans.append(channel(variable, *coords))
         rows.append(row)
         const.append(c)
 
@@ -576,27 +504,36 @@ def _outputs(sys: CoupledSystem) -> tuple[tuple[str, ...], np.ndarray, np.ndarra
 
     tr = {name: lay.QC.start + lay.TR.start + k for k, name in enumerate(TR_SIGNALS)}
     for j, pin in enumerate(veh.pinions):
-        i = j + 1
+        i = (j + 1,)
         ca = math.cos(pin.pressure_angle)
-        add(f"mesh_force_{i}_N", unit(lay.FM.start + j))
-        add(f"reverse_flank_force_{i}_N", unit(lay.FR.start + j))
-        add(f"mesh_tangential_force_{i}_N",
+        add("mesh_force", i, unit(lay.FM.start + j))
+        add("reverse_flank_force", i, unit(lay.FR.start + j))
+        add("mesh_tangential_force", i,
             ca * unit(lay.FM.start + j) - ca * unit(lay.FR.start + j))
-        add(f"mesh_stiffness_{i}_N_per_m", unit(lay.KM.start + j))
-        add(f"transmission_error_{i}_m", unit(lay.QC.start + lay.MD.start + j))
-        add(f"pinion_rack_position_{i}_m", unit(lay.QC.start + lay.MX.start + j))
-        add(f"pinion_lift_{i}_m", unit(lay.QC.start + lay.LZ.start + j))
-        add(f"pinion_angular_acceleration_{i}_rad_per_s2",
-            unit(lay.A.start + veh.pinion_dof(j)))
+        add("mesh_stiffness", i, unit(lay.KM.start + j))
+        add("transmission_error", i, unit(lay.QC.start + lay.MD.start + j))
+        add("pinion_rack_position", i, unit(lay.QC.start + lay.MX.start + j))
+        add("pinion_lift", i, unit(lay.QC.start + lay.LZ.start + j))
+        add("pinion_angular_acceleration", i, unit(lay.A.start + veh.pinion_dof(j)))
+    # the actuators' torques (rackdyn.rom.vehicle.actuators: one per pinion, one per driven
+    # wheelset) and the rotation rate of the DOF each acts on: the reference's v / r plus the
+    # perturbation (torque times rate is the drive's power); a wheelset without a drive
+    # records a zero torque so that the variable fills its wheelset dimension
+    wheel_torque = {}
     for k, act in enumerate(sys.actuators):
-        i = act.name.split("_")[1]
-        what = "pinion_torque" if act.name.startswith("pinion") else "wheel_drive_torque"
-        add(f"{what}_{i}_N_m", unit(lay.TQ.start + k))
-        # the rotation rate of the torque's DOF: the reference's v / r plus the perturbation
-        radius = (veh.pinions[int(i) - 1].pitch_radius if act.name.startswith("pinion")
-                  else veh.wheel_radius)
-        add(f"{what.removesuffix('_torque')}_rotation_rate_{i}_rad_per_s",
-            unit(lay.V.start + act.dof) + unit(tr["speed"]) / radius)
+        kind, number = act.name.split("_")
+        if kind == "pinion":
+            radius = veh.pinions[int(number) - 1].pitch_radius
+            add("pinion_torque", (int(number),), unit(lay.TQ.start + k))
+            add("pinion_rotation_rate", (int(number),),
+                unit(lay.V.start + act.dof) + unit(tr["speed"]) / radius)
+        else:
+            wheel_torque[int(number)] = unit(lay.TQ.start + k)
+    if wheel_torque:
+        for w, ws in enumerate(WHEELSETS):
+            add("wheel_drive_torque", (w + 1,), wheel_torque.get(w + 1, np.zeros(lay.size)))
+            add("wheelset_rotation_rate", (w + 1,),
+                unit(lay.V.start + veh.dof(ws, "pitch")) + unit(tr["speed"]) / veh.wheel_radius)
     drive = veh.drive_train
     if drive is not None and not drive.rigid:
         for j in range(len(veh.pinions)):
@@ -604,26 +541,26 @@ def _outputs(sys: CoupledSystem) -> tuple[tuple[str, ...], np.ndarray, np.ndarra
             for sl, gain in ((lay.X, drive.stiffness), (lay.V, drive.damping)):
                 twist[sl.start + veh.motor_dof(j)] += gain
                 twist[sl.start + veh.pinion_dof(j)] -= gain
-            add(f"drive_train_torque_{j + 1}_N_m", twist)
+            add("drive_train_torque", (j + 1,), twist)
     for w in range(N_WHEELS):
-        tag = f"{w // 2 + 1}_{SIDES[w % 2]}"
+        at = (w // 2 + 1, SIDES[w % 2])
         s = WHEEL_SIDE[w]
         # total vertical contact force P: tread (Hertz) plus the flange's vertical component
         cot_flange = 1.0 / math.tan(con.flange_angle)
-        add(f"wheel_vertical_force_{tag}_N",
+        add("wheel_vertical_force", at,
             unit(lay.NF.start + w) + s * cot_flange * unit(lay.FL.start + w))
-        add(f"tread_normal_force_{tag}_N", unit(lay.NF.start + w))
+        add("tread_normal_force", at, unit(lay.NF.start + w))
         # force of the wheel on the rail, +y (left): -(F_c,y - s lambda N - F_fl)
         lateral = (-unit(lay.FC.start + 2 * w + 1) + s * con.conicity * unit(lay.NF.start + w)
                    + unit(lay.FL.start + w))
-        add(f"wheel_lateral_force_{tag}_N", lateral)
-        add(f"flange_force_{tag}_N", unit(lay.FL.start + w))
-        add(f"wheel_rail_lateral_displacement_{tag}_m", unit(lay.QC.start + lay.LAT.start + w))
-        add(f"wheel_longitudinal_force_{tag}_N", unit(lay.FC.start + 2 * w))
+        add("wheel_lateral_force", at, lateral)
+        add("flange_force", at, unit(lay.FL.start + w))
+        add("wheel_rail_lateral_displacement", at, unit(lay.QC.start + lay.LAT.start + w))
+        add("wheel_longitudinal_force", at, unit(lay.FC.start + 2 * w))
     for j in range(4):
         row = 0.5 * (unit(lay.QC.start + lay.LAT.start + 2 * j)
                      + unit(lay.QC.start + lay.LAT.start + 2 * j + 1))
-        add(f"wheelset_lateral_displacement_{j + 1}_m", row)
+        add("wheelset_lateral_displacement", (j + 1,), row)
     # ride accelerations on the car-body floor (case vehicle.floor_height above top of rail)
     lc, floor = veh.bogie_centre_half_distance, sys.case.vehicle.floor_height
     for pos, xp in (("front", lc), ("centre", 0.0), ("rear", -lc)):
@@ -631,7 +568,7 @@ def _outputs(sys: CoupledSystem) -> tuple[tuple[str, ...], np.ndarray, np.ndarra
         for k, direction in ((2, "vertical"), (1, "lateral"), (0, "longitudinal")):
             row = np.zeros(lay.size)
             row[lay.A.start : lay.A.start + veh.n_dof] = acc[k]
-            add(f"car_body_acceleration_{direction}_{pos}_m_per_s2", row)
+            add("car_body_acceleration", (direction, pos), row)
     # each bogie's primary vertical spring and damper forces, compression positive: what the
     # frame presses onto its wheelsets (the climb-out margin's holding force of a frame
     # pinion, rackdyn.rom.analysis.climb_out)
@@ -648,209 +585,14 @@ def _outputs(sys: CoupledSystem) -> tuple[tuple[str, ...], np.ndarray, np.ndarra
                         continue  # not the vertical row
                     row[lay.X.start : lay.X.start + veh.n_dof] += k_r * jac
                     row[lay.V.start : lay.V.start + veh.n_dof] += c_r * jac
-        add(f"primary_vertical_force_{i + 1}_N", row)
+        add("primary_vertical_force", (i + 1,), row)
     for i, bogie in enumerate(BOGIES):
         for direction, dof in (("vertical", "z"), ("lateral", "y")):
-            add(f"bogie_acceleration_{direction}_{i + 1}_m_per_s2",
+            add(f"bogie_acceleration_{direction}", (i + 1,),
                 unit(lay.A.start + veh.dof(bogie, dof)))
-    add("speed_deviation_m_per_s", unit(lay.V.start + veh.dof(CAR, "x")))
-    add("position_deviation_m", unit(lay.X.start + veh.dof(CAR, "x")))
-    add("reference_speed_m_per_s", unit(tr["speed"]))
-    add("reference_position_m", unit(tr["position"]))
-    add("reference_acceleration_m_per_s2", unit(tr["acceleration"]))
-    return tuple(names), np.array(rows).T, np.array(const)
-
-
-# ----------------------------------------------------------------------------- kernel
-
-
-def _sparse_columns(dense_stack: np.ndarray):
-    """Compressed columns of a stack of matrices (batch, rows, cols) with one shared pattern.
-
-    Returns (ptr (cols + 1,), idx (nnz,), val (batch, nnz)): column c has the rows
-    idx[ptr[c]:ptr[c + 1]] and, for batch row b, the values val[b, ptr[c]:ptr[c + 1]].
-    """
-    mats = np.asarray(dense_stack, float)
-    pattern = np.any(mats != 0.0, axis=0)  # (rows, cols)
-    rows, cols = np.nonzero(pattern.T)  # column-major order: (col, row) pairs
-    ptr = np.zeros(pattern.shape[1] + 1, np.int64)
-    np.add.at(ptr, rows + 1, 1)
-    ptr = np.cumsum(ptr)
-    idx = cols.astype(np.int64)
-    val = np.ascontiguousarray(mats[:, idx, rows])
-    return ptr, idx, val
-
-
-def _column_of(ptr: np.ndarray) -> np.ndarray:
-    """Column index of every entry of a compressed-column pointer array."""
-    return np.repeat(np.arange(ptr.size - 1), np.diff(ptr))
-
-
-def _wheel_parameter(system: CoupledSystem, name: str) -> float:
-    """One entry of the compiled kernel's contact parameter vector (SI)."""
-    con = system.contact
-    if name == "relaxation_rate":
-        return system.relaxation_rate
-    if name == "f23":  # the spin-lateral coupling follows the rolling direction (module doc)
-        return system.direction * con.creep.f23
-    if name in ("f11", "f22", "f33"):
-        return getattr(con.creep, name)
-    return getattr(con, name)
-
-
-def _layout_vector(lay: Layout) -> np.ndarray:
-    from rackdyn.rom.dynamics.compiled import LAYOUT_FIELDS
-
-    out = []
-    for name in LAYOUT_FIELDS:
-        if name == "n_creep_parts":
-            out.append(lay.SV.stop - lay.SV.start)
-            continue
-        value = getattr(lay, name)
-        out.append(value.start if isinstance(value, slice) else value)
-    return np.array(out, np.int64)
-
-
-class BatchKernel:
-    """Right-hand side of a batch of operating points of one case (compiled, sparse).
-
-    Parameters
-    ----------
-    systems : sequence of CoupledSystem
-        Same case and layout; grade and speed may differ.
-    stiffness : rackdyn.rom.contact.mesh_force.LoopTable or periodic stiffness
-        k(x) [N/m] of the pinion's rack position (a FourierSeries or StiffnessTable is
-        tabulated with rackdyn.rom.contact.mesh_force.tabulate_stiffness).
-
-    Notes
-    -----
-    :meth:`evaluate` reads q, q', F_c from ``state`` (shape (batch, layout.size)) and the
-    channel offsets (batch, nq), and writes the algebraic forces, q'' and F_c' (and the
-    channels) into ``state`` in place, through rackdyn.rom.dynamics.compiled.evaluate_batch
-    (the function the time loop runs). The dense NumPy form of the same products, the test
-    reference of the sparse ones, is rackdyn.rom.dynamics._reference.DenseKernel.
-    """
-
-    def __init__(self, systems, stiffness):
-        from rackdyn.rom.contact.mesh_force import LoopTable, tabulate_stiffness
-
-        systems = list(systems)
-        if not systems:
-            raise ValueError("systems is empty; allowed: at least one CoupledSystem")
-        s0 = systems[0]
-        lay = s0.layout
-        for s in systems[1:]:
-            if s.layout != lay or s.case is not s0.case or s.direction != s0.direction:
-                raise ValueError("systems must share one case and layout (batch of one case)")
-        if not isinstance(stiffness, LoopTable):
-            stiffness = tabulate_stiffness(stiffness)
-        if not isinstance(stiffness, LoopTable):
-            raise ValueError(
-                f"stiffness={stiffness!r} is not allowed; allowed: a periodic stiffness "
-                "(FourierSeries, StiffnessTable, LoopTable) for the compiled time loop"
-            )
-        self.systems = systems
-        self.layout = lay
-        self.batch = len(systems)
-        self.stiffness = stiffness
-        self.kinematics = np.stack([s.kinematics for s in systems])
-        self.force_matrix = np.stack([s.force_matrix for s in systems])
-        self.constant_force = np.ascontiguousarray(np.stack([s.constant_force for s in systems]))
-        self.inv_mass = 1.0 / s0.mass
-        self.output_matrix = np.stack([s.output_matrix for s in systems])
-        self.output_offset = np.ascontiguousarray(np.stack([s.output_offset for s in systems]))
-        self.excitation_matrix = np.stack([s.excitation_matrix for s in systems])
-        self.constant_offset = np.stack([s.constant_offset for s in systems])
-        self.ex = _sparse_columns(self.excitation_matrix)  # offsets over e
-        self.li = _layout_vector(lay)
-        self.ch = _sparse_columns(self.kinematics)  # channels over [q, q']
-        # forces: -K, -C on their shared pattern (q_j, q'_j) and the nonlinear columns
-        fm = self.force_matrix
-        n = lay.n
-        nonlinear = _sparse_columns(fm[:, lay.FC.start :, :])
-        self.fz = (nonlinear[0], nonlinear[1] + lay.FC.start, nonlinear[2])
-        lin = _sparse_columns(np.abs(fm[:, :n, :]) + np.abs(fm[:, n : 2 * n, :]))  # union
-        self.fl = (lin[0], lin[1], np.ascontiguousarray(np.stack(
-            [fm[:, lin[1], _column_of(lin[0])], fm[:, n + lin[1], _column_of(lin[0])]],
-            axis=-1)))
-        self.out = _sparse_columns(self.output_matrix)  # outputs over the whole row
-        from rackdyn.rom.dynamics.compiled import WHEEL_PARAMETERS
-
-        self.wheel_parameters = np.array([
-            [_wheel_parameter(s, name) for name in WHEEL_PARAMETERS] for s in systems
-        ])
-        self.mesh_damping = np.ascontiguousarray(np.stack([s.mesh_damping for s in systems]))
-        self.backlash = np.ascontiguousarray(
-            [[s.backlash] * lay.n_pinions for s in systems], dtype=float).reshape(
-                len(systems), lay.n_pinions)
-        self.sin_alpha = np.ascontiguousarray(
-            [math.sin(p.pressure_angle) for p in s0.vehicle.pinions], dtype=float)
-        self.motion = np.ascontiguousarray(np.stack([s.motion for s in systems]))
-        self.side = np.ascontiguousarray(WHEEL_SIDE)
-        self._vehicle = None
-
-    def vehicle(self):
-        """The vehicle's linear part for the compiled loops
-        (rackdyn.rom.dynamics.compiled.Vehicle)."""
-        from rackdyn.rom.dynamics.compiled import Vehicle
-
-        if self._vehicle is None:
-            self._vehicle = Vehicle(self.li, *self.ch, *self.fl, *self.fz, self.constant_force,
-                                    self.inv_mass)
-        return self._vehicle
-
-    def contact(self):
-        """The contact laws' parameters (rackdyn.rom.dynamics.compiled.Contact)."""
-        from rackdyn.rom.dynamics.compiled import Contact
-
-        return Contact(self.wheel_parameters, self.mesh_damping, self.side, self.backlash,
-                       self.sin_alpha)
-
-    def mesh(self):
-        """The mesh stiffness table (rackdyn.rom.dynamics.compiled.MeshTable)."""
-        from rackdyn.rom.dynamics.compiled import MeshTable
-
-        k = self.stiffness
-        return MeshTable(float(k.period), float(k.step), k.values)
-
-    def record(self, hist):
-        """The output rows with the record ``hist`` (batch, n_out, records)
-        (rackdyn.rom.dynamics.compiled.Record)."""
-        from rackdyn.rom.dynamics.compiled import Record
-
-        return Record(hist, *self.out, self.output_offset)
-
-    def offsets(self, excitation) -> np.ndarray:
-        """Channel offsets (..., batch, nq) from excitation vectors (..., batch, ne)."""
-        e = np.asarray(excitation, float)
-        return self.constant_offset + np.einsum("...bi,biq->...bq", e, self.excitation_matrix)
-
-    def _check(self, state: np.ndarray, offset) -> np.ndarray:
-        if state.shape != (self.batch, self.layout.size) or state.dtype != np.float64:
-            raise ValueError(
-                f"state has shape {state.shape}; allowed: float ({self.batch}, "
-                f"{self.layout.size})"
-            )
-        return np.ascontiguousarray(np.broadcast_to(offset, (self.batch, self.layout.nq)),
-                                    dtype=float)
-
-    def evaluate(self, state: np.ndarray, offset: np.ndarray) -> None:
-        """Fill the forces, q'' and F_c' of ``state`` (batch, size) in place.
-
-        Parameters
-        ----------
-        state : numpy.ndarray, shape (batch, layout.size)
-            Rows with q [m, rad], q' [m/s, rad/s] and F_c [N] set (C-contiguous).
-        offset : numpy.ndarray, shape (batch, nq)
-            Channel offsets at this time (:meth:`offsets`).
-        """
-        from rackdyn.rom.dynamics.compiled import evaluate_batch
-
-        off = self._check(state, offset)
-        evaluate_batch(state, off, self.vehicle(), self.contact(), self.mesh())
-
-    def outputs(self, state: np.ndarray, out: np.ndarray) -> None:
-        """Write the output channels of ``state`` (batch, size) into out (batch, n_out)."""
-        from rackdyn.rom.dynamics.compiled import outputs_batch
-
-        outputs_batch(state, out, self.record(out[:, :, None]))
+    add("speed_deviation", (), unit(lay.V.start + veh.dof(CAR, "x")))
+    add("position_deviation", (), unit(lay.X.start + veh.dof(CAR, "x")))
+    add("reference_speed", (), unit(tr["speed"]))
+    add("reference_position", (), unit(tr["position"]))
+    add("reference_acceleration", (), unit(tr["acceleration"]))
+    return tuple(chans), np.array(rows).T, np.array(const)
