@@ -75,7 +75,8 @@ def test_screening_ranges_have_sources_and_it_runs_on_the_flexible_track():
     assert {"track.rack_fastener_vertical_stiffness_MN_per_m",
             "track.rack_fastener_longitudinal_stiffness_MN_per_m",
             "track.sleeper_longitudinal_resistance_MN_per_m",
-            "track.seat_fastening_longitudinal_stiffness_MN_per_m"} <= keys
+            "track.seat_fastening_longitudinal_stiffness_MN_per_m",
+            "drive_train.coupling_torsional_stiffness_MN_m_per_rad"} <= keys
     assert len(keys) >= 8 and not study.planned
     # no elastic supports in k_m on the flexible track: the fastener is the track's spring
     assert not any(k.startswith("supports.") for k in keys)
