@@ -218,8 +218,12 @@ def test_window_shift_moves_the_state_with_the_track():
     assert np.abs(shifted - q_back).max() < 0.01 * np.abs(q).max()
     # the entering block starts at rest in the self-weight state
     assert not np.any(shifted[-trk.block_size:])
-    with pytest.raises(ValueError, match="forward"):
-        shift_state(q, -1, trk.block_size)
+    # back by one segment (a vehicle running downhill) and forward again: the state without
+    # the front block, which the move back dropped
+    bs = trk.block_size
+    there_and_back = shift_state(shift_state(q, -1, bs), 1, bs)
+    np.testing.assert_array_equal(there_and_back[:-bs], q[:-bs])
+    assert not np.any(there_and_back[-bs:])
 
 
 def test_window_size_and_contacts_outside_are_refused():

@@ -22,7 +22,7 @@ from rackdyn.rom.dynamics.flexible_coupling import (
 )
 from rackdyn.rom.dynamics.integrator import zhai_update
 from rackdyn.rom.dynamics.system import BatchKernel
-from rackdyn.rom.track.flexible import shift_state
+from rackdyn.rom.track.flexible import shift_sleepers, shift_state
 from rackdyn.rom.vehicle.motion import reference_at
 
 __all__ = ["DenseKernel", "FlexibleKernel", "reference_kernel"]
@@ -103,6 +103,8 @@ class FlexibleKernel:
         self._d = np.zeros((len(self.couplings), self.couplings[0].n_channels))
         self._forces = compiled.initial_forces.copy()
         self._q_eval = self.q.copy()  # the track state the last evaluation used
+        self.plastic = compiled.plastic.copy()  # the sleepers' irreversible displacements
+        self._plastic_eval = self.plastic.copy()
 
     def _s(self, b, step):
         return self.couplings[b].reference_position(self.t_start + step * self.dt)
@@ -139,6 +141,8 @@ class FlexibleKernel:
                 self.v[b] = shift_state(self.v[b], k, cp.track.block_size)
                 if self.prev is not None:
                     self.prev[b] = shift_state(self.prev[b], k, cp.track.block_size)
+                self.plastic[b] = shift_sleepers(self.plastic[b], k,
+                                                 cp.track.params.segment_bays)
                 self.origin[b] = origin
             speed = self._v(b, self.step)
             d = w.displacement(self.q[b]) + w.local * self._forces[b]
@@ -147,12 +151,16 @@ class FlexibleKernel:
             off[b] += _channel_offsets(cp, d, r)
             rows.append(w)
         self._q_eval[...] = self.q
+        self._plastic_eval[...] = self.plastic
         self.kernel.evaluate(state, off)
         acc = np.empty_like(self.q)
         for b, cp in enumerate(self.couplings):
             forces = cp.contact_forces(state[b], self.n_p)
             self._forces[b] = forces
             acc[b] = cp.track.accelerations(self.q[b], self.v[b], rows[b], forces)
+            sl = cp.track.sleeper_dof(np.arange(cp.track.n_sleepers), 3)
+            acc[b][sl] += (cp.track.ballast_correction(self.q[b], self.plastic[b])
+                           / cp.track.mass[sl])
         zhai_update(self.q, self.v, acc, self.prev, self.dt)  # Zhai (1996), psi = phi = 1/2
         self.prev = acc
         self.step += 1
@@ -163,4 +171,5 @@ class FlexibleKernel:
         self.kernel.outputs(state, out[:, :n_base])
         for b, cp in enumerate(self.couplings):
             out[b, n_base:] = track_output_values(cp, self._q_eval[b], self._d[b],
-                                                  self._s(b, self.step - 1), self.origin[b])
+                                                  self._s(b, self.step - 1), self.origin[b],
+                                                  self._plastic_eval[b])

@@ -120,6 +120,10 @@ VARIABLES: dict[str, Variable] = {
     "rack_fastener_longitudinal_force": Variable(("pinion",), "N", "on the fastener, forward"),
     "rack_fastener_vertical_force": Variable(("pinion",), "N", "on the fastener, up"),
     "rack_joint_min_opening": Variable((), "m", "smallest opening of the rack joints"),
+    "sleeper_longitudinal_displacement_max": Variable(
+        (), "m", "largest |u| of the window's sleepers along the track"),
+    "sleeper_plastic_displacement_max": Variable(
+        (), "m", "largest irreversible |u_p| of the window's sleepers (ballast law)"),
 }
 
 

@@ -18,7 +18,9 @@ operating point (row b):
    entry_channels, row_contact, entry_accelerations, as zhai_steps runs them);
 5. the contact forces on the track (the frozen rail DOFs' generalised forces; -(cos a, sin a)
    F_m on the rack) and the track's q'' = -M^-1 (K q + C q') + M^-1 W^T F
-   (track_accelerations, track_load);
+   (track_accelerations, track_load), with the longitudinal ballast law's correction on the
+   sleepers (ballast_step: k_e u - R(u, u_p), the irreversible displacements u_p updated;
+   rackdyn.rom.track.ballast);
 6. recording (base outputs, then the track outputs) and Zhai's update (Zhai 1996,
    psi = phi = 1/2; the first step psi = phi = 0) of vehicle and track.
 
@@ -49,8 +51,11 @@ from rackdyn.rom.dynamics.compiled import (
 from rackdyn.rom.track.flexible_compiled import (
     WIDTH,
     ContactRows,
+    ballast_step,
     contact_rows,
+    shift_sleepers,
     shift_window,
+    sleeper_extremes,
     track_accelerations,
     track_load,
     track_outputs,
@@ -71,6 +76,8 @@ class TrackState(NamedTuple):
     forces : (batch, n_ch) N -- contact forces on the track of the last step (the local
         compliance's lag)
     disp : (batch, n_ch) m -- contact displacements d = W q + c_l F of the last evaluated step
+    plastic : (batch, n_sleepers) m -- the sleepers' irreversible longitudinal displacements
+        u_p (rackdyn.rom.track.ballast; zero with the linear law)
     """
 
     q: np.ndarray
@@ -80,6 +87,7 @@ class TrackState(NamedTuple):
     origin: np.ndarray
     forces: np.ndarray
     disp: np.ndarray
+    plastic: np.ndarray
 
 
 class TrackCoupling(NamedTuple):
@@ -123,7 +131,8 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp):
     state, prev, offsets, run, rec, veh, con, mesh
         As rackdyn.rom.dynamics.compiled.zhai_steps (the vehicle with its lumped track
         frozen); ``rec.hist`` has the base outputs then the track outputs
-        (rackdyn.rom.track.flexible_compiled.track_outputs); contacts at
+        (rackdyn.rom.track.flexible_compiled.track_outputs, then the window's largest sleeper
+        displacement and irreversible displacement before this step's update); contacts at
         s(t) + x_contact with the reference's position s(t) and speed from the offsets'
         channels TR (rackdyn.rom.vehicle.motion).
     trk : rackdyn.rom.track.flexible_compiled.TrackArrays
@@ -160,8 +169,9 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp):
     n_w, n_p = wheel_x.size, pinion_x.size
     n_r = 2 * n_w
     n_ch = n_r + 2 * n_p
-    nb, stride = ti[0], ti[7]
+    nb, stride, nsb = ti[0], ti[7], ti[3]
     seg = tf[2]
+    n_track_out = n_w + 4 * n_p + 1  # track_outputs' entries before the sleepers' two
     n_base = o_ptr.size - 1
     rows = ContactRows(np.zeros((n_ch, WIDTH), np.int64), np.zeros((n_ch, WIDTH)),
                        np.zeros((n_ch, WIDTH)), np.zeros(n_ch))
@@ -195,6 +205,7 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp):
                 shift_window(q, k, nb, stride)
                 shift_window(v, k, nb, stride)
                 shift_window(pq, k, nb, stride)
+                shift_sleepers(ts.plastic[b], k, nsb)
                 origin[b] = org
             for w in range(n_w):
                 xw[w] = s + wheel_x[w] - org
@@ -236,6 +247,9 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp):
                         a += o_val[b, k] * row[o_idx[k]]
                     out[o] = a
                 track_outputs(out, n_base, q, d, s, pinion_x, org, ti, tf, n_w)
+                u_max, p_max = sleeper_extremes(q, ts.plastic[b], trk)
+                out[n_base + n_track_out] = u_max
+                out[n_base + n_track_out + 1] = p_max
                 for o in range(out.size):
                     hist[b, o, k_rec] = out[o]
             # contact forces on the track and the track's q''
@@ -249,6 +263,7 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp):
                 fb[n_r + n_p + j] = -sin_a[j] * (row[fm0 + j] + row[fr0 + j])
             track_accelerations(acc, q, v, trk)
             track_load(acc, rows, fb, n_r, trk.inv_mass)
+            ballast_step(acc, q, ts.plastic[b], trk)
             if s_i == last_step:
                 continue
             zhai_advance(row[:n], row[v0:v0 + ny], row[a0:a0 + ny], prev[b], s_i == 0, dt)

@@ -272,6 +272,8 @@ class CompiledFlexibleKernel:
         self.t_start = float(t_start)
         self.q = np.array(q_track, dtype=float)  # (b, n_dof)
         self.v = np.zeros_like(self.q)
+        # the sleepers' irreversible longitudinal displacements (none at the start)
+        self.plastic = np.zeros((self.q.shape[0], self.couplings[0].track.n_sleepers))
         self.step = 0
         cp0 = self.couplings[0]
         self.n_p = len(cp0.cos_a)
@@ -307,7 +309,8 @@ class CompiledFlexibleKernel:
                 self.origin[b]
             w = cp.track.contact_weights(xw, cp.wheel_rails, xp)
             d = w.displacement(self.q[b]) + w.local * self._forces[b]
-            out[b, n_base:] = track_output_values(cp, self.q[b], d, s, self.origin[b])
+            out[b, n_base:] = track_output_values(cp, self.q[b], d, s, self.origin[b],
+                                                  self.plastic[b])
 
     def coupling(self):
         """The vehicle-track coupling of the compiled loop
@@ -337,7 +340,7 @@ class CompiledFlexibleKernel:
         # DOF-type major, a ghost block at each end of each DOF type's aligned row
         q, v, tp, ta = track_vectors(self.q.shape[0], int(ti[1]), int(ti[0]))
         q[:, perm], v[:, perm] = self.q, self.v
-        ts = TrackState(q, v, tp, ta, self.origin, self._forces, self._d)
+        ts = TrackState(q, v, tp, ta, self.origin, self._forces, self._d, self.plastic)
         k = self.kernel
         veh, con, mesh, rec = k.vehicle(), k.contact(), k.mesh(), k.record(hist)
         cp = self.coupling()
@@ -356,17 +359,24 @@ class CompiledFlexibleKernel:
         return hist.transpose(0, 2, 1)  # (batch, records, n_out), each point Fortran-ordered
 
 
-def track_output_values(cp: FlexibleCoupling, q, d, s: float, origin: float) -> np.ndarray:
+def track_output_values(cp: FlexibleCoupling, q, d, s: float, origin: float,
+                        plastic=None) -> np.ndarray:
     """The track outputs (:func:`track_output_names`) of track state q (n_dof,) with contact
-    displacements d (n_ch,) m, vehicle centre at s m, window origin m: rail deflection under
-    each wheel, per pinion the rack's longitudinal and vertical displacement and the forces
-    on the fastener of the support nearest to it (FlexibleTrack.rack_fastener_forces), the
-    smallest joint opening (FlexibleTrack.joint_openings)."""
+    displacements d (n_ch,) m, vehicle centre at s m, window origin m and the sleepers'
+    irreversible displacements ``plastic`` (n_sleepers,) m (default none): rail deflection
+    under each wheel, per pinion the rack's longitudinal and vertical displacement and the
+    forces on the fastener of the support nearest to it (FlexibleTrack.rack_fastener_forces),
+    the smallest joint opening (FlexibleTrack.joint_openings), the largest |u| of the
+    window's sleepers along the track and the largest |u_p|."""
     n_w, n_p = N_WHEELS, len(cp.cos_a)
     blk, node = _nearest_support(cp, s + cp.system.pinion_x - origin)
     fx, fz = cp.track.rack_fastener_forces(q, blocks=blk, nodes=node)
     rack = np.stack([d[2 * n_w:2 * n_w + n_p], d[2 * n_w + n_p:], fx, fz], axis=-1)
-    return np.concatenate([d[:n_w], rack.ravel(), [cp.track.joint_openings(q).min()]])
+    trk = cp.track
+    u = q[trk.sleeper_dof(np.arange(trk.n_sleepers), 3)]
+    u_p = np.zeros_like(u) if plastic is None else np.asarray(plastic, float)
+    return np.concatenate([d[:n_w], rack.ravel(), [trk.joint_openings(q).min()],
+                           [np.abs(u).max(), np.abs(u_p).max()]])
 
 
 def track_output_channels(n_pinions: int) -> tuple[Channel, ...]:
@@ -378,6 +388,8 @@ def track_output_channels(n_pinions: int) -> tuple[Channel, ...]:
             "rack_longitudinal_displacement", "rack_vertical_displacement",
             "rack_fastener_longitudinal_force", "rack_fastener_vertical_force")]
     out.append(channel("rack_joint_min_opening"))
+    out += [channel("sleeper_longitudinal_displacement_max"),
+            channel("sleeper_plastic_displacement_max")]
     return tuple(out)
 
 

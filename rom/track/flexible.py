@@ -94,7 +94,15 @@ rackdyn.rom.dynamics.system (z up, y left, x forward = uphill; wheel w, side s =
    mesh spring-damper on the rack's light contact point (~14 kg) needs dt < 9.0e-5 s
    (rackdyn.rom.dynamics.flexible_coupling.rack_contact_step_limit).
 6. Outputs: W_rz q under each wheel (rail deflection), W_rx q and W_rz q under each pinion
-   (rack), ``rack_fastener_forces`` and ``joint_openings``.
+   (rack), ``rack_fastener_forces`` and ``joint_openings``, the window's largest sleeper
+   displacement along the track and its largest irreversible part.
+7. The longitudinal ballast resistance (rackdyn.rom.track.ballast): K holds its elastic
+   stiffness k_e per sleeper (``sleeper_kx``); with a finite limit F_y
+   (``sleeper_x_limit``, UIC 774-3's law) each step adds k_e u - R(u, u_p) to every sleeper's
+   longitudinal force (:meth:`FlexibleTrack.ballast_correction`: zero while the sleeper is
+   elastic and has not slid), the irreversible displacements u_p one per sleeper of the
+   window, moved with it (:func:`shift_sleepers`; new sleepers start at u_p = 0, those left
+   behind are dropped). Statics and the stable step are those of the elastic track.
 
 In issue 10's compiled loop (per-row sparse channel rows B and force rows Z) the moving part is
 the contact rows: (n_ch x 6) index/weight/slope tables refreshed each step by a compiled
@@ -113,6 +121,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from rackdyn.meshes.case import Case
 from rackdyn.meshes.geometry import pinion_rack_geometry
+from rackdyn.rom.track.ballast import ballast_forces, ballast_law
 
 __all__ = [
     "ContactWeights",
@@ -125,6 +134,7 @@ __all__ = [
     "hermite_curvature",
     "clamped_compliance",
     "timoshenko_shape",
+    "shift_sleepers",
     "shift_state",
     "window_blocks",
 ]
@@ -155,7 +165,9 @@ class FlexibleTrackParameters:
     shear_k, shear_c : N/m, N s/m -- between neighbouring ballast blocks
     subgrade_k, subgrade_c : N/m, N s/m -- under a ballast block
     sleeper_ky, sleeper_cy, sleeper_kx, sleeper_cx : N/m, N s/m -- lateral / longitudinal
-        ballast resistance per sleeper
+        ballast resistance per sleeper (sleeper_kx: the longitudinal law's elastic stiffness)
+    sleeper_x_limit : N -- the longitudinal resistance's limit F_y per sleeper (inf: linear;
+        rackdyn.rom.track.ballast)
     rack_E : Pa; rack_area : m^2; rack_I : m^4; rack_mass : kg/m (bar and teeth)
     rack_fastener_offset : m -- fastener below the bar axis (h/2: the bottom face)
     rack_fastener_length : m -- fastener (support patch) length along the rack, l_f: its
@@ -218,6 +230,7 @@ class FlexibleTrackParameters:
     rail_shear_lateral: float = math.inf
     rail_rotary_vertical: float = 0.0
     rail_rotary_lateral: float = 0.0
+    sleeper_x_limit: float = math.inf
 
 
 def flexible_parameters(case: Case) -> FlexibleTrackParameters:
@@ -261,6 +274,7 @@ def flexible_parameters(case: Case) -> FlexibleTrackParameters:
             rail_rotary_lateral=rho * t.rail_lateral_inertia)
     b, h = geo.face_width, geo.rack_base_height
     depth = geo.addendum + geo.dedendum
+    ballast = ballast_law(case)  # longitudinal: k_e and F_y (inf for the linear spring)
     axis_y = geo.rack_root_y - h / 2.0
     return FlexibleTrackParameters(
         gauge=t.gauge, bay=sup.spacing,
@@ -276,7 +290,7 @@ def flexible_parameters(case: Case) -> FlexibleTrackParameters:
         shear_c=t.ballast_shear_damping, subgrade_k=t.subgrade_block_stiffness,
         subgrade_c=t.subgrade_block_damping,
         sleeper_ky=t.sleeper_lateral_resistance, sleeper_cy=t.sleeper_lateral_damping,
-        sleeper_kx=t.sleeper_longitudinal_resistance,
+        sleeper_kx=ballast.stiffness, sleeper_x_limit=ballast.limit,
         sleeper_cx=t.sleeper_longitudinal_damping,
         rack_E=mat.youngs_modulus, rack_area=b * h, rack_I=b * h**3 / 12.0,
         rack_mass=mat.density * b * (h + 0.5 * depth),
@@ -645,12 +659,30 @@ class FlexibleTrack:
         f = -p.ballast_k * (q[zs] - q[zb])
         return f if v is None else f - p.ballast_c * (v[zs] - v[zb])
 
-    def sleeper_longitudinal_forces(self, q, v=None) -> np.ndarray:
-        """Force of each sleeper on the ballast along the track (N, forward), (n_sleepers,)."""
+    def sleeper_longitudinal_forces(self, q, v=None, plastic=None) -> np.ndarray:
+        """Force of each sleeper on the ballast along the track (N, forward), (n_sleepers,):
+        the elastic k_e u, or with the irreversible displacements ``plastic`` u_p
+        (n_sleepers,) m the law's R = k_e (u - u_p) (within its limit by construction), plus
+        the damping c u' with ``v``."""
         p = self.params
         ix = self.sleeper_dof(np.arange(self.n_sleepers), 3)
-        f = p.sleeper_kx * q[ix]
+        u = q[ix] if plastic is None else q[ix] - plastic
+        f = p.sleeper_kx * u
         return f if v is None else f + p.sleeper_cx * v[ix]
+
+    def ballast_correction(self, q, plastic) -> np.ndarray:
+        """The longitudinal ballast law's correction to the elastic track (point 7 of the
+        module docstring): k_e u - R(u, u_p) [N] on every sleeper's longitudinal DOF
+        (n_sleepers,), with R and the update of u_p (``plastic``, in place, m) by
+        rackdyn.rom.track.ballast.ballast_forces (the return mapping); zeros for the linear
+        law (F_y = inf)."""
+        p = self.params
+        if not math.isfinite(p.sleeper_x_limit):
+            return np.zeros(self.n_sleepers)
+        u = np.ascontiguousarray(q[self.sleeper_dof(np.arange(self.n_sleepers), 3)], float)
+        r = np.empty_like(u)
+        ballast_forces(u, plastic, p.sleeper_kx, p.sleeper_x_limit, r)
+        return p.sleeper_kx * u - r
 
     def rack_fastener_forces(self, q, v=None, blocks=None, nodes=None):
         """Forces of the rack on its fasteners (N): (longitudinal forward, vertical up).
@@ -855,6 +887,13 @@ def _names(trk: FlexibleTrack) -> tuple[str, ...]:
             for c, comp in enumerate(RACK_COMPONENTS):
                 names[int(trk.rack_dof(b, j, c))] = f"rack[{b}][{j}].{comp}"
     return tuple(names)
+
+
+def shift_sleepers(plastic, n_shift: int, segment_bays: int) -> np.ndarray:
+    """The sleepers' irreversible displacements (..., n_sleepers) after the window moved by
+    ``n_shift`` rack segments: :func:`shift_state` with a block of ``segment_bays`` sleepers
+    (the new sleepers start at u_p = 0, the ones left behind are dropped)."""
+    return shift_state(plastic, n_shift, segment_bays)
 
 
 def shift_state(arr, n_shift: int, block_size: int) -> np.ndarray:

@@ -18,7 +18,11 @@ plain formula (tests/test_compiled_track.py):
 * :func:`window_origin`, :func:`shift_window` -- the window following the rearmost contact by
   whole rack segments;
 * :func:`track_outputs` -- rail deflection, rack displacement and fastener forces, joint
-  opening.
+  opening;
+* :func:`ballast_step`, :func:`shift_sleepers`, :func:`sleeper_extremes` -- the longitudinal
+  ballast law's correction k_e u - R(u, u_p) on the sleepers (FlexibleTrack.
+  ballast_correction), the irreversible displacements moved with the window, the window's
+  largest sleeper displacement and irreversible displacement.
 """
 
 from __future__ import annotations
@@ -29,9 +33,11 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 from numba import njit
+from rackdyn.rom.track.ballast import elastic_plastic_force
 from rackdyn.rom.track.flexible import WIDTH  # entries per contact row
 
-__all__ = ["ContactRows", "ROW_START", "TRACK_FLOATS", "TRACK_INTS", "TrackArrays", "WIDTH",
+__all__ = ["ballast_step", "shift_sleepers", "sleeper_extremes",
+           "ContactRows", "ROW_START", "TRACK_FLOATS", "TRACK_INTS", "TrackArrays", "WIDTH",
            "contact_rows", "hermite_values", "new_contact_rows", "permute", "row_stride",
            "shift_window", "track_accelerations", "track_arrays", "track_load",
            "timoshenko_values", "track_outputs", "track_vectors", "window_origin"]
@@ -46,6 +52,7 @@ class TrackArrays(NamedTuple):
     inv_mass : (size,) 1/kg -- M^-1 in the loop's order, 0 on the ghosts
     g_idx, g_val, g_kind : the stencil's row groups (:func:`track_arrays`)
     e_rows, e_ptr, e_idx, e_val : the end blocks' sparse remainder, compressed rows
+    sleeper_pos : (n_sleepers,) int -- each sleeper's longitudinal DOF in the loop's order
     """
 
     ti: np.ndarray
@@ -58,6 +65,7 @@ class TrackArrays(NamedTuple):
     e_ptr: np.ndarray
     e_idx: np.ndarray
     e_val: np.ndarray
+    sleeper_pos: np.ndarray
 
 
 class ContactRows(NamedTuple):
@@ -90,7 +98,7 @@ TRACK_FLOATS = ("element_length", "bay", "block_length", "length", "window_margi
                 "rail_EI_vertical", "rail_EI_lateral", "rack_contact_height",
                 "rack_load_spread", "rack_kx", "rack_kz", "rack_fastener_offset", "joint_gap",
                 "rail_phi_vertical", "rail_phi_lateral", "rail_shear_vertical",
-                "rail_shear_lateral")
+                "rail_shear_lateral", "sleeper_kx", "sleeper_x_limit")
 """Order of the float track vector ``tf`` (SI: m, N m^2, N/m)."""
 
 
@@ -135,7 +143,7 @@ def track_arrays(track, n_pinions: int) -> TrackArrays:
                    p.window_margin, p.rail_E * p.rail_Iy, p.rail_E * p.rail_Iz,
                    p.rack_contact_height, p.rack_load_spread, p.rack_kx, p.rack_kz,
                    p.rack_fastener_offset, p.joint_gap, *phi, p.rail_shear_vertical,
-                   p.rail_shear_lateral])
+                   p.rail_shear_lateral, p.sleeper_kx, p.sleeper_x_limit])
     perm = permute(np.arange(n), bs, nb)
     size = _vector_size(bs, nb)
     scale = sp.diags(1.0 / track.mass)
@@ -172,9 +180,10 @@ def track_arrays(track, n_pinions: int) -> TrackArrays:
     e_val = np.stack([np.asarray(m[rr, pattern.indices]).ravel() for m in rest], axis=-1)
     inv_mass = np.zeros(size)
     inv_mass[perm] = 1.0 / track.mass
+    sleeper_pos = perm[track.sleeper_dof(np.arange(track.n_sleepers), 3)].astype(np.int64)
     return TrackArrays(ti, tf, inv_mass, *_row_groups(sten, val, stride),
                        e_rows.astype(np.int64), ptr, pattern.indices.astype(np.int64),
-                       np.ascontiguousarray(e_val))
+                       np.ascontiguousarray(e_val), sleeper_pos)
 
 
 def _row_groups(sten, val, stride: int) -> tuple:
@@ -573,3 +582,48 @@ def track_outputs(out, col, q, d, s, pinion_x, origin, ti, tf, n_w):
     out[col] = low
 
 
+
+
+@njit(cache=True)
+def ballast_step(acc, q, plastic, trk):
+    """The longitudinal ballast law on the window's sleepers (compiled form of
+    FlexibleTrack.ballast_correction): acc += M^-1 (k_e u - R(u, u_p)) on each sleeper's
+    longitudinal DOF, u_p (``plastic``, (n_sleepers,) m) updated in place by
+    rackdyn.rom.track.ballast.elastic_plastic_force. Nothing for the linear law."""
+    k_e = trk.tf[17]
+    limit = trk.tf[18]
+    if not math.isfinite(limit):
+        return
+    pos, inv_mass = trk.sleeper_pos, trk.inv_mass
+    for i in range(pos.size):
+        g = pos[i]
+        u = q[g]
+        r, plastic[i] = elastic_plastic_force(u, plastic[i], k_e, limit)
+        acc[g] += (k_e * u - r) * inv_mass[g]
+
+
+@njit(cache=True)
+def shift_sleepers(plastic, k, nsb):
+    """rackdyn.rom.track.flexible.shift_sleepers in place: the window moved by k segments of
+    ``nsb`` sleepers (k < 0: back); new sleepers start at u_p = 0."""
+    n = plastic.size
+    cut = k * nsb
+    if cut >= 0:
+        for i in range(n):
+            plastic[i] = plastic[i + cut] if i + cut < n else 0.0
+    else:
+        for i in range(n - 1, -1, -1):
+            plastic[i] = plastic[i + cut] if i + cut >= 0 else 0.0
+
+
+@njit(cache=True)
+def sleeper_extremes(q, plastic, trk):
+    """(max |u|, max |u_p|) [m] over the window's sleepers: the longitudinal displacement
+    and its irreversible part."""
+    pos = trk.sleeper_pos
+    u_max = 0.0
+    p_max = 0.0
+    for i in range(pos.size):
+        u_max = max(u_max, abs(q[pos[i]]))
+        p_max = max(p_max, abs(plastic[i]))
+    return u_max, p_max
