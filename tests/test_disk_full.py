@@ -66,8 +66,8 @@ def test_simulate_and_report_are_refused_before_starting(small_fs, capsys):
     assert 2 * MIB < free <= 3 * MIB
     assert main(["simulate", "--duration", "5", "--out", str(small_fs / "sim")]) == 2
     err = capsys.readouterr().err
-    # 5 s at 5.6 kHz x 97 channels in float32: about 10.5 MiB of histories
-    assert "refused before starting: the output needs about 10." in err, err
+    # 5 s at 5.6 kHz x 111 channels in float32: about 12.3 MiB of histories
+    assert "refused before starting: the output needs about 12." in err, err
     assert "MiB on disk" in err and f"{free / MIB:.1f} MiB free at" in err
     assert "shorten --duration" in err and "choose another --out" in err
     assert main(["report", "--out", str(small_fs / "report")]) == 2
@@ -88,7 +88,7 @@ def test_a_disk_filling_up_keeps_the_previous_result(small_fs, capsys, monkeypat
     err = capsys.readouterr().err
     lines = [line for line in err.splitlines() if ": error: " in line]
     assert len(lines) == 1, err  # one message
-    assert f"the disk is full: writing '{out / 'histories.parquet'}' needs about 10." in err
+    assert f"the disk is full: writing '{out / 'histories.parquet'}' needs about 12." in err
     free = shutil.disk_usage(small_fs).free
     assert f"{free / MIB:.1f} MiB is free" in err and "Traceback" not in err
     assert _files(out) == before  # the old result, whole; no temporary left

@@ -10,8 +10,11 @@
   (rackdyn.rom.vehicle.braking.mode_statics), the smallest climb-out margin and engagement
   depth (rackdyn.rom.analysis.climb_out), the simulated stopping distance and time against
   v0^2 / 2a with the build-up time (rackdyn.rom.vehicle.braking), and on the flexible track the
-  largest sleeper displacement and rack fastener force at the pinions
-  (rackdyn.rom.analysis.stops.braking_indices).
+  largest sleeper displacement and its irreversible part, the rack's largest displacement and
+  fastener force at the pinions (rackdyn.rom.analysis.stops.braking_indices). On the flexible
+  track the stops run with UIC 774-3's elastic-plastic ballast law
+  (``ballast_longitudinal_law = "uic_774_3"`` with the case's resistance and u0: below the
+  limit it is the linear spring, so only a sliding sleeper changes the run).
 * Where the stops fall against the published field test of emergency braking on a 120
   permille rack line (sleeper displacement within 2 mm; local ballast instability reported
   above 240 permille), stated without tuning.
@@ -90,6 +93,8 @@ def stop_table(case: Case, stiffness, grades=None, speeds_kmh=STOP_SPEEDS_KMH,
     grades.sort()
     c = case.replace("braking", mode="descent", event="emergency_stop", hold_time=HOLD_S,
                      stop_set_by="deceleration")
+    if c.track.model == "flexible":  # the sleepers may slide (module docstring)
+        c = c.replace("track", ballast_longitudinal_law="uic_774_3")
     rows = []
     for v_kmh in speeds_kmh:
         v0 = v_kmh / 3.6
@@ -118,6 +123,9 @@ def _scaled(ind: dict) -> dict:
             "min_engagement_depth_mm": ind["min_engagement_depth_m"] * 1e3,
             "flank_impacts": ind["flank_impacts"],
             "max_sleeper_displacement_mm": ind["max_sleeper_displacement_m"] * 1e3,
+            "max_sleeper_plastic_displacement_mm":
+                ind["max_sleeper_plastic_displacement_m"] * 1e3,
+            "max_rack_displacement_mm": ind["max_rack_displacement_m"] * 1e3,
             "max_rack_fastener_force_kN": ind["max_rack_fastener_force_N"] / 1e3}
 
 
@@ -138,10 +146,17 @@ def field_test_statement(stops: pd.DataFrame) -> str:
             f"displacement is {at.max():.3g} mm, "
             f"{'within' if at.max() <= lim else 'beyond'} the threshold. ")
     if len(steep):
+        slid = stops["max_sleeper_plastic_displacement_mm"][
+            grades > 1e3 * FIELD_TEST["ballast_instability_grade"]].max()
         text += (f"Above {1e3 * FIELD_TEST['ballast_instability_grade']:g} permille (local "
-                 f"ballast instability reported) it reaches {steep.max():.3g} mm; the model's "
-                 "ballast is the linear spring of the case (its elastic-plastic UIC 774-3 law "
-                 "is not yet in the time loop), so it cannot show an instability. ")
+                 f"ballast instability reported) it reaches {steep.max():.3g} mm with "
+                 f"{slid:.3g} mm irreversible (UIC 774-3's law, "
+                 f"{'no sleeper slides' if slid == 0 else 'sleepers slide'}): ")
+        text += ("the rack bar spreads the brake force over many sleepers and the law's "
+                 "loaded-track resistance holds them, so rackdyn shows no instability there; "
+                 "a local one (the ballast shoulder, an unloaded or poorly kept bed, the "
+                 "wheels' brake forces on the rails, which go to ground in the model) is "
+                 "outside the model. " if slid == 0 else "")
     return text + "Not tuned."
 
 
@@ -159,10 +174,13 @@ def add_descent_section(page, case: Case, stiffness) -> tuple[pd.DataFrame, pd.D
            "full deceleration for a stop). Climb-out margin: the holding force less the "
            "lift |F_t| tan(alpha + rho) (docs/theory/descent.md). Flank impacts: strikes on "
            "the reverse flank and re-contacts of the working flank after a separation. "
-           "Sleeper displacement and rack fastener force: the largest at the pinions "
-           "(flexible track only). On the lumped track the stops from 35 km/h pass the "
-           "rigid rack's mesh resonance (RMS 43 kN in a steady descent at 35 km/h on 250 "
-           "permille against 16 kN at 25 km/h) and their dynamic factor is about 7.")
+           "Sleeper displacement: the largest of the track window's sleepers along the "
+           "track, and its irreversible part under UIC 774-3's elastic-plastic ballast law "
+           "(the stops on the flexible track run with it); rack displacement and fastener "
+           "force: the largest at the pinions (flexible track only). On the lumped track "
+           "the stops from 35 km/h pass the rigid rack's mesh resonance (RMS 43 kN in a "
+           "steady descent at 35 km/h on 250 permille against 16 kN at 25 km/h) and their "
+           "dynamic factor is about 7.")
     descent = descent_table(case, stiffness)
     page.table(descent, "descent_sweep",
                f"Steady descent at {case.operation.speed * 3.6:g} km/h: braking force per "

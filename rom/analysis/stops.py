@@ -84,9 +84,10 @@ def braking_indices(case, histories, quasi_static_mesh_force: float) -> dict:
     reverse flank plus re-contacts, rackdyn.rom.analysis.flank_contact), and on the flexible
     track the largest sleeper displacement and rack fastener force at the pinions.
 
-    Sleeper displacement: the rack's longitudinal displacement at the pinion less the
-    fastener's deflection F_fx / k_fx at the support nearest to it (the rack bar is axially
-    stiff: its displacement at the support is that at the pinion; rackdyn.rom.track.flexible).
+    Sleeper displacement: the largest |u| of the track window's sleepers along the track and
+    the largest irreversible part |u_p| (the longitudinal ballast law, rackdyn.rom.track.
+    ballast; zero with the linear spring) over the run; rack: the largest longitudinal
+    displacement under a pinion and fastener force at the support nearest to it.
     """
     from rackdyn.rom.analysis.climb_out import climb_out_margin, mounting_of_pinions
     from rackdyn.rom.analysis.flank_contact import flank_contacts
@@ -116,14 +117,16 @@ def braking_indices(case, histories, quasi_static_mesh_force: float) -> dict:
         "min_engagement_depth_m": margin.min_engagement_depth,
         "flank_impacts": int(impacts),
         "max_sleeper_displacement_m": float("nan"),
+        "max_sleeper_plastic_displacement_m": float("nan"),
+        "max_rack_displacement_m": float("nan"),
         "max_rack_fastener_force_N": float("nan"),
     }
     if "rack_longitudinal_displacement" in histories:
-        k_fx = case.track.rack_fastener_longitudinal_stiffness
-        u = [_values(histories, "rack_longitudinal_displacement", pinion=j)
-             - _values(histories, "rack_fastener_longitudinal_force", pinion=j) / k_fx
-             for j in pins]
-        out["max_sleeper_displacement_m"] = float(np.max(np.abs(u)))
-        out["max_rack_fastener_force_N"] = float(np.max(np.abs(
-            [_values(histories, "rack_fastener_longitudinal_force", pinion=j) for j in pins])))
+        def largest(variable):
+            return float(np.max(np.abs(np.asarray(histories[variable].values, float))))
+
+        out["max_sleeper_displacement_m"] = largest("sleeper_longitudinal_displacement_max")
+        out["max_sleeper_plastic_displacement_m"] = largest("sleeper_plastic_displacement_max")
+        out["max_rack_displacement_m"] = largest("rack_longitudinal_displacement")
+        out["max_rack_fastener_force_N"] = largest("rack_fastener_longitudinal_force")
     return out
