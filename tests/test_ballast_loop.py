@@ -2,9 +2,9 @@
 ballast_step, rackdyn.rom.dynamics.compiled_flexible): the loop's own step on one sleeper
 against UIC 774-3's law worked by hand through a load reversal, the compiled loop with sliding
 sleepers against the NumPy reference, and a stop on the flexible track: the track as a free
-body at standstill (the sleepers' resistance carries the rack's load), the irreversible
-displacement kept after the stop, and the default (loaded track) law elastic, i.e. the linear
-track's run."""
+body at standstill (the sleepers' resistance carries the rack's load and, with wheels that
+brake, the creep forces they put into the rails), the irreversible displacement kept after
+the stop, and the default (loaded track) law elastic, i.e. the linear track's run."""
 
 import numpy as np
 import pytest
@@ -130,32 +130,34 @@ def _stop(case, grade=0.25):
 
 
 def _balance(kernel, h):
-    """(sum of the sleepers' resistance R, the pinions' net tangential force) at the end."""
+    """(sum of the sleepers' resistance R, the pinions' net tangential force plus the wheels'
+    creep forces: what the vehicle puts into the track along it) at the end."""
     trk = kernel.couplings[0].track
     r = trk.sleeper_longitudinal_forces(kernel.q[0], plastic=kernel.plastic[0]).sum()
-    return r, h["mesh_tangential_force_1_N"][-1] + h["mesh_tangential_force_2_N"][-1]
+    fx = sum(v[-1] for n, v in h.items() if n.startswith("wheel_longitudinal_force"))
+    return r, h["mesh_tangential_force_1_N"][-1] + h["mesh_tangential_force_2_N"][-1] + fx
 
 
 def test_stop_on_sliding_ballast_keeps_its_irreversible_displacement():
     """r = 1 kN/m (constructed: F_y = 600 N per sleeper) under a stop on 250 permille: the
     sleepers slide; the track as a free body at standstill (nothing else holds it along the
-    track: the rails ride on the sleepers, the wheels' creep forces go to ground) has the
-    sleepers' resistance sum R = -(F_t1 + F_t2), the pinions' load on the rack (measured
-    1.5e-4 after the 3 s hold); the irreversible displacement stays after the stop (the
+    track: the rails ride on the sleepers) has the sleepers' resistance sum R = -(F_t1 + F_t2
+    + sum F_cx), the pinions' load on the rack and the wheels' on the rails (measured
+    1.4e-4 after the 3 s hold); the irreversible displacement stays after the stop (the
     largest at the end is the run's largest)."""
     kernel, h = _stop(_uic(1e3))
     up = h["sleeper_plastic_displacement_max_m"]
     assert up[-1] > 1e-3 and up[-1] == up.max()  # measured 16.7 mm
     assert np.all(np.diff(up) >= -1e-15)  # never recovered while the window stands
     r, ft = _balance(kernel, h)
-    assert r == pytest.approx(-ft, rel=7.5e-4)
+    assert r == pytest.approx(-ft, rel=7e-4)
 
 
 def test_default_ballast_stays_elastic_under_a_stop_and_reproduces_the_linear_track():
     """UIC 774-3's loaded track (60 kN/m: F_y = 36 kN per sleeper) under a stop on 250
     permille: no sleeper yields (the rack spreads the 69 kN over many sleepers: largest
     displacement measured 0.28 mm, well inside u0), so the run is the linear spring's run
-    exactly (same k_e, zero correction); the track's free body as above (measured 3e-5)."""
+    exactly (same k_e, zero correction); the track's free body as above (measured 9.9e-8)."""
     kernel, h = _stop(_uic(60e3))
     lin_kernel, lin = _stop(FLEX)
     assert h["sleeper_plastic_displacement_max_m"].max() == 0.0
@@ -164,4 +166,18 @@ def test_default_ballast_stays_elastic_under_a_stop_and_reproduces_the_linear_tr
                  "sleeper_longitudinal_displacement_max_m"):
         np.testing.assert_array_equal(h[name], lin[name])
     r, ft = _balance(kernel, h)
-    assert r == pytest.approx(-ft, rel=2e-4)
+    assert r == pytest.approx(-ft, rel=5e-7)
+
+
+def test_wheels_braking_load_the_rails_and_the_track_carries_the_whole_brake_force():
+    """A mixed drive (40 % through the wheels) stopping on 120 permille: the wheels' creep
+    forces load the rails (not the ground), so at standstill the sleepers' resistance
+    carries the pinions' and the wheels' forces together, sum R = -(F_t1 + F_t2 + sum F_cx)
+    (measured 1.6e-6; sum F_cx is 40 % of the total: with the creep forces to ground the
+    balance would miss by that)."""
+    mixed = FLEX.replace("vehicle", traction_mode="mixed", adhesion_share=0.4)
+    kernel, h = _stop(mixed, grade=0.12)
+    r, ft = _balance(kernel, h)
+    fx = sum(v[-1] for n, v in h.items() if n.startswith("wheel_longitudinal_force"))
+    assert fx > 0.3 * ft  # ft: the pinions' and the wheels' together
+    assert r == pytest.approx(-ft, rel=1e-5)

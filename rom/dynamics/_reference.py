@@ -158,6 +158,9 @@ class FlexibleKernel:
             forces = cp.contact_forces(state[b], self.n_p)
             self._forces[b] = forces
             acc[b] = cp.track.accelerations(self.q[b], self.v[b], rows[b], forces)
+            acc[b] += cp.track.rail_axial_load(
+                self._s(b, self.step) + cp.system.wheel_x - self.origin[b], cp.wheel_rails,
+                -state[b, self.layout.FC.start:self.layout.FC.stop:2]) / cp.track.mass
             sl = cp.track.sleeper_dof(np.arange(cp.track.n_sleepers), 3)
             acc[b][sl] += (cp.track.ballast_correction(self.q[b], self.plastic[b])
                            / cp.track.mass[sl])

@@ -18,7 +18,8 @@ operating point (row b):
    entry_channels, row_contact, entry_accelerations, as zhai_steps runs them);
 5. the contact forces on the track (the frozen rail DOFs' generalised forces; -(cos a, sin a)
    F_m on the rack) and the track's q'' = -M^-1 (K q + C q') + M^-1 W^T F
-   (track_accelerations, track_load), with the longitudinal ballast law's correction on the
+   (track_accelerations, track_load), the wheels' longitudinal creep forces -F_cx on the
+   rails (rail_axial_load), with the longitudinal ballast law's correction on the
    sleepers (ballast_step: k_e u - R(u, u_p), the irreversible displacements u_p updated;
    rackdyn.rom.track.ballast);
 6. recording (base outputs, then the track outputs) and Zhai's update (Zhai 1996,
@@ -53,6 +54,7 @@ from rackdyn.rom.track.flexible_compiled import (
     ContactRows,
     ballast_step,
     contact_rows,
+    rail_axial_load,
     shift_sleepers,
     shift_window,
     sleeper_extremes,
@@ -180,6 +182,7 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp):
     off = np.empty(offsets.shape[2])
     xw = np.empty(n_w)
     xp = np.empty(n_p)
+    f_rail = np.empty(n_w)
     out = np.empty(hist.shape[1])
     ch_rows, l_rows, f_rows = entry_rows(veh.ch_ptr), entry_rows(veh.l_ptr), entry_rows(
         veh.f_ptr)
@@ -263,6 +266,9 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp):
                 fb[n_r + n_p + j] = -sin_a[j] * (row[fm0 + j] + row[fr0 + j])
             track_accelerations(acc, q, v, trk)
             track_load(acc, rows, fb, n_r, trk.inv_mass)
+            for w in range(n_w):  # the creep force on the wheel is F_cx; on the rail -F_cx
+                f_rail[w] = -row[fc0 + 2 * w]
+            rail_axial_load(acc, xw, wheel_rails, f_rail, ti, tf, trk.inv_mass)
             ballast_step(acc, q, ts.plastic[b], trk)
             if s_i == last_step:
                 continue

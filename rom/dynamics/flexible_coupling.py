@@ -14,7 +14,9 @@ The coupled system is built as for the lumped track; then
 * the rack's displacement at the pinion shifts the transmission error by
   cos(a) W_rx q + sin(a) W_rz q and its rate by the same of d/dt (W q) (``ContactWeights.rate``);
 * the contact forces on the rails are the frozen rail DOFs' generalised forces (the contact
-  rows of the original Z: -N; s lambda N - F_cy + F_fl), the mesh force acts on the rack along
+  rows of the original Z: -N; s lambda N - F_cy + F_fl) and the creep forces -F_cx along the
+  rails (rackdyn.rom.track.flexible.FlexibleTrack.rail_axial_load; the lumped track has no
+  longitudinal rail DOF: there they go to ground), the mesh force acts on the rack along
   -n: (-cos a, -sin a) F_m; the track moves by Zhai's scheme in the same step (both parts use
   the forces of step n), and the window follows the rearmost wheel by whole rack segments.
 
@@ -216,7 +218,9 @@ def flexible_equilibrium(cp: FlexibleCoupling, stiffness, offset, s0: float,
         eq = static_equilibrium(static, stiffness, off0 + _channel_offsets(cp, rack, 0 * d),
                                 start_open=start_open)
         forces = cp.contact_forces(eq.state, n_p)
-        q = cp.track.static_response(w, forces)
+        creep = cp.track.rail_axial_load(xw[0], cp.wheel_rails,
+                                         -eq.state[lay.FC.start:lay.FC.stop:2])
+        q = cp.track.static_response(w, forces, creep)
         d_new = w.displacement(q) + w.local * forces
         change = float(np.max(np.abs(d_new - d)))
         d = d_new

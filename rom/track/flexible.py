@@ -84,7 +84,10 @@ rackdyn.rom.dynamics.system (z up, y left, x forward = uphill; wheel w, side s =
    linearised c_l k_H correction), lateral offset  -= W_ry q, transmission error
    += cos(a) W_rx q + sin(a) W_rz,rack q, its rate += the same with ``rate(q, q', v)``.
 3. Forces on the track (``load`` = W^T F): rail vertical -N_w; rail lateral
-   s lambda N_w - F_cy,w + F_fl,w; rack longitudinal -cos(a) F_m; rack vertical -sin(a) F_m.
+   s lambda N_w - F_cy,w + F_fl,w; rack longitudinal -cos(a) F_m; rack vertical -sin(a) F_m;
+   rail longitudinal -F_cx,w, the wheel's creep force, on the axial DOFs of the rail element
+   under it (:meth:`FlexibleTrack.rail_axial_load`; only its force: the rail's axial motion
+   does not enter the creepages).
 4. After each step: ``o = window_origin(x_rear)``; if it moved by k segments,
    ``shift_state`` on the track parts of q, q', and Zhai's stored previous q'' (the loop
    keeps A_{n-1}), and origin = o.
@@ -605,6 +608,25 @@ class FlexibleTrack:
                               np.concatenate([la * wa, lb * wb], axis=-1),
                               np.zeros(x.shape), np.concatenate([slope_a, slope_b], axis=-1))
 
+    def rail_axial_load(self, x_wheels, wheel_rails, forces) -> np.ndarray:
+        """The load vector (n_dof,) [N] of longitudinal forces ``forces`` (8,) on the rails at
+        the wheels' window positions ``x_wheels`` [m] (rails ``wheel_rails``): each shared
+        between the axial DOFs u of the two nodes of the rail element holding it by the bar
+        element's linear shape functions (1 - xi, xi), the rail's axial interpolation in K.
+        The wheels' longitudinal creep forces load the rails through it (point 3 of the
+        module docstring)."""
+        l = self.element_length
+        n_nodes = self.n_blocks * self._nodes_per_block()
+        x = self._check_inside(np.asarray(x_wheels, float), "rail", (n_nodes - 1) * l)
+        el = np.clip(np.floor(x / l).astype(int), 0, n_nodes - 2)
+        xi = x / l - el
+        load = np.zeros(self.n_dof)
+        rails = np.asarray(wheel_rails)
+        f = np.asarray(forces, float)
+        np.add.at(load, self.rail_dof(rails, el, 4), (1.0 - xi) * f)
+        np.add.at(load, self.rail_dof(rails, el + 1, 4), xi * f)
+        return load
+
     def contact_weights(self, x_wheels, wheel_rails, x_pinions) -> ContactWeights:
         """All channels, in this order: rail vertical under each wheel, rail lateral under each
         wheel, rack longitudinal under each pinion, rack vertical under each pinion. Positions
@@ -637,9 +659,13 @@ class FlexibleTrack:
         return math.floor((x_rear - self.params.window_margin) / seg + 1e-12) * seg
 
     # ---- statics and forces -------------------------------------------------------------
-    def static_response(self, weights: ContactWeights, forces) -> np.ndarray:
-        """Static q (m, rad) under contact forces (N, along each channel): K q = W^T F."""
+    def static_response(self, weights: ContactWeights, forces, extra_load=None) -> np.ndarray:
+        """Static q (m, rad) under contact forces (N, along each channel) and an optional
+        further load vector (n_dof,) N (the rails' axial load, :meth:`rail_axial_load`):
+        K q = W^T F + extra."""
         load = weights.matrix(self.n_dof).T @ np.asarray(forces, dtype=float)
+        if extra_load is not None:
+            load = load + extra_load
         return spla.spsolve(self.stiffness.tocsc(), load)
 
     def subgrade_forces(self, q, v=None) -> np.ndarray:

@@ -14,7 +14,8 @@ plain formula (tests/test_compiled_track.py):
   lateral under the 8 wheels (cubic Hermite, plus the clamped-element compliance
   a^3 b^3 / (3 EI l^3) in series), rack longitudinal (u - e w') and vertical under each
   pinion with the joint blend over epsilon_alpha p;
-* :func:`track_load` -- M^-1 W^T F;
+* :func:`track_load` -- M^-1 W^T F; :func:`rail_axial_load` -- the wheels' longitudinal
+  creep forces on the rails' axial DOFs (FlexibleTrack.rail_axial_load);
 * :func:`window_origin`, :func:`shift_window` -- the window following the rearmost contact by
   whole rack segments;
 * :func:`track_outputs` -- rail deflection, rack displacement and fastener forces, joint
@@ -36,7 +37,7 @@ from numba import njit
 from rackdyn.rom.track.ballast import elastic_plastic_force
 from rackdyn.rom.track.flexible import WIDTH  # entries per contact row
 
-__all__ = ["ballast_step", "shift_sleepers", "sleeper_extremes",
+__all__ = ["ballast_step", "rail_axial_load", "shift_sleepers", "sleeper_extremes",
            "ContactRows", "ROW_START", "TRACK_FLOATS", "TRACK_INTS", "TrackArrays", "WIDTH",
            "contact_rows", "hermite_values", "new_contact_rows", "permute", "row_stride",
            "shift_window", "track_accelerations", "track_arrays", "track_load",
@@ -293,6 +294,24 @@ def track_load(acc, rows, forces, n_rail, inv_mass):
         for k in range(4 if c < n_rail else WIDTH):
             g = idx[c, k]
             acc[g] += wt[c, k] * forces[c] * inv_mass[g]
+
+
+@njit(cache=True)
+def rail_axial_load(acc, xw, wheel_rails, forces, ti, tf, inv_mass):
+    """acc += M^-1 of the longitudinal forces ``forces`` (8,) N on the rails at the wheels'
+    window positions ``xw`` (8,) m (rails ``wheel_rails``), shared between the axial DOFs of
+    the two nodes of the element by (1 - xi, xi): the compiled form of
+    rackdyn.rom.track.flexible.FlexibleTrack.rail_axial_load (its rail_dof and permute)."""
+    l, bs, npb, nb, stride = tf[0], ti[1], ti[2], ti[0], ti[7]
+    n_nodes = nb * npb
+    for w in range(xw.size):
+        el = min(max(int(math.floor(xw[w] / l)), 0), n_nodes - 2)
+        xi = xw[w] / l - el
+        rail = wheel_rails[w]
+        for node, share in ((el, 1.0 - xi), (el + 1, xi)):
+            g = (node // npb) * bs + (rail * npb + node % npb) * 5 + 4
+            pos = (g % bs) * stride + g // bs + ROW_START
+            acc[pos] += share * forces[w] * inv_mass[pos]
 
 
 @njit(cache=True, inline="always")
