@@ -82,3 +82,24 @@ def test_a_backlash_beyond_the_tooth_space_is_refused(tmp_path):
                           capture_output=True, text=True, cwd=tmp_path)
     assert proc.returncode == 2
     assert "[gear] backlash_mm = 60 is not allowed" in proc.stderr
+    assert "Traceback" not in proc.stderr and not (tmp_path / "x").exists()
+
+
+def test_a_deceleration_beyond_what_the_rack_allows_is_refused(tmp_path):
+    """Axle pinions with a flank friction of 0.8: at 4 m/s^2 on 250 permille the lift
+    |F_t| tan(alpha + rho) exceeds the wheelset's load holding them (climb-out); the refusal
+    names the key, the rack's reason and the largest deceleration allowed, nothing written."""
+    path = tmp_path / "rack.toml"
+    path.write_text(LUMPED + "[vehicle]\npinion_mounting = \"axle\"\n"
+                    "[gear]\nflank_friction_coefficient = 0.8\n")
+    out = tmp_path / "x"
+    proc = subprocess.run([sys.executable, "-m", "rackdyn.app.cli", "simulate", "--case",
+                           str(path), "--mode", "stop", "--downhill", "--deceleration", "4",
+                           "--grade", "250", "--out", str(out)],
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert "emergency_deceleration_m_per_s2 = 4 is not allowed" in proc.stderr
+    assert "climb-out margin exhausted" in proc.stderr
+    assert "allowed: a deceleration up to" in proc.stderr
+    assert not out.exists()
