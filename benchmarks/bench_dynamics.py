@@ -523,33 +523,42 @@ def flexible_figures(duration: float) -> None:
 def stop_figures(repeats: int = 3) -> tuple[float, float]:
     """The time loop's CPU time per simulated second of a 35 km/h emergency stop of a descent
     on 250 permille (1.5 m/s^2, 0.5 s build-up, 2 s hold: 9.2 s simulated after the 0.5 s of
-    settling) on the flexible track at the default case's time step, against a steady descent
-    of the same simulated time; alternate runs, least CPU times. Target: the stop within 20 %
-    of the steady run (the reference motion, the creepages' slip and geometric channels and
-    the two flanks cost a little per step). Returns (steady, stop) in s per simulated s."""
-    base = default_case().replace("track", model="flexible")
+    settling) on the flexible track with UIC 774-3's elastic-plastic ballast law at the
+    default case's time step, against a steady descent of the same simulated time on the same
+    track; alternate runs, least CPU times. Target: the stop within 20 % of the steady run
+    (the reference motion, the creepages' slip and geometric channels and the two flanks cost
+    a little per step). Also the steady run with the linear ballast spring: what the law's
+    per-sleeper return mapping costs. Returns (steady, stop) in s per simulated s."""
+    base = default_case().replace("track", model="flexible",
+                                  ballast_longitudinal_law="uic_774_3")
     steady = base.replace("braking", mode="descent", event="none")
     stop = base.replace("braking", mode="descent", event="emergency_stop")
+    linear = steady.replace("track", ballast_longitudinal_law="linear")
     series = synthetic_series()
     v = 35 / 3.6
     run_time = 0.5 + (v / 1.5 + 0.25) + 2.0  # event, stop, hold [s]
-    for c in (steady, stop):  # load the kernels
+    runs = {"steady": steady, "stop": stop, "linear": linear}
+    for c in runs.values():  # load the kernels
         simulate(c, series, 0.25, v, duration=0.1, progress=False)
-    best = {"steady": math.inf, "stop": math.inf}
+    best = dict.fromkeys(runs, math.inf)
     for _ in range(repeats):
-        for name, c in (("steady", steady), ("stop", stop)):
+        for name, c in runs.items():
             res = simulate(c, series, 0.25, v, duration=run_time, progress=False)
             per_s = res.metadata["cpu_time_s"] / res.metadata["simulated_time_s"]
             best[name] = min(best[name], per_s)
     ratio = best["stop"] / best["steady"]
-    print(f"flexible track, 35 km/h on 250 permille, {run_time + 0.5:.2f} s simulated, least "
-          f"of {repeats} alternate runs  [{_load()}]")
-    print(f"  steady descent   {best['steady']:.4f} s CPU per simulated s")
+    law = best["steady"] / best["linear"]
+    print(f"flexible track, UIC 774-3 ballast, 35 km/h on 250 permille, {run_time + 0.5:.2f} s "
+          f"simulated, least of {repeats} alternate runs  [{_load()}]")
+    print(f"  steady descent   {best['steady']:.4f} s CPU per simulated s "
+          f"({law:.3f} x the linear ballast spring's {best['linear']:.4f})")
     print(f"  emergency stop   {best['stop']:.4f} s CPU per simulated s: {ratio:.3f} x the "
           f"steady run (target <= 1.2: {'met' if ratio <= 1.2 else 'NOT met'})")
     _figure("stop_steady_descent_cpu_s_per_simulated_s", best["steady"], "s/s")
     _figure("stop_emergency_cpu_s_per_simulated_s", best["stop"], "s/s")
+    _figure("stop_steady_linear_ballast_cpu_s_per_simulated_s", best["linear"], "s/s")
     _figure("stop_over_steady_cost_ratio", ratio, "-", "<= 1.2")
+    _figure("uic_ballast_over_linear_cost_ratio", law, "-")
     return best["steady"], best["stop"]
 
 
