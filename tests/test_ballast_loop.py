@@ -181,3 +181,21 @@ def test_wheels_braking_load_the_rails_and_the_track_carries_the_whole_brake_for
     fx = sum(v[-1] for n, v in h.items() if n.startswith("wheel_longitudinal_force"))
     assert fx > 0.3 * ft  # ft: the pinions' and the wheels' together
     assert r == pytest.approx(-ft, rel=1e-5)
+
+
+def test_the_statics_put_the_wheels_creep_forces_on_the_rails():
+    """The vehicle-track statics of a steady descent of a mixed drive (40 % braked through
+    its wheels) on 120 permille: the track's free body, sum k_e u of the sleepers =
+    -(F_t1 + F_t2 + sum F_cx) from the static state (measured 1.4e-14)."""
+    mixed = FLEX.replace("vehicle", traction_mode="mixed", adhesion_share=0.4).replace(
+        "braking", mode="descent")
+    prep = prepare(mixed, 8e8, [0.12], [25 / 3.6], duration=0.01, irregularity=False)
+    kernel = prep.kernel
+    out = np.empty((1, kernel.output_matrix.shape[-1]))
+    kernel.outputs(np.stack([eq.state for eq in prep.equilibria]), out)
+    names = list(prep.systems[0].output_names) + list(kernel.track_output_names)
+    h = {n: out[:, i] for i, n in enumerate(names)}
+    r, ft = _balance(kernel, h)
+    fx = sum(v[-1] for n, v in h.items() if n.startswith("wheel_longitudinal_force"))
+    assert fx > 0.3 * ft
+    assert r == pytest.approx(-ft, rel=7e-14)
