@@ -58,7 +58,7 @@ def test_loop_step_on_one_sleeper_follows_uic_774_3_through_a_reversal():
         np.minimum(k_e * u_path[:n1], f_y),
         np.maximum(k_e * (u_path[n1:n2] - 2 * U0), -f_y),
         np.minimum(k_e * (u_path[n2:] + 2 * U0), f_y)])
-    np.testing.assert_allclose(got, hand, rtol=0, atol=1e-9 * f_y)  # measured 7e-13 f_y
+    np.testing.assert_allclose(got, hand, rtol=0, atol=6e-16 * f_y)  # measured 1.3e-16 f_y
     assert up[n1 - 1] == pytest.approx(2 * U0, rel=1e-12)
     assert up[n2 - 1] == pytest.approx(-2 * U0, rel=1e-12)
     assert up[-1] == pytest.approx(-U0, rel=1e-12)
