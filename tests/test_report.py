@@ -191,9 +191,10 @@ def test_small_report_is_complete(small_report):
         assert summary.loc["largest wheel vertical force", m] > 28973 * 9.81 * 0.96 / 8
     # the report's output estimate against what it wrote
     from rackdyn.app.limits import report_estimate
+    from rackdyn.app.report import FIGURE_VARIABLES
 
     est = report_estimate(default_case(), ("analytical", "iso"), [0.05, 0.25],
-                          [20 / 3.6, 30 / 3.6], 0.5, 1)
+                          [20 / 3.6, 30 / 3.6], 0.5, 1, history_variables=FIGURE_VARIABLES)
     size = sum(p.stat().st_size for p in tmp_path.rglob("*") if p.is_file())
     assert size <= est.output_bytes <= 4 * size
 

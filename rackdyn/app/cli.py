@@ -281,13 +281,16 @@ def cmd_study(args) -> int:
 
 def cmd_report(args) -> int:
     from . import limits
+    from .report import FIGURE_VARIABLES
 
     limits.check_output(args.out, kind="dir")
     case = load_case(args.case)
     grades, speeds = _sweep_values(args)
     limits.check_report_request(case, args.methods, grades, speeds, args.duration,
                                 args.workers, args.max_memory, out=args.out,
-                                comparison_duration=args.comparison_duration)
+                                comparison_duration=args.comparison_duration,
+                                history_variables=None if args.full_histories
+                                else FIGURE_VARIABLES)
     index = rackdyn.build_report(case, args.out, args.methods, grades=grades, speeds=speeds,
                                  duration=args.duration, workers=args.workers, fresh=args.fresh,
                                  max_memory=args.max_memory,

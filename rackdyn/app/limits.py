@@ -45,6 +45,7 @@ from rackdyn.rom.dynamics.resources import (
     output_channels,
     recorded_rows,
     simulation_estimate,
+    variable_channels,
 )
 
 __all__ = ["Estimate", "ResourceError", "MemoryLimitError", "DiskSpaceError",
@@ -88,15 +89,19 @@ def check_disk(estimate: Estimate, out, hint: str = "", option: str = "--out",
 
 
 def sweep_estimate(case, n_points: int, duration: float, max_speed: float, channels: int,
-                   workers: int, batch_size: int, kept: int = 0) -> Estimate:
+                   workers: int, batch_size: int, kept: int = 0,
+                   kept_channels: int | None = None) -> Estimate:
     """Memory, time and output of a sweep: ``workers`` processes each simulating a batch at
-    once; ``kept`` points also write their histories (all channels)."""
+    once; ``kept`` points also write their histories (``kept_channels`` channels each;
+    None: all ``channels``)."""
     batch = max(1, min(batch_size, n_points))
     one = simulation_estimate(case, duration, max_speed, channels, batch)
     per_point = one.seconds / batch
     value_bytes = 4.0 if case.operation.output_precision == "single" else 8.0
     files = (SWEEP_FIXED_BYTES + SWEEP_BYTES_PER_POINT * n_points
-             + kept * history_file_bytes(recorded_rows(case, duration), channels, value_bytes))
+             + kept * history_file_bytes(recorded_rows(case, duration),
+                                         channels if kept_channels is None else kept_channels,
+                                         value_bytes))
     return Estimate(one.bytes * max(1, min(workers, n_points)),
                     per_point * n_points / max(1, min(workers, n_points)),
                     f"{n_points} operating points x {duration:g} s, {workers} worker(s)"
@@ -266,11 +271,12 @@ def check_simulation_request(case, stiffness: str, duration: float | None,
 
 
 def _sweep_request(case, methods, grades, speeds, duration, workers, batch_size, kept,
-                   extra_points: int = 0, extra_kept: int = 0) -> Estimate:
+                   extra_points: int = 0, extra_kept: int = 0,
+                   history_variables=None) -> Estimate:
     """The estimate of the stiffness of ``methods`` then their sweeps, ``kept`` histories
-    written; ``extra_points`` and ``extra_kept``: further points of the same duration (the
-    report's track sweeps)."""
-    from .sweep import sweep_points
+    written (of ``history_variables``; None: all); ``extra_points`` and ``extra_kept``:
+    further points of the same duration (the report's track sweeps)."""
+    from rackdyn.rom.analysis.operating_points import sweep_points
 
     points, _ = sweep_points(case, methods, grades, speeds)
     op = case.operation
@@ -281,7 +287,8 @@ def _sweep_request(case, methods, grades, speeds, duration, workers, batch_size,
     vmax = max([p.speed for p in points] or [op.speed])
     sims = sweep_estimate(case, len(points) + extra_points,
                           op.duration if duration is None else duration, vmax,
-                          output_channels(case), n_workers, batch_size, kept + extra_kept)
+                          output_channels(case), n_workers, batch_size, kept + extra_kept,
+                          variable_channels(case, history_variables))
     return Estimate(max(est.bytes, sims.bytes), est.seconds + sims.seconds,
                     f"{sims.what}, after the stiffness of {', '.join(methods)}",
                     sims.output_bytes)
@@ -318,21 +325,22 @@ def check_sweep_request(case, methods, grades=None, speeds=None, duration=None,
 
 def report_estimate(case, methods, grades=None, speeds=None, duration=None,
                     workers: int | None = None, batch_size: int = 4,
-                    comparison_duration=None) -> Estimate:
+                    comparison_duration=None, history_variables=None) -> Estimate:
     """Memory, time and output of ``rackdyn report``: the stiffness and the sweeps of
-    ``methods`` (the histories of the case's operating point kept for each), the sweeps of
-    the first method on the other track model (rackdyn.validation.track_comparison; its
-    points and one kept history, at the comparison duration) and the page
-    (:data:`REPORT_PAGE_BYTES`)."""
-    from .sweep import sweep_points
+    ``methods`` (the histories of the case's operating point kept for each, the channels of
+    ``history_variables``; None: all), the sweeps of the first method on the other track
+    model (rackdyn.validation.track_comparison; its points and one kept history, at the
+    comparison duration) and the page (:data:`REPORT_PAGE_BYTES`)."""
+    from rackdyn.rom.analysis.operating_points import sweep_points
 
     dur = case.operation.duration if duration is None else duration
     comp = dur if comparison_duration is None else comparison_duration
     main = _sweep_request(case, methods, grades, speeds, duration, workers, batch_size,
-                          len(methods))
+                          len(methods), history_variables=history_variables)
     track, _ = sweep_points(case, list(methods)[:1], grades, speeds)
     other = sweep_estimate(case, len(track), comp, case.operation.speed,
-                           output_channels(case), workers or os.cpu_count() or 1, batch_size, 1)
+                           output_channels(case), workers or os.cpu_count() or 1, batch_size, 1,
+                           variable_channels(case, history_variables))
     return Estimate(max(main.bytes, other.bytes), main.seconds + other.seconds,
                     f"{main.what}; the report's page and the track comparison",
                     main.output_bytes + other.output_bytes + REPORT_PAGE_BYTES)
@@ -341,14 +349,14 @@ def report_estimate(case, methods, grades=None, speeds=None, duration=None,
 def check_report_request(case, methods, grades=None, speeds=None, duration=None,
                          workers: int | None = None, max_memory: float | None = None,
                          out=None, comparison_duration=None, batch_size: int = 4,
-                         words: Wording = CLI) -> Estimate:
+                         words: Wording = CLI, history_variables=None) -> Estimate:
     """Refuse a report too large for the memory limit or whose folder does not fit where
     ``out`` is (the sweep, track and study parts already there counted as reused), or of a
     case the dynamics refuses. ``rackdyn report``; :func:`rackdyn.app.report.build_report`
     checks the same with ``words=API``."""
     check_dynamics_case(case)
     est = report_estimate(case, methods, grades, speeds, duration, workers, batch_size,
-                          comparison_duration)
+                          comparison_duration, history_variables)
     hint = f"use fewer points, a shorter {words.duration} or fewer {words.workers}"
     est = _memory(est, max_memory, hint, words)
     if out is None:

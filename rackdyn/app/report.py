@@ -223,7 +223,8 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     from .limits import API, check_report_request
 
     check_report_request(case, methods, grades, speeds, duration, workers, max_memory,
-                         out=out_dir, comparison_duration=comparison_duration, words=API)
+                         out=out_dir, comparison_duration=comparison_duration, words=API,
+                         history_variables=None if full_histories else FIGURE_VARIABLES)
     t0 = time.perf_counter()
     out = Path(out_dir)
     if not fresh:  # a sweep of other inputs is refused before any stiffness is computed

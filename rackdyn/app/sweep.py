@@ -46,7 +46,7 @@ from rackdyn.fem.methods import METHODS
 from rackdyn.meshes.case import Case
 from rackdyn.meshes.files import atomic_write_text
 from rackdyn.meshes.provenance import code_version, stable_hash
-from rackdyn.rom.analysis.operating_points import OperatingPoint, run_points
+from rackdyn.rom.analysis.operating_points import OperatingPoint, run_points, sweep_points
 from rackdyn.rom.parallel import map_tasks
 from rackdyn.rom.stiffness.model import method_series
 
@@ -62,25 +62,6 @@ _POINT_KEYS = ("grade_permille", "speed_kmh", "grade_sweep_permille", "speed_swe
 
 class SweepInputsError(ValueError):
     """An output directory holds sweep results of other inputs."""
-
-
-def sweep_points(case: Case, methods, grades=None, speeds=None):
-    """Operating points of both sweeps and the sweep(s) each belongs to.
-
-    Returns (points, membership) with membership a list of (sweep name, point) pairs: the
-    grade sweep at the case speed and the speed sweep at the case grade.
-    """
-    op = case.operation
-    grades = op.grade_sweep if grades is None else tuple(grades)
-    speeds = op.speed_sweep if speeds is None else tuple(speeds)
-    membership = []
-    for m in methods:
-        if m not in METHODS:
-            raise ValueError(f"method {m!r}: must be one of {', '.join(METHODS)}")
-        membership += [("grade", OperatingPoint(m, g, op.speed)) for g in grades]
-        membership += [("speed", OperatingPoint(m, op.grade, v)) for v in speeds]
-    points = list(dict.fromkeys(p for _, p in membership))
-    return points, membership
 
 
 def _task(case, stiffness, points, duration, seed, history_paths, history_variables=None):

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import pandas as pd
 from rackdyn.meshes.case import Case
 
-__all__ = ["OperatingPoint", "run_points"]
+__all__ = ["OperatingPoint", "run_points", "sweep_points"]
 
 
 @dataclass(frozen=True)
@@ -57,3 +57,24 @@ def run_points(case: Case, stiffness, points, duration=None, seed=None,
         df.insert(0, "method", point.method)
         out.append((df, res if point in keep_histories else None))
     return out
+
+
+def sweep_points(case: Case, methods, grades=None, speeds=None):
+    """Operating points of both sweeps and the sweep(s) each belongs to.
+
+    Returns (points, membership) with membership a list of (sweep name, point) pairs: the
+    grade sweep at the case speed and the speed sweep at the case grade.
+    """
+    op = case.operation
+    grades = op.grade_sweep if grades is None else tuple(grades)
+    speeds = op.speed_sweep if speeds is None else tuple(speeds)
+    membership = []
+    from rackdyn.fem.methods import METHODS
+
+    for m in methods:
+        if m not in METHODS:
+            raise ValueError(f"method {m!r}: must be one of {', '.join(METHODS)}")
+        membership += [("grade", OperatingPoint(m, g, op.speed)) for g in grades]
+        membership += [("speed", OperatingPoint(m, op.grade, v)) for v in speeds]
+    points = list(dict.fromkeys(p for _, p in membership))
+    return points, membership

@@ -120,3 +120,22 @@ def output_channels(case) -> int:
 
     op = case.operation
     return channels_of(case, len(build_system(case, op.grade, op.speed, 1e9).output_names))
+
+
+def variable_channels(case, variables=None) -> int:
+    """Number of recorded channels of the case's run that belong to ``variables`` (names of
+    rackdyn.rom.dynamics.channels.VARIABLES; None: every channel, :func:`output_channels`):
+    what a history file restricted to those variables holds."""
+    if variables is None:
+        return output_channels(case)
+    from rackdyn.rom.dynamics.channels import select_variables
+    from rackdyn.rom.dynamics.system import build_system
+
+    op = case.operation
+    chans = tuple(build_system(case, op.grade, op.speed, 1e9).output_channels)
+    if case.track.model == "flexible":
+        from rackdyn.rom.dynamics.flexible_coupling import track_output_channels
+        from rackdyn.rom.vehicle.bodies import build_vehicle
+
+        chans += track_output_channels(len(build_vehicle(case).pinions))
+    return len(select_variables(chans, variables))
