@@ -2,7 +2,7 @@
 
 Run ``python benchmarks/bench_analytical.py``. Prints the wall time of the whole curve (beam
 assembly and inversion, contact geometry, tooth integrals, coupled load sharing) for 10,000
-positions over the rack segment, best of five runs. Target (issue 2): under 1 s.
+positions over the rack segment, best of five runs. Target: under 1 s.
 """
 
 from __future__ import annotations

@@ -325,7 +325,7 @@ def main(argv=None) -> None:
     parser.add_argument("--repeats", type=int, default=2,
                         help="runs of each rackdyn simulate duration")
     parser.add_argument("--flexible-only", action="store_true",
-                        help="only the flexible-track figures (issue 11)")
+                        help="only the flexible-track figures")
     parser.add_argument("--report", action="store_true",
                         help="also time a cold rackdyn report (about 2-3 minutes)")
     args = parser.parse_args(argv)
@@ -455,8 +455,8 @@ def _run(args) -> None:
     report_figure(args.report)
 
 
-#: Budget of a cold ``rackdyn report`` on 2 cores [s]: issue 11's 3 minutes with the flexible
-#: track the default (issue 10's 90 s was set for the lumped default, met at 58 s).
+#: Budget of a cold ``rackdyn report`` on 2 cores [s]: 3 minutes with the flexible track the
+#: default (an earlier 90 s budget was set for the lumped default, met at 58 s).
 REPORT_BUDGET_S = 180.0
 
 

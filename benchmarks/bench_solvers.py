@@ -5,7 +5,7 @@ Run as ``python benchmarks/bench_solvers.py [--size small medium large] [--rhs 1
 The test object is a steel bar of one rack support span, 0.6 m x 0.06 m x 0.09 m (length x
 face width x height), hex20 elements of edge ``h``, clamped on both end faces (the
 supports), loaded by ``--rhs`` unit line loads across the face width on the top face (the
-mesh positions of SPEC section 3).  The slender shape has the separator sizes of a rack
+mesh positions of docs/theory/stiffness.md).  The slender shape has the separator sizes of a rack
 segment or a tooth sector, so the fill-in is representative; the full-size models are
 expected at 0.3-1.5 million dofs.
 

@@ -1,4 +1,4 @@
-"""Benchmark: the Morris sensitivity screening (issue 13: 8 inputs, 10 trajectories, i.e.
+"""Benchmark: the Morris sensitivity screening (8 inputs, 10 trajectories, i.e.
 90 dynamics runs of 10 s, target under 10 minutes on 2 cores).
 
 Runs the screening of ``rackdyn/app/studies/screening.toml`` (its inputs, 10 s at 100 permille and

@@ -43,7 +43,8 @@ contact) the least-squares intercept is the weighted mean ``int (4 - 6 xi) u(xi)
 log singularity at ``xi = 0`` is integrable, so the measure converges with mesh refinement.
 This is the beam-section displacement that the potential-energy method's bending, shear and
 axial terms describe; the local indentation under the load is left out of the FE number and
-the Hertz term k_h = pi E L / (4 (1 - nu^2)) of SPEC section 3 is added analytically, as in
+the Hertz term k_h = pi E L / (4 (1 - nu^2)) of docs/theory/stiffness.md is added analytically, as
+in
 the analytical method, so the contact is counted once. (The far field of the local
 compression, the part that reaches the chord, stays in the FE number.) The measure is not the
 load's work-conjugate, so the compliance matrix is symmetrised, (C + C^T)/2.

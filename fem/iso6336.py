@@ -3,7 +3,7 @@
 This is the stiffness a multibody code's gear-pair force element uses: it knows the number of
 tooth pairs in contact, but nothing of rim or rack-support flexibility.
 
-Formulas (ISO 6336-1:2019, clause 9, method B; SPEC section 3)
+Formulas (ISO 6336-1:2019, clause 9, method B; docs/theory/stiffness.md)
 -------------------------------------------------------------
 * q' = C1 + C2/z_n1 + C3/z_n2 + C4 x1 + C5 x1/z_n1 + C6 x2 + C7 x2/z_n2 + C8 x1^2 + C9 x2^2
   [mm um / N] with the virtual (normal-section) tooth numbers z_n = z / (cos^2 beta_b cos beta).

@@ -1,6 +1,7 @@
 """Factor once, solve many right-hand sides (SPD stiffness matrices).
 
-The 3D stiffness method (SPEC section 3) solves the same reduced stiffness matrix for every
+The 3D stiffness method (docs/theory/stiffness.md) solves the same reduced stiffness matrix for
+every
 mesh position: ``factorize`` it once and call ``.solve(B)`` with a dense block of right-hand
 sides, or ``.bilinear(A, B)`` for read-outs ``A^T K^-1 B`` (forward substitutions only where
 the backend exposes them).

@@ -4,7 +4,7 @@ the Hertzian contact. Plain array kernels, vectorised over contact positions.
 Every compliance is in m/N for the normal force along the line of action and the
 displacement along it (the work-conjugate pair), for the whole face width ``L`` (m).
 
-The cantilever tooth (general beam form, SPEC section 3)
+The cantilever tooth (general beam form, docs/theory/stiffness.md)
 --------------------------------------------------------
 A force F along the line of action acts at the contact point, at height ``d`` above the
 cantilever root on the tooth centreline and at half-thickness ``h`` from it, at angle ``beta``
@@ -51,7 +51,8 @@ body is the beam of :mod:`rackdyn.fem.rack_beam`. The rack tooth's local root (f
 compliance has no published closed form here and is left out;
 the FE comparison measures what this omission costs.
 
-Hertz (SPEC section 3): k_h = pi E L / (4 (1 - nu^2)), constant along the path (line contact
+Hertz (docs/theory/stiffness.md): k_h = pi E L / (4 (1 - nu^2)), constant along the path (line
+contact
 of two bodies of the same material, Yang & Lin 1987). Hand value for steel (E = 210 GPa,
 nu = 0.3) over L = 60 mm: pi * 210e9 * 0.06 = 3.958407e10, / (4 * 0.91 = 3.64) =
 1.087474e10 N/m (10,875 N/um), i.e. 9.19562e-11 m/N; a 10 kN load flattens the contact by
@@ -262,5 +263,6 @@ def rack_tooth_compliance(load_height, pitch, datum_height, pressure_angle, youn
 
 
 def hertz_compliance(youngs_modulus: float, poisson_ratio: float, face_width: float) -> float:
-    """Hertzian contact compliance 1/k_h = 4 (1 - nu^2) / (pi E L) in m/N (SPEC section 3)."""
+    """Hertzian contact compliance 1/k_h = 4 (1 - nu^2) / (pi E L) in m/N
+    (docs/theory/stiffness.md)."""
     return 4.0 * (1.0 - poisson_ratio**2) / (math.pi * youngs_modulus * face_width)

@@ -1,6 +1,6 @@
 """The case description: one TOML file, loaded into frozen, validated dataclasses.
 
-Every command of rackdyn reads a :class:`Case`. The study's case (SPEC section 2) is embedded
+Every command of rackdyn reads a :class:`Case`. The study's case (docs/theory/system.md) is embedded
 as ``meshes/default_case.toml`` and is what :func:`default_case` returns.
 
 Units
@@ -255,7 +255,7 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         _k("wheel_profile_radius_m", "m", 1.0, 0.05, None, allow_inf=True),
         _k("rail_profile_radius_m", "m", 1.0, 0.05, 10.0),
         _k("creep_relaxation_length_mm", "mm", MM, 0.0, 100.0, lo_open=True),
-        # flexible track (rackdyn.rom.track.flexible), issue 11
+        # flexible track (rackdyn.rom.track.flexible)
         _k("model", kind="str", choices=("lumped", "flexible")),
         _k("rail_youngs_modulus_GPa", "GPa", 1e9, 1.0, 1000.0),
         _k("rail_area_cm2", "cm2", 1e-4, 1.0, 1000.0),
@@ -414,7 +414,7 @@ _SI_UNIT = {
 }
 
 GearSpec = _make_spec(
-    "gear", "GearSpec", "Pinion-rack tooth data (SPEC section 2).\n\n``size_key``: which of "
+    "gear", "GearSpec", "Pinion-rack tooth data (docs/theory/system.md).\n\n``size_key``: which of "
     "``module_mm`` and ``pitch_mm`` the case file gave (the writer writes that one);\n"
     "``pitch``: p = pi m (m).",
     extra=(("size_key", str, dataclasses.field(default="module_mm")),),
@@ -943,7 +943,7 @@ _DEFAULT: Case | None = None
 
 
 def default_case() -> Case:
-    """The study's case (SPEC section 2), parsed from the embedded TOML file."""
+    """The study's case (docs/theory/system.md), parsed from the embedded TOML file."""
     global _DEFAULT
     if _DEFAULT is None:
         data = tomllib.loads(default_case_text())

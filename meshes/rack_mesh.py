@@ -11,7 +11,7 @@ standing
 on a solid bar of height ``rack_base_height`` down to ``y = rack_bottom_y``. The segment ends
 ``x = 0`` and ``x = teeth * p`` are in the middle of a tooth space. The root corners are
 sharp (no fillet): the section is exactly the trapezoids plus the bar, as in the analytical
-rack-tooth model of SPEC section 3 (a reentrant corner meshes fine with quadrilaterals).
+rack-tooth model of docs/theory/stiffness.md (a reentrant corner meshes fine with quadrilaterals).
 
 Flanks: the DRIVE flank of tooth ``k`` is its ``+x``-facing flank (the one the driving pinion
 loads when it climbs towards ``+x``; it crosses ``y = 0`` at ``x_k = (k + 1/2) p + w0``, see

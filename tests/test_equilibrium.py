@@ -1,4 +1,4 @@
-"""Static balance on the grade (SPEC section 5) and the linearisation.
+"""Static balance on the grade (docs/theory/indices.md) and the linearisation.
 
 Hand statics, written independently of the model's matrices: the car body on two bogies with
 its longitudinal force at the secondary/traction-rod height h_s; each bogie with the rack

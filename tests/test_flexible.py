@@ -92,7 +92,8 @@ def test_pinned_pinned_frequency_converges_to_euler():
 def test_rack_long_bar_point_stiffness_is_2_sqrt_EA_kf():
     """A rack bar far longer than its decay length sqrt(EA / k_f) (5 m) on sleepers: point
     stiffness over a sleeper 2 sqrt(EA k_f), k_f = (rack fastener in series with the sleeper's
-    ballast resistance) / spacing (SPEC 4b). Rails decoupled, force at the bar axis."""
+    ballast resistance) / spacing (docs/theory/flexible_track.md). Rails decoupled, force at the
+    bar axis."""
     p = replace(P, segment_bays=100, fast_kx=1e-6, rack_contact_height=0.0,
                 rack_fastener_offset=0.0)
     trk = build_flexible_track(p, 2)

@@ -36,7 +36,7 @@ def test_radii_match_hand_calculation(geo):
 
 
 def test_contact_ratio_starts_at_the_form_circle(geo):
-    """Path from the pinion's form circle (r_F = 340.02 mm, SPEC section 2) to its tip."""
+    """Path from the pinion's form circle (r_F = 340.02 mm, docs/theory/system.md) to its tip."""
     r = Z * M / 2
     rb, ra = r * math.cos(A), r + 0.9 * M
     approach_tip = math.sqrt(ra**2 - rb**2) - rb * math.tan(A)

@@ -210,7 +210,7 @@ def test_class_6_smoother_than_class_5():
 
 @pytest.mark.parametrize("kind", ["vertical", "alignment", "cross_level", "gauge"])
 def test_band_rms_falls_monotonically_from_class_1_to_6(kind):
-    """With A_v in the gauge spectrum every kind gets smoother with the class (issue 10)."""
+    """With A_v in the gauge spectrum every kind gets smoother with the class."""
     rms = [band_rms(kind, c) for c in range(1, 7)]
     assert np.all(np.diff(rms) < 0)
 

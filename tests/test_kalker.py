@@ -62,7 +62,7 @@ def test_hertz_ellipse_shape_against_a_tabulated_eccentricity():
 
 
 def test_coefficients_of_the_spec_default():
-    """SPEC section 4 / issue 10: 35.5 kN, R 0.43 m, nu 0.3: f11 ~ 7 MN, f22 ~ 6.3 MN,
+    """docs/theory/dynamics.md: 35.5 kN, R 0.43 m, nu 0.3: f11 ~ 7 MN, f22 ~ 6.3 MN,
     f23 ~ 12 kN m, f33 20-40 N m^2 (rail crown 300 mm, conical tread)."""
     c = kalker.creep_coefficients(35.5e3, 0.43, math.inf, 0.3, 210e9, 0.3)
     assert 1.2 < c.ellipse.a_over_b < 1.35

@@ -31,7 +31,8 @@ def rack(case):
 
 
 def study_rack():
-    """The default rack from the SPEC numbers (independent of rackdyn.meshes.geometry)."""
+    """The default rack from the study's numbers (docs/theory/system.md) (independent of
+    rackdyn.meshes.geometry)."""
     m = 31.831e-3
     p = math.pi * m
     a = math.radians(14.0)

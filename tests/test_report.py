@@ -155,7 +155,7 @@ def test_small_report_is_complete(small_report):
     assert set(sweep.mounting) == {"bogie frame", "leading axle"} and len(sweep) == 4
     assert "Drive configurations" in text and "study's 6.0 kN lies" in text
     assert "figures/track_receptance.png" in refs and "tables/track_receptance.csv" in refs
-    # issue 11: lumped against flexible at every point of both sweeps, the flexible spectrum,
+    # lumped against flexible at every point of both sweeps, the flexible spectrum,
     # the flexible grade sweep against the study, the ROM error of every method
     for sweep, points in (("grade", {50.0, 250.0}), ("speed", {20.0, 30.0})):
         side = pd.read_csv(tmp_path / "tables" / f"track_comparison_{sweep}.csv")

@@ -11,7 +11,7 @@ T = np.arange(int(round(DURATION / DT))) * DT
 
 
 def hand_correction_factor(f, direction):
-    """Sperling's F(f), written out band by band from SPEC section 5."""
+    """Sperling's F(f), written out band by band from docs/theory/indices.md."""
     if direction == "vertical":
         if 0.5 <= f < 5.9:
             return 0.325 * f**2

@@ -199,7 +199,8 @@ def test_profile_shift_grid_against_the_undercut_limit(tmp_path):
     assert list(t["undercut"]) == [1.0, 1.0, 0.0]
     limit = 0.9 - 22 * math.sin(math.radians(14.0)) ** 2 / 2
     assert t["min_shift_no_undercut"].to_numpy() == pytest.approx(limit, abs=2e-3)
-    # SPEC section 2: the path starts at the form circle r_F = 340.02 mm: contact ratio ~1.585
+    # docs/theory/system.md: the path starts at the form circle r_F = 340.02 mm: contact ratio
+    # ~1.585
     assert t.loc[0.0, "contact_ratio"] == pytest.approx(1.585, abs=9e-5)  # 1.8e-5
     assert set(res.table.columns) == {"run", "gear.profile_shift_coefficient", "quantity",
                                       "value", "unit", "input_hash"}
@@ -287,7 +288,7 @@ def test_sobol_study_gives_all_variance_to_the_only_input_that_matters(tmp_path)
 @pytest.mark.slow
 def test_dynamics_outputs_chain_the_simulation(tmp_path):
     """Mean mesh force against statics: (m g sin(theta) + running resistance) / pinions /
-    cos(alpha) (SPEC section 5: 14.2 kN tangential at 50 permille, 68.9 kN at 250 for the
+    cos(alpha) (docs/theory/indices.md: 14.2 kN tangential at 50 permille, 68.9 kN at 250 for the
     whole vehicle), within 2 % on a 1 s run."""
     study = parse_study({
         "study": {"design": "grid", "outputs": ["mesh_force_mean", "mesh_force_rms"]},

@@ -15,7 +15,8 @@ from rackdyn.app.study import load_study, parse_study, study_file
 
 
 def test_the_values_file_holds_the_studys_reported_values():
-    """SPEC section 5: mesh force about 6 / 27 kN, RMS 1.02 / 4.40 kN at 50 / 250 permille and
+    """docs/theory/indices.md: mesh force about 6 / 27 kN, RMS 1.02 / 4.40 kN at 50 / 250 permille
+    and
     30 km/h; Sperling below 2.5, Q/P below 0.8."""
     ref = reference_table()
     assert ref["mesh_force_mean"] == {50.0: 6.0e3, 250.0: 27.0e3}

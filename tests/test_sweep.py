@@ -79,7 +79,7 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path, series, monkeypatch):
                   stiffness={"analytical": series})
 
 
-# ----------------------------------------------------------------- keyed resume (issue 12)
+# ----------------------------------------------------------------- keyed resume
 
 KW = dict(methods=["analytical"], grades=[0.05, 0.25], speeds=[30 / 3.6], workers=1,
           progress=False)

@@ -14,7 +14,7 @@ MASS = 28973.0
 
 @pytest.mark.parametrize("permille, kilonewton", [(50, 14.2), (250, 68.9)])
 def test_grade_force_of_the_default_vehicle(permille, kilonewton):
-    # SPEC section 5: 14.2 kN at 50 permille, 68.9 kN at 250 permille
+    # docs/theory/indices.md: 14.2 kN at 50 permille, 68.9 kN at 250 permille
     assert traction.grade_force(MASS, permille / 1000) / 1e3 == pytest.approx(kilonewton, abs=0.05)
 
 

@@ -135,7 +135,7 @@ def test_parameters_of_the_default_case():
     assert p.reference_compression == pytest.approx(p.hertz_g * p.reference_load ** (2 / 3))
     assert p.relaxation_length == default_case().track.creep_relaxation_length == 5.0e-3
     assert p.flange_angle == pytest.approx(math.radians(70.0))
-    # SPEC section 4 orders of magnitude (35.5 kN, R 0.43 m, nu 0.3): at N_0 = 35.5 kN
+    # docs/theory/dynamics.md orders of magnitude (35.5 kN, R 0.43 m, nu 0.3): at N_0 = 35.5 kN
     c = p.creep
     assert 6.5e6 < c.f11 < 7.7e6 and 6.0e6 < c.f22 < 6.6e6
     assert 11e3 < c.f23 < 13e3 and 20.0 < c.f33 < 41.0

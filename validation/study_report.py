@@ -1,4 +1,4 @@
-"""Design studies and the sensitivity screening in the comparison report (issue 13).
+"""Design studies and the sensitivity screening in the comparison report.
 
 :func:`add_study_sections` appends two sections to the report page of
 :mod:`rackdyn.app.report`:

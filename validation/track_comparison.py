@@ -1,4 +1,4 @@
-"""Lumped against flexible track: the sweeps side by side and the mesh force spectrum (issue 11).
+"""Lumped against flexible track: the sweeps side by side and the mesh force spectrum.
 
 The report's sweeps run on the case's track model; the report also runs the same grade and
 speed sweeps (rackdyn.app.report, summarised by

@@ -221,7 +221,7 @@ def cmd_simulate(args) -> int:
     from rackdyn.rom.dynamics.integrator import single_thread_blas
 
     # One BLAS thread: the Fourier fit's least squares took 2.8 s instead of 0.3 s with
-    # threads spinning on a busy 2-core machine (issue 10, the command's fixed cost).
+    # threads spinning on a busy 2-core machine (the command's fixed cost).
     with single_thread_blas():
         model = stiffness_model(case, args.stiffness)
         result = rackdyn.simulate(case, model, grade, speed, duration=args.duration,

@@ -151,7 +151,7 @@ DYNAMICS_OUTPUTS = {
 OUTPUTS = {**GEOMETRY_OUTPUTS, **STIFFNESS_OUTPUTS}
 
 #: Case keys that act only on the flexible track (rackdyn.rom.track.flexible; the [track]
-#: keys issue 11 brought): a dynamics study varying one must name ``track.model = "flexible"``
+#: keys added later): a dynamics study varying one must name ``track.model = "flexible"``
 #: in its [fixed] table, or its elementary effects would be zero by construction.
 FLEXIBLE_INPUT = (r"track\.(rail_(youngs_modulus|area|vertical_inertia|lateral_inertia|"
                   r"mass_per_length)|seat_|half_sleeper_|ballast_(block|shear)_|"

@@ -1,6 +1,6 @@
 """Grade and speed sweeps of the coupled dynamics, for each stiffness method.
 
-Two sweeps (SPEC section 2): grade at the case speed (default 50-250 permille at 30 km/h) and
+Two sweeps (docs/theory/system.md): grade at the case speed (default 50-250 permille at 30 km/h) and
 speed at the case grade (default 10-35 km/h at 100 permille), each for the stiffness methods
 asked for (:data:`rackdyn.fem.methods.METHODS`). The mesh stiffness of each method is
 computed once, fitted to its Fourier series (:func:`rackdyn.rom.stiffness.model.fit_curve`),

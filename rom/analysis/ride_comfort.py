@@ -1,5 +1,5 @@
 """Ride comfort: Sperling's ride index Wz (spectral and filter methods) of a car-body
-acceleration record (SPEC section 5).
+acceleration record (docs/theory/indices.md).
 
 Pure, vectorised functions on plain NumPy arrays in SI units: accelerations in m/s², the
 time step ``dt`` in s, frequencies in Hz. Time is always the *last* axis; any leading axes
@@ -43,7 +43,7 @@ def _band(band, name: str = "band") -> tuple[float, float]:
 
 
 def sperling_correction_factor(freq, direction: str = "vertical") -> np.ndarray:
-    """Sperling's frequency correction factor F(f) of the spectral method (SPEC section 5).
+    """Sperling's frequency correction factor F(f) of the spectral method (docs/theory/indices.md).
 
     Vertical: ``F = 0.325 f²`` (0.5 <= f < 5.9 Hz), ``400 / f²`` (5.9 <= f < 20 Hz),
     ``1`` (f >= 20 Hz). Lateral: ``F = 0.8 f²`` (0.5 <= f < 5.4 Hz), ``650 / f²``
@@ -91,7 +91,7 @@ def sperling_weighting_filter(freq, direction: str = "vertical") -> np.ndarray:
     (tobias-bettinger/comfpy, ``comfpy/filters.py``: ``Bz`` labelled "DB", ``By = 1.25 Bz``),
     which implements the Wz method of German railway practice; the primary DB/UIC document
     was not available to check. The normalisation was checked here against the spectral
-    formula of SPEC section 5: for a sinusoid ``(A B(f))**0.3`` (A in cm/s²) equals
+    formula of docs/theory/indices.md: for a sinusoid ``(A B(f))**0.3`` (A in cm/s²) equals
     ``0.896 (A³ F(f) / f)**0.1`` to within 1 % over 1-5 Hz and 5.5 % over 0.5-20 Hz
     (vertical), 3.5 % over 1-20 Hz and 6 % at 0.5 Hz (lateral: the fixed factor 1.25 cannot
     follow both lateral branches of F). Above 20 Hz B falls as about 4/f while
@@ -190,7 +190,8 @@ def sperling_index(
 ) -> np.ndarray:
     """Sperling's ride index Wz of a car-body acceleration record.
 
-    ``method="spectral"`` (SPEC section 5; after Sperling & Betzhold, Glasers Annalen 80, 1956,
+    ``method="spectral"`` (docs/theory/indices.md; after Sperling & Betzhold, Glasers Annalen 80,
+    1956,
     as usually cited, e.g. Garg & Dukkipati, *Dynamics of Railway Vehicle Systems*, 1984): the
     mean-removed record is Fourier transformed (:func:`amplitude_spectrum`, one-sided peak
     amplitudes, window ``window``); for every line f_i in ``band``, with A_i its amplitude in cm/s²,

@@ -1,6 +1,6 @@
 """Running safety from the wheel-rail forces: the derailment quotient Q/P and Nadal's limit,
 the wheel load reduction rate, the wheelset lateral (track-shifting) force and the axle load
-transfer of a bogie (SPEC section 5).
+transfer of a bogie (docs/theory/indices.md).
 
 Pure, vectorised functions on plain NumPy arrays in SI units: forces in N. Time is always
 the *last* axis; any leading axes are treated as a batch (e.g. several wheels, runs or
@@ -33,7 +33,7 @@ def derailment_coefficient(
     """Derailment coefficient Q/P of each wheel, sample by sample.
 
     ``Q/P`` with Q the lateral wheel-rail force and P the vertical wheel-rail force of the same
-    wheel (Nadal's quantity; the study reports max Q/P < 0.8, SPEC section 5).
+    wheel (Nadal's quantity; the study reports max Q/P < 0.8, docs/theory/indices.md).
 
     Unloaded wheels: where ``P <= min_vertical_force`` (wheel lifted or nearly so) Q/P is not
     meaningful and NaN is returned; the unloading itself is judged by the wheel load reduction

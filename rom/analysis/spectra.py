@@ -120,7 +120,7 @@ def find_mesh_peaks(
 ) -> pd.DataFrame:
     """Locate the mesh line f_m, its sidebands f_m ± k f_r and harmonics h f_m in a spectrum.
 
-    SPEC section 1: tooth engagement puts lines at h f_m (f_m = v / p); the support spacing
+    docs/theory/system.md: tooth engagement puts lines at h f_m (f_m = v / p); the support spacing
     modulates the mesh stiffness at f_r = v / L and puts sidebands at h f_m ± k f_r.
 
     Detection criterion, for each nominal frequency ``f0``:

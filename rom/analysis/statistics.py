@@ -23,7 +23,7 @@ __all__ = [
 def rms_about_mean(x, axis: int = -1) -> np.ndarray:
     """Root mean square of the fluctuation about the mean.
 
-    ``RMS = sqrt(mean((x - mean(x))**2))`` along ``axis`` (SPEC section 5: the study reports
+    ``RMS = sqrt(mean((x - mean(x))**2))`` along ``axis`` (docs/theory/indices.md: the study reports
     the RMS of the mesh force as its fluctuation about the mean). This equals the population
     standard deviation (``ddof = 0``).
 
@@ -45,7 +45,7 @@ def rms_about_mean(x, axis: int = -1) -> np.ndarray:
 def mean_and_rms_about_mean(x, axis: int = -1) -> tuple[np.ndarray, np.ndarray]:
     """Mean and RMS about the mean (:func:`rms_about_mean`) from one computation of the mean.
 
-    ``mean = mean(x)``, ``RMS = sqrt(mean((x - mean)**2))`` along ``axis`` (SPEC section 5).
+    ``mean = mean(x)``, ``RMS = sqrt(mean((x - mean)**2))`` along ``axis`` (docs/theory/indices.md).
     The one place of the formula: :func:`rms_about_mean` returns the second value, and the
     summary of a simulation (rackdyn.rom.dynamics.simulate.summarise) takes both from here
     without a second pass for the mean. Arguments as :func:`rms_about_mean`

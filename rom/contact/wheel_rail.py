@@ -3,7 +3,7 @@
 Contact laws (per wheel)
 ------------------------
 * Normal force, nonlinear Hertz with loss of contact (Zhai 2020, *Vehicle-Track Coupled
-  Dynamics*, eq. (2.60); SPEC section 4)::
+  Dynamics*, eq. (2.60); docs/theory/dynamics.md)::
 
       N = (delta / G)^(3/2) for delta > 0, else 0,   G = 4.57 R^-0.149 x 1e-8  m/N^(2/3)
 
@@ -150,7 +150,7 @@ def hertz_force_and_cube_root(compression: float, g: float):
     N^(1/3) = sqrt(delta / G) comes with N = (delta / G)^(3/2) for the price of the square
     root N needs anyway. The time loop scales the creep coefficients with (N/N_0)^(1/3)
     (:func:`creep_forces_at`): from this root it needs no cube root per wheel, which was
-    half the cost of the contact laws (issue 10: 0.31 against 0.16 us per step for the 8
+    half the cost of the contact laws (0.31 against 0.16 us per step for the 8
     wheels and 2 pinions, profiled in isolation).
     """
     if compression <= 0.0:

@@ -193,7 +193,7 @@ def linearise(system: CoupledSystem, stiffness, equilibrium: Equilibrium) -> np.
     size = 2 * n + N_CREEP
     # One kernel of this system, evaluated row by row: the rows are independent
     # (compiled.evaluate_batch loops over them), and a kernel of 2 size copies of the system
-    # cost 0.1-0.2 s of stacking per call, more than the evaluations (profiled, issue 10).
+    # cost 0.1-0.2 s of stacking per call, more than the evaluations (profiled).
     kernel = BatchKernel([system], stiffness)
     scale = np.concatenate([np.full(n, 1e-9), np.full(n, 1e-7), np.full(N_CREEP, 1e-3)])
     block = np.repeat(equilibrium.state[None, :], 2 * size, axis=0)

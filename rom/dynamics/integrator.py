@@ -1,7 +1,7 @@
 """Zhai's explicit two-step integration of the coupled system, and its stability limit.
 
 Scheme (Zhai 1996, "Two simple fast integration methods for large-scale dynamic problems in
-engineering", Int. J. Numer. Meth. Engng 39, 4199-4214; SPEC section 4)::
+engineering", Int. J. Numer. Meth. Engng 39, 4199-4214; docs/theory/dynamics.md)::
 
     X_{n+1} = X_n + V_n dt + (1/2 + psi) A_n dt^2 - psi A_{n-1} dt^2
     V_{n+1} = V_n + (1 + phi) A_n dt - phi A_{n-1} dt,        psi = phi = 1/2

@@ -332,7 +332,7 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
         systems = _select_channels(systems, channels)
     _check_memory(case, systems, duration, dt, output_every, settle, max_memory)
     kernel = BatchKernel(systems, k_fast)
-    flexible = case.track.model == "flexible"  # issue 11: rackdyn.rom.dynamics.flexible_coupling
+    flexible = case.track.model == "flexible"  # rackdyn.rom.dynamics.flexible_coupling
     couplings = [couple_flexible(s) for s in systems] if flexible else None
     n_settle = int(round(settle / dt))
     n_steps = n_settle + int(round(duration / dt))

@@ -1,6 +1,6 @@
 """The coupled vehicle-track-mesh system: matrices, state layout and the array kernel.
 
-Equations of motion (SPEC section 4)::
+Equations of motion (docs/theory/dynamics.md)::
 
     M q'' = F_0 - K q - C q' + G f(q, q', F_c, t)        (mechanical DOFs q, n of them)
     tau F_c' = F_ss(q, q', t) - F_c                        (16 creep-force states,

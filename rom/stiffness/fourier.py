@@ -1,4 +1,4 @@
-"""Fourier series of a mesh stiffness curve k(x) (SPEC section 4, reduced-order model).
+"""Fourier series of a mesh stiffness curve k(x) (docs/theory/dynamics.md, reduced-order model).
 
 Model
 -----
@@ -7,7 +7,8 @@ Model
     k(x) = k_0 + sum_j A_j cos(2 pi nu_j x + phi_j),   nu_j = n_j / p + m_j / L  [1/m]
 
 x is the rack position of the pinion [m], k [N/m], p the rack pitch [m] and L the rack support
-spacing [m] (SPEC sections 2-4: tooth engagement has period p, rack support period L; their
+spacing [m] (docs/theory/system.md, stiffness.md and dynamics.md: tooth engagement has period p,
+rack support period L; their
 interaction puts energy at the combinations n/p +- m/L). In time, at constant speed v [m/s],
 f_j = v nu_j [Hz], so n/p -> n f_m and m/L -> m f_r with f_m = v/p and f_r = v/L.
 

@@ -1,7 +1,8 @@
 """Flexible ballasted track with the rack on the sleepers, over a window that moves with the car.
 
 Model (Zhai's vehicle-track coupled model, ballasted track; Zhai, Wang & Lin, J. Sound Vib.
-270 (2004) 673-683; Zhai, *Vehicle-Track Coupled Dynamics*, 2020, ch. 2; SPEC section 4b)
+270 (2004) 673-683; Zhai, *Vehicle-Track Coupled Dynamics*, 2020, ch. 2;
+docs/theory/flexible_track.md)
 ------------------------------------------------------------------------------------------
 * **Rails** (left, right): Euler-Bernoulli beams in vertical bending (w, w'), lateral bending
   (v, v') and axial extension (u) -- cubic Hermite elements for the bending, linear elements
@@ -68,7 +69,7 @@ Channels: rail vertical and rail lateral under each wheel, rack longitudinal (at
 height above the bar axis: u - e w') and rack vertical under each pinion.
 
 Coupling to the time loop (done for the NumPy kernel in rackdyn.rom.dynamics.flexible_coupling;
-the interface for the compiled kernel of issue 10)
+the interface for the compiled kernel)
 -------------------------------------------------------------------------------------------
 The track is linear; only the contact rows move. With the sign conventions of
 rackdyn.rom.dynamics.system (z up, y left, x forward = uphill; wheel w, side s = +1 left):
@@ -96,7 +97,7 @@ rackdyn.rom.dynamics.system (z up, y left, x forward = uphill; wheel w, side s =
 6. Outputs: W_rz q under each wheel (rail deflection), W_rx q and W_rz q under each pinion
    (rack), ``rack_fastener_forces`` and ``joint_openings``.
 
-In issue 10's compiled loop (per-row sparse channel rows B and force rows Z) the moving part is
+In the compiled loop (per-row sparse channel rows B and force rows Z) the moving part is
 the contact rows: (n_ch x 6) index/weight/slope tables refreshed each step by a compiled
 :func:`hermite` evaluation, read by the channel and force kernels, instead of a (steps, nnz)
 table (20 s at 1e-4 s would need 0.4 GB).
@@ -223,8 +224,9 @@ class FlexibleTrackParameters:
 def flexible_parameters(case: Case) -> FlexibleTrackParameters:
     """The flexible-track parameters of a case ([track] keys, rack from [rack]/[supports]).
 
-    The sleeper spacing is the rack support spacing (the rack sits on every sleeper, SPEC
-    section 4b); the rack segment must span a whole number of bays from a support at its start.
+    The sleeper spacing is the rack support spacing (the rack sits on every sleeper,
+    docs/theory/flexible_track.md); the rack segment must span a whole number of bays from a
+    support at its start.
     Rack bar: the solid bar below the root line (face width x base height) in bending and
     extension; its mass adds the teeth, counted as filling half the pitch over their depth.
     """

@@ -3,7 +3,7 @@
 Spectra
 -------
 One-sided power spectral densities of the spatial angular frequency Omega [rad/m], in the
-units of the published table, cm^2/(rad/m) (SPEC section 4; Zhai, *Vehicle-Track Coupled
+units of the published table, cm^2/(rad/m) (docs/theory/dynamics.md; Zhai, *Vehicle-Track Coupled
 Dynamics: Theory and Applications*, Springer 2020, section 3.3 "American track spectrum";
 the spectra go back to Hamid, Rasmussen, Baluja & Yang, *Analytical descriptions of track
 geometry variations*, DOT/FRA/ORD-83/03.1, 1983)::
@@ -14,10 +14,11 @@ geometry variations*, DOT/FRA/ORD-83/03.1, 1983)::
     gauge              S_g = 4 k A_v Omega_c^2 / ((Omega^2 + Omega_c^2)(Omega^2 + Omega_s^2))
 
 with k = 0.25, Omega_c = 0.8245 rad/m and A_v, A_a [cm^2 rad/m], Omega_s [rad/m] from the class
-table ``FRA_CLASSES``. Classes 4, 5 and 6 are the SPEC's values; classes 1, 2 and 3 are those
+table ``FRA_CLASSES``. Classes 4, 5 and 6 are the study's values (docs/theory/dynamics.md);
+classes 1, 2 and 3 are those
 of the same table as reprinted by Zhai (2020) and the many papers that use it. The gauge
 spectrum is the cross-level form with the vertical roughness A_v, as Zhai reprints the table
-and open implementations use it (SPEC section 4, corrected by issue 10). With A_a instead,
+and open implementations use it (docs/theory/dynamics.md, corrected). With A_a instead,
 class 6 came out rougher in gauge than class 5 (band RMS 2.75 against 2.66 mm); with A_v
 all four kinds fall monotonically from class 1 to class 6.
 The cross-level and gauge spectra describe the *difference* between the two rails [cm], not
@@ -81,10 +82,10 @@ __all__ = [
 ]
 
 FRA_K = 0.25
-"""Dimensionless safety factor k of the FRA spectra (SPEC section 4)."""
+"""Dimensionless safety factor k of the FRA spectra (docs/theory/dynamics.md)."""
 
 FRA_OMEGA_C = 0.8245
-"""Cut-off spatial frequency Omega_c [rad/m] of the FRA spectra (SPEC section 4)."""
+"""Cut-off spatial frequency Omega_c [rad/m] of the FRA spectra (docs/theory/dynamics.md)."""
 
 KINDS = ("vertical", "alignment", "cross_level", "gauge")
 """Irregularity kinds; their index fixes the random stream of each kind."""
@@ -92,7 +93,7 @@ KINDS = ("vertical", "alignment", "cross_level", "gauge")
 METHODS = ("series", "fft")
 
 DEFAULT_BAND = (1.5, 300.0)
-"""Default wavelength band [m] (SPEC section 4: wavelengths about 1.5-300 m)."""
+"""Default wavelength band [m] (docs/theory/dynamics.md: wavelengths about 1.5-300 m)."""
 
 
 @dataclass(frozen=True)
@@ -121,7 +122,7 @@ class FRAClassParameters:
 
 
 FRA_CLASSES: dict[int, FRAClassParameters] = {
-    # Classes 1-3: Zhai (2020) table of the American spectrum; classes 4-6: SPEC section 4.
+    # Classes 1-3: Zhai (2020) table of the American spectrum; classes 4-6: docs/theory/dynamics.md.
     1: FRAClassParameters(1, a_v=1.2107, a_a=3.3634, omega_s=0.6046),
     2: FRAClassParameters(2, a_v=1.0181, a_a=1.2107, omega_s=0.9308),
     3: FRAClassParameters(3, a_v=0.6816, a_a=0.4128, omega_s=0.8520),
@@ -224,7 +225,7 @@ def fra_psd(kind: str, omega, track_class: int = 5) -> np.ndarray:
 
     Notes
     -----
-    SPEC section 4; Zhai (2020), section 3.3. Gauge uses the cross-level form with A_v.
+    docs/theory/dynamics.md; Zhai (2020), section 3.3. Gauge uses the cross-level form with A_v.
     """
     _check_kind(kind)
     par = fra_class_parameters(track_class)
@@ -258,7 +259,7 @@ def fra_psd_si(kind: str, omega, track_class: int = 5) -> np.ndarray:
     Returns
     -------
     numpy.ndarray
-        S(Omega) [m^2/(rad/m)] = 1e-4 * ``fra_psd`` (SPEC section 4).
+        S(Omega) [m^2/(rad/m)] = 1e-4 * ``fra_psd`` (docs/theory/dynamics.md).
     """
     return psd_cm2_to_m2(fra_psd(kind, omega, track_class))
 
@@ -380,7 +381,7 @@ def _series_uniform(x0, dx, n, omega, phase, amp):
 
     Four components advance together (:func:`_rotate_four`): their four recurrences are
     independent, so the processor overlaps them, where one recurrence at a time waited for
-    each rotation to finish (issue 10: the set-up of a run scaled with the track length at
+    each rotation to finish (the set-up of a run scaled with the track length at
     0.0025 s per simulated second). Each point still adds its components in index order,
     so the sums, and the bits, are those of one component at a time."""
     z = np.zeros(n)
@@ -502,7 +503,7 @@ def sample_irregularity(
     Notes
     -----
     z(x) = sum_k sqrt(2 S(Omega_k) dOmega) cos(Omega_k x + phi_k) with the one-sided FRA PSD
-    S [m^2/(rad/m)] (SPEC section 4; Shinozuka & Jan 1972; Zhai 2020, section 3.4), whose
+    S [m^2/(rad/m)] (docs/theory/dynamics.md; Shinozuka & Jan 1972; Zhai 2020, section 3.4), whose
     variance is sum_k S(Omega_k) dOmega ~ integral of S over the band.
     """
     _check_kind(kind)
@@ -630,5 +631,6 @@ class TrackIrregularity:
         return self.cross_level / b
 
     def rms(self) -> dict[str, float]:
-        """RMS about the mean, sqrt(mean((z - mean z)^2)) [m], of each kind (SPEC 5)."""
+        """RMS about the mean, sqrt(mean((z - mean z)^2)) [m], of each kind
+        (docs/theory/indices.md)."""
         return {k: float(np.std(getattr(self, k))) for k in KINDS}

@@ -9,9 +9,9 @@
   - :func:`beam_on_foundation_receptance`: an infinite Euler-Bernoulli beam on a foundation
     of (complex) modulus s(omega) = k(omega) - m omega^2 per length; statically
     w_0 = P beta / (2 k), beta = (k / 4 EI)^(1/4) (Hetenyi, *Beams on Elastic Foundation*,
-    1946; SPEC 4b);
+    1946; docs/theory/flexible_track.md);
   - :func:`bar_on_foundation_receptance`: an infinite bar (EA) on a longitudinal foundation,
-    statically 1 / (2 sqrt(EA k_f)) (SPEC 4b);
+    statically 1 / (2 sqrt(EA k_f)) (docs/theory/flexible_track.md);
   - :func:`pinned_pinned_frequency`: the rail's bending mode between two sleepers,
     f = (pi / L)^2 sqrt(EI / m) / (2 pi) (Euler-Bernoulli; e.g. Knothe & Grassie, Vehicle
     System Dynamics 22 (1993) 209-262);

@@ -32,7 +32,7 @@ Frame and sign conventions (track frame, moving with the reference)
   geometry is
   linearised about the nominal (unsagged) positions.
 
-Suspension (SPEC section 2: values per spring)
+Suspension (docs/theory/system.md: values per spring)
 ----------------------------------------------
 * Primary: one three-axis spring-damper per axle box (8), between wheelset and bogie, at the
   axle centre height (= wheel radius R), laterally at +-primary_spring_spacing/2.
