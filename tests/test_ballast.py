@@ -109,6 +109,14 @@ def test_overload_pulse_slips_the_sleeper_by_the_closed_form():
     assert np.all(res.resistance >= -1e-6 * fy)  # no reverse slip while it rings
 
 
+def test_defaults_are_uic_774_3s_ballasted_track():
+    """UIC 774-3 (2001), ballasted track: elastic up to u0 = 2 mm; the default sleeper
+    spacing 0.6 m takes r s per sleeper (20 kN/m unloaded: 12 kN)."""
+    law = bl.uic_774_3_law(20e3)
+    assert law.elastic_limit == pytest.approx(2e-3, rel=1e-12)
+    assert law.limit == pytest.approx(20e3 * 0.6, rel=1e-12)
+
+
 def test_vector_kernel_is_the_scalar_law():
     law = bl.uic_774_3_law(20e3)
     rng = np.random.default_rng(5)

@@ -117,3 +117,14 @@ def test_rack_nodes(track):
     assert _entries(t, end) == pytest.approx((ea / L + p.rack_kx, p.rack_cx), rel=1e-12)
     assert t.mass[end] == pytest.approx(p.rack_mass * L / 2, rel=1e-12)
     assert _entries(t, end, nxt) == (0.0, 0.0)
+
+
+def test_default_parameters_are_zhais_in_si_units():
+    """The default case's track is Zhai, Wang & Lin (2004), table 1 (as the case file quotes it
+    per key): each parameter the assembly reads carries the published value in SI units, so a
+    key mapped to the wrong field, a unit slip or a value lost on the way (the ballast shear
+    damping set to 0 passed every dynamic test) fails here."""
+    zhai = {"pad_k": 65e6, "pad_c": 75e3, "half_sleeper_mass": 125.5, "ballast_mass": 531.4,
+            "ballast_k": 137.75e6, "ballast_c": 58.8e3, "shear_k": 78.4e6, "shear_c": 80e3,
+            "subgrade_k": 77.5e6, "subgrade_c": 31.15e3}
+    assert {k: getattr(P0, k) for k in zhai} == pytest.approx(zhai, rel=1e-12)
