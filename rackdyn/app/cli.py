@@ -225,7 +225,7 @@ def cmd_simulate(args) -> int:
     from rackdyn.rom.dynamics.integrator import single_thread_blas
 
     # One BLAS thread: the Fourier fit's least squares took 2.8 s instead of 0.3 s with
-    # threads spinning on a busy 2-core machine (issue 10, the command's fixed cost).
+    # threads spinning on a busy 2-core machine (the command's fixed cost).
     with single_thread_blas():
         model = stiffness_model(case, args.stiffness)
         result = rackdyn.simulate(case, model, grade, speed, duration=args.duration,
@@ -337,6 +337,7 @@ def cmd_study(args) -> int:
 
 def cmd_report(args) -> int:
     from . import limits
+    from .report import FIGURE_VARIABLES
 
     limits.check_output(args.out, kind="dir")
     case = load_case(args.case)
@@ -344,7 +345,8 @@ def cmd_report(args) -> int:
     limits.check_report_request(case, args.methods, grades, speeds, args.duration,
                                 args.workers, args.max_memory, out=args.out,
                                 comparison_duration=args.comparison_duration,
-                                full_histories=args.full_histories)
+                                history_variables=None if args.full_histories
+                                else FIGURE_VARIABLES)
     index = rackdyn.build_report(case, args.out, args.methods, grades=grades, speeds=speeds,
                                  duration=args.duration, workers=args.workers, fresh=args.fresh,
                                  max_memory=args.max_memory,

@@ -45,6 +45,7 @@ from rackdyn.rom.dynamics.resources import (
     output_channels,
     recorded_rows,
     simulation_estimate,
+    variable_channels,
 )
 
 __all__ = ["Estimate", "ResourceError", "MemoryLimitError", "DiskSpaceError",
@@ -91,8 +92,8 @@ def sweep_estimate(case, n_points: int, duration: float, max_speed: float, chann
                    workers: int, batch_size: int, kept: int = 0,
                    kept_channels: int | None = None) -> Estimate:
     """Memory, time and output of a sweep: ``workers`` processes each simulating a batch at
-    once; ``kept`` points also write their histories (``kept_channels`` of them, default all
-    ``channels``)."""
+    once; ``kept`` points also write their histories (``kept_channels`` channels each;
+    None: all ``channels``)."""
     batch = max(1, min(batch_size, n_points))
     one = simulation_estimate(case, duration, max_speed, channels, batch)
     per_point = one.seconds / batch
@@ -271,11 +272,11 @@ def check_simulation_request(case, stiffness: str, duration: float | None,
 
 def _sweep_request(case, methods, grades, speeds, duration, workers, batch_size, kept,
                    extra_points: int = 0, extra_kept: int = 0,
-                   kept_channels: int | None = None) -> Estimate:
+                   history_variables=None) -> Estimate:
     """The estimate of the stiffness of ``methods`` then their sweeps, ``kept`` histories
-    written (``kept_channels`` channels each, default all); ``extra_points`` and
-    ``extra_kept``: further points of the same duration (the report's track sweeps)."""
-    from .sweep import sweep_points
+    written (of ``history_variables``; None: all); ``extra_points`` and ``extra_kept``:
+    further points of the same duration (the report's track sweeps)."""
+    from rackdyn.rom.analysis.operating_points import sweep_points
 
     points, _ = sweep_points(case, methods, grades, speeds)
     op = case.operation
@@ -287,7 +288,7 @@ def _sweep_request(case, methods, grades, speeds, duration, workers, batch_size,
     sims = sweep_estimate(case, len(points) + extra_points,
                           op.duration if duration is None else duration, vmax,
                           output_channels(case), n_workers, batch_size, kept + extra_kept,
-                          kept_channels)
+                          variable_channels(case, history_variables))
     return Estimate(max(est.bytes, sims.bytes), est.seconds + sims.seconds,
                     f"{sims.what}, after the stiffness of {', '.join(methods)}",
                     sims.output_bytes)
@@ -324,27 +325,22 @@ def check_sweep_request(case, methods, grades=None, speeds=None, duration=None,
 
 def report_estimate(case, methods, grades=None, speeds=None, duration=None,
                     workers: int | None = None, batch_size: int = 4,
-                    comparison_duration=None, full_histories: bool = False) -> Estimate:
+                    comparison_duration=None, history_variables=None) -> Estimate:
     """Memory, time and output of ``rackdyn report``: the stiffness and the sweeps of
-    ``methods`` (the histories of the case's operating point kept for each), the sweeps of
-    the first method on the other track model (rackdyn.validation.track_comparison; its
-    points and one kept history, at the comparison duration) and the page
-    (:data:`REPORT_PAGE_BYTES`). The kept histories hold every channel with
-    ``full_histories``, else the mesh force of each pinion (rackdyn.app.report's
-    FIGURE_VARIABLES)."""
-    from rackdyn.rom.vehicle.bodies import build_vehicle
-
-    from .sweep import sweep_points
+    ``methods`` (the histories of the case's operating point kept for each, the channels of
+    ``history_variables``; None: all), the sweeps of the first method on the other track
+    model (rackdyn.validation.track_comparison; its points and one kept history, at the
+    comparison duration) and the page (:data:`REPORT_PAGE_BYTES`)."""
+    from rackdyn.rom.analysis.operating_points import sweep_points
 
     dur = case.operation.duration if duration is None else duration
     comp = dur if comparison_duration is None else comparison_duration
-    kept_channels = None if full_histories else len(build_vehicle(case).pinions)
     main = _sweep_request(case, methods, grades, speeds, duration, workers, batch_size,
-                          len(methods), kept_channels=kept_channels)
+                          len(methods), history_variables=history_variables)
     track, _ = sweep_points(case, list(methods)[:1], grades, speeds)
     other = sweep_estimate(case, len(track), comp, case.operation.speed,
                            output_channels(case), workers or os.cpu_count() or 1, batch_size, 1,
-                           kept_channels)
+                           variable_channels(case, history_variables))
     return Estimate(max(main.bytes, other.bytes), main.seconds + other.seconds,
                     f"{main.what}; the report's page and the track comparison",
                     main.output_bytes + other.output_bytes + REPORT_PAGE_BYTES)
@@ -353,14 +349,14 @@ def report_estimate(case, methods, grades=None, speeds=None, duration=None,
 def check_report_request(case, methods, grades=None, speeds=None, duration=None,
                          workers: int | None = None, max_memory: float | None = None,
                          out=None, comparison_duration=None, batch_size: int = 4,
-                         words: Wording = CLI, full_histories: bool = False) -> Estimate:
+                         words: Wording = CLI, history_variables=None) -> Estimate:
     """Refuse a report too large for the memory limit or whose folder does not fit where
     ``out`` is (the sweep, track and study parts already there counted as reused), or of a
     case the dynamics refuses. ``rackdyn report``; :func:`rackdyn.app.report.build_report`
     checks the same with ``words=API``."""
     check_dynamics_case(case)
     est = report_estimate(case, methods, grades, speeds, duration, workers, batch_size,
-                          comparison_duration, full_histories)
+                          comparison_duration, history_variables)
     hint = f"use fewer points, a shorter {words.duration} or fewer {words.workers}"
     est = _memory(est, max_memory, hint, words)
     if out is None:
