@@ -100,8 +100,8 @@ def test_steady_descent_holds_the_hand_statics(drive, brake):
 
 def test_energy_balance_of_a_stop(descent_stop, brake_force_stop):
     """From the brake application to the end of the hold: (1/2) m_eq v0^2 + m g sin(theta)
-    (distance) = brake work -integral of sum T omega + W (distance), 0.5 %; measured
-    2.0e-5 (deceleration set) and 1.7e-5 (brake force set)."""
+    (distance) = brake work -integral of sum T omega + W (distance), 1e-4 (asked: 0.5 %);
+    measured 2.0e-5 (deceleration set) and 1.7e-5 (brake force set)."""
     for case, res in (descent_stop, brake_force_stop):
         h = res.to_dataframe()
         t = h.time_s.to_numpy()
@@ -117,7 +117,7 @@ def test_energy_balance_of_a_stop(descent_stop, brake_force_stop):
                     for j in (1, 2)).to_numpy()
         brake_work = -np.trapezoid(power[i0:], t[i0:])
         resistance = 2e-3 * M * G * math.cos(th) * abs(s[-1] - s[i0])
-        assert brake_work + resistance == pytest.approx(lost, rel=5e-3)
+        assert brake_work + resistance == pytest.approx(lost, rel=1e-4)  # the issue asks 0.5 %
         assert brake_work > 0.98 * lost
 
 
@@ -248,7 +248,7 @@ def test_torsional_mode_in_the_full_model():
     motor = system.dof("pinion_1.motor_rotation")
     share = modes.shares[:, motor]
     i = int(np.argmax(share * (modes.natural_frequency_hz > 10.0)))
-    assert modes.natural_frequency_hz[i] == pytest.approx(free, rel=5e-3)
+    assert modes.natural_frequency_hz[i] == pytest.approx(free, rel=1e-3)  # measured 2e-4
 
 
 def test_the_explicit_step_is_stable_at_standstill():
@@ -272,7 +272,7 @@ def test_the_backlash_seen_in_the_contact():
     """A climbing stop on 50 permille at full deceleration (quasi-static): the reverse flank
     carries F_r = k delta_r with delta_r = -delta - 2 sin(alpha) dz - b_n, so the histories of
     the transmission error delta, the lift dz and F_r give b_n back: the case's 2 mm at the
-    pitch line times cos(alpha) (ISO/TR 10064-2), 1e-3 (measured 2e-6)."""
+    pitch line times cos(alpha) (ISO/TR 10064-2), 1e-5 (measured 2e-6)."""
     case = stop_case(mode="climb")
     h = run(case, 0.05, 25 / 3.6, output_every=1).to_dataframe()
     t = h.time_s.to_numpy()
@@ -283,7 +283,7 @@ def test_the_backlash_seen_in_the_contact():
         dz = h[f"pinion_lift_{j}_m"][full].to_numpy()
         f_r = h[f"reverse_flank_force_{j}_N"][full].to_numpy()
         b_n = -delta - 2 * sa * dz - f_r / K_MESH
-        assert np.median(b_n) == pytest.approx(2e-3 * math.cos(ALPHA), rel=1e-3)
+        assert np.median(b_n) == pytest.approx(2e-3 * math.cos(ALPHA), rel=1e-5)
         assert abs(np.median(2 * sa * dz)) > 1e-4  # the lift's share: 0.2 mm of 1.9 mm
 
 
