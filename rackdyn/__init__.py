@@ -35,6 +35,11 @@ name                      what it is (the one implementation it re-exports)
 ``sweep``                 ``(case, out_dir, methods, grades [-], speeds [m/s], ...)``: the
                           grade and speed sweeps as a tidy table (value, unit)
                           (:func:`rackdyn.app.sweep.run_sweep`)
+``life``                  ``(case, out_dir, method="analytical", *, duration [s], ...)``: the
+                          strength and life of pinion, rack teeth and fasteners for the
+                          case's [traffic]: tidy tables with units (damage per passage and
+                          per year, stresses [MPa], S_F, S_H, K_v)
+                          (:func:`rackdyn.app.life.run_life`)
 ``build_report``          ``(case, out_dir, methods, *, grades [-], speeds [m/s], duration
                           [s], ...)``: the HTML report, returns the path of ``index.html``
                           (:func:`rackdyn.app.report.build_report`)
@@ -90,6 +95,7 @@ def _version() -> str:
         return "0+unknown"
 
 if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
+    from rackdyn.app.life import run_life as life
     from rackdyn.app.report import build_report
     from rackdyn.app.sweep import run_sweep as sweep
     from rackdyn.fem.methods import stiffness_curve
@@ -116,6 +122,7 @@ _API = {
     "simulate": ("rackdyn.rom.dynamics.simulate", "simulate"),
     "sweep": ("rackdyn.app.sweep", "run_sweep"),
     "build_report": ("rackdyn.app.report", "build_report"),
+    "life": ("rackdyn.app.life", "run_life"),
     "geometry_summary": ("rackdyn.meshes.geometry", "geometry_summary"),
     "drive_statics": ("rackdyn.rom.vehicle.drive", "drive_statics"),
     "static_mesh_force": ("rackdyn.rom.analysis.statics", "static_mesh_force"),
@@ -128,7 +135,8 @@ _API = {
 
 __all__ = [
     "__version__", "load_case", "default_case", "Case", "CaseError", "geometry",
-    "stiffness_curve", "fit_series", "simulate", "sweep", "build_report", "geometry_summary",
+    "stiffness_curve", "fit_series", "simulate", "sweep", "build_report", "life",
+    "geometry_summary",
     "drive_statics", "static_mesh_force", "simulation_indices", "amplitude_spectrum",
     "channel_spectrum", "find_mesh_peaks", "bay_summary",
 ]

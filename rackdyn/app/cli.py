@@ -299,6 +299,32 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_life(args) -> int:
+    from . import limits
+    from .life import load_traffic, run_life, traffic_points
+
+    limits.check_output(args.out, kind="dir")
+    case = load_case(args.case)
+    if args.traffic is not None:
+        case = load_traffic(case, args.traffic)
+    sweep_case, grades = traffic_points(case, args.stiffness)
+    limits.check_sweep_request(sweep_case, [args.stiffness], grades, [], args.duration,
+                               args.workers, args.max_memory, out=args.out)
+    res = run_life(case, args.out, args.stiffness, duration=args.duration, seed=args.seed,
+                   workers=args.workers, fresh=args.fresh, max_memory=args.max_memory)
+    d = res.damage
+    print(f"life: {len(res.points)} pinion runs at {len(grades)} grades, "
+          f"{case.traffic.passages_per_day:g} passages a day")
+    for _, row in d.iterrows():
+        print(f"  {row['part']:13s} {row['criterion']:7s} damage per year "
+              f"{row['damage_per_year']:9.3g}  life {row['life_years']:9.3g} years  "
+              f"{row['safety_factor']} (design life) {row['safety_factor_design_life']:.3g}")
+    g = res.governing
+    print(f"  governing: {g['part']} {g['criterion']}, life {g['life_years']:.3g} years")
+    print(f"  tables -> {args.out}/damage.csv, stresses.csv, points.csv, factors.csv")
+    return 0
+
+
 def cmd_compile(args) -> int:
     from .kernels import cached_kernels, compile_kernels
 
@@ -408,6 +434,24 @@ def build_parser() -> argparse.ArgumentParser:
                    "series against the full stiffness table (default: 5 s)")
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("life", help="strength and life of pinion, rack teeth and fasteners "
+                       "for the case's traffic")
+    _add_case(p)
+    p.add_argument("--traffic", metavar="FILE",
+                   help="traffic file: a [traffic] section (default: the case's)")
+    p.add_argument("--stiffness", default="analytical", choices=METHODS,
+                   help="stiffness method of the simulations (default: analytical)")
+    p.add_argument("--duration", type=_key_type("operation", "duration_s"), metavar="S",
+                   help="simulated time per grade (default: the case's)")
+    p.add_argument("--seed", type=_key_type("operation", "seed"), metavar="N")
+    p.add_argument("--workers", type=_positive_count, metavar="N",
+                   help="processes (default: all cores)")
+    p.add_argument("--fresh", action="store_true",
+                   help="discard results in --out made from other inputs")
+    _add_max_memory(p)
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.set_defaults(func=cmd_life)
 
     p = sub.add_parser("compile", help="compile the numba kernels ahead of the first run "
                        "(once per installation, and after an upgrade of numba)")

@@ -51,7 +51,7 @@ from rackdyn.rom.parallel import map_tasks
 from rackdyn.rom.stiffness.model import method_series
 
 __all__ = ["sweep_points", "run_sweep", "SweepInputsError", "sweep_inputs", "check_sweep_dir",
-           "MANIFEST", "sweep_dataset"]
+           "MANIFEST", "sweep_dataset", "collect_life", "life_path"]
 
 #: The record of the inputs of a sweep directory's parts.
 MANIFEST = "sweep_inputs.json"
@@ -83,17 +83,34 @@ def sweep_points(case: Case, methods, grades=None, speeds=None):
     return points, membership
 
 
-def _task(case, stiffness, points, duration, seed, history_paths, history_variables=None):
+def _task(case, stiffness, points, duration, seed, history_paths, history_variables=None,
+          strength=None):
     """One batch of points of one method; writes the kept histories (the channels of
-    ``history_variables``, None: all); returns the rows."""
+    ``history_variables``, None: all); returns ``(point, rows, life summary JSON or None)``.
+
+    ``strength``: the case's :func:`rackdyn.rom.strength.life.strength_curves` (computed once
+    by the caller): each point's result is evaluated (evaluate_point, summarize) here, in the
+    worker, while its histories are in memory; None: no life evaluation.
+    """
     from rackdyn.rom.dynamics.simulate import write_histories
 
     keep = tuple(p for p in points if history_paths.get(p))
-    done = run_points(case, stiffness, points, duration, seed, keep)
-    for p, (_, res) in zip(points, done, strict=True):
+    if strength is None:
+        done = [(df, res, None) for df, res in run_points(case, stiffness, points, duration,
+                                                            seed, keep)]
+    else:
+        from rackdyn.rom.strength.life import HISTORY_VARIABLES, evaluate_point
+        from rackdyn.rom.strength.summary import summarize
+
+        def evaluate(point, result):
+            return summarize(evaluate_point(case, result, curves=strength)).to_json()
+
+        done = run_points(case, stiffness, points, duration, seed, keep, evaluate=evaluate,
+                          extra_channels=HISTORY_VARIABLES)
+    for p, (_, res, _) in zip(points, done, strict=True):
         if res is not None:  # as rackdyn simulate writes them (the case's output_precision)
             write_histories(history_paths[p], res, variables=history_variables)
-    return [(p, df) for p, (df, _) in zip(points, done, strict=True)]
+    return [(p, df, life) for p, (df, _, life) in zip(points, done, strict=True)]
 
 
 def histories_path(out_dir, point: OperatingPoint) -> Path:
@@ -242,7 +259,7 @@ def run_sweep(case: Case, out_dir, methods=METHODS, grades=None, speeds=None, *,
               scheduler: str | None = None, progress: bool = True,
               stiffness: dict | None = None, keep_histories=(), history_variables=None,
               batch_size: int = 4, fresh: bool = False,
-              max_memory: float | None = None) -> pd.DataFrame:
+              max_memory: float | None = None, life: bool = False) -> pd.DataFrame:
     """Run (or resume) both sweeps; returns and writes the tidy table ``sweep.csv``.
 
     Parameters
@@ -265,6 +282,11 @@ def run_sweep(case: Case, out_dir, methods=METHODS, grades=None, speeds=None, *,
     fresh : discard results of other inputs in ``out_dir`` instead of refusing them
         (:class:`SweepInputsError`); see the module docstring
     max_memory : memory limit [bytes] (default: this machine's memory)
+    life : also evaluate strength and life at every point (in the worker, while the histories
+        are in memory: rackdyn.rom.strength.life.evaluate_point, reduced by
+        rackdyn.rom.strength.summary.summarize) and keep its summary beside the part
+        (``parts/<point>_life.json``, read with :func:`collect_life`); the points simulated
+        climb (the time loop runs the steady climb)
 
     Raises
     ------
@@ -294,7 +316,8 @@ def run_sweep(case: Case, out_dir, methods=METHODS, grades=None, speeds=None, *,
     reusable = _prepare_dir(out, inputs, points, fresh)
     todo = [p for p in points if reusable.get(p.key) != part_key(inputs, p)
             or not _part_path(out, p).exists()
-            or (p in keep and not _has_histories(histories_path(out, p), history_variables))]
+            or (p in keep and not _has_histories(histories_path(out, p), history_variables))
+            or (life and not life_path(out, p).exists())]
     hpath = {p: str(histories_path(out, p)) for p in todo if p in keep}
     tasks = batches(todo, max(1, batch_size))
     n = max(1, min(workers or os.cpu_count() or 1, len(tasks)))
@@ -307,20 +330,42 @@ def run_sweep(case: Case, out_dir, methods=METHODS, grades=None, speeds=None, *,
         bar = tqdm(total=len(points), initial=len(points) - len(todo), desc="sweep",
                    unit="run")
 
+    strength = None
+    if life and todo:
+        from rackdyn.rom.strength.life import strength_curves
+
+        strength = strength_curves(case)  # factors, S-N curves, load shares: once
+
     def done(results):
-        for point, df in results:
+        for point, df, summary in results:
+            if summary is not None:  # before the part: a part without its summary reruns
+                atomic_write_text(life_path(out, point), summary + "\n")
             _write_part(out, point, df)
             if bar is not None:
                 bar.update()
 
     try:
         map_tasks(_task, [(case, stiffness[pts[0].method], pts, duration, seed, hpath,
-                           history_variables) for pts in tasks], done, workers=n,
+                           history_variables, strength) for pts in tasks], done, workers=n,
                   scheduler=scheduler)
     finally:
         if bar is not None:
             bar.close()
     return collect(out, membership)
+
+
+def life_path(out_dir, point: OperatingPoint) -> Path:
+    """Where the life summary of an operating point is kept (``run_sweep(..., life=True)``)."""
+    return Path(out_dir) / "parts" / f"{point.key}_life.json"
+
+
+def collect_life(out_dir, membership) -> list:
+    """``(sweep, point, PointSummary)`` of every point of ``membership`` (as
+    :func:`sweep_points` gives it) from the life summaries in ``out_dir/parts``."""
+    from rackdyn.rom.strength.summary import PointSummary
+
+    return [(sweep, point, PointSummary.from_json(
+        life_path(out_dir, point).read_text(encoding="utf-8"))) for sweep, point in membership]
 
 
 def collect(out_dir, membership) -> pd.DataFrame:

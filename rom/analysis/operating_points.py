@@ -32,12 +32,16 @@ class OperatingPoint:
 
 
 def run_points(case: Case, stiffness, points, duration=None, seed=None,
-               keep_histories=()) -> list[tuple[pd.DataFrame, object]]:
+               keep_histories=(), *, evaluate=None, extra_channels=()) -> list[tuple]:
     """Simulate operating points of one method as one batch
     (rackdyn.rom.dynamics.simulate.simulate_batch).
 
     Returns, per point, its tidy rows and (for points in ``keep_histories``) its
-    :class:`rackdyn.rom.dynamics.simulate.SimulationResult` (else None).
+    :class:`rackdyn.rom.dynamics.simulate.SimulationResult` (else None). ``evaluate``: a
+    function ``(point, result) -> value`` called on every point's result before it is
+    dropped (e.g. the strength evaluation, rackdyn.rom.strength); with it each entry is
+    ``(rows, result or None, value)``. ``extra_channels``: variables recorded beside the
+    indices' (what ``evaluate`` reads) when no history is kept whole.
     """
     from rackdyn.rom.analysis.indices import INDEX_VARIABLES, simulation_indices
     from rackdyn.rom.dynamics.simulate import simulate_batch
@@ -47,7 +51,9 @@ def run_points(case: Case, stiffness, points, duration=None, seed=None,
     keep = any(p in keep_histories for p in points)
     results = simulate_batch(case, stiffness, [p.grade for p in points],
                              [p.speed for p in points], duration=duration, seed=seed,
-                             progress=False, channels=None if keep else INDEX_VARIABLES)
+                             progress=False,
+                             channels=None if keep else tuple(dict.fromkeys(
+                                 INDEX_VARIABLES + tuple(extra_channels))))
     out = []
     for point, res in zip(points, results, strict=True):
         rows = simulation_indices(res.histories, case, point.grade, point.speed)
@@ -55,5 +61,6 @@ def run_points(case: Case, stiffness, points, duration=None, seed=None,
         df.insert(0, "speed_kmh", point.speed * 3.6)
         df.insert(0, "grade_permille", point.grade * 1e3)
         df.insert(0, "method", point.method)
-        out.append((df, res if point in keep_histories else None))
+        kept = res if point in keep_histories else None
+        out.append((df, kept) if evaluate is None else (df, kept, evaluate(point, res)))
     return out

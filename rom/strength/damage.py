@@ -11,6 +11,7 @@ pulsating: conservative for a pulsating-load curve, ISO 6336-6's practice).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,7 +19,8 @@ import numpy as np
 from .cycles import Cycles, rainflow_cycles
 from .sn_curves import SNCurve
 
-__all__ = ["PulseDamage", "pulse_damage", "window_pulses", "safety_factor_for_life"]
+__all__ = ["PulseDamage", "pulse_damage", "window_pulses", "safety_factor_for_life",
+           "cycle_classes"]
 
 
 @dataclass(frozen=True)
@@ -117,3 +119,36 @@ def safety_factor_for_life(stress, counts, curve: SNCurve, repeats: float,
         mid = np.sqrt(lo * hi)
         lo, hi = (mid, hi) if damage(mid) < 1.0 else (lo, mid)
     return float(np.sqrt(lo * hi))
+
+
+#: Classes of the cycle spectrum a point's summary keeps (:func:`cycle_classes`): per decade of
+#: range, and how far below the largest range cycles are still kept.
+CLASSES_PER_DECADE = 100
+CLASS_SPAN = 1e3
+
+
+def cycle_classes(ranges, counts, per_decade: int = CLASSES_PER_DECADE,
+                  span: float = CLASS_SPAN) -> tuple[np.ndarray, np.ndarray]:
+    """The cycles of a spectrum in log classes of range, each class at its upper edge.
+
+    ``ranges`` (any unit) and ``counts`` (cycles) of rainflow cycles; returns the upper edges
+    of the classes that hold cycles and the cycles in each. Classes are ``per_decade`` to a
+    decade (100: 2.3 % wide) from the largest range down to ``span`` below it; smaller cycles
+    are dropped (a cycle 1e3 below the largest does 1e-9 of its damage on the flattest curve
+    here, m = 3). Reading each class at its upper edge raises every stress by less than a class
+    width: conservative, so a safety factor from the classes is at most 2.3 % below the one
+    from the cycles (:func:`safety_factor_for_life`). What a sweep keeps of each point instead
+    of its thousands of cycles (:mod:`.summary`).
+    """
+    r = np.asarray(ranges, float)
+    c = np.asarray(counts, float)
+    keep = (r > 0.0) & (c > 0.0)
+    r, c = r[keep], c[keep]
+    if r.size == 0:
+        return np.zeros(0), np.zeros(0)
+    top = float(r.max())
+    k = np.ceil(np.log10(r / top) * per_decade - 1e-9).astype(np.int64)  # <= 0
+    inside = k > -math.log10(span) * per_decade
+    k, c = k[inside], c[inside]
+    classes, where = np.unique(k, return_inverse=True)
+    return top * 10.0 ** (classes / per_decade), np.bincount(where, weights=c)

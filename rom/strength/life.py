@@ -57,14 +57,21 @@ from .sn_curves import (
     gear_root_sn_curve,
     material_limits,
 )
+from .summary import PointSummary, safety_symbol, summarize
 from .tooth_factors import StressFactors, stress_factors
 from .tooth_load import Engagements, engagements
 from .traffic import match_grade, traffic_weights
 
 __all__ = ["Criterion", "PinionStrength", "PointStrength", "LifeResult", "strength_curves",
-           "evaluate_point", "stress_histories", "life", "factor_table"]
+           "evaluate_point", "stress_histories", "HISTORY_VARIABLES", "life",
+           "life_from_summaries", "factor_table"]
 
 MPA = 1e6
+
+#: The variables of a run's histories :func:`evaluate_point` reads (the fasteners' on the
+#: flexible track only; rackdyn.rom.dynamics.channels.VARIABLES names).
+HISTORY_VARIABLES = ("mesh_force", "pinion_rack_position", "rack_fastener_vertical_force",
+                     "rack_fastener_longitudinal_force")
 
 
 @dataclass(frozen=True)
@@ -373,7 +380,7 @@ class LifeResult:
         damage over the history
     damage : per part and criterion: damage per passage (climbing, descent), per year, life,
         the governing grade for parts that stay in place, the spectrum safety factor
-    governing : the row of ``damage`` with the shortest life
+    governing : the row of ``damage`` with the shortest life (``damage.governs`` marks it)
     notes : where ISO is used outside its usual range, and which histories stood in for others
     """
 
@@ -395,7 +402,7 @@ def factor_table(factors: StressFactors) -> pd.DataFrame:
                 ("Y_beta", b.Y_beta, "-", "ISO 6336-3:2019 8.1"),
                 ("Y_B", b.Y_B, "-", "ISO 6336-3:2019 8.2"),
                 ("Y_DT", b.Y_DT, "-", "ISO 6336-3:2019 8.3"),
-                ("Y_epsilon", b.Y_eps, "-", "ISO 6336-3:2019 method B (load at single contact)"),
+                ("Y_epsilon", b.Y_eps, "-", "ISO 6336-3:2019 6 (method B: load at single contact)"),
                 ("s_Fn", b.root.chord, "m", "ISO 6336-3:2019 6.2"),
                 ("h_Fe", b.root.lever_arm, "m", "ISO 6336-3:2019 6.2"),
                 ("rho_F", b.root.fillet_radius, "m", "ISO 6336-3:2019 6.2"),
@@ -414,39 +421,13 @@ def factor_table(factors: StressFactors) -> pd.DataFrame:
                                 ("K_A", factors.application_factor, "-", "ISO 6336-1:2019 6.2"),
                                 ("K_Hbeta=K_Fbeta", factors.face_load_factor, "-",
                                  "ISO 6336-1:2019 7 (case value)"),
-                                ("eps_alpha", factors.contact_ratio, "-", "ISO 21771 (path used)")):
+                                ("eps_alpha", factors.contact_ratio, "-",
+                                 "ISO 21771:2007 (the path of contact used)")):
         rows.append({"body": "pair", "symbol": sym, "value": val, "unit": unit, "source": src})
     return pd.DataFrame(rows)
 
 
-def _point_rows(p: PointStrength) -> tuple[list[dict], list[dict]]:
-    prow, srow = [], []
-    base = {"grade_permille": 1e3 * p.grade, "speed_kmh": 3.6 * p.speed,
-            "direction": p.direction, "history": p.source}
-    for pin in p.pinions:
-        d, iso = pin.dynamic, pin.iso
-        prow.append({**base, "pinion": pin.index,
-                     "quasi_static_mesh_force_N": d.quasi_static, "peak_mesh_force_N": d.peak,
-                     "p99_mesh_force_N": d.p99, "K_v_sim_peak": d.peak_factor,
-                     "K_v_sim_p99": d.p99_factor, "K_v_iso": iso.K_v,
-                     "iso_resonance_ratio_N": iso.resonance_ratio,
-                     "iso_resonance_frequency_Hz": iso.resonance_frequency,
-                     "mesh_frequency_Hz": iso.mesh_frequency, "iso_range": iso.range})
-        for c in pin.criteria:
-            static = c.curve.stress[0] if c.curve.above == "static" else math.nan
-            fatigue = c.curve.stress[1]
-            srow.append({**base, "pinion": pin.index, "part": c.part, "criterion": c.criterion,
-                         "peak_stress_MPa": c.peak / MPA,
-                         "static_limit_MPa": static / MPA, "fatigue_limit_MPa": fatigue / MPA,
-                         "safety_static": static / c.peak if c.peak > 0 else math.inf,
-                         "safety_fatigue": fatigue / c.peak if c.peak > 0 else math.inf,
-                         "units": c.units, "mean_unit_damage_per_history": c.mean_damage,
-                         "max_unit_damage_per_history": c.max_damage,
-                         "curve": c.curve.name})
-    return prow, srow
-
-
-def _match(points: Sequence[PointStrength], weights, direction: str) -> list[PointStrength]:
+def _match(points: Sequence[PointSummary], weights, direction: str) -> list[PointSummary]:
     out = []
     for g in weights.grades:
         found = [p for p in points if p.direction == direction
@@ -477,19 +458,43 @@ def life(case, climbing: Sequence = (), descending: Sequence | None = None, *,
         force at 50 permille; the simulated speed is the climb's). Without it a traffic with
         descents and no descending histories is refused.
 
+    Each point is evaluated (:func:`evaluate_point`), reduced to its summary
+    (:func:`rackdyn.rom.strength.summary.summarize`) and the summaries are added up by
+    :func:`life_from_summaries`, as for a sweep's parts.
+
     Returns
     -------
     LifeResult
     """
-    weights = traffic_weights(case.traffic)
+    traffic_weights(case.traffic)  # refuse a bad traffic case before any evaluation
     sc = strength_curves(case, curve)
-    climb_pts = [evaluate_point(case, r, curves=sc, direction="climb") for r in climbing]
+    climb = [summarize(evaluate_point(case, r, curves=sc, direction="climb"))
+             for r in climbing]
+    desc = None if descending is None else [
+        summarize(evaluate_point(case, r, curves=sc, direction="descent")) for r in descending]
+    return life_from_summaries(case, climb, desc, curves=sc, descent_proxy=descent_proxy)
+
+
+def life_from_summaries(case, climbing: Sequence[PointSummary],
+                        descending: Sequence[PointSummary] | None = None, *,
+                        curves: StrengthCurves | None = None,
+                        descent_proxy: bool = False) -> LifeResult:
+    """The traffic sums of :func:`life` from point summaries (a sweep's life parts).
+
+    ``climbing``, ``descending``: :class:`rackdyn.rom.strength.summary.PointSummary` of the
+    climbing and descending points (one per grade of [traffic] grade_permille; more are kept in
+    the points and stresses tables); ``curves``: :func:`strength_curves` of the case (for the
+    S-N curves of the design-life safety factor; computed if None). ``descent_proxy`` as in
+    :func:`life`.
+    """
+    weights = traffic_weights(case.traffic)
+    sc = strength_curves(case) if curves is None else curves
+    climb_pts = list(climbing)
     notes = list(sc.factors.notes)
     if descending is not None:
-        desc_pts = [evaluate_point(case, r, curves=sc, direction="descent") for r in descending]
+        desc_pts = list(descending)
     elif weights.descent > 0 and descent_proxy:
-        desc_pts = [PointStrength(p.grade, p.speed, "descent", p.duration, p.distance,
-                                  p.pinions, "climbing history as proxy") for p in climb_pts]
+        desc_pts = [p.with_direction("descent", "climbing history as proxy") for p in climb_pts]
         notes.append("descent: the climbing histories stand in for the braked descent "
                      "(descent_proxy)")
     elif weights.descent > 0:
@@ -503,17 +508,15 @@ def life(case, climbing: Sequence = (), descending: Sequence | None = None, *,
               "descent": _match(desc_pts, weights, "descent") if weights.descent > 0 else []}
 
     prow, srow = [], []
-    for p in climb_pts + (desc_pts if descending is not None or descent_proxy else []):
-        a, b = _point_rows(p)
-        prow += a
-        srow += b
+    for p in climb_pts + desc_pts:
+        prow += p.points
+        srow += p.stresses
 
-    pinions = [pin.index for pin in (by_dir["climb"] or by_dir["descent"])[0].pinions]
-    parts = [(c.part, c.criterion) for c in (by_dir["climb"] or by_dir["descent"])[0]
-             .pinions[0].criteria]
+    first = (by_dir["climb"] or by_dir["descent"])[0]
+    pinions = list(first.pinions)
     rows = []
     years = weights.design_life_years
-    for part, crit in parts:
+    for part, crit in first.parts():
         per_pass = {}
         spectrum_r, spectrum_n = [], []
         worst_grade = math.nan
@@ -524,15 +527,15 @@ def life(case, climbing: Sequence = (), descending: Sequence | None = None, *,
             pts = by_dir[direction]
             if part == "pinion":  # travels the line: per tooth, share-weighted over grades
                 per_pin = []
-                for j_i, _ in enumerate(pinions):
+                for j in pinions:
                     acc = 0.0
                     for g_i, p in enumerate(pts):
-                        c = p.pinions[j_i].criterion(part, crit)
+                        c = p.criterion(j, part, crit)
                         w = weights.shares[g_i] * weights.line_length / p.distance
                         acc = acc + w * c.unit_damage
-                        spectrum_r.append(c.ranges)
-                        spectrum_n.append(c.counts * w * weights.passages_per_year * share
-                                          / c.units)
+                        spectrum_r.append(c.spectrum_range)
+                        spectrum_n.append(c.spectrum_count * w * weights.passages_per_year
+                                          * share / c.units)
                     per_pin.append(acc)
                 per_pass[direction] = max(float(np.max(v)) for v in per_pin)
                 yr = [weights.passages_per_year * share * v for v in per_pin]
@@ -542,14 +545,14 @@ def life(case, climbing: Sequence = (), descending: Sequence | None = None, *,
                 vals = []
                 for g_i, p in enumerate(pts):
                     d = 0.0
-                    for pin in p.pinions:
-                        try:
-                            c = pin.criterion(part, crit)
-                        except KeyError:
+                    for j in p.pinions:
+                        if not p.has(j, part, crit):
                             continue
+                        c = p.criterion(j, part, crit)
                         d += c.mean_damage
-                        spectrum_r.append(c.ranges)
-                        spectrum_n.append(c.counts * weights.passages_per_year * share / c.units)
+                        spectrum_r.append(c.spectrum_range)
+                        spectrum_n.append(c.spectrum_count * weights.passages_per_year * share
+                                          / c.units)
                     vals.append(d)
                     per_year_grade[g_i] += weights.passages_per_year * share * d
                 per_pass[direction] = max(vals) if vals else 0.0
@@ -559,8 +562,7 @@ def life(case, climbing: Sequence = (), descending: Sequence | None = None, *,
             g_best = int(np.argmax(per_year_grade))
             d_year = float(per_year_grade[g_best])
             worst_grade = 1e3 * weights.grades[g_best]
-        curve_ = (by_dir["climb"] or by_dir["descent"])[0].pinions[0].criterion(part,
-                                                                                 crit).curve
+        curve_ = sc.curves[(part, crit)]
         ranges = np.concatenate(spectrum_r) if spectrum_r else np.zeros(0)
         counts = np.concatenate(spectrum_n) if spectrum_n else np.zeros(0)
         s_life = safety_factor_for_life(ranges, counts, curve_, years)
@@ -571,8 +573,10 @@ def life(case, climbing: Sequence = (), descending: Sequence | None = None, *,
                      "life_years": 1.0 / d_year if d_year > 0 else math.inf,
                      "damage_over_design_life": d_year * years,
                      "governing_grade_permille": worst_grade,
+                     "safety_factor": safety_symbol(crit),
                      "safety_factor_design_life": s_life, "curve": curve_.name})
     damage = pd.DataFrame(rows)
-    governing = damage.loc[damage["life_years"].idxmin()]
+    governing_i = damage["life_years"].idxmin()
+    damage["governs"] = damage.index == governing_i
     return LifeResult(factor_table(sc.factors), pd.DataFrame(prow), pd.DataFrame(srow), damage,
-                      governing, tuple(notes))
+                      damage.loc[governing_i], tuple(notes))
