@@ -175,10 +175,18 @@ def test_small_report_is_complete(small_report):
     assert {"series", "table"} <= set(err.stiffness)
     assert (err[err.stiffness == "table"].mesh_force_rms_error_percent == 0).all()
     assert "What the flexible track changes" in text and "flexible track at the case" in text
+    # strength and life from the sweep's life summaries (no rerun): K_v,sim at every point of
+    # both methods' sweeps, damage per year per part with the governing one
+    kv = pd.read_csv(tmp_path / "tables" / "strength_dynamic_factor.csv")
+    assert len(kv) == 2 * 4 and set(kv.method) == {"analytical", "iso"}
+    dmg = pd.read_csv(tmp_path / "tables" / "strength_damage.csv")
+    assert {"pinion_damage_per_year", "rack_tooth_damage_per_year",
+            "rack_fastener_damage_per_year", "governing"} <= set(dmg.columns)
+    assert "figures/strength_stress_histories.png" in refs and "Strength and life" in text
     # the contents and the summary: every in-page link has its target
     ids = set(re.findall(r"id='([^']+)'", text)) | set(re.findall(r'id="([^"]+)"', text))
     anchors = re.findall(r"href='#([^']+)'", text)
-    assert {"s1", "s6", "s7-3", "s10", "summary", "contents"} <= ids
+    assert {"s1", "s6", "s7-3", "s10", "s11", "summary", "contents"} <= ids
     assert len(anchors) >= 20 and set(anchors) <= ids
     summary = pd.read_csv(tmp_path / "tables" / "summary.csv").set_index("figure")
     op = default_case().operation
@@ -228,23 +236,27 @@ HISTORY_BUDGET = 10e6
 
 @pytest.mark.slow
 def test_small_report_stays_within_the_folder_budget_scaled_to_it(small_report):
-    """The kept histories hold only the variables the figures read (the mesh force), and
-    their bytes follow from the record: per kept point (each method's reference point and
-    the lumped track's) time float64 + 2 pinions float32 per sample. Scaled from the
+    """The kept histories hold only the variables the figures read (the mesh force and the
+    pinion's rack position), and their bytes follow from the record: per kept point (each
+    method's reference point and the lumped track's) time float64 + 2 pinions x 2 variables
+    float32 per sample. Scaled from the
     small report's 0.5 s runs to 20 s, histories and the rest stay within the 30 MB budget;
     all channels (about 100 float32 per sample) would break the history budget."""
     from rackdyn.rom.dynamics.simulate import read_histories
+
+    from rackdyn.app.report import FIGURE_VARIABLES
 
     out = small_report.parent
     files = [p for p in out.rglob("*") if p.is_file()]
     hist = [p for p in files if p.name.endswith("_histories.parquet")]
     assert len(hist) == 3  # analytical and iso at the case's point, and the lumped track's
     for p in hist:
-        assert list(read_histories(p).data_vars) == ["mesh_force"]
+        assert sorted(read_histories(p).data_vars) == sorted(FIGURE_VARIABLES)
     hist_bytes = sum(p.stat().st_size for p in hist)
     rest = sum(p.stat().st_size for p in files) - hist_bytes
     samples = round(0.5 / 2e-4) + 1
-    assert hist_bytes < 1.2 * len(hist) * samples * (8 + 2 * 4) + 3 * 20e3  # + file metadata
+    per_sample = 8 + len(FIGURE_VARIABLES) * 2 * 4
+    assert hist_bytes < 1.2 * len(hist) * samples * per_sample + 3 * 20e3  # + file metadata
     scale = 20.0 / 0.5
     assert hist_bytes * scale < HISTORY_BUDGET
     assert rest < REPORT_BUDGET - HISTORY_BUDGET, rest

@@ -22,7 +22,9 @@ builders here, in order:
    rackdyn.validation.flexible_track) and the lumped against the flexible track
    (rackdyn.validation.track_comparison.add_track_sections);
 8. the drive configurations (rackdyn.validation.drive_report);
-9.-10. the design studies and the sensitivity screening (rackdyn.validation.study_report).
+9.-10. the design studies and the sensitivity screening (rackdyn.validation.study_report);
+11. strength and life: stresses, K_v,sim against ISO's K_v, damage per year of pinion, rack
+    tooth and fastener over the sweeps (rackdyn.validation.strength_report).
 
 Above the contents list, :func:`summary_section` puts the figures an engineer would quote
 (mesh force at the case's operating point, peak wheel forces, Sperling and Q/P against their

@@ -5,7 +5,9 @@
 series, the grade and speed sweeps of every method (with the histories of the case's
 operating point), the same sweeps of one method on the lumped and on the flexible track, the
 drive configurations and the design studies, run or collected through the resumable runners
-(:mod:`rackdyn.app.sweep`, :mod:`rackdyn.app.study`). The sections are listed in
+(:mod:`rackdyn.app.sweep`, :mod:`rackdyn.app.study`), and the strength and life of every
+sweep point, evaluated inside the sweep (rackdyn.validation.strength_report). The sections
+are listed in
 :mod:`rackdyn.validation.sections`.
 
 The page is a self-contained HTML file (``index.html``: the template ``report.html`` with the
@@ -38,10 +40,11 @@ __all__ = ["FIGURE_VARIABLES", "ROM_ERROR_DURATION_S", "build_report", "referenc
            "run_track_sweeps"]
 
 #: The variables of the kept histories the report's figures read (the front pinion's mesh
-#: force spectra, rackdyn.validation.sections and rackdyn.validation.track_comparison): what
+#: force spectra, rackdyn.validation.sections and rackdyn.validation.track_comparison; the
+#: stress histories of rackdyn.validation.strength_report need the pinion's position): what
 #: the report keeps of its reference points unless ``full_histories`` (all channels, about
 #: 40 MB per point of 20 s; the summary tables are complete either way).
-FIGURE_VARIABLES = ("mesh_force",)
+FIGURE_VARIABLES = ("mesh_force", "pinion_rack_position")
 
 #: Simulated time of each ROM error run [s] (rackdyn.validation.rom_error): 9 flexible-track
 #: runs (3 methods x series, finer series, table) of 5 s cost about 40 s of CPU (the compiled
@@ -253,10 +256,11 @@ def _build(case, out, *, methods, grades, speeds, duration, workers, progress, f
     from rackdyn.rom.stiffness.model import fit_curve
     from rackdyn.validation import sections
     from rackdyn.validation.drive_report import add_drive_section
+    from rackdyn.validation.strength_report import add_strength_section
     from rackdyn.validation.study_report import add_study_sections
     from rackdyn.validation.track_comparison import add_track_sections
 
-    from .sweep import histories_path, run_sweep
+    from .sweep import collect_life, histories_path, run_sweep, sweep_points
 
     page = _Page(out)
     geo = pinion_rack_geometry(case)
@@ -289,7 +293,7 @@ def _build(case, out, *, methods, grades, speeds, duration, workers, progress, f
     kept = None if full_histories else FIGURE_VARIABLES
     table = run_sweep(case, out / "sweep", methods, grades, speeds, duration=duration,
                       workers=workers, progress=progress, stiffness=series, keep_histories=ref,
-                      history_variables=kept, fresh=fresh, max_memory=max_memory)
+                      history_variables=kept, fresh=fresh, max_memory=max_memory, life=True)
     page.files.append(out / "sweep" / "sweep.csv")
     _stage("mesh force spectra", t0)
     sections.mesh_spectra_section(page, case, geo, {
@@ -322,6 +326,11 @@ def _build(case, out, *, methods, grades, speeds, duration, workers, progress, f
     _stage("design studies and sensitivity", t0)
     add_study_sections(page, case, report_studies(case, out, dynamics=dynamics_studies,
                                                   workers=workers, progress=progress))
+
+    _stage("strength and life", t0)
+    _, membership = sweep_points(case, methods, grades, speeds)
+    add_strength_section(page, case, collect_life(out / "sweep", membership),
+                         read_histories(histories_path(out / "sweep", ref[0])))
     return page.write("rackdyn comparison report")
 
 

@@ -339,6 +339,9 @@ def evaluate_point(case, result, *, curves: StrengthCurves | None = None,
 def stress_histories(case, result, *, curves: StrengthCurves | None = None):
     """Root and flank stress of the most loaded tooth of pinion and rack over time (Pa).
 
+    ``result``: a SimulationResult or its labelled histories (an xarray.Dataset with
+    ``mesh_force`` and ``pinion_rack_position``, e.g. as read_histories gives them).
+
     An :class:`xarray.Dataset` like the run's histories: coordinate ``time`` [s], dimension
     ``pinion``, variables ``pinion_root_stress``, ``pinion_flank_stress``,
     ``rack_root_stress``, ``rack_flank_stress`` (time, pinion) with ``units`` "Pa": at each
@@ -350,7 +353,7 @@ def stress_histories(case, result, *, curves: StrengthCurves | None = None):
     from .tooth_load import load_shares
 
     sc = strength_curves(case) if curves is None else curves
-    hist = result.histories
+    hist = getattr(result, "histories", result)  # a SimulationResult or its histories
     geo = pinion_rack_geometry(case)
     ca = math.cos(geo.pressure_angle)
     pinions = _pinion_indices(hist)

@@ -1,0 +1,101 @@
+"""The report's "Strength and life" section on a small sweep (one method, two grades, two
+speeds, 0.3 s runs): the figures and tables are there, the damage per year of each point is
+the traffic's passages times the summaries' damage by hand, the governing part is the one
+with the largest damage, and the traffic case appears only where the sweep holds it."""
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from rackdyn.meshes.case import default_case
+from rackdyn.rom.analysis.operating_points import OperatingPoint
+from rackdyn.rom.dynamics.simulate import read_histories
+from rackdyn.validation.strength_report import add_strength_section, point_damage_table
+
+from rackdyn.app.report import FIGURE_VARIABLES, _Page
+from rackdyn.app.sweep import collect_life, histories_path, run_sweep, sweep_points
+
+GRADES, SPEEDS = [0.05, 0.1], [20 / 3.6, 30 / 3.6]
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    out = Path(tmp_path_factory.mktemp("strength"))
+    # the traffic at the sweep's grades and its speed: the traffic table can be made
+    case = default_case().replace("traffic", grade=(0.05, 0.1), grade_share=(0.3, 0.7))
+    ref = OperatingPoint("iso", case.operation.grade, case.operation.speed)
+    run_sweep(case, out / "sweep", ["iso"], GRADES, SPEEDS, duration=0.3, workers=1,
+              progress=False, life=True, keep_histories=[ref], history_variables=FIGURE_VARIABLES)
+    _, membership = sweep_points(case, ["iso"], GRADES, SPEEDS)
+    entries = collect_life(out / "sweep", membership)
+    return case, out, entries, read_histories(histories_path(out / "sweep", ref))
+
+
+def test_section_writes_its_figures_and_tables(small):
+    case, out, entries, hist = small
+    page = _Page(out / "page")
+    add_strength_section(page, case, entries, hist)
+    text = page.write("strength")
+    html = text.read_text()
+    assert "11. Strength and life" in html
+    for name in ("strength_stress_histories", "strength_dynamic_factor", "strength_damage"):
+        png = out / "page" / "figures" / f"{name}.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 3000
+    tables = out / "page" / "tables"
+    st = pd.read_csv(tables / "strength_stresses.csv")
+    assert {"peak_stress_MPa", "static_limit_MPa", "safety_factor"} <= set(st.columns)
+    assert set(st.safety_factor) >= {"S_F", "S_H"}
+    kv = pd.read_csv(tables / "strength_dynamic_factor.csv")
+    assert len(kv) == 4  # two grades, two speeds (the shared point in both sweeps)
+    # f_m = v / p, the pitch pi m of the default module 31.831 mm
+    assert (kv.mesh_frequency_Hz / (kv.speed_kmh / 3.6)).to_numpy() == pytest.approx(
+        1 / (math.pi * 0.031831), rel=1e-4)
+    assert (kv.K_v_sim_peak >= kv.K_v_sim_p99).all()
+    traffic = pd.read_csv(tables / "strength_traffic.csv")
+    assert traffic.governs.sum() == 1
+    assert re.search(r"the \w+ \(\w+\) governs", html)
+
+
+def test_point_damage_is_the_passages_times_the_summaries_damage(small):
+    """Per point, the line all at its grade: rack tooth and fastener per year = passages a
+    year x the sum over the pinions of one unit's mean damage (climb and proxy descent are
+    the same history); the pinion = passages x line length / distance x its worst tooth."""
+    case, _, entries, _ = small
+    t = case.traffic
+    per_year = t.passages_per_day * t.operating_days_per_year
+    table = point_damage_table(case, entries)
+    assert len(table) == len(entries)
+    for (_, _, s), (_, row) in zip(entries, table.iterrows(), strict=True):
+        crits = {"pinion": ("root", "flank"), "rack_tooth": ("root", "flank"),
+                 "rack_fastener": ("tension", "shear")}
+        want = {}
+        for part, names in crits.items():
+            vals = []
+            for c in names:
+                if part == "pinion":
+                    vals.append(per_year * max(float(np.max(s.criterion(j, part, c).unit_damage))
+                                               * t.line_length / s.distance for j in s.pinions))
+                else:
+                    vals.append(per_year * sum(s.criterion(j, part, c).mean_damage
+                                               for j in s.pinions))
+            want[part] = max(vals)
+            assert row[f"{part}_damage_per_year"] == pytest.approx(want[part], rel=1e-12,
+                                                                   abs=1e-300)
+        gov = max(want, key=want.get)
+        assert row.governing.startswith(gov)
+        assert row.life_years == pytest.approx(1 / want[gov], rel=1e-12)
+
+
+def test_traffic_missing_from_the_sweep_is_said(small):
+    case, out, entries, _ = small
+    page = _Page(out / "page2")
+    add_strength_section(page, default_case(), entries, None)  # traffic at five grades
+    text = "".join(page.parts)
+    assert "not in the sweep" in text and "150, 200, 250 permille" in text
+    assert not any(p.name == "strength_traffic.csv" for p in page.files)
