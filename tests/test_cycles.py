@@ -45,3 +45,44 @@ def test_turning_points():
     assert rainflow_cycles([1.0]).total == 0.0
     with pytest.raises(ValueError, match="finite"):
         turning_points([0.0, np.nan])
+
+
+def _library_cycles(y):
+    """The rainflow package alone on the reversals (no NumPy extraction of nested cycles)."""
+    import rainflow
+
+    idx, z = turning_points(y)
+    out = np.array([c[:4] for c in rainflow.extract_cycles(z)], dtype=float).reshape(-1, 4)
+    return sorted(zip(out[:, 0], out[:, 1], out[:, 2], idx[out[:, 3].astype(int)],
+                      strict=True))
+
+
+@pytest.mark.parametrize("kind", ["noise", "walk", "integers", "sine"])
+def test_nested_cycles_leave_the_librarys_count_unchanged_to_the_last_bit(kind):
+    """The four-point extraction in NumPy and the library on the rest against the library
+    on the whole history: the same multiset of (range, mean, count, start), exactly, on
+    random histories; the integer history has many ties (equal ranges)."""
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        n = int(rng.integers(5, 4000))
+        if kind == "noise":
+            y = rng.normal(size=n)
+        elif kind == "walk":
+            y = np.cumsum(rng.normal(size=n))
+        elif kind == "integers":
+            y = rng.integers(-4, 5, size=n).astype(float)
+        else:
+            y = 10 * np.sin(0.3 * np.arange(n)) + rng.integers(-2, 3, size=n)
+        c = rainflow_cycles(y)
+        assert sorted(zip(c.range, c.mean, c.count, c.start, strict=True)) == \
+            _library_cycles(y)
+
+
+def test_nested_cycles_by_hand():
+    """-2, 1, -3, 5, -1, 3, -4, 4, -2 (ASTM's example): only E-F (-1, 3) lies between larger
+    neighbours (4 < |5 - -1| = 6 and 4 <= |3 - -4| = 7); the rest goes to the library."""
+    from rackdyn.rom.strength.cycles import nested_cycles
+
+    kept, first, second = nested_cycles(ASTM)
+    assert list(first) == [4] and list(second) == [5]
+    assert list(kept) == [0, 1, 2, 3, 6, 7, 8]
