@@ -316,8 +316,9 @@ def cmd_life(args) -> int:
     res = run_life(case, args.out, args.stiffness, duration=args.duration, seed=args.seed,
                    workers=args.workers, fresh=args.fresh, max_memory=args.max_memory)
     d = res.damage
-    print(f"life: {len(res.points)} pinion runs at {len(grades)} grades, "
-          f"{case.traffic.passages_per_day:g} passages a day")
+    print(f"life: {len(grades)} grades at {case.traffic.climbing_speed * 3.6:g} km/h, "
+          f"{case.traffic.passages_per_day:g} passages a day, "
+          f"{case.traffic.operating_days_per_year:g} days a year")
     for _, row in d.iterrows():
         print(f"  {row['part']:13s} {row['criterion']:7s} damage per year "
               f"{row['damage_per_year']:9.3g}  life {row['life_years']:9.3g} years  "

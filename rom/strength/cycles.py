@@ -6,7 +6,7 @@ The counting itself is the library's. Ours is only the reduction of a sampled hi
 turning points first (:func:`turning_points`: plateaus merged, every point where the slope
 changes sign kept, and both ends), which is ASTM's own first step (5.4.4.1, "reduce the history
 to a sequence of peaks and valleys") done with NumPy so that the library's Python loop walks
-only the reversals; the cycles are the same (tests/test_strength_cycles.py). The indices of the
+only the reversals; the cycles are the same (tests/test_cycles.py). The indices of the
 cycles point into the original samples, so a cycle can be given to the part (tooth, fastener)
 whose load started it.
 """
