@@ -74,3 +74,14 @@ def test_default_case_z_b_from_the_single_contact_point_by_hand():
     for body in (f.pinion, f.rack):
         assert body.contact_stress_per_root_force == pytest.approx(
             body.Z_BD * f.Z_H * f.Z_E * f.Z_eps / math.sqrt(d1 * b), rel=1e-12)
+
+
+def test_tr6336_30_example_1_nominal_contact_stress():
+    """sigma_H0 = Z_H Z_E Z_eps Z_beta sqrt(F_t / (d_1 b) (u + 1) / u) with the TR's own
+    factors and load (F_t = 127352 N, d_1 = m_n z_1 / cos(beta), b = 100 mm, u = 103/17):
+    the TR's 1206.58 N/mm^2."""
+    factor = 2.39533 * 189.8117 * 0.803 * 1.0194 * math.sqrt(1e6)  # sqrt(Pa)
+    d1 = 8e-3 * 17 / math.cos(math.radians(15.8))
+    s = nominal_contact_stress(127352.0, d1, 0.1, factor, gear_ratio=103 / 17)
+    # measured 6.1e-4 (the TR's factors are rounded to 4-6 digits, Z_eps to three)
+    assert float(s) / 1e6 == pytest.approx(1206.58207, rel=3e-3)
