@@ -312,7 +312,7 @@ def cmd_life(args) -> int:
         case = load_traffic(case, args.traffic)
     sweep_case, grades = traffic_points(case, args.stiffness)
     limits.check_sweep_request(sweep_case, [args.stiffness], grades, [], args.duration,
-                               args.workers, args.max_memory, out=args.out)
+                               args.workers, args.max_memory, out=args.out, life=True)
     res = run_life(case, args.out, args.stiffness, duration=args.duration, seed=args.seed,
                    workers=args.workers, fresh=args.fresh, max_memory=args.max_memory)
     d = res.damage

@@ -58,6 +58,10 @@ __all__ = ["Estimate", "ResourceError", "MemoryLimitError", "DiskSpaceError",
 #: (``parts/<point>.csv``, measured 4.8-6.3 kB) and its rows in ``sweep.csv`` (measured
 #: 148 kB for the report's 30 points, 4.9 kB each), rounded up.
 SWEEP_BYTES_PER_POINT = 16_384.0
+#: Bytes of an operating point's life summary when a sweep evaluates strength and life
+#: (``parts/<point>_life.json``, measured 60 kB for a 20 s point of the default case,
+#: 44 kB for 0.5 s), rounded up.
+LIFE_BYTES_PER_POINT = 65_536.0
 #: Fixed bytes of a sweep folder (``sweep_inputs.json``, measured 10.9 kB), rounded up.
 SWEEP_FIXED_BYTES = 65_536.0
 #: The report's page: index.html, figures/ and tables/ (measured 2.6 MB for the default
@@ -272,10 +276,11 @@ def check_simulation_request(case, stiffness: str, duration: float | None,
 
 def _sweep_request(case, methods, grades, speeds, duration, workers, batch_size, kept,
                    extra_points: int = 0, extra_kept: int = 0,
-                   history_variables=None) -> Estimate:
+                   history_variables=None, life: bool = False) -> Estimate:
     """The estimate of the stiffness of ``methods`` then their sweeps, ``kept`` histories
     written (of ``history_variables``; None: all); ``extra_points`` and ``extra_kept``:
-    further points of the same duration (the report's track sweeps)."""
+    further points of the same duration (the report's track sweeps); ``life``: each point
+    also writes its life summary (:data:`LIFE_BYTES_PER_POINT`)."""
     from rackdyn.rom.analysis.operating_points import sweep_points
 
     points, _ = sweep_points(case, methods, grades, speeds)
@@ -289,9 +294,10 @@ def _sweep_request(case, methods, grades, speeds, duration, workers, batch_size,
                           op.duration if duration is None else duration, vmax,
                           output_channels(case), n_workers, batch_size, kept + extra_kept,
                           variable_channels(case, history_variables))
+    summaries = LIFE_BYTES_PER_POINT * len(points) if life else 0.0
     return Estimate(max(est.bytes, sims.bytes), est.seconds + sims.seconds,
                     f"{sims.what}, after the stiffness of {', '.join(methods)}",
-                    sims.output_bytes)
+                    sims.output_bytes + summaries)
 
 
 def existing_bytes(*folders) -> float:
@@ -310,13 +316,14 @@ def existing_bytes(*folders) -> float:
 def check_sweep_request(case, methods, grades=None, speeds=None, duration=None,
                         workers: int | None = None, max_memory: float | None = None,
                         batch_size: int = 4, out=None, kept: int = 0,
-                        words: Wording = CLI) -> Estimate:
+                        words: Wording = CLI, life: bool = False) -> Estimate:
     """Refuse a sweep too large for the memory limit, or whose output does not fit where
     ``out`` is (what ``out`` already holds counted as reused), or of a case the dynamics
     refuses (:func:`check_dynamics_case`). ``rackdyn sweep``; :func:`rackdyn.app.sweep.run_sweep`
-    checks the same with ``words=API``."""
+    checks the same with ``words=API``; ``life``: the sweep evaluates strength and life."""
     check_dynamics_case(case)
-    est = _sweep_request(case, methods, grades, speeds, duration, workers, batch_size, kept)
+    est = _sweep_request(case, methods, grades, speeds, duration, workers, batch_size, kept,
+                         life=life)
     hint = (f"use fewer points, a shorter {words.duration} or fewer {words.workers}")
     est = _memory(est, max_memory, hint, words)
     return _disk(est, out, "use fewer points or a shorter " + words.duration, words,
@@ -336,7 +343,7 @@ def report_estimate(case, methods, grades=None, speeds=None, duration=None,
     dur = case.operation.duration if duration is None else duration
     comp = dur if comparison_duration is None else comparison_duration
     main = _sweep_request(case, methods, grades, speeds, duration, workers, batch_size,
-                          len(methods), history_variables=history_variables)
+                          len(methods), history_variables=history_variables, life=True)
     track, _ = sweep_points(case, list(methods)[:1], grades, speeds)
     other = sweep_estimate(case, len(track), comp, case.operation.speed,
                            output_channels(case), workers or os.cpu_count() or 1, batch_size, 1,

@@ -285,7 +285,7 @@ def run_sweep(case: Case, out_dir, methods=METHODS, grades=None, speeds=None, *,
     keep = set(points) if isinstance(keep_histories, str) and keep_histories == "all" \
         else set(keep_histories)
     check_sweep_request(case, methods, grades, speeds, duration, workers, max_memory,
-                        batch_size, out=out, kept=len(keep), words=API)
+                        batch_size, out=out, kept=len(keep), words=API, life=life)
     if not fresh:  # refuse other inputs before computing any stiffness (no work wasted)
         check_sweep_dir(out, sweep_inputs(case, duration, seed))
     stiffness = dict(stiffness or {})
