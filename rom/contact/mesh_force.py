@@ -153,7 +153,9 @@ def _table_array(x, period, step, values):
 def tabulate_stiffness(stiffness, points: int = TABLE_POINTS_PER_PERIOD):
     """Return a fast callable k(x) [N/m] for the time loop.
 
-    A stiffness with a ``period`` attribute (FourierSeries, StiffnessTable) is sampled once by
+    A stiffness of one mesh per lamella (rackdyn.rom.contact.lamella_mesh.LamellaStiffness)
+    gives its table of every lamella (LamellaLoopTable). A stiffness with a ``period``
+    attribute (FourierSeries, StiffnessTable) is sampled once by
     its ``evaluate_space`` on ``points`` intervals of one period and interpolated linearly
     (:class:`LoopTable`, error reported in ``max_error``); any other object is called
     through ``evaluate_space`` at every step.
@@ -163,6 +165,8 @@ def tabulate_stiffness(stiffness, points: int = TABLE_POINTS_PER_PERIOD):
             f"stiffness={stiffness!r} is not allowed; allowed: an object with "
             "evaluate_space(x) -> k [N/m] (FourierSeries, StiffnessTable) or a number in N/m"
         )
+    if callable(getattr(stiffness, "lamella_tables", None)):  # one mesh per lamella
+        return stiffness.lamella_tables(points)  # rackdyn.rom.contact.lamella_mesh
     period = getattr(stiffness, "period", None)
     if period is None or not (math.isfinite(float(period)) and float(period) > 0.0):
         return stiffness.evaluate_space

@@ -18,7 +18,9 @@ channel, never parsed back into one.
 
 Dimensions and their coordinates (:data:`DIMENSIONS`): ``pinion`` 1..P from the front,
 ``wheelset`` 1..4 from the front, ``side`` "left"/"right" in the direction of travel
-(uphill), ``bogie`` 1..2 from the front, ``direction`` "vertical"/"lateral"/"longitudinal",
+(uphill), ``lamella`` 1..J (lamella j + 1 of rackdyn.meshes.rack_systems, the one whose
+teeth stand j s p ahead of the first's; recorded only with one mesh per lamella),
+``bogie`` 1..2 from the front, ``direction`` "vertical"/"lateral"/"longitudinal",
 ``position`` "front"/"centre"/"rear" (car-body floor points over the bogie centres and at
 mid-car).
 """
@@ -50,6 +52,7 @@ __all__ = [
 #: Each dimension's coordinate values in their order (``None``: 1..n, n from the system).
 DIMENSIONS: dict[str, tuple | None] = {
     "pinion": None,
+    "lamella": None,
     "wheelset": None,
     "side": ("left", "right"),
     "bogie": None,
@@ -78,6 +81,8 @@ VARIABLES: dict[str, Variable] = {
     # pinions and the mesh
     "mesh_force": Variable(("pinion",), "N", "normal force of the working flank"),
     "mesh_tangential_force": Variable(("pinion",), "N", "F_m cos(alpha), along the rack"),
+    "lamella_mesh_force": Variable(("pinion", "lamella"), "N",
+                                   "normal force of one pinion disc on its lamella (Abt)"),
     "mesh_stiffness": Variable(("pinion",), "N/m", "mesh stiffness k_m at the pinion's position"),
     "transmission_error": Variable(("pinion",), "m", "along the line of action"),
     "pinion_rack_position": Variable(("pinion",), "m", "rack position x of the pinion centre"),

@@ -75,13 +75,19 @@ __all__ = [
     "row_accelerations",
     "row_channels",
     "row_contact",
+    "row_lamellae",
     "zhai_advance",
     "zhai_steps",
 ]
 
 LAYOUT_FIELDS = ("n", "n_pinions", "X", "V", "FC", "NF", "FL", "MZ", "FM", "KM", "A", "DFC",
-                 "QC", "HZ", "LAT", "CR", "MD", "MR", "MX", "nq", "size")
-"""Order of the integer layout vector (slice starts; HZ..MX are offsets inside QC)."""
+                 "QC", "HZ", "LAT", "CR", "MD", "MR", "MX", "nq", "size",
+                 "n_lamellae", "FJ", "EJ", "EJR")
+"""Order of the integer layout vector (slice starts; HZ..MX and EJ, EJR are offsets inside
+QC)."""
+
+# One mesh per lamella (rackdyn.rom.contact.lamella_mesh): positions in the layout vector.
+L_NJ, L_FJ, L_EJ, L_EJR = (LAYOUT_FIELDS.index(f) for f in ("n_lamellae", "FJ", "EJ", "EJR"))
 
 WHEEL_PARAMETERS = ("hertz_g", "reference_load", "f11", "f22", "f23", "f33", "friction",
                     "flange_clearance", "flange_stiffness", "relaxation_rate")
@@ -135,12 +141,15 @@ class Contact(NamedTuple):
 
 
 class MeshTable(NamedTuple):
-    """The mesh stiffness as a periodic table (rackdyn.rom.contact.mesh_force.LoopTable):
-    period m, step m, values N/m."""
+    """The mesh stiffness as periodic tables (rackdyn.rom.contact.mesh_force.LoopTable):
+    period m, step m, ``values`` (J, points) N/m -- one row for the single mesh, one per
+    lamella for one mesh per lamella (rackdyn.rom.contact.lamella_mesh.LamellaLoopTable) --
+    and ``damping_share`` (J,) each lamella's part of the pinion's mesh damping."""
 
     period: float
     step: float
     values: np.ndarray
+    damping_share: np.ndarray
 
 
 class Record(NamedTuple):
@@ -235,10 +244,34 @@ def row_contact(row, li, wp, cm, side, mesh):
         row[mz0 + w] = mz
         row[dfc0 + 2 * w] = (fx - row[fc0 + 2 * w]) * wp[9]
         row[dfc0 + 2 * w + 1] = (fy - row[fc0 + 2 * w + 1]) * wp[9]
+    n_l = mesh.values.shape[0]
     for j in range(n_p):
-        k = table_stiffness(row[mx + j], mesh.period, mesh.step, mesh.values)
+        if n_l > 1:  # one mesh per lamella
+            row_lamellae(row, li, j, cm[j], mesh)
+            continue
+        k = table_stiffness(row[mx + j], mesh.period, mesh.step, mesh.values[0])
         row[km0 + j] = k
         row[fm0 + j] = mesh_force(row[md + j], row[mr + j], k, cm[j])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def row_lamellae(row, li, j, cm, mesh):
+    """Pinion j's meshes, one per lamella (rackdyn.rom.contact.lamella_mesh): disc l's
+    compression is the pinion's plus the lamella's rack error (channels EJ, EJR), its force
+    ``mesh_force(delta + e_l, delta' + e_l', k_l(x), w_l c_m)`` into FJ; the pinion's mesh
+    force FM and stiffness KM are the sums over its discs."""
+    n_l, qc0 = mesh.values.shape[0], li[12]
+    x, d, r = row[qc0 + li[18] + j], row[qc0 + li[16] + j], row[qc0 + li[17] + j]
+    ej, ejr, fj = qc0 + li[L_EJ] + j * n_l, qc0 + li[L_EJR] + j * n_l, li[L_FJ] + j * n_l
+    k_sum, f_sum = 0.0, 0.0
+    for m in range(n_l):
+        k = table_stiffness(x, mesh.period, mesh.step, mesh.values[m])
+        f = mesh_force(d + row[ej + m], r + row[ejr + m], k, cm * mesh.damping_share[m])
+        row[fj + m] = f
+        k_sum += k
+        f_sum += f
+    row[li[9] + j] = k_sum
+    row[li[8] + j] = f_sum
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -327,7 +327,9 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
     k_lo, k_hi = stiffness_range(k_obj)
     if k_lo <= 0.0:
         raise ValueError(f"stiffness has minimum {k_lo:.4g} N/m; allowed: k(x) > 0 N/m")
-    systems = [build_system(case, g, v, k0) for g, v in zip(grades, speeds, strict=True)]
+    n_lam = int(getattr(k_fast, "count", 1))  # one mesh per lamella: LamellaStiffness
+    systems = [build_system(case, g, v, k0, n_lam) for g, v in zip(grades, speeds,
+                                                                     strict=True)]
     if channels is not None:
         systems = _select_channels(systems, channels)
     _check_memory(case, systems, duration, dt, output_every, settle, max_memory)

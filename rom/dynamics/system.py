@@ -105,25 +105,34 @@ class Layout:
     size: int
     nq: int
     ne: int
+    # one mesh per lamella (rackdyn.rom.contact.lamella_mesh; empty with one mesh per pinion):
+    # FJ each disc's force (pinion-major, after QC), EJ/EJR (in QC) its rack error and rate
+    n_lamellae: int = 1
+    FJ: slice = field(default_factory=lambda: slice(0, 0))  # noqa: N815
+    EJ: slice = field(default_factory=lambda: slice(0, 0))  # noqa: N815
+    EJR: slice = field(default_factory=lambda: slice(0, 0))  # noqa: N815
 
     @classmethod
-    def of(cls, n: int, n_pinions: int) -> Layout:
-        """Layout for n mechanical DOFs and n_pinions pinions."""
+    def of(cls, n: int, n_pinions: int, n_lamellae: int = 1) -> Layout:
+        """Layout for n mechanical DOFs, n_pinions pinions and n_lamellae meshes per pinion
+        (one per lamella; 1: the single mesh, no FJ, EJ, EJR)."""
         sizes = (("X", n), ("V", n), ("FC", N_CREEP), ("NF", N_WHEELS), ("FL", N_WHEELS),
                  ("MZ", N_WHEELS), ("FM", n_pinions), ("KM", n_pinions), ("A", n),
                  ("DFC", N_CREEP))
-        nq = 5 * N_WHEELS + 3 * n_pinions
+        n_disc = n_pinions * n_lamellae if n_lamellae > 1 else 0
+        nq = 5 * N_WHEELS + 3 * n_pinions + 2 * n_disc
         out, pos = {}, 0
-        for name, length in sizes + (("QC", nq),):
+        for name, length in sizes + (("QC", nq), ("FJ", n_disc)):
             out[name] = slice(pos, pos + length)
             pos += length
         pos_q = 0
         for name, length in (("HZ", N_WHEELS), ("LAT", N_WHEELS), ("CR", 3 * N_WHEELS),
-                             ("MD", n_pinions), ("MR", n_pinions), ("MX", n_pinions)):
+                             ("MD", n_pinions), ("MR", n_pinions), ("MX", n_pinions),
+                             ("EJ", n_disc), ("EJR", n_disc)):
             out[name] = slice(pos_q, pos_q + length)
             pos_q += length
         return cls(n=n, n_pinions=n_pinions, size=pos, nq=nq,
-                   ne=2 * N_WHEELS + 3 * n_pinions, **out)
+                   ne=2 * N_WHEELS + 3 * n_pinions, n_lamellae=int(n_lamellae), **out)
 
 
 @dataclass(frozen=True, eq=False)
@@ -229,7 +238,8 @@ def _check_speed_grade(grade: float, speed: float) -> None:
         )
 
 
-def build_system(case: Case, grade: float, speed: float, mesh_k0: float) -> CoupledSystem:
+def build_system(case: Case, grade: float, speed: float, mesh_k0: float,
+                 lamellae: int = 1) -> CoupledSystem:
     """Assemble the coupled system of a case at one operating point.
 
     Parameters
@@ -243,6 +253,10 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float) -> Coup
     mesh_k0 : float
         Mean mesh stiffness k_0 [N/m] of the stiffness series/table used (for the mesh
         damping, rackdyn.rom.contact.mesh_force.mesh_damping).
+    lamellae : int
+        Meshes per pinion: 1 (one mesh with the pinion's stiffness) or the case's
+        ``[rack] lamellae`` (one mesh per lamella, rackdyn.rom.contact.lamella_mesh; the
+        outputs add ``lamella_mesh_force``).
 
     Returns
     -------
@@ -258,7 +272,12 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float) -> Coup
     ctl = traction_controller(case, veh, grade)
     n_p = len(veh.pinions)
     n = veh.n_dof + trk.n_dof
-    lay = Layout.of(n, n_p)
+    lamellae = int(lamellae)
+    if lamellae != 1 and lamellae != case.rack.lamellae:
+        raise ValueError(f"lamellae={lamellae!r} meshes per pinion are not allowed with [rack] "
+                         f"lamellae = {case.rack.lamellae}; allowed: 1 or "
+                         f"{case.rack.lamellae}")
+    lay = Layout.of(n, n_p, lamellae)
     names = veh.dof_names + trk.dof_names
 
     mass = np.concatenate([veh.mass, trk.mass])
@@ -408,6 +427,9 @@ def _outputs(sys: CoupledSystem) -> tuple[tuple[Channel, ...], np.ndarray, np.nd
         i = (j + 1,)
         ca = math.cos(pin.pressure_angle)
         add("mesh_force", i, unit(lay.FM.start + j))
+        for m in range(lay.n_lamellae if lay.FJ.stop > lay.FJ.start else 0):
+            add("lamella_mesh_force", (j + 1, m + 1),
+                unit(lay.FJ.start + j * lay.n_lamellae + m))
         add("mesh_tangential_force", i, ca * unit(lay.FM.start + j))
         add("mesh_stiffness", i, unit(lay.KM.start + j))
         add("transmission_error", i, unit(lay.QC.start + lay.MD.start + j))
@@ -537,6 +559,10 @@ class BatchKernel:
                 f"stiffness={stiffness!r} is not allowed; allowed: a periodic stiffness "
                 "(FourierSeries, StiffnessTable, LoopTable) for the compiled time loop"
             )
+        n_tab = stiffness.values.shape[0] if stiffness.values.ndim == 2 else 1
+        if n_tab not in (1, lay.n_lamellae):  # 1: the pinion's total (e.g. a linearisation)
+            raise ValueError(f"stiffness has {n_tab} lamella tables for {lay.n_lamellae} "
+                             "meshes per pinion; allowed: 1 or one per lamella")
         self.systems = systems
         self.layout = lay
         self.batch = len(systems)
@@ -592,7 +618,10 @@ class BatchKernel:
         from rackdyn.rom.dynamics.compiled import MeshTable
 
         k = self.stiffness
-        return MeshTable(float(k.period), float(k.step), k.values)
+        values = k.values if k.values.ndim == 2 else k.values[None, :]
+        share = getattr(k, "damping_share", None)
+        share = np.ones(1) if share is None else np.ascontiguousarray(share, float)
+        return MeshTable(float(k.period), float(k.step), values, share)
 
     def record(self, hist):
         """The output rows with the record ``hist`` (batch, n_out, records)
