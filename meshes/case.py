@@ -161,6 +161,13 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         _k("cheek_flange_width_mm", "mm", MM, 1.0, 500.0),
         _k("cheek_web_thickness_mm", "mm", MM, 1.0, 200.0),
         _k("cheek_flange_thickness_mm", "mm", MM, 1.0, 200.0),
+        # the rack's geometric errors as an excitation (rackdyn.rom.track.rack_errors)
+        _k("bar_length_mm", "mm", MM, 2100.0, 3600.0),
+        _k("joint_pitch_tolerance_mm", "mm", MM, 0.0, 10.0),
+        _k("temperature_difference_K", "K", 1.0, -100.0, 100.0),
+        _k("thermal_expansion_um_per_m_K", "um_per_m_K", 1e-6, 0.0, 50.0),
+        _k("height_tolerance_mm", "mm", MM, 0.0, 20.0),
+        _k("error_seed", "", 1.0, 0, 2**31 - 1, kind="int"),
     ),
     "supports": (
         _k("spacing_mm", "mm", MM, 50.0, 10000.0),
@@ -410,7 +417,7 @@ _SI_UNIT = {
     "percent": "%", "Hz": "Hz", "": "-", "cm2": "m^2", "cm4": "m^4", "kg_per_m": "kg/m",
     "HV": "HV", "um": "m", "mm2": "m^2", "MPa": "Pa", "km": "m", "years": "s",
     "pitch": "- (fraction of the pitch)", "MN_m_per_rad": "N m/rad",
-    "m_per_s2": "m/s^2", "kN": "N", "kN_per_m": "N/m",
+    "m_per_s2": "m/s^2", "kN": "N", "kN_per_m": "N/m", "K": "K", "um_per_m_K": "1/K",
 }
 
 GearSpec = _make_spec(
@@ -781,6 +788,13 @@ def _check_rack(case: Case) -> None:
         )
     if rack.system == "riggenbach":  # the ladder's rungs and cheeks
         check_ladder(case)
+    bar_teeth = round(rack.bar_length / g.pitch)
+    if abs(bar_teeth * g.pitch - rack.bar_length) > GEOMETRY_TOLERANCE:
+        raise CaseError(
+            f"[rack] bar_length_mm = {rack.bar_length / MM:g} is not a whole number of pitches "
+            f"({g.pitch / MM:.6g} mm; nearest {bar_teeth} x = {bar_teeth * g.pitch / MM:.6g} "
+            f"mm, the geometry tolerance {GEOMETRY_TOLERANCE / MM:g} mm): a bar ends in a tooth "
+            "space; allowed: a multiple of the pitch from 2100 to 3600 mm")
 
 
 def _check_drive(case: Case) -> None:

@@ -95,7 +95,8 @@ from rackdyn.rom.dynamics.integrator import (
 )
 from rackdyn.rom.dynamics.system import BatchKernel, CoupledSystem, build_system
 from rackdyn.rom.stiffness.lookup_table import StiffnessTable
-from rackdyn.rom.track.excitation import build_excitation
+from rackdyn.rom.track.excitation import build_excitation, ramp
+from rackdyn.rom.track.rack_errors import add_rack_error_offsets, rack_errors
 
 __all__ = [
     "SimulationResult",
@@ -357,11 +358,21 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
                           float(x0), float(dx), coef, e_ptr, e_idx, e_val,
                           base_kernel.constant_offset)
 
+    errors = rack_errors(case)  # None: the ideal rack (rackdyn.rom.track.rack_errors)
+    lay0 = base_kernel.layout
+    error_channels = {"MD": lay0.MD.start, "MR": lay0.MR.start, "EJ": lay0.EJ.start,
+                      "EJR": lay0.EJR.start, "lamellae": lay0.n_lamellae}
+
     def offsets(steps, rough=True):
         """Channel offsets (len(steps), batch, nq) (rackdyn.rom.dynamics.compiled)."""
         st = np.ascontiguousarray(steps, dtype=np.int64)
         out = np.empty((st.size, base_kernel.batch, base_kernel.layout.nq))
         excitation_offsets(out, st, bool(rough and irregularity), exc_data)
+        if errors is not None and rough:  # the rack's errors, faded in as the irregularity
+            times = t_start + st * dt
+            add_rack_error_offsets(out, times, v, np.asarray(pin_x, float), errors,
+                                   case.gear.pressure_angle, error_channels,
+                                   ramp(times, t_start, settle))
         return out
 
     off0 = offsets([0], rough=False)[0]  # statics: smooth track

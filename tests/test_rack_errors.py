@@ -1,0 +1,153 @@
+"""The rack's geometric errors as an excitation (rackdyn.rom.track.rack_errors).
+
+References: the Fourier series of a sawtooth (the bars' thermal expansion about their middles)
+and of the pitch mean (a sinc), the joint's pitch against the tolerance, the straight height
+between the joints, the lines at n v / L_bar in the simulated mesh force, and the ideal rack
+with zero tolerances, bit for bit.
+"""
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from rackdyn.fem.lamellae import lamella_curves
+from rackdyn.meshes.case import CaseError, default_case, load_case
+from rackdyn.rom.analysis.spectra import amplitude_spectrum
+from rackdyn.rom.dynamics.simulate import simulate
+from rackdyn.rom.stiffness.model import fit_curve
+from rackdyn.rom.track.rack_errors import rack_errors
+
+V30 = 30 / 3.6
+LUMPED = default_case().replace("track", model="lumped").replace("operation", time_step=1e-4)
+
+
+def _quiet(fn, *args, **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return fn(*args, **kw)
+
+
+@pytest.fixture(scope="module")
+def series():
+    return fit_curve(_quiet(lamella_curves, LUMPED, "analytical").total, LUMPED)
+
+
+def _run(case, series, duration, **kw):
+    kw.setdefault("irregularity", False)
+    return _quiet(simulate, case, series, grade=0.1, speed=V30, duration=duration,
+                  progress=False, settling_time=0.5, **kw)
+
+
+def test_ideal_rack_without_errors():
+    assert rack_errors(default_case()) is None
+    assert rack_errors(LUMPED.replace("rack", bar_length=3.6, error_seed=7)) is None
+
+
+def test_zero_tolerances_are_the_ideal_rack_bit_for_bit(series):
+    """Bar length and seed changed, every tolerance 0: the run is the default's, bit for bit."""
+    a = _run(LUMPED, series, 0.3, irregularity=True)
+    b = _run(LUMPED.replace("rack", bar_length=3.6, error_seed=7), series, 0.3,
+             irregularity=True)
+    np.testing.assert_array_equal(a.record, b.record)
+
+
+def test_thermal_sawtooth_against_its_fourier_series():
+    """dT = 30 K: each bar expands about its middle, u = alpha dT (x - c); its pitch mean has
+    the orders n / L_b of a sawtooth, alpha dT L_b / (pi n), times the mean's
+    sin(pi n p / L_b) / (pi n p / L_b)."""
+    case = LUMPED.replace("rack", temperature_difference=30.0)
+    err = rack_errors(case)
+    L, p, s = err.bar_length, err.pitch, 12e-6 * 30.0
+    x = np.arange(0.0, 10 * L, L / 4000)  # ten bars, whole periods
+    e, de = err.pitch_error(0, x)
+    c = np.fft.rfft(e) / x.size * 2
+    for n in (1, 2, 3, 5):
+        arg = math.pi * n * p / L
+        ref = s * L / (math.pi * n) * math.sin(arg) / arg
+        assert abs(c[10 * n]) == pytest.approx(ref, rel=1e-5)  # measured 6.9e-8 .. 1.7e-6
+    # the joint closes by alpha dT (L_b - p) across one pitch, the slope inside a bar is s
+    j = err.joint_origins[0] + 3 * L
+    ends, _ = err.pitch_error(0, np.array([j - p / 2, j + p / 2]))
+    assert ends[0] - ends[1] == pytest.approx(s * (L - p), rel=1e-9)
+    inside = np.abs(((x - err.joint_origins[0]) % L) - L / 2) < L / 2 - p
+    np.testing.assert_allclose(de[inside], s, rtol=1e-9)
+
+
+def test_joint_pitch_errors_within_the_tolerance():
+    """Bars placed within +-tau/2: across every joint the pitch deviates by at most tau, with
+    the triangular distribution of a difference of two uniform positions; the step is a
+    straight ramp over one pitch."""
+    tau = 0.5e-3
+    err = rack_errors(LUMPED.replace("rack", joint_pitch_tolerance=tau))
+    L, p = err.bar_length, err.pitch
+    joints = err.joint_origins[0] + L * np.arange(1, 2001)
+    before = err.tooth_displacement(0, joints - 1e-6)
+    after = err.tooth_displacement(0, joints + 1e-6)
+    gap = after - before
+    assert np.max(np.abs(gap)) <= tau
+    assert np.max(np.abs(gap)) > 0.9 * tau  # measured 0.980
+    # the difference of two uniform positions is triangular on [-tau, tau]: E|gap| = tau / 3
+    # (standard error over 2000 joints 0.0053 tau)
+    assert np.mean(np.abs(gap)) == pytest.approx(tau / 3, rel=0.03)  # measured +4.9e-3
+    assert abs(np.mean(gap)) < 0.01 * tau  # measured 4.8e-5 tau (the sum telescopes)
+    # the mesh's error: u before the joint, u after it, a straight ramp over one pitch between
+    k = 5
+    xs = joints[k] + np.linspace(-p / 2, p / 2, 11)
+    e, _ = err.pitch_error(0, xs)
+    np.testing.assert_allclose(e, before[k] + (after[k] - before[k]) * np.linspace(0, 1, 11),
+                               rtol=0, atol=1e-12 * tau + 1e-15)
+    # the same seed gives the same bars whatever the run; another seed others
+    err2 = rack_errors(LUMPED.replace("rack", joint_pitch_tolerance=tau, error_seed=2))
+    assert not np.allclose(err2.tooth_displacement(0, joints + 1e-6), after)
+    np.testing.assert_array_equal(err.tooth_displacement(0, joints[:10] + 1e-6), after[:10])
+
+
+def test_height_straight_between_joints():
+    tau = 1e-3
+    err = rack_errors(LUMPED.replace("rack", height_tolerance=tau))
+    L = err.bar_length
+    joints = err.joint_origins[0] + L * np.arange(-3, 300)
+    z, _ = err.height(joints)
+    assert np.max(np.abs(z)) <= tau
+    assert np.max(np.abs(z)) > 0.98 * tau  # measured 0.9967
+    mid, slope = err.height(joints[:-1] + 0.5 * L)
+    np.testing.assert_allclose(mid, 0.5 * (z[:-1] + z[1:]), rtol=1e-12)
+    np.testing.assert_allclose(slope, np.diff(z) / L, rtol=1e-12)
+
+
+def test_abt_joints_staggered_by_half_a_bar():
+    err = rack_errors(load_case("examples/abt_two_lamellae.toml")
+                      .replace("rack", joint_pitch_tolerance=0.5e-3))
+    L, p = err.bar_length, err.pitch
+    assert err.joint_origins[1] - err.joint_origins[0] == pytest.approx(L / 2 + p / 2,
+                                                                         rel=1e-12)
+
+
+def test_bar_length_refused_on_the_flexible_track_and_off_the_pitch():
+    case = default_case().replace("rack", bar_length=3.6, joint_pitch_tolerance=0.5e-3)
+    with pytest.raises(ValueError, match="bar_length_mm = 3600 is not allowed with"):
+        rack_errors(case)
+    with pytest.raises(CaseError, match="bar_length_mm = 2450 is not a whole number"):
+        default_case().replace("rack", bar_length=2.45)
+
+
+def test_the_line_at_v_over_bar_length_in_the_mesh_force(series):
+    """dT = 30 K (each joint 0.83 mm closer): the mesh force has lines at v / L_b and its
+    third order, each the peak of its band (n +- 1/2) v / L_b and far above the ideal rack's
+    spectrum there."""
+    ideal = _run(LUMPED, series, 4.0)
+    warm = _run(LUMPED.replace("rack", temperature_difference=30.0), series, 4.0)
+    fb = V30 / 2.4
+    spectra = []
+    for r in (ideal, warm):
+        f, a = amplitude_spectrum(r.histories["mesh_force"].sel(pinion=1).values,
+                                  float(r.time[1] - r.time[0]))
+        spectra.append(a)
+    df = f[1] - f[0]
+    for n, gain in ((1, 12.0), (3, 8.0)):  # measured 58x and 39x the ideal rack's
+        band = (f > (n - 0.5) * fb) & (f < (n + 0.5) * fb)
+        peak = f[band][np.argmax(spectra[1][band])]
+        assert abs(peak - n * fb) <= df
+        near = np.abs(f - n * fb) <= 2 * df
+        assert spectra[1][near].max() > gain * spectra[0][near].max()
