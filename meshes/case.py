@@ -788,8 +788,9 @@ def _check_rack(case: Case) -> None:
         )
     if rack.system == "riggenbach":  # the ladder's rungs and cheeks
         check_ladder(case)
-    bar_teeth = round(rack.bar_length / g.pitch)
-    if abs(bar_teeth * g.pitch - rack.bar_length) > GEOMETRY_TOLERANCE:
+    errors = (rack.joint_pitch_tolerance, rack.temperature_difference, rack.height_tolerance)
+    bar_teeth = round(rack.bar_length / g.pitch)  # read only with a rack error set
+    if any(errors) and abs(bar_teeth * g.pitch - rack.bar_length) > GEOMETRY_TOLERANCE:
         raise CaseError(
             f"[rack] bar_length_mm = {rack.bar_length / MM:g} is not a whole number of pitches "
             f"({g.pitch / MM:.6g} mm; nearest {bar_teeth} x = {bar_teeth * g.pitch / MM:.6g} "

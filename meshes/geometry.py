@@ -682,8 +682,10 @@ def geometry_summary(geo: PinionRackGeometry) -> str:
         f"  tooth thickness (ref.) {geo.reference_tooth_thickness * mm:9.3f} mm,"
         f" at tip {geo.tip_thickness * mm:.3f} mm",
         f"  addendum / dedendum    {geo.addendum * mm:9.3f} / {geo.dedendum * mm:.3f} mm",
-        f"  rack: {geo.rack_teeth} teeth, {geo.rack_length * mm:.1f} mm long, base "
-        f"{geo.rack_base_height * mm:.1f} mm, tip thickness {geo.rack_tip_thickness * mm:.2f} mm",
+        f"  rack: {geo.rack_teeth} teeth, {geo.rack_length * mm:.1f} mm long, "
+        + ("a ladder (the rungs between two channels, no bar below the root line)"
+           if geo.rack_system == "riggenbach" else f"base {geo.rack_base_height * mm:.1f} mm")
+        + f", tip thickness {geo.rack_tip_thickness * mm:.2f} mm",
         f"  supports at            {', '.join(f'{s * mm:.0f}' for s in geo.support_positions)}"
         " mm",
         "Path of contact (along the line of action, from the pitch point)",

@@ -126,7 +126,8 @@ def test_unequal_lamellae_share_as_their_widths():
 
 
 def test_shaft_coupling_moves_the_load_share_as_the_stiffness_method_does():
-    """A disc coupling of k_t = 20 MN m/rad (c_t = r_b^2 / k_t about the discs' own mesh compliance): each disc's force share in the run follows the
+    """A disc coupling of k_t = 20 MN m/rad (c_t = r_b^2 / k_t near the discs' own mesh
+    compliance): each disc's force share in the run follows the
     stiffness method's quasi-static load share of the coupled discs (rackdyn.fem.lamellae, the
     case's coupling) at the pinion's rack position, and the coupling flattens it against the
     rigid discs'."""

@@ -110,7 +110,7 @@ def test_height_straight_between_joints():
     joints = err.joint_origins[0] + L * np.arange(-3, 300)
     z, _ = err.height(joints)
     assert np.max(np.abs(z)) <= tau
-    assert np.max(np.abs(z)) > 0.98 * tau  # measured 0.9967
+    assert np.max(np.abs(z)) > 0.98 * tau  # measured 0.9974
     mid, slope = err.height(joints[:-1] + 0.5 * L)
     np.testing.assert_allclose(mid, 0.5 * (z[:-1] + z[1:]), rtol=1e-12)
     np.testing.assert_allclose(slope, np.diff(z) / L, rtol=1e-12)
@@ -129,7 +129,8 @@ def test_bar_length_refused_on_the_flexible_track_and_off_the_pitch():
     with pytest.raises(ValueError, match="bar_length_mm = 3600 is not allowed with"):
         rack_errors(case)
     with pytest.raises(CaseError, match="bar_length_mm = 2450 is not a whole number"):
-        default_case().replace("rack", bar_length=2.45)
+        default_case().replace("rack", bar_length=2.45, height_tolerance=1e-3)
+    default_case().replace("rack", bar_length=2.45)  # read only with an error set
 
 
 def test_the_line_at_v_over_bar_length_in_the_mesh_force(series):

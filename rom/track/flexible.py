@@ -112,7 +112,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from rackdyn.meshes.case import Case
-from rackdyn.meshes.geometry import pinion_rack_geometry
+from rackdyn.meshes.geometry import GEOMETRY_TOLERANCE, pinion_rack_geometry
+from rackdyn.meshes.rack_systems import is_ladder, ladder_geometry
 
 __all__ = [
     "ContactWeights",
@@ -231,12 +232,15 @@ def flexible_parameters(case: Case) -> FlexibleTrackParameters:
     t, sup, mat = case.track, case.supports, case.material
     geo = pinion_rack_geometry(case)
     bays = geo.rack_length / sup.spacing
-    if abs(bays - round(bays)) > 1e-4 or sup.first_support > 1e-9:
+    off = abs(bays - round(bays)) * sup.spacing  # m: the segment end against the last support
+    if off > GEOMETRY_TOLERANCE or sup.first_support > GEOMETRY_TOLERANCE:
         raise ValueError(
-            f"[track] model = 'flexible' needs the rack segment ({geo.rack_length * 1e3:g} mm) "
-            f"to span a whole number of support bays ([supports] spacing_mm = "
-            f"{sup.spacing * 1e3:g}) from a support at its start (first_support_mm = "
-            f"{sup.first_support * 1e3:g}; allowed: 0)"
+            f"[track] model = 'flexible' needs the rack segment ({geo.rack_length * 1e3:.6g} "
+            f"mm) to span a whole number of support bays ([supports] spacing_mm = "
+            f"{sup.spacing * 1e3:g}; it ends {off * 1e3:.4g} mm from a support) from a support "
+            f"at its start (first_support_mm = {sup.first_support * 1e3:g}; allowed: 0), "
+            f"within {GEOMETRY_TOLERANCE * 1e3:g} mm, the geometry tolerance "
+            "(rackdyn.meshes.geometry.GEOMETRY_TOLERANCE)"
         )
     elastic = {k: getattr(sup, k) for k in ("vertical_stiffness", "longitudinal_stiffness")
                if math.isfinite(getattr(sup, k))}
@@ -259,9 +263,7 @@ def flexible_parameters(case: Case) -> FlexibleTrackParameters:
             * t.rail_area,
             rail_rotary_vertical=rho * t.rail_vertical_inertia,
             rail_rotary_lateral=rho * t.rail_lateral_inertia)
-    b, h = geo.face_width, geo.rack_base_height
-    depth = geo.addendum + geo.dedendum
-    axis_y = geo.rack_root_y - h / 2.0
+    rack = rack_beam_section(case, geo)
     return FlexibleTrackParameters(
         gauge=t.gauge, bay=sup.spacing,
         rail_E=t.rail_youngs_modulus, rail_area=t.rail_area, rail_Iy=t.rail_vertical_inertia,
@@ -278,10 +280,11 @@ def flexible_parameters(case: Case) -> FlexibleTrackParameters:
         sleeper_ky=t.sleeper_lateral_resistance, sleeper_cy=t.sleeper_lateral_damping,
         sleeper_kx=t.sleeper_longitudinal_resistance,
         sleeper_cx=t.sleeper_longitudinal_damping,
-        rack_E=mat.youngs_modulus, rack_area=b * h, rack_I=b * h**3 / 12.0,
-        rack_mass=mat.density * b * (h + 0.5 * depth),
-        rack_fastener_offset=h / 2.0, rack_fastener_length=sup.patch_length,
-        rack_contact_height=-axis_y, rack_load_spread=geo.contact_ratio * geo.pitch,
+        rack_E=mat.youngs_modulus, rack_area=rack["area"], rack_I=rack["inertia"],
+        rack_mass=rack["mass"],
+        rack_fastener_offset=rack["fastener_offset"], rack_fastener_length=sup.patch_length,
+        rack_contact_height=rack["contact_height"],
+        rack_load_spread=geo.contact_ratio * geo.pitch,
         rack_kz=t.rack_fastener_vertical_stiffness, rack_cz=t.rack_fastener_vertical_damping,
         rack_kx=t.rack_fastener_longitudinal_stiffness,
         rack_cx=t.rack_fastener_longitudinal_damping,
@@ -289,6 +292,45 @@ def flexible_parameters(case: Case) -> FlexibleTrackParameters:
         rail_elements=t.rail_elements_per_bay, window_margin=t.track_window_margin,
         **timoshenko,
     )
+
+
+def rack_beam_section(case: Case, geo=None) -> dict[str, float]:
+    """The rack beam's section: ``area`` m^2, ``inertia`` m^4 (about its horizontal axis),
+    ``mass`` kg/m, ``fastener_offset`` m (the bottom face below the axis, where the fasteners
+    hold it) and ``contact_height`` m (the pitch line above the axis, where the tooth force
+    acts).
+
+    * A solid bar (Strub, Von Roll, Abt): the bar below the root line, face width b x
+      ``base_height_mm`` h, its axis h/2 below the root line; the mass adds the teeth, counted
+      as filling half the pitch over their depth. An Abt rack is **one beam carrying all its
+      lamellae**: b is the sum of the lamella thicknesses. The lamellae sit side by side in one
+      chair on each sleeper and are bolted together through it, so at every fastener they
+      move together; between the fasteners each lamella's own bending under its disc is in
+      its k_l(x) already (each lamella's bar on rigid supports,
+      rackdyn.fem.lamellae), so separate beams joined at the fasteners would differ from the
+      one beam only in that part, which the flexible track does not carry anyway (module
+      docstring, "Nothing counted twice").
+    * The ladder (Riggenbach): the two channels (rackdyn.meshes.rack_systems.LadderGeometry,
+      the idealised section), their axis at mid-height, held at their bottom flanges; the mass
+      adds the rungs (their section, rackdyn.fem.ladder.rung_section, over the clear span and
+      both webs, one per pitch).
+    """
+    geo = geo or pinion_rack_geometry(case)
+    rho = case.material.density
+    if is_ladder(case):
+        from rackdyn.fem.ladder import rung_section
+
+        lad = ladder_geometry(case, geo)
+        rung = rung_section(geo, lad)
+        rungs = rho * rung.area * (lad.rung_span + 2.0 * lad.web_thickness) / geo.pitch
+        return {"area": 2.0 * lad.cheek_area, "inertia": 2.0 * lad.cheek_inertia,
+                "mass": rho * 2.0 * lad.cheek_area + rungs,
+                "fastener_offset": 0.5 * lad.cheek_height,
+                "contact_height": -lad.cheek_axis_y}
+    b, h = geo.face_width, geo.rack_base_height
+    depth = geo.addendum + geo.dedendum
+    return {"area": b * h, "inertia": b * h**3 / 12.0, "mass": rho * b * (h + 0.5 * depth),
+            "fastener_offset": h / 2.0, "contact_height": h / 2.0 - geo.rack_root_y}
 
 
 def hermite(xi, length):
