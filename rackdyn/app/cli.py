@@ -294,7 +294,8 @@ def cmd_report(args) -> int:
                                  dynamics_studies=args.dynamics_studies,
                                  comparison_duration=args.comparison_duration,
                                  rom_error_duration=args.rom_error_duration,
-                                 full_histories=args.full_histories)
+                                 full_histories=args.full_histories,
+                                 rack_systems=True if args.rack_systems else None)
     print(f"report: {index}")
     return 0
 
@@ -406,6 +407,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rom-error-duration", type=_key_type("operation", "duration_s"),
                    metavar="S", help="simulated time per run of the ROM error study, Fourier "
                    "series against the full stiffness table (default: 5 s)")
+    p.add_argument("--rack-systems", action="store_true",
+                   help="add the section 'Rack systems' (Strub, Riggenbach, Abt-2, Abt-3 and "
+                        "the rack's geometric errors; about 30 s); always there for a case "
+                        "whose rack is not Strub")
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_report)
 

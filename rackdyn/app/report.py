@@ -155,7 +155,7 @@ def build_report(case: Case, out_dir: str | os.PathLike,
                  rom_error_duration: float | None = None,
                  rom_error_targets_percent: Sequence[float] = (1.0,),
                  max_memory: float | None = None,
-                 full_histories: bool = False) -> Path:
+                 full_histories: bool = False, rack_systems: bool | None = None) -> Path:
     """Build the whole comparison report; returns the path of ``index.html``.
 
     The sweep's parts go to ``out_dir/sweep`` and are resumed or refused as in
@@ -201,6 +201,10 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     full_histories : keep every channel of the reference points' histories (CLI
         ``--full-histories``); default: only the :data:`FIGURE_VARIABLES` the figures read
         (the folder stays under 30 MB)
+    rack_systems : add the section "Rack systems" (rackdyn.validation.rack_systems_report:
+        Strub, Riggenbach, Abt-2, Abt-3 under the case's vehicle and grade, and the case's
+        rack with typical geometric errors; about 30 s); None (default): when the case's rack
+        is not Strub (CLI ``--rack-systems``)
     """
     import matplotlib
 
@@ -235,7 +239,9 @@ def build_report(case: Case, out_dir: str | os.PathLike,
                        comparison_duration=comparison_duration,
                        rom_error_track=rom_error_track, rom_error_duration=rom_error_duration,
                        rom_error_targets_percent=rom_error_targets_percent,
-                       max_memory=max_memory, full_histories=full_histories, t0=t0)
+                       max_memory=max_memory, full_histories=full_histories,
+                       rack_systems=(case.rack.system != "strub" if rack_systems is None
+                                     else bool(rack_systems)), t0=t0)
     _stage(f"report written: {index}", t0)
     return index
 
@@ -243,7 +249,7 @@ def build_report(case: Case, out_dir: str | os.PathLike,
 def _build(case, out, *, methods, grades, speeds, duration, workers, progress, fresh,
            dynamics_studies, comparison_method, comparison_duration, rom_error_track,
            rom_error_duration, rom_error_targets_percent, max_memory, full_histories,
-           t0) -> Path:
+           rack_systems=False, t0) -> Path:
     """The report's work (arguments of :func:`build_report`); returns index.html's path."""
     from rackdyn.fem.curve import curve_positions
     from rackdyn.fem.methods import stiffness_curve
@@ -322,6 +328,11 @@ def _build(case, out, *, methods, grades, speeds, duration, workers, progress, f
     _stage("design studies and sensitivity", t0)
     add_study_sections(page, case, report_studies(case, out, dynamics=dynamics_studies,
                                                   workers=workers, progress=progress))
+    if rack_systems:  # only when asked, or for a case whose rack is not Strub
+        from rackdyn.validation.rack_systems_report import add_rack_systems_section
+
+        _stage("rack systems", t0)
+        add_rack_systems_section(page, case, speeds=speeds)
     return page.write("rackdyn comparison report")
 
 
