@@ -168,3 +168,26 @@ def test_stagger_cancels_the_odd_pitch_orders_of_the_total_force(abt2):
     assert _line(r2.time, two, f2) > 60 * a1_abt  # measured 334x
     # each disc alone still has the order-1 line (stronger than the single lamella's)
     assert _line(r2.time, disc, f1) > 0.28 * a1_single  # measured 1.38
+
+
+def test_each_lamella_sees_its_own_joint_errors():
+    """Bars placed within +-5 um (joint pitch tolerance 10 um, staggered joints): with the
+    discs' compressions delta + cos(alpha) e_l, statics give disc 1's force beyond its
+    stiffness share as F_0 - (k_0/k) F = (k_0 k_1 / k) cos(alpha) (e_0 - e_1). The run follows
+    it to 12 % RMS (its residual is the ideal rack's, 84 N: the damping and the dynamics)."""
+    from rackdyn.rom.track.rack_errors import rack_errors
+
+    case = ABT.replace("rack", joint_pitch_tolerance=10e-6)
+    _, series = _series(case)
+    k_obj = lamella_stiffness(series, case)
+    h = _run(case, k_obj, duration=1.0).histories
+    lam = h["lamella_mesh_force"].sel(pinion=1).values
+    x = h["pinion_rack_position"].sel(pinion=1).values
+    k = k_obj.effective(x)
+    err = rack_errors(case)
+    e0, e1 = err.pitch_error(0, x)[0], err.pitch_error(1, x)[0]
+    pred = k[0] * k[1] / k.sum(axis=0) * math.cos(case.gear.pressure_angle) * (e0 - e1)
+    got = lam[:, 0] - k[0] / k.sum(axis=0) * lam.sum(axis=1)
+    rms = np.sqrt(np.mean(pred**2))
+    assert rms > 500.0  # measured 726 N: the errors matter
+    assert np.sqrt(np.mean((got - pred) ** 2)) < 0.25 * rms  # measured 0.116
