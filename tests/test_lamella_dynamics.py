@@ -142,6 +142,8 @@ def test_shaft_coupling_moves_the_load_share_as_the_stiffness_method_does():
     ref = np.interp(xs, curves.position, curves.load_share[:, 0], period=0.6)
     err = np.max(np.abs(run_share - ref))
     assert err < 0.04  # measured 9.5e-3 (the rigid discs' share is 0.11 away)
+    # RMS over the run: measured 3.3e-3; with twice or half the coupling 0.011 and 0.016
+    assert np.sqrt(np.mean((run_share - ref) ** 2)) < 0.008
     rigid = _quiet(lamella_curves, ABT, "analytical").load_share[:, 0]
     assert np.ptp(curves.load_share[:, 0]) < 0.5 * np.ptp(rigid)  # measured 0.23
 

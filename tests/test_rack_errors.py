@@ -152,3 +152,47 @@ def test_the_line_at_v_over_bar_length_in_the_mesh_force(series):
         assert abs(peak - n * fb) <= df
         near = np.abs(f - n * fb) <= 2 * df
         assert spectra[1][near].max() > gain * spectra[0][near].max()
+
+
+def test_error_offsets_compress_the_mesh_as_a_displaced_rack():
+    """The offsets added to the mesh channels: cos(alpha) e(x) + sin(alpha) z(x) on the
+    transmission error, and its time derivative (the fade-in's factor f and rate r: f (de/dx
+    v) + r e) on its rate, at x = v t + x_pinion; one mesh per lamella: each lamella's own."""
+    from rackdyn.rom.track.rack_errors import add_rack_error_offsets
+
+    case = LUMPED.replace("rack", joint_pitch_tolerance=0.5e-3, temperature_difference=20.0,
+                          height_tolerance=1e-3)
+    err = rack_errors(case)
+    alpha = case.gear.pressure_angle
+    t = np.linspace(0.0, 1.0, 7)
+    v = np.array([5.0, 8.0])
+    pin = np.array([4.0, -4.0])
+    fac, rate = np.linspace(0.2, 1.0, 7), np.linspace(0.5, 0.0, 7)
+    out = np.zeros((7, 2, 20))
+    add_rack_error_offsets(out, t, v, pin, err, alpha,
+                           {"MD": 3, "MR": 8, "EJ": 12, "EJR": 16, "lamellae": 1},
+                           (fac, rate))
+    for b in range(2):
+        for j in range(2):
+            x = v[b] * t + pin[j]
+            e, de = err.pitch_error(0, x)
+            z, dz = err.height(x)
+            d = math.cos(alpha) * e + math.sin(alpha) * z
+            dd = math.cos(alpha) * de + math.sin(alpha) * dz
+            np.testing.assert_allclose(out[:, b, 3 + j], fac * d, rtol=1e-12, atol=1e-18)
+            np.testing.assert_allclose(out[:, b, 8 + j], fac * dd * v[b] + rate * d,
+                                       rtol=1e-12, atol=1e-18)
+    assert np.count_nonzero(out[:, :, 12:]) == 0
+    abt = load_case("examples/abt_two_lamellae.toml").replace(
+        "track", model="lumped").replace("rack", joint_pitch_tolerance=0.5e-3)
+    err2 = rack_errors(abt)
+    out = np.zeros((7, 2, 20))
+    add_rack_error_offsets(out, t, v, pin, err2, alpha,
+                           {"MD": 0, "MR": 2, "EJ": 4, "EJR": 8, "lamellae": 2}, (fac, rate))
+    for j in range(2):  # pinion j, lamella m at EJ + 2 j + m
+        x = v[1] * t + pin[j]
+        for m in range(2):
+            e = err2.pitch_error(m, x)[0]
+            np.testing.assert_allclose(out[:, 1, 4 + 2 * j + m], fac * math.cos(alpha) * e,
+                                       rtol=1e-12, atol=1e-18)
+    assert np.count_nonzero(out[:, :, 0:4]) == 0  # no height error here: nothing on MD, MR

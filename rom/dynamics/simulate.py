@@ -9,7 +9,11 @@
     write_simulation(result, "out/")        # histories.parquet, summary.csv
 
 Units: SI like the case -- ``grade`` is tan(theta) (0.1 for 100 permille), ``speed`` in m/s
-(30 km/h = 8.333 m/s), times in s. ``stiffness`` is anything with
+(30 km/h = 8.333 m/s), times in s. A
+:class:`rackdyn.rom.contact.lamella_mesh.LamellaStiffness` (one stiffness per lamella of a
+staggered rack) runs one mesh per pinion disc and records ``lamella_mesh_force``; the case's
+rack errors (rackdyn.rom.track.rack_errors) are added to the offsets of the mesh channels.
+Otherwise ``stiffness`` is anything with
 ``evaluate_space(x) -> k [N/m]`` (x the rack position of the pinion centre, m): a
 :class:`rackdyn.rom.stiffness.fourier.FourierSeries`, a
 :class:`rackdyn.rom.stiffness.lookup_table.StiffnessTable`, or a
