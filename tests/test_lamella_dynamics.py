@@ -193,3 +193,20 @@ def test_each_lamella_sees_its_own_joint_errors():
     rms = np.sqrt(np.mean(pred**2))
     assert rms > 500.0  # measured 726 N: the errors matter
     assert np.sqrt(np.mean((got - pred) ** 2)) < 0.25 * rms  # measured 0.116
+
+
+def test_flexible_track_lamellae_share_one_rack_beam():
+    """On the flexible track the discs' forces load one rack beam through the fasteners: the
+    statics hold as on the lumped track (the lamellae's tangential forces add up to the
+    pinion's share of the grade force within 0.5 %)."""
+    case = ABT.replace("track", model="flexible").replace("operation", time_step=6e-5)
+    _, series = _series(case)
+    h = _run(case, lamella_stiffness(series, case), duration=0.3).histories
+    veh = case.vehicle
+    mass = veh.car_body_mass + 2 * veh.bogie_mass + 4 * veh.wheelset_mass
+    theta = math.atan(0.1)
+    share = (mass * G * math.sin(theta) + running_resistance(case, mass, 0.1)) / 2
+    lam = h["lamella_mesh_force"].values
+    tangential = math.cos(case.gear.pressure_angle) * lam.sum(axis=2).mean(axis=0)
+    assert tangential == pytest.approx(share, rel=5e-3)  # measured +5.6e-4, +1.0e-3
+    np.testing.assert_allclose(lam.sum(axis=2), h["mesh_force"].values, rtol=1e-12)
