@@ -70,3 +70,11 @@ def test_section_statics_and_errors(section):
     err = pd.read_csv(out / "tables" / "rack_systems_joint_errors.csv", index_col=0)
     assert err.loc["with errors", "mesh_force_rms_kN"] > 1.3 * err.loc["ideal",
                                                                      "mesh_force_rms_kN"]
+
+
+def test_report_option():
+    from rackdyn.app.cli import build_parser
+
+    parser = build_parser()
+    assert parser.parse_args(["report", "--rack-systems", "--out", "x"]).rack_systems is True
+    assert parser.parse_args(["report", "--out", "x"]).rack_systems is False

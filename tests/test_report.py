@@ -154,6 +154,7 @@ def test_small_report_is_complete(small_report):
     sweep = pd.read_csv(tmp_path / "tables" / "drive_mounting_speed_sweep.csv")
     assert set(sweep.mounting) == {"bogie frame", "leading axle"} and len(sweep) == 4
     assert "Drive configurations" in text and "study's 6.0 kN lies" in text
+    assert "Rack systems" not in text  # only when asked, or for a rack that is not Strub
     assert "figures/track_receptance.png" in refs and "tables/track_receptance.csv" in refs
     # lumped against flexible at every point of both sweeps, the flexible spectrum,
     # the flexible grade sweep against the study, the ROM error of every method
