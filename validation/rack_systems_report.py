@@ -49,6 +49,8 @@ def system_case(case: Case, system: str, lamellae: int) -> Case:
         data["gear"].pop(key, None)
     data["gear"].update(values["gear"])
     data["rack"].update(values["rack"], system=system)
+    if lamellae == 1:  # one disc: no coupling to another
+        data["rack"]["disc_torsional_stiffness_MN_m_per_rad"] = float("inf")
     data["track"]["model"] = "lumped"
     return parse_case(data, source=f"{case.source} with the {system} rack ({lamellae})")
 
@@ -86,9 +88,11 @@ def _force_figures(result) -> dict:
            "mesh_force_peak_kN": float(f.max()) / 1e3}
     if "lamella_mesh_force" in h:
         lam = h["lamella_mesh_force"].values  # (time, pinion, lamella)
-        share = lam / lam.sum(axis=2, keepdims=True)
-        out["disc_share_min"] = float(share.min())
-        out["disc_share_max"] = float(share.max())
+        total = lam.sum(axis=2, keepdims=True)
+        loaded = np.broadcast_to(total > 0.0, lam.shape)  # the pinion in contact
+        share = lam[loaded] / np.broadcast_to(total, lam.shape)[loaded]
+        out["disc_share_min"] = float(share.min()) if share.size else float("nan")
+        out["disc_share_max"] = float(share.max()) if share.size else float("nan")
     return out
 
 
@@ -110,9 +114,11 @@ def speed_sweep(case: Case, speeds=None, duration: float = DURATION_S):
 
 def error_comparison(case: Case, stiffness, duration: float = 4.0):
     """The case's rack with :data:`TYPICAL_ERRORS` against the ideal rack at the case's grade
-    and speed: (table, {"ideal": result, "with errors": result})."""
+    and speed: (table, {"ideal": result, "with errors": result}). The case's own error keys
+    are replaced by the typical ones (its ``bar_length_mm`` stays)."""
     runs = {}
-    for name, c in (("ideal", case), ("with errors", case.replace("rack", **TYPICAL_ERRORS))):
+    ideal = case.replace("rack", **{k: 0.0 for k in TYPICAL_ERRORS})
+    for name, c in (("ideal", ideal), ("with errors", case.replace("rack", **TYPICAL_ERRORS))):
         runs[name] = _runs(c, stiffness, [case.operation.speed], duration)[0]
     table = pd.DataFrame({k: _force_figures(r) for k, r in runs.items()}).T
     table.index.name = "rack"
@@ -185,13 +191,9 @@ def add_rack_systems_section(page, case: Case, speeds=None,
                 "a bay (analytical, rigid discs): each disc's share fluctuates more than the "
                 "total stiffness does.")
 
-    label = _case_label(case)
-    if label is None:  # a rack not among the compared ones (Von Roll, Abt of one lamella)
-        c0 = system_case(case, case.rack.system, case.rack.lamellae)
-        stiffness = system_stiffness(c0)[1]
-        label = f"{case.rack.system} ({case.rack.lamellae})"
-    else:
-        c0, stiffness = cases[label]
+    label = _case_label(case) or f"{case.rack.system} ({case.rack.lamellae})"
+    c0 = case.replace("track", model="lumped")  # the case's own rack, as the file gives it
+    stiffness = system_stiffness(c0)[1]
     err_table, runs = error_comparison(c0, stiffness)
     page.table(err_table, "rack_systems_joint_errors",
                f"The {label} rack with typical geometric errors (joint pitch "
