@@ -167,6 +167,8 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         _k("temperature_difference_K", "K", 1.0, -100.0, 100.0),
         _k("thermal_expansion_um_per_m_K", "um_per_m_K", 1e-6, 0.0, 50.0),
         _k("height_tolerance_mm", "mm", MM, 0.0, 20.0),
+        _k("lateral_tolerance_mm", "mm", MM, 0.0, 50.0),
+        _k("pinion_face_overhang_mm", "mm", MM, 0.0, 200.0),
         _k("error_seed", "", 1.0, 0, 2**31 - 1, kind="int"),
     ),
     "supports": (
@@ -788,7 +790,8 @@ def _check_rack(case: Case) -> None:
         )
     if rack.system == "riggenbach":  # the ladder's rungs and cheeks
         check_ladder(case)
-    errors = (rack.joint_pitch_tolerance, rack.temperature_difference, rack.height_tolerance)
+    errors = (rack.joint_pitch_tolerance, rack.temperature_difference, rack.height_tolerance,
+              rack.lateral_tolerance)
     bar_teeth = round(rack.bar_length / g.pitch)  # read only with a rack error set
     if any(errors) and abs(bar_teeth * g.pitch - rack.bar_length) > GEOMETRY_TOLERANCE:
         raise CaseError(

@@ -196,3 +196,43 @@ def test_error_offsets_compress_the_mesh_as_a_displaced_rack():
             np.testing.assert_allclose(out[:, 1, 4 + 2 * j + m], fac * math.cos(alpha) * e,
                                        rtol=1e-12, atol=1e-18)
     assert np.count_nonzero(out[:, :, 0:4]) == 0  # no height error here: nothing on MD, MR
+
+
+def test_contact_width_factor_plain_formula():
+    from rackdyn.rom.contact.lamella_mesh import contact_width_factor
+
+    assert contact_width_factor(0.0, 0.0, 0.06) == 1.0
+    assert contact_width_factor(-0.003, 0.001, 0.06) == pytest.approx(1 - 0.002 / 0.06,
+                                                                      rel=1e-15)
+    assert contact_width_factor(0.0009, 0.001, 0.06) == 1.0  # within the overhang
+    assert contact_width_factor(0.08, 0.0, 0.06) == 0.0  # off the rack
+
+
+def test_lateral_offset_narrows_the_contact(series):
+    """Lateral tolerance 2 mm, no overhang, smooth track (the pinion stays on the track's
+    centre to micrometres): the run's mesh stiffness is the table's times
+    1 - |y_rack(x)| / width at the pinion's position (Strub: 60 mm; Abt: each 25 mm disc);
+    with an overhang above every offset the run is the ideal rack's, bit for bit."""
+    from rackdyn.fem.lamellae import lamella_curves as curves_of
+    from rackdyn.rom.contact.lamella_mesh import lamella_stiffness
+    from rackdyn.rom.stiffness.lamellae import lamella_series
+
+    case = LUMPED.replace("rack", lateral_tolerance=2e-3)
+    h = _run(case, series, 2.0).histories
+    x = h["pinion_rack_position"].sel(pinion=1).values
+    w = h["mesh_stiffness"].sel(pinion=1).values / series.evaluate_space(x)
+    ref = 1 - np.abs(rack_errors(case).lateral(x)[0]) / 0.06
+    assert w.min() < 0.99  # measured 0.974
+    assert np.max(np.abs(w - ref)) < 5e-4  # measured 9.4e-5
+    abt = (load_case("examples/abt_two_lamellae.toml").replace("track", model="lumped")
+           .replace("operation", time_step=1e-4).replace("rack", lateral_tolerance=2e-3))
+    k = lamella_stiffness(lamella_series(_quiet(curves_of, abt, "analytical"), abt), abt)
+    h = _run(abt, k, 2.0).histories
+    x = h["pinion_rack_position"].sel(pinion=1).values
+    w = h["mesh_stiffness"].sel(pinion=1).values / k.evaluate_space(x)
+    ref = 1 - np.abs(rack_errors(abt).lateral(x)[0]) / 0.025
+    assert np.max(np.abs(w - ref)) < 1.1e-3  # measured 2.2e-4
+    a = _run(LUMPED, series, 0.3, irregularity=True)
+    b = _run(LUMPED.replace("rack", lateral_tolerance=2e-3, pinion_face_overhang=50e-3),
+             series, 0.3, irregularity=True)
+    np.testing.assert_array_equal(a.record, b.record)

@@ -38,11 +38,31 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from rackdyn.fem.load_sharing import disc_load_sharing
 
 from .mesh_force import TABLE_POINTS_PER_PERIOD, LoopTable, tabulate_stiffness
 
-__all__ = ["LamellaLoopTable", "LamellaStiffness", "lamella_stiffness"]
+__all__ = ["LamellaLoopTable", "LamellaStiffness", "contact_width_factor", "lamella_stiffness"]
+
+
+@njit(cache=True)
+def contact_width_factor(offset: float, overhang: float, width: float) -> float:
+    """Share of a disc's contact width left when the rack is offset laterally (compiled).
+
+    ``offset`` m: the rack's lateral offset relative to the pinion (rackdyn.rom.track.
+    rack_errors); ``overhang`` m: how far the pinion face reaches past the rack (lamella) on
+    each side; ``width`` m: the lamella's (contact) width. The rack's edge moves
+    ``max(0, |offset| - overhang)`` inside the face; the mesh's stiffness and damping are taken
+    proportional to the contact width (each analytical term is an integral over the width,
+    docs/theory/rack_systems.md), so the factor is ``1 - max(0, |offset| - overhang) / width``,
+    clipped to [0, 1].
+    """
+    lost = abs(offset) - overhang
+    if lost <= 0.0:
+        return 1.0
+    f = 1.0 - lost / width
+    return f if f > 0.0 else 0.0
 
 
 @dataclass(frozen=True, eq=False)

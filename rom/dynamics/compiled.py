@@ -52,6 +52,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from rackdyn.rom.contact.lamella_mesh import contact_width_factor
 from rackdyn.rom.contact.mesh_force import mesh_force, table_stiffness
 from rackdyn.rom.contact.wheel_rail import creep_forces_at, flange_force, hertz_force_and_cube_root
 from rackdyn.rom.track.excitation import ramp_scalar, spline_slope, spline_value
@@ -82,12 +83,13 @@ __all__ = [
 
 LAYOUT_FIELDS = ("n", "n_pinions", "X", "V", "FC", "NF", "FL", "MZ", "FM", "KM", "A", "DFC",
                  "QC", "HZ", "LAT", "CR", "MD", "MR", "MX", "nq", "size",
-                 "n_lamellae", "FJ", "EJ", "EJR")
+                 "n_lamellae", "FJ", "EJ", "EJR", "KW", "n_kw")
 """Order of the integer layout vector (slice starts; HZ..MX and EJ, EJR are offsets inside
 QC)."""
 
 # One mesh per lamella (rackdyn.rom.contact.lamella_mesh): positions in the layout vector.
-L_NJ, L_FJ, L_EJ, L_EJR = (LAYOUT_FIELDS.index(f) for f in ("n_lamellae", "FJ", "EJ", "EJR"))
+L_NJ, L_FJ, L_EJ, L_EJR, L_KW, L_NKW = (LAYOUT_FIELDS.index(f) for f in (
+    "n_lamellae", "FJ", "EJ", "EJR", "KW", "n_kw"))
 
 WHEEL_PARAMETERS = ("hertz_g", "reference_load", "f11", "f22", "f23", "f33", "friction",
                     "flange_clearance", "flange_stiffness", "relaxation_rate")
@@ -144,12 +146,16 @@ class MeshTable(NamedTuple):
     """The mesh stiffness as periodic tables (rackdyn.rom.contact.mesh_force.LoopTable):
     period m, step m, ``values`` (J, points) N/m -- one row for the single mesh, one per
     lamella for one mesh per lamella (rackdyn.rom.contact.lamella_mesh.LamellaLoopTable) --
-    and ``damping_share`` (J,) each lamella's part of the pinion's mesh damping."""
+    and ``damping_share`` (J,) each lamella's part of the pinion's mesh damping; ``widths``
+    (J,) m each table's contact width and ``overhang`` m the pinion face's past the rack
+    (the rack's lateral offset, rackdyn.rom.contact.lamella_mesh.contact_width_factor)."""
 
     period: float
     step: float
     values: np.ndarray
     damping_share: np.ndarray
+    widths: np.ndarray
+    overhang: float
 
 
 class Record(NamedTuple):
@@ -250,23 +256,30 @@ def row_contact(row, li, wp, cm, side, mesh):
             row_lamellae(row, li, j, cm[j], mesh)
             continue
         k = table_stiffness(row[mx + j], mesh.period, mesh.step, mesh.values[0])
+        c = cm[j]
+        if li[L_NKW] > 0:  # the rack's lateral offset narrows the contact
+            w = contact_width_factor(row[qc0 + li[L_KW] + j], mesh.overhang, mesh.widths[0])
+            k, c = w * k, w * c
         row[km0 + j] = k
-        row[fm0 + j] = mesh_force(row[md + j], row[mr + j], k, cm[j])
+        row[fm0 + j] = mesh_force(row[md + j], row[mr + j], k, c)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def row_lamellae(row, li, j, cm, mesh):
     """Pinion j's meshes, one per lamella (rackdyn.rom.contact.lamella_mesh): disc l's
     compression is the pinion's plus the lamella's rack error (channels EJ, EJR), its force
-    ``mesh_force(delta + e_l, delta' + e_l', k_l(x), w_l c_m)`` into FJ; the pinion's mesh
-    force FM and stiffness KM are the sums over its discs."""
+    ``mesh_force(delta + e_l, delta' + e_l', f_l k_l(x), f_l w_l c_m)`` into FJ (f_l the
+    contact width left by the rack's lateral offset, channel KW, 1 without); the pinion's
+    mesh force FM and stiffness KM are the sums over its discs."""
     n_l, qc0 = mesh.values.shape[0], li[12]
     x, d, r = row[qc0 + li[18] + j], row[qc0 + li[16] + j], row[qc0 + li[17] + j]
     ej, ejr, fj = qc0 + li[L_EJ] + j * n_l, qc0 + li[L_EJR] + j * n_l, li[L_FJ] + j * n_l
+    lateral = row[qc0 + li[L_KW] + j] if li[L_NKW] > 0 else 0.0
     k_sum, f_sum = 0.0, 0.0
     for m in range(n_l):
-        k = table_stiffness(x, mesh.period, mesh.step, mesh.values[m])
-        f = mesh_force(d + row[ej + m], r + row[ejr + m], k, cm * mesh.damping_share[m])
+        w = contact_width_factor(lateral, mesh.overhang, mesh.widths[m])
+        k = w * table_stiffness(x, mesh.period, mesh.step, mesh.values[m])
+        f = mesh_force(d + row[ej + m], r + row[ejr + m], k, w * cm * mesh.damping_share[m])
         row[fj + m] = f
         k_sum += k
         f_sum += f

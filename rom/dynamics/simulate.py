@@ -365,7 +365,8 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
     errors = rack_errors(case)  # None: the ideal rack (rackdyn.rom.track.rack_errors)
     lay0 = base_kernel.layout
     error_channels = {"MD": lay0.MD.start, "MR": lay0.MR.start, "EJ": lay0.EJ.start,
-                      "EJR": lay0.EJR.start, "lamellae": lay0.n_lamellae}
+                      "EJR": lay0.EJR.start, "KW": lay0.KW.start, "n_kw": lay0.n_kw,
+                      "lamellae": lay0.n_lamellae}
 
     def offsets(steps, rough=True):
         """Channel offsets (len(steps), batch, nq) (rackdyn.rom.dynamics.compiled)."""
@@ -376,7 +377,8 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
             times = t_start + st * dt
             add_rack_error_offsets(out, times, v, np.asarray(pin_x, float), errors,
                                    case.gear.pressure_angle, error_channels,
-                                   ramp(times, t_start, settle))
+                                   ramp(times, t_start, settle),
+                                   exc.rack_alignment if irregularity else None)
         return out
 
     off0 = offsets([0], rough=False)[0]  # statics: smooth track

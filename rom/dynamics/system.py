@@ -111,16 +111,22 @@ class Layout:
     FJ: slice = field(default_factory=lambda: slice(0, 0))  # noqa: N815
     EJ: slice = field(default_factory=lambda: slice(0, 0))  # noqa: N815
     EJR: slice = field(default_factory=lambda: slice(0, 0))  # noqa: N815
+    # the rack's lateral offset relative to each pinion (rackdyn.rom.track.rack_errors; in
+    # QC, only with a lateral tolerance): n_kw = n_pinions or 0
+    KW: slice = field(default_factory=lambda: slice(0, 0))  # noqa: N815
+    n_kw: int = 0
 
     @classmethod
-    def of(cls, n: int, n_pinions: int, n_lamellae: int = 1) -> Layout:
+    def of(cls, n: int, n_pinions: int, n_lamellae: int = 1, lateral: bool = False) -> Layout:
         """Layout for n mechanical DOFs, n_pinions pinions and n_lamellae meshes per pinion
-        (one per lamella; 1: the single mesh, no FJ, EJ, EJR)."""
+        (one per lamella; 1: the single mesh, no FJ, EJ, EJR); ``lateral``: the channels KW
+        of the rack's lateral offset."""
         sizes = (("X", n), ("V", n), ("FC", N_CREEP), ("NF", N_WHEELS), ("FL", N_WHEELS),
                  ("MZ", N_WHEELS), ("FM", n_pinions), ("KM", n_pinions), ("A", n),
                  ("DFC", N_CREEP))
         n_disc = n_pinions * n_lamellae if n_lamellae > 1 else 0
-        nq = 5 * N_WHEELS + 3 * n_pinions + 2 * n_disc
+        n_kw = n_pinions if lateral else 0
+        nq = 5 * N_WHEELS + 3 * n_pinions + 2 * n_disc + n_kw
         out, pos = {}, 0
         for name, length in sizes + (("QC", nq), ("FJ", n_disc)):
             out[name] = slice(pos, pos + length)
@@ -128,11 +134,12 @@ class Layout:
         pos_q = 0
         for name, length in (("HZ", N_WHEELS), ("LAT", N_WHEELS), ("CR", 3 * N_WHEELS),
                              ("MD", n_pinions), ("MR", n_pinions), ("MX", n_pinions),
-                             ("EJ", n_disc), ("EJR", n_disc)):
+                             ("EJ", n_disc), ("EJR", n_disc), ("KW", n_kw)):
             out[name] = slice(pos_q, pos_q + length)
             pos_q += length
         return cls(n=n, n_pinions=n_pinions, size=pos, nq=nq,
-                   ne=2 * N_WHEELS + 3 * n_pinions, n_lamellae=int(n_lamellae), **out)
+                   ne=2 * N_WHEELS + 3 * n_pinions, n_lamellae=int(n_lamellae), n_kw=n_kw,
+                   **out)
 
 
 @dataclass(frozen=True, eq=False)
@@ -277,7 +284,7 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float,
         raise ValueError(f"lamellae={lamellae!r} meshes per pinion are not allowed with [rack] "
                          f"lamellae = {case.rack.lamellae}; allowed: 1 or "
                          f"{case.rack.lamellae}")
-    lay = Layout.of(n, n_p, lamellae)
+    lay = Layout.of(n, n_p, lamellae, lateral=case.rack.lateral_tolerance > 0.0)
     names = veh.dof_names + trk.dof_names
 
     mass = np.concatenate([veh.mass, trk.mass])
@@ -398,6 +405,10 @@ def _channels(veh: VehicleModel, con: WheelRailParameters, lay: Layout, speed: f
         e_mat[2 * N_WHEELS + n_p + j, mr] = sa
         e_mat[2 * N_WHEELS + 2 * n_p + j, mx] = 1.0
         cols["FM"][j] = -row
+        if lay.n_kw:  # the rack's offset (added to the offsets) less the pinion's, at the rack
+            at = veh.body_point_rows(pin.carrier, (pin.x, 0.0, pin.centre_height
+                                                   - pin.pitch_radius))
+            disp[lay.KW.start + j, : veh.n_dof] = -at[1]
     return disp, vel, e_mat, c0, cols
 
 
@@ -621,7 +632,11 @@ class BatchKernel:
         values = k.values if k.values.ndim == 2 else k.values[None, :]
         share = getattr(k, "damping_share", None)
         share = np.ones(1) if share is None else np.ascontiguousarray(share, float)
-        return MeshTable(float(k.period), float(k.step), values, share)
+        rack = self.systems[0].case.rack
+        widths = (np.asarray(rack.lamella_thickness, float) if values.shape[0] > 1 else
+                  np.array([sum(rack.lamella_thickness) / rack.lamellae]))
+        return MeshTable(float(k.period), float(k.step), values, share, widths,
+                         float(rack.pinion_face_overhang))
 
     def record(self, hist):
         """The output rows with the record ``hist`` (batch, n_out, records)

@@ -217,6 +217,15 @@ class TrackExcitation:
         self._check(xs)
         return self._z_mean(xs), self._z_mean(xs, 1)
 
+    def rack_alignment(self, x) -> np.ndarray:
+        """The track centre's lateral irregularity y_a = (y_left + y_right) / 2 [m] at x [m]:
+        where the rack, fixed to the sleepers, stands laterally."""
+        xs = np.asarray(x, float)
+        if not self.enabled:
+            return np.zeros_like(xs)
+        self._check(xs)
+        return 0.5 * (self._y_left(xs) + self._y_right(xs))
+
     def coefficient_table(self) -> tuple[float, float, np.ndarray]:
         """(x0 [m], dx [m], coef (5, 4, segments)) of the splines z_left, z_right, y_left,
         y_right, z_v on their uniform grid (the compiled time loop's copy; an empty table for

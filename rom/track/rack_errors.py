@@ -38,6 +38,14 @@ Height: the rack's height relative to the rails at each joint of lamella 1, unif
 their chairs at the ends); one field for all lamellae (one chair holds them). Positive: the
 rack higher.
 
+Lateral offset: the rack's offset relative to the rails (+y: left), drawn and laid like the
+height (``lateral_tolerance_mm``). It does not compress the mesh: it moves the rack's edge
+across the pinion face. The mesh loses the contact width the edge moves inside the face,
+beyond the face's overhang o past the rack on each side (``pinion_face_overhang_mm``), and
+its stiffness and damping scale with the width (rackdyn.rom.contact.lamella_mesh.
+contact_width_factor): the offset goes to the channels KW (the rack's offset minus the
+pinion's lateral displacement at its contact), read by the loop.
+
 With every tolerance and dT zero, :func:`rack_errors` returns None and nothing is added: the
 ideal rack, exactly.
 """
@@ -71,6 +79,7 @@ class RackErrors:
     thermal_strain : - -- alpha_T dT
     height_tolerance : m -- tau_z
     seed : int
+    lateral_tolerance : m -- tau_y
     """
 
     bar_length: float
@@ -80,6 +89,7 @@ class RackErrors:
     thermal_strain: float
     height_tolerance: float
     seed: int
+    lateral_tolerance: float = 0.0
 
     @property
     def lamellae(self) -> int:
@@ -144,12 +154,21 @@ class RackErrors:
     def height(self, x) -> tuple[np.ndarray, np.ndarray]:
         """(z_e(x) m, dz_e/dx -): the rack's height error, straight between lamella 1's
         joints."""
+        return self._joint_field(x, self.height_tolerance, 1)
+
+    def lateral(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """(y_e(x) m, dy_e/dx -): the rack's lateral offset (+y left), straight between lamella
+        1's joints."""
+        return self._joint_field(x, self.lateral_tolerance, 2)
+
+    def _joint_field(self, x, tolerance: float, stream: int):
+        """A field uniform in +-tolerance at lamella 1's joints, straight between."""
         xs = np.asarray(x, float)
-        if not self.height_tolerance:
+        if not tolerance:
             return np.zeros(xs.shape), np.zeros(xs.shape)
         k, a, _ = self._bars(0, xs)
         kk = np.arange(int(k.min()), int(k.max()) + 2)
-        z = self.height_tolerance * (2.0 * self._uniform(1, 0, kk) - 1.0)
+        z = tolerance * (2.0 * self._uniform(stream, 0, kk) - 1.0)
         z0, z1 = z[k - kk[0]], z[k + 1 - kk[0]]
         slope = (z1 - z0) / self.bar_length
         return z0 + slope * (xs - a), slope
@@ -164,7 +183,8 @@ def rack_errors(case: Case) -> RackErrors | None:
     """
     rk = case.rack
     strain = rk.thermal_expansion * rk.temperature_difference
-    if rk.joint_pitch_tolerance == 0.0 and strain == 0.0 and rk.height_tolerance == 0.0:
+    if not (rk.joint_pitch_tolerance or strain or rk.height_tolerance
+            or rk.lateral_tolerance):
         return None
     geo = pinion_rack_geometry(case)
     p = geo.pitch
@@ -180,12 +200,13 @@ def rack_errors(case: Case) -> RackErrors | None:
     n = rk.lamellae
     origins = tuple(o + j * L / n for j, o in enumerate(lamella_offsets(case)))
     return RackErrors(L, p, origins, rk.joint_pitch_tolerance, strain, rk.height_tolerance,
-                      int(rk.error_seed))
+                      int(rk.error_seed), rk.lateral_tolerance)
 
 
 def add_rack_error_offsets(out: np.ndarray, times: np.ndarray, speeds: np.ndarray,
                            pinion_x: np.ndarray, errors: RackErrors, alpha: float,
-                           channels: dict, ramp: tuple[np.ndarray, np.ndarray]) -> None:
+                           channels: dict, ramp: tuple[np.ndarray, np.ndarray],
+                           alignment=None) -> None:
     """Add the rack errors to channel offsets ``out`` (steps, batch, nq) in place.
 
     Parameters
@@ -193,12 +214,17 @@ def add_rack_error_offsets(out: np.ndarray, times: np.ndarray, speeds: np.ndarra
     times : (steps,) s; speeds : (batch,) m/s; pinion_x : (P,) m from the vehicle centre
         (the pinion's rack position x = v t + pinion_x, the reference's, as the irregularity's)
     alpha : rad -- the pressure angle
-    channels : {"MD", "MR", "EJ", "EJR", "lamellae"}: the starts of the channels
-        (rackdyn.rom.dynamics.system.Layout); with one mesh per lamella (lamellae > 1) each
-        lamella's pitch error goes to EJ/EJR (pinion-major), else the lamellae's mean to the
-        pinion's MD/MR
+    channels : {"MD", "MR", "EJ", "EJR", "KW", "n_kw", "lamellae"}: the starts of the
+        channels (rackdyn.rom.dynamics.system.Layout); with one mesh per lamella
+        (lamellae > 1) each lamella's pitch error goes to EJ/EJR (pinion-major), else the
+        lamellae's mean to the pinion's MD/MR; the lateral offset to KW (n_kw > 0: the
+        layout has them)
     ramp : (factor (steps,), its rate (steps,) 1/s) -- the fade-in of the irregularity
         (rackdyn.rom.track.excitation.ramp)
+    alignment : x -> the track's lateral irregularity at the rack [m]
+        (rackdyn.rom.track.excitation.TrackExcitation.rack_alignment), added to KW with the
+        fade-in: the rack follows the track's alignment as it follows its vertical profile
+        (None: a smooth track)
     """
     ca, sa = math.cos(alpha), math.sin(alpha)
     fac, rate = ramp
@@ -209,6 +235,10 @@ def add_rack_error_offsets(out: np.ndarray, times: np.ndarray, speeds: np.ndarra
     f, r = fac[:, None, None], rate[:, None, None]
     z, dz = errors.height(x)
     md, mr = channels["MD"], channels["MR"]
+    if channels.get("n_kw", 0):
+        kw = channels["KW"]
+        y = errors.lateral(x)[0] if alignment is None else errors.lateral(x)[0] + alignment(x)
+        out[:, :, kw:kw + n_p] += f * y
     out[:, :, md:md + n_p] += f * sa * z
     out[:, :, mr:mr + n_p] += sa * (f * dz * v + r * z)
     for m in range(n_l):
