@@ -236,3 +236,22 @@ def test_lateral_offset_narrows_the_contact(series):
     b = _run(LUMPED.replace("rack", lateral_tolerance=2e-3, pinion_face_overhang=50e-3),
              series, 0.3, irregularity=True)
     np.testing.assert_array_equal(a.record, b.record)
+
+
+def test_lateral_channel_is_the_rack_against_the_pinion():
+    """The loop's lateral channel KW: the rack's offset (the offsets) minus the pinion's
+    lateral displacement at the rack's pitch line. The bogie moved 1 m left puts the rack 1 m
+    right of its pinion; the bogie rolled by phi moves the pinion's contact, h below the
+    bogie's centre of gravity, by +h phi (u = theta x r)."""
+    from rackdyn.rom.dynamics.system import build_system
+
+    case = LUMPED.replace("rack", lateral_tolerance=2e-3)
+    sys = build_system(case, 0.1, V30, 1e9)
+    lay = sys.layout
+    assert lay.n_kw == 2 and build_system(LUMPED, 0.1, V30, 1e9).layout.n_kw == 0
+    col = sys.kinematics[: lay.n, lay.KW.start]  # pinion 1, on the front bogie
+    h = case.vehicle.bogie_cg_height - case.track.rack_pitch_line_height
+    assert col[sys.dof("bogie_1.y")] == pytest.approx(-1.0, rel=1e-15)
+    assert col[sys.dof("bogie_1.roll")] == pytest.approx(-h, rel=1e-12)
+    assert col[sys.dof("bogie_2.y")] == 0.0 and np.count_nonzero(sys.kinematics[lay.n:,
+                                                                              lay.KW.start]) == 0
