@@ -196,6 +196,18 @@ def test_error_offsets_compress_the_mesh_as_a_displaced_rack():
             np.testing.assert_allclose(out[:, 1, 4 + 2 * j + m], fac * math.cos(alpha) * e,
                                        rtol=1e-12, atol=1e-18)
     assert np.count_nonzero(out[:, :, 0:4]) == 0  # no height error here: nothing on MD, MR
+    # the lateral offset: the rack's own plus the track's alignment, faded in, on KW
+    lat = LUMPED.replace("rack", lateral_tolerance=2e-3)
+    err3 = rack_errors(lat)
+    out = np.zeros((7, 2, 20))
+    add_rack_error_offsets(out, t, v, pin, err3, alpha,
+                           {"MD": 0, "MR": 2, "EJ": 4, "EJR": 4, "KW": 6, "n_kw": 2,
+                            "lamellae": 1}, (fac, rate), lambda x: 1e-3 * np.sin(x))
+    for j in range(2):
+        x = v[0] * t + pin[j]
+        np.testing.assert_allclose(out[:, 0, 6 + j],
+                                   fac * (err3.lateral(x)[0] + 1e-3 * np.sin(x)),
+                                   rtol=1e-12, atol=1e-18)
 
 
 def test_contact_width_factor_plain_formula():
@@ -225,13 +237,17 @@ def test_lateral_offset_narrows_the_contact(series):
     assert w.min() < 0.99  # measured 0.974
     assert np.max(np.abs(w - ref)) < 5e-4  # measured 9.4e-5
     abt = (load_case("examples/abt_two_lamellae.toml").replace("track", model="lumped")
-           .replace("operation", time_step=1e-4).replace("rack", lateral_tolerance=2e-3))
+           .replace("operation", time_step=1e-4)
+           .replace_sections({"rack": {"lateral_tolerance": 2e-3,
+                                       "lamella_thickness": (0.030, 0.020)}}))
     k = lamella_stiffness(lamella_series(_quiet(curves_of, abt, "analytical"), abt), abt)
     h = _run(abt, k, 2.0).histories
     x = h["pinion_rack_position"].sel(pinion=1).values
-    w = h["mesh_stiffness"].sel(pinion=1).values / k.evaluate_space(x)
-    ref = 1 - np.abs(rack_errors(abt).lateral(x)[0]) / 0.025
-    assert np.max(np.abs(w - ref)) < 1.1e-3  # measured 2.2e-4
+    kl = k.effective(x)  # each disc loses the same width, its own share of it
+    y = np.abs(rack_errors(abt).lateral(x)[0])
+    ref = (kl[0] * (1 - y / 0.030) + kl[1] * (1 - y / 0.020)) / kl.sum(axis=0)
+    w = h["mesh_stiffness"].sel(pinion=1).values / kl.sum(axis=0)
+    assert np.max(np.abs(w - ref)) < 1.1e-3  # measured 2.3e-4 (one width for both: 1.4e-2)
     a = _run(LUMPED, series, 0.3, irregularity=True)
     b = _run(LUMPED.replace("rack", lateral_tolerance=2e-3, pinion_face_overhang=50e-3),
              series, 0.3, irregularity=True)
