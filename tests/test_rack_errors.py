@@ -223,8 +223,9 @@ def test_contact_width_factor_plain_formula():
 def test_lateral_offset_narrows_the_contact(series):
     """Lateral tolerance 2 mm, no overhang, smooth track (the pinion stays on the track's
     centre to micrometres): the run's mesh stiffness is the table's times
-    1 - |y_rack(x)| / width at the pinion's position (Strub: 60 mm; Abt: discs of 30 and 20 mm, each losing its share);
-    with an overhang above every offset the run is the ideal rack's, bit for bit."""
+    1 - |y_rack(x)| / width at the pinion's position (Strub: 60 mm; Abt: discs of 30 and
+    20 mm, each losing its share); with an overhang above every offset the run is the ideal
+    rack's, bit for bit."""
     from rackdyn.fem.lamellae import lamella_curves as curves_of
     from rackdyn.rom.contact.lamella_mesh import lamella_stiffness
     from rackdyn.rom.stiffness.lamellae import lamella_series
