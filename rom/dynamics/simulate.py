@@ -9,7 +9,11 @@
     write_simulation(result, "out/")        # histories.parquet, summary.csv
 
 Units: SI like the case -- ``grade`` is tan(theta) (0.1 for 100 permille), ``speed`` in m/s
-(30 km/h = 8.333 m/s), times in s. ``stiffness`` is anything with
+(30 km/h = 8.333 m/s), times in s. A
+:class:`rackdyn.rom.contact.lamella_mesh.LamellaStiffness` (one stiffness per lamella of a
+staggered rack) runs one mesh per pinion disc and records ``lamella_mesh_force``; the case's
+rack errors (rackdyn.rom.track.rack_errors) are added to the offsets of the mesh channels.
+Otherwise ``stiffness`` is anything with
 ``evaluate_space(x) -> k [N/m]`` (x the rack position of the pinion centre, m): a
 :class:`rackdyn.rom.stiffness.fourier.FourierSeries`, a
 :class:`rackdyn.rom.stiffness.lookup_table.StiffnessTable`, or a
@@ -95,7 +99,8 @@ from rackdyn.rom.dynamics.integrator import (
 )
 from rackdyn.rom.dynamics.system import BatchKernel, CoupledSystem, build_system
 from rackdyn.rom.stiffness.lookup_table import StiffnessTable
-from rackdyn.rom.track.excitation import build_excitation
+from rackdyn.rom.track.excitation import build_excitation, ramp
+from rackdyn.rom.track.rack_errors import add_rack_error_offsets, rack_errors
 
 __all__ = [
     "SimulationResult",
@@ -327,7 +332,9 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
     k_lo, k_hi = stiffness_range(k_obj)
     if k_lo <= 0.0:
         raise ValueError(f"stiffness has minimum {k_lo:.4g} N/m; allowed: k(x) > 0 N/m")
-    systems = [build_system(case, g, v, k0) for g, v in zip(grades, speeds, strict=True)]
+    n_lam = int(getattr(k_fast, "count", 1))  # one mesh per lamella: LamellaStiffness
+    systems = [build_system(case, g, v, k0, n_lam) for g, v in zip(grades, speeds,
+                                                                     strict=True)]
     if channels is not None:
         systems = _select_channels(systems, channels)
     _check_memory(case, systems, duration, dt, output_every, settle, max_memory)
@@ -355,11 +362,23 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
                           float(x0), float(dx), coef, e_ptr, e_idx, e_val,
                           base_kernel.constant_offset)
 
+    errors = rack_errors(case)  # None: the ideal rack (rackdyn.rom.track.rack_errors)
+    lay0 = base_kernel.layout
+    error_channels = {"MD": lay0.MD.start, "MR": lay0.MR.start, "EJ": lay0.EJ.start,
+                      "EJR": lay0.EJR.start, "KW": lay0.KW.start, "n_kw": lay0.n_kw,
+                      "lamellae": lay0.n_lamellae}
+
     def offsets(steps, rough=True):
         """Channel offsets (len(steps), batch, nq) (rackdyn.rom.dynamics.compiled)."""
         st = np.ascontiguousarray(steps, dtype=np.int64)
         out = np.empty((st.size, base_kernel.batch, base_kernel.layout.nq))
         excitation_offsets(out, st, bool(rough and irregularity), exc_data)
+        if errors is not None and rough:  # the rack's errors, faded in as the irregularity
+            times = t_start + st * dt
+            add_rack_error_offsets(out, times, v, np.asarray(pin_x, float), errors,
+                                   case.gear.pressure_angle, error_channels,
+                                   ramp(times, t_start, settle),
+                                   exc.rack_alignment if irregularity else None)
         return out
 
     off0 = offsets([0], rough=False)[0]  # statics: smooth track
