@@ -99,3 +99,16 @@ def test_traffic_missing_from_the_sweep_is_said(small):
     text = "".join(page.parts)
     assert "not in the sweep" in text and "150, 200, 250 permille" in text
     assert not any(p.name == "strength_traffic.csv" for p in page.files)
+
+
+def test_a_case_the_evaluation_refuses_gets_the_reason_not_a_failure(tmp_path):
+    """Abt's two lamellae: the report's sweeps run without strength, the section says why."""
+    from rackdyn.meshes.case import with_overrides
+    from rackdyn.validation.strength_report import add_strength_refusal, strength_refusal
+
+    assert strength_refusal(default_case()) is None
+    reason = strength_refusal(with_overrides(default_case(), {"rack.system": "abt"}))
+    assert reason is not None and "lamellae = 2" in reason
+    page = _Page(tmp_path)
+    add_strength_refusal(page, reason)
+    assert "11. Strength and life" in page.parts[0] and "lamellae = 2" in page.parts[1]

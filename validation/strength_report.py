@@ -33,7 +33,7 @@ import pandas as pd
 from rackdyn.meshes.case import Case
 
 __all__ = ["PARTS", "add_strength_section", "point_damage_table", "traffic_damage_table",
-           "dynamic_factor_table"]
+           "dynamic_factor_table", "strength_refusal", "add_strength_refusal"]
 
 #: The parts of the damage table and their labels.
 PARTS = (("pinion", "pinion"), ("rack_tooth", "rack tooth"),
@@ -41,6 +41,29 @@ PARTS = (("pinion", "pinion"), ("rack_tooth", "rack tooth"),
 
 #: Seconds of the stress histories shown (the end of the record).
 STRESS_WINDOW_S = 0.25
+
+
+def strength_refusal(case: Case) -> str | None:
+    """Why the strength evaluation cannot run for ``case`` (its refusal in words), or None.
+
+    The ISO factors of the case (rackdyn.rom.strength.tooth_factors.stress_factors) refuse
+    what the evaluation is not written for: more than one lamella, a helical or a
+    contact-ratio-2 mesh. The report then runs its sweeps without it and says why
+    (:func:`add_strength_refusal`).
+    """
+    from rackdyn.rom.strength.tooth_factors import stress_factors
+
+    try:
+        stress_factors(case)
+    except ValueError as exc:
+        return str(exc)
+    return None
+
+
+def add_strength_refusal(page, reason: str) -> None:
+    """The section's heading and why the evaluation did not run."""
+    page.h("11. Strength and life")
+    page.p(f"Not evaluated for this case: {reason}.")
 
 
 def _at_grade(case: Case, grade: float) -> Case:

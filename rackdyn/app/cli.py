@@ -311,6 +311,9 @@ def cmd_life(args) -> int:
     case = load_case(args.case)
     if args.traffic is not None:
         case = load_traffic(case, args.traffic)
+    from rackdyn.rom.strength.tooth_factors import stress_factors
+
+    stress_factors(case)  # refuse what the evaluation is not written for, before any work
     sweep_case, grades = traffic_points(case, args.stiffness)
     limits.check_sweep_request(sweep_case, [args.stiffness], grades, [], args.duration,
                                args.workers, args.max_memory, out=args.out, life=True)

@@ -92,11 +92,13 @@ def run_life(case: Case, out_dir, method: str = "analytical", *, duration=None, 
     rackdyn.rom.strength.life.LifeResult
     """
     from rackdyn.rom.strength.life import life_from_summaries, strength_curves
+    from rackdyn.rom.strength.tooth_factors import stress_factors
     from rackdyn.rom.strength.traffic import traffic_weights
 
     from .sweep import collect_life, run_sweep, sweep_points
 
     traffic_weights(case.traffic)  # a hand-made case is checked before any work
+    stress_factors(case)  # and what the evaluation is not written for (Abt lamellae)
     sweep_case, grades = traffic_points(case, method)
     out = Path(out_dir)
     run_sweep(sweep_case, out / "sweep", [method], grades, [], duration=duration, seed=seed,

@@ -263,7 +263,11 @@ def _build(case, out, *, methods, grades, speeds, duration, workers, progress, f
     from rackdyn.rom.stiffness.model import fit_curve
     from rackdyn.validation import sections
     from rackdyn.validation.drive_report import add_drive_section
-    from rackdyn.validation.strength_report import add_strength_section
+    from rackdyn.validation.strength_report import (
+        add_strength_refusal,
+        add_strength_section,
+        strength_refusal,
+    )
     from rackdyn.validation.study_report import add_study_sections
     from rackdyn.validation.track_comparison import add_track_sections
 
@@ -298,9 +302,11 @@ def _build(case, out, *, methods, grades, speeds, duration, workers, progress, f
     _stage("sweeps (grade and speed, every method)", t0)
     ref = [OperatingPoint(m, op.grade, op.speed) for m in methods]
     kept = None if full_histories else FIGURE_VARIABLES
+    refusal = strength_refusal(case)  # e.g. Abt lamellae: the sweeps run without strength
     table = run_sweep(case, out / "sweep", methods, grades, speeds, duration=duration,
                       workers=workers, progress=progress, stiffness=series, keep_histories=ref,
-                      history_variables=kept, fresh=fresh, max_memory=max_memory, life=True)
+                      history_variables=kept, fresh=fresh, max_memory=max_memory,
+                      life=refusal is None)
     page.files.append(out / "sweep" / "sweep.csv")
     _stage("mesh force spectra", t0)
     sections.mesh_spectra_section(page, case, geo, {
@@ -335,9 +341,12 @@ def _build(case, out, *, methods, grades, speeds, duration, workers, progress, f
                                                   workers=workers, progress=progress))
 
     _stage("strength and life", t0)
-    _, membership = sweep_points(case, methods, grades, speeds)
-    add_strength_section(page, case, collect_life(out / "sweep", membership),
-                         read_histories(histories_path(out / "sweep", ref[0])))
+    if refusal is None:
+        _, membership = sweep_points(case, methods, grades, speeds)
+        add_strength_section(page, case, collect_life(out / "sweep", membership),
+                             read_histories(histories_path(out / "sweep", ref[0])))
+    else:
+        add_strength_refusal(page, refusal)
     if rack_systems:  # only when asked, or for a case whose rack is not Strub
         from rackdyn.validation.rack_systems_report import add_rack_systems_section
 
