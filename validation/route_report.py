@@ -75,13 +75,14 @@ def route_figures(result, route, path) -> Path:
     ax.set_ylabel("elevation [m]")
     ax.set_title(f"{route.name}: profile (rack sections shaded)")
     ax = axes[1]
-    for sec in route.sections:
-        ax.plot([sec.start, sec.end], [3.6 * sec.schedule.speed] * 2, color="tab:blue", lw=2)
+    for k, sec in enumerate(route.sections):
+        ax.plot([sec.start, sec.end], [3.6 * sec.schedule.speed] * 2, color="tab:blue", lw=2,
+                label="section target speed (run if uphill)" if k == 0 else None)
     prof = speed_profile(route)
-    ax.plot(prof.chainage, 3.6 * prof.speed, color="tab:gray", lw=1, ls="--")
+    ax.plot(prof.chainage, 3.6 * prof.speed, color="tab:gray", lw=1, ls="--",
+            label="schedule reference speed (not run)")
     ax.set_ylabel("speed [km/h]")
-    ax.legend(["section target speed (run)", "schedule reference (not run)"], loc="best",
-              fontsize=8)
+    ax.legend(loc="best", fontsize=8)
     ax = axes[2]
     h = result.histories
     if "mesh_force_mean" in h:

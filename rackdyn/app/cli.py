@@ -240,6 +240,30 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def cmd_route(args) -> int:
+    from rackdyn.meshes.route import load_route
+
+    from . import limits
+    from .route import run_route
+
+    limits.check_output(args.out, kind="dir")
+    case = load_case(args.case)
+    route = load_route(args.route)
+    res = run_route(route, case, args.out, stiffness=args.stiffness, seed=args.seed,
+                    progress=True, full_histories=args.full_histories,
+                    max_memory=args.max_memory)
+    run = res.summary[res.summary["simulated"]]
+    print(f"route {route.name!r}: {len(res.summary)} sections, {len(run)} run, "
+          f"{res.simulated_time:.1f} s simulated in {res.wall_time:.1f} s "
+          f"({res.real_time_factor:.1f} times real time)")
+    skipped = res.summary[~res.summary["simulated"]]
+    if len(skipped):
+        print(f"  not run (downhill): sections {', '.join(str(i) for i in skipped['section'])}")
+    for p in res.paths.values():
+        print(f"  wrote {p}")
+    return 0
+
+
 def cmd_sweep(args) -> int:
     from . import limits
 
@@ -373,6 +397,20 @@ def build_parser() -> argparse.ArgumentParser:
     _add_max_memory(p)
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("route", help="run the vehicle along a line, section by section "
+                       "(steady runs; curves and vertical curves quasi-static)")
+    _add_case(p)
+    p.add_argument("route", metavar="ROUTE.toml", help="route file (TOML, or a CSV of sections)")
+    p.add_argument("--stiffness", default="analytical", metavar="|".join(METHODS) + "|FILE",
+                   help="stiffness method, or a curve CSV as written by `rackdyn stiffness`")
+    p.add_argument("--seed", type=_key_type("operation", "seed"), metavar="N",
+                   help="irregularity seed of the first section (section k: N + k - 1)")
+    p.add_argument("--full-histories", action="store_true",
+                   help="also write every section's full-rate histories (sections/NN/)")
+    _add_max_memory(p)
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.set_defaults(func=cmd_route)
 
     p = sub.add_parser("sweep", help="grade and speed sweeps for each stiffness method")
     _add_case(p)
