@@ -7,6 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import xarray as xr
+
 from rackdyn.app.cli import main
 
 HEAD = """
@@ -175,8 +176,9 @@ def test_outputs_and_units(steady_run):
 def test_downhill_section_is_reported_not_run(tmp_path):
     """A downhill section is not run (the time loop climbs): its row says so, the
     quasi-static figures are there, the dynamic ones are NaN."""
-    from rackdyn.app.route import run_route
     from rackdyn.meshes.case import default_case
+
+    from rackdyn.app.route import run_route
 
     path = _route(tmp_path, """
         [[section]]

@@ -61,6 +61,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
 from rackdyn.meshes.case import Case
 from rackdyn.meshes.files import atomic_write, deferred_writes
 from rackdyn.meshes.route import Route, RouteError, Section, load_route
@@ -268,12 +269,13 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
     rackdyn.meshes.route.RouteError
         A route the vehicle cannot run, naming the section.
     """
+    from tqdm.auto import tqdm
+
     from rackdyn.rom.contact.mesh_force import mean_stiffness
     from rackdyn.rom.dynamics.integrator import single_thread_blas
     from rackdyn.rom.dynamics.simulate import simulate_batch, write_histories
     from rackdyn.rom.stiffness.model import stiffness_model
     from rackdyn.rom.vehicle.drive import check_adhesion
-    from tqdm.auto import tqdm
 
     if not isinstance(route, Route):
         route = load_route(route)
