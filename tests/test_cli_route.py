@@ -95,26 +95,32 @@ name = "steady"
 length_m = 5.0
 grade_permille = 100.0
 traction = "rack"
+[[section]]
+name = "second stretch"
+length_m = 5.0
+grade_permille = 100.0
+traction = "rack"
 """
 
 
 @pytest.fixture(scope="module")
 def steady_run(tmp_path_factory):
-    """One straight rack section of 5 m at 18 km/h (1 s) by ``rackdyn route``, and the same
-    operating point by ``rackdyn simulate``."""
+    """Two straight rack sections of 5 m at 18 km/h (1 s each) by ``rackdyn route``, and the
+    same operating points by ``rackdyn simulate`` (seeds 7 and 8)."""
     tmp = tmp_path_factory.mktemp("steady")
     path = _route(tmp, STEADY)
     assert main(["route", str(path), "--out", str(tmp / "route"), "--seed", "7"]) == 0
-    assert main(["simulate", "--grade", "100", "--speed", "18", "--duration", "1",
-                 "--seed", "7", "--out", str(tmp / "sim")]) == 0
+    for name, seed in (("sim", "7"), ("sim2", "8")):
+        assert main(["simulate", "--grade", "100", "--speed", "18", "--duration", "1",
+                     "--seed", seed, "--out", str(tmp / name)]) == 0
     return tmp
 
 
-def _sim_summary(tmp):
+def _sim_summary(tmp, name="sim"):
     """summary.csv below its header of metadata (a metadata value may span lines)."""
     import io
 
-    text = (tmp / "sim" / "summary.csv").read_text()
+    text = (tmp / name / "summary.csv").read_text()
     table = text[text.index("\nquantity,") + 1:]
     return pd.read_csv(io.StringIO(table), index_col="quantity")
 
@@ -130,29 +136,72 @@ def test_steady_section_reproduces_simulate(steady_run):
     assert row["mesh_force_mean_N"] == pytest.approx(mesh["mean"].max(), rel=5e-3)
     # measured: identical to the last digit (the same run)
     assert row["mesh_force_rms_N"] == pytest.approx(mesh["rms_about_mean"].max(), rel=1e-12)
+    # the second section is the next stretch of track: seed + 1
+    sim2 = _sim_summary(steady_run, "sim2")
+    mesh2 = sim2.loc[[n for n in sim2.index if n.startswith("mesh_force_")]]
+    assert route.iloc[1]["mesh_force_rms_N"] == pytest.approx(mesh2["rms_about_mean"].max(),
+                                                              rel=1e-12)
+
+
+def test_section_safety_figures_are_the_standards_on_the_same_run(steady_run):
+    """The route's EN 14363 and GB 5599 figures are those of rackdyn.rom.analysis.en14363 and
+    gb5599 applied to ``rackdyn simulate``'s histories of the same run (stored in single
+    precision: measured 5.4e-8 relative at most)."""
+    from rackdyn.meshes.case import default_case
+    from rackdyn.rom.analysis.en14363 import (
+        derailment_ratio_assessment,
+        track_shift_force_assessment,
+    )
+    from rackdyn.rom.analysis.gb5599 import (
+        static_wheel_loads,
+        wheel_load_reduction_rate_static,
+    )
+    from rackdyn.rom.dynamics.simulate import read_histories
+
+    h = read_histories(steady_run / "sim" / "histories.parquet")
+    t = h["time"].values
+    y = h["wheel_lateral_force"].transpose("wheelset", "side", "time").values
+    q = h["wheel_vertical_force"].transpose("wheelset", "side", "time").values
+    s = 5.0 * t
+    dt = t[1] - t[0]
+    p0 = static_wheel_loads(default_case())
+    row = pd.read_csv(steady_run / "route" / "route_summary.csv").iloc[0]
+    yq = derailment_ratio_assessment(y, q, s, dt)
+    sy = track_shift_force_assessment(y[:, 0], y[:, 1], s, dt, 2 * p0)
+    rr = wheel_load_reduction_rate_static(q, p0[:, None, None])
+    assert row["en14363_derailment_ratio_2m_max"] == pytest.approx(
+        np.nanmax(yq.estimated_maximum), rel=3e-7)
+    assert row["en14363_track_shift_force_2m_max_N"] == pytest.approx(
+        np.max(sy.estimated_maximum), rel=3e-7)
+    assert row["wheel_load_reduction_rate_static_max"] == pytest.approx(np.max(rr), rel=3e-7)
 
 
 def test_steady_section_histories_against_simulate(steady_run):
     """The binned histories along distance hold the simulate run's extremes and mean: the
     largest bin maximum is the record's maximum, the bins' means average to the record's mean
-    (bins of equal sample count up to one sample; measured 2e-5 relative)."""
+    (bins of equal sample count up to one sample; measured 6.7e-6 relative; the extremes
+    equal, both files single precision)."""
     from rackdyn.rom.dynamics.simulate import read_histories
 
     sim = read_histories(steady_run / "sim" / "histories.parquet")
-    with xr.open_dataset(steady_run / "route" / "route_histories.nc") as h:
-        h = h.load()
+    with xr.open_dataset(steady_run / "route" / "route_histories.nc") as whole:
+        whole = whole.load()
+    h = whole.isel(distance=whole["section"].values == 0)
     for pin in (1, 2):
         rec = sim["mesh_force"].sel(pinion=pin).values
         assert float(h["mesh_force_max"].sel(pinion=pin).max()) == pytest.approx(
-            rec.max(), rel=1e-6)  # float32 in the file
+            rec.max(), rel=1.2e-7)  # one float32 step; measured 0
         assert float(h["mesh_force_min"].sel(pinion=pin).min()) == pytest.approx(
-            rec.min(), rel=1e-6)
+            rec.min(), rel=1.2e-7)
         assert float(h["mesh_force_mean"].sel(pinion=pin).mean()) == pytest.approx(
-            rec.mean(), rel=1e-4)
+            rec.mean(), rel=3.4e-5)
     d = h["distance"].values
     assert d[0] == pytest.approx(0.25) and d[-1] == pytest.approx(4.75)
-    # the route's clock: time at each bin centre is its distance over the speed
-    np.testing.assert_allclose(h["time"].values, d / 5.0, rtol=0, atol=2e-4)
+    # the route's clock: time at each bin centre is its distance over the speed, on through
+    # the second section
+    d = whole["distance"].values
+    assert d[-1] == pytest.approx(9.75) and np.all(np.diff(d) > 0)
+    np.testing.assert_allclose(whole["time"].values, d / 5.0, rtol=0, atol=1e-12)  # measured 2e-16
     assert h["mesh_force_max"].attrs["units"] == "N"
 
 

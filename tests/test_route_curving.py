@@ -182,3 +182,42 @@ def test_axle_mounted_pinion_follows_its_rail():
     pg = pinion_geometry_along(case, al, centres)
     assert np.all(pg["offset"] == 0.0) and np.all(pg["depth"] == 0.0)
     np.testing.assert_allclose(np.abs(pg["yaw"]), 1.1 / 80.0, rtol=1e-9)
+
+
+def test_pinion_yaw_on_a_transition_and_its_face_load_factor():
+    """On a clothoid (curvature rising by 1/(R L_t) per metre) the chord through the axles at
+    c +- a is yawed against the tangent at the centre by a^2 / (6 R L_t) (Y = k' s^3 / 6 by
+    hand): 1.21 / (6 x 80 x 15) = 0.168 mrad for the frame pinion at the bogie centre, 0 on the
+    circle. K_Hbeta from it with ISO's formula: 1 + psi b cos(alpha) c_gamma_beta / (2 F / b),
+    c_gamma_beta = 0.85 k / b, F the statics' mesh force on 150 permille."""
+    from rackdyn.meshes.geometry import pinion_rack_geometry
+    from rackdyn.rom.vehicle.drive import drive_statics
+
+    case = default_case()
+    c = _rows(case)["curve"]
+    yaw = 1.1**2 / (6 * 80.0 * 15.0)
+    assert c["pinion_yaw_max_mrad"] == pytest.approx(1e3 * yaw, rel=1e-9)
+    geo = pinion_rack_geometry(case)
+    b, f = geo.face_width, drive_statics(case, 0.15).mesh_force
+    k = 1e9
+    by_hand = 1.0 + yaw * b * math.cos(geo.pressure_angle) * (0.85 * k / b) / (2.0 * f / b)
+    assert c["face_load_factor_KHbeta"] == pytest.approx(by_hand, rel=1e-9)
+
+
+def test_cant_moves_the_flange_forces_by_the_unbalanced_force():
+    """In the chord position the difference of the two flange forces takes up the lateral
+    force on the bogie: more cant by du lowers Y_1 - Y_2 by half the vehicle's m g du / b
+    (each bogie half of m a_q, a_q = g I / b), by hand with m = 28,973 kg, b = 1.06 m."""
+    case = default_case()
+    route = parse_route(ROUTE)
+    al = alignment(route, case.track.gauge)
+    sec = route.sections[-1]
+    low = section_geometry(case, al, sec, sec.schedule.speed, 1e9)
+    import dataclasses
+
+    more = dataclasses.replace(sec, cant=sec.cant + 0.030)
+    high = section_geometry(case, al, more, sec.schedule.speed, 1e9)
+    assert low["curving_position"] == high["curving_position"] == "chord position"
+    d_low = low["leading_flange_force_N"] - low["trailing_flange_force_N"]
+    d_high = high["leading_flange_force_N"] - high["trailing_flange_force_N"]
+    assert d_low - d_high == pytest.approx(28973.0 * 9.81 * 0.030 / 1.06 / 2.0, rel=1e-9)
