@@ -71,6 +71,9 @@ def test_heumann_long_wheelbase_limit_by_hand():
         # measured 3e-7 relative (the b = 1e-6 m left in)
         assert cv.leading_flange_force == pytest.approx(2 * MU * Q - lateral / 2, rel=2e-6)
         assert cv.trailing_flange_force == pytest.approx(2 * MU * Q + lateral / 2, rel=2e-6)
+        # the leading outer wheel pushes the rail out by Y_1 less its own friction mu Q
+        assert cv.leading_outer_derailment_ratio == pytest.approx(MU - lateral / (2 * Q),
+                                                                  rel=2e-6)
 
 
 def test_free_running_pole_behind_the_trailing_axle():
@@ -108,6 +111,8 @@ def test_face_load_factor_iso_by_hand():
     assert float(face_load_factor(10e-6, w, c)) == pytest.approx(1.0 + 170.0 / 600.0, rel=1e-12)
     assert float(face_load_factor(50e-6, w, c)) == pytest.approx(math.sqrt(1700.0 / 300.0),
                                                                  rel=1e-12)
+    # below 2 the linear branch: ratio 1.8 gives 1.9 (the root branch would give 1.897)
+    assert float(face_load_factor(1.8 * w / c, w, c)) == pytest.approx(1.9, rel=1e-12)
     # continuous where the branches meet (ratio 2)
     assert float(face_load_factor(2 * w / c, w, c)) == pytest.approx(2.0, rel=1e-12)
     # misalignment across a 60 mm face of a 1 mrad yaw at 20 degrees: 56.38 um by hand
@@ -170,6 +175,14 @@ def test_section_figures_by_hand():
                                                                        rel=1e-12)
     assert c["leading_angle_of_attack_mrad"] == pytest.approx(1e3 * (1.1 + 1.28 / 2.2) / 80,
                                                               rel=1e-12)
+    # the bogie the section hands to Heumann's method: contact points 1.06 m apart (b = 0.53),
+    # the mean static wheel load, mu = 0.3, half the vehicle's unbalanced force
+    from rackdyn.rom.analysis.gb5599 import static_wheel_loads
+
+    q = float(np.mean(static_wheel_loads(default_case())))
+    a_q = c["unbalanced_lateral_acceleration_m_per_s2"]
+    cv = rigid_bogie_curving(80.0, 2.2, 0.53, q, 0.3, 0.008, lateral=-28973.0 * a_q / 2)
+    assert c["leading_flange_force_N"] == pytest.approx(cv.leading_flange_force, rel=1e-12)
 
 
 def test_axle_mounted_pinion_follows_its_rail():
