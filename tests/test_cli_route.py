@@ -216,7 +216,8 @@ def test_outputs_and_units(steady_run):
     assert table.loc[0, "run_time_s"] == pytest.approx(1.0)
     # Prud'homme for the default vehicle: 10 kN + 2 Q0 / 3 with 2 Q0 = 71.06 kN (hand statics,
     # docs/theory/route.md: static wheel load 35.5 kN)
-    assert table.loc[0, "prudhomme_limit_N"] == pytest.approx(10e3 + 2 * 35.53e3 / 3, rel=2e-3)
+    assert table.loc[0, "prudhomme_limit_N"] == pytest.approx(10e3 + 2 * 35.53e3 / 3,
+                                                      rel=2e-4)  # measured 4e-5
     assert (out / "index.html").exists() and (out / "route.png").exists()
     safety = pd.read_csv(out / "route_safety.csv")
     assert {"section", "index", "value", "unit", "limit"} <= set(safety.columns)
