@@ -53,6 +53,7 @@ __all__ = [
     "TrafficSpec",
     "DriveTrainSpec",
     "BrakingSpec",
+    "RackEntrySpec",
     "default_case",
     "default_case_text",
     "load_case",
@@ -379,6 +380,16 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         _k("emergency_build_up_time_s", "s", 1.0, 0.0, 30.0),
         _k("emergency_brake_force_kN", "kN", KN, 0.0, 1e4),
     ),
+    # the rack entry: a sprung and damped entry piece (rackdyn.rom.route.rack_entry)
+    "rack_entry": (
+        _k("entry_teeth", "", 1.0, 0.0, 100.0, kind="int"),
+        _k("piece_mass_kg", "kg", 1.0, 0.0, 1e4, lo_open=True),
+        _k("piece_stiffness_MN_per_m", "MN_per_m", MN, 0.0, 1e5, lo_open=True),
+        _k("piece_damping_kN_s_per_m", "kN_s_per_m", KN, 0.0, 1e5),
+        _k("synchronisation_slip", "", 1.0, 0.0, 0.5),
+        _k("handover_time_s", "s", 1.0, 0.0, 60.0, lo_open=True),
+        _k("drive_time_constant_s", "s", 1.0, 0.0, 60.0, lo_open=True),
+    ),
 }
 
 
@@ -457,12 +468,16 @@ DriveTrainSpec = _make_spec(
 BrakingSpec = _make_spec(
     "braking", "BrakingSpec", "Operation mode (climb or descent), the event from it, brakes."
 )
+RackEntrySpec = _make_spec(
+    "rack_entry", "RackEntrySpec", "The rack entry's sprung and damped entry piece and the "
+    "drive's handover from adhesion to the rack (rackdyn.rom.route.rack_entry)."
+)
 
 _SPEC_CLASSES = {
     "gear": GearSpec, "rack": RackSpec, "supports": SupportSpec, "material": MaterialSpec,
     "vehicle": VehicleSpec, "track": TrackSpec, "operation": OperationSpec,
     "stiffness": StiffnessSpec, "strength": StrengthSpec, "traffic": TrafficSpec,
-    "drive_train": DriveTrainSpec, "braking": BrakingSpec,
+    "drive_train": DriveTrainSpec, "braking": BrakingSpec, "rack_entry": RackEntrySpec,
 }
 
 
@@ -482,6 +497,7 @@ class Case:
     traffic: TrafficSpec
     drive_train: DriveTrainSpec
     braking: BrakingSpec
+    rack_entry: RackEntrySpec
     source: str = "<default>"
 
     def replace(self, section: str, **changes: Any) -> Case:

@@ -61,3 +61,22 @@ def test_page_and_figure_are_written(run):
     # begin after the adhesion section's 4 s
     rack = res.histories.isel(distance=res.histories["section"].values == 1)
     assert float(rack["time"].min()) == pytest.approx(4.0 + 0.25 / 5.0, abs=1e-12)
+
+
+def test_rack_entry_is_simulated_at_the_entry(run):
+    """The rack section entered from adhesion carries the entry's figures (its arrival phase
+    from the section's seed); the sweep file holds 3 speeds x 3 phases, the entry speed among
+    them, each run's steady force the grade load at the entry over cos(alpha)."""
+    from rackdyn.rom.route.rack_entry import arrival_phase
+
+    route, res, out = run
+    row = res.summary.set_index("section").loc[2]
+    seed = default_case().operation.seed + 1  # section 2: index 1
+    assert row["entry_arrival_phase"] == pytest.approx(float(arrival_phase(seed)[0]))
+    assert row["entry_peak_mesh_force_N"] > 0 and row["entry_tooth_strikes"] >= 1
+    assert np.isnan(res.summary.set_index("section").loc[1, "entry_peak_ratio"])
+    sweep = pd.read_csv(out / "rack_entry_sweep.csv")
+    assert len(sweep) == 9 and set(sweep["section"]) == {2}
+    assert sorted(set(np.round(sweep["speed_kmh"], 9))) == [9.0, 18.0, 27.0]
+    np.testing.assert_allclose(sweep["peak_ratio"],
+                               sweep["peak_mesh_force_N"] / sweep["steady_mesh_force_N"])

@@ -75,9 +75,16 @@ from rackdyn.rom.analysis.indices import INDEX_VARIABLES
 from rackdyn.rom.analysis.running_safety import derailment_coefficient
 from rackdyn.rom.route.alignment import Alignment
 from rackdyn.rom.route.checks import adhesion_case, check_route
+from rackdyn.rom.route.rack_entry import arrival_phase, entry_model, simulate_entry
 from rackdyn.rom.route.section_geometry import section_geometry
 
-__all__ = ["HISTORY_BIN_M", "SUMMARY_UNITS", "RouteResult", "run_route", "section_run_case"]
+__all__ = ["ENTRY_PHASES", "ENTRY_SPEED_FACTORS", "HISTORY_BIN_M", "SUMMARY_UNITS",
+           "RouteResult", "rack_entries", "run_route", "section_run_case"]
+
+ENTRY_SPEED_FACTORS = (0.5, 1.0, 1.5)
+"""The entry sweep's speeds, as factors of the entering section's target speed [-]."""
+ENTRY_PHASES = (0.1, 0.5, 0.9)
+"""The entry sweep's arrival tooth phases [-] (:mod:`rackdyn.rom.route.rack_entry`)."""
 
 HISTORY_BIN_M = 0.5
 """Length of track per sample of ``route_histories.nc`` [m] (EN 14363's step of the 2 m
@@ -129,6 +136,39 @@ def section_run_case(case: Case, route: Route, section: Section) -> Case:
     """The case a section runs with: the case itself on rack, :func:`adhesion_case` on an
     adhesion section."""
     return case if section.traction == "rack" else adhesion_case(case, route)
+
+
+def rack_entries(route: Route) -> list[Section]:
+    """The rack sections entered from an adhesion section (where a pinion meets the rack)."""
+    secs = route.sections
+    return [sec for k, sec in enumerate(secs)
+            if k and sec.traction == "rack" and secs[k - 1].traction == "adhesion"]
+
+
+def _entry(case: Case, al: Alignment, sec: Section, k_mean: float, seed: int):
+    """The entry at the section's start: its row figures and the sweep's rows."""
+    grade = float(al.grade(sec.start))
+    model = entry_model(case, k_mean, max(grade, 0.0))
+    v = sec.schedule.speed
+    phase = float(arrival_phase(seed)[0])
+    one = simulate_entry(model, v, phase)
+    row = {"entry_arrival_phase": phase, "entry_peak_mesh_force_N": float(one.peak_force),
+           "entry_peak_ratio": float(one.peak_ratio), "entry_tooth_strikes": int(one.strikes),
+           "entry_settled": bool(one.settled)}
+    speeds = np.array(ENTRY_SPEED_FACTORS)[:, None] * v
+    phases = np.array(ENTRY_PHASES)[None, :]
+    sw = simulate_entry(model, speeds, phases)
+    rows = []
+    for i in range(speeds.shape[0]):
+        for j in range(phases.shape[1]):
+            rows.append({"section": sec.index + 1, "name": sec.name,
+                         "speed_kmh": 3.6 * float(speeds[i, 0]), "arrival_phase": phases[0, j],
+                         "peak_mesh_force_N": float(sw.peak_force[i, j]),
+                         "steady_mesh_force_N": sw.steady_force,
+                         "peak_ratio": float(sw.peak_ratio[i, j]),
+                         "tooth_strikes": int(sw.strikes[i, j]),
+                         "settled": bool(sw.settled[i, j])})
+    return row, rows
 
 
 def _bins(distance: np.ndarray, start: float, end: float, width: float):
@@ -291,7 +331,8 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
                 raise RouteError(f"[{sec.label}] {exc}") from None
     wall0, cpu0 = time.perf_counter(), time.process_time()
     static_load = static_wheel_loads(case)
-    rows, parts, runs = [], [], {}
+    rows, parts, runs, entry_rows = [], [], {}, []
+    entries = {sec.index for sec in rack_entries(route)}
     clock, simulated = 0.0, 0.0
     with single_thread_blas():
         model = stiffness if hasattr(stiffness, "evaluate_space") else \
@@ -307,6 +348,10 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
                    "grade_permille": 1e3 * sec.grade, "speed_kmh": 3.6 * v,
                    "run_time_s": duration}
             row.update(section_geometry(section_run_case(case, route, sec), al, sec, v, k_mean))
+            if sec.index in entries:
+                entry, sweep_rows = _entry(case, al, sec, k_mean, base_seed + sec.index)
+                row.update(entry)
+                entry_rows.extend(sweep_rows)
             if sec.grade < 0.0:
                 row["simulated"] = False
                 row["note"] = "downhill: not run (the time loop climbs)"
@@ -359,6 +404,11 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
                 histories.to_netcdf(tmp, engine="scipy", encoding=enc)
 
             paths["histories"] = atomic_write(out / "route_histories.nc", write_nc)
+            if entry_rows:
+                entry_table = pd.DataFrame(entry_rows)
+                paths["rack_entry"] = atomic_write(
+                    out / "rack_entry_sweep.csv",
+                    lambda tmp: entry_table.to_csv(tmp, index=False))
             for k, res in runs.items():
                 paths[f"section_{k + 1}"] = write_histories(
                     out / "sections" / f"{k + 1:02d}" / "histories.parquet", res)

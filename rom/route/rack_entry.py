@@ -1,0 +1,235 @@
+"""The rack entry: a pinion meeting a sprung and damped entry piece, a short simulation along
+the rack.
+
+A reduced model of its own, along the rack only (not the coupled vehicle-track model of
+:mod:`rackdyn.rom.dynamics`): what the entry's first tooth strikes do to the mesh force, and how
+that depends on the speed and the arrival tooth phase.
+
+Degrees of freedom (x forwards = uphill, SI)
+-------------------------------------------
+* the vehicle, x: mass M (the case's vehicle, :func:`rackdyn.rom.vehicle.bodies.build_vehicle`);
+* the pinion's pitch-line displacement q = r phi: mass m_p = J / r^2 (J the pinion with the
+  reflected drive, ``[vehicle] pinion_inertia_kg_m2``; r the pitch radius);
+* the entry piece, w: the first ``entry_teeth`` teeth of the rack on a carrier of mass m_e held
+  by a spring k_e and a damper c_e along the rack (``[rack_entry]``, typical values). Beyond the
+  entry piece the rack is fixed.
+
+The working flanks close when the pinion has turned more than it rolled by the arrival gap g:
+xi = q - x + w (the pinion's pitch point falls back by q - x, the piece's tooth comes
+forward by w; w only while the pinion is over the entry piece), normal deflection
+delta = (xi - g) cos(alpha), normal force F = k_m delta + c_m d(delta)/dt while positive, else 0
+(contact lost), and on the reverse flank, j_t behind, F_r = k_m delta_r - c_m d(delta)/dt
+with delta_r = -delta - j_t cos(alpha) while positive (j_t the backlash);
+c_m = 2 zeta sqrt(k_m m_eff) with zeta the case's ``mesh_damping_ratio`` and
+1/m_eff = cos^2(alpha) (1/m_p + 1/M). With F_t = (F - F_r) cos(alpha):
+
+    M x'' = F_t + F_a(t) - m g sin(theta) - W
+    m_p q'' = F_d(t) - F_t
+    m_e w'' = -F_t - k_e w - c_e w'              (while the pinion is over the entry piece)
+
+Drive and handover: until the first contact the adhesion drive holds the vehicle at its speed v
+(F_a = m g sin(theta) + W) and the pinion drive holds the pinion's pitch speed at (1 + s) v
+(``synchronisation_slip`` s: the pinion turns a little faster, so that it closes the gap); from
+the first contact the adhesion force ramps down to 0 over ``handover_time_s`` while the pinion
+drive's feed-forward ramps up to the grade load and its speed feedback (gain K = the pinion
+mass over ``drive_time_constant_s``) holds the vehicle's speed v.
+
+The arrival phase
+-----------------
+The arrival tooth phase u in [0, 1) is the position of the pinion's tooth in the rack's tooth
+space when it comes over the entry: the working flanks are g = u j_t apart (j_t the
+circumferential backlash, ``[gear] backlash_mm``). Drawn from the seed
+(:func:`arrival_phase`). **Not modelled:** an arrival tip on tip (outside the play), which real
+entry pieces take up by yielding vertically; here the piece yields along the rack.
+
+Reported (:class:`EntryResult`): the peak normal mesh force, its ratio to the steady force
+after the handover (m g sin(theta) + W) / cos(alpha) (the first pinion alone takes the load;
+the second is still on the approach), the number of tooth strikes (contact onsets) and whether
+the contact has settled (stayed closed over the run's last fifth). **The run covers the entry
+piece only**: it ends when the pinion's centre leaves the piece (or at ``duration`` without a
+piece, ``entry_teeth = 0``: a rigid entry). The transfer onto the fixed rack is not modelled:
+the piece's tooth stands back by its spring's deflection while the fixed rack's next tooth
+does not, and the strike this gives depends on the teeth's contact geometry over the contact
+ratio, which a single contact along the line of action cannot represent. Integrated by the
+semi-implicit Euler method at ``dt`` (stable for omega dt < 2; the default 2e-5 s gives
+omega dt < 0.08 for the stiffest mode, the mesh on the entry piece's mass).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from rackdyn.meshes.case import Case
+from rackdyn.meshes.geometry import pinion_rack_geometry
+from rackdyn.rom.vehicle.bodies import build_vehicle
+from rackdyn.rom.vehicle.traction import grade_force, running_resistance
+
+__all__ = ["SETTLED_SHARE", "EntryModel", "EntryResult", "arrival_phase", "entry_model",
+           "simulate_entry"]
+
+SETTLED_SHARE = 0.2
+"""Share of the run at its end over which an unbroken contact counts as settled [-]."""
+
+
+@dataclass(frozen=True)
+class EntryModel:
+    """Parameters of the entry simulation (SI; module docstring)."""
+
+    vehicle_mass: float
+    pinion_mass: float
+    mesh_stiffness: float
+    mesh_damping_ratio: float
+    pressure_angle: float
+    backlash: float
+    piece_mass: float
+    piece_stiffness: float
+    piece_damping: float
+    piece_length: float
+    grade_load: float
+    synchronisation_slip: float
+    handover_time: float
+    drive_time_constant: float
+
+    @property
+    def effective_mass(self) -> float:
+        """m_eff along the line of action [kg]: 1 / (cos^2(alpha) (1/m_p + 1/M))."""
+        c = math.cos(self.pressure_angle)
+        return 1.0 / (c * c * (1.0 / self.pinion_mass + 1.0 / self.vehicle_mass))
+
+    @property
+    def steady_force(self) -> float:
+        """Normal mesh force after the handover [N]: grade load / cos(alpha)."""
+        return self.grade_load / math.cos(self.pressure_angle)
+
+
+@dataclass(frozen=True)
+class EntryResult:
+    """One entry (or a sweep, arrays of the same shape as the speeds and phases).
+
+    Attributes
+    ----------
+    peak_force : numpy.ndarray
+        Largest normal mesh force on the working flank [N].
+    steady_force : float
+        [N] (:attr:`EntryModel.steady_force`).
+    strikes : numpy.ndarray
+        Contact onsets in the run [-] (the last one the lasting contact when ``settled``).
+    settled : numpy.ndarray of bool
+        The contact stayed closed over the last :data:`SETTLED_SHARE` of the run.
+    first_contact : numpy.ndarray
+        Time of the first contact [s].
+    time, force : numpy.ndarray or None
+        Recorded time [s] and normal mesh force [N] (..., n) when asked for.
+    """
+
+    peak_force: np.ndarray
+    steady_force: float
+    strikes: np.ndarray
+    settled: np.ndarray
+    first_contact: np.ndarray
+    time: np.ndarray | None = None
+    force: np.ndarray | None = None
+
+    @property
+    def peak_ratio(self) -> np.ndarray:
+        """peak_force / steady_force [-]."""
+        return self.peak_force / self.steady_force
+
+
+def entry_model(case: Case, mesh_stiffness: float, grade: float) -> EntryModel:
+    """The entry parameters of a case on the grade tan(theta) [-] with the dynamics' mean mesh
+    stiffness [N/m]."""
+    geo = pinion_rack_geometry(case)
+    e = case.rack_entry
+    mass = build_vehicle(case).total_mass
+    return EntryModel(
+        vehicle_mass=mass, pinion_mass=case.vehicle.pinion_inertia / geo.pitch_radius**2,
+        mesh_stiffness=float(mesh_stiffness), mesh_damping_ratio=case.vehicle.mesh_damping_ratio,
+        pressure_angle=geo.pressure_angle, backlash=case.gear.backlash,
+        piece_mass=e.piece_mass, piece_stiffness=e.piece_stiffness,
+        piece_damping=e.piece_damping, piece_length=e.entry_teeth * geo.pitch,
+        grade_load=grade_force(mass, grade) + running_resistance(case, mass, grade),
+        synchronisation_slip=e.synchronisation_slip, handover_time=e.handover_time,
+        drive_time_constant=e.drive_time_constant)
+
+
+def arrival_phase(seed: int, n: int = 1) -> np.ndarray:
+    """Arrival tooth phases u in [0, 1) drawn from ``seed`` (NumPy's default generator)."""
+    return np.random.default_rng(int(seed)).uniform(0.0, 1.0, size=n)
+
+
+def simulate_entry(model: EntryModel, speed, phase, duration: float | None = None,
+                   dt: float = 2e-5, record_every: int = 0) -> EntryResult:
+    """Run the entry (module docstring) for speeds v [m/s] and phases u [-] (broadcast).
+
+    ``duration`` [s]: the longest run (default the handover time plus 0.5 s); a run with an
+    entry piece ends when the pinion leaves it. ``record_every`` > 0 keeps every n-th step of
+    the normal mesh force (NaN after a run's end).
+    """
+    if duration is None:
+        duration = model.handover_time + 0.5
+    v, u = np.broadcast_arrays(np.asarray(speed, dtype=float), np.asarray(phase, dtype=float))
+    if np.any(v <= 0.0) or np.any((u < 0.0) | (u >= 1.0)):
+        raise ValueError(f"speed must be > 0 m/s and phase in [0, 1); got {speed!r}, {phase!r}")
+    if not (dt > 0.0 and duration > dt):
+        raise ValueError(f"dt = {dt!r} and duration = {duration!r}: need 0 < dt < duration")
+    m = model
+    ca = math.cos(m.pressure_angle)
+    c_mesh = 2.0 * m.mesh_damping_ratio * math.sqrt(m.mesh_stiffness * m.effective_mass)
+    gap = u * m.backlash
+    # each run ends when the pinion leaves the entry piece (module docstring), or at duration
+    t_end = np.minimum(m.piece_length / v, duration) if m.piece_length > 0.0 else \
+        np.full(v.shape, float(duration))
+    on_piece = m.piece_length > 0.0
+    x = np.zeros(v.shape)
+    q = np.zeros(v.shape)
+    w = np.zeros(v.shape)
+    xd, qd, wd = v.copy(), v * (1.0 + m.synchronisation_slip), np.zeros(v.shape)
+    t_contact = np.full(v.shape, np.inf)
+    in_contact = np.zeros(v.shape, dtype=bool)
+    strikes = np.zeros(v.shape, dtype=int)
+    peak = np.zeros(v.shape)
+    open_late = np.zeros(v.shape, dtype=bool)
+    gain = m.pinion_mass / m.drive_time_constant
+    n = int(math.ceil(float(np.max(t_end)) / dt))
+    rec_t, rec_f = [], []
+    for k in range(n):
+        t = k * dt
+        active = t < t_end
+        wk, wdk = (w, wd) if on_piece else (0.0, 0.0)
+        delta = (q - x + wk - gap) * ca
+        rate = (qd - xd + wdk) * ca
+        f = np.where(delta > 0.0, np.maximum(m.mesh_stiffness * delta + c_mesh * rate, 0.0),
+                     0.0)
+        # the reverse flank, j_t behind the working one
+        back = -delta - m.backlash * ca
+        f_rev = np.where(back > 0.0, np.maximum(m.mesh_stiffness * back - c_mesh * rate, 0.0),
+                         0.0)
+        touching = (f > 0.0) & active
+        strikes += touching & ~in_contact
+        in_contact = touching
+        late = active & (t >= (1.0 - SETTLED_SHARE) * t_end)
+        open_late |= late & ~touching
+        t_contact = np.where(touching & np.isinf(t_contact), t, t_contact)
+        peak = np.where(active, np.maximum(peak, f), peak)
+        ft = (f - f_rev) * ca
+        engaged = np.isfinite(t_contact)
+        ramp = np.where(engaged, np.clip((t - t_contact) / m.handover_time, 0.0, 1.0), 0.0)
+        f_adh = m.grade_load * (1.0 - ramp)
+        # the pinion drive: pitch speed (1 + s) v before contact, then the vehicle's speed v
+        speed_fb = np.where(engaged, v - xd, v * (1.0 + m.synchronisation_slip) - qd)
+        f_drive = m.grade_load * ramp + gain * speed_fb
+        xdd = (ft + f_adh - m.grade_load) / m.vehicle_mass
+        qdd = (f_drive - ft) / m.pinion_mass
+        wdd = (-ft - m.piece_stiffness * w - m.piece_damping * wd) / m.piece_mass \
+            if on_piece else 0.0
+        xd, qd, wd = xd + dt * xdd, qd + dt * qdd, wd + dt * wdd
+        x, q, w = x + dt * xd, q + dt * qd, w + dt * wd
+        if record_every and k % record_every == 0:
+            rec_t.append(t)
+            rec_f.append(np.where(active, f, np.nan))
+    time = np.array(rec_t) if record_every else None
+    force = np.moveaxis(np.array(rec_f), 0, -1) if record_every else None
+    return EntryResult(peak, m.steady_force, strikes, ~open_late, t_contact, time, force)

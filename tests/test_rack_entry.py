@@ -1,0 +1,88 @@
+"""The rack entry (rackdyn.rom.route.rack_entry): the first strike against the impact of two
+masses on a spring by hand, the gap closing at the synchronisation speed, the steady force
+after the handover against the grade load, the arrival phase from the seed."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from rackdyn.meshes.case import default_case
+from rackdyn.rom.route.rack_entry import arrival_phase, entry_model, simulate_entry
+
+K_MESH = 7.9e8  # the default analytical curve's mean, N/m
+
+
+@pytest.fixture(scope="module")
+def rigid():
+    """No entry piece (a rigid entry) on 60 permille."""
+    return entry_model(default_case().replace("rack_entry", entry_teeth=0), K_MESH, 0.06)
+
+
+def test_first_strike_is_the_impact_of_two_masses_on_a_spring(rigid):
+    """Undamped, without drive or grade load: the pinion (m_p) meets the rack at the relative
+    speed s v along the pitch line, s v cos(alpha) along the line of action; the two masses
+    M and m_p on the mesh spring k reach F = s v cos(alpha) sqrt(k m_eff),
+    1/m_eff = cos^2(alpha) (1/m_p + 1/M) (energy by hand; measured 3.2e-9 at dt = 1 us)."""
+    m = dataclasses.replace(rigid, mesh_damping_ratio=0.0, grade_load=0.0,
+                            drive_time_constant=1e12)
+    v = 2.0
+    res = simulate_entry(m, v, 0.5, duration=0.1, dt=1e-6)
+    ca = math.cos(m.pressure_angle)
+    m_eff = 1.0 / (ca**2 * (1.0 / m.pinion_mass + 1.0 / m.vehicle_mass))
+    by_hand = m.synchronisation_slip * v * ca * math.sqrt(m.mesh_stiffness * m_eff)
+    assert float(res.peak_force) == pytest.approx(by_hand, rel=1.6e-8)
+    assert res.strikes == 1
+
+
+def test_gap_closes_at_the_synchronisation_speed(rigid):
+    """Before the first contact nothing acts: the working flanks u j_t apart close at s v, so
+    the first contact comes at u j_t / (s v) (to within a step)."""
+    speeds = np.array([5.0, 10.0, 15.0]) / 3.6
+    phases = np.array([0.1, 0.5, 0.9])
+    dt = 2e-5
+    res = simulate_entry(rigid, speeds[:, None], phases[None, :], duration=0.2, dt=dt)
+    by_hand = phases[None, :] * rigid.backlash / (rigid.synchronisation_slip * speeds[:, None])
+    assert np.all(np.abs(res.first_contact - by_hand) <= dt * (1 + 1e-9))
+
+
+def test_steady_force_after_the_handover_is_the_grade_load(rigid):
+    """Once the adhesion has handed over, the pinion alone holds the vehicle on the grade:
+    F cos(alpha) = m g sin(theta) + W (the hand statics of rackdyn.rom.vehicle.traction),
+    the mean over the last 0.5 s of 4 s (measured -7e-4 relative)."""
+    res = simulate_entry(rigid, 10 / 3.6, 0.5, duration=4.0, record_every=50)
+    late = res.force[res.time > 3.5]
+    from rackdyn.rom.vehicle.bodies import build_vehicle
+    from rackdyn.rom.vehicle.traction import grade_force, running_resistance
+
+    case = default_case()
+    mass = build_vehicle(case).total_mass
+    load = grade_force(mass, 0.06) + running_resistance(case, mass, 0.06)
+    assert float(np.mean(late)) == pytest.approx(load / math.cos(rigid.pressure_angle),
+                                                 rel=3.5e-3)
+    assert bool(res.settled)
+
+
+def test_the_sprung_piece_softens_the_entry():
+    """The default entry piece (20 MN/m along the rack, in series with the mesh) gives a
+    smaller peak and fewer strikes than a rigid entry at the same speed and phase."""
+    case = default_case()
+    sprung = simulate_entry(entry_model(case, K_MESH, 0.06), 10 / 3.6, 0.5)
+    rigid = simulate_entry(entry_model(case.replace("rack_entry", entry_teeth=0), K_MESH, 0.06),
+                           10 / 3.6, 0.5)
+    assert float(sprung.peak_force) < float(rigid.peak_force)
+    assert int(sprung.strikes) < int(rigid.strikes)
+
+
+def test_arrival_phase_is_drawn_from_the_seed():
+    a, b = arrival_phase(3, 1000), arrival_phase(3, 1000)
+    assert np.array_equal(a, b) and not np.array_equal(a, arrival_phase(4, 1000))
+    assert np.all((a >= 0.0) & (a < 1.0))
+    assert abs(float(np.mean(a)) - 0.5) < 0.05  # uniform: standard error 0.009
+
+
+def test_bad_arguments_are_refused(rigid):
+    with pytest.raises(ValueError, match="phase in"):
+        simulate_entry(rigid, 1.0, 1.0)
+    with pytest.raises(ValueError, match="speed must be"):
+        simulate_entry(rigid, 0.0, 0.5)
