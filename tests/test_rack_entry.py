@@ -86,3 +86,21 @@ def test_bad_arguments_are_refused(rigid):
         simulate_entry(rigid, 1.0, 1.0)
     with pytest.raises(ValueError, match="speed must be"):
         simulate_entry(rigid, 0.0, 0.5)
+
+
+def test_undamped_pinion_rattles_between_the_flanks_by_hand(rigid):
+    """Undamped and without drive the pinion rebounds from the working flank at s v, crosses
+    the backlash j_t to the reverse flank, rebounds and comes back: a working-flank strike
+    every 2 j_t / (s v) + 2 pi / omega (two half-sine contacts, omega = sqrt(k / m_eff)), the
+    first at u j_t / (s v) = 0.025 s; the period 0.1130 s by hand gives 4 strikes in 0.45 s
+    and 5 in 0.55 s, each of the same peak (energy kept)."""
+    m = dataclasses.replace(rigid, mesh_damping_ratio=0.0, grade_load=0.0,
+                            drive_time_constant=1e12)
+    v = 2.0
+    s = m.synchronisation_slip
+    omega = math.sqrt(m.mesh_stiffness / m.effective_mass)
+    period = 2 * m.backlash / (s * v) + 2 * math.pi / omega
+    first = 0.5 * m.backlash / (s * v)
+    for duration in (0.45, 0.55):
+        res = simulate_entry(m, v, 0.5, duration=duration, dt=1e-5)
+        assert int(res.strikes) == 1 + int((duration - first) // period)
