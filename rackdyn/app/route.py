@@ -30,16 +30,25 @@ What is piecewise, exactly
 * **Downhill sections are not run** (the time loop climbs; a descent needs the descent and
   brake modes of the dynamics): their rows carry the quasi-static figures only, ``simulated``
   false.
+* **The rack entry** (a rack section after an adhesion one) is a short simulation of its own
+  along the rack (:mod:`rackdyn.rom.route.rack_entry`: the pinion meeting the sprung entry
+  piece at an arrival phase drawn from the section's seed, over the entry piece only), at the
+  section's speed and the grade at its start, with a sweep of :data:`ENTRY_SPEED_FACTORS` x
+  :data:`ENTRY_PHASES`.
 
 Outputs (DIR)
 -------------
 ``route_summary.csv``
-    One row per section; every column carries its unit in its name (:data:`SUMMARY_UNITS`).
+    One row per section; every column carries its unit in its name (``_m``, ``_mm``, ``_N``,
+    ``_kmh``, ``_s``, ``_mrad``, ``_m_per_s2``, ``_permille``; none: dimensionless or text).
 ``route_histories.nc``
     Histories along distance (netCDF, xarray): per bin of :data:`HISTORY_BIN_M` of track the
     mean, minimum and maximum of the mesh force and of the wheels' vertical and lateral
     forces, with the time at the bin (the route's clock: the sections' run times added) and
     the section index as coordinates.
+``rack_entry_sweep.csv``
+    Per rack entry, the sweep's runs: speed, arrival phase, peak and steady mesh force, their
+    ratio, tooth strikes, settled.
 ``sections/NN/histories.parquet`` (``full_histories``)
     Every section's full-rate histories as ``rackdyn simulate`` writes them.
 ``index.html`` and figures (:mod:`rackdyn.validation.route_report`).
@@ -78,8 +87,8 @@ from rackdyn.rom.route.checks import adhesion_case, check_route
 from rackdyn.rom.route.rack_entry import arrival_phase, entry_model, simulate_entry
 from rackdyn.rom.route.section_geometry import section_geometry
 
-__all__ = ["ENTRY_PHASES", "ENTRY_SPEED_FACTORS", "HISTORY_BIN_M", "SUMMARY_UNITS",
-           "RouteResult", "rack_entries", "run_route", "section_run_case"]
+__all__ = ["ENTRY_PHASES", "ENTRY_SPEED_FACTORS", "HISTORY_BIN_M", "RouteResult",
+           "rack_entries", "run_route", "section_run_case"]
 
 ENTRY_SPEED_FACTORS = (0.5, 1.0, 1.5)
 """The entry sweep's speeds, as factors of the entering section's target speed [-]."""
@@ -94,9 +103,6 @@ peak is kept however coarse the bins."""
 HISTORY_VARIABLES = ("mesh_force", "wheel_vertical_force", "wheel_lateral_force")
 """Variables of ``route_histories.nc``."""
 
-#: Unit of every column of ``route_summary.csv`` (the suffix of its name).
-SUMMARY_UNITS: dict[str, str] = {}
-
 
 @dataclass(frozen=True, eq=False)
 class RouteResult:
@@ -105,7 +111,7 @@ class RouteResult:
     Attributes
     ----------
     summary : pandas.DataFrame
-        One row per section (columns with their unit in the name, :data:`SUMMARY_UNITS`).
+        One row per section (columns with their unit in the name).
     histories : xarray.Dataset
         Histories along distance (dim ``distance`` [m]; coordinates ``time`` [s], ``section``).
     alignment : rackdyn.rom.route.alignment.Alignment
@@ -229,7 +235,7 @@ def _section_histories(hist, sec: Section, distance: np.ndarray, t0: float, t: n
     return xr.Dataset(data, coords=coords)
 
 
-def _safety(hist, distance, dt, static_load, sec_case: Case) -> dict[str, float]:
+def _safety(hist, distance, dt, static_load) -> dict[str, float]:
     """Running-safety figures of one section's run (module docstring)."""
     y = hist["wheel_lateral_force"].transpose("wheelset", "side", "time").values
     q = hist["wheel_vertical_force"].transpose("wheelset", "side", "time").values
@@ -263,17 +269,6 @@ def _mesh(result) -> dict[str, float]:
     return {"mesh_force_mean_N": float(s.loc[rows, "mean"].max()),
             "mesh_force_rms_N": float(s.loc[rows, "rms_about_mean"].max()),
             "mesh_force_peak_N": peak}
-
-
-_UNITS_BY_SUFFIX = (("_permille", "permille"), ("_kmh", "km/h"), ("_mm", "mm"), ("_m", "m"),
-                    ("_s", "s"), ("_N", "N"), ("_mrad", "mrad"), ("_m_per_s2", "m/s^2"))
-
-
-def _unit(column: str) -> str:
-    for suffix, unit in sorted(_UNITS_BY_SUFFIX, key=lambda x: -len(x[0])):
-        if column.endswith(suffix):
-            return unit
-    return "-"
 
 
 def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
@@ -373,7 +368,7 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
                 distance = sec.start + v * t
                 dt = float(t[1] - t[0]) if t.size > 1 else duration
                 row.update(_mesh(res))
-                row.update(_safety(hist, distance, dt, static_load, sec_case))
+                row.update(_safety(hist, distance, dt, static_load))
                 parts.append(_section_histories(hist, sec, distance, clock, t))
                 if full_histories:
                     runs[sec.index] = res
@@ -383,8 +378,6 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
             bar.update(round(sec.length, 1))
         bar.close()
     summary = pd.DataFrame(rows)
-    for col in summary.columns:
-        SUMMARY_UNITS.setdefault(col, _unit(col) if summary[col].dtype.kind == "f" else "")
     import xarray as xr
 
     histories = xr.concat(parts, dim="distance", join="outer", data_vars="all",
