@@ -40,6 +40,10 @@ name                      what it is (the one implementation it re-exports)
                           case's [traffic]: tidy tables with units (damage per passage and
                           per year, stresses [MPa], S_F, S_H, K_v)
                           (:func:`rackdyn.app.life.run_life`)
+``route``                 ``(route, case, out_dir=None, *, stiffness="analytical", ...)``:
+                          a route (file or :class:`rackdyn.meshes.route.Route`) checked and
+                          run section by section: the per-section summary with units and
+                          the histories along distance (:func:`rackdyn.app.route.run_route`)
 ``build_report``          ``(case, out_dir, methods, *, grades [-], speeds [m/s], duration
                           [s], ...)``: the HTML report, returns the path of ``index.html``
                           (:func:`rackdyn.app.report.build_report`)
@@ -97,6 +101,7 @@ def _version() -> str:
 if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     from rackdyn.app.life import run_life as life
     from rackdyn.app.report import build_report
+    from rackdyn.app.route import run_route as route
     from rackdyn.app.sweep import run_sweep as sweep
     from rackdyn.fem.methods import stiffness_curve
     from rackdyn.meshes.case import Case, CaseError, default_case, load_case
@@ -123,6 +128,7 @@ _API = {
     "sweep": ("rackdyn.app.sweep", "run_sweep"),
     "build_report": ("rackdyn.app.report", "build_report"),
     "life": ("rackdyn.app.life", "run_life"),
+    "route": ("rackdyn.app.route", "run_route"),
     "geometry_summary": ("rackdyn.meshes.geometry", "geometry_summary"),
     "drive_statics": ("rackdyn.rom.vehicle.drive", "drive_statics"),
     "static_mesh_force": ("rackdyn.rom.analysis.statics", "static_mesh_force"),
@@ -136,6 +142,7 @@ _API = {
 __all__ = [
     "__version__", "load_case", "default_case", "Case", "CaseError", "geometry",
     "stiffness_curve", "fit_series", "simulate", "sweep", "build_report", "life",
+    "route",
     "geometry_summary",
     "drive_statics", "static_mesh_force", "simulation_indices", "amplitude_spectrum",
     "channel_spectrum", "find_mesh_peaks", "bay_summary",

@@ -12,7 +12,7 @@ import pytest
 import rackdyn
 
 API = ["load_case", "default_case", "Case", "CaseError", "geometry", "stiffness_curve",
-       "fit_series", "simulate", "sweep", "build_report", "life", "geometry_summary",
+       "fit_series", "simulate", "sweep", "build_report", "life", "route", "geometry_summary",
        "drive_statics",
        "static_mesh_force", "simulation_indices", "amplitude_spectrum", "channel_spectrum",
        "find_mesh_peaks", "bay_summary"]
