@@ -312,6 +312,19 @@ def test_write_simulation_writes_both_files_atomically(tmp_path):
     assert isinstance(res, SimulationResult)
 
 
+def test_summary_metadata_stays_on_comment_lines(tmp_path):
+    """A metadata value with line breaks (a Fourier series' repr) stays on its '# key:'
+    line, so that pandas' comment='#' reads the table."""
+    res = simulate(CASE, 1e9, duration=0.02, progress=False)
+    res.metadata["note"] = "first line\nsecond line"
+    path = write_simulation(res, tmp_path / "run")["summary"]
+    lines = path.read_text().splitlines()
+    header = next(i for i, line in enumerate(lines) if not line.startswith("#"))
+    assert "# note: first line second line" in lines[:header]
+    summary = pd.read_csv(path, comment="#", index_col=0)
+    assert len(summary) == len(res.summary)
+
+
 def test_histories_parquet_is_the_file_pandas_conversion_writes(tmp_path):
     """write_histories builds the Arrow table over the NumPy columns: the file holds the
     table pyarrow's own pandas conversion makes of the wide table in the file's precision
