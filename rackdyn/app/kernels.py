@@ -33,7 +33,7 @@ def _simulations(model: str) -> Callable[[], None]:
         import warnings
 
         from rackdyn.meshes.case import default_case
-        from rackdyn.rom.analysis.indices import index_channels
+        from rackdyn.rom.analysis.indices import INDEX_VARIABLES
         from rackdyn.rom.analysis.statics import static_channels
         from rackdyn.rom.dynamics.simulate import simulate_batch
         from rackdyn.rom.stiffness.model import stiffness_model
@@ -42,7 +42,7 @@ def _simulations(model: str) -> Callable[[], None]:
         series = stiffness_model(case, "iso")  # a Fourier series, as the commands give
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            for channels in (None, index_channels):  # what simulate and a sweep record
+            for channels in (None, INDEX_VARIABLES):  # what simulate and a sweep record
                 simulate_batch(case, series, duration=0.01, settling_time=0.005,
                                progress=False, channels=channels)
             op = case.operation
