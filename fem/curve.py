@@ -23,11 +23,14 @@ import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 from rackdyn.meshes.files import atomic_write_text
 from rackdyn.meshes.geometry import PinionRackGeometry
+
+if TYPE_CHECKING:  # pandas is imported where a table is read or made
+    import pandas as pd
 
 __all__ = ["CurveFileError", "StiffnessCurve", "curve_positions", "default_bay", "positions_for",
            "read_curve_csv"]
@@ -125,6 +128,8 @@ class StiffnessCurve:
 
     def to_dataframe(self) -> pd.DataFrame:
         """The curve as a table with units in the column names."""
+        import pandas as pd
+
         cols = {"position_m": self.position, "pairs_in_contact": self.pairs_in_contact}
         for i in range(self.pair_stiffness.shape[1]):
             cols[f"pair_{i + 1}_stiffness_N_per_m"] = self.pair_stiffness[:, i]
@@ -152,6 +157,8 @@ MAX_STIFFNESS_N_PER_M = 1e12
 def _column(df: pd.DataFrame, col: str, where: str, lo: float, hi: float, *,
             lo_open: bool = False, whole: bool = False) -> np.ndarray:
     """One column as floats, every cell a finite number in [lo, hi] (lo excluded if open)."""
+    import pandas as pd
+
     values = pd.to_numeric(df[col], errors="coerce").to_numpy(dtype=float)
     bad = ~np.isfinite(values)
     bad |= (values <= lo) if lo_open else (values < lo)
@@ -179,6 +186,8 @@ def read_curve_csv(path, pitch: float = math.nan, support_spacing: float = math.
     stiffness >= 0, load share from 0 to 1, pairs in contact a whole number from 0 to 10).
     Every refusal is a :class:`CurveFileError` naming the file, the column and the row.
     """
+    import pandas as pd
+
     path = Path(path)
     where = f"stiffness file {str(path)!r}"
     try:

@@ -48,7 +48,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 __all__ = ["RackBeam", "BeamSection", "build_rack_beam", "build_section_beam",
            "shear_coefficient"]
@@ -230,6 +229,8 @@ def build_section_beam(length, section: BeamSection, axis_y, support_positions, 
     for d in range(bw + 1):
         banded[bw - d, d:] = np.diagonal(Kf, offset=d)
     try:
+        import scipy.linalg  # here: importing the module needs no scipy.linalg
+
         Ff = scipy.linalg.solveh_banded(banded, np.eye(nf), check_finite=False)
     except np.linalg.LinAlgError:
         raise ValueError(

@@ -62,6 +62,32 @@ def test_smooth_track_and_range_check():
         rough.rack_profile([100.0])
 
 
+def test_solve_tridiagonal_is_lapacks_banded_solve():
+    """The spline's tridiagonal solve (no scipy.linalg import) against LAPACK's banded LU
+    (scipy.linalg.solve_banded, the independent reference) on the not-a-knot matrix of the
+    spline and on a random diagonally dominant one; and the residual of the system."""
+    from rackdyn.rom.track.excitation import solve_tridiagonal
+    from scipy.linalg import solve_banded
+
+    rng = np.random.default_rng(7)
+    for n in (4, 7, 5000):
+        spline = (np.r_[np.ones(n - 2), 2.0], np.r_[1.0, np.full(n - 2, 4.0), 1.0],
+                  np.r_[2.0, np.ones(n - 2)])
+        rand = (rng.uniform(-1, 1, n - 1), rng.uniform(2.5, 4.0, n), rng.uniform(-1, 1, n - 1))
+        for sub, diag, sup in (spline, rand):
+            rhs = rng.normal(size=n)
+            ab = np.zeros((3, n))
+            ab[0, 1:], ab[1], ab[2, :-1] = sup, diag, sub
+            ours, ref = solve_tridiagonal(sub, diag, sup, rhs), solve_banded((1, 1), ab, rhs)
+            # measured 0 (the same elimination, no row swaps: the same bits here, with this
+            # LAPACK); asked 1e-14 of the largest unknown, the rounding of another order
+            assert np.max(np.abs(ours - ref)) < 1e-14 * np.abs(ref).max()
+            resid = diag * ours
+            resid[1:] += sub * ours[:-1]
+            resid[:-1] += sup * ours[1:]
+            assert np.max(np.abs(resid - rhs)) < 1e-13 * np.abs(rhs).max()
+
+
 def test_uniform_cubic_spline_is_scipys_not_a_knot_spline():
     """The excitation's own spline (no scipy.interpolate import) against
     scipy.interpolate.CubicSpline (not-a-knot, the independent reference) on random data:

@@ -228,13 +228,13 @@ def cmd_simulate(args) -> int:
                                   seed=args.seed, progress=True, max_memory=args.max_memory)
     with deferred_writes(args.out):  # both files or neither (a full disk, an interruption)
         paths = write_simulation(result, args.out)
-    s = result.summary
     meta = result.metadata
     print(f"simulated {meta.get('simulated_time_s', 0):.1f} s at {grade * 1e3:g} permille, "
           f"{speed * 3.6:g} km/h in {meta.get('wall_time_s', 0):.1f} s")
-    for name in [n for n in s.index if n.startswith("mesh_force_")][:4]:
-        print(f"  {name}: mean {s.loc[name, 'mean'] / 1e3:.2f} kN, RMS "
-              f"{s.loc[name, 'rms_about_mean'] / 1e3:.2f} kN")
+    rows = [(c.name, m, r) for c, m, r in zip(result.channels, *result.statistics, strict=True)
+            if c.name.startswith("mesh_force_")]  # the summary's values, without pandas
+    for name, mean, rms in rows[:4]:
+        print(f"  {name}: mean {mean / 1e3:.2f} kN, RMS {rms / 1e3:.2f} kN")
     for p in paths.values():
         print(f"  wrote {p}")
     return 0

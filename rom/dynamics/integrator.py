@@ -258,9 +258,54 @@ def stability_limit(matrix: np.ndarray, mass: np.ndarray, dof_names,
                        + repr((tuple(dof_names), rel_tol)).encode()).hexdigest()
     if key in _LIMIT_CACHE:
         return _LIMIT_CACHE[key]
-    with single_thread_blas():
-        _LIMIT_CACHE[key] = _stability_limit(lmat, mass, dof_names, rel_tol)
-    return _LIMIT_CACHE[key]
+    limit = _stored_limit(key)
+    if limit is None:
+        with single_thread_blas():
+            limit = _stability_limit(lmat, mass, dof_names, rel_tol)
+        _store_limit(key, limit)
+    _LIMIT_CACHE[key] = limit
+    return limit
+
+
+# The bisection's ~10 eigenproblems of the 2m x 2m amplification matrix (m = 92 on the lumped
+# track) were 0.1-0.2 s of every run's set-up: the limit is a pure function of (L, M, names,
+# rel_tol), so it is kept in the result cache (rackdyn.fem.fe_cache: $RACKDYN_CACHE_DIR)
+# under the hash of those inputs and NumPy's version (its LAPACK), and a later run with the
+# same linearised system and the same code loads the same figures (tests/test_integrator.py).
+_LIMIT_FLOATS = ("time_step", "modal_estimate", "undamped_bound", "omega_max",
+                 "mode_frequency_hz", "mode_damping_ratio")
+
+
+def _limit_key(key: str) -> str:
+    """The cache key: the inputs' hash, NumPy's version and the source of the code that
+    computes the limit (this module and rackdyn.rom.dynamics.modal), so that an edit of it
+    never serves an old limit."""
+    from rackdyn.meshes.provenance import code_version
+    from rackdyn.rom.dynamics import modal
+
+    code = code_version(files=(__file__, modal.__file__))
+    return hashlib.sha256(f"zhai stability limit\0{key}\0numpy {np.__version__}\0{code}"
+                          .encode()).hexdigest()
+
+
+def _stored_limit(key: str) -> StabilityLimit | None:
+    from rackdyn.fem import fe_cache
+
+    hit = fe_cache.load(_limit_key(key))
+    if hit is None or "floats" not in hit or hit["floats"].shape != (len(_LIMIT_FLOATS),):
+        return None
+    return StabilityLimit(**{k: float(v) for k, v in zip(_LIMIT_FLOATS, hit["floats"],
+                                                          strict=True)},
+                          mode_dof=str(hit["mode_dof"]), critical_state=str(hit["state"]))
+
+
+def _store_limit(key: str, limit: StabilityLimit) -> None:
+    from rackdyn.fem import fe_cache
+
+    arrays = {"floats": np.array([getattr(limit, k) for k in _LIMIT_FLOATS], float),
+              "mode_dof": np.array(limit.mode_dof), "state": np.array(limit.critical_state)}
+    with contextlib.suppress(OSError):  # a read-only or full cache costs only the next run
+        fe_cache.store(_limit_key(key), arrays)
 
 
 def _stability_limit(lmat, mass, dof_names, rel_tol) -> StabilityLimit:

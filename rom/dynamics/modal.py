@@ -12,9 +12,12 @@ kinetic-energy-like measure M_j |v_j|^2 over the mechanical DOFs (v the eigenvec
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["Modes", "modal_analysis"]
 
@@ -65,6 +68,8 @@ class Modes:
 
     def to_dataframe(self) -> pd.DataFrame:
         """Table of the modes: frequency [Hz], damping ratio, dominant DOF and its share."""
+        import pandas as pd
+
         top = self.shares.max(axis=1)
         return pd.DataFrame({
             "natural_frequency_Hz": self.natural_frequency_hz,

@@ -59,9 +59,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from numbers import Real
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 from rackdyn.meshes.case import Case
 from rackdyn.meshes.files import atomic_write
 from rackdyn.meshes.geometry import pinion_rack_geometry
@@ -81,12 +81,6 @@ from rackdyn.rom.dynamics.channels import (
 )
 from rackdyn.rom.dynamics.compiled import Excitation, excitation_offsets
 from rackdyn.rom.dynamics.equilibrium import Equilibrium, linearise, static_equilibrium
-from rackdyn.rom.dynamics.flexible_coupling import (
-    CompiledFlexibleKernel,
-    couple_flexible,
-    flexible_equilibrium,
-    track_stability_limit,
-)
 from rackdyn.rom.dynamics.integrator import (
     StabilityLimit,
     check_time_step,
@@ -97,6 +91,9 @@ from rackdyn.rom.dynamics.system import BatchKernel, CoupledSystem, build_system
 from rackdyn.rom.stiffness.lookup_table import StiffnessTable
 from rackdyn.rom.track.excitation import build_excitation
 
+if TYPE_CHECKING:  # pandas is imported where a table is made (0.3 s of a command's start)
+    import pandas as pd
+
 __all__ = [
     "SimulationResult",
     "prepare",
@@ -104,6 +101,9 @@ __all__ = [
     "simulate",
     "simulate_batch",
     "summarise",
+    "write_summary_csv",
+    "summary_frame",
+    "summary_statistics",
     "write_histories",
     "write_simulation",
 ]
@@ -123,25 +123,32 @@ class SimulationResult:
         The recorded channels, one row each, float64 (a view of the run's record).
     channels : tuple of rackdyn.rom.dynamics.channels.Channel
         The channel of each row of ``record`` (variable, coordinates, unit).
-    summary : pandas.DataFrame
-        Index: flat channel name (``quantity``); columns ``mean`` and ``rms_about_mean``
-        (unit of the channel): the table of ``summary.csv``.
+    statistics : (numpy.ndarray (n_channels,), numpy.ndarray (n_channels,))
+        Mean and RMS about the mean of each channel (unit of the channel;
+        :func:`summary_statistics`), in the order of ``channels``.
     metadata : dict
         Operating point and run data (grade, speed, time step, stability limit, ...).
     case : rackdyn.meshes.case.Case or None
         The case simulated (for :meth:`indices`).
 
     The labelled histories are :attr:`histories` (an :class:`xarray.Dataset` built over
-    ``record`` without copying it, on first use); :meth:`to_dataframe` gives the wide table
-    of the files.
+    ``record`` without copying it, on first use); :attr:`summary` the table of the
+    statistics; :meth:`to_dataframe` gives the wide table of the files. Both tables are
+    made on first use: pandas is not imported by a run (0.3 s of a command's start).
     """
 
     time: np.ndarray
     record: np.ndarray
     channels: tuple[Channel, ...]
-    summary: pd.DataFrame
+    statistics: tuple[np.ndarray, np.ndarray]
     metadata: dict = field(default_factory=dict)
     case: Case | None = None
+
+    @functools.cached_property
+    def summary(self) -> pd.DataFrame:
+        """Index: flat channel name (``quantity``); columns ``mean`` and ``rms_about_mean``
+        (unit of the channel): the table of ``summary.csv`` (:func:`summary_frame`)."""
+        return summary_frame(*self.statistics, self.channels)
 
     @functools.cached_property
     def histories(self):
@@ -172,6 +179,8 @@ class SimulationResult:
                              "simulate, or simulation_indices(histories, case, grade, speed)")
         rows = simulation_indices(self.histories, self.case, self.metadata["grade"],
                                   self.metadata["speed_m_per_s"])
+        import pandas as pd
+
         return pd.DataFrame(rows, columns=["quantity", "value", "unit"])
 
     def spectrum(self, variable: str = "mesh_force", window: str = "hann", **coords):
@@ -332,7 +341,14 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
         systems = _select_channels(systems, channels)
     _check_memory(case, systems, duration, dt, output_every, settle, max_memory)
     kernel = BatchKernel(systems, k_fast)
-    flexible = case.track.model == "flexible"  # issue 11: rackdyn.rom.dynamics.flexible_coupling
+    flexible = case.track.model == "flexible"  # rackdyn.rom.dynamics.flexible_coupling
+    if flexible:  # imported here: its sparse track model (scipy.sparse) is the flexible's
+        from rackdyn.rom.dynamics.flexible_coupling import (
+            CompiledFlexibleKernel,
+            couple_flexible,
+            flexible_equilibrium,
+            track_stability_limit,
+        )
     couplings = [couple_flexible(s) for s in systems] if flexible else None
     n_settle = int(round(settle / dt))
     n_steps = n_settle + int(round(duration / dt))
@@ -431,10 +447,10 @@ def _select_channels(systems, channels):
             for s in systems]
 
 
-def summarise(record: np.ndarray, channels) -> pd.DataFrame:
-    """Mean and RMS about the mean of every channel (rows of ``record`` (channels, times))
-    (rackdyn.rom.analysis.statistics.mean_and_rms_about_mean, the formula of rms_about_mean);
-    indexed by the flat channel names (``quantity``), as summary.csv holds them."""
+def summary_statistics(record: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(mean, RMS about the mean) of every row of ``record`` (channels, times), each (n,)
+    (rackdyn.rom.analysis.statistics.mean_and_rms_about_mean, the formula of
+    rms_about_mean)."""
     values = np.asarray(record)
     # Channel by channel along the contiguous time axis of each row: one channel and its
     # temporary (0.8 MB at 20 s, 5 kHz) stay in the cache for all three passes, and the mean
@@ -446,10 +462,25 @@ def summarise(record: np.ndarray, channels) -> pd.DataFrame:
     mean, rms = np.empty(rows.shape[0]), np.empty(rows.shape[0])
     for j, row in enumerate(rows):
         mean[j], rms[j] = mean_and_rms_about_mean(row)
+    return mean, rms
+
+
+def summary_frame(mean, rms, channels) -> pd.DataFrame:
+    """The summary table of :func:`summary_statistics`: indexed by the flat channel names
+    (``quantity``), columns ``mean`` and ``rms_about_mean``, as summary.csv holds them."""
+    import pandas as pd
+
     return pd.DataFrame(
         {"mean": mean, "rms_about_mean": rms},
         index=pd.Index([c.name for c in channels], name="quantity"),
     )
+
+
+def summarise(record: np.ndarray, channels) -> pd.DataFrame:
+    """Mean and RMS about the mean of every channel (rows of ``record`` (channels, times))
+    (:func:`summary_statistics`); indexed by the flat channel names (``quantity``), as
+    summary.csv holds them (:func:`summary_frame`)."""
+    return summary_frame(*summary_statistics(record), channels)
 
 
 def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
@@ -522,8 +553,8 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
             "wall_time_s": wall, "cpu_time_s": cpu, "batch_size": len(prep.systems),
             "simulated_time_s": prep.n_steps * prep.time_step,
         })
-        results.append(SimulationResult(times, record, chans, summarise(record, chans), meta,
-                                        case))
+        results.append(SimulationResult(times, record, chans, summary_statistics(record),
+                                        meta, case))
     return results
 
 
@@ -620,20 +651,23 @@ def write_histories(path, result: SimulationResult, metadata: dict | None = None
 
     def write_parquet(tmp):
         names = [c.name for c in chans]
-        # The schema pandas' own conversion gives (its pandas metadata included), from an
-        # empty frame of the file's dtypes; the columns as Arrow arrays over NumPy memory:
-        # the same file as pa.Table.from_pandas of the wide table (tests/test_simulate.py).
-        empty = pd.DataFrame({"time_s": np.empty(0)} | {n: np.empty(0, dtype) for n in names})
-        schema = pa.Schema.from_pandas(empty, preserve_index=False)
+        # The schema pandas' own conversion gives (its pandas metadata included,
+        # :func:`_pandas_metadata`); the columns as Arrow arrays over NumPy memory: the same
+        # file as pa.Table.from_pandas of the wide table (tests/test_simulate.py).
         # Every column declared non-null (a history has no missing values; the loop stops on
         # a non-finite state): the writer then encodes no definition levels, a pass of its
         # own over every value (profiled with perf: 7 % of write_table; the write of a 40 s
         # record took 0.071 instead of 0.085 s, min of 10). Readers see the same values.
-        schema = pa.schema([f.with_nullable(False) for f in schema], metadata=schema.metadata)
+        arrow_type = pa.from_numpy_dtype(np.dtype(dtype))
+        schema = pa.schema([pa.field("time_s", pa.float64(), nullable=False)]
+                           + [pa.field(n, arrow_type, nullable=False) for n in names],
+                           metadata=_pandas_metadata(["time_s", *names],
+                                                     ["float64"] + [np.dtype(dtype).name]
+                                                     * len(names)))
         # Each channel cast to the file's dtype on its own (a row of the record, contiguous
         # in time: the float64 row and its float32 copy stay in the cache for the writer).
-        columns = [pa.array(np.asarray(result.time, float))]
-        columns += [pa.array(row.astype(dtype, copy=False)) for row in record]
+        columns = [_arrow_column(np.asarray(result.time, float))]
+        columns += [_arrow_column(row.astype(dtype, copy=False)) for row in record]
         table = pa.Table.from_arrays(columns, schema=schema)
         extra = {k.encode(): v.encode() for k, v in (metadata or {}).items()}
         extra[b"rackdyn_channels"] = channels_to_json(chans).encode()
@@ -653,6 +687,54 @@ def write_histories(path, result: SimulationResult, metadata: dict | None = None
     # the size of the values: what a full disk's message names as needed (plain encoding)
     size = float((record.shape[0] * np.dtype(dtype).itemsize + 8) * record.shape[1])
     return atomic_write(path, write_parquet, size_hint=size)
+
+
+def _arrow_column(values: np.ndarray):
+    """A 1-D float NumPy array as an Arrow array over its memory, without nulls (as
+    ``pa.array`` gives it; pa.array also asks whether pandas is installed, importing it:
+    0.3 s of a command's start)."""
+    import pyarrow as pa
+
+    values = np.ascontiguousarray(values)
+    return pa.Array.from_buffers(pa.from_numpy_dtype(values.dtype), values.size,
+                                 [None, pa.py_buffer(values)])
+
+
+def _pandas_metadata(names, dtypes) -> dict[bytes, bytes]:
+    """The schema metadata ``pa.Schema.from_pandas(frame, preserve_index=False)`` gives a
+    frame of float columns ``names`` of the NumPy ``dtypes`` (pyarrow.pandas_compat.
+    construct_metadata: no index, the column entries, the frame's empty ``attrs``, creator
+    and pandas version), made without importing pandas (0.3 s of a command's start); the
+    key order is pyarrow's. tests/test_simulate.py holds it to pyarrow's own conversion."""
+    from importlib.metadata import version
+
+    import pyarrow as pa
+
+    columns = [{"name": n, "field_name": n, "pandas_type": t, "numpy_type": t,
+                "metadata": None} for n, t in zip(names, dtypes, strict=True)]
+    meta = {"index_columns": [], "column_indexes": [], "columns": columns, "attributes": {},
+            "creator": {"library": "pyarrow", "version": pa.__version__},
+            "pandas_version": version("pandas")}
+    return {b"pandas": json.dumps(meta).encode("utf8")}
+
+
+def write_summary_csv(fh, result: SimulationResult) -> None:
+    """Write summary.csv's table to the text file ``fh``: header ``quantity,mean,
+    rms_about_mean``, one row per channel, the values as ``DataFrame.to_csv`` of
+    :attr:`SimulationResult.summary` writes them (NumPy's shortest repr, NaN empty), without
+    importing pandas; tests/test_simulate.py holds the bytes to pandas' own."""
+    import csv
+
+    def text(values):
+        out = np.asarray(values, float).astype(str)
+        out[np.isnan(values)] = ""
+        return out
+
+    mean, rms = result.statistics
+    writer = csv.writer(fh, lineterminator="\n")
+    writer.writerow(["quantity", "mean", "rms_about_mean"])
+    writer.writerows(zip([c.name for c in result.channels], text(mean), text(rms),
+                         strict=True))
 
 
 def read_histories(path):
@@ -707,7 +789,7 @@ def write_simulation(result: SimulationResult, out_dir) -> dict[str, Path]:
         with open(tmp, "w", encoding="utf-8", newline="") as fh:
             for key, value in sorted(result.metadata.items()):
                 fh.write(f"# {key}: {value}\n")
-            result.summary.to_csv(fh)
+            write_summary_csv(fh, result)
 
     write_histories(hist_path, result, {"rackdyn": meta})
     atomic_write(sum_path, write_csv)

@@ -41,9 +41,12 @@ import math
 import warnings
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:  # pandas is imported where a table is made (0.3 s of a command's start)
+    import pandas as pd
 
 __all__ = ["FourierSeries", "common_period", "fit_fourier", "harmonic_candidates"]
 
@@ -169,6 +172,17 @@ def harmonic_candidates(
         Columns "label", "pitch_order_n", "support_order_m", "harmonic_h" (of 1/P) and
         "frequency_1_per_m", sorted by frequency; attrs["period_m"] = P.
     """
+    import pandas as pd
+
+    cols, period = _candidates(pitch, support_spacing, max_pitch_order, max_support_order)
+    table = pd.DataFrame(cols)
+    table.attrs["period_m"] = period
+    return table
+
+
+def _candidates(pitch, support_spacing, max_pitch_order, max_support_order):
+    """The columns of :func:`harmonic_candidates` as a dict of arrays (``label`` a list),
+    and the common period P [m]; the fit takes these (no pandas)."""
     period, a, b = common_period(pitch, support_spacing)
     n_max = _non_negative_int("max_pitch_order", max_pitch_order)
     m_max = _non_negative_int("max_support_order", max_support_order) if b else 0
@@ -187,17 +201,14 @@ def harmonic_candidates(
             f"max_pitch_order={max_pitch_order!r}, max_support_order={max_support_order!r} "
             "give no frequency > 0; allowed: at least one order >= 1"
         )
-    table = pd.DataFrame(
-        {
-            "label": [_label(int(i), int(j)) for i, j in zip(n, m, strict=True)],
-            "pitch_order_n": n.astype(int),
-            "support_order_m": m.astype(int),
-            "harmonic_h": h.astype(int),
-            "frequency_1_per_m": h / period,
-        }
-    )
-    table.attrs["period_m"] = period
-    return table
+    cols = {
+        "label": [_label(int(i), int(j)) for i, j in zip(n, m, strict=True)],
+        "pitch_order_n": n.astype(int),
+        "support_order_m": m.astype(int),
+        "harmonic_h": h.astype(int),
+        "frequency_1_per_m": h / period,
+    }
+    return cols, period
 
 
 # ----------------------------------------------------------------------------- series
@@ -297,6 +308,8 @@ class FourierSeries:
             "amplitude_N_per_m", "phase_rad"; ``attrs`` carry k_0, the residuals, p, L, P and
             the number of samples (what the table was computed from).
         """
+        import pandas as pd
+
         rows = {
             "label": list(self.labels),
             "pitch_order_n": self.pitch_orders.astype(int),
@@ -430,16 +443,15 @@ def fit_fourier(
         candidates cannot reach.
     """
     xs, ks, dx = _check_curve(x, k)
-    cand = harmonic_candidates(pitch, support_spacing, max_pitch_order, max_support_order)
-    period = cand.attrs["period_m"]
+    cand, period = _candidates(pitch, support_spacing, max_pitch_order, max_support_order)
     xs, ks = _whole_periods(xs, ks, dx, period, allow_partial_period)
-    freq_all = cand["frequency_1_per_m"].to_numpy()
+    freq_all = cand["frequency_1_per_m"]
     nyquist = 0.5 / dx
     if freq_all.max() >= nyquist * (1.0 - 1e-12):
-        top = cand.iloc[int(np.argmax(freq_all))]
+        top = int(np.argmax(freq_all))
         raise ValueError(
             f"max_pitch_order={max_pitch_order}, max_support_order={max_support_order} ask "
-            f"for {top['label']} = {top['frequency_1_per_m']:.6g} 1/m, at or above the "
+            f"for {cand['label'][top]} = {freq_all[top]:.6g} 1/m, at or above the "
             f"Nyquist limit 1/(2 dx) = {nyquist:.6g} 1/m of dx = {dx:.6g} m; allowed: finer "
             "samples or lower orders"
         )
@@ -492,15 +504,14 @@ def fit_fourier(
 
     k0, amp, phase, fitted = _lstsq(xs, ks, freq_all[chosen])
     resid = ks - fitted
-    sub = cand.iloc[chosen]
     return FourierSeries(
         k0=float(k0),
         frequencies=_frozen(freq_all[chosen]),
         amplitudes=_frozen(amp),
         phases=_frozen(_wrap(phase)),
-        labels=tuple(sub["label"]),
-        pitch_orders=_frozen(sub["pitch_order_n"].to_numpy()),
-        support_orders=_frozen(sub["support_order_m"].to_numpy()),
+        labels=tuple(cand["label"][i] for i in chosen),
+        pitch_orders=_frozen(cand["pitch_order_n"][chosen]),
+        support_orders=_frozen(cand["support_order_m"][chosen]),
         rms_residual_percent=_rms_percent(resid, k0),
         max_residual_percent=float(np.max(np.abs(resid)) / abs(k0) * 100.0),
         pitch=float(pitch),

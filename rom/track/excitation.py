@@ -26,7 +26,6 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 from rackdyn.rom.track.irregularity import TrackIrregularity
-from scipy.linalg import solve_banded
 
 __all__ = [
     "POINTS_PER_MIN_WAVELENGTH",
@@ -36,6 +35,7 @@ __all__ = [
     "ramp",
     "ramp_scalar",
     "spline_slope",
+    "solve_tridiagonal",
     "spline_value",
 ]
 
@@ -107,6 +107,35 @@ def spline_slope(x: float, x0: float, dx: float, coef: np.ndarray, k: int) -> fl
     return (3.0 * coef[k, 0, i] * t + 2.0 * coef[k, 1, i]) * t + coef[k, 2, i]
 
 
+@njit(cache=True)
+def solve_tridiagonal(sub, diag, sup, rhs):
+    """x of the tridiagonal system sub[i-1] x[i-1] + diag[i] x[i] + sup[i] x[i+1] = rhs[i]
+    (n unknowns; sub, sup (n - 1,)) by Gaussian elimination without pivoting (the Thomas
+    algorithm; Golub & Van Loan, *Matrix Computations*, 4th ed., 2013, alg. 4.3.6), exact
+    in n steps for a matrix whose elimination meets no zero pivot, as the spline's below
+    (the pivots of the not-a-knot rows are 1 and 2, then >= 2 up to the last row's).
+
+    Here instead of scipy.linalg.solve_banded: importing scipy.linalg was 0.19 s of the
+    fixed cost of ``rackdyn simulate``, for one tridiagonal solve per run. The same
+    elimination LAPACK's dgbtrf/dgbtrs perform on this matrix (it swaps no rows), so the
+    same solution (tests/test_excitation.py: the same bits against solve_banded here,
+    held to 1e-14).
+    """
+    n = diag.size
+    d = np.empty(n)
+    x = np.empty(n)
+    d[0] = diag[0]
+    x[0] = rhs[0]
+    for i in range(1, n):
+        m = sub[i - 1] / d[i - 1]
+        d[i] = diag[i] - m * sup[i - 1]
+        x[i] = rhs[i] - m * x[i - 1]
+    x[n - 1] /= d[n - 1]
+    for i in range(n - 2, -1, -1):
+        x[i] = (x[i] - sup[i] * x[i + 1]) / d[i]
+    return x
+
+
 class UniformCubicSpline:
     """The not-a-knot cubic spline through (x_i, y_i) on a uniform grid x (m), as
     scipy.interpolate.CubicSpline(x, y) (de Boor, *A Practical Guide to Splines*, 1978,
@@ -132,15 +161,14 @@ class UniformCubicSpline:
         if not (h > 0.0 and np.allclose(np.diff(x), h, rtol=1e-9, atol=0.0)):
             raise ValueError("x is not an increasing uniform grid; allowed: x_i = x_0 + i h")
         d = np.diff(y) / h
-        ab = np.zeros((3, n))  # solve_banded's (1, 1) band storage
-        ab[0, 2:], ab[1, 1:-1], ab[2, :-2] = 1.0, 4.0, 1.0
-        ab[1, 0], ab[0, 1] = 1.0, 2.0
-        ab[2, -2], ab[1, -1] = 2.0, 1.0
+        sub, diag, sup = np.ones(n - 1), np.full(n, 4.0), np.ones(n - 1)
+        diag[0], sup[0] = 1.0, 2.0
+        sub[-1], diag[-1] = 2.0, 1.0
         rhs = np.empty(n)
         rhs[1:-1] = 3.0 * (d[:-1] + d[1:])
         rhs[0] = 0.5 * (5.0 * d[0] + d[1])
         rhs[-1] = 0.5 * (d[-2] + 5.0 * d[-1])
-        s = solve_banded((1, 1), ab, rhs)
+        s = solve_tridiagonal(sub, diag, sup, rhs)
         self.x = x
         self.c = np.stack([(s[:-1] + s[1:] - 2.0 * d) / h**2,
                            (3.0 * d - 2.0 * s[:-1] - s[1:]) / h, s[:-1], y[:-1]])
