@@ -198,3 +198,32 @@ def test_zhai_update_is_exact_for_constant_acceleration():
     t = n * dt
     np.testing.assert_allclose(x, x0 + v0 * t + 0.5 * a * t**2, rtol=1e-12)
     np.testing.assert_allclose(v, v0 + a * t, rtol=1e-12)
+
+
+def test_stability_limit_is_kept_in_the_result_cache(tmp_path, monkeypatch):
+    """The limit of a linearised system computed once is stored ($RACKDYN_CACHE_DIR) and a
+    later process (here: the memory cache emptied) loads the same figures without solving an
+    eigenproblem; another matrix is another entry."""
+    monkeypatch.setenv("RACKDYN_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(ig, "_LIMIT_CACHE", {})
+    w, z, lam = 2500.0, 0.05, 9000.0
+    mat = np.zeros((3, 3))
+    mat[0, 1] = 1.0
+    mat[1, 0], mat[1, 1] = -w * w, -2 * z * w
+    mat[2, 2] = -lam
+    first = ig.stability_limit(mat, np.array([1.0]), ["x"])
+    assert len(list(tmp_path.glob("*.npz"))) == 1
+    monkeypatch.setattr(ig, "_LIMIT_CACHE", {})
+
+    def no_solve(*args, **kwargs):
+        raise AssertionError("the cached limit was computed again")
+
+    monkeypatch.setattr(ig, "_stability_limit", no_solve)
+    assert ig.stability_limit(mat, np.array([1.0]), ["x"]) == first  # every field, exactly
+    monkeypatch.undo()
+    monkeypatch.setenv("RACKDYN_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(ig, "_LIMIT_CACHE", {})
+    mat[1, 0] *= 4.0  # twice the frequency: a new entry and half the undamped bound 2/w
+    second = ig.stability_limit(mat, np.array([1.0]), ["x"])
+    assert len(list(tmp_path.glob("*.npz"))) == 2
+    assert second.undamped_bound == pytest.approx(0.5 * first.undamped_bound, rel=1e-12)

@@ -312,6 +312,29 @@ def test_write_simulation_writes_both_files_atomically(tmp_path):
     assert isinstance(res, SimulationResult)
 
 
+def test_summary_csv_is_the_file_pandas_writes(tmp_path):
+    """summary.csv is written without pandas (write_summary_csv): its bytes are those of
+    DataFrame.to_csv of the summary table (pandas, the reference), also for values in
+    exponent notation, 0, infinities and NaN (an empty field)."""
+    import io
+
+    from rackdyn.rom.dynamics.simulate import write_summary_csv
+
+    res = simulate(CASE, 1e9, duration=0.05, progress=False)
+    for mean, rms in (res.statistics,
+                      (np.r_[1e16, 1e-5, 1e-4, -0.0, np.inf, np.nan, 5e-324,
+                             np.full(len(res.channels) - 7, 123456789012345678.0)],
+                       np.r_[np.nan, -np.inf, np.geomspace(1e-20, 1e20,
+                                                           len(res.channels) - 2)])):
+        other = SimulationResult(res.time, res.record, res.channels, (mean, rms))
+        ours, ref = io.StringIO(), io.StringIO()
+        write_summary_csv(ours, other)
+        other.summary.to_csv(ref)
+        assert ours.getvalue() == ref.getvalue()
+    text = (write_simulation(res, tmp_path)["summary"]).read_text()
+    assert "quantity,mean,rms_about_mean\n" in text
+
+
 def test_histories_parquet_is_the_file_pandas_conversion_writes(tmp_path):
     """write_histories builds the Arrow table over the NumPy columns: the file holds the
     table pyarrow's own pandas conversion makes of the wide table in the file's precision
@@ -327,6 +350,13 @@ def test_histories_parquet_is_the_file_pandas_conversion_writes(tmp_path):
     assert not any(f.nullable for f in back.schema)  # no definition levels to write
     pd.testing.assert_frame_equal(pq.read_table(path).to_pandas(), res.to_dataframe())
     assert back.schema.metadata[b"pandas"] == ref.schema.metadata[b"pandas"]
+    # single precision (the default files): pandas' conversion of the float32 table
+    single = pq.read_table(write_histories(tmp_path / "f.parquet", res, precision="single"))
+    wide32 = res.to_dataframe().astype({n: np.float32 for n in res.names})
+    ref32 = pa.Table.from_pandas(wide32, preserve_index=False)
+    assert single.schema.metadata[b"pandas"] == ref32.schema.metadata[b"pandas"]
+    assert single.equals(ref32.cast(pa.schema([f.with_nullable(False) for f in ref32.schema],
+                                              metadata=ref32.schema.metadata)))
     assert back.column_names[0] == "time_s"
     # a subset of variables, and the labelled form read back exactly in double precision
     sub = write_histories(tmp_path / "s.parquet", res, precision="double",
