@@ -25,7 +25,7 @@ import importlib
 import time
 from collections.abc import Callable
 
-__all__ = ["WORKLOADS", "cached_kernels", "compile_kernels"]
+__all__ = ["WORKLOADS", "cache_misses", "cached_kernels", "compile_kernels"]
 
 
 def _simulations(model: str) -> Callable[[], None]:
@@ -98,14 +98,30 @@ KERNEL_MODULES = ("rackdyn.fem.hex_assembly", "rackdyn.rom.contact.anti_climb",
 
 def cached_kernels() -> dict[str, int]:
     """{module.function: number of compiled signatures in this process} of every cached
-    numba kernel (after :func:`compile_kernels`: those it compiled or loaded)."""
+    numba kernel, each under the module that defines it (a kernel another module imports is
+    listed once). After :func:`compile_kernels`: the kernels a run calls from Python have
+    one or more (compiled or loaded); a kernel called only from other kernels has 0 here (its
+    machine code is part of its callers')."""
     out = {}
     for name in KERNEL_MODULES:
         module = importlib.import_module(name)
         for attr, obj in vars(module).items():
             cache = getattr(obj, "_cache", None)  # a numba dispatcher with cache=True
-            if type(cache).__name__ == "FunctionCache" and hasattr(obj, "signatures"):
+            if (type(cache).__name__ == "FunctionCache" and hasattr(obj, "signatures")
+                    and getattr(obj.py_func, "__module__", None) == name):
                 out[f"{name}.{attr}"] = len(obj.signatures)
+    return out
+
+
+def cache_misses() -> dict[str, int]:
+    """{module.function: compilations in this process that the on-disk cache did not serve}
+    of every :func:`cached_kernels` kernel (numba's ``stats.cache_misses``): after
+    ``rackdyn compile`` a run of the same installation has none."""
+    out = {}
+    for key in cached_kernels():
+        module, attr = key.rsplit(".", 1)
+        obj = getattr(importlib.import_module(module), attr)
+        out[key] = sum(obj.stats.cache_misses.values())
     return out
 
 

@@ -1,0 +1,95 @@
+"""``rackdyn compile`` (rackdyn.app.kernels): the numba kernels compiled ahead of the first run.
+
+The property that matters is checked from outside the process: in a new numba cache
+(``NUMBA_CACHE_DIR``), a first process runs :func:`compile_kernels`; a second process then runs
+what a user runs first (``rackdyn simulate`` on both track models, the channels a sweep
+records, the FE assembly) and numba reports no compilation the disk cache did not serve
+(``cache_misses``), where a process without the first one compiles every kernel.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from rackdyn.app.kernels import KERNEL_MODULES, WORKLOADS, cached_kernels
+
+#: The first work of a user: what each workload of rackdyn compile stands for, run as a run
+#: would (each its own call path, not compile_kernels' own).
+FIRST_RUN = r"""
+import json, sys, warnings
+warnings.simplefilter("ignore")
+from rackdyn.app import kernels
+before = kernels.cached_kernels()
+if sys.argv[1] == "compile":
+    done = kernels.compile_kernels(lambda text: None)
+    print(json.dumps({"done": done, "before": before, "after": kernels.cached_kernels()}))
+else:
+    from rackdyn.meshes.case import default_case
+    from rackdyn.rom.analysis.indices import INDEX_VARIABLES
+    from rackdyn.rom.dynamics.simulate import simulate, simulate_batch
+    from rackdyn.rom.stiffness.model import stiffness_model
+    for model in ("lumped", "flexible"):
+        case = default_case().replace("track", model=model)
+        series = stiffness_model(case, "analytical", progress=False)
+        simulate(case, series, duration=0.02, settling_time=0.01, progress=False)
+        simulate_batch(case, series, duration=0.02, settling_time=0.01, progress=False,
+                       channels=INDEX_VARIABLES)  # as a sweep records
+    kernels._fe_assembly()
+    print(json.dumps({"misses": kernels.cache_misses(), "after": kernels.cached_kernels()}))
+"""
+
+
+def _run(what: str, cache_dir) -> dict:
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache_dir)}
+    proc = subprocess.run([sys.executable, "-c", FIRST_RUN, what], capture_output=True,
+                          text=True, check=False, env=env, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return json.loads(proc.stdout.splitlines()[-1])
+
+
+def test_cached_kernels_lists_each_kernel_once_under_its_module():
+    kernels = cached_kernels()
+    modules = {k.rsplit(".", 1)[0] for k in kernels}
+    assert modules == set(KERNEL_MODULES)  # every module that defines a cached kernel
+    assert "rackdyn.rom.dynamics.compiled.zhai_steps" in kernels
+    # mesh_force is defined in rom.contact.mesh_force and imported by rom.dynamics.compiled
+    assert "rackdyn.rom.contact.mesh_force.mesh_force" in kernels
+    assert "rackdyn.rom.dynamics.compiled.mesh_force" not in kernels
+
+
+@pytest.mark.slow
+def test_after_compile_a_first_run_compiles_nothing(tmp_path):
+    cache = tmp_path / "numba"
+    cold = _run("run", tmp_path / "other")  # no rackdyn compile before: the run compiles
+    assert sum(cold["misses"].values()) > 0
+    compiled = _run("compile", cache)
+    assert [name for name, _ in compiled["done"]] == [name for name, _, _ in WORKLOADS]
+    assert all(seconds > 0.0 for _, seconds in compiled["done"])
+    assert sum(compiled["before"].values()) == 0  # a new process: nothing loaded yet
+    assert set(compiled["after"]) == set(compiled["before"])
+    warm = _run("run", cache)
+    assert {k: v for k, v in warm["misses"].items() if v} == {}
+    # the kernels the run calls from Python were loaded (not compiled) in the warm process
+    called = {k for k, v in warm["after"].items() if v}
+    assert {"rackdyn.rom.dynamics.compiled.zhai_steps",
+            "rackdyn.rom.dynamics.compiled.excitation_offsets",
+            "rackdyn.rom.dynamics.compiled_flexible.flexible_steps",
+            "rackdyn.fem.hex_assembly.scatter_elasticity"} <= called
+    assert called <= {k for k, v in compiled["after"].items() if v}
+
+
+@pytest.mark.slow
+def test_rackdyn_compile_command_prints_each_workload_and_exits_0():
+    """The command as installed (the installation's own cache: loads, or compiles once)."""
+    proc = subprocess.run([sys.executable, "-m", "rackdyn.app.cli", "compile"],
+                          capture_output=True, text=True, check=False, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    for name, what, _ in WORKLOADS:
+        assert f"compiling {name}: {what} ..." in proc.stdout
+        assert f"  {name}: " in proc.stdout
+    assert "kernels compiled or loaded in" in proc.stdout
+    assert proc.stderr == ""
