@@ -15,6 +15,7 @@ import subprocess
 import sys
 
 import pytest
+
 from rackdyn.app.kernels import KERNEL_MODULES, WORKLOADS, cached_kernels
 
 #: The first work of a user: what each workload of rackdyn compile stands for, run as a run
