@@ -1,0 +1,158 @@
+"""Benchmark of ``rackdyn simulate`` as a user runs it: its fixed cost and its cost per
+simulated second on each track model, from outside (new processes).
+
+Run ``python benchmarks/bench_command.py`` (about 2-3 minutes on 2 idle cores; options
+``--repeats N`` runs of each duration, default 3; ``--fixed-runs N`` runs of the fixed cost,
+default 7). Every figure is measured in a new process of the installed command, in the user's
+environment (all cores, the installation's numba cache and result cache as they are: warm
+after one run or ``rackdyn compile``), and the least of the runs is kept (the load of a
+shared machine only adds time); the wall time and the CPU time (user + system of the child,
+``resource.getrusage``) are both recorded, and the load average at the start and end of the
+run goes into the result file (benchmarks/results.py).
+
+Figures:
+
+* ``fixed_wall_s`` / ``fixed_cpu_s``: ``rackdyn simulate --duration 0.1`` on the lumped
+  track at dt = 1e-4 s (the dynamics benchmark's case, bench_dynamics.PINNED_CASE_TOML),
+  warm (one run first): imports, case, analytical stiffness and its fit, statics, stability
+  check, 0.6 s simulated, both output files. Target: under 1 s.
+* ``fixed_default_wall_s`` / ``..._cpu_s``: the same on the default case (the flexible track
+  at its default step).
+* ``lumped_wall_s_per_simulated_s`` / ``..._cpu_...``: the slope between ``--duration 5``
+  and ``--duration 40`` (run alternately, up then down, ``--repeats`` times each; least
+  time per duration) on the lumped track at dt = 1e-4 s. Target 0.01 s/s (100x real time).
+* ``lumped_dt16_...``: the same on the lumped track at dt = 1.6e-4 s, recording every step
+  (the larger step held to the 1e-4 s loop by tests/test_lumped_step.py; not the default).
+* ``flexible_wall_s_per_simulated_s`` / ``..._cpu_...``: the same on the flexible track at
+  dt = 6e-5 s (bench_dynamics.FLEXIBLE_CASE_TOML). Target 0.05 s/s (20x real time).
+"""
+
+import os
+import sys
+
+if __name__ == "__main__":
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import argparse  # noqa: E402
+import math  # noqa: E402
+import resource  # noqa: E402
+import shutil  # noqa: E402
+import subprocess  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+
+#: The dynamics benchmark's lumped case (bench_dynamics.PINNED_CASE_TOML).
+LUMPED_TOML = """\
+[track]
+model = "lumped"
+
+[operation]
+time_step_s = 1.0e-4
+"""
+
+#: The lumped track at 1.6e-4 s, an output every step (tests/test_lumped_step.py).
+LUMPED_DT16_TOML = """\
+[track]
+model = "lumped"
+
+[operation]
+time_step_s = 1.6e-4
+output_interval_s = 1.6e-4
+"""
+
+#: The flexible track at its default step (bench_dynamics.FLEXIBLE_CASE_TOML).
+FLEXIBLE_TOML = """\
+[track]
+model = "flexible"
+
+[operation]
+time_step_s = 6.0e-5
+"""
+
+DURATIONS = (5.0, 40.0)
+"""--duration values [s] of the slope (a 5 s and a 40 s run)."""
+
+
+def command() -> list[str]:
+    """The installed ``rackdyn`` command (else ``python -m rackdyn.app.cli``)."""
+    exe = shutil.which("rackdyn")
+    return [exe] if exe else [sys.executable, "-m", "rackdyn.app.cli"]
+
+
+def run_once(args: list[str]) -> tuple[float, float]:
+    """(wall [s], CPU [s]: user + system of the finished child) of one command."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run(command() + args, check=True, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def simulate_args(case: str | None, duration: float, out: str) -> list[str]:
+    args = ["simulate", "--duration", f"{duration:g}", "--out", out]
+    return args + (["--case", case] if case else [])
+
+
+def fixed_cost(case: str | None, runs: int, tmp: str) -> tuple[float, float]:
+    """Least (wall, CPU) [s] of ``rackdyn simulate --duration 0.1`` over ``runs`` warm runs."""
+    out = os.path.join(tmp, "fixed")
+    run_once(simulate_args(case, 0.1, out))  # warm: kernels and result cache loaded once
+    times = [run_once(simulate_args(case, 0.1, out)) for _ in range(runs)]
+    return min(t[0] for t in times), min(t[1] for t in times)
+
+
+def slope(case: str, repeats: int, tmp: str) -> dict:
+    """Least time per duration of :data:`DURATIONS`, run alternately; the slope [s/s]."""
+    best: dict = {}
+    rows = []
+    run_once(simulate_args(case, 0.1, os.path.join(tmp, "warm")))
+    for r in range(repeats):
+        for d in DURATIONS if r % 2 == 0 else DURATIONS[::-1]:
+            wall, cpu = run_once(simulate_args(case, d, os.path.join(tmp, f"{d:g}")))
+            rows.append((d, round(wall, 3), round(cpu, 3)))
+            lo_w, lo_c = best.get(d, (math.inf, math.inf))
+            best[d] = (min(lo_w, wall), min(lo_c, cpu))
+    lo, hi = DURATIONS
+    return {"wall": (best[hi][0] - best[lo][0]) / (hi - lo),
+            "cpu": (best[hi][1] - best[lo][1]) / (hi - lo), "runs": rows}
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3, help="runs of each duration")
+    parser.add_argument("--fixed-runs", type=int, default=7, help="runs of the fixed cost")
+    args = parser.parse_args(argv)
+    from results import Recorder
+
+    rec = Recorder("bench_command", notes=f"arguments: {vars(args)}; least of the runs; "
+                                          "CPU = user + system of the child")
+    with tempfile.TemporaryDirectory() as tmp:
+        cases = {}
+        for name, text in (("lumped", LUMPED_TOML), ("lumped_dt16", LUMPED_DT16_TOML),
+                           ("flexible", FLEXIBLE_TOML)):
+            cases[name] = os.path.join(tmp, f"{name}.toml")
+            with open(cases[name], "w", encoding="utf-8") as fh:
+                fh.write(text)
+        wall, cpu = fixed_cost(cases["lumped"], args.fixed_runs, tmp)
+        rec.add("fixed_wall_s", wall, "s", "< 1")
+        rec.add("fixed_cpu_s", cpu, "s")
+        print(f"rackdyn simulate --duration 0.1 (lumped, warm), least of {args.fixed_runs}: "
+              f"{wall:.3f} s wall, {cpu:.3f} s CPU")
+        wall, cpu = fixed_cost(None, args.fixed_runs, tmp)
+        rec.add("fixed_default_wall_s", wall, "s")
+        rec.add("fixed_default_cpu_s", cpu, "s")
+        print(f"  default case (flexible track): {wall:.3f} s wall, {cpu:.3f} s CPU")
+        for name, target in (("lumped", "<= 0.01 (100x real time)"), ("lumped_dt16", None),
+                             ("flexible", "<= 0.05 (20x real time)")):
+            got = slope(cases[name], args.repeats, tmp)
+            rec.add(f"{name}_wall_s_per_simulated_s", got["wall"], "s/s", target)
+            rec.add(f"{name}_cpu_s_per_simulated_s", got["cpu"], "s/s")
+            print(f"{name}: {got['wall']:.4f} s wall, {got['cpu']:.4f} s CPU per simulated "
+                  f"second (--duration 5 and 40, least of {args.repeats}); runs "
+                  f"(duration, wall, CPU): {got['runs']}")
+    rec.write()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,124 @@
+"""Benchmark of a cold ``rackdyn report`` on the default case, numba compilation excluded and
+measured separately, with its peak memory and the size of its folder.
+
+Run ``python benchmarks/bench_report.py`` (about 3-4 minutes on 2 idle cores). In a new
+numba cache (``NUMBA_CACHE_DIR``, a temporary folder: what a new installation has):
+
+1. ``rackdyn compile``: the compile time of the kernels (``compile_wall_s``, ``..._cpu_s``);
+2. ``rackdyn report --out DIR`` with those kernels and an empty result cache
+   (``RACKDYN_CACHE_DIR``: the FE curve and the stability limits are computed): the cold
+   report without compilation (``report_cold_wall_s``, target < 60 s on 2 idle cores, and
+   ``report_cold_cpu_s``: user + system of the command and its worker processes); its peak
+   memory, sampled every 0.1 s over the process tree (``report_peak_rss_tree_GiB``: the sum
+   of the resident sets of the command and its workers at the worst moment; needs psutil)
+   and the largest single process (``report_peak_rss_process_GiB``, ``ru_maxrss``); the
+   folder's size (``report_folder_MB``, target < 30 MB).
+
+The command runs in the user's environment (both cores, no thread pinning). The load average
+at the start and end goes into the result file (benchmarks/results.py): on a shared machine
+the wall time grows with the other jobs, the CPU time much less.
+"""
+
+import os
+import sys
+
+if __name__ == "__main__":
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import argparse  # noqa: E402
+import resource  # noqa: E402
+import shutil  # noqa: E402
+import subprocess  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+REPORT_TARGET_S = 60.0
+"""A cold report on 2 idle cores, compilation excluded [s]."""
+
+FOLDER_TARGET_MB = 30.0
+
+
+def command() -> list[str]:
+    exe = shutil.which("rackdyn")
+    return [exe] if exe else [sys.executable, "-m", "rackdyn.app.cli"]
+
+
+def _tree_rss(proc) -> float:
+    """Resident set [bytes] of a psutil process and its descendants (0 for any gone)."""
+    import psutil
+
+    total = 0
+    for p in [proc, *proc.children(recursive=True)]:
+        try:
+            total += p.memory_info().rss
+        except (psutil.NoSuchProcess, psutil.AccessDenied):
+            pass
+    return float(total)
+
+
+def timed(args: list[str], env: dict) -> dict:
+    """Run a command; wall [s], CPU [s] (children's user + system), the largest single
+    process's peak RSS [bytes] (ru_maxrss of the children) and the sampled peak of the tree."""
+    try:
+        import psutil
+    except ImportError:
+        psutil = None
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    child = subprocess.Popen(command() + args, env=env, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+    peak = 0.0
+    if psutil is not None:
+        proc = psutil.Process(child.pid)
+        while child.poll() is None:
+            peak = max(peak, _tree_rss(proc))
+            time.sleep(0.1)
+    out, err = child.communicate()
+    wall = time.perf_counter() - t0
+    if child.returncode != 0:
+        raise RuntimeError(f"{' '.join(args)} failed ({child.returncode}): {err[-2000:]}")
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return {"wall": wall,
+            "cpu": (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime),
+            "maxrss": after.ru_maxrss * 1024.0, "tree_peak": peak, "stdout": out}
+
+
+def folder_size(path: Path) -> float:
+    return float(sum(p.stat().st_size for p in path.rglob("*") if p.is_file()))
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.parse_args(argv)
+    from results import Recorder
+
+    rec = Recorder("bench_report", notes="new NUMBA_CACHE_DIR; rackdyn compile, then rackdyn "
+                                         "report with an empty RACKDYN_CACHE_DIR")
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "NUMBA_CACHE_DIR": os.path.join(tmp, "numba"),
+               "RACKDYN_CACHE_DIR": os.path.join(tmp, "cache")}
+        comp = timed(["compile"], env)
+        rec.add("compile_wall_s", comp["wall"], "s")
+        rec.add("compile_cpu_s", comp["cpu"], "s")
+        print(f"rackdyn compile (new numba cache): {comp['wall']:.1f} s wall, "
+              f"{comp['cpu']:.1f} s CPU")
+        out = Path(tmp) / "report"
+        rep = timed(["report", "--out", str(out)], env)
+        size = folder_size(out)
+        rec.add("report_cold_wall_s", rep["wall"], "s", f"< {REPORT_TARGET_S:g}")
+        rec.add("report_cold_cpu_s", rep["cpu"], "s")
+        rec.add("report_peak_rss_process_GiB", rep["maxrss"] / 2**30, "GiB")
+        if rep["tree_peak"]:
+            rec.add("report_peak_rss_tree_GiB", rep["tree_peak"] / 2**30, "GiB")
+        rec.add("report_folder_MB", size / 1e6, "MB", f"< {FOLDER_TARGET_MB:g}")
+        print(f"rackdyn report, cold (result cache empty, kernels compiled): "
+              f"{rep['wall']:.1f} s wall, {rep['cpu']:.1f} s CPU; peak RSS "
+              f"{rep['maxrss'] / 2**30:.2f} GiB (largest process), "
+              f"{rep['tree_peak'] / 2**30:.2f} GiB (process tree, sampled); folder "
+              f"{size / 1e6:.1f} MB")
+    rec.write()
+
+
+if __name__ == "__main__":
+    main()
