@@ -3,12 +3,15 @@ simulated second on each track model, from outside (new processes).
 
 Run ``python benchmarks/bench_command.py`` (about 2-3 minutes on 2 idle cores; options
 ``--repeats N`` runs of each duration, default 3; ``--fixed-runs N`` runs of the fixed cost,
-default 7). Every figure is measured in a new process of the installed command, in the user's
-environment (all cores, the installation's numba cache and result cache as they are: warm
-after one run or ``rackdyn compile``), and the least of the runs is kept (the load of a
-shared machine only adds time); the wall time and the CPU time (user + system of the child,
-``resource.getrusage``) are both recorded, and the load average at the start and end of the
-run goes into the result file (benchmarks/results.py).
+default 7; ``--before EXE`` another installation's ``rackdyn`` executable, e.g. of a
+checkout of the previous commit in its own venv, measured in the same run, alternately with
+this one: its figures are recorded with the prefix ``before_``). Every figure is measured in
+a new process of the installed command, in the user's environment (all cores, the
+installation's numba cache and result cache as they are: warm after one run or ``rackdyn
+compile``), and the least of the runs is kept (the load of a shared machine only adds time);
+the wall time and the CPU time (user + system of the child, ``resource.getrusage``) are both
+recorded, and the load average at the start and end of the run goes into the result file
+(benchmarks/results.py).
 
 Figures:
 
@@ -79,11 +82,12 @@ def command() -> list[str]:
     return [exe] if exe else [sys.executable, "-m", "rackdyn.app.cli"]
 
 
-def run_once(args: list[str]) -> tuple[float, float]:
-    """(wall [s], CPU [s]: user + system of the finished child) of one command."""
+def run_once(args: list[str], cmd: list[str] | None = None) -> tuple[float, float]:
+    """(wall [s], CPU [s]: user + system of the finished child) of one command (``cmd``:
+    the executable, default :func:`command`)."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run(command() + args, check=True, capture_output=True, text=True)
+    subprocess.run((cmd or command()) + args, check=True, capture_output=True, text=True)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -94,39 +98,51 @@ def simulate_args(case: str | None, duration: float, out: str) -> list[str]:
     return args + (["--case", case] if case else [])
 
 
-def fixed_cost(case: str | None, runs: int, tmp: str) -> tuple[float, float]:
-    """Least (wall, CPU) [s] of ``rackdyn simulate --duration 0.1`` over ``runs`` warm runs."""
+def fixed_cost(case: str | None, runs: int, tmp: str, cmds) -> list[tuple[float, float]]:
+    """Least (wall, CPU) [s] of ``rackdyn simulate --duration 0.1`` over ``runs`` warm runs,
+    for each executable of ``cmds`` (alternately, one run of each in turn)."""
     out = os.path.join(tmp, "fixed")
-    run_once(simulate_args(case, 0.1, out))  # warm: kernels and result cache loaded once
-    times = [run_once(simulate_args(case, 0.1, out)) for _ in range(runs)]
-    return min(t[0] for t in times), min(t[1] for t in times)
+    for cmd in cmds:
+        run_once(simulate_args(case, 0.1, out), cmd)  # warm: kernels and result cache
+    times = [[] for _ in cmds]
+    for _ in range(runs):
+        for j, cmd in enumerate(cmds):
+            times[j].append(run_once(simulate_args(case, 0.1, out), cmd))
+    return [(min(t[0] for t in ts), min(t[1] for t in ts)) for ts in times]
 
 
-def slope(case: str, repeats: int, tmp: str) -> dict:
-    """Least time per duration of :data:`DURATIONS`, run alternately; the slope [s/s]."""
-    best: dict = {}
-    rows = []
-    run_once(simulate_args(case, 0.1, os.path.join(tmp, "warm")))
+def slope(case: str, repeats: int, tmp: str, cmds) -> list[dict]:
+    """Least time per duration of :data:`DURATIONS`, run alternately (durations up then
+    down, and the executables of ``cmds`` in turn); the slope [s/s] of each executable."""
+    best = [{} for _ in cmds]
+    rows = [[] for _ in cmds]
+    for cmd in cmds:
+        run_once(simulate_args(case, 0.1, os.path.join(tmp, "warm")), cmd)
     for r in range(repeats):
         for d in DURATIONS if r % 2 == 0 else DURATIONS[::-1]:
-            wall, cpu = run_once(simulate_args(case, d, os.path.join(tmp, f"{d:g}")))
-            rows.append((d, round(wall, 3), round(cpu, 3)))
-            lo_w, lo_c = best.get(d, (math.inf, math.inf))
-            best[d] = (min(lo_w, wall), min(lo_c, cpu))
+            for j, cmd in enumerate(cmds):
+                wall, cpu = run_once(simulate_args(case, d, os.path.join(tmp, f"{d:g}")), cmd)
+                rows[j].append((d, round(wall, 3), round(cpu, 3)))
+                lo_w, lo_c = best[j].get(d, (math.inf, math.inf))
+                best[j][d] = (min(lo_w, wall), min(lo_c, cpu))
     lo, hi = DURATIONS
-    return {"wall": (best[hi][0] - best[lo][0]) / (hi - lo),
-            "cpu": (best[hi][1] - best[lo][1]) / (hi - lo), "runs": rows}
+    return [{"wall": (b[hi][0] - b[lo][0]) / (hi - lo), "cpu": (b[hi][1] - b[lo][1]) / (hi - lo),
+             "runs": rw} for b, rw in zip(best, rows, strict=True)]
 
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3, help="runs of each duration")
     parser.add_argument("--fixed-runs", type=int, default=7, help="runs of the fixed cost")
+    parser.add_argument("--before", default=None,
+                        help="another installation's rackdyn executable, measured alternately")
     args = parser.parse_args(argv)
     from results import Recorder
 
     rec = Recorder("bench_command", notes=f"arguments: {vars(args)}; least of the runs; "
                                           "CPU = user + system of the child")
+    cmds = [command()] + ([[args.before]] if args.before else [])
+    tags = [""] + (["before_"] if args.before else [])
     with tempfile.TemporaryDirectory() as tmp:
         cases = {}
         for name, text in (("lumped", LUMPED_TOML), ("lumped_dt16", LUMPED_DT16_TOML),
@@ -134,23 +150,22 @@ def main(argv=None) -> None:
             cases[name] = os.path.join(tmp, f"{name}.toml")
             with open(cases[name], "w", encoding="utf-8") as fh:
                 fh.write(text)
-        wall, cpu = fixed_cost(cases["lumped"], args.fixed_runs, tmp)
-        rec.add("fixed_wall_s", wall, "s", "< 1")
-        rec.add("fixed_cpu_s", cpu, "s")
-        print(f"rackdyn simulate --duration 0.1 (lumped, warm), least of {args.fixed_runs}: "
-              f"{wall:.3f} s wall, {cpu:.3f} s CPU")
-        wall, cpu = fixed_cost(None, args.fixed_runs, tmp)
-        rec.add("fixed_default_wall_s", wall, "s")
-        rec.add("fixed_default_cpu_s", cpu, "s")
-        print(f"  default case (flexible track): {wall:.3f} s wall, {cpu:.3f} s CPU")
+        for case, key, label in ((cases["lumped"], "fixed", "lumped, dt = 1e-4 s"),
+                                 (None, "fixed_default", "the default case")):
+            for tag, (wall, cpu) in zip(tags, fixed_cost(case, args.fixed_runs, tmp, cmds),
+                                        strict=True):
+                rec.add(f"{tag}{key}_wall_s", wall, "s", "< 1" if key == "fixed" else None)
+                rec.add(f"{tag}{key}_cpu_s", cpu, "s")
+                print(f"{tag}rackdyn simulate --duration 0.1 ({label}, warm), least of "
+                      f"{args.fixed_runs}: {wall:.3f} s wall, {cpu:.3f} s CPU")
         for name, target in (("lumped", "<= 0.01 (100x real time)"), ("lumped_dt16", None),
                              ("flexible", "<= 0.05 (20x real time)")):
-            got = slope(cases[name], args.repeats, tmp)
-            rec.add(f"{name}_wall_s_per_simulated_s", got["wall"], "s/s", target)
-            rec.add(f"{name}_cpu_s_per_simulated_s", got["cpu"], "s/s")
-            print(f"{name}: {got['wall']:.4f} s wall, {got['cpu']:.4f} s CPU per simulated "
-                  f"second (--duration 5 and 40, least of {args.repeats}); runs "
-                  f"(duration, wall, CPU): {got['runs']}")
+            for tag, got in zip(tags, slope(cases[name], args.repeats, tmp, cmds), strict=True):
+                rec.add(f"{tag}{name}_wall_s_per_simulated_s", got["wall"], "s/s", target)
+                rec.add(f"{tag}{name}_cpu_s_per_simulated_s", got["cpu"], "s/s")
+                print(f"{tag}{name}: {got['wall']:.4f} s wall, {got['cpu']:.4f} s CPU per "
+                      f"simulated second (--duration 5 and 40, least of {args.repeats}); runs "
+                      f"(duration, wall, CPU): {got['runs']}")
     rec.write()
 
 
