@@ -83,7 +83,7 @@ def test_a_step_of_1_6e_4_s_keeps_the_rms_and_the_spectra(grade, speed_kmh, rms_
     rms_ref, rms = ref.statistics[1], big.statistics[1]
     moving = rms_ref > 0.0
     rel = np.abs(rms[moving] / rms_ref[moving] - 1.0)
-    assert rel.max() < rms_tol  # the bound: 0.5 %
+    assert rel.max() < rms_tol  # and below the 0.5 % a remedy may change the RMS by
     for name in CHANNELS:
         i = ref.names.index(name)
         a_ref = band_amplitudes(ref.time, ref.record[i])
