@@ -5,7 +5,9 @@
 series, the grade and speed sweeps of every method (with the histories of the case's
 operating point), the same sweeps of one method on the lumped and on the flexible track, the
 drive configurations and the design studies, run or collected through the resumable runners
-(:mod:`rackdyn.app.sweep`, :mod:`rackdyn.app.study`). The sections are listed in
+(:mod:`rackdyn.app.sweep`, :mod:`rackdyn.app.study`), and the strength and life of every
+sweep point, evaluated inside the sweep (rackdyn.validation.strength_report). The sections
+are listed in
 :mod:`rackdyn.validation.sections`.
 
 The page is a self-contained HTML file (``index.html``: the template ``report.html`` with the
@@ -38,10 +40,11 @@ __all__ = ["FIGURE_VARIABLES", "ROM_ERROR_DURATION_S", "build_report", "referenc
            "run_track_sweeps"]
 
 #: The variables of the kept histories the report's figures read (the front pinion's mesh
-#: force spectra, rackdyn.validation.sections and rackdyn.validation.track_comparison): what
+#: force spectra, rackdyn.validation.sections and rackdyn.validation.track_comparison; the
+#: stress histories of rackdyn.validation.strength_report need the pinion's position): what
 #: the report keeps of its reference points unless ``full_histories`` (all channels, about
 #: 40 MB per point of 20 s; the summary tables are complete either way).
-FIGURE_VARIABLES = ("mesh_force",)
+FIGURE_VARIABLES = ("mesh_force", "pinion_rack_position")
 
 #: Simulated time of each ROM error run [s] (rackdyn.validation.rom_error): 9 flexible-track
 #: runs (3 methods x series, finer series, table) of 5 s cost about 40 s of CPU (the compiled
@@ -155,7 +158,7 @@ def build_report(case: Case, out_dir: str | os.PathLike,
                  rom_error_duration: float | None = None,
                  rom_error_targets_percent: Sequence[float] = (1.0,),
                  max_memory: float | None = None,
-                 full_histories: bool = False) -> Path:
+                 full_histories: bool = False, rack_systems: bool | None = None) -> Path:
     """Build the whole comparison report; returns the path of ``index.html``.
 
     The sweep's parts go to ``out_dir/sweep`` and are resumed or refused as in
@@ -201,6 +204,10 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     full_histories : keep every channel of the reference points' histories (CLI
         ``--full-histories``); default: only the :data:`FIGURE_VARIABLES` the figures read
         (the folder stays under 30 MB)
+    rack_systems : add the section "Rack systems" (rackdyn.validation.rack_systems_report:
+        Strub, Riggenbach, Abt-2, Abt-3 under the case's vehicle and grade, and the case's
+        rack with typical geometric errors; about 30 s); None (default): when the case's rack
+        is not Strub (CLI ``--rack-systems``)
     """
     import matplotlib
 
@@ -236,7 +243,9 @@ def build_report(case: Case, out_dir: str | os.PathLike,
                        comparison_duration=comparison_duration,
                        rom_error_track=rom_error_track, rom_error_duration=rom_error_duration,
                        rom_error_targets_percent=rom_error_targets_percent,
-                       max_memory=max_memory, full_histories=full_histories, t0=t0)
+                       max_memory=max_memory, full_histories=full_histories,
+                       rack_systems=(case.rack.system != "strub" if rack_systems is None
+                                     else bool(rack_systems)), t0=t0)
     _stage(f"report written: {index}", t0)
     return index
 
@@ -244,7 +253,7 @@ def build_report(case: Case, out_dir: str | os.PathLike,
 def _build(case, out, *, methods, grades, speeds, duration, workers, progress, fresh,
            dynamics_studies, comparison_method, comparison_duration, rom_error_track,
            rom_error_duration, rom_error_targets_percent, max_memory, full_histories,
-           t0) -> Path:
+           rack_systems=False, t0) -> Path:
     """The report's work (arguments of :func:`build_report`); returns index.html's path."""
     from rackdyn.fem.curve import curve_positions
     from rackdyn.fem.methods import stiffness_curve
@@ -254,10 +263,15 @@ def _build(case, out, *, methods, grades, speeds, duration, workers, progress, f
     from rackdyn.rom.stiffness.model import fit_curve
     from rackdyn.validation import sections
     from rackdyn.validation.drive_report import add_drive_section
+    from rackdyn.validation.strength_report import (
+        add_strength_refusal,
+        add_strength_section,
+        strength_refusal,
+    )
     from rackdyn.validation.study_report import add_study_sections
     from rackdyn.validation.track_comparison import add_track_sections
 
-    from .sweep import histories_path, run_sweep
+    from .sweep import collect_life, histories_path, run_sweep, sweep_points
 
     page = _Page(out)
     geo = pinion_rack_geometry(case)
@@ -288,9 +302,11 @@ def _build(case, out, *, methods, grades, speeds, duration, workers, progress, f
     _stage("sweeps (grade and speed, every method)", t0)
     ref = [OperatingPoint(m, op.grade, op.speed) for m in methods]
     kept = None if full_histories else FIGURE_VARIABLES
+    refusal = strength_refusal(case)  # e.g. Abt lamellae: the sweeps run without strength
     table = run_sweep(case, out / "sweep", methods, grades, speeds, duration=duration,
                       workers=workers, progress=progress, stiffness=series, keep_histories=ref,
-                      history_variables=kept, fresh=fresh, max_memory=max_memory)
+                      history_variables=kept, fresh=fresh, max_memory=max_memory,
+                      life=refusal is None)
     page.files.append(out / "sweep" / "sweep.csv")
     _stage("mesh force spectra", t0)
     sections.mesh_spectra_section(page, case, geo, {
@@ -323,6 +339,19 @@ def _build(case, out, *, methods, grades, speeds, duration, workers, progress, f
     _stage("design studies and sensitivity", t0)
     add_study_sections(page, case, report_studies(case, out, dynamics=dynamics_studies,
                                                   workers=workers, progress=progress))
+
+    _stage("strength and life", t0)
+    if refusal is None:
+        _, membership = sweep_points(case, methods, grades, speeds)
+        add_strength_section(page, case, collect_life(out / "sweep", membership),
+                             read_histories(histories_path(out / "sweep", ref[0])))
+    else:
+        add_strength_refusal(page, refusal)
+    if rack_systems:  # only when asked, or for a case whose rack is not Strub
+        from rackdyn.validation.rack_systems_report import add_rack_systems_section
+
+        _stage("rack systems", t0)
+        add_rack_systems_section(page, case, speeds=speeds)
     return page.write("rackdyn comparison report")
 
 
