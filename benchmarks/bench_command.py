@@ -1,0 +1,173 @@
+"""Benchmark of ``rackdyn simulate`` as a user runs it: its fixed cost and its cost per
+simulated second on each track model, from outside (new processes).
+
+Run ``python benchmarks/bench_command.py`` (about 2-3 minutes on 2 idle cores; options
+``--repeats N`` runs of each duration, default 3; ``--fixed-runs N`` runs of the fixed cost,
+default 7; ``--before EXE`` another installation's ``rackdyn`` executable, e.g. of a
+checkout of the previous commit in its own venv, measured in the same run, alternately with
+this one: its figures are recorded with the prefix ``before_``). Every figure is measured in
+a new process of the installed command, in the user's environment (all cores, the
+installation's numba cache and result cache as they are: warm after one run or ``rackdyn
+compile``), and the least of the runs is kept (the load of a shared machine only adds time);
+the wall time and the CPU time (user + system of the child, ``resource.getrusage``) are both
+recorded, and the load average at the start and end of the run goes into the result file
+(benchmarks/results.py).
+
+Figures:
+
+* ``fixed_wall_s`` / ``fixed_cpu_s``: ``rackdyn simulate --duration 0.1`` on the lumped
+  track at dt = 1e-4 s (the dynamics benchmark's case, bench_dynamics.PINNED_CASE_TOML),
+  warm (one run first): imports, case, analytical stiffness and its fit, statics, stability
+  check, 0.6 s simulated, both output files. Target: under 1 s.
+* ``fixed_default_wall_s`` / ``..._cpu_s``: the same on the default case (the flexible track
+  at its default step).
+* ``lumped_wall_s_per_simulated_s`` / ``..._cpu_...``: the slope between ``--duration 5``
+  and ``--duration 40`` (run alternately, up then down, ``--repeats`` times each; least
+  time per duration) on the lumped track at dt = 1e-4 s. Target 0.01 s/s (100x real time).
+* ``lumped_dt16_...``: the same on the lumped track at dt = 1.6e-4 s, recording every step
+  (the larger step held to the 1e-4 s loop by tests/test_lumped_step.py; not the default).
+* ``flexible_wall_s_per_simulated_s`` / ``..._cpu_...``: the same on the flexible track at
+  dt = 6e-5 s (bench_dynamics.FLEXIBLE_CASE_TOML). Target 0.05 s/s (20x real time).
+"""
+
+import os
+import sys
+
+if __name__ == "__main__":
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import argparse  # noqa: E402
+import math  # noqa: E402
+import resource  # noqa: E402
+import shutil  # noqa: E402
+import subprocess  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+
+#: The dynamics benchmark's lumped case (bench_dynamics.PINNED_CASE_TOML).
+LUMPED_TOML = """\
+[track]
+model = "lumped"
+
+[operation]
+time_step_s = 1.0e-4
+"""
+
+#: The lumped track at 1.6e-4 s, an output every step (tests/test_lumped_step.py).
+LUMPED_DT16_TOML = """\
+[track]
+model = "lumped"
+
+[operation]
+time_step_s = 1.6e-4
+output_interval_s = 1.6e-4
+"""
+
+#: The flexible track at its default step (bench_dynamics.FLEXIBLE_CASE_TOML).
+FLEXIBLE_TOML = """\
+[track]
+model = "flexible"
+
+[operation]
+time_step_s = 6.0e-5
+"""
+
+DURATIONS = (5.0, 40.0)
+"""--duration values [s] of the slope (a 5 s and a 40 s run)."""
+
+
+def command() -> list[str]:
+    """The installed ``rackdyn`` command (else ``python -m rackdyn.app.cli``)."""
+    exe = shutil.which("rackdyn")
+    return [exe] if exe else [sys.executable, "-m", "rackdyn.app.cli"]
+
+
+def run_once(args: list[str], cmd: list[str] | None = None) -> tuple[float, float]:
+    """(wall [s], CPU [s]: user + system of the finished child) of one command (``cmd``:
+    the executable, default :func:`command`)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run((cmd or command()) + args, check=True, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def simulate_args(case: str | None, duration: float, out: str) -> list[str]:
+    args = ["simulate", "--duration", f"{duration:g}", "--out", out]
+    return args + (["--case", case] if case else [])
+
+
+def fixed_cost(case: str | None, runs: int, tmp: str, cmds) -> list[tuple[float, float]]:
+    """Least (wall, CPU) [s] of ``rackdyn simulate --duration 0.1`` over ``runs`` warm runs,
+    for each executable of ``cmds`` (alternately, one run of each in turn)."""
+    out = os.path.join(tmp, "fixed")
+    for cmd in cmds:
+        run_once(simulate_args(case, 0.1, out), cmd)  # warm: kernels and result cache
+    times = [[] for _ in cmds]
+    for _ in range(runs):
+        for j, cmd in enumerate(cmds):
+            times[j].append(run_once(simulate_args(case, 0.1, out), cmd))
+    return [(min(t[0] for t in ts), min(t[1] for t in ts)) for ts in times]
+
+
+def slope(case: str, repeats: int, tmp: str, cmds) -> list[dict]:
+    """Least time per duration of :data:`DURATIONS`, run alternately (durations up then
+    down, and the executables of ``cmds`` in turn); the slope [s/s] of each executable."""
+    best = [{} for _ in cmds]
+    rows = [[] for _ in cmds]
+    for cmd in cmds:
+        run_once(simulate_args(case, 0.1, os.path.join(tmp, "warm")), cmd)
+    for r in range(repeats):
+        for d in DURATIONS if r % 2 == 0 else DURATIONS[::-1]:
+            for j, cmd in enumerate(cmds):
+                wall, cpu = run_once(simulate_args(case, d, os.path.join(tmp, f"{d:g}")), cmd)
+                rows[j].append((d, round(wall, 3), round(cpu, 3)))
+                lo_w, lo_c = best[j].get(d, (math.inf, math.inf))
+                best[j][d] = (min(lo_w, wall), min(lo_c, cpu))
+    lo, hi = DURATIONS
+    return [{"wall": (b[hi][0] - b[lo][0]) / (hi - lo), "cpu": (b[hi][1] - b[lo][1]) / (hi - lo),
+             "runs": rw} for b, rw in zip(best, rows, strict=True)]
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3, help="runs of each duration")
+    parser.add_argument("--fixed-runs", type=int, default=7, help="runs of the fixed cost")
+    parser.add_argument("--before", default=None,
+                        help="another installation's rackdyn executable, measured alternately")
+    args = parser.parse_args(argv)
+    from results import Recorder
+
+    rec = Recorder("bench_command", notes=f"arguments: {vars(args)}; least of the runs; "
+                                          "CPU = user + system of the child")
+    cmds = [command()] + ([[args.before]] if args.before else [])
+    tags = [""] + (["before_"] if args.before else [])
+    with tempfile.TemporaryDirectory() as tmp:
+        cases = {}
+        for name, text in (("lumped", LUMPED_TOML), ("lumped_dt16", LUMPED_DT16_TOML),
+                           ("flexible", FLEXIBLE_TOML)):
+            cases[name] = os.path.join(tmp, f"{name}.toml")
+            with open(cases[name], "w", encoding="utf-8") as fh:
+                fh.write(text)
+        for case, key, label in ((cases["lumped"], "fixed", "lumped, dt = 1e-4 s"),
+                                 (None, "fixed_default", "the default case")):
+            for tag, (wall, cpu) in zip(tags, fixed_cost(case, args.fixed_runs, tmp, cmds),
+                                        strict=True):
+                rec.add(f"{tag}{key}_wall_s", wall, "s", "< 1" if key == "fixed" else None)
+                rec.add(f"{tag}{key}_cpu_s", cpu, "s")
+                print(f"{tag}rackdyn simulate --duration 0.1 ({label}, warm), least of "
+                      f"{args.fixed_runs}: {wall:.3f} s wall, {cpu:.3f} s CPU")
+        for name, target in (("lumped", "<= 0.01 (100x real time)"), ("lumped_dt16", None),
+                             ("flexible", "<= 0.05 (20x real time)")):
+            for tag, got in zip(tags, slope(cases[name], args.repeats, tmp, cmds), strict=True):
+                rec.add(f"{tag}{name}_wall_s_per_simulated_s", got["wall"], "s/s", target)
+                rec.add(f"{tag}{name}_cpu_s_per_simulated_s", got["cpu"], "s/s")
+                print(f"{tag}{name}: {got['wall']:.4f} s wall, {got['cpu']:.4f} s CPU per "
+                      f"simulated second (--duration 5 and 40, least of {args.repeats}); runs "
+                      f"(duration, wall, CPU): {got['runs']}")
+    rec.write()
+
+
+if __name__ == "__main__":
+    main()
