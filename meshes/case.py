@@ -53,6 +53,7 @@ __all__ = [
     "TrafficSpec",
     "DriveTrainSpec",
     "BrakingSpec",
+    "RackEntrySpec",
     "default_case",
     "default_case_text",
     "load_case",
@@ -161,6 +162,15 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         _k("cheek_flange_width_mm", "mm", MM, 1.0, 500.0),
         _k("cheek_web_thickness_mm", "mm", MM, 1.0, 200.0),
         _k("cheek_flange_thickness_mm", "mm", MM, 1.0, 200.0),
+        # the rack's geometric errors as an excitation (rackdyn.rom.track.rack_errors)
+        _k("bar_length_mm", "mm", MM, 2100.0, 3600.0),
+        _k("joint_pitch_tolerance_mm", "mm", MM, 0.0, 10.0),
+        _k("temperature_difference_K", "K", 1.0, -100.0, 100.0),
+        _k("thermal_expansion_um_per_m_K", "um_per_m_K", 1e-6, 0.0, 50.0),
+        _k("height_tolerance_mm", "mm", MM, 0.0, 20.0),
+        _k("lateral_tolerance_mm", "mm", MM, 0.0, 50.0),
+        _k("pinion_face_overhang_mm", "mm", MM, 0.0, 200.0),
+        _k("error_seed", "", 1.0, 0, 2**31 - 1, kind="int"),
     ),
     "supports": (
         _k("spacing_mm", "mm", MM, 50.0, 10000.0),
@@ -379,6 +389,16 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         _k("emergency_build_up_time_s", "s", 1.0, 0.0, 30.0),
         _k("emergency_brake_force_kN", "kN", KN, 0.0, 1e4),
     ),
+    # the rack entry: a sprung and damped entry piece (rackdyn.rom.route.rack_entry)
+    "rack_entry": (
+        _k("entry_teeth", "", 1.0, 0.0, 100.0, kind="int"),
+        _k("piece_mass_kg", "kg", 1.0, 0.0, 1e4, lo_open=True),
+        _k("piece_stiffness_MN_per_m", "MN_per_m", MN, 0.0, 1e5, lo_open=True),
+        _k("piece_damping_kN_s_per_m", "kN_s_per_m", KN, 0.0, 1e5),
+        _k("synchronisation_slip", "", 1.0, 0.0, 0.5),
+        _k("handover_time_s", "s", 1.0, 0.0, 60.0, lo_open=True),
+        _k("drive_time_constant_s", "s", 1.0, 0.0, 60.0, lo_open=True),
+    ),
 }
 
 
@@ -410,7 +430,7 @@ _SI_UNIT = {
     "percent": "%", "Hz": "Hz", "": "-", "cm2": "m^2", "cm4": "m^4", "kg_per_m": "kg/m",
     "HV": "HV", "um": "m", "mm2": "m^2", "MPa": "Pa", "km": "m", "years": "s",
     "pitch": "- (fraction of the pitch)", "MN_m_per_rad": "N m/rad",
-    "m_per_s2": "m/s^2", "kN": "N", "kN_per_m": "N/m",
+    "m_per_s2": "m/s^2", "kN": "N", "kN_per_m": "N/m", "K": "K", "um_per_m_K": "1/K",
 }
 
 GearSpec = _make_spec(
@@ -457,12 +477,16 @@ DriveTrainSpec = _make_spec(
 BrakingSpec = _make_spec(
     "braking", "BrakingSpec", "Operation mode (climb or descent), the event from it, brakes."
 )
+RackEntrySpec = _make_spec(
+    "rack_entry", "RackEntrySpec", "The rack entry's sprung and damped entry piece and the "
+    "drive's handover from adhesion to the rack (rackdyn.rom.route.rack_entry)."
+)
 
 _SPEC_CLASSES = {
     "gear": GearSpec, "rack": RackSpec, "supports": SupportSpec, "material": MaterialSpec,
     "vehicle": VehicleSpec, "track": TrackSpec, "operation": OperationSpec,
     "stiffness": StiffnessSpec, "strength": StrengthSpec, "traffic": TrafficSpec,
-    "drive_train": DriveTrainSpec, "braking": BrakingSpec,
+    "drive_train": DriveTrainSpec, "braking": BrakingSpec, "rack_entry": RackEntrySpec,
 }
 
 
@@ -482,6 +506,7 @@ class Case:
     traffic: TrafficSpec
     drive_train: DriveTrainSpec
     braking: BrakingSpec
+    rack_entry: RackEntrySpec
     source: str = "<default>"
 
     def replace(self, section: str, **changes: Any) -> Case:
@@ -781,6 +806,15 @@ def _check_rack(case: Case) -> None:
         )
     if rack.system == "riggenbach":  # the ladder's rungs and cheeks
         check_ladder(case)
+    errors = (rack.joint_pitch_tolerance, rack.temperature_difference, rack.height_tolerance,
+              rack.lateral_tolerance)
+    bar_teeth = round(rack.bar_length / g.pitch)  # read only with a rack error set
+    if any(errors) and abs(bar_teeth * g.pitch - rack.bar_length) > GEOMETRY_TOLERANCE:
+        raise CaseError(
+            f"[rack] bar_length_mm = {rack.bar_length / MM:g} is not a whole number of pitches "
+            f"({g.pitch / MM:.6g} mm; nearest {bar_teeth} x = {bar_teeth * g.pitch / MM:.6g} "
+            f"mm, the geometry tolerance {GEOMETRY_TOLERANCE / MM:g} mm): a bar ends in a tooth "
+            "space; allowed: a multiple of the pitch from 2100 to 3600 mm")
 
 
 def _check_drive(case: Case) -> None:

@@ -69,7 +69,7 @@ def test_the_walk_finds_the_compiled_kernels():
              for q, fn in _functions(importlib.import_module(m))}
     assert "rackdyn.rom.dynamics.compiled.zhai_steps" in found
     assert "rackdyn.rom.dynamics.compiled_flexible.flexible_steps" in found
-    assert "rackdyn.rom.dynamics.system.BatchKernel.vehicle" in found
+    assert "rackdyn.rom.dynamics.kernel.BatchKernel.vehicle" in found
     assert _positional(found["rackdyn.rom.dynamics.compiled_flexible.flexible_steps"]) == 11
 
 

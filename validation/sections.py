@@ -21,9 +21,12 @@ builders here, in order:
 7. the flexible track: its point receptance (:func:`receptance_section`,
    rackdyn.validation.flexible_track) and the lumped against the flexible track
    (rackdyn.validation.track_comparison.add_track_sections);
-8. the drive configurations (rackdyn.validation.drive_report);
-9. descent and braking: a descent sweep and emergency stops (rackdyn.validation.descent_report);
-10.-11. the design studies and the sensitivity screening (rackdyn.validation.study_report).
+8. the drive configurations (rackdyn.validation.drive_report), followed by descent and
+   braking: a descent sweep and emergency stops (rackdyn.validation.descent_report, a heading
+   without a number);
+9.-10. the design studies and the sensitivity screening (rackdyn.validation.study_report);
+11. strength and life: stresses, K_v,sim against ISO's K_v, damage per year of pinion, rack
+    tooth and fastener over the sweeps (rackdyn.validation.strength_report).
 
 Above the contents list, :func:`summary_section` puts the figures an engineer would quote
 (mesh force at the case's operating point, peak wheel forces, Sperling and Q/P against their

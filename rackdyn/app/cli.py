@@ -232,13 +232,13 @@ def cmd_simulate(args) -> int:
                                   seed=args.seed, progress=True, max_memory=args.max_memory)
     with deferred_writes(args.out):  # both files or neither (a full disk, an interruption)
         paths = write_simulation(result, args.out)
-    s = result.summary
     meta = result.metadata
     print(f"simulated {meta.get('simulated_time_s', 0):.1f} s at {grade * 1e3:g} permille, "
           f"{speed * 3.6:g} km/h in {meta.get('wall_time_s', 0):.1f} s")
-    for name in [n for n in s.index if n.startswith("mesh_force_")][:4]:
-        print(f"  {name}: mean {s.loc[name, 'mean'] / 1e3:.2f} kN, RMS "
-              f"{s.loc[name, 'rms_about_mean'] / 1e3:.2f} kN")
+    rows = [(c.name, m, r) for c, m, r in zip(result.channels, *result.statistics, strict=True)
+            if c.name.startswith("mesh_force_")]  # the summary's values, without pandas
+    for name, mean, rms in rows[:4]:
+        print(f"  {name}: mean {mean / 1e3:.2f} kN, RMS {rms / 1e3:.2f} kN")
     _print_stop(case, result, grade, speed)
     for p in paths.values():
         print(f"  wrote {p}")
@@ -294,6 +294,30 @@ def _print_stop(case, result, grade, speed) -> None:
     print(f"  {stop_kind(case)} stop from {speed * 3.6:g} km/h at {hand.deceleration:.3g} m/s^2: "
           f"stopping distance {sim.distance:.2f} m (v^2/2a with the build-up: "
           f"{hand.stop_distance:.2f} m), time {sim.time:.2f} s ({hand.stop_time:.2f} s)")
+
+
+def cmd_route(args) -> int:
+    from rackdyn.meshes.route import load_route
+
+    from . import limits
+    from .route import run_route
+
+    limits.check_output(args.out, kind="dir")
+    case = load_case(args.case)
+    route = load_route(args.route)
+    res = run_route(route, case, args.out, stiffness=args.stiffness, seed=args.seed,
+                    progress=True, full_histories=args.full_histories,
+                    max_memory=args.max_memory)
+    run = res.summary[res.summary["simulated"]]
+    print(f"route {route.name!r}: {len(res.summary)} sections, {len(run)} run, "
+          f"{res.simulated_time:.1f} s simulated in {res.wall_time:.1f} s "
+          f"({res.real_time_factor:.1f} times real time)")
+    skipped = res.summary[~res.summary["simulated"]]
+    if len(skipped):
+        print(f"  not run (downhill): sections {', '.join(str(i) for i in skipped['section'])}")
+    for p in res.paths.values():
+        print(f"  wrote {p}")
+    return 0
 
 
 def cmd_sweep(args) -> int:
@@ -353,8 +377,39 @@ def cmd_report(args) -> int:
                                  dynamics_studies=args.dynamics_studies,
                                  comparison_duration=args.comparison_duration,
                                  rom_error_duration=args.rom_error_duration,
-                                 full_histories=args.full_histories)
+                                 full_histories=args.full_histories,
+                                 rack_systems=True if args.rack_systems else None)
     print(f"report: {index}")
+    return 0
+
+
+def cmd_life(args) -> int:
+    from . import limits
+    from .life import load_traffic, run_life, traffic_points
+
+    limits.check_output(args.out, kind="dir")
+    case = load_case(args.case)
+    if args.traffic is not None:
+        case = load_traffic(case, args.traffic)
+    from rackdyn.rom.strength.tooth_factors import stress_factors
+
+    stress_factors(case)  # refuse what the evaluation is not written for, before any work
+    sweep_case, grades = traffic_points(case, args.stiffness)
+    limits.check_sweep_request(sweep_case, [args.stiffness], grades, [], args.duration,
+                               args.workers, args.max_memory, out=args.out, life=True)
+    res = run_life(case, args.out, args.stiffness, duration=args.duration, seed=args.seed,
+                   workers=args.workers, fresh=args.fresh, max_memory=args.max_memory)
+    d = res.damage
+    print(f"life: {len(grades)} grades at {case.traffic.climbing_speed * 3.6:g} km/h, "
+          f"{case.traffic.passages_per_day:g} passages a day, "
+          f"{case.traffic.operating_days_per_year:g} days a year")
+    for _, row in d.iterrows():
+        print(f"  {row['part']:13s} {row['criterion']:7s} damage per year "
+              f"{row['damage_per_year']:9.3g}  life {row['life_years']:9.3g} years  "
+              f"{row['safety_factor']} (design life) {row['safety_factor_design_life']:.3g}")
+    g = res.governing
+    print(f"  governing: {g['part']} {g['criterion']}, life {g['life_years']:.3g} years")
+    print(f"  tables -> {args.out}/damage.csv, stresses.csv, points.csv, factors.csv")
     return 0
 
 
@@ -449,6 +504,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_simulate)
 
+    p = sub.add_parser("route", help="run the vehicle along a line, section by section "
+                       "(steady runs; curves and vertical curves quasi-static)")
+    _add_case(p)
+    p.add_argument("route", metavar="ROUTE.toml", help="route file (TOML, or a CSV of sections)")
+    p.add_argument("--stiffness", default="analytical", metavar="|".join(METHODS) + "|FILE",
+                   help="stiffness method, or a curve CSV as written by `rackdyn stiffness`")
+    p.add_argument("--seed", type=_key_type("operation", "seed"), metavar="N",
+                   help="irregularity seed of the first section (section k: N + k - 1)")
+    p.add_argument("--full-histories", action="store_true",
+                   help="also write every section's full-rate histories (sections/NN/)")
+    _add_max_memory(p)
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.set_defaults(func=cmd_route)
+
     p = sub.add_parser("sweep", help="grade and speed sweeps for each stiffness method")
     _add_case(p)
     _add_sweep_options(p)
@@ -481,8 +550,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rom-error-duration", type=_key_type("operation", "duration_s"),
                    metavar="S", help="simulated time per run of the ROM error study, Fourier "
                    "series against the full stiffness table (default: 5 s)")
+    p.add_argument("--rack-systems", action="store_true",
+                   help="add the section 'Rack systems' (Strub, Riggenbach, Abt-2, Abt-3 and "
+                        "the rack's geometric errors; about 30 s); always there for a case "
+                        "whose rack is not Strub")
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("life", help="strength and life of pinion, rack teeth and fasteners "
+                       "for the case's traffic")
+    _add_case(p)
+    p.add_argument("--traffic", metavar="FILE",
+                   help="traffic file: a [traffic] section (default: the case's)")
+    p.add_argument("--stiffness", default="analytical", choices=METHODS,
+                   help="stiffness method of the simulations (default: analytical)")
+    p.add_argument("--duration", type=_key_type("operation", "duration_s"), metavar="S",
+                   help="simulated time per grade (default: the case's)")
+    p.add_argument("--seed", type=_key_type("operation", "seed"), metavar="N")
+    p.add_argument("--workers", type=_positive_count, metavar="N",
+                   help="processes (default: all cores)")
+    p.add_argument("--fresh", action="store_true",
+                   help="discard results in --out made from other inputs")
+    _add_max_memory(p)
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.set_defaults(func=cmd_life)
 
     p = sub.add_parser("compile", help="compile the numba kernels ahead of the first run "
                        "(once per installation, and after an upgrade of numba)")

@@ -91,6 +91,7 @@ __all__ = [
     "two_flank_mesh_force",
     "two_flank_mesh_force_at",
     "two_flank_mesh_force_table",
+    "two_flank_mesh_force_tables",
 ]
 
 TABLE_POINTS_PER_PERIOD = 65536
@@ -154,7 +155,9 @@ def _table_array(x, period, step, values):
 def tabulate_stiffness(stiffness, points: int = TABLE_POINTS_PER_PERIOD):
     """Return a fast callable k(x) [N/m] for the time loop.
 
-    A stiffness with a ``period`` attribute (FourierSeries, StiffnessTable) is sampled once by
+    A stiffness of one mesh per lamella (rackdyn.rom.contact.lamella_mesh.LamellaStiffness)
+    gives its table of every lamella (LamellaLoopTable). A stiffness with a ``period``
+    attribute (FourierSeries, StiffnessTable) is sampled once by
     its ``evaluate_space`` on ``points`` intervals of one period and interpolated linearly
     (:class:`LoopTable`, error reported in ``max_error``); any other object is called
     through ``evaluate_space`` at every step.
@@ -164,6 +167,8 @@ def tabulate_stiffness(stiffness, points: int = TABLE_POINTS_PER_PERIOD):
             f"stiffness={stiffness!r} is not allowed; allowed: an object with "
             "evaluate_space(x) -> k [N/m] (FourierSeries, StiffnessTable) or a number in N/m"
         )
+    if callable(getattr(stiffness, "lamella_tables", None)):  # one mesh per lamella
+        return stiffness.lamella_tables(points)  # rackdyn.rom.contact.lamella_mesh
     period = getattr(stiffness, "period", None)
     if period is None or not (math.isfinite(float(period)) and float(period) > 0.0):
         return stiffness.evaluate_space
@@ -338,14 +343,39 @@ def two_flank_mesh_force_table(x: float, compression: float, rate: float, lift: 
                                values: np.ndarray):
     """:func:`two_flank_mesh_force_at` that also returns k_m(x): (F_w, F_r [N], k_m [N/m])
     (the time loop's form, rackdyn.rom.dynamics.compiled). k_r(x) = k_m(-x) is looked up only
-    when the reverse flank is compressed (mesh_force gives 0 otherwise: the same values)."""
-    k_w = table_stiffness(x, period, step, values)
+    when the reverse flank is compressed (mesh_force gives 0 otherwise: the same values).
+    :func:`two_flank_mesh_force_tables` with one table and no width factor."""
+    return two_flank_mesh_force_tables(x, compression, rate, lift, lift_rate, damping,
+                                       backlash, sin_alpha, (period, step, values), values,
+                                       1.0)
+
+
+@njit(cache=True, inline="always")
+def two_flank_mesh_force_tables(x: float, compression: float, rate: float, lift: float,
+                                lift_rate: float, damping: float, backlash: float,
+                                sin_alpha: float, table, reverse_values: np.ndarray,
+                                scale: float):
+    """Both flanks of one mesh with k_m(x) and k_r(x) from two tables (compiled):
+    (F_w, F_r [N], f k_m(x) [N/m]).
+
+    ``table`` = (period [m], step [m], values [N/m]) is the working flank's table k_m
+    (:func:`table_stiffness`), ``reverse_values`` the values (same grid) of the table whose mirror
+    image is the reverse flank's, k_r(x) = k'(-x) (the same table for a single mesh; for one
+    mesh per lamella the lamella whose teeth are the mirror image of this disc's,
+    rackdyn.rom.contact.lamella_mesh.mirror_lamellae); ``scale`` f multiplies both flanks'
+    stiffness (the contact width factor of the rack's lateral offset,
+    rackdyn.rom.contact.lamella_mesh.contact_width_factor; 1 without), ``damping`` [N s/m]
+    is taken as given (the caller scales it). The other arguments as in
+    :func:`two_flank_mesh_force`.
+    """
+    period, step, values = table
+    k_w = scale * table_stiffness(x, period, step, values)
     f_w = mesh_force(compression, rate, k_w, damping)
     d_r = reverse_flank_compression(compression, lift, backlash, sin_alpha)
     if d_r <= 0.0:
         return f_w, 0.0, k_w
     r_r = reverse_flank_compression(rate, lift_rate, 0.0, sin_alpha)
-    k_r = table_stiffness(-x, period, step, values)
+    k_r = scale * table_stiffness(-x, period, step, reverse_values)
     return f_w, mesh_force(d_r, r_r, k_r, damping), k_w
 
 

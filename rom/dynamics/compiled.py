@@ -9,8 +9,9 @@ One step of one row (:func:`evaluate_row`):
 1. channels qc = [q, q'] B + offset(t) as a sparse product (:func:`row_channels`; B in
    compressed-column form over the channels);
 2. the contact laws of rackdyn.rom.contact (:func:`row_contact`): per wheel Hertz, flange and
-   Kalker creep with Shen-Hedrick-Elkins saturation and the creep-force lag, per pinion the
-   stiffness table lookup and the mesh force;
+   Kalker creep with Shen-Hedrick-Elkins saturation and the creep-force lag, per pinion (or
+   per pinion disc, one mesh per lamella: :func:`row_lamellae`) the stiffness table lookup
+   and both flanks' mesh forces with the backlash;
 3. q'' = M^-1 (F_0 + Z [row head]) as a sparse product (:func:`row_accelerations`; Z holds
    -K, -C on one shared pattern and the generalised-force columns of the nonlinear forces).
 
@@ -52,7 +53,8 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
-from rackdyn.rom.contact.mesh_force import two_flank_mesh_force_table
+from rackdyn.rom.contact.lamella_mesh import contact_width_factor
+from rackdyn.rom.contact.mesh_force import two_flank_mesh_force_tables
 from rackdyn.rom.contact.wheel_rail import creep_forces_at, flange_force, hertz_force_and_cube_root
 from rackdyn.rom.track.excitation import ramp_scalar, spline_slope, spline_value
 from rackdyn.rom.vehicle.motion import reference_at, speed_factors
@@ -76,18 +78,25 @@ __all__ = [
     "row_accelerations",
     "row_channels",
     "row_contact",
+    "row_lamellae",
     "zhai_advance",
     "zhai_steps",
 ]
 
 LAYOUT_FIELDS = ("n", "n_pinions", "X", "V", "FC", "NF", "FL", "MZ", "FM", "KM", "A", "DFC",
                  "QC", "HZ", "LAT", "CR", "MD", "MR", "MX", "nq", "size", "FR", "TQ", "IN",
-                 "LZ", "LZR", "PI", "FF", "SV", "SG", "TR", "n_actuators", "n_creep_parts")
-"""Order of the integer layout vector (slice starts; HZ..MX and LZ..TR are offsets inside
-QC). The fields added after ``size`` keep the positions of the earlier ones."""
+                 "LZ", "LZR", "PI", "FF", "SV", "SG", "TR", "n_actuators", "n_creep_parts",
+                 "n_lamellae", "FJ", "EJ", "EJR", "KW", "n_kw")
+"""Order of the integer layout vector (slice starts; HZ..MX, LZ..TR and EJ, EJR, KW are
+offsets inside QC). Fields are only appended: the earlier ones keep their positions."""
 
-L_FR, L_TQ, L_IN, L_LZ, L_LZR, L_PI, L_FF, L_SV, L_SG, L_TR, L_NA, L_NSV = range(21, 33)
-"""Positions in the layout vector of the fields after ``size`` (LAYOUT_FIELDS)."""
+# positions in the layout vector of the fields after ``size``
+L_FR, L_TQ, L_IN, L_LZ, L_LZR, L_PI, L_FF, L_SV, L_SG, L_TR, L_NA, L_NSV = (
+    LAYOUT_FIELDS.index(f) for f in ("FR", "TQ", "IN", "LZ", "LZR", "PI", "FF", "SV", "SG",
+                                     "TR", "n_actuators", "n_creep_parts"))
+# one mesh per lamella (rackdyn.rom.contact.lamella_mesh) and the rack's lateral offset
+L_NJ, L_FJ, L_EJ, L_EJR, L_KW, L_NKW = (LAYOUT_FIELDS.index(f) for f in (
+    "n_lamellae", "FJ", "EJ", "EJR", "KW", "n_kw"))
 
 WHEEL_PARAMETERS = ("hertz_g", "reference_load", "f11", "f22", "f23", "f33", "friction",
                     "flange_clearance", "flange_stiffness", "relaxation_rate")
@@ -145,12 +154,22 @@ class Contact(NamedTuple):
 
 
 class MeshTable(NamedTuple):
-    """The mesh stiffness as a periodic table (rackdyn.rom.contact.mesh_force.LoopTable):
-    period m, step m, values N/m."""
+    """The mesh stiffness as periodic tables (rackdyn.rom.contact.mesh_force.LoopTable):
+    period m, step m, ``values`` (J, points) N/m -- one row for the single mesh, one per
+    lamella for one mesh per lamella (rackdyn.rom.contact.lamella_mesh.LamellaLoopTable) --
+    and ``damping_share`` (J,) each lamella's part of the pinion's mesh damping; ``widths``
+    (J,) m each table's contact width and ``overhang`` m the pinion face's past the rack
+    (the rack's lateral offset, rackdyn.rom.contact.lamella_mesh.contact_width_factor);
+    ``reverse`` (J,) int: the row whose mirror image k(-x) is each row's reverse flank
+    (rackdyn.rom.contact.lamella_mesh.mirror_lamellae; [0] for the single mesh)."""
 
     period: float
     step: float
     values: np.ndarray
+    damping_share: np.ndarray
+    widths: np.ndarray
+    overhang: float
+    reverse: np.ndarray
 
 
 class Record(NamedTuple):
@@ -235,8 +254,10 @@ def row_contact(row, li, wp, cm, side, mesh, bn, sa):
     Per wheel Hertz, flange and Kalker creep with the creepages at the reference speed
     (xi(v0) + f_v slip + f_g xi_geo, rackdyn.rom.vehicle.motion.speed_factors) and the lag's
     rate times r_f; per pinion both flanks (rackdyn.rom.contact.mesh_force.
-    two_flank_mesh_force, k_m(x) and k_r(x) = k_m(-x)); per actuator T = FF - g_pi PI; the
-    inputs a_x and w."""
+    two_flank_mesh_force, k_m(x) and k_r(x) = k_m(-x); with the rack's lateral offset both
+    flanks' stiffness and damping times the contact width factor), or for one mesh per
+    lamella both flanks of every disc (:func:`row_lamellae`); per actuator T = FF - g_pi PI;
+    the inputs a_x and w."""
     n_p, n_a = li[1], li[L_NA]
     fc0, nf0, fl0, mz0, fm0, km0, dfc0, qc0 = li[4], li[5], li[6], li[7], li[8], li[9], \
         li[11], li[12]
@@ -263,16 +284,59 @@ def row_contact(row, li, wp, cm, side, mesh, bn, sa):
         row[dfc0 + 2 * w] = (fx - row[fc0 + 2 * w]) * relax
         row[dfc0 + 2 * w + 1] = (fy - row[fc0 + 2 * w + 1]) * relax
     fr0 = li[L_FR]
+    n_l = mesh.values.shape[0]
     for j in range(n_p):
-        row[fm0 + j], row[fr0 + j], row[km0 + j] = two_flank_mesh_force_table(
-            row[mx + j], row[md + j], row[mr + j], row[lz + j], row[lzr + j], cm[j], bn[j],
-            sa[j], mesh.period, mesh.step, mesh.values)
+        if n_l > 1:  # one mesh per lamella
+            row_lamellae(row, li, j, cm[j], bn[j], sa[j], mesh)
+            continue
+        c, f = cm[j], 1.0
+        if li[L_NKW] > 0:  # the rack's lateral offset narrows the contact
+            f = contact_width_factor(row[qc0 + li[L_KW] + j], mesh.overhang, mesh.widths[0])
+            c = f * c
+        row[fm0 + j], row[fr0 + j], row[km0 + j] = two_flank_mesh_force_tables(
+            row[mx + j], row[md + j], row[mr + j], row[lz + j], row[lzr + j], c, bn[j],
+            sa[j], (mesh.period, mesh.step, mesh.values[0]), mesh.values[0], f)
     tq0, pi, ff, g_pi = li[L_TQ], qc0 + li[L_PI], qc0 + li[L_FF], row[tr + 8]
     for k in range(n_a):
         row[tq0 + k] = row[ff + k] - g_pi * row[pi + k]
     in0 = li[L_IN]
     row[in0] = row[tr]
     row[in0 + 1] = row[tr + 3]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def row_lamellae(row, li, j, cm, bn, sa, mesh):
+    """Pinion j's meshes, one per lamella (rackdyn.rom.contact.lamella_mesh), each disc with
+    both flanks and the backlash (rackdyn.rom.contact.mesh_force.two_flank_mesh_force_tables).
+
+    Disc l's working-flank compression is the pinion's plus the lamella's rack error
+    (channels EJ, EJR), delta_l = delta + e_l; its reverse flank's
+    delta_r,l = -delta_l - 2 sin(alpha) dz - b_n with the pinion's lift dz (LZ, LZR: one hub,
+    one lift for all discs); the working flank's stiffness f_l k_l(x), the reverse flank's
+    f_l k_l'(-x) with l' = ``mesh.reverse[l]`` the lamella whose teeth are the mirror image of
+    l's (rackdyn.rom.contact.lamella_mesh.mirror_lamellae), damping f_l w_l c_m on both (f_l
+    the contact width left by the rack's lateral offset, channel KW, 1 without). The disc's
+    working-flank force goes to FJ; the pinion's working and reverse forces FM, FR and its
+    stiffness KM are the sums over its discs (the discs share the hub's kinematics, so the
+    sums carry the generalised forces)."""
+    n_l, qc0 = mesh.values.shape[0], li[12]
+    x, d, r = row[qc0 + li[18] + j], row[qc0 + li[16] + j], row[qc0 + li[17] + j]
+    lz, lzr = row[qc0 + li[L_LZ] + j], row[qc0 + li[L_LZR] + j]
+    ej, ejr, fj = qc0 + li[L_EJ] + j * n_l, qc0 + li[L_EJR] + j * n_l, li[L_FJ] + j * n_l
+    lateral = row[qc0 + li[L_KW] + j] if li[L_NKW] > 0 else 0.0
+    k_sum, f_sum, r_sum = 0.0, 0.0, 0.0
+    for m in range(n_l):
+        w = contact_width_factor(lateral, mesh.overhang, mesh.widths[m])
+        f_w, f_r, k = two_flank_mesh_force_tables(
+            x, d + row[ej + m], r + row[ejr + m], lz, lzr, w * cm * mesh.damping_share[m], bn,
+            sa, (mesh.period, mesh.step, mesh.values[m]), mesh.values[mesh.reverse[m]], w)
+        row[fj + m] = f_w
+        k_sum += k
+        f_sum += f_w
+        r_sum += f_r
+    row[li[9] + j] = k_sum
+    row[li[8] + j] = f_sum
+    row[li[L_FR] + j] = r_sum
 
 
 @njit(cache=True, inline="always", error_model="numpy")

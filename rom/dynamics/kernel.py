@@ -108,6 +108,27 @@ class BatchKernel:
                 f"stiffness={stiffness!r} is not allowed; allowed: a periodic stiffness "
                 "(FourierSeries, StiffnessTable, LoopTable) for the compiled time loop"
             )
+        n_tab = stiffness.values.shape[0] if stiffness.values.ndim == 2 else 1
+        if n_tab not in (1, lay.n_lamellae):  # 1: the pinion's total (e.g. a linearisation)
+            raise ValueError(f"stiffness has {n_tab} lamella tables for {lay.n_lamellae} "
+                             "meshes per pinion; allowed: 1 or one per lamella")
+        self.reverse_rows = np.zeros(1, np.int64)  # the single mesh: k_r(x) = k_m(-x)
+        if n_tab > 1:
+            from rackdyn.rom.contact.lamella_mesh import mirror_lamellae
+
+            mirror = mirror_lamellae(s0.case)
+            if mirror is None and any(math.isfinite(s.backlash) for s in systems):
+                rk = s0.case.rack
+                raise ValueError(
+                    f"[rack] lamella_stagger_pitch = {rk.lamella_stagger:g} with "
+                    f"lamella_thickness_mm = {[t * 1e3 for t in rk.lamella_thickness]!r}: a "
+                    "lamella whose teeth have no mirror-image lamella of its thickness has no "
+                    "reverse-flank stiffness for one mesh per lamella; allowed: a stagger of "
+                    "0 or 1/lamellae (Abt) with equal lamella thicknesses, two lamellae at 1/2 "
+                    "of any thicknesses (or the one-sided mesh, build_system(..., "
+                    "backlash=inf))")
+            self.reverse_rows = (np.arange(n_tab, dtype=np.int64) if mirror is None
+                                 else mirror)
         self.systems = systems
         self.layout = lay
         self.batch = len(systems)
@@ -170,7 +191,14 @@ class BatchKernel:
         from rackdyn.rom.dynamics.compiled import MeshTable
 
         k = self.stiffness
-        return MeshTable(float(k.period), float(k.step), k.values)
+        values = k.values if k.values.ndim == 2 else k.values[None, :]
+        share = getattr(k, "damping_share", None)
+        share = np.ones(1) if share is None else np.ascontiguousarray(share, float)
+        rack = self.systems[0].case.rack
+        widths = (np.asarray(rack.lamella_thickness, float) if values.shape[0] > 1 else
+                  np.array([sum(rack.lamella_thickness) / rack.lamellae]))
+        return MeshTable(float(k.period), float(k.step), values, share, widths,
+                         float(rack.pinion_face_overhang), self.reverse_rows)
 
     def record(self, hist):
         """The output rows with the record ``hist`` (batch, n_out, records)

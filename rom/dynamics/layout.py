@@ -10,7 +10,7 @@ read the layout without importing the system's builder (which calls the equilibr
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -46,7 +46,12 @@ class Layout:
     3 per wheel), MD transmission error, MR its rate, MX pinion rack position, LZ pinion lift
     dz, LZR its rate, PI the actuators' PI torques, FF their feed-forward torques, SV and SG
     the creepages' slip velocities and geometric parts (wheel-major, 3 per wheel; none at
-    constant speed), TR the reference motion's signals (:data:`TR_SIGNALS`).
+    constant speed), TR the reference motion's signals (:data:`TR_SIGNALS`), then for one mesh
+    per lamella (rackdyn.rom.contact.lamella_mesh) EJ and EJR each disc's rack error along the
+    line of action and its rate (pinion-major, J per pinion), and KW the rack's lateral offset
+    relative to each pinion (rackdyn.rom.track.rack_errors; only with a lateral tolerance).
+    After QC: FJ each disc's working-flank force (pinion-major; empty with one mesh per
+    pinion, as are EJ and EJR).
     Excitation vector e (length ne): z_irr (8), y_irr (8), z_rack (P), dz_rack/dt (P),
     x_ref (P), then g_ff, g_ff w, g_ff a_x.
     """
@@ -84,26 +89,41 @@ class Layout:
     SV: slice  # noqa: N815
     SG: slice  # noqa: N815
     TR: slice  # noqa: N815
+    # one mesh per lamella (rackdyn.rom.contact.lamella_mesh; empty with one mesh per pinion):
+    # FJ each disc's force (pinion-major, after QC), EJ/EJR (in QC) its rack error and rate
+    n_lamellae: int = 1
+    FJ: slice = field(default_factory=lambda: slice(0, 0))  # noqa: N815
+    EJ: slice = field(default_factory=lambda: slice(0, 0))  # noqa: N815
+    EJR: slice = field(default_factory=lambda: slice(0, 0))  # noqa: N815
+    # the rack's lateral offset relative to each pinion (rackdyn.rom.track.rack_errors; in
+    # QC, only with a lateral tolerance): n_kw = n_pinions or 0
+    KW: slice = field(default_factory=lambda: slice(0, 0))  # noqa: N815
+    n_kw: int = 0
 
     @classmethod
     def of(cls, n: int, n_pinions: int, n_actuators: int | None = None,
-           variable_speed: bool = False) -> Layout:
+           variable_speed: bool = False, n_lamellae: int = 1,
+           lateral: bool = False) -> Layout:
         """Layout for n mechanical DOFs, n_pinions pinions and n_actuators drive or brake
         torques (default: one per pinion); ``variable_speed`` gives the creepages' slip and
         geometric parts channels of their own (SV, SG; empty otherwise: a steady run does
-        not carry them)."""
+        not carry them); ``n_lamellae`` meshes per pinion (one per lamella; 1: the single
+        mesh, no FJ, EJ, EJR); ``lateral``: the channels KW of the rack's lateral offset."""
         n_a = n_pinions if n_actuators is None else n_actuators
         n_sv = 3 * N_WHEELS if variable_speed else 0
+        n_disc = n_pinions * n_lamellae if n_lamellae > 1 else 0
+        n_kw = n_pinions if lateral else 0
         sizes = (("X", n), ("V", n), ("FC", N_CREEP), ("NF", N_WHEELS), ("FL", N_WHEELS),
                  ("MZ", N_WHEELS), ("FM", n_pinions), ("KM", n_pinions), ("FR", n_pinions),
                  ("TQ", n_a), ("IN", 2), ("A", n), ("DFC", N_CREEP))
         channels = (("HZ", N_WHEELS), ("LAT", N_WHEELS), ("CR", 3 * N_WHEELS),
                     ("MD", n_pinions), ("MR", n_pinions), ("MX", n_pinions),
                     ("LZ", n_pinions), ("LZR", n_pinions), ("PI", n_a), ("FF", n_a),
-                    ("SV", n_sv), ("SG", n_sv), ("TR", len(TR_SIGNALS)))
+                    ("SV", n_sv), ("SG", n_sv), ("TR", len(TR_SIGNALS)),
+                    ("EJ", n_disc), ("EJR", n_disc), ("KW", n_kw))
         nq = sum(length for _, length in channels)
         out, pos = {}, 0
-        for name, length in sizes + (("QC", nq),):
+        for name, length in sizes + (("QC", nq), ("FJ", n_disc)):
             out[name] = slice(pos, pos + length)
             pos += length
         pos_q = 0
@@ -111,4 +131,5 @@ class Layout:
             out[name] = slice(pos_q, pos_q + length)
             pos_q += length
         return cls(n=n, n_pinions=n_pinions, size=pos, nq=nq, n_actuators=n_a,
-                   ne=2 * N_WHEELS + 3 * n_pinions + N_FEED_FORWARD, **out)
+                   ne=2 * N_WHEELS + 3 * n_pinions + N_FEED_FORWARD,
+                   n_lamellae=int(n_lamellae), n_kw=n_kw, **out)

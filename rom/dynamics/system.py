@@ -51,7 +51,8 @@ built once here), the contact laws of rackdyn.rom.contact between them. The same
 the time loop (rackdyn.rom.dynamics.integrator), the static equilibrium
 (rackdyn.rom.dynamics.equilibrium) and the linearisation (rackdyn.rom.dynamics.modal), so the
 three see identical physics. All state lives in one row per case (see :class:`Layout`):
-``[q | q' | F_c | N, F_fl, M_z, F_m, k_m, F_r, T, inputs | q'', F_c' | qc]``.
+``[q | q' | F_c | N, F_fl, M_z, F_m, k_m, F_r, T, inputs | q'', F_c' | qc | F_j]`` (F_j
+each lamella disc's working-flank force, only with one mesh per lamella).
 """
 
 from __future__ import annotations
@@ -249,8 +250,9 @@ def _check_speed_grade(grade: float, speed: float) -> None:
         )
 
 
-def build_system(case: Case, grade: float, speed: float, mesh_k0: float, *,
-                 backlash: float | None = None, lift=None) -> CoupledSystem:
+def build_system(case: Case, grade: float, speed: float, mesh_k0: float,
+                 lamellae: int = 1, *, backlash: float | None = None,
+                 lift=None) -> CoupledSystem:
     """Assemble the coupled system of a case at one operating point.
 
     The case's ``[braking]`` mode and event set the travel direction, the reference motion
@@ -269,6 +271,10 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float, *,
     mesh_k0 : float
         Mean mesh stiffness k_0 [N/m] of the stiffness series/table used (for the mesh
         damping, rackdyn.rom.contact.mesh_force.mesh_damping).
+    lamellae : int
+        Meshes per pinion: 1 (one mesh with the pinion's stiffness) or the case's
+        ``[rack] lamellae`` (one mesh per lamella, rackdyn.rom.contact.lamella_mesh; the
+        outputs add ``lamella_mesh_force``).
     backlash : float, optional
         b_n along the line of action [m]; default from ``[gear] backlash_mm``
         (rackdyn.rom.contact.mesh_force.normal_backlash); inf: the one-sided mesh law.
@@ -297,7 +303,13 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float, *,
     motion = motion_parameters(case, float(grade), float(speed))
     n_p = len(veh.pinions)
     n = veh.n_dof + trk.n_dof
-    lay = Layout.of(n, n_p, len(acts), motion[0] != KIND_STEADY)
+    lamellae = int(lamellae)
+    if lamellae != 1 and lamellae != case.rack.lamellae:
+        raise ValueError(f"lamellae={lamellae!r} meshes per pinion are not allowed with [rack] "
+                         f"lamellae = {case.rack.lamellae}; allowed: 1 or "
+                         f"{case.rack.lamellae}")
+    lay = Layout.of(n, n_p, len(acts), motion[0] != KIND_STEADY, lamellae,
+                    lateral=case.rack.lateral_tolerance > 0.0)
     names = veh.dof_names + trk.dof_names
     if backlash is None:
         backlash = normal_backlash(case.gear.backlash, pinion_rack_geometry(case).pressure_angle)
@@ -469,6 +481,10 @@ def _channels(veh: VehicleModel, con: WheelRailParameters, lay: Layout, speed: f
         cols["FM"][j] = -row
         # reverse flank: delta_r = -delta - 2 sin(a) dz - b_n (rackdyn.rom.contact.mesh_force)
         cols["FR"][j] = row + 2.0 * sa * rows[2]
+        if lay.n_kw:  # the rack's offset (added to the offsets) less the pinion's, at the rack
+            at = veh.body_point_rows(pin.carrier, (pin.x, 0.0, pin.centre_height
+                                                   - pin.pitch_radius))
+            disp[lay.KW.start + j, : veh.n_dof] = -at[1]
     ff = 2 * N_WHEELS + 3 * n_p  # e: g_ff, g_ff w, g_ff a_x
     for k, act in enumerate(acts):
         pi = lay.PI.start + k
@@ -510,6 +526,9 @@ def _outputs(sys: CoupledSystem) -> tuple[tuple[Channel, ...], np.ndarray, np.nd
         add("reverse_flank_force", i, unit(lay.FR.start + j))
         add("mesh_tangential_force", i,
             ca * unit(lay.FM.start + j) - ca * unit(lay.FR.start + j))
+        for m in range(lay.n_lamellae if lay.FJ.stop > lay.FJ.start else 0):
+            add("lamella_mesh_force", (j + 1, m + 1),
+                unit(lay.FJ.start + j * lay.n_lamellae + m))
         add("mesh_stiffness", i, unit(lay.KM.start + j))
         add("transmission_error", i, unit(lay.QC.start + lay.MD.start + j))
         add("pinion_rack_position", i, unit(lay.QC.start + lay.MX.start + j))
