@@ -81,7 +81,9 @@ def test_a_step_of_1_6e_4_s_keeps_the_rms_and_the_spectra(grade, speed_kmh, rms_
     assert big.metadata["stability_limit_s"] > 1.6e-4 / 0.9
     assert big.names == ref.names
     rms_ref, rms = ref.statistics[1], big.statistics[1]
-    moving = rms_ref > 0.0
+    # channels that move: a constant channel (the reference speed of a steady run) has an
+    # RMS of round-off only (8.9e-16 m/s at 2.8 m/s), not a signal to compare
+    moving = rms_ref > 1e-12 * np.abs(ref.statistics[0])
     rel = np.abs(rms[moving] / rms_ref[moving] - 1.0)
     assert rel.max() < rms_tol  # and below the 0.5 % a remedy may change the RMS by
     for name in CHANNELS:
