@@ -29,10 +29,9 @@ _LATERAL = (".y", ".yaw")
 def _least_damped_lateral(case, grade: float, speed: float, k_mesh: float):
     sys = build_system(case, grade, speed, k_mesh)
     k_fast = tabulate_stiffness(StiffnessTable.constant(k_mesh))
-    e = np.zeros(sys.layout.ne)
-    e[-len(sys.pinion_x):] = sys.pinion_x
-    off = sys.constant_offset + e @ sys.excitation_matrix
-    eq = static_equilibrium(sys, k_fast, off)
+    # the channel offsets on smooth track at the reference position 0 (the pinions at their
+    # rack positions, the reference motion's channels set): the steady state's statics
+    eq = static_equilibrium(sys, k_fast, sys.smooth_offset())
     modes = modal_analysis(linearise(sys, k_fast, eq), sys.mass, sys.dof_names)
     names = np.array(sys.dof_names)
     lateral = np.array([any(n.endswith(s) for s in _LATERAL) and n.startswith(("wheelset",
