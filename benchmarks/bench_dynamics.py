@@ -99,7 +99,7 @@ PINNED_CASE_TOML = """\
 model = "lumped"
 
 [operation]
-time_step_s = 1.0e-4
+lumped_time_step_s = 1.0e-4
 """
 
 CLI_DURATIONS = (5.0, 10.0, 20.0, 40.0)
@@ -356,7 +356,7 @@ def _run(args) -> None:
         return
     case = pinned_case()
     series = synthetic_series()
-    dt = case.operation.time_step
+    dt = case.time_step
 
     compile_s, cached_s = first_call_times()
     _figure("lumped_first_call_compiling_s", compile_s, "s")
@@ -488,7 +488,7 @@ def flexible_figures(duration: float) -> None:
     from rackdyn.rom.track.flexible import flexible_parameters, window_blocks
 
     case = default_case().replace("track", model="flexible")
-    dt = case.operation.time_step
+    dt = case.time_step
     series = synthetic_series()
     simulate(case, series, duration=0.1, progress=False, time_step=dt)  # load the kernels
     best = None

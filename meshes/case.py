@@ -316,6 +316,7 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         _k("seed", "", 1.0, 0, 2**32 - 1, kind="int"),
         _k("duration_s", "s", 1.0, 0.0, 3600.0, lo_open=True),
         _k("time_step_s", "s", 1.0, 0.0, 0.01, lo_open=True),
+        _k("lumped_time_step_s", "s", 1.0, 0.0, 0.01, lo_open=True),
         _k("output_interval_s", "s", 1.0, 0.0, 0.01, lo_open=True),
         _k("output_precision", kind="str", choices=("single", "double")),
         _k("settling_time_s", "s", 1.0, 0.0, 600.0),
@@ -508,6 +509,21 @@ class Case:
     braking: BrakingSpec
     rack_entry: RackEntrySpec
     source: str = "<default>"
+
+    @property
+    def time_step(self) -> float:
+        """The explicit time step of the case's track model [s]: ``[operation]
+        lumped_time_step_s`` on the lumped track, ``time_step_s`` on the flexible track (each
+        model's stability limit differs: docs/theory/dynamics.md, "A time step per track
+        model")."""
+        op = self.operation
+        return op.lumped_time_step if self.track.model == "lumped" else op.time_step
+
+    @property
+    def time_step_key(self) -> str:
+        """The file key of :attr:`time_step` (named in a refusal of the step)."""
+        name = "lumped_time_step_s" if self.track.model == "lumped" else "time_step_s"
+        return f"[operation] {name}"
 
     def replace(self, section: str, **changes: Any) -> Case:
         """A copy with SI attribute values of one section changed (validated again).

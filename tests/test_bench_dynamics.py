@@ -8,7 +8,7 @@ def test_stage_costs_times_every_stage_and_its_slope():
     """Every stage is timed at both durations and the slope is their difference over the
     difference of the simulated times (on a 0.02 and a 0.06 s run)."""
     case = pinned_case()
-    assert case.track.model == "lumped" and case.operation.time_step == 1e-4
+    assert case.track.model == "lumped" and case.time_step == 1e-4
     costs = stage_costs(case, synthetic_series(), durations=(0.02, 0.06), repeats=1)
     assert list(costs) == ["set-up (prepare)", "  of which in the loop: excitation offsets",
                            "time loop (offsets included)", "summary (mean, RMS)",

@@ -9,7 +9,7 @@ import pytest
 
 from rackdyn.app.cli import main
 
-LUMPED = "[track]\nmodel = \"lumped\"\n[operation]\ntime_step_s = 1.0e-4\n"
+LUMPED = "[track]\nmodel = \"lumped\"\n[operation]\nlumped_time_step_s = 1.0e-4\n"
 
 
 @pytest.fixture

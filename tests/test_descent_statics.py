@@ -24,7 +24,7 @@ from rackdyn.rom.vehicle.drive import drive_statics
 # The lumped track: the vehicle's statics do not depend on the track model (the flexible
 # default carries the same loads, tests/test_drive.py checks it), and this equilibrium
 # solves the lumped system directly.
-CASE = default_case().replace("track", model="lumped").replace("operation", time_step=1e-4)
+CASE = default_case().replace("track", model="lumped").replace("operation", lumped_time_step=1e-4)
 K_MESH = 8e8
 CONFIGS = {
     "frame, 1 pinion": {},

@@ -26,7 +26,7 @@ from rackdyn.validation.drive_report import configuration_table
 # track model (the flexible track carries the same loads, only deflected), and the lumped
 # track's equilibrium is three times cheaper; the default (flexible) track is checked on two
 # configurations below (test_hand_statics_hold_on_the_flexible_default).
-CASE = default_case().replace("track", model="lumped").replace("operation", time_step=1e-4)
+CASE = default_case().replace("track", model="lumped").replace("operation", lumped_time_step=1e-4)
 SPEED = 30 / 3.6
 K_MESH = 8e8  # constant mesh stiffness [N/m]: the statics do not depend on k_m
 

@@ -33,7 +33,7 @@ LUMPED_CASE = """\
 model = "lumped"
 
 [operation]
-time_step_s = 1.0e-4
+lumped_time_step_s = 1.0e-4
 """
 
 

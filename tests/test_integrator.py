@@ -14,7 +14,7 @@ from rackdyn.rom.dynamics.system import Layout
 # on the system whose modes the hand bound is written for (the lumped track's stiffest mode);
 # the flexible default's own bound and step: tests/test_flexible_coupling.py and
 # tests/test_flexible_convergence.py.
-CASE = default_case().replace("track", model="lumped").replace("operation", time_step=1e-4)
+CASE = default_case().replace("track", model="lumped").replace("operation", lumped_time_step=1e-4)
 
 
 def amplification(omega_dt, zeta):

@@ -26,8 +26,8 @@ from rackdyn.rom.vehicle.traction import running_resistance
 G = 9.81
 V30 = 30 / 3.6
 ABT = (load_case("examples/abt_two_lamellae.toml").replace("track", model="lumped")
-       .replace("operation", time_step=1e-4))
-STRUB = default_case().replace("track", model="lumped").replace("operation", time_step=1e-4)
+       .replace("operation", lumped_time_step=1e-4))
+STRUB = default_case().replace("track", model="lumped").replace("operation", lumped_time_step=1e-4)
 
 
 def _quiet(fn, *args, **kw):

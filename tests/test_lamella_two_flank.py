@@ -22,7 +22,7 @@ from rackdyn.rom.stiffness.lamellae import lamella_series
 from rackdyn.rom.vehicle.drive import drive_statics
 
 ABT2 = (load_case("examples/abt_two_lamellae.toml").replace("track", model="lumped")
-        .replace("operation", time_step=1e-4, output_precision="double"))
+        .replace("operation", lumped_time_step=1e-4, output_precision="double"))
 ABT3 = ABT2.replace_sections({"rack": {"lamellae": 3, "lamella_thickness": (0.02,) * 3,
                                        "lamella_stagger": 1.0 / 3.0},
                               "gear": {"face_width": 0.06}})

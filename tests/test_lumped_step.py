@@ -1,19 +1,22 @@
-"""The lumped track's time step against its stability limit: a larger step held to today's
-loop (docs/performance.md, "The lumped track's step").
+"""The lumped track's own time step (``[operation] lumped_time_step_s``) against its
+stability limit and against the reference loop (docs/theory/dynamics.md, "A time step per
+track model"; docs/performance.md).
 
 The lumped track's explicit step is bounded by the vehicle on its Hertz springs and the
 creep-force states (rackdyn.rom.dynamics.integrator.stability_limit): 1.86e-4 s at the
 steepest, slowest point of the default sweeps (250 permille, 10 km/h) and 2.11e-4 s at
-50 permille, 15 km/h, against the 1e-4 s of the benchmark case. A step of 1.6e-4 s
-(86 % of the smallest limit, no warning) costs 0.0071 instead of 0.0101 s of time loop per
-simulated second (in process, 20 s simulated, load 4.5 on the shared 2-core machine).
+50 permille, 15 km/h; 1.36e-4 s when the speed varies (a coast or a stop: the creep states at
+standstill). The default lumped step, 1.6e-4 s (86 % of the smallest constant-speed limit, no
+warning), costs 0.0071 instead of 0.0101 s of time loop per simulated second at 1e-4 s (in
+process, 20 s simulated, load 4.5 on the shared 2-core machine), and 2.7 times fewer steps than
+the flexible track's 6e-5 s the lumped track took before it had its own step.
 
-Reference: today's loop at dt = 1e-4 s, recording every 2e-4 s. The larger step records
-every step (6.25 kHz): decimating its output to 3.2e-4 s instead aliases the content above
-1.56 kHz into the 250-1000 Hz bands (measured +4 to +11 % there), so the output interval
-follows the step. Checked: the RMS about the mean of every channel within 0.5 %, and the
-amplitude of each octave band from 2 Hz to 1 kHz (Parseval sums of the one-sided spectrum)
-of the mesh force, a wheel's vertical and lateral forces and the transmission error.
+Reference: today's loop at dt = 1e-4 s, recording every 2e-4 s. The default output interval
+(2e-4 s, rounded to whole steps) records every step of 1.6e-4 s (6.25 kHz): decimating its
+output to 3.2e-4 s instead aliases the content above 1.56 kHz into the 250-1000 Hz bands
+(measured +4 to +11 % there). Checked: the RMS about the mean of every channel within 0.5 %,
+and the amplitude of each octave band from 2 Hz to 1 kHz (Parseval sums of the one-sided
+spectrum) of the mesh force, a wheel's vertical and lateral forces and the transmission error.
 """
 
 from __future__ import annotations
@@ -26,7 +29,10 @@ from rackdyn.meshes.case import default_case
 from rackdyn.rom.dynamics.simulate import simulate
 from rackdyn.rom.stiffness.fourier import fit_fourier
 
-CASE = default_case().replace("track", model="lumped").replace("operation", time_step=1e-4)
+#: The reference loop: the lumped track at 1e-4 s.
+CASE = default_case().replace("track", model="lumped").replace("operation", lumped_time_step=1e-4)
+#: The default case on the lumped track: its own step and output interval.
+DEFAULT = default_case().replace("track", model="lumped")
 
 #: Octave band edges [Hz], 2 Hz to 1 kHz.
 EDGES = np.array([2.0, 4.0, 8.0, 16.0, 31.5, 63.0, 125.0, 250.0, 500.0, 1000.0])
@@ -65,20 +71,48 @@ def test_band_amplitudes_of_two_sines():
     np.testing.assert_allclose(got, want, atol=1e-9)
 
 
+def test_each_track_model_takes_its_own_step_and_a_refusal_names_its_key():
+    """The lumped track runs at ``lumped_time_step_s``, the flexible at ``time_step_s``; the
+    default lumped step is below 90 % of the limit at the default sweeps' stiffest corner
+    (250 permille, 10 km/h: no warning), and a stop (its limit at standstill is lower) is
+    refused at it with the key to change."""
+    from rackdyn.rom.dynamics.simulate import prepare
+
+    flexible = default_case()
+    assert flexible.time_step == flexible.operation.time_step
+    assert DEFAULT.time_step == DEFAULT.operation.lumped_time_step
+    assert DEFAULT.time_step > 2.0 * flexible.time_step  # the point of a step of its own
+    op = DEFAULT.operation
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        prep = prepare(DEFAULT, 1e9, [max(op.grade_sweep)], [min(op.speed_sweep)],
+                       duration=0.01)
+    assert prep.time_step == DEFAULT.time_step
+    assert prep.time_step < 0.9 * prep.limits[0].time_step  # measured 1.86e-4 s
+    assert prep.record_every == 1  # 2e-4 s rounded to whole steps of 1.6e-4 s: every step
+    stop = DEFAULT.replace("braking", event="emergency_stop")
+    with pytest.raises(ValueError, match=r"\[operation\] lumped_time_step_s=0.00016 s is not "
+                       r"allowed.*allowed: \[operation\] lumped_time_step_s <= 0.0001"):
+        prepare(stop, 1e9, [0.1], [30 / 3.6], duration=0.01)  # measured limit 1.36e-4 s
+    assert prepare(stop.replace("operation", lumped_time_step=1.2e-4), 1e9, [0.1],
+                   [30 / 3.6], duration=0.01).time_step == 1.2e-4
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("grade, speed_kmh, rms_tol, band_tol", [
     (0.10, 30.0, 1.2e-3, 0.05),   # measured 2.3e-4 (transmission error), bands 2.6e-2
     (0.25, 10.0, 6.0e-4, 0.05),   # measured 1.2e-4, bands 1.2e-2
 ])
-def test_a_step_of_1_6e_4_s_keeps_the_rms_and_the_spectra(grade, speed_kmh, rms_tol,
-                                                           band_tol):
+def test_the_default_lumped_step_keeps_the_rms_and_the_spectra(grade, speed_kmh, rms_tol,
+                                                                band_tol):
     series, speed = _series(), speed_kmh / 3.6
     ref = simulate(CASE, series, grade, speed, duration=20.0, progress=False)
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # 1.6e-4 s is below 90 % of the limit: no warning
-        big = simulate(CASE, series, grade, speed, duration=20.0, progress=False,
-                       time_step=1.6e-4, output_every=1)
-    assert big.metadata["stability_limit_s"] > 1.6e-4 / 0.9
+        big = simulate(DEFAULT, series, grade, speed, duration=20.0, progress=False)
+    assert big.metadata["time_step_s"] == DEFAULT.operation.lumped_time_step
+    assert big.metadata["output_interval_s"] == big.metadata["time_step_s"]  # every step
+    assert big.metadata["stability_limit_s"] > big.metadata["time_step_s"] / 0.9
     assert big.names == ref.names
     rms_ref, rms = ref.statistics[1], big.statistics[1]
     # channels that move: a constant channel (the reference speed of a steady run) has an

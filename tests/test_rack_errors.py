@@ -19,7 +19,7 @@ from rackdyn.rom.stiffness.model import fit_curve
 from rackdyn.rom.track.rack_errors import rack_errors
 
 V30 = 30 / 3.6
-LUMPED = default_case().replace("track", model="lumped").replace("operation", time_step=1e-4)
+LUMPED = default_case().replace("track", model="lumped").replace("operation", lumped_time_step=1e-4)
 
 
 def _quiet(fn, *args, **kw):
@@ -244,7 +244,7 @@ def test_lateral_offset_narrows_the_contact(series):
     assert w.min() < 0.99  # measured 0.974
     assert np.max(np.abs(w - ref)) < 5e-4  # measured 9.4e-5
     abt = (load_case("examples/abt_two_lamellae.toml").replace("track", model="lumped")
-           .replace("operation", time_step=1e-4)
+           .replace("operation", lumped_time_step=1e-4)
            .replace_sections({"rack": {"lateral_tolerance": 2e-3,
                                        "lamella_thickness": (0.030, 0.020)}}))
     k = lamella_stiffness(lamella_series(_quiet(curves_of, abt, "analytical"), abt), abt)

@@ -28,7 +28,7 @@ from rackdyn.rom.stiffness.lookup_table import StiffnessTable
 # enter and the lumped track is five times cheaper; the physics checks the default (flexible)
 # track must also pass run on both (FLEXIBLE), and the flexible track's own convergence is in
 # test_flexible_convergence.py.
-CASE = default_case().replace("track", model="lumped").replace("operation", time_step=1e-4)
+CASE = default_case().replace("track", model="lumped").replace("operation", lumped_time_step=1e-4)
 FLEXIBLE = default_case()
 G = 9.81
 MASS = 28973.0

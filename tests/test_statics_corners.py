@@ -37,7 +37,7 @@ def models():
 def test_statics_converge_at_the_corners(models, method, track, mode, settle):
     case = CASE.replace("track", model=track).replace("braking", **MODES[mode])
     if track == "lumped":
-        case = case.replace("operation", time_step=1e-4)
+        case = case.replace("operation", lumped_time_step=1e-4)
     grades = [g for g in GRADES for _ in SPEEDS]
     speeds = [v for _ in GRADES for v in SPEEDS]
     prep = prepare(case, models[method], grades, speeds, duration=1e-3,

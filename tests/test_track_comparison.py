@@ -21,7 +21,7 @@ def test_track_case_names_the_model_and_keeps_the_flexible_step_stable():
     flexible = tc.track_case(case, "flexible")
     assert lumped.track.model == "lumped" and flexible.track.model == "flexible"
     assert flexible.operation.time_step <= 9.0e-5  # the flexible track's stability limit
-    assert lumped.operation.time_step == case.operation.time_step
+    assert lumped.time_step == case.operation.lumped_time_step  # the lumped track's own step
     small = case.replace("operation", time_step=2e-5)
     assert tc.track_case(small, "flexible").operation.time_step == 2e-5
     with pytest.raises(ValueError, match="track model 'rigid'.*allowed: lumped, flexible"):

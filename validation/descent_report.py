@@ -59,7 +59,7 @@ was reported above 240 permille."""
 
 
 def _every(case: Case) -> int:
-    return max(1, int(round(OUTPUT_INTERVAL_S / case.operation.time_step)))
+    return max(1, int(round(OUTPUT_INTERVAL_S / case.time_step)))
 
 
 def descent_table(case: Case, stiffness, grades=None, speed=None) -> pd.DataFrame:

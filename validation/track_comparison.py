@@ -68,8 +68,8 @@ def track_case(case: Case, model: str, flexible_time_step: float = FLEXIBLE_TIME
     """The case on the named track model (``"lumped"`` or ``"flexible"``).
 
     The flexible track runs at ``min(case time step, flexible_time_step)`` [s] (see
-    :data:`FLEXIBLE_TIME_STEP_S`); the lumped track at the case's time step. Nothing else
-    changes.
+    :data:`FLEXIBLE_TIME_STEP_S`); the lumped track at the case's lumped step (``[operation]
+    lumped_time_step_s``). Nothing else changes.
     """
     if model not in TRACK_MODELS:
         raise ValueError(f"track model {model!r} is not allowed; allowed: "
@@ -238,8 +238,8 @@ def add_track_sections(page, case: Case, method: str, series, rec: pd.DataFrame,
     op = case.operation
     page.h("7.2 Lumped against flexible track: the sweeps side by side", 3)
     page.p(f"The {method} stiffness series on both track models (each named explicitly; "
-           f"the flexible track at dt = {track_case(case, 'flexible').operation.time_step:g}"
-           f" s, the lumped at {track_case(case, 'lumped').operation.time_step:g} s), "
+           f"the flexible track at dt = {track_case(case, 'flexible').time_step:g}"
+           f" s, the lumped at {track_case(case, 'lumped').time_step:g} s), "
            f"{duration or op.duration:g} s per run, same irregularity sample.")
     wide = {}
     for sweep, label in (("grade", f"grade [permille] at {op.speed * 3.6:g} km/h"),

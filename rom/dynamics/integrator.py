@@ -354,7 +354,8 @@ def _stability_limit(lmat, mass, dof_names, rel_tol) -> StabilityLimit:
     )
 
 
-def check_time_step(time_step: float, limit: StabilityLimit, mesh_frequency: float) -> None:
+def check_time_step(time_step: float, limit: StabilityLimit, mesh_frequency: float,
+                    name: str = "time_step") -> None:
     """Refuse an unstable step, warn about a marginal one or a poorly resolved mesh.
 
     Parameters
@@ -364,6 +365,8 @@ def check_time_step(time_step: float, limit: StabilityLimit, mesh_frequency: flo
     limit : StabilityLimit
     mesh_frequency : float
         f_m = v / p [Hz].
+    name : str
+        What the messages call the step (the argument, or the case key it came from).
 
     Raises
     ------
@@ -377,24 +380,24 @@ def check_time_step(time_step: float, limit: StabilityLimit, mesh_frequency: flo
     """
     dt = float(time_step)
     if not (math.isfinite(dt) and dt > 0.0):
-        raise ValueError(f"time_step={time_step!r} s is not allowed; allowed: a step > 0 s")
+        raise ValueError(f"{name}={time_step!r} s is not allowed; allowed: a step > 0 s")
     if dt > limit.time_step:
         raise ValueError(
-            f"time_step={dt:.4g} s is not allowed: it is above the {limit.describe()}; "
-            f"allowed: time_step <= {limit.time_step:.4g} s"
+            f"{name}={dt:.4g} s is not allowed: it is above the {limit.describe()}; "
+            f"allowed: {name} <= {limit.time_step:.4g} s"
         )
     if dt > WARN_FRACTION * limit.time_step:
         warnings.warn(
-            f"time_step={dt:.4g} s is within {100 * (1 - WARN_FRACTION):.0f} % of the "
+            f"{name}={dt:.4g} s is within {100 * (1 - WARN_FRACTION):.0f} % of the "
             f"{limit.describe()}; wheel loads above the static load lower the limit",
             stacklevel=3,
         )
     steps = 1.0 / (mesh_frequency * dt)
     if steps < MESH_STEPS_PER_PERIOD:
         warnings.warn(
-            f"time_step={dt:.4g} s resolves the mesh frequency f_m = {mesh_frequency:.4g} Hz "
+            f"{name}={dt:.4g} s resolves the mesh frequency f_m = {mesh_frequency:.4g} Hz "
             f"with only {steps:.1f} steps per period (fewer than {MESH_STEPS_PER_PERIOD}); "
-            f"use time_step <= {1.0 / (MESH_STEPS_PER_PERIOD * mesh_frequency):.3g} s",
+            f"use {name} <= {1.0 / (MESH_STEPS_PER_PERIOD * mesh_frequency):.3g} s",
             stacklevel=3,
         )
 

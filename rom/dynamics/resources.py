@@ -58,7 +58,7 @@ def recorded_rows(case, duration: float, time_step: float | None = None,
                   output_every: int | None = None) -> float:
     """Rows of a history: ``duration`` [s] over the recorded interval, plus t = 0."""
     op = case.operation
-    dt = op.time_step if time_step is None else time_step
+    dt = case.time_step if time_step is None else time_step
     every = max(1, round(op.output_interval / dt)) if output_every is None else output_every
     return duration / (every * dt) + 1
 
@@ -86,7 +86,7 @@ def simulation_estimate(case, duration: float, speed: float, channels: int,
     point (:func:`history_file_bytes`).
     """
     op = case.operation
-    dt = op.time_step if time_step is None else time_step
+    dt = case.time_step if time_step is None else time_step
     settle = op.settling_time if settling_time is None else settling_time
     steps = (settle + duration) / dt
     rows = recorded_rows(case, duration, dt, output_every)

@@ -325,7 +325,9 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
         raise ValueError(f"case={case!r} is not allowed; allowed: a rackdyn.meshes.case.Case")
     k_obj = _as_stiffness(stiffness)
     op = case.operation
-    dt = _positive("time_step", op.time_step if time_step is None else time_step, "s")
+    # each track model its own step (rackdyn.meshes.case.Case.time_step)
+    dt = _positive("time_step", case.time_step if time_step is None else time_step, "s")
+    step_name = case.time_step_key if time_step is None else "time_step"
     duration = _positive("duration", op.duration if duration is None else duration, "s")
     settle = float(op.settling_time if settling_time is None else settling_time)
     if not (math.isfinite(settle) and settle >= 0.0):
@@ -454,7 +456,7 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
                 rest = _standstill_limit(sys, eq, k_max, cp if flexible else None, k_hi)
             lim = min(lim, rest, key=lambda x: x.time_step)
         limits.append(lim)
-        check_time_step(dt, lim, sys.speed / pitch)
+        check_time_step(dt, lim, sys.speed / pitch, step_name)
     if flexible:
         # the compiled loop (rackdyn.rom.dynamics.compiled_flexible); its NumPy reference is
         # rackdyn.rom.dynamics._reference.FlexibleKernel
@@ -662,7 +664,9 @@ def simulate(case: Case, stiffness, grade: float | None = None, speed: float | N
     progress : bool, default True
         tqdm bar for runs of at least PROGRESS_MIN_STEPS steps.
     time_step : float, optional
-        dt [s]; default case.operation.time_step. Refused above the stability limit.
+        dt [s]; default the case's step of its track model (case.time_step:
+        ``[operation] lumped_time_step_s`` or ``time_step_s``). Refused above the stability
+        limit.
     track_class : int, optional
         FRA class 1..6; default case.operation.track_class.
     irregularity : bool, default True
