@@ -24,8 +24,11 @@ Figures:
 * ``lumped_wall_s_per_simulated_s`` / ``..._cpu_...``: the slope between ``--duration 5``
   and ``--duration 40`` (run alternately, up then down, ``--repeats`` times each; least
   time per duration) on the lumped track at dt = 1e-4 s. Target 0.01 s/s (100x real time).
-* ``lumped_dt16_...``: the same on the lumped track at dt = 1.6e-4 s, recording every step
-  (the larger step held to the 1e-4 s loop by tests/test_lumped_step.py; not the default).
+* ``lumped_default_...``: the same on the default case switched to the lumped track
+  (``[track] model = "lumped"`` only): its own step, ``[operation] lumped_time_step_s``
+  (1.6e-4 s, recording every step; held to the 1e-4 s loop by tests/test_lumped_step.py).
+  An installation from before the lumped track had its own step runs it at the flexible
+  track's 6e-5 s: the figure a user of the lumped track sees, before and after.
 * ``flexible_wall_s_per_simulated_s`` / ``..._cpu_...``: the same on the flexible track at
   dt = 6e-5 s (bench_dynamics.FLEXIBLE_CASE_TOML). Target 0.05 s/s (20x real time).
 """
@@ -50,17 +53,13 @@ LUMPED_TOML = """\
 model = "lumped"
 
 [operation]
-time_step_s = 1.0e-4
+lumped_time_step_s = 1.0e-4
 """
 
-#: The lumped track at 1.6e-4 s, an output every step (tests/test_lumped_step.py).
-LUMPED_DT16_TOML = """\
+#: The default case on the lumped track, at the lumped track's own step.
+LUMPED_DEFAULT_TOML = """\
 [track]
 model = "lumped"
-
-[operation]
-time_step_s = 1.6e-4
-output_interval_s = 1.6e-4
 """
 
 #: The flexible track at its default step (bench_dynamics.FLEXIBLE_CASE_TOML).
@@ -82,6 +81,12 @@ def command() -> list[str]:
     return [exe] if exe else [sys.executable, "-m", "rackdyn.app.cli"]
 
 
+def before_text(text: str) -> str:
+    """A case file for an installation from before the lumped track had its own step: one
+    ``time_step_s`` for both models."""
+    return text.replace("lumped_time_step_s", "time_step_s")
+
+
 def run_once(args: list[str], cmd: list[str] | None = None) -> tuple[float, float]:
     """(wall [s], CPU [s]: user + system of the finished child) of one command (``cmd``:
     the executable, default :func:`command`)."""
@@ -93,8 +98,12 @@ def run_once(args: list[str], cmd: list[str] | None = None) -> tuple[float, floa
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
-def simulate_args(case: str | None, duration: float, out: str) -> list[str]:
+def simulate_args(case, duration: float, out: str, j: int = 0) -> list[str]:
+    """Arguments of one run; ``case``: a path, None (the default case) or a list of paths,
+    one per executable (``j``: which)."""
     args = ["simulate", "--duration", f"{duration:g}", "--out", out]
+    if isinstance(case, (list, tuple)):
+        case = case[j]
     return args + (["--case", case] if case else [])
 
 
@@ -102,12 +111,12 @@ def fixed_cost(case: str | None, runs: int, tmp: str, cmds) -> list[tuple[float,
     """Least (wall, CPU) [s] of ``rackdyn simulate --duration 0.1`` over ``runs`` warm runs,
     for each executable of ``cmds`` (alternately, one run of each in turn)."""
     out = os.path.join(tmp, "fixed")
-    for cmd in cmds:
-        run_once(simulate_args(case, 0.1, out), cmd)  # warm: kernels and result cache
+    for j, cmd in enumerate(cmds):
+        run_once(simulate_args(case, 0.1, out, j), cmd)  # warm: kernels and result cache
     times = [[] for _ in cmds]
     for _ in range(runs):
         for j, cmd in enumerate(cmds):
-            times[j].append(run_once(simulate_args(case, 0.1, out), cmd))
+            times[j].append(run_once(simulate_args(case, 0.1, out, j), cmd))
     return [(min(t[0] for t in ts), min(t[1] for t in ts)) for ts in times]
 
 
@@ -116,12 +125,12 @@ def slope(case: str, repeats: int, tmp: str, cmds) -> list[dict]:
     down, and the executables of ``cmds`` in turn); the slope [s/s] of each executable."""
     best = [{} for _ in cmds]
     rows = [[] for _ in cmds]
-    for cmd in cmds:
-        run_once(simulate_args(case, 0.1, os.path.join(tmp, "warm")), cmd)
+    for j, cmd in enumerate(cmds):
+        run_once(simulate_args(case, 0.1, os.path.join(tmp, "warm"), j), cmd)
     for r in range(repeats):
         for d in DURATIONS if r % 2 == 0 else DURATIONS[::-1]:
             for j, cmd in enumerate(cmds):
-                wall, cpu = run_once(simulate_args(case, d, os.path.join(tmp, f"{d:g}")), cmd)
+                wall, cpu = run_once(simulate_args(case, d, os.path.join(tmp, f"{d:g}"), j), cmd)
                 rows[j].append((d, round(wall, 3), round(cpu, 3)))
                 lo_w, lo_c = best[j].get(d, (math.inf, math.inf))
                 best[j][d] = (min(lo_w, wall), min(lo_c, cpu))
@@ -136,6 +145,8 @@ def main(argv=None) -> None:
     parser.add_argument("--fixed-runs", type=int, default=7, help="runs of the fixed cost")
     parser.add_argument("--before", default=None,
                         help="another installation's rackdyn executable, measured alternately")
+    parser.add_argument("--only", default=None, help="comma-separated figures to measure "
+                        "(fixed, fixed_default, lumped, lumped_default, flexible); default all")
     args = parser.parse_args(argv)
     from results import Recorder
 
@@ -144,22 +155,31 @@ def main(argv=None) -> None:
     cmds = [command()] + ([[args.before]] if args.before else [])
     tags = [""] + (["before_"] if args.before else [])
     with tempfile.TemporaryDirectory() as tmp:
+        only = set(args.only.split(",")) if args.only else None
         cases = {}
-        for name, text in (("lumped", LUMPED_TOML), ("lumped_dt16", LUMPED_DT16_TOML),
+        for name, text in (("lumped", LUMPED_TOML), ("lumped_default", LUMPED_DEFAULT_TOML),
                            ("flexible", FLEXIBLE_TOML)):
-            cases[name] = os.path.join(tmp, f"{name}.toml")
-            with open(cases[name], "w", encoding="utf-8") as fh:
-                fh.write(text)
+            cases[name] = []
+            for j in range(len(cmds)):  # the "before" executable: its own file format
+                path = os.path.join(tmp, f"{name}_{j}.toml")
+                with open(path, "w", encoding="utf-8") as fh:
+                    fh.write(text if j == 0 else before_text(text))
+                cases[name].append(path)
         for case, key, label in ((cases["lumped"], "fixed", "lumped, dt = 1e-4 s"),
                                  (None, "fixed_default", "the default case")):
+            if only is not None and key not in only:
+                continue
             for tag, (wall, cpu) in zip(tags, fixed_cost(case, args.fixed_runs, tmp, cmds),
                                         strict=True):
                 rec.add(f"{tag}{key}_wall_s", wall, "s", "< 1" if key == "fixed" else None)
                 rec.add(f"{tag}{key}_cpu_s", cpu, "s")
                 print(f"{tag}rackdyn simulate --duration 0.1 ({label}, warm), least of "
                       f"{args.fixed_runs}: {wall:.3f} s wall, {cpu:.3f} s CPU")
-        for name, target in (("lumped", "<= 0.01 (100x real time)"), ("lumped_dt16", None),
+        for name, target in (("lumped", "<= 0.01 (100x real time)"),
+                             ("lumped_default", "<= 0.01 (100x real time)"),
                              ("flexible", "<= 0.05 (20x real time)")):
+            if only is not None and name not in only:
+                continue
             for tag, got in zip(tags, slope(cases[name], args.repeats, tmp, cmds), strict=True):
                 rec.add(f"{tag}{name}_wall_s_per_simulated_s", got["wall"], "s/s", target)
                 rec.add(f"{tag}{name}_cpu_s_per_simulated_s", got["cpu"], "s/s")

@@ -637,5 +637,29 @@ def main(argv: Sequence[str] | None = None) -> int:
         log.report(prefix)
 
 
+def run() -> None:
+    """The ``rackdyn`` console script: :func:`main`, then the process ends without the
+    interpreter's teardown.
+
+    Ending a process that has loaded the compiled kernels took 0.3-1 s of a short command
+    (measured: ``rackdyn simulate --duration 0.1``, the time from the command's end to the
+    process's), spent freeing numba's and LLVM's objects one by one, which the operating system
+    frees at once. The exit handlers (``atexit``: logging, process pools, temporary folders)
+    still run and the standard streams are flushed; every output file is closed by then (they
+    are written through rackdyn.meshes.files). An exception that :func:`main` does not turn
+    into a status ends the process as usual, with its traceback.
+    """
+    import atexit
+
+    status = main()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe or stream: nothing more to write
+            pass
+    atexit._run_exitfuncs()  # CPython: the handlers the interpreter would run on exit
+    os._exit(status)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()

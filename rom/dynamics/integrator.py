@@ -71,7 +71,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from rackdyn.rom.dynamics.modal import modal_analysis
-from tqdm.auto import tqdm
 
 __all__ = [
     "CHUNK_STEPS",
@@ -455,8 +454,7 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
     rec_steps = np.arange(record_start, n_steps + 1, record_every)
     n_out = kernel.output_matrix.shape[-1]
     compiled = hasattr(kernel, "vehicle")
-    bar = tqdm(total=n_steps + 1, disable=not progress, desc=description, unit="step",
-               leave=False, mininterval=0.5)
+    bar = progress_bar(n_steps + 1, progress, description)
     # a diverging run overflows before it is caught at the end of its chunk: no warnings
     with single_thread_blas(), np.errstate(over="ignore", invalid="ignore"):
         try:
@@ -482,6 +480,27 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
         finally:
             bar.close()
     return rec_steps, hist
+
+
+class _NoBar:
+    """The progress bar of a run that shows none (its ``update`` and ``close`` do nothing)."""
+
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def progress_bar(total: int, progress: bool, description: str | None = None):
+    """A tqdm bar of ``total`` steps, or a bar that shows nothing when ``progress`` is False
+    (tqdm.auto is imported only for a bar shown: with its asyncio and ssl it is 0.04-0.1 s of a
+    command's fixed cost, docs/performance.md)."""
+    if not progress:
+        return _NoBar()
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=description, unit="step", leave=False, mininterval=0.5)
 
 
 def _check_chunk(state, lay, last, dt) -> None:
