@@ -220,3 +220,38 @@ def test_bad_lengths_and_partial_period_warning():
     series = fit_fourier(x, k, P_PITCH, L_SUPPORT)
     with pytest.raises(ValueError, match="speed"):
         series.evaluate_time([0.0], np.nan)
+
+
+
+def test_periodic_samples_by_fft_equal_the_sum_of_cosines():
+    """The grid samples by one inverse FFT against the plain sum of the synthetic terms
+    (_synthetic: K0 + sum A cos(2 pi nu x + phi)) and against evaluate_space for the general
+    spacing (P = 13 p = 2 L); a series off the harmonics of its period is summed directly; the
+    loop's table and its interpolation error from them."""
+    import dataclasses
+
+    from rackdyn.rom.contact.mesh_force import tabulate_stiffness
+
+    x = _grid(L_SUPPORT, 600)
+    series = fit_fourier(x, _synthetic(x, TERMS), P_PITCH, L_SUPPORT)
+    grid = _grid(series.period, 4096)
+    err = np.max(np.abs(series.periodic_samples(4096) - _synthetic(grid, TERMS)))
+    assert err < 1.2e-5  # N/m, measured 2.4e-6 (2e-15 of K0: round-off of the fit and the sums)
+    p, span = 0.1, 0.65
+    xg = _grid(1.3, 1300)
+    nu = np.array([1 / p, 1 / span, 1 / p - 1 / span])
+    k = K0 + np.cos(2 * np.pi * np.outer(xg, nu) + np.array([0.1, -0.2, 1.3])) @ [1e8, 5e7, 2e7]
+    general = fit_fourier(xg, k, p, span, n_terms=3)
+    np.testing.assert_allclose(general.periodic_samples(2600),
+                               general.evaluate_space(_grid(1.3, 2600)), rtol=1e-14)
+    off = dataclasses.replace(series, frequencies=series.frequencies * 1.01)
+    np.testing.assert_array_equal(off.periodic_samples(512), off.evaluate_space(
+        np.arange(512) * (off.period / 512)))
+    n = 1024
+    table = tabulate_stiffness(series, points=n)
+    assert table.values.size == n + 2 and table.values[n] == table.values[0]
+    np.testing.assert_allclose(table.values[:n], _synthetic(_grid(series.period, n), TERMS),
+                               rtol=1e-14)
+    fine = _synthetic(_grid(series.period, 2 * n), TERMS)
+    chord = np.max(np.abs(0.5 * (fine[0::2] + np.roll(fine[0::2], -1)) - fine[1::2]))
+    assert table.max_error == pytest.approx(chord, rel=1e-6)

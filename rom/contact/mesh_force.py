@@ -173,10 +173,15 @@ def tabulate_stiffness(stiffness, points: int = TABLE_POINTS_PER_PERIOD):
     if period is None or not (math.isfinite(float(period)) and float(period) > 0.0):
         return stiffness.evaluate_space
     period = float(period)
-    grid = np.linspace(0.0, period, points + 1)
-    values = np.asarray(stiffness.evaluate_space(grid), float)
-    mid = grid[:-1] + 0.5 * (grid[1] - grid[0])
-    err = float(np.max(np.abs(0.5 * (values[1:] + values[:-1]) - stiffness.evaluate_space(mid))))
+    sampler = getattr(stiffness, "periodic_samples", None)
+    if callable(sampler):  # a FourierSeries: the grid and its midpoints by one inverse FFT
+        both = np.asarray(sampler(2 * points), float)
+        values, mid = np.append(both[0::2], both[0]), both[1::2]
+    else:
+        grid = np.linspace(0.0, period, points + 1)
+        values = np.asarray(stiffness.evaluate_space(grid), float)
+        mid = stiffness.evaluate_space(grid[:-1] + 0.5 * (grid[1] - grid[0]))
+    err = float(np.max(np.abs(0.5 * (values[1:] + values[:-1]) - mid)))
     values[-1] = values[0]
     # one extra sample guards x mod P == P (rounding of tiny negative x)
     return LoopTable(period, period / points, np.append(values, values[1]), err)

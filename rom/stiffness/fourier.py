@@ -267,6 +267,31 @@ class FourierSeries:
         arg = 2.0 * np.pi * xs[..., None] * self.frequencies + self.phases
         return self.k0 + np.cos(arg) @ self.amplitudes
 
+    def periodic_samples(self, n: int) -> np.ndarray:
+        """Stiffness k [N/m] at x_i = i P / n, i = 0 .. n-1 (one common period P).
+
+        The series' frequencies are harmonics h_j / P of the common period (integers h_j:
+        :func:`harmonic_candidates`), so on this grid k_0 + sum_j A_j cos(2 pi h_j i / n +
+        phi_j) is one inverse real FFT of the coefficients (n/2) A_j exp(i phi_j) at bins h_j:
+        O(n log n) operations instead of the n x terms cosines of :meth:`evaluate_space`, the
+        same values to round-off (the 2^17 points of the loop's table: 1 ms instead of
+        0.07-0.13 s of a command's fixed cost, docs/performance.md). A series whose
+        frequencies are not harmonics of ``period`` to 1e-9, or reach n/2, is summed by
+        :meth:`evaluate_space`.
+        """
+        n = int(n)
+        if n < 2:
+            raise ValueError(f"n={n!r} is not allowed; allowed: at least 2 samples")
+        h = np.asarray(self.frequencies, float) * self.period
+        orders = np.rint(h).astype(np.int64)
+        if (orders.size and (np.max(np.abs(h - orders)) > 1e-9 or orders.min() < 1
+                             or orders.max() >= n // 2)):
+            return self.evaluate_space(np.arange(n) * (self.period / n))
+        spectrum = np.zeros(n // 2 + 1, complex)
+        np.add.at(spectrum, orders, 0.5 * n * np.asarray(self.amplitudes, float)
+                  * np.exp(1j * np.asarray(self.phases, float)))
+        return self.k0 + np.fft.irfft(spectrum, n)
+
     def time_frequencies(self, speed: float) -> np.ndarray:
         """Temporal frequencies f_j = v nu_j [Hz] at speed v [m/s]."""
         return _finite("speed", speed) * self.frequencies
