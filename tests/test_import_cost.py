@@ -24,9 +24,12 @@ NOT_ON_IMPORT = ("matplotlib", "pandas", "xarray", "scipy.optimize", "scipy.inte
                  "tqdm")
 
 #: Never imported by ``rackdyn simulate`` on the lumped track with the analytical stiffness.
+#: tqdm (with tqdm.auto's asyncio and ssl) only for a progress bar shown, which a short run
+#: does not show.
 NOT_IN_SIMULATE = ("matplotlib", "pandas", "xarray", "scipy.optimize", "scipy.interpolate",
                    "scipy.sparse", "scipy.signal", "scipy.integrate", "skfem", "gmsh",
-                   "meshio", "rackdyn.rom.track.flexible", "rackdyn.app.report")
+                   "meshio", "rackdyn.rom.track.flexible", "rackdyn.app.report", "tqdm",
+                   "asyncio")
 
 LUMPED_CASE = """\
 [track]

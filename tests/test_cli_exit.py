@@ -1,0 +1,34 @@
+"""The console script's end (rackdyn.app.cli.run): the process ends without the interpreter's
+teardown, after its exit handlers, with every byte written and the command's exit status
+(docs/performance.md, "The fixed cost of a command")."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from rackdyn.meshes.case import default_case_text
+
+PROBE = ("import atexit, sys\n"
+         "atexit.register(lambda: sys.stderr.write('exit handler ran\\n'))\n"
+         "sys.argv = ['rackdyn', *sys.argv[1:]]\n"
+         "from rackdyn.app.cli import run\n"
+         "run()\n"
+         "sys.stderr.write('not reached\\n')\n")
+
+
+def _run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", PROBE, *args], capture_output=True,
+                          text=True, check=False)
+
+
+def test_the_script_ends_with_its_status_its_output_flushed_and_its_exit_handlers_run():
+    ok = _run("case")
+    assert ok.returncode == 0, ok.stderr
+    assert ok.stdout == default_case_text()  # the whole default file through a pipe (27 kB)
+    assert "exit handler ran" in ok.stderr and "not reached" not in ok.stderr
+    bad = _run("case", "--case", "/nonexistent/case.toml")
+    assert bad.returncode == 2
+    assert "/nonexistent/case.toml" in bad.stderr and "exit handler ran" in bad.stderr
+    usage = _run("simulate", "--no-such-option")  # argparse's own exit: status 2, as before
+    assert usage.returncode == 2 and "exit handler ran" in usage.stderr
