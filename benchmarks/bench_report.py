@@ -12,7 +12,9 @@ numba cache (``NUMBA_CACHE_DIR``, a temporary folder: what a new installation ha
    memory, sampled every 0.1 s over the process tree (``report_peak_rss_tree_GiB``: the sum
    of the resident sets of the command and its workers at the worst moment; needs psutil)
    and the largest single process (``report_peak_rss_process_GiB``, ``ru_maxrss``); the
-   folder's size (``report_folder_MB``, target < 30 MB).
+   folder's size (``report_folder_MB``, target < 30 MB); and the wall time of each of the
+   report's stages (``stage_<name>_wall_s``, from the ``[  t s] stage`` lines it prints: from
+   one stage's start to the next's), where the time goes.
 
 The command runs in the user's environment (both cores, no thread pinning). The load average
 at the start and end goes into the result file (benchmarks/results.py): on a shared machine
@@ -84,6 +86,22 @@ def timed(args: list[str], env: dict) -> dict:
             "maxrss": after.ru_maxrss * 1024.0, "tree_peak": peak, "stdout": out}
 
 
+def stage_times(stdout: str) -> dict[str, float]:
+    """Wall time [s] of each stage the report printed (``[   12.3 s] stiffness: fe``): from
+    its line to the next one's; keys are the stage names in lower case, words joined by ``_``
+    (``stiffness_fe``)."""
+    import re
+
+    marks = [(float(m.group(1)), m.group(2)) for m in
+             re.finditer(r"^\[\s*([0-9.]+) s\] (.+)$", stdout, flags=re.MULTILINE)]
+    out: dict[str, float] = {}
+    for (t, name), (t_next, _) in zip(marks, marks[1:], strict=False):
+        key = "_".join(re.findall(r"[a-z0-9]+", name.lower().split(":")[0] if
+                                  name.startswith("report written") else name.lower()))
+        out[key] = out.get(key, 0.0) + (t_next - t)
+    return out
+
+
 def folder_size(path: Path) -> float:
     return float(sum(p.stat().st_size for p in path.rglob("*") if p.is_file()))
 
@@ -112,6 +130,8 @@ def main(argv=None) -> None:
         if rep["tree_peak"]:
             rec.add("report_peak_rss_tree_GiB", rep["tree_peak"] / 2**30, "GiB")
         rec.add("report_folder_MB", size / 1e6, "MB", f"< {FOLDER_TARGET_MB:g}")
+        for name, seconds in stage_times(rep["stdout"]).items():
+            rec.add(f"stage_{name}_wall_s", seconds, "s")
         print(f"rackdyn report, cold (result cache empty, kernels compiled): "
               f"{rep['wall']:.1f} s wall, {rep['cpu']:.1f} s CPU; peak RSS "
               f"{rep['maxrss'] / 2**30:.2f} GiB (largest process), "
