@@ -12,18 +12,62 @@ distinct one once) and returns them with the result; they are issued again here,
 distinct one once per call, under this process's filters (so the command line can print each
 once per command, and ``-W error`` turns them into errors here as it would in one process).
 The first task that fails cancels the tasks not yet started.
+
+Inside :func:`shared_pools` the process pools stay open from one :func:`map_tasks` call to the
+next (one per number of workers) and are closed at its end: a spawned worker imports the
+library and loads the compiled kernels before its first task (1.5-2 s of CPU each, measured
+on the report's runs), which a report of several sections of runs (rackdyn.app.report) would
+otherwise pay again for every section.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import warnings
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 
-__all__ = ["DASK_CONNECT_TIMEOUT_S", "map_tasks"]
+__all__ = ["DASK_CONNECT_TIMEOUT_S", "map_tasks", "shared_pools"]
 
 #: Seconds to wait for a Dask scheduler before giving up.
 DASK_CONNECT_TIMEOUT_S = 15
+
+
+#: The open pools of :func:`shared_pools` by number of workers (None: outside it).
+_SHARED: dict[int, ProcessPoolExecutor] | None = None
+
+
+@contextlib.contextmanager
+def shared_pools():
+    """Keep the process pools of :func:`map_tasks` open inside this context, one per number
+    of workers, reused by every call with that number; shut down (their tasks finished) when
+    it ends. Nested uses share the outermost one's pools."""
+    global _SHARED
+    if _SHARED is not None:
+        yield
+        return
+    _SHARED = {}
+    try:
+        yield
+    finally:
+        pools, _SHARED = _SHARED, None
+        for pool in pools.values():
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _pool(n: int):
+    """A pool of ``n`` spawned workers: the shared one (:func:`shared_pools`) or a new one
+    closed with the context."""
+    import multiprocessing as mp
+
+    if _SHARED is not None and n in _SHARED:
+        return contextlib.nullcontext(_SHARED[n])
+    pool = ProcessPoolExecutor(n, mp_context=mp.get_context("spawn"), initializer=_worker_init)
+    if _SHARED is None:
+        return pool  # its own context shuts it down
+    _SHARED[n] = pool
+    return contextlib.nullcontext(pool)
 
 
 def _worker_init() -> None:
@@ -68,23 +112,22 @@ def map_tasks(fn, arg_tuples, done, workers: int = 1, scheduler: str | None = No
 
 
 def _map_pool(n, fn, arg_tuples, done):
-    import multiprocessing as mp
-
-    ctx = mp.get_context("spawn")
     old = os.environ.get("OMP_NUM_THREADS")
     os.environ["OMP_NUM_THREADS"] = "1"  # inherited by the spawned workers
     registry: dict = {}
     try:
-        with ProcessPoolExecutor(n, mp_context=ctx, initializer=_worker_init) as pool:
+        with _pool(n) as pool:
             futures = [pool.submit(_recording, fn, args) for args in arg_tuples]
             try:
                 for fut in as_completed(futures):
                     result, recorded = fut.result()
                     _reissue(recorded, registry)
                     done(result)
-            except BaseException:
+            except BaseException as exc:
                 for f in futures:  # the first failure ends the map: nothing more starts
                     f.cancel()
+                if isinstance(exc, BrokenProcessPool) and _SHARED is not None:
+                    _SHARED.pop(n, None)  # a worker died: the next call starts a new pool
                 raise
     finally:
         if old is None:

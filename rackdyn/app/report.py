@@ -237,7 +237,11 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     out = Path(out_dir)
     if not fresh:  # a sweep of other inputs is refused before any stiffness is computed
         check_sweep_dir(out / "sweep", sweep_inputs(case, duration))
-    with deferred_writes(out / "index.html", out / "figures", out / "tables"):
+    from rackdyn.rom.parallel import shared_pools
+
+    # one pool of workers for every section's runs: each new worker imports the library and
+    # loads the kernels (1.5-2 s of CPU) before its first task
+    with deferred_writes(out / "index.html", out / "figures", out / "tables"), shared_pools():
         index = _build(case, out, methods=methods, grades=grades, speeds=speeds,
                        duration=duration, workers=workers, progress=progress, fresh=fresh,
                        dynamics_studies=dynamics_studies, comparison_method=comparison_method,
