@@ -51,6 +51,12 @@ OUTPUT_INTERVAL_S = 6e-4
 """Recorded time of the descent runs, hold after standstill of the stops [s], recording
 interval [s] (peaks of 25-160 Hz mesh dynamics need no finer one)."""
 
+LUMPED_STOP_TIME_STEP_S = 1.2e-4
+"""Largest step of a stop on the lumped track [s]: a run whose speed varies must be stable
+standing still, where the creep states bound the lumped track's step at 1.36e-4 s, below
+its default ``[operation] lumped_time_step_s`` (docs/theory/dynamics.md, "A time step per
+track model")."""
+
 FIELD_TEST = {"grade": 0.120, "sleeper_displacement_limit_m": 2e-3,
               "ballast_instability_grade": 0.240}
 """The published field test of emergency braking on a rack line: at 120 permille the
@@ -83,9 +89,15 @@ def descent_table(case: Case, stiffness, grades=None, speed=None) -> pd.DataFram
 
 
 def stop_table(case: Case, stiffness, grades=None, speeds_kmh=STOP_SPEEDS_KMH,
-               limiting_grade: float | None = LIMITING_GRADE) -> pd.DataFrame:
+               limiting_grade: float | None = LIMITING_GRADE,
+               workers: int = 1) -> pd.DataFrame:
     """The emergency stops (module docstring) of a descent from each speed [km/h] at each
-    grade (default: the case's sweep grades), the field test's and ``limiting_grade``."""
+    grade (default: the case's sweep grades), the field test's and ``limiting_grade``.
+
+    Each speed is one batch of the grades; ``workers`` > 1 runs the speeds' batches on that
+    many processes (rackdyn.rom.parallel.map_tasks: the same batches, so the same values)."""
+    from rackdyn.rom.parallel import map_tasks
+
     grades = list(case.operation.grade_sweep if grades is None else grades)
     for extra in (FIELD_TEST["grade"], limiting_grade):
         if extra is not None and extra not in grades:
@@ -95,24 +107,36 @@ def stop_table(case: Case, stiffness, grades=None, speeds_kmh=STOP_SPEEDS_KMH,
                      stop_set_by="deceleration")
     if c.track.model == "flexible":  # the sleepers may slide (module docstring)
         c = c.replace("track", ballast_longitudinal_law="uic_774_3")
-    rows = []
-    for v_kmh in speeds_kmh:
-        v0 = v_kmh / 3.6
-        results = simulate_batch(c, stiffness, grades, v0, progress=False,
-                                 output_every=_every(c))
-        for g, res in zip(grades, results, strict=True):
-            sched = stop_schedule(c, g, v0)
-            st = mode_statics(c, g, sched.deceleration)
-            sim = simulated_stop(res.histories, c.braking.event_time)
-            row = {"speed_kmh": v_kmh, "grade_permille": 1e3 * g,
-                   "quasi_static_mesh_force_kN": abs(st.mesh_force) / 1e3}
-            row.update(_scaled(braking_indices(c, res.histories, abs(st.mesh_force))))
-            row.update({"stopping_distance_m": sim.distance,
-                        "closed_form_distance_m": sched.stop_distance,
-                        "v2_over_2a_m": v0 * v0 / (2.0 * sched.deceleration),
-                        "stopping_time_s": sim.time, "closed_form_time_s": sched.stop_time})
-            rows.append(row)
+    elif c.time_step > LUMPED_STOP_TIME_STEP_S:  # stable standing still too
+        c = c.replace("operation", lumped_time_step=LUMPED_STOP_TIME_STEP_S)
+    speeds_kmh = list(speeds_kmh)
+    by_speed: dict = {}
+    map_tasks(_stop_rows, [(c, stiffness, grades, v_kmh) for v_kmh in speeds_kmh],
+              lambda r: by_speed.update([r]),
+              workers=max(1, min(int(workers or 1), len(speeds_kmh))))
+    rows = [row for v_kmh in speeds_kmh for row in by_speed[v_kmh]]
     return pd.DataFrame(rows).set_index(["speed_kmh", "grade_permille"])
+
+
+def _stop_rows(c: Case, stiffness, grades, v_kmh: float) -> tuple[float, list[dict]]:
+    """The rows of :func:`stop_table` of one speed [km/h] (one batch of the grades; a pool
+    task): (v_kmh, rows)."""
+    v0 = v_kmh / 3.6
+    results = simulate_batch(c, stiffness, grades, v0, progress=False, output_every=_every(c))
+    rows = []
+    for g, res in zip(grades, results, strict=True):
+        sched = stop_schedule(c, g, v0)
+        st = mode_statics(c, g, sched.deceleration)
+        sim = simulated_stop(res.histories, c.braking.event_time)
+        row = {"speed_kmh": v_kmh, "grade_permille": 1e3 * g,
+               "quasi_static_mesh_force_kN": abs(st.mesh_force) / 1e3}
+        row.update(_scaled(braking_indices(c, res.histories, abs(st.mesh_force))))
+        row.update({"stopping_distance_m": sim.distance,
+                    "closed_form_distance_m": sched.stop_distance,
+                    "v2_over_2a_m": v0 * v0 / (2.0 * sched.deceleration),
+                    "stopping_time_s": sim.time, "closed_form_time_s": sched.stop_time})
+        rows.append(row)
+    return v_kmh, rows
 
 
 def _scaled(ind: dict) -> dict:
@@ -160,9 +184,10 @@ def field_test_statement(stops: pd.DataFrame) -> str:
     return text + "Not tuned."
 
 
-def add_descent_section(page, case: Case, stiffness) -> tuple[pd.DataFrame, pd.DataFrame]:
+def add_descent_section(page, case: Case, stiffness,
+                        workers: int = 1) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Add the section to the report page (rackdyn.app.report's page: h, p, table, figure);
-    returns the descent and the stop tables."""
+    returns the descent and the stop tables (the stops' speeds on ``workers`` processes)."""
     import matplotlib.pyplot as plt
 
     page.h("Descent and braking")
@@ -185,7 +210,7 @@ def add_descent_section(page, case: Case, stiffness) -> tuple[pd.DataFrame, pd.D
     page.table(descent, "descent_sweep",
                f"Steady descent at {case.operation.speed * 3.6:g} km/h: braking force per "
                "pinion against the hand statics, peaks and climb-out", float_format="%.4g")
-    stops = stop_table(case, stiffness)
+    stops = stop_table(case, stiffness, workers=workers)
     page.table(stops, "emergency_stops",
                "Emergency stops of a descent: peaks, climb-out, sleeper displacement, "
                "stopping distance (simulated, closed form with the build-up, v^2/2a alone) "

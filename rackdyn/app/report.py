@@ -343,7 +343,7 @@ def _build(case, out, *, methods, grades, speeds, duration, workers, progress, f
                       workers=workers or os.cpu_count() or 1)
 
     _stage("descent and braking", t0)
-    add_descent_section(page, case, series[methods[0]])
+    add_descent_section(page, case, series[methods[0]], workers=workers or os.cpu_count() or 1)
 
     _stage("design studies and sensitivity", t0)
     add_study_sections(page, case, report_studies(case, out, dynamics=dynamics_studies,

@@ -1,0 +1,24 @@
+"""The report's emergency stops (rackdyn.validation.descent_report.stop_table): the speeds'
+batches on two worker processes give the table of one process, and the default case on the
+lumped track runs its stops at a step stable standing still."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+from rackdyn.meshes.case import default_case
+from rackdyn.validation.descent_report import LUMPED_STOP_TIME_STEP_S, stop_table
+
+
+@pytest.mark.slow
+def test_stops_on_two_workers_are_the_stops_of_one_process():
+    case = default_case().replace("track", model="lumped")  # its default step, 1.6e-4 s
+    assert case.time_step > LUMPED_STOP_TIME_STEP_S  # a stop there would be refused
+    kw = dict(grades=[0.1], speeds_kmh=(10.0, 15.0), limiting_grade=None)
+    one = stop_table(case, 1.2e9, workers=1, **kw)
+    two = stop_table(case, 1.2e9, workers=2, **kw)
+    pd.testing.assert_frame_equal(one, two, check_exact=False, rtol=1e-9)
+    assert list(one.index.get_level_values("speed_kmh")) == [10.0, 10.0, 15.0, 15.0]
+    # against the closed form v^2 / 2a with the build-up (rackdyn.rom.vehicle.braking)
+    error = (one.stopping_distance_m / one.closed_form_distance_m - 1.0).abs()
+    assert error.max() < 7e-3, error  # measured 1.5e-3
