@@ -80,7 +80,8 @@ def _adhesion_use(values, friction: float) -> float:
 
 
 def configuration_table(case: Case, stiffness, study_mean: dict | None = None,
-                        grades_permille=(50.0, 250.0), speed: float | None = None):
+                        grades_permille=(50.0, 250.0), speed: float | None = None,
+                        workers: int = 1):
     """The configuration table (one row per configuration and grade; see the module docstring).
 
     Parameters
@@ -94,6 +95,9 @@ def configuration_table(case: Case, stiffness, study_mean: dict | None = None,
     grades_permille : sequence of float
     speed : float, optional
         [m/s]; default the case's.
+    workers : int
+        Processes for the model's statics of the configurations (rackdyn.rom.parallel.
+        map_tasks; the values do not depend on it).
 
     Returns
     -------
@@ -102,11 +106,19 @@ def configuration_table(case: Case, stiffness, study_mean: dict | None = None,
         P0 = m g cos(theta) / 4, adhesion use X / (mu N) [-] of the most-used driven wheelset
         (hand) and of the most-used wheel (model).
     """
+    from rackdyn.rom.parallel import map_tasks
+
     speed = case.operation.speed if speed is None else speed
+    variants = {label: _variant(case, changes) for label, changes in CONFIGURATIONS}
+    limits = {label: adhesion_limit_grade(var) for label, var in variants.items()}
+    jobs = [((label, g), variants[label], stiffness, g * 1e-3, speed)
+            for label in variants for g in grades_permille if g * 1e-3 <= limits[label]]
+    statics: dict = {}
+    map_tasks(_tagged_statics, jobs, lambda r: statics.update([r]),
+              workers=max(1, min(int(workers or 1), len(jobs))))
     rows = []
-    for label, changes in CONFIGURATIONS:
-        var = _variant(case, changes)
-        limit = adhesion_limit_grade(var)
+    for label, var in variants.items():
+        limit = limits[label]
         for g in grades_permille:
             grade = g * 1e-3
             hand = drive_statics(var, grade)
@@ -115,7 +127,7 @@ def configuration_table(case: Case, stiffness, study_mean: dict | None = None,
             p0 *= GRAVITY * math.cos(math.atan(grade)) / 4.0
             row = {"configuration": label, "grade_permille": g,
                    "mesh_force_mean_hand_kN": hand.mesh_force / 1e3}
-            model = static_channels(var, stiffness, grade, speed) if grade <= limit else None
+            model = statics.get((label, g))  # None above the adhesion limit: refused
             if model is not None:
                 row["mesh_force_mean_model_kN"] = _pinion_mean(model, "mesh_force") / 1e3
             else:
@@ -140,6 +152,11 @@ def configuration_table(case: Case, stiffness, study_mean: dict | None = None,
             row["refused"] = grade > limit
             rows.append(row)
     return pd.DataFrame(rows).set_index(["configuration", "grade_permille"])
+
+
+def _tagged_statics(tag, case: Case, stiffness, grade: float, speed: float):
+    """(tag, the model's static channels) of one configuration and grade (a pool task)."""
+    return tag, static_channels(case, stiffness, grade, speed)
 
 
 def study_position_text(table: pd.DataFrame, study_mean: dict) -> str:
@@ -240,7 +257,7 @@ def add_drive_section(page, case: Case, stiffness, study_mean: dict, *,
     import matplotlib.pyplot as plt
 
     page.h("8. Drive configurations")
-    table = configuration_table(case, stiffness, study_mean)
+    table = configuration_table(case, stiffness, study_mean, workers=workers)
     page.table(table, "drive_configurations",
                "Mean mesh force per pinion and axle load transfer (leading minus trailing "
                "wheelset load of each bogie) per drive configuration on a smooth grade: hand "

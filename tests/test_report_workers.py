@@ -1,4 +1,5 @@
-"""The report's emergency stops (rackdyn.validation.descent_report.stop_table): the speeds'
+"""The report's sections on the workers: the emergency stops (rackdyn.validation.descent_report.
+stop_table) and the drive configurations' statics (drive_report.configuration_table); the speeds'
 batches on two worker processes give the table of one process, and the default case on the
 lumped track runs its stops at a step stable standing still."""
 
@@ -22,3 +23,16 @@ def test_stops_on_two_workers_are_the_stops_of_one_process():
     # against the closed form v^2 / 2a with the build-up (rackdyn.rom.vehicle.braking)
     error = (one.stopping_distance_m / one.closed_form_distance_m - 1.0).abs()
     assert error.max() < 7e-3, error  # measured 1.5e-3
+
+
+@pytest.mark.slow
+def test_drive_configurations_on_two_workers_are_those_of_one_process():
+    from rackdyn.validation.drive_report import configuration_table
+
+    case = default_case().replace("track", model="lumped")
+    one = configuration_table(case, 1.2e9, {50.0: 6e3, 250.0: 27e3}, workers=1)
+    two = configuration_table(case, 1.2e9, {50.0: 6e3, 250.0: 27e3}, workers=2)
+    pd.testing.assert_frame_equal(one, two, check_exact=False, rtol=1e-9)
+    # the model's statics where the drive holds (refused above the adhesion limit: NaN)
+    assert one.refused.any() and one.adhesion_use_model_X_over_mu_N[one.refused].isna().all()
+    assert one.adhesion_use_model_X_over_mu_N[~one.refused].notna().all()
