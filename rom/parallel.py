@@ -28,7 +28,7 @@ import warnings
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 
-__all__ = ["DASK_CONNECT_TIMEOUT_S", "map_tasks", "shared_pools"]
+__all__ = ["DASK_CONNECT_TIMEOUT_S", "map_tasks", "shared_pools", "shared_submit", "result_of"]
 
 #: Seconds to wait for a Dask scheduler before giving up.
 DASK_CONNECT_TIMEOUT_S = 15
@@ -54,6 +54,31 @@ def shared_pools():
         pools, _SHARED = _SHARED, None
         for pool in pools.values():
             pool.shutdown(wait=True, cancel_futures=True)
+
+
+def shared_submit(fn, *args):
+    """``fn(*args)`` on an open pool of :func:`shared_pools` (the one of most workers), in the
+    background: a future for :func:`result_of`; None outside :func:`shared_pools` or before
+    any pool is open (the caller then runs ``fn`` itself). For work between the sections'
+    runs, while the workers would wait (the report's figures)."""
+    if not _SHARED:
+        return None
+    old = os.environ.get("OMP_NUM_THREADS")
+    os.environ["OMP_NUM_THREADS"] = "1"  # a worker started now inherits it
+    try:
+        return _SHARED[max(_SHARED)].submit(_recording, fn, args)
+    finally:
+        if old is None:
+            os.environ.pop("OMP_NUM_THREADS", None)
+        else:
+            os.environ["OMP_NUM_THREADS"] = old
+
+
+def result_of(future):
+    """The result of a :func:`shared_submit` future, its task's warnings issued here."""
+    result, recorded = future.result()
+    _reissue(recorded, {})
+    return result
 
 
 def _pool(n: int):

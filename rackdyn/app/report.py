@@ -23,6 +23,7 @@ from __future__ import annotations
 import html
 import io
 import os
+import pickle
 import string
 import time
 from collections.abc import Sequence
@@ -60,6 +61,22 @@ def _package_text(name: str) -> str:
     return resources.files("rackdyn.app").joinpath(name).read_text(encoding="utf-8")
 
 
+def png_bytes(fig) -> bytes:
+    """The report's PNG of a figure (110 dpi, tight bounding box); ``fig``: a matplotlib
+    figure or its pickle (drawn on a worker process: rackdyn.rom.parallel.shared_submit)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if isinstance(fig, bytes):
+        fig = pickle.loads(fig)  # noqa: S301 - this process's own figure
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return buf.getvalue()
+
+
 class _Page:
     """Collects HTML sections, figures and tables in the output directory.
 
@@ -74,6 +91,7 @@ class _Page:
         self.tops: list[str] = []
         self.headings: list[tuple[int, str, str]] = []  # (level, id, text)
         self.files: list[Path] = []
+        self.pending: list[tuple[Path, object]] = []  # figures rendering on a worker
 
     def h(self, text: str, level: int = 2) -> None:
         from rackdyn.validation.sections import heading_id
@@ -100,10 +118,16 @@ class _Page:
         if not any(ax.has_data() for ax in fig.axes):
             raise RuntimeError(f"figure {name} has no data")
         path = self.out / "figures" / f"{name}.png"
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+        from rackdyn.rom.parallel import shared_submit
+
+        # inside the report's shared pool a worker draws it while this process goes on
+        # (the 48 figures took 84 of 1049 s of a loaded report here); else drawn now
+        future = shared_submit(png_bytes, pickle.dumps(fig))
+        if future is None:
+            atomic_write_bytes(path, png_bytes(fig))
+        else:
+            self.pending.append((path, future))
         plt.close(fig)
-        atomic_write_bytes(path, buf.getvalue())
         self.files.append(path)
         self.parts.append(f'<figure><img src="figures/{name}.png" alt="{html.escape(caption)}">'
                           f"<figcaption>{html.escape(caption)}</figcaption></figure>")
@@ -136,6 +160,11 @@ class _Page:
         return f"<ul>{items(self.headings)}</ul>"
 
     def write(self, title: str) -> Path:
+        from rackdyn.rom.parallel import result_of
+
+        for path, future in self.pending:  # the figures drawn on workers
+            atomic_write_bytes(path, result_of(future))
+        self.pending.clear()
         page = string.Template(_package_text("report.html")).substitute(
             title=html.escape(title), style=_package_text("report.css").strip(),
             top="\n".join(self.tops), contents=self.contents(), body="\n".join(self.parts))
