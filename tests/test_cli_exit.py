@@ -4,6 +4,7 @@ teardown, after its exit handlers, with every byte written and the command's exi
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -18,8 +19,10 @@ PROBE = ("import atexit, sys\n"
 
 
 def _run(*args: str) -> subprocess.CompletedProcess:
+    # buffered standard streams, as a user's shell gives them (not PYTHONUNBUFFERED)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
     return subprocess.run([sys.executable, "-c", PROBE, *args], capture_output=True,
-                          text=True, check=False)
+                          text=True, check=False, env=env)
 
 
 def test_the_script_ends_with_its_status_its_output_flushed_and_its_exit_handlers_run():
@@ -27,6 +30,12 @@ def test_the_script_ends_with_its_status_its_output_flushed_and_its_exit_handler
     assert ok.returncode == 0, ok.stderr
     assert ok.stdout == default_case_text()  # the whole default file through a pipe (27 kB)
     assert "exit handler ran" in ok.stderr and "not reached" not in ok.stderr
+    import rackdyn
+    from rackdyn.meshes.geometry import geometry_summary
+
+    small = _run("geometry")  # print()s smaller than the pipe's buffer: flushed at the end
+    assert small.returncode == 0, small.stderr
+    assert small.stdout == geometry_summary(rackdyn.geometry(rackdyn.default_case())) + "\n"
     bad = _run("case", "--case", "/nonexistent/case.toml")
     assert bad.returncode == 2
     assert "/nonexistent/case.toml" in bad.stderr and "exit handler ran" in bad.stderr
