@@ -106,6 +106,7 @@ if TYPE_CHECKING:  # pandas is imported where a table is made (0.3 s of a comman
     import pandas as pd
 
 __all__ = [
+    "RunState",
     "SimulationResult",
     "prepare",
     "read_histories",
@@ -141,6 +142,8 @@ class SimulationResult:
         Operating point and run data (grade, speed, time step, stability limit, ...).
     case : rackdyn.meshes.case.Case or None
         The case simulated (for :meth:`indices`).
+    final_state : RunState or None
+        The state at the run's last step (:class:`RunState`), to continue from.
 
     The labelled histories are :attr:`histories` (an :class:`xarray.Dataset` built over
     ``record`` without copying it, on first use); :attr:`summary` the table of the
@@ -154,6 +157,7 @@ class SimulationResult:
     statistics: tuple[np.ndarray, np.ndarray]
     metadata: dict = field(default_factory=dict)
     case: Case | None = None
+    final_state: RunState | None = None
 
     @functools.cached_property
     def summary(self) -> pd.DataFrame:
@@ -219,6 +223,35 @@ class SimulationResult:
             ds.to_netcdf(tmp, engine="scipy", encoding=enc)
 
         return atomic_write(path, write)
+
+
+@dataclass(frozen=True, eq=False)
+class RunState:
+    """The state at the end of a run, to start the next run from (a line run section after
+    section, rackdyn.app.route): no static equilibrium and no settling time then.
+
+    Attributes
+    ----------
+    vehicle : numpy.ndarray (size,)
+        The row of the integrated state (q [m, rad], q' [m/s, rad/s], the creep-force states
+        [N], the controllers' states), perturbations about the reference motion
+        (rackdyn.rom.vehicle.bodies), in the layout of the run's system.
+    track : dict or None
+        The flexible track's window state (``q``, ``v`` [m, rad and their rates], the
+        sleepers' irreversible displacements ``plastic`` [m], the contact forces ``forces``
+        [N] and displacements ``disp`` [m] of the last step), window-local: valid for a next
+        run whose reference starts at the same position within a rack segment (the window
+        follows the vehicle by whole segments, rackdyn.rom.track.flexible). None on the
+        lumped track.
+    distance : float
+        The reference's signed position at the run's end [m] (from s = 0 at run time 0, the
+        end of the settling time): the ``position0`` increment of a run that continues this
+        one.
+    """
+
+    vehicle: np.ndarray
+    track: dict | None
+    distance: float
 
 
 def _netcdf_attr(value):
@@ -312,9 +345,9 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
             time_step: float | None = None, track_class: int | None = None,
             irregularity: bool = True, output_every: int | None = None,
             settling_time: float | None = None, channels=None,
-            max_memory: float | None = None) -> Prepared:
+            max_memory: float | None = None, position0: float = 0.0) -> Prepared:
     """Assemble, solve the statics and check the step for a batch (arguments of simulate;
-    ``channels`` as in :func:`simulate_batch`).
+    ``channels`` and ``position0`` as in :func:`simulate_batch`).
 
     Before the irregularity is sampled or the record allocated, the run's memory estimate
     (rackdyn.rom.dynamics.resources.simulation_estimate) is checked against ``max_memory``
@@ -378,8 +411,12 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
     # the reference's extreme positions over the run (monotonic: one direction per run)
     s_ends = np.array([[reference_at(t, m)[0] for t in (t_start, t_start + n_steps * dt)]
                        for m in motion])
-    x_lo = float(s_ends.min() + ends.min())
-    x_hi = float(s_ends.max() + ends.max())
+    pos0 = float(position0)
+    if not math.isfinite(pos0):
+        raise ValueError(f"position0={position0!r} is not allowed; allowed: a finite track "
+                         "position in m")
+    x_lo = float(s_ends.min() + ends.min()) + pos0
+    x_hi = float(s_ends.max() + ends.max()) + pos0
     band = (op.irregularity_min_wavelength, op.irregularity_max_wavelength)
     exc = build_excitation(x_lo, x_hi, cls, seed, band, t_start, settle, irregularity)
 
@@ -388,9 +425,11 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
 
     base_kernel = kernel  # the flexible track wraps it below; the offsets stay the vehicle's
 
+    # the irregularity and the rack's tooth positions at track position position0 + s + x
     exc_data = Excitation(float(t_start), float(dt), np.ascontiguousarray(motion),
-                          np.ascontiguousarray(wheel_x, float),
-                          np.ascontiguousarray(pin_x, float), float(t_start), float(settle),
+                          np.ascontiguousarray(np.asarray(wheel_x, float) + pos0),
+                          np.ascontiguousarray(np.asarray(pin_x, float) + pos0),
+                          float(t_start), float(settle),
                           float(x0), float(dx), coef, e_ptr, e_idx, e_val,
                           base_kernel.constant_offset, int(base_kernel.layout.TR.start))
 
@@ -413,7 +452,7 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
             tr = base_kernel.layout.TR
             s_ref = out[:, :, tr.start + TR_SIGNALS.index("position")].copy()
             v_ref = out[:, :, tr.start + TR_SIGNALS.index("speed")].copy()
-            add_rack_error_offsets(out, s_ref, v_ref, np.asarray(pin_x, float), errors,
+            add_rack_error_offsets(out, s_ref, v_ref, np.asarray(pin_x, float) + pos0, errors,
                                    case.gear.pressure_angle, error_channels,
                                    ramp(times, t_start, settle),
                                    exc.rack_alignment if irregularity else None)
@@ -568,7 +607,8 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
                    track_class: int | None = None, irregularity: bool = True,
                    output_every: int | None = None,
                    settling_time: float | None = None,
-                   channels=None, max_memory: float | None = None) -> list[SimulationResult]:
+                   channels=None, max_memory: float | None = None,
+                   position0: float = 0.0, initial=None) -> list[SimulationResult]:
     """Simulate several operating points of one case as one batch (leading case axis).
 
     Parameters
@@ -586,11 +626,22 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
         :data:`rackdyn.rom.analysis.indices.INDEX_VARIABLES`, what a sweep's indices read);
         default all. Fewer channels: less recording, smaller histories; the recorded values
         are the same. The flexible track's outputs are always recorded.
+    position0 : float, default 0
+        Track position [m] of the reference's s = 0: the irregularity and the rack's teeth
+        (the mesh stiffness's phase, the rack's errors) are those at position0 + s + x. A run
+        that continues another from its end position gives a continuous track.
+    initial : RunState or sequence of RunState, optional
+        Start from these states (one per point, or one for all; :attr:`SimulationResult.
+        final_state` of a previous run of the same layout) instead of the static equilibrium;
+        on the flexible track the window's state too. Give ``settling_time=0`` with it (the
+        state is already on the irregular track). The statics are still solved (the stability
+        limit is linearised about them).
 
     Returns
     -------
     list of SimulationResult
-        One per operating point, in order.
+        One per operating point, in order; each with its :attr:`~SimulationResult.
+        final_state`.
     """
     grades = np.atleast_1d(case.operation.grade if grades is None else grades).astype(float)
     speeds = np.atleast_1d(case.operation.speed if speeds is None else speeds).astype(float)
@@ -606,8 +657,10 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
     prep = prepare(case, stiffness, grades, speeds, duration=duration, seed=seed,
                    time_step=time_step, track_class=track_class, irregularity=irregularity,
                    output_every=output_every, settling_time=settling_time,
-                   channels=channels, max_memory=max_memory)
+                   channels=channels, max_memory=max_memory, position0=position0)
     state = np.stack([eq.state for eq in prep.equilibria])
+    if initial is not None:
+        _start_from(prep, state, initial)
     started, cpu_started = time.perf_counter(), time.process_time()
     show = bool(progress) and prep.n_steps >= PROGRESS_MIN_STEPS
     steps, out = integrate(prep.kernel, state, prep.time_step, prep.n_steps, prep.offsets,
@@ -616,6 +669,7 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
     cpu = time.process_time() - cpu_started
     times = (steps - prep.record_start) * prep.time_step
     chans = prep.systems[0].output_channels + getattr(prep.kernel, "track_output_channels", ())
+    finals = _final_states(prep, state)
     results = []
     for b, sys in enumerate(prep.systems):
         record = out[b].T  # (channels, times): a view, channel-major (integrate)
@@ -633,8 +687,52 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
             "simulated_time_s": prep.n_steps * prep.time_step,
         })
         results.append(SimulationResult(times, record, chans, summary_statistics(record),
-                                        meta, case))
+                                        meta, case, finals[b]))
     return results
+
+
+_TRACK_STATE = ("q", "v", "plastic", "_forces", "_d")
+"""The flexible kernel's attributes a :class:`RunState` carries (its ``track`` keys without
+the underscore)."""
+
+
+def _start_from(prep: Prepared, state: np.ndarray, initial) -> None:
+    """Put the states ``initial`` (RunState, one or one per row) into ``state`` and the
+    flexible kernel, refusing a layout that differs."""
+    rows = [initial] * state.shape[0] if isinstance(initial, RunState) else list(initial)
+    if len(rows) != state.shape[0] or not all(isinstance(r, RunState) for r in rows):
+        raise ValueError(f"initial={initial!r} is not allowed; allowed: a RunState or one "
+                         f"per operating point ({state.shape[0]})")
+    kernel = prep.kernel
+    for b, r in enumerate(rows):
+        v = np.asarray(r.vehicle, float)
+        if v.shape != state[b].shape:
+            raise ValueError(f"initial state has {v.size} entries; allowed: {state[b].size} "
+                             "(a final state of a run with the same layout)")
+        state[b] = v
+        if hasattr(kernel, "compiled_loop") and r.track is not None:
+            for name in _TRACK_STATE:
+                have = getattr(kernel, name)[b]
+                new = np.asarray(r.track[name.lstrip("_")], float)
+                if new.shape != have.shape:
+                    raise ValueError(f"initial track state {name.lstrip('_')!r} has shape "
+                                     f"{new.shape}; allowed: {have.shape} (the same track "
+                                     "window)")
+                getattr(kernel, name)[b] = new
+
+
+def _final_states(prep: Prepared, state: np.ndarray) -> list[RunState]:
+    """The :class:`RunState` of each row after the run (``state`` the integrated rows)."""
+    kernel = prep.kernel
+    t1 = (prep.n_steps - prep.record_start) * prep.time_step  # run time of the last step
+    out = []
+    for b, sys in enumerate(prep.systems):
+        track = None
+        if hasattr(kernel, "compiled_loop"):
+            track = {n.lstrip("_"): np.array(getattr(kernel, n)[b]) for n in _TRACK_STATE}
+        dist = float(reference_at(t1, sys.motion)[0] - reference_at(0.0, sys.motion)[0])
+        out.append(RunState(np.array(state[b]), track, dist))
+    return out
 
 
 def simulate(case: Case, stiffness, grade: float | None = None, speed: float | None = None,
