@@ -73,7 +73,8 @@ import pandas as pd
 
 from rackdyn.meshes.case import Case
 from rackdyn.meshes.files import atomic_write, deferred_writes
-from rackdyn.meshes.route import Route, RouteError, Section, load_route
+from rackdyn.meshes.geometry import pinion_rack_geometry
+from rackdyn.meshes.route import Route, RouteError, Section, Stop, load_route
 from rackdyn.rom.analysis.en14363 import (
     SLIDING_WINDOW_M,
     derailment_ratio_assessment,
@@ -87,8 +88,9 @@ from rackdyn.rom.route.checks import adhesion_case, check_route
 from rackdyn.rom.route.rack_entry import arrival_phase, entry_model, simulate_entry
 from rackdyn.rom.route.section_geometry import section_geometry
 
-__all__ = ["ENTRY_PHASES", "ENTRY_SPEED_FACTORS", "HISTORY_BIN_M", "RouteResult",
-           "rack_entries", "run_route", "section_run_case"]
+__all__ = ["ENTRY_PHASES", "ENTRY_SPEED_FACTORS", "HISTORY_BIN_M", "RUN_CHANNELS",
+           "RouteResult", "SectionRun", "continues_from", "rack_entries", "run_length",
+           "run_route", "section_run", "section_run_case", "segment_length", "stop_run"]
 
 ENTRY_SPEED_FACTORS = (0.5, 1.0, 1.5)
 """The entry sweep's speeds, as factors of the entering section's target speed [-]."""
@@ -122,6 +124,10 @@ class RouteResult:
         Of the whole run [s].
     paths : dict
         Files written (name -> path), empty without ``out_dir``.
+    stops : pandas.DataFrame
+        One row per stop of the schedule (``route_stops.csv``).
+    exits : pandas.DataFrame
+        One row per rack exit (``route_exits.csv``).
     """
 
     summary: pd.DataFrame
@@ -131,6 +137,8 @@ class RouteResult:
     wall_time: float
     cpu_time: float
     paths: dict
+    stops: pd.DataFrame = None
+    exits: pd.DataFrame = None
 
     @property
     def real_time_factor(self) -> float:
@@ -140,8 +148,114 @@ class RouteResult:
 
 def section_run_case(case: Case, route: Route, section: Section) -> Case:
     """The case a section runs with: the case itself on rack, :func:`adhesion_case` on an
-    adhesion section."""
-    return case if section.traction == "rack" else adhesion_case(case, route)
+    adhesion section; ``braking.mode`` "descent" on a downhill section (braked through the
+    pinions on rack, through the wheels on adhesion), "climb" otherwise, without an event."""
+    out = case if section.traction == "rack" else adhesion_case(case, route)
+    mode = "descent" if section.grade < 0.0 else "climb"
+    return out.replace("braking", mode=mode, event="none")
+
+
+RUN_CHANNELS = INDEX_VARIABLES + ("reverse_flank_force", "pinion_lift",
+                                  "primary_vertical_force", "reference_position",
+                                  "position_deviation", "reference_speed", "speed_deviation")
+"""Variables a section's run records: the running-safety indices' and those of the climb-out
+margin and of a stop (:func:`rackdyn.rom.analysis.stops.braking_indices`,
+:func:`rackdyn.rom.analysis.stops.simulated_stop`)."""
+
+
+@dataclass(frozen=True, eq=False)
+class SectionRun:
+    """The inputs of one dynamic run along the route (made by :func:`section_run` and
+    :func:`stop_run` only: the one place a run's inputs are put together).
+
+    Attributes
+    ----------
+    section : rackdyn.meshes.route.Section
+    case : rackdyn.meshes.case.Case
+        :func:`section_run_case` (with the stop's event for a stop run).
+    grade : float
+        |tan theta| [-] the run runs on (the direction is the case's ``braking.mode``).
+    speed : float
+        Target speed [m/s].
+    duration : float
+        Recorded time [s] (a stop run ends at standstill plus the case's hold time).
+    seed : int
+        Irregularity seed (one per chain of continued runs).
+    start : float
+        Chainage where the run starts (t = 0) [m].
+    position0 : float
+        Track position of the run's s = 0 along its chain's irregular track [m]
+        (:func:`rackdyn.rom.dynamics.simulate.simulate_batch`).
+    continues : bool
+        Starts from the previous run's final state (no statics, no settling time).
+    kind : str
+        "section" or "stop".
+    """
+
+    section: Section
+    case: Case
+    grade: float
+    speed: float
+    duration: float
+    seed: int
+    start: float
+    position0: float
+    continues: bool
+    kind: str = "section"
+
+    @property
+    def length(self) -> float:
+        """Chainage the run covers at its target speed [m] (a section run)."""
+        return self.speed * self.duration
+
+
+def segment_length(case: Case) -> float:
+    """Length of one rack segment [m] (``rack.teeth`` pitches): the flexible track window's
+    block, and a whole number of tooth pitches."""
+    return pinion_rack_geometry(case).rack_length
+
+
+def run_length(case: Case, start: float, end: float) -> float:
+    """Chainage [m] a section's run covers from ``start`` towards the section's ``end``: the
+    nearest whole number of rack segments (at least one), so that the next run continues on
+    the same tooth and window phase (module docstring)."""
+    seg = segment_length(case)
+    return seg * max(int(round((end - start) / seg)), 1)
+
+
+def section_run(case: Case, route: Route, section: Section, *, start: float,
+                position0: float, seed: int, continues: bool) -> SectionRun:
+    """The run of one section from chainage ``start`` (the previous run's end) at its target
+    speed: the inputs of the dynamics for that section (its case by
+    :func:`section_run_case`, |grade|, speed, duration over :func:`run_length`)."""
+    sec_case = section_run_case(case, route, section)
+    v = section.schedule.speed
+    length = run_length(sec_case, start, section.end)
+    return SectionRun(section, sec_case, abs(section.grade), v, length / v, seed, start,
+                      position0, continues)
+
+
+def stop_run(case: Case, route: Route, section: Section, stop: Stop, seed: int) -> SectionRun:
+    """The run of a stop of the schedule: a service stop at the schedule's deceleration from
+    the section's target speed on its grade (``event = "service_stop"``, ``stop_set_by =
+    "deceleration"``), from the static equilibrium, standing the case's ``hold_time`` after
+    standstill."""
+    sec_case = section_run_case(case, route, section)
+    sched = section.schedule
+    stop_case = sec_case.replace("braking", event="service_stop", stop_set_by="deceleration",
+                                 service_deceleration=sched.deceleration)
+    return SectionRun(section, stop_case, abs(section.grade), sched.speed, 1.0, seed,
+                      stop.position, 0.0, False, "stop")
+
+
+def continues_from(previous: Section | None, section: Section) -> bool:
+    """Whether a section's run continues from the previous section's final state: same
+    traction (the same degrees of freedom) and the same direction of travel in the model
+    (climb or descent: the model's x points uphill, so a crest reverses it)."""
+    if previous is None:
+        return False
+    return (previous.traction == section.traction
+            and (previous.grade < 0.0) == (section.grade < 0.0))
 
 
 def rack_entries(route: Route) -> list[Section]:
@@ -271,14 +385,136 @@ def _mesh(result) -> dict[str, float]:
             "mesh_force_peak_N": peak}
 
 
+def _refuse(sec: Section, exc: Exception):
+    return RouteError(f"[{sec.label}] {exc}")
+
+
+def _check_runs(case: Case, route: Route) -> None:
+    """Refuse, before any run, a section whose drive or brake the adhesion cannot carry and a
+    stop beyond what adhesion and the rack allow (naming the section)."""
+    from rackdyn.rom.analysis.stop_limits import check_stop
+    from rackdyn.rom.vehicle.braking import mode_statics
+    from rackdyn.rom.vehicle.drive import check_adhesion
+
+    for sec in route.sections:
+        sec_case = section_run_case(case, route, sec)
+        try:
+            if sec.grade >= 0.0:
+                check_adhesion(sec_case, sec.grade)
+            else:
+                st = mode_statics(sec_case, -sec.grade)
+                if st.adhesion_utilisation > 1.0:
+                    raise ValueError(
+                        f"the descent on {1e3 * sec.grade:g} permille needs an adhesion of "
+                        f"{max(st.adhesion_demand):.3f} at the braked wheels, above mu = "
+                        f"{st.friction:g}; allowed: a rack section or a smaller grade")
+        except RouteError:
+            raise
+        except ValueError as exc:
+            raise _refuse(sec, exc) from None
+    for stop in route.stops:
+        sec = route.section_at(stop.position)
+        spec = stop_run(case, route, sec, stop, 0)
+        try:
+            check_stop(spec.case, spec.grade)
+        except ValueError as exc:
+            raise RouteError(f"[{sec.label}] stop {stop.name!r} at {stop.position:g} m: "
+                             f"{exc}") from None
+
+
+def _simulate(spec: SectionRun, model, initial, max_memory):
+    """One run of the dynamics with the inputs ``spec`` (continuing from ``initial``)."""
+    from rackdyn.rom.dynamics.simulate import simulate_batch
+
+    kw = {"duration": spec.duration, "seed": spec.seed, "progress": False,
+          "channels": RUN_CHANNELS, "max_memory": max_memory, "position0": spec.position0}
+    if spec.continues and initial is not None:
+        kw.update(initial=initial, settling_time=0.0)
+    try:
+        return simulate_batch(spec.case, model, spec.grade, spec.speed, **kw)[0]
+    except RouteError:
+        raise
+    except ValueError as exc:
+        raise _refuse(spec.section, exc) from None
+
+
+def _climb_out(spec: SectionRun, hist) -> dict[str, float]:
+    """The climb-out margin, the flank impacts and the mesh force's dynamic factor of a rack
+    run (:func:`rackdyn.rom.analysis.stops.braking_indices`; quasi-static: the mode's hand
+    statics on the grade)."""
+    from rackdyn.rom.analysis.stops import braking_indices
+    from rackdyn.rom.vehicle.braking import mode_statics
+
+    qs = mode_statics(spec.case, spec.grade).mesh_force
+    b = braking_indices(spec.case, hist, qs)
+    return {"climb_out_margin_min_N": b["min_climb_out_margin_N"],
+            "climb_out_margin_ratio_min": b["min_climb_out_margin_ratio"],
+            "engagement_depth_min_mm": 1e3 * b["min_engagement_depth_m"],
+            "flank_impacts": b["flank_impacts"],
+            "mesh_force_dynamic_factor": b["dynamic_factor"]}
+
+
+def _stop_row(spec: SectionRun, stop: Stop, res) -> dict:
+    """A stop's figures: simulated stopping distance and time against the closed forms
+    (:func:`rackdyn.rom.vehicle.braking.stop_schedule`), peak mesh force, climb-out margin."""
+    from rackdyn.rom.analysis.stops import simulated_stop
+    from rackdyn.rom.vehicle.braking import stop_schedule
+
+    b = spec.case.braking
+    sim = simulated_stop(res.histories, b.event_time)
+    hand = stop_schedule(spec.case, spec.grade, spec.speed)
+    row = {"stop": stop.name, "at_m": stop.position, "section": spec.section.index + 1,
+           "section_name": spec.section.name, "grade_permille": 1e3 * spec.section.grade,
+           "traction": spec.section.traction, "speed_kmh": 3.6 * spec.speed,
+           "deceleration_m_per_s2": hand.deceleration,
+           "build_up_time_s": hand.build_up_time,
+           "stop_distance_m": sim.distance, "stop_distance_hand_m": hand.stop_distance,
+           "stop_time_s": sim.time, "stop_time_hand_s": hand.stop_time,
+           "hold_drift_mm": 1e3 * sim.hold_drift, "dwell_s": stop.dwell,
+           "run_time_s": float(res.time[-1] - res.time[0])}
+    row.update(_mesh(res))
+    if spec.section.traction == "rack":
+        row.update(_climb_out(spec, res.histories))
+    return row
+
+
+def _exit_row(case: Case, route: Route, al: Alignment, sec: Section, nxt: Section,
+              res) -> dict:
+    """The rack exit at the end of ``sec`` onto the adhesion section ``nxt``: the pinions'
+    force before the handover (the last second of the rack run, and the hand statics), the
+    wheels' traction after it and the adhesion it needs at the exit grade (module
+    docstring)."""
+    from rackdyn.rom.vehicle.braking import mode_statics
+
+    g = float(al.grade(sec.end))
+    after = mode_statics(section_run_case(case, route, nxt), abs(g))
+    before = mode_statics(section_run_case(case, route, sec), abs(g))
+    row = {"section": sec.index + 1, "name": sec.name, "at_m": sec.end,
+           "exit_grade_permille": 1e3 * g, "speed_kmh": 3.6 * nxt.schedule.speed,
+           "pinion_mesh_force_hand_N": before.mesh_force,
+           "wheel_traction_after_N": float(sum(after.wheelset_longitudinal_force)),
+           "adhesion_required": float(max(after.adhesion_demand)),
+           "adhesion_available": float(after.friction),
+           "adhesion_utilisation": float(after.adhesion_utilisation),
+           "adhesion_holds": bool(after.adhesion_utilisation <= 1.0),
+           "handover_time_s": case.rack_entry.handover_time,
+           "handover_distance_m": nxt.schedule.speed * case.rack_entry.handover_time}
+    if res is not None and "mesh_force" in res.histories:
+        t = np.asarray(res.time)
+        late = t >= t[-1] - 1.0
+        f = res.histories["mesh_force"].values[late]
+        row["pinion_mesh_force_before_N"] = float(np.max(np.mean(f, axis=0)))
+    return row
+
+
 def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
               seed: int | None = None, progress: bool = True, full_histories: bool = False,
               max_memory: float | None = None) -> RouteResult:
-    """Check a route against the case and run the vehicle along it section by section.
+    """Check a route against the case and run the vehicle along it (module docstring).
 
-    Piecewise (module docstring): each uphill (or level) section one steady run at its grade
-    and target speed on the case's track; continuity between sections not modelled; curves
-    and vertical curves quasi-static; downhill sections not run.
+    Section after section, each run starting from the previous one's final state where the
+    traction and the direction of travel stay the same; downhill sections in the descent
+    mode; each stop of the schedule a stop run; the rack entries' and exits' figures.
 
     Parameters
     ----------
@@ -291,7 +527,8 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
         A method name or curve file (:func:`rackdyn.rom.stiffness.model.stiffness_model`), or a
         model with ``evaluate_space``.
     seed : int, optional
-        Irregularity seed of the first section (section k uses seed + k); default the case's.
+        Irregularity seed of the first chain of runs (a chain starting at section k uses
+        seed + k); default the case's.
     progress : bool
         A progress bar by distance [m].
     full_histories : bool
@@ -308,26 +545,19 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
 
     from rackdyn.rom.contact.mesh_force import mean_stiffness
     from rackdyn.rom.dynamics.integrator import single_thread_blas
-    from rackdyn.rom.dynamics.simulate import simulate_batch, write_histories
+    from rackdyn.rom.dynamics.simulate import write_histories
     from rackdyn.rom.stiffness.model import stiffness_model
-    from rackdyn.rom.vehicle.drive import check_adhesion
 
     if not isinstance(route, Route):
         route = load_route(route)
     al = check_route(route, case)
     base_seed = int(case.operation.seed if seed is None else seed)
-    for sec in route.sections:  # refuse before any run
-        if sec.grade >= 0.0:
-            try:
-                check_adhesion(section_run_case(case, route, sec), sec.grade)
-            except RouteError:
-                raise
-            except ValueError as exc:
-                raise RouteError(f"[{sec.label}] {exc}") from None
+    _check_runs(case, route)  # refuse before any run
     wall0, cpu0 = time.perf_counter(), time.process_time()
     static_load = static_wheel_loads(case)
-    rows, parts, runs, entry_rows = [], [], {}, []
+    rows, parts, runs, entry_rows, stop_rows, exit_rows = [], [], {}, [], [], []
     entries = {sec.index for sec in rack_entries(route)}
+    secs = route.sections
     clock, simulated = 0.0, 0.0
     with single_thread_blas():
         model = stiffness if hasattr(stiffness, "evaluate_space") else \
@@ -335,49 +565,63 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
         k_mean = mean_stiffness(model)
         bar = tqdm(total=round(route.length, 1), disable=not progress, unit="m",
                    desc="route")
-        for sec in route.sections:
-            v = sec.schedule.speed
-            duration = sec.length / v
+        final, position0, chain_seed, run_start = None, 0.0, base_seed, route.start
+        for k, sec in enumerate(secs):
+            cont = final is not None and continues_from(secs[k - 1] if k else None, sec)
+            if not cont:  # a new chain: from the statics, its own stretch of track
+                final, position0, chain_seed, run_start = None, 0.0, base_seed + k, sec.start
+            spec = section_run(case, route, sec, start=run_start, position0=position0,
+                               seed=chain_seed, continues=cont)
+            v = spec.speed
             row = {"section": sec.index + 1, "name": sec.name, "start_m": sec.start,
                    "end_m": sec.end, "traction": sec.traction,
                    "grade_permille": 1e3 * sec.grade, "speed_kmh": 3.6 * v,
-                   "run_time_s": duration}
-            row.update(section_geometry(section_run_case(case, route, sec), al, sec, v, k_mean))
+                   "mode": spec.case.braking.mode, "run_start_m": spec.start,
+                   "run_end_m": spec.start + spec.length, "run_time_s": spec.duration,
+                   "continued": cont, "seed": spec.seed}
+            row.update(section_geometry(spec.case, al, sec, v, k_mean))
             if sec.index in entries:
                 entry, sweep_rows = _entry(case, al, sec, k_mean, base_seed + sec.index)
                 row.update(entry)
                 entry_rows.extend(sweep_rows)
-            if sec.grade < 0.0:
-                row["simulated"] = False
-                row["note"] = "downhill: not run (the time loop climbs)"
-            else:
-                row["simulated"] = True
-                row["note"] = ""
-                sec_case = section_run_case(case, route, sec)
-                bar.set_postfix_str(sec.name[:30])
-                try:
-                    res = simulate_batch(sec_case, model, sec.grade, v, duration=duration,
-                                         seed=base_seed + sec.index, progress=False,
-                                         channels=INDEX_VARIABLES, max_memory=max_memory)[0]
-                except RouteError:
-                    raise
-                except ValueError as exc:
-                    raise RouteError(f"[{sec.label}] {exc}") from None
-                hist = res.histories
-                t = np.asarray(res.time)
-                distance = sec.start + v * t
-                dt = float(t[1] - t[0]) if t.size > 1 else duration
-                row.update(_mesh(res))
-                row.update(_safety(hist, distance, dt, static_load))
-                parts.append(_section_histories(hist, sec, distance, clock, t))
-                if full_histories:
-                    runs[sec.index] = res
-                simulated += float(t[-1] - t[0]) if t.size > 1 else 0.0
-            clock += duration
+            bar.set_postfix_str(sec.name[:30])
+            res = _simulate(spec, model, final, max_memory)
+            row["simulated"] = True
+            row["note"] = "" if cont else "from the static equilibrium"
+            hist = res.histories
+            t = np.asarray(res.time)
+            distance = spec.start + v * t  # chainage (either direction of the model's x)
+            dt = float(t[1] - t[0]) if t.size > 1 else spec.duration
+            row.update(_mesh(res))
+            row.update(_safety(hist, distance, dt, static_load))
+            if sec.traction == "rack":
+                row.update(_climb_out(spec, hist))
+            parts.append(_section_histories(hist, sec, distance, clock, t))
+            if full_histories:
+                runs[sec.index] = res
+            simulated += float(t[-1] - t[0]) if t.size > 1 else 0.0
+            clock += spec.duration
+            final = res.final_state
+            position0 += final.distance
+            run_start = spec.start + spec.length
+            nxt = secs[k + 1] if k + 1 < len(secs) else None
+            if sec.traction == "rack" and nxt is not None and nxt.traction == "adhesion":
+                exit_rows.append(_exit_row(case, route, al, sec, nxt, res))
+                row.update({f"exit_{c}": exit_rows[-1][c] for c in (
+                    "adhesion_required", "adhesion_utilisation", "adhesion_holds")})
+            for stop in route.stops:
+                if route.section_at(stop.position).index != sec.index:
+                    continue
+                sspec = stop_run(case, route, sec, stop, base_seed + sec.index)
+                sres = _simulate(sspec, model, None, max_memory)
+                stop_rows.append(_stop_row(sspec, stop, sres))
+                simulated += float(sres.time[-1] - sres.time[0])
             rows.append(row)
             bar.update(round(sec.length, 1))
         bar.close()
     summary = pd.DataFrame(rows)
+    stops = pd.DataFrame(stop_rows)
+    exits = pd.DataFrame(exit_rows)
     import xarray as xr
 
     histories = xr.concat(parts, dim="distance", join="outer", data_vars="all",
@@ -386,6 +630,7 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
     histories.attrs.update({"route": route.name, "source": route.source,
                             "bin_m": HISTORY_BIN_M, "seed_first_section": base_seed})
     paths: dict[str, Path] = {}
+    result = RouteResult(summary, histories, al, simulated, wall, cpu, paths, stops, exits)
     if out_dir is not None:
         out = Path(out_dir)
         with deferred_writes(out):
@@ -402,12 +647,16 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
                 paths["rack_entry"] = atomic_write(
                     out / "rack_entry_sweep.csv",
                     lambda tmp: entry_table.to_csv(tmp, index=False))
+            if stop_rows:
+                paths["stops"] = atomic_write(out / "route_stops.csv",
+                                              lambda tmp: stops.to_csv(tmp, index=False))
+            if exit_rows:
+                paths["exits"] = atomic_write(out / "route_exits.csv",
+                                              lambda tmp: exits.to_csv(tmp, index=False))
             for k, res in runs.items():
                 paths[f"section_{k + 1}"] = write_histories(
                     out / "sections" / f"{k + 1:02d}" / "histories.parquet", res)
-            result = RouteResult(summary, histories, al, simulated, wall, cpu, paths)
             from rackdyn.validation.route_report import write_route_report
 
             paths["report"] = write_route_report(result, route, out)
-        return result
-    return RouteResult(summary, histories, al, simulated, wall, cpu, paths)
+    return result

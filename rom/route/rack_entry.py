@@ -42,17 +42,35 @@ circumferential backlash, ``[gear] backlash_mm``). Drawn from the seed
 (:func:`arrival_phase`). **Not modelled:** an arrival tip on tip (outside the play), which real
 entry pieces take up by yielding vertically; here the piece yields along the rack.
 
+The transfer onto the fixed rack
+--------------------------------
+Beyond the entry piece the rack is fixed. While the pinion's centre runs over the transfer
+length L_tr = (eps_alpha - 1) p past the piece's end (eps_alpha the transverse contact ratio,
+:func:`rackdyn.meshes.geometry.pinion_rack_geometry`: the stretch where two tooth pairs are in
+contact, the piece's last tooth and the fixed rack's first), the load passes from one to the
+other: with the share lambda = (x - L) / L_tr (0 to 1) the mesh deflection is
+delta = (q - x + (1 - lambda) w - g) cos(alpha) -- the two tooth pairs in parallel with the
+stiffness shares 1 - lambda and lambda (a linear load share over the double-contact stretch:
+an idealisation, the real share follows each pair's stiffness over the path of contact) --
+and the piece carries (1 - lambda) F_t; afterwards it swings free (no contact) and the pinion
+runs on the fixed rack alone, where the piece's deflection under load, F_t / k_e, no longer
+shortens the mesh: the transfer's own strike.
+
 Reported (:class:`EntryResult`): the peak normal mesh force, its ratio to the steady force
 after the handover (m g sin(theta) + W) / cos(alpha) (the first pinion alone takes the load;
-the second is still on the approach), the number of tooth strikes (contact onsets) and whether
-the contact has settled (stayed closed over the run's last fifth). **The run covers the entry
-piece only**: it ends when the pinion's centre leaves the piece (or at ``duration`` without a
-piece, ``entry_teeth = 0``: a rigid entry). The transfer onto the fixed rack is not modelled:
-the piece's tooth stands back by its spring's deflection while the fixed rack's next tooth
-does not, and the strike this gives depends on the teeth's contact geometry over the contact
-ratio, which a single contact along the line of action cannot represent. Integrated by the
-semi-implicit Euler method at ``dt`` (stable for omega dt < 2; the default 2e-5 s gives
-omega dt < 0.08 for the stiffest mode, the mesh on the entry piece's mass).
+the second is still on the approach), the number of tooth strikes (contact onsets) over the
+whole run -- arrival, the piece and the transfer -- and whether the mesh has settled: over the
+last :data:`SETTLE_WINDOW_S` of the run the contact stayed closed and the force stayed within
+:data:`SETTLE_TOLERANCE` of the steady force. **The run goes on until the pinion is on the
+fixed rack and the mesh force has had time to settle**: to the later of the transfer's end
+((L + L_tr) / v) and the handover's end (the first contact, u j_t / (s v) by hand, plus
+``handover_time_s``), plus :data:`SETTLE_WINDOW_S` (without a piece, ``entry_teeth = 0``: a
+rigid entry, the handover's end plus the window). The peak and strikes of the transfer alone
+are ``transfer_peak_force`` and ``transfer_strikes``. **Not modelled:** an arrival tip on tip
+(outside the play), which real entry pieces take up by yielding vertically; here the piece
+yields along the rack. Integrated by the semi-implicit Euler method at ``dt`` (stable for
+omega dt < 2; the default 2e-5 s gives omega dt < 0.08 for the stiffest mode, the mesh on the
+entry piece's mass).
 """
 
 from __future__ import annotations
@@ -66,11 +84,15 @@ from rackdyn.meshes.geometry import pinion_rack_geometry
 from rackdyn.rom.vehicle.bodies import build_vehicle
 from rackdyn.rom.vehicle.traction import grade_force, running_resistance
 
-__all__ = ["SETTLED_SHARE", "EntryModel", "EntryResult", "arrival_phase", "entry_model",
-           "simulate_entry"]
+__all__ = ["SETTLE_TOLERANCE", "SETTLE_WINDOW_S", "EntryModel", "EntryResult",
+           "arrival_phase", "entry_model", "simulate_entry"]
 
-SETTLED_SHARE = 0.2
-"""Share of the run at its end over which an unbroken contact counts as settled [-]."""
+SETTLE_WINDOW_S = 0.3
+"""Time at the end of the run over which the mesh must have settled [s] (several periods of
+the vehicle-pinion mode on the drive's speed loop, ``drive_time_constant_s`` = 0.2 s
+typical)."""
+SETTLE_TOLERANCE = 0.1
+"""Largest |F / F_steady - 1| over :data:`SETTLE_WINDOW_S` for a settled mesh [-]."""
 
 
 @dataclass(frozen=True)
@@ -91,6 +113,7 @@ class EntryModel:
     synchronisation_slip: float
     handover_time: float
     drive_time_constant: float
+    transfer_length: float = 0.0
 
     @property
     def effective_mass(self) -> float:
@@ -117,9 +140,17 @@ class EntryResult:
     strikes : numpy.ndarray
         Contact onsets in the run [-] (the last one the lasting contact when ``settled``).
     settled : numpy.ndarray of bool
-        The contact stayed closed over the last :data:`SETTLED_SHARE` of the run.
+        Over the last :data:`SETTLE_WINDOW_S` of the run the contact stayed closed and the
+        force within :data:`SETTLE_TOLERANCE` of the steady force.
     first_contact : numpy.ndarray
         Time of the first contact [s].
+    transfer_peak_force : numpy.ndarray
+        Largest normal mesh force from the start of the transfer onto the fixed rack on [N]
+        (NaN without a piece).
+    transfer_strikes : numpy.ndarray
+        Contact onsets from the start of the transfer on [-].
+    end_time : numpy.ndarray
+        Each run's length [s].
     time, force : numpy.ndarray or None
         Recorded time [s] and normal mesh force [N] (..., n) when asked for.
     """
@@ -131,6 +162,9 @@ class EntryResult:
     first_contact: np.ndarray
     time: np.ndarray | None = None
     force: np.ndarray | None = None
+    transfer_peak_force: np.ndarray | None = None
+    transfer_strikes: np.ndarray | None = None
+    end_time: np.ndarray | None = None
 
     @property
     def peak_ratio(self) -> np.ndarray:
@@ -152,7 +186,8 @@ def entry_model(case: Case, mesh_stiffness: float, grade: float) -> EntryModel:
         piece_damping=e.piece_damping, piece_length=e.entry_teeth * geo.pitch,
         grade_load=grade_force(mass, grade) + running_resistance(case, mass, grade),
         synchronisation_slip=e.synchronisation_slip, handover_time=e.handover_time,
-        drive_time_constant=e.drive_time_constant)
+        drive_time_constant=e.drive_time_constant,
+        transfer_length=(geo.contact_ratio - 1.0) * geo.pitch)
 
 
 def arrival_phase(seed: int, n: int = 1) -> np.ndarray:
@@ -164,25 +199,28 @@ def simulate_entry(model: EntryModel, speed, phase, duration: float | None = Non
                    dt: float = 2e-5, record_every: int = 0) -> EntryResult:
     """Run the entry (module docstring) for speeds v [m/s] and phases u [-] (broadcast).
 
-    ``duration`` [s]: the longest run (default the handover time plus 0.5 s); a run with an
-    entry piece ends when the pinion leaves it. ``record_every`` > 0 keeps every n-th step of
-    the normal mesh force (NaN after a run's end).
+    ``duration`` [s]: every run's length; default each run until the pinion is on the fixed
+    rack and the mesh has had :data:`SETTLE_WINDOW_S` to settle (module docstring).
+    ``record_every`` > 0 keeps every n-th step of the normal mesh force (NaN after a run's
+    end).
     """
-    if duration is None:
-        duration = model.handover_time + 0.5
     v, u = np.broadcast_arrays(np.asarray(speed, dtype=float), np.asarray(phase, dtype=float))
     if np.any(v <= 0.0) or np.any((u < 0.0) | (u >= 1.0)):
         raise ValueError(f"speed must be > 0 m/s and phase in [0, 1); got {speed!r}, {phase!r}")
-    if not (dt > 0.0 and duration > dt):
-        raise ValueError(f"dt = {dt!r} and duration = {duration!r}: need 0 < dt < duration")
     m = model
+    on_piece = m.piece_length > 0.0
+    l_tr = max(m.transfer_length, 0.0)
+    gap = u * m.backlash
+    if duration is None:
+        contact = gap / (m.synchronisation_slip * v) if m.synchronisation_slip > 0 else 0.0
+        t_end = np.maximum((m.piece_length + l_tr) / v if on_piece else 0.0,
+                           contact + m.handover_time) + SETTLE_WINDOW_S
+    else:
+        t_end = np.full(v.shape, float(duration))
+    if not (dt > 0.0 and float(np.min(t_end)) > dt):
+        raise ValueError(f"dt = {dt!r} and duration = {duration!r}: need 0 < dt < duration")
     ca = math.cos(m.pressure_angle)
     c_mesh = 2.0 * m.mesh_damping_ratio * math.sqrt(m.mesh_stiffness * m.effective_mass)
-    gap = u * m.backlash
-    # each run ends when the pinion leaves the entry piece (module docstring), or at duration
-    t_end = np.minimum(m.piece_length / v, duration) if m.piece_length > 0.0 else \
-        np.full(v.shape, float(duration))
-    on_piece = m.piece_length > 0.0
     x = np.zeros(v.shape)
     q = np.zeros(v.shape)
     w = np.zeros(v.shape)
@@ -190,15 +228,24 @@ def simulate_entry(model: EntryModel, speed, phase, duration: float | None = Non
     t_contact = np.full(v.shape, np.inf)
     in_contact = np.zeros(v.shape, dtype=bool)
     strikes = np.zeros(v.shape, dtype=int)
+    tr_strikes = np.zeros(v.shape, dtype=int)
     peak = np.zeros(v.shape)
-    open_late = np.zeros(v.shape, dtype=bool)
+    tr_peak = np.full(v.shape, np.nan if not on_piece else 0.0)
+    unsettled = np.zeros(v.shape, dtype=bool)
+    f_lo, f_hi = (1.0 - SETTLE_TOLERANCE) * m.steady_force, \
+        (1.0 + SETTLE_TOLERANCE) * m.steady_force
     gain = m.pinion_mass / m.drive_time_constant
     n = int(math.ceil(float(np.max(t_end)) / dt))
     rec_t, rec_f = [], []
     for k in range(n):
         t = k * dt
         active = t < t_end
-        wk, wdk = (w, wd) if on_piece else (0.0, 0.0)
+        if on_piece:  # the piece's share: 1 over it, 1 - lambda over the transfer, then 0
+            share = np.clip((m.piece_length + l_tr - x) / l_tr, 0.0, 1.0) if l_tr > 0.0 \
+                else (x < m.piece_length).astype(float)
+            wk, wdk = share * w, share * wd
+        else:
+            share, wk, wdk = 0.0, 0.0, 0.0
         delta = (q - x + wk - gap) * ca
         rate = (qd - xd + wdk) * ca
         f = np.where(delta > 0.0, np.maximum(m.mesh_stiffness * delta + c_mesh * rate, 0.0),
@@ -208,10 +255,15 @@ def simulate_entry(model: EntryModel, speed, phase, duration: float | None = Non
         f_rev = np.where(back > 0.0, np.maximum(m.mesh_stiffness * back - c_mesh * rate, 0.0),
                          0.0)
         touching = (f > 0.0) & active
-        strikes += touching & ~in_contact
+        onset = touching & ~in_contact
+        strikes += onset
         in_contact = touching
-        late = active & (t >= (1.0 - SETTLED_SHARE) * t_end)
-        open_late |= late & ~touching
+        if on_piece:
+            transfer = active & (x >= m.piece_length)
+            tr_strikes += onset & transfer
+            tr_peak = np.where(transfer, np.maximum(tr_peak, f), tr_peak)
+        late = active & (t >= t_end - SETTLE_WINDOW_S)
+        unsettled |= late & (~touching | (f < f_lo) | (f > f_hi))
         t_contact = np.where(touching & np.isinf(t_contact), t, t_contact)
         peak = np.where(active, np.maximum(peak, f), peak)
         ft = (f - f_rev) * ca
@@ -223,7 +275,7 @@ def simulate_entry(model: EntryModel, speed, phase, duration: float | None = Non
         f_drive = m.grade_load * ramp + gain * speed_fb
         xdd = (ft + f_adh - m.grade_load) / m.vehicle_mass
         qdd = (f_drive - ft) / m.pinion_mass
-        wdd = (-ft - m.piece_stiffness * w - m.piece_damping * wd) / m.piece_mass \
+        wdd = (-share * ft - m.piece_stiffness * w - m.piece_damping * wd) / m.piece_mass \
             if on_piece else 0.0
         xd, qd, wd = xd + dt * xdd, qd + dt * qdd, wd + dt * wdd
         x, q, w = x + dt * xd, q + dt * qd, w + dt * wd
@@ -232,4 +284,5 @@ def simulate_entry(model: EntryModel, speed, phase, duration: float | None = Non
             rec_f.append(np.where(active, f, np.nan))
     time = np.array(rec_t) if record_every else None
     force = np.moveaxis(np.array(rec_f), 0, -1) if record_every else None
-    return EntryResult(peak, m.steady_force, strikes, ~open_late, t_contact, time, force)
+    return EntryResult(peak, m.steady_force, strikes, ~unsettled, t_contact, time, force,
+                       tr_peak, tr_strikes, t_end)
