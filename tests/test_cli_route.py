@@ -9,6 +9,7 @@ import pytest
 import xarray as xr
 
 from rackdyn.app.cli import main
+from rackdyn.rom.constants import GRAVITY
 
 HEAD = """
 [line]
@@ -92,27 +93,33 @@ def test_bad_route_is_refused_naming_the_section(tmp_path, capsys, sections, nee
 STEADY = """
 [[section]]
 name = "steady"
-length_m = 5.0
+length_m = 4.8
 grade_permille = 100.0
 traction = "rack"
+speed_kmh = 19.2
 [[section]]
 name = "second stretch"
-length_m = 5.0
+length_m = 4.8
 grade_permille = 100.0
 traction = "rack"
+speed_kmh = 19.2
 """
+# Two rack segments (2 x 24 pitches of 100 mm) each at 19.2 km/h: 0.9 s, a whole number of
+# recording intervals (1.8e-4 s), so that the second section's samples fall on those of one
+# run of 1.8 s.
 
 
 @pytest.fixture(scope="module")
 def steady_run(tmp_path_factory):
-    """Two straight rack sections of 5 m at 18 km/h (1 s each) by ``rackdyn route``, and the
-    same operating points by ``rackdyn simulate`` (seeds 7 and 8)."""
+    """Two straight rack sections of 4.8 m at 19.2 km/h (0.9 s each) by ``rackdyn route``,
+    and by ``rackdyn simulate`` the first alone (0.9 s) and both as one run (1.8 s), seed 7."""
     tmp = tmp_path_factory.mktemp("steady")
     path = _route(tmp, STEADY)
-    assert main(["route", str(path), "--out", str(tmp / "route"), "--seed", "7"]) == 0
-    for name, seed in (("sim", "7"), ("sim2", "8")):
-        assert main(["simulate", "--grade", "100", "--speed", "18", "--duration", "1",
-                     "--seed", seed, "--out", str(tmp / name)]) == 0
+    assert main(["route", str(path), "--out", str(tmp / "route"), "--seed", "7",
+                 "--full-histories"]) == 0
+    for name, duration in (("sim", "0.9"), ("sim2", "1.8")):
+        assert main(["simulate", "--grade", "100", "--speed", "19.2", "--duration", duration,
+                     "--seed", "7", "--out", str(tmp / name)]) == 0
     return tmp
 
 
@@ -126,7 +133,7 @@ def _sim_summary(tmp, name="sim"):
 
 
 def test_steady_section_reproduces_simulate(steady_run):
-    """The route's steady section is the run ``rackdyn simulate`` makes at the same grade,
+    """The route's first section is the run ``rackdyn simulate`` makes at the same grade,
     speed, duration and seed: its mesh force RMS and mean within 0.5 % (measured: equal)."""
     route = pd.read_csv(steady_run / "route" / "route_summary.csv")
     sim = _sim_summary(steady_run)
@@ -136,11 +143,34 @@ def test_steady_section_reproduces_simulate(steady_run):
     assert row["mesh_force_mean_N"] == pytest.approx(mesh["mean"].max(), rel=5e-3)
     # measured: identical to the last digit (the same run)
     assert row["mesh_force_rms_N"] == pytest.approx(mesh["rms_about_mean"].max(), rel=1e-12)
-    # the second section is the next stretch of track: seed + 1
-    sim2 = _sim_summary(steady_run, "sim2")
-    mesh2 = sim2.loc[[n for n in sim2.index if n.startswith("mesh_force_")]]
-    assert route.iloc[1]["mesh_force_rms_N"] == pytest.approx(mesh2["rms_about_mean"].max(),
-                                                              rel=1e-12)
+    assert not row["continued"] and route.iloc[1]["continued"]
+
+
+def test_second_section_continues_the_first_as_one_run(steady_run):
+    """Continuity: the second section starts from the first one's final state (vehicle and
+    flexible track window) on the next stretch of the same track, so the two sections are one
+    run of 1.8 s (``rackdyn simulate --duration 1.8``) up to the restart of the two-step
+    integrator (its previous acceleration is not carried): over the second section's last
+    half the mesh force equals the single run's to 19 N of an RMS of 1.5 kN (measured: 0.05 N
+    but for one blip where the flexible window moves on one step apart, the run's 4.8 m
+    being 1.7 um short of two segments), at its start it differs by at most 128 N (measured;
+    decaying within 0.1 s -- a re-settling from the statics would start from the static
+    force, off by the whole dynamic part), and the RMS agrees within measured 7e-5."""
+    from rackdyn.rom.dynamics.simulate import read_histories
+
+    one = read_histories(steady_run / "sim2" / "histories.parquet")
+    sec2 = read_histories(steady_run / "route" / "sections" / "02" / "histories.parquet")
+    t1 = one["time"].values
+    i0 = int(np.searchsorted(t1, 0.9 - 1e-9))
+    for pin in (1, 2):
+        f1 = one["mesh_force"].sel(pinion=pin).values[i0:]
+        f2 = sec2["mesh_force"].sel(pinion=pin).values
+        n = min(f1.size, f2.size)
+        d = np.abs(f1[:n] - f2[:n])
+        assert d[0] < 1.0  # the first sample: the same state (single precision files)
+        assert d.max() < 5 * 130.0
+        assert d[n // 2:].max() < 5 * 19.0
+        assert np.std(f2) == pytest.approx(np.std(f1[:n]), rel=5 * 7e-5)
 
 
 def test_section_safety_figures_are_the_standards_on_the_same_run(steady_run):
@@ -162,7 +192,7 @@ def test_section_safety_figures_are_the_standards_on_the_same_run(steady_run):
     t = h["time"].values
     y = h["wheel_lateral_force"].transpose("wheelset", "side", "time").values
     q = h["wheel_vertical_force"].transpose("wheelset", "side", "time").values
-    s = 5.0 * t
+    s = (19.2 / 3.6) * t
     dt = t[1] - t[0]
     p0 = static_wheel_loads(default_case())
     row = pd.read_csv(steady_run / "route" / "route_summary.csv").iloc[0]
@@ -193,15 +223,18 @@ def test_steady_section_histories_against_simulate(steady_run):
             rec.max(), rel=1.2e-7)  # one float32 step; measured 0
         assert float(h["mesh_force_min"].sel(pinion=pin).min()) == pytest.approx(
             rec.min(), rel=1.2e-7)
-        assert float(h["mesh_force_mean"].sel(pinion=pin).mean()) == pytest.approx(
-            rec.mean(), rel=3.4e-5)
+        # the whole bins (0 to 4.5 m; the last one holds the remaining 0.3 m)
+        whole_bins = h["mesh_force_mean"].sel(pinion=pin).values[:-1]
+        assert float(whole_bins.mean()) == pytest.approx(
+            rec[sim["time"].values * (19.2 / 3.6) < 4.5].mean(), rel=3.4e-5)
     d = h["distance"].values
-    assert d[0] == pytest.approx(0.25) and d[-1] == pytest.approx(4.75)
+    assert d[0] == pytest.approx(0.25) and d[-1] == pytest.approx(4.65)
     # the route's clock: time at each bin centre is its distance over the speed, on through
     # the second section
     d = whole["distance"].values
-    assert d[-1] == pytest.approx(9.75) and np.all(np.diff(d) > 0)
-    np.testing.assert_allclose(whole["time"].values, d / 5.0, rtol=0, atol=1e-12)  # measured 2e-16
+    assert d[-1] == pytest.approx(9.45) and np.all(np.diff(d) > 0)
+    np.testing.assert_allclose(whole["time"].values, d / (19.2 / 3.6), rtol=0,
+                               atol=1e-6)  # measured 3e-7 (the runs' segments: 4.8000017 m)
     assert h["mesh_force_max"].attrs["units"] == "N"
 
 
@@ -213,7 +246,7 @@ def test_outputs_and_units(steady_run):
                 "prudhomme_limit_N", "wheel_load_reduction_rate_static_max",
                 "en14363_derailment_ratio_2m_max"):
         assert col in table.columns
-    assert table.loc[0, "run_time_s"] == pytest.approx(1.0)
+    assert table.loc[0, "run_time_s"] == pytest.approx(0.9, rel=1e-6)
     # Prud'homme for the default vehicle: 10 kN + 2 Q0 / 3 with 2 Q0 = 71.06 kN (hand statics,
     # docs/theory/route.md: static wheel load 35.5 kN)
     assert table.loc[0, "prudhomme_limit_N"] == pytest.approx(10e3 + 2 * 35.53e3 / 3,
@@ -223,26 +256,102 @@ def test_outputs_and_units(steady_run):
     assert {"section", "index", "value", "unit", "limit"} <= set(safety.columns)
 
 
-def test_downhill_section_is_reported_not_run(tmp_path):
-    """A downhill section is not run (the time loop climbs): its row says so, the
-    quasi-static figures are there, the dynamic ones are NaN."""
+DOWNHILL = """
+[[section]]
+name = "down"
+length_m = 9.6
+grade_permille = -100.0
+curve_radius_m = 100.0
+curve_direction = "left"
+transition_out_m = 2.0
+traction = "rack"
+speed_kmh = 10.0
+deceleration_m_per_s2 = 1.0
+[[section]]
+name = "terminus"
+length_m = 9.6
+grade_permille = -40.0
+vertical_curve_radius_m = 100.0
+traction = "adhesion"
+speed_kmh = 10.0
+[[stop]]
+name = "halt"
+at_m = 5.0
+dwell_s = 30.0
+"""
+
+
+@pytest.fixture(scope="module")
+def downhill(tmp_path_factory):
     from rackdyn.meshes.case import default_case
 
     from rackdyn.app.route import run_route
 
-    path = _route(tmp_path, """
-        [[section]]
-        name = "down"
-        length_m = 20.0
-        grade_permille = -100.0
-        curve_radius_m = 100.0
-        curve_direction = "left"
-        traction = "rack"
-        """)
-    res = run_route(path, default_case(), progress=False)
-    row = res.summary.iloc[0]
-    assert not row["simulated"] and "downhill" in row["note"]
-    assert np.isnan(row["mesh_force_rms_N"]) if "mesh_force_rms_N" in row else True
-    # versine of the frame pinion at the bogie centre, a^2 / (2 R) = 1.1^2 / 200 m by hand
+    tmp = tmp_path_factory.mktemp("downhill")
+    return run_route(_route(tmp, DOWNHILL), default_case(), progress=False)
+
+
+def _mass_and_resistance(grade):
+    from rackdyn.meshes.case import default_case
+    from rackdyn.rom.vehicle.traction import running_resistance
+
+    case = default_case()
+    v = case.vehicle
+    m = v.car_body_mass + 2 * v.bogie_mass + 4 * v.wheelset_mass
+    return m, running_resistance(case, m, grade)
+
+
+def test_downhill_section_runs_braked_through_the_pinions(downhill):
+    """A downhill rack section runs in the descent mode: the pinions hold the brake force
+    m g sin(theta) - W, so their mean normal mesh force is (m g sin(theta) - W) /
+    (n_p cos(alpha)) (the longitudinal balance by hand; measured 3.2e-3 relative for the
+    larger of the two pinions' means), with the
+    climb-out margin reported; the curve's versine offset of the frame pinion at the bogie
+    centre is a^2 / (2 R) = 1.1^2 / 200 m by hand."""
+    import math
+
+    from rackdyn.meshes.case import default_case
+    from rackdyn.meshes.geometry import pinion_rack_geometry
+
+    row = downhill.summary.iloc[0]
+    assert row["mode"] == "descent" and row["simulated"]
+    m, w = _mass_and_resistance(0.1)
+    alpha = pinion_rack_geometry(default_case()).pressure_angle
+    n_p = 2 * default_case().vehicle.pinions_per_bogie
+    by_hand = (m * GRAVITY * math.sin(math.atan(0.1)) - w) / (n_p * math.cos(alpha))
+    assert row["mesh_force_mean_N"] == pytest.approx(by_hand, rel=1e-2)
+    assert 0.0 < row["climb_out_margin_ratio_min"] < 1.0
+    assert row["engagement_depth_min_mm"] > 0.0
     assert row["pinion_offset_max_mm"] == pytest.approx(1e3 * 1.1**2 / 200.0, rel=1e-9)
-    assert res.simulated_time == 0.0
+    # the adhesion section after it: a new chain (other degrees of freedom)
+    assert not downhill.summary.iloc[1]["continued"]
+    assert downhill.summary.iloc[1]["mode"] == "descent"
+
+
+def test_stop_of_the_schedule_is_run(downhill):
+    """The stop runs as a service stop at the schedule's deceleration: its stopping distance
+    and time against the closed forms v0^2 / (2a) + v0 t_b / 2 - a t_b^2 / 24 and
+    v0 / a + t_b / 2 (typed here; measured 8.6e-4 and 3.0e-4 relative)."""
+    stop = downhill.stops.iloc[0]
+    v0, a, tb = 10 / 3.6, 1.0, stop["build_up_time_s"]
+    assert stop["deceleration_m_per_s2"] == pytest.approx(a)
+    assert stop["stop_distance_m"] == pytest.approx(v0**2 / (2 * a) + v0 * tb / 2
+                                                    - a * tb**2 / 24, rel=4e-3)
+    assert stop["stop_time_s"] == pytest.approx(v0 / a + tb / 2, rel=1.5e-3)
+    assert stop["section"] == 1 and stop["climb_out_margin_ratio_min"] > 0.0
+
+
+def test_rack_exit_hands_the_brake_force_to_the_wheels(downhill):
+    """At the rack exit the wheels take over the brake force: at the exit grade (the middle of
+    the vertical curve) m g sin(theta) - W by hand, and the adhesion it needs against the
+    route's design adhesion."""
+    import math
+
+    ex = downhill.exits.iloc[0]
+    g = abs(float(downhill.alignment.grade(ex["at_m"])))
+    assert ex["exit_grade_permille"] == pytest.approx(-70.0, rel=1e-3)  # (100 + 40) / 2
+    m, w = _mass_and_resistance(g)
+    assert abs(ex["wheel_traction_after_N"]) == pytest.approx(
+        m * GRAVITY * math.sin(math.atan(g)) - w, rel=1e-9)
+    assert ex["adhesion_available"] == pytest.approx(0.2)
+    assert ex["adhesion_holds"] and ex["pinion_mesh_force_before_N"] > 0.0

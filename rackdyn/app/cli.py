@@ -312,9 +312,13 @@ def cmd_route(args) -> int:
     print(f"route {route.name!r}: {len(res.summary)} sections, {len(run)} run, "
           f"{res.simulated_time:.1f} s simulated in {res.wall_time:.1f} s "
           f"({res.real_time_factor:.1f} times real time)")
-    skipped = res.summary[~res.summary["simulated"]]
-    if len(skipped):
-        print(f"  not run (downhill): sections {', '.join(str(i) for i in skipped['section'])}")
+    for _, st in res.stops.iterrows():
+        print(f"  stop {st['stop']!r} at {st['at_m']:g} m: {st['stop_distance_m']:.2f} m in "
+              f"{st['stop_time_s']:.2f} s from {st['speed_kmh']:g} km/h (by hand "
+              f"{st['stop_distance_hand_m']:.2f} m, {st['stop_time_hand_s']:.2f} s)")
+    for _, ex in res.exits.iterrows():
+        print(f"  rack exit at {ex['at_m']:g} m: adhesion {ex['adhesion_required']:.3f} of "
+              f"{ex['adhesion_available']:g} needed at {ex['exit_grade_permille']:.0f} permille")
     for p in res.paths.values():
         print(f"  wrote {p}")
     return 0

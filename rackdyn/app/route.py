@@ -292,10 +292,13 @@ def _entry(case: Case, al: Alignment, sec: Section, k_mean: float, seed: int):
 
 
 def _bins(distance: np.ndarray, start: float, end: float, width: float):
-    """Bin edges over [start, end] and the sample index at each edge (distance sorted)."""
-    n = max(int(math.floor((end - start) / width + 1e-9)), 1)
-    edges = start + width * np.arange(n + 1)
+    """Bin edges over [start, end] (bins of ``width``, the last one the remainder) and the
+    sample index at each edge (distance sorted; the last edge takes the last sample)."""
+    n = max(int(math.ceil((end - start) / width - 1e-6)), 1)
+    edges = np.minimum(start + width * np.arange(n + 1), end)
+    edges[-1] = end
     idx = np.searchsorted(distance, edges, side="left")
+    idx[-1] = max(idx[-1], int(np.searchsorted(distance, end, side="right")))
     return edges, idx
 
 
@@ -318,11 +321,13 @@ def _binned(values: np.ndarray, idx: np.ndarray) -> np.ndarray:
     return out
 
 
-def _section_histories(hist, sec: Section, distance: np.ndarray, t0: float, t: np.ndarray):
-    """The binned histories of one section as an xarray Dataset (dim distance)."""
+def _section_histories(hist, sec: Section, distance: np.ndarray, t0: float, t: np.ndarray,
+                       start: float, end: float):
+    """The binned histories of one section's run over the chainage [start, end] it covered
+    as an xarray Dataset (dim distance)."""
     import xarray as xr
 
-    edges, idx = _bins(distance, sec.start, sec.end, HISTORY_BIN_M)
+    edges, idx = _bins(distance, start, end, HISTORY_BIN_M)
     centre = 0.5 * (edges[:-1] + edges[1:])
     t_at = t0 + np.interp(centre, distance, t)
     data = {}
@@ -596,7 +601,8 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
             row.update(_safety(hist, distance, dt, static_load))
             if sec.traction == "rack":
                 row.update(_climb_out(spec, hist))
-            parts.append(_section_histories(hist, sec, distance, clock, t))
+            parts.append(_section_histories(hist, sec, distance, clock, t, spec.start,
+                                            spec.start + spec.length))
             if full_histories:
                 runs[sec.index] = res
             simulated += float(t[-1] - t[0]) if t.size > 1 else 0.0
