@@ -131,9 +131,11 @@ def write_route_report(result, route, out_dir) -> Path:
 <html><head><meta charset="utf-8"><title>{html.escape(route.name)}: route</title></head>
 <body>
 <h1>{html.escape(route.name)}</h1>
-<p>Piecewise: each uphill or level section is one steady run at its grade and target speed;
-continuity between sections is not modelled; curves and vertical curves are evaluated
-quasi-statically; downhill sections are not run. Simulated {result.simulated_time:.1f} s in
+<p>Section after section: each section one run at its grade and target speed (climbing
+uphill, braked in the descent mode downhill), continuing from the previous section's final
+state where the traction and direction stay the same; grade and speed changes are steps at
+the boundaries; the stops are runs of their own; curves and vertical curves are evaluated
+quasi-statically. Simulated {result.simulated_time:.1f} s in
 {result.wall_time:.1f} s ({result.real_time_factor:.1f} times real time).</p>
 <img src="route.png" alt="profile, speed and mesh force along distance">
 <h2>Safety indices per section</h2>

@@ -6,35 +6,54 @@ vertical curve, curves tighter than the bogie passes, rack entries onto grades t
 cannot hold, ... are refused naming the section) and then runs the vehicle along it **section
 by section**.
 
-What is piecewise, exactly
---------------------------
-* Each section is **one steady run** of :func:`rackdyn.rom.dynamics.simulate.simulate_batch`
-  on the case's track model (the flexible track by default): at the section's constant grade
-  (its ``grade_permille``) and its schedule's target speed, for the time the vehicle takes to
-  run the section's length at that speed (length / speed), after the case's settling time,
-  with the irregularity seed ``seed + section index`` (each section a different stretch of
-  irregular track). The run is the very run ``rackdyn simulate --grade G --speed V
-  --duration T --seed S`` makes (tests/test_cli_route.py).
-* **Continuity between sections is not modelled**: every section starts from the static
-  equilibrium on its own grade; the vehicle's state at the end of one section is not carried
-  into the next; speed changes, the acceleration and braking of the schedule, stops, the
-  vertical curves, the transitions and the rack entry itself are not run in the dynamics.
+What is run, exactly
+--------------------
+* Each section is **one run** of :func:`rackdyn.rom.dynamics.simulate.simulate_batch` on the
+  case's track model (the flexible track by default), at the section's constant grade (its
+  ``grade_permille``) and its schedule's target speed, made from the inputs
+  :func:`section_run` puts together (the one place a section's run inputs are made:
+  :func:`section_run_case` sets the traction and the mode): uphill and level sections climb
+  (``braking.mode = "climb"``), **downhill sections run in the descent mode** (braked through
+  the pinions on rack), with the climb-out margin per rack section
+  (:func:`rackdyn.rom.analysis.stops.braking_indices`).
+* **Continuity**: a section continues from the previous section's final state
+  (:class:`rackdyn.rom.dynamics.simulate.RunState`: the vehicle's state row and the flexible
+  track window's state), without statics or settling time, at the track position where the
+  previous run ended (``position0``: the same irregular track goes on, the rack's teeth in
+  phase). Each run covers a whole number of rack segments (:func:`run_length`; the flexible
+  window follows the vehicle by whole segments and is kept window-local, so its state fits
+  the next run), the nearest to the section's end; the next run starts where the last ended.
+  Not carried: the two-step integrator's previous acceleration (its restart gives a small
+  transient, docs/theory/route.md). A chain restarts from the statics, on its own stretch of
+  track (seed + k for a chain starting at section index k), where the traction changes
+  (adhesion and rack have other degrees of freedom) or the model's direction of travel does
+  (climb and descent: the model's x points uphill) (:func:`continues_from`). The first
+  section is the very run ``rackdyn simulate --grade G --speed V --duration T --seed S``
+  makes (tests/test_cli_route.py).
+* **Grade and speed changes are steps** at the section boundary: the system is assembled for
+  one grade and one speed, and the dynamics has no time-varying reference speed other than a
+  stop or coasting; the vertical curve's gradual change of grade and the schedule's
+  acceleration and braking between targets are not run (the vertical curve's change of
+  engagement depth is the geometric figure of :mod:`rackdyn.rom.route.section_geometry`).
+* **Stops** of the schedule: each a run of its own (:func:`stop_run`), a service stop at the
+  schedule's deceleration from the section's target speed on its grade, from the statics,
+  standing the case's hold time; stopping distance and time against the closed forms
+  (``route_stops.csv``). The section's own run passes the stop at speed.
+* **Rack exits** (a rack section followed by adhesion): the pinions' force at the end of the
+  rack run and by hand, the wheels' traction or brake force after the handover at the exit
+  grade and the adhesion it needs (``route_exits.csv``); the handover itself is
+  quasi-static, the adhesion section's run starts from its statics.
 * **Curves are not in the dynamics** (the time loop runs on straight track): curvature, cant,
   the bogie's curving and the pinion's offset and yaw to the rack are evaluated
   quasi-statically along each section (:mod:`rackdyn.rom.route.curving`,
   :mod:`rackdyn.rom.route.alignment`) and reported beside the dynamic figures.
-* **Vertical curves** are evaluated geometrically (the frame pinion's change of engagement
-  depth, :meth:`rackdyn.rom.route.alignment.Alignment.depth_change`), not run.
 * On **adhesion sections** the vehicle runs with ``traction_mode = "adhesion"`` at the route's
   design adhesion (:func:`rackdyn.rom.route.checks.adhesion_case`): no pinion, no mesh force.
-* **Downhill sections are not run** (the time loop climbs; a descent needs the descent and
-  brake modes of the dynamics): their rows carry the quasi-static figures only, ``simulated``
-  false.
 * **The rack entry** (a rack section after an adhesion one) is a short simulation of its own
   along the rack (:mod:`rackdyn.rom.route.rack_entry`: the pinion meeting the sprung entry
-  piece at an arrival phase drawn from the section's seed, over the entry piece only), at the
-  section's speed and the grade at its start, with a sweep of :data:`ENTRY_SPEED_FACTORS` x
-  :data:`ENTRY_PHASES`.
+  piece at an arrival phase drawn from the section's seed, then the transfer onto the fixed
+  rack until the mesh force has settled), at the section's speed and the grade at its start,
+  with a sweep of :data:`ENTRY_SPEED_FACTORS` x :data:`ENTRY_PHASES`.
 
 Outputs (DIR)
 -------------
@@ -49,6 +68,8 @@ Outputs (DIR)
 ``rack_entry_sweep.csv``
     Per rack entry, the sweep's runs: speed, arrival phase, peak and steady mesh force, their
     ratio, tooth strikes, settled.
+``route_stops.csv``, ``route_exits.csv``
+    One row per stop, per rack exit.
 ``sections/NN/histories.parquet`` (``full_histories``)
     Every section's full-rate histories as ``rackdyn simulate`` writes them.
 ``index.html`` and figures (:mod:`rackdyn.validation.route_report`).
@@ -118,8 +139,8 @@ class RouteResult:
         Histories along distance (dim ``distance`` [m]; coordinates ``time`` [s], ``section``).
     alignment : rackdyn.rom.route.alignment.Alignment
     simulated_time : float
-        Sum of the sections' recorded run times [s] (the route's running time at the target
-        speeds over the simulated sections).
+        Sum of the runs' recorded times [s] (the sections' running time at the target speeds
+        and the stop runs).
     wall_time, cpu_time : float
         Of the whole run [s].
     paths : dict
