@@ -7,9 +7,9 @@ import numpy as np
 import pandas as pd
 import pytest
 import xarray as xr
+from rackdyn.rom.constants import GRAVITY
 
 from rackdyn.app.cli import main
-from rackdyn.rom.constants import GRAVITY
 
 HEAD = """
 [line]
@@ -355,3 +355,17 @@ def test_rack_exit_hands_the_brake_force_to_the_wheels(downhill):
         m * GRAVITY * math.sin(math.atan(g)) - w, rel=1e-9)
     assert ex["adhesion_available"] == pytest.approx(0.2)
     assert ex["adhesion_holds"] and ex["pinion_mesh_force_before_N"] > 0.0
+
+
+def test_chains_in_two_processes_give_the_same_route(tmp_path, downhill):
+    """The route's two chains (the rack descent, the adhesion terminus) run in two worker
+    processes give the same summary, stops and histories as in one process (independent
+    chains, each from its own statics)."""
+    from rackdyn.meshes.case import default_case
+
+    from rackdyn.app.route import run_route
+
+    two = run_route(_route(tmp_path, DOWNHILL), default_case(), progress=False, workers=2)
+    pd.testing.assert_frame_equal(two.summary, downhill.summary)
+    pd.testing.assert_frame_equal(two.stops, downhill.stops)
+    xr.testing.assert_identical(two.histories, downhill.histories)

@@ -307,7 +307,7 @@ def cmd_route(args) -> int:
     route = load_route(args.route)
     res = run_route(route, case, args.out, stiffness=args.stiffness, seed=args.seed,
                     progress=True, full_histories=args.full_histories,
-                    max_memory=args.max_memory)
+                    max_memory=args.max_memory, workers=args.workers)
     run = res.summary[res.summary["simulated"]]
     print(f"route {route.name!r}: {len(res.summary)} sections, {len(run)} run, "
           f"{res.simulated_time:.1f} s simulated in {res.wall_time:.1f} s "
@@ -508,16 +508,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("route", help="run the vehicle along a line, section by section "
-                       "(steady runs; curves and vertical curves quasi-static)")
+    p = sub.add_parser("route", help="run the vehicle along a line, section after section "
+                       "(continued runs, descent, stops; curves and vertical curves "
+                       "quasi-static)")
     _add_case(p)
     p.add_argument("route", metavar="ROUTE.toml", help="route file (TOML, or a CSV of sections)")
     p.add_argument("--stiffness", default="analytical", metavar="|".join(METHODS) + "|FILE",
                    help="stiffness method, or a curve CSV as written by `rackdyn stiffness`")
     p.add_argument("--seed", type=_key_type("operation", "seed"), metavar="N",
-                   help="irregularity seed of the first section (section k: N + k - 1)")
+                   help="irregularity seed of the first section (a chain of continued "
+                        "sections starting at section k: N + k - 1)")
     p.add_argument("--full-histories", action="store_true",
                    help="also write every section's full-rate histories (sections/NN/)")
+    p.add_argument("--workers", type=_positive_count, default=2, metavar="N",
+                   help="processes for the independent chains of sections (default 2)")
     _add_max_memory(p)
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_route)

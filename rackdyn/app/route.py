@@ -533,9 +533,99 @@ def _exit_row(case: Case, route: Route, al: Alignment, sec: Section, nxt: Sectio
     return row
 
 
+def plan_chains(case: Case, route: Route, base_seed: int) -> list[list[SectionRun]]:
+    """The route's runs in chains (:func:`continues_from`): each chain's sections run one
+    after the other, each from the previous one's final state; the chains are independent
+    (each from its own statics, on its own stretch of track: seed ``base_seed`` + the index
+    of its first section). ``position0`` is the planned one (the runs' lengths added); the
+    run uses the reference distance the previous run actually covered."""
+    chains: list[list[SectionRun]] = []
+    secs = route.sections
+    for k, sec in enumerate(secs):
+        cont = continues_from(secs[k - 1] if k else None, sec)
+        if cont:
+            prev = chains[-1][-1]
+            spec = section_run(case, route, sec, start=prev.start + prev.length,
+                               position0=prev.position0 + prev.length, seed=prev.seed,
+                               continues=True)
+            chains[-1].append(spec)
+        else:
+            chains.append([section_run(case, route, sec, start=sec.start, position0=0.0,
+                                       seed=base_seed + k, continues=False)])
+    return chains
+
+
+def run_chain(case: Case, route: Route, al: Alignment, chain: list[SectionRun], clock: float,
+              model, k_mean: float, base_seed: int, static_load, max_memory,
+              full_histories: bool) -> list[dict]:
+    """Run one chain of sections (:func:`plan_chains`) with its rack entries, exits and
+    stops; one dict of outputs per section (``row``, ``histories``, ``entry_rows``,
+    ``stop_rows``, ``exit_rows``, ``simulated`` [s], ``result`` with ``full_histories``).
+    ``clock`` [s]: the route's clock at the chain's start. A module-level function: the
+    chains run in worker processes (:func:`rackdyn.rom.parallel.map_tasks`)."""
+    import dataclasses
+
+    from rackdyn.rom.dynamics.integrator import single_thread_blas
+
+    entries = {sec.index for sec in rack_entries(route)}
+    secs = route.sections
+    out, final, position0 = [], None, 0.0
+    with single_thread_blas():
+        for spec in chain:
+            sec = spec.section
+            if final is not None:  # the reference distance the previous run covered
+                spec = dataclasses.replace(spec, position0=position0)
+            v = spec.speed
+            row = {"section": sec.index + 1, "name": sec.name, "start_m": sec.start,
+                   "end_m": sec.end, "traction": sec.traction,
+                   "grade_permille": 1e3 * sec.grade, "speed_kmh": 3.6 * v,
+                   "mode": spec.case.braking.mode, "run_start_m": spec.start,
+                   "run_end_m": spec.start + spec.length, "run_time_s": spec.duration,
+                   "continued": spec.continues, "seed": spec.seed}
+            row.update(section_geometry(spec.case, al, sec, v, k_mean))
+            entry_rows, stop_rows, exit_rows = [], [], []
+            if sec.index in entries:
+                entry, entry_rows = _entry(case, al, sec, k_mean, base_seed + sec.index)
+                row.update(entry)
+            res = _simulate(spec, model, final, max_memory)
+            row["simulated"] = True
+            row["note"] = "" if spec.continues else "from the static equilibrium"
+            hist = res.histories
+            t = np.asarray(res.time)
+            distance = spec.start + v * t  # chainage (either direction of the model's x)
+            dt = float(t[1] - t[0]) if t.size > 1 else spec.duration
+            row.update(_mesh(res))
+            row.update(_safety(hist, distance, dt, static_load))
+            if sec.traction == "rack":
+                row.update(_climb_out(spec, hist))
+            part = _section_histories(hist, sec, distance, clock, t, spec.start,
+                                      spec.start + spec.length)
+            simulated = float(t[-1] - t[0]) if t.size > 1 else 0.0
+            clock += spec.duration
+            final = res.final_state
+            position0 = spec.position0 + final.distance
+            nxt = secs[sec.index + 1] if sec.index + 1 < len(secs) else None
+            if sec.traction == "rack" and nxt is not None and nxt.traction == "adhesion":
+                exit_rows.append(_exit_row(case, route, al, sec, nxt, res))
+                row.update({f"exit_{c}": exit_rows[-1][c] for c in (
+                    "adhesion_required", "adhesion_utilisation", "adhesion_holds")})
+            for stop in route.stops:
+                if route.section_at(stop.position).index != sec.index:
+                    continue
+                sspec = stop_run(case, route, sec, stop, base_seed + sec.index)
+                sres = _simulate(sspec, model, None, max_memory)
+                stop_rows.append(_stop_row(sspec, stop, sres))
+                simulated += float(sres.time[-1] - sres.time[0])
+            out.append({"row": row, "histories": part, "entry_rows": entry_rows,
+                        "stop_rows": stop_rows, "exit_rows": exit_rows,
+                        "simulated": simulated,
+                        "result": res if full_histories else None})
+    return out
+
+
 def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
               seed: int | None = None, progress: bool = True, full_histories: bool = False,
-              max_memory: float | None = None) -> RouteResult:
+              max_memory: float | None = None, workers: int | None = 1) -> RouteResult:
     """Check a route against the case and run the vehicle along it (module docstring).
 
     Section after section, each run starting from the previous one's final state where the
@@ -561,6 +651,10 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
         Also write every section's full-rate histories.
     max_memory : float, optional
         Memory limit of one section's run [bytes] (default: the machine's).
+    workers : int, optional
+        Processes the independent chains of sections run on (:func:`plan_chains`,
+        :func:`rackdyn.rom.parallel.map_tasks`); None: the machine's cores; the results do not
+        depend on it.
 
     Raises
     ------
@@ -572,6 +666,7 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
     from rackdyn.rom.contact.mesh_force import mean_stiffness
     from rackdyn.rom.dynamics.integrator import single_thread_blas
     from rackdyn.rom.dynamics.simulate import write_histories
+    from rackdyn.rom.parallel import map_tasks
     from rackdyn.rom.stiffness.model import stiffness_model
 
     if not isinstance(route, Route):
@@ -582,70 +677,41 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
     wall0, cpu0 = time.perf_counter(), time.process_time()
     static_load = static_wheel_loads(case)
     rows, parts, runs, entry_rows, stop_rows, exit_rows = [], [], {}, [], [], []
-    entries = {sec.index for sec in rack_entries(route)}
-    secs = route.sections
-    clock, simulated = 0.0, 0.0
+    simulated = 0.0
+    if workers is None:
+        import os
+
+        workers = os.cpu_count() or 1
     with single_thread_blas():
         model = stiffness if hasattr(stiffness, "evaluate_space") else \
             stiffness_model(case, stiffness)
         k_mean = mean_stiffness(model)
-        bar = tqdm(total=round(route.length, 1), disable=not progress, unit="m",
-                   desc="route")
-        final, position0, chain_seed, run_start = None, 0.0, base_seed, route.start
-        for k, sec in enumerate(secs):
-            cont = final is not None and continues_from(secs[k - 1] if k else None, sec)
-            if not cont:  # a new chain: from the statics, its own stretch of track
-                final, position0, chain_seed, run_start = None, 0.0, base_seed + k, sec.start
-            spec = section_run(case, route, sec, start=run_start, position0=position0,
-                               seed=chain_seed, continues=cont)
-            v = spec.speed
-            row = {"section": sec.index + 1, "name": sec.name, "start_m": sec.start,
-                   "end_m": sec.end, "traction": sec.traction,
-                   "grade_permille": 1e3 * sec.grade, "speed_kmh": 3.6 * v,
-                   "mode": spec.case.braking.mode, "run_start_m": spec.start,
-                   "run_end_m": spec.start + spec.length, "run_time_s": spec.duration,
-                   "continued": cont, "seed": spec.seed}
-            row.update(section_geometry(spec.case, al, sec, v, k_mean))
-            if sec.index in entries:
-                entry, sweep_rows = _entry(case, al, sec, k_mean, base_seed + sec.index)
-                row.update(entry)
-                entry_rows.extend(sweep_rows)
-            bar.set_postfix_str(sec.name[:30])
-            res = _simulate(spec, model, final, max_memory)
-            row["simulated"] = True
-            row["note"] = "" if cont else "from the static equilibrium"
-            hist = res.histories
-            t = np.asarray(res.time)
-            distance = spec.start + v * t  # chainage (either direction of the model's x)
-            dt = float(t[1] - t[0]) if t.size > 1 else spec.duration
-            row.update(_mesh(res))
-            row.update(_safety(hist, distance, dt, static_load))
-            if sec.traction == "rack":
-                row.update(_climb_out(spec, hist))
-            parts.append(_section_histories(hist, sec, distance, clock, t, spec.start,
-                                            spec.start + spec.length))
-            if full_histories:
-                runs[sec.index] = res
-            simulated += float(t[-1] - t[0]) if t.size > 1 else 0.0
-            clock += spec.duration
-            final = res.final_state
-            position0 += final.distance
-            run_start = spec.start + spec.length
-            nxt = secs[k + 1] if k + 1 < len(secs) else None
-            if sec.traction == "rack" and nxt is not None and nxt.traction == "adhesion":
-                exit_rows.append(_exit_row(case, route, al, sec, nxt, res))
-                row.update({f"exit_{c}": exit_rows[-1][c] for c in (
-                    "adhesion_required", "adhesion_utilisation", "adhesion_holds")})
-            for stop in route.stops:
-                if route.section_at(stop.position).index != sec.index:
-                    continue
-                sspec = stop_run(case, route, sec, stop, base_seed + sec.index)
-                sres = _simulate(sspec, model, None, max_memory)
-                stop_rows.append(_stop_row(sspec, stop, sres))
-                simulated += float(sres.time[-1] - sres.time[0])
-            rows.append(row)
-            bar.update(round(sec.length, 1))
-        bar.close()
+    chains = plan_chains(case, route, base_seed)
+    clocks = np.concatenate([[0.0], np.cumsum([sum(r.duration for r in c) for c in chains])])
+    bar = tqdm(total=round(route.length, 1), disable=not progress, unit="m", desc="route")
+    outputs = []
+
+    def done(result):
+        outputs.extend(result)
+        bar.update(round(sum(o["row"]["end_m"] - o["row"]["start_m"] for o in result), 1))
+
+    # the longest chains first, so that the processes finish together
+    order = sorted(range(len(chains)), key=lambda c: -sum(r.duration for r in chains[c]))
+    tasks = [(case, route, al, chains[c], float(clocks[c]), model, k_mean, base_seed,
+              static_load, max_memory, full_histories) for c in order]
+    n = max(1, min(int(workers or 1), len(tasks)))
+    map_tasks(run_chain, tasks, done, workers=n)
+    bar.close()
+    outputs.sort(key=lambda o: o["row"]["section"])
+    for o in outputs:
+        rows.append(o["row"])
+        parts.append(o["histories"])
+        entry_rows.extend(o["entry_rows"])
+        stop_rows.extend(o["stop_rows"])
+        exit_rows.extend(o["exit_rows"])
+        simulated += o["simulated"]
+        if o["result"] is not None:
+            runs[o["row"]["section"] - 1] = o["result"]
     summary = pd.DataFrame(rows)
     stops = pd.DataFrame(stop_rows)
     exits = pd.DataFrame(exit_rows)
