@@ -368,4 +368,4 @@ def test_chains_in_two_processes_give_the_same_route(tmp_path, downhill):
     two = run_route(_route(tmp_path, DOWNHILL), default_case(), progress=False, workers=2)
     pd.testing.assert_frame_equal(two.summary, downhill.summary)
     pd.testing.assert_frame_equal(two.stops, downhill.stops)
-    xr.testing.assert_identical(two.histories, downhill.histories)
+    xr.testing.assert_equal(two.histories, downhill.histories)  # attrs: the route file path
