@@ -4,16 +4,19 @@ Runs the command as a user would (a subprocess, the whole command: start-up, che
 stiffness model, every section's run, the files and the report page) ``--repeats`` times and
 records the least wall time with its CPU time, and two ratios:
 
-* **simulated time / wall time**: the sections the dynamics runs (the uphill and level ones;
-  downhill sections are not run, ``rackdyn.app.route``), their recorded run time at the
-  target speed against the command's wall time: the target is >= 5 (five times faster than
-  real time);
+* **simulated time / wall time**: every section's run (climb and descent, continued from
+  section to section, ``rackdyn.app.route``) at its target speed plus the stop runs, their
+  recorded time against the command's wall time: the target is >= 5 (five times faster than
+  real time); and against the CPU time of the command with its worker processes;
 * **the line's scheduled running time / wall time**: the schedule's reference running time of
   the whole line (acceleration, braking and dwell included,
-  :func:`rackdyn.rom.route.schedule.speed_profile`), for comparison; it flatters the command
-  while the descent is not run.
+  :func:`rackdyn.rom.route.schedule.speed_profile`), for comparison.
 
-    python benchmarks/bench_route.py [--repeats N] [--route FILE]
+``--workers`` lists the process counts to measure (each repeated ``--repeats`` times,
+alternating, the least wall time kept per count): the independent chains of sections run in
+that many processes.
+
+    python benchmarks/bench_route.py [--repeats N] [--route FILE] [--workers 1 2]
 """
 
 from __future__ import annotations
@@ -32,13 +35,14 @@ ROOT = Path(__file__).resolve().parent.parent
 TARGET_FACTOR = 5.0
 
 
-def run_once(route: Path, out: Path) -> tuple[float, float, float]:
-    """(wall [s], CPU of the child [s], simulated time the command reports [s])."""
+def run_once(route: Path, out: Path, workers: int = 2) -> tuple[float, float, float]:
+    """(wall [s], CPU of the child and its workers [s], simulated time the command reports
+    [s])."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-m", "rackdyn.app.cli", "route", str(route),
-                           "--out", str(out)], capture_output=True, text=True, check=False,
-                          env=os.environ.copy())
+                           "--out", str(out), "--workers", str(workers)], capture_output=True,
+                          text=True, check=False, env=os.environ.copy())
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
@@ -54,6 +58,7 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--route", type=Path, default=ROOT / "examples" / "demo_line.toml")
+    parser.add_argument("--workers", type=int, nargs="+", default=[2])
     args = parser.parse_args(argv)
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from rackdyn.meshes.route import load_route
@@ -62,19 +67,24 @@ def main(argv=None) -> None:
 
     line_time = speed_profile(load_route(args.route)).total_time
     rec = Recorder("bench_route", notes=f"arguments: {vars(args)}")
-    runs = []
+    runs: dict[int, list] = {w: [] for w in args.workers}
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(args.repeats):
-            runs.append(run_once(args.route, Path(tmp) / f"out{k}"))
-    wall, cpu, simulated = min(runs)
-    rec.add("route_command_wall_s", wall, "s")
-    rec.add("route_command_cpu_s", cpu, "s")
-    rec.add("route_simulated_time_s", simulated, "s")
-    rec.add("route_real_time_factor_simulated", simulated / wall, "-",
-            target=f">= {TARGET_FACTOR:g} (5x real time)")
-    rec.add("route_real_time_factor_simulated_cpu", simulated / cpu, "-")
+            for w in args.workers:  # alternate runs: the same load for each count
+                runs[w].append(run_once(args.route, Path(tmp) / f"out{k}_{w}", w))
+                print(f"workers {w}: wall {runs[w][-1][0]:.1f} s, CPU {runs[w][-1][1]:.1f} s, "
+                      f"load {os.getloadavg()[0]:.2f}", flush=True)
+    for w in args.workers:
+        wall, cpu, simulated = min(runs[w])
+        tag = "" if w == args.workers[0] else f"_workers{w}"
+        rec.add(f"route_command_wall_s{tag}", wall, "s", workers=w)
+        rec.add(f"route_command_cpu_s{tag}", cpu, "s", workers=w)
+        rec.add(f"route_simulated_time_s{tag}", simulated, "s")
+        rec.add(f"route_real_time_factor_simulated{tag}", simulated / wall, "-",
+                target=f">= {TARGET_FACTOR:g} (5x real time)", workers=w)
+        rec.add(f"route_real_time_factor_simulated_cpu{tag}", simulated / cpu, "-", workers=w)
+        rec.add(f"route_line_schedule_time_factor{tag}", line_time / wall, "-")
     rec.add("route_line_schedule_time_s", line_time, "s")
-    rec.add("route_line_schedule_time_factor", line_time / wall, "-")
     for key, fig in rec.figures.items():
         print(f"{key}: {fig['value']:.4g} {fig['unit']}")
     rec.write()
