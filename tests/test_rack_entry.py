@@ -140,3 +140,26 @@ def test_undamped_pinion_rattles_between_the_flanks_by_hand(rigid):
     for duration in (0.45, 0.55):
         res = simulate_entry(m, v, 0.5, duration=duration, dt=1e-5)
         assert int(res.strikes) == 1 + int((duration - first) // period)
+
+
+def test_compiled_loop_is_its_numpy_reference():
+    """The compiled entry loop (one run per call) against the same step written with NumPy
+    arrays over the batch (rackdyn.rom.route._entry_reference), the transfer onto the fixed
+    rack included: peaks, strikes, settled, first contacts and the recorded force agree
+    (measured: equal to the last bit but for round-off, 0 N)."""
+    from rackdyn.rom.route._entry_reference import simulate_entry_reference
+
+    model = entry_model(default_case(), K_MESH, 0.06)
+    speeds = np.array([5.0, 15.0])[:, None] / 3.6
+    phases = np.array([0.1, 0.7])[None, :]
+    a = simulate_entry(model, speeds, phases, dt=1e-4, record_every=7)
+    b = simulate_entry_reference(model, speeds, phases, dt=1e-4, record_every=7)
+    np.testing.assert_allclose(a.peak_force, b.peak_force, rtol=1e-12)
+    np.testing.assert_allclose(a.transfer_peak_force, b.transfer_peak_force, rtol=1e-12)
+    np.testing.assert_array_equal(a.strikes, b.strikes)
+    np.testing.assert_array_equal(a.transfer_strikes, b.transfer_strikes)
+    np.testing.assert_array_equal(a.settled, b.settled)
+    np.testing.assert_allclose(a.first_contact, b.first_contact, rtol=1e-12)
+    np.testing.assert_allclose(a.time, b.time, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.force, b.force, rtol=1e-9, atol=1e-6, equal_nan=True)
+    assert int(a.transfer_strikes.max()) >= 1

@@ -79,13 +79,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from rackdyn.meshes.case import Case
 from rackdyn.meshes.geometry import pinion_rack_geometry
 from rackdyn.rom.vehicle.bodies import build_vehicle
 from rackdyn.rom.vehicle.traction import grade_force, running_resistance
 
-__all__ = ["SETTLE_TOLERANCE", "SETTLE_WINDOW_S", "EntryModel", "EntryResult",
-           "arrival_phase", "entry_model", "simulate_entry"]
+__all__ = ["ENTRY_FIELDS", "SETTLE_TOLERANCE", "SETTLE_WINDOW_S", "EntryModel", "EntryResult",
+           "arrival_phase", "entry_model", "run_ends", "simulate_entry"]
 
 SETTLE_WINDOW_S = 0.3
 """Time at the end of the run over which the mesh must have settled [s] (several periods of
@@ -195,6 +196,108 @@ def arrival_phase(seed: int, n: int = 1) -> np.ndarray:
     return np.random.default_rng(int(seed)).uniform(0.0, 1.0, size=n)
 
 
+def run_ends(model: EntryModel, speed, phase, duration, dt):
+    """(v, u, t_end) broadcast [m/s, -, s]: each run's length (module docstring; ``duration``
+    [s] overrides it), checked."""
+    v, u = np.broadcast_arrays(np.asarray(speed, dtype=float), np.asarray(phase, dtype=float))
+    if np.any(v <= 0.0) or np.any((u < 0.0) | (u >= 1.0)):
+        raise ValueError(f"speed must be > 0 m/s and phase in [0, 1); got {speed!r}, {phase!r}")
+    m = model
+    if duration is None:
+        gap = u * m.backlash
+        contact = gap / (m.synchronisation_slip * v) if m.synchronisation_slip > 0 else 0.0
+        t_end = np.maximum((m.piece_length + max(m.transfer_length, 0.0)) / v
+                           if m.piece_length > 0.0 else 0.0,
+                           contact + m.handover_time) + SETTLE_WINDOW_S
+    else:
+        t_end = np.full(v.shape, float(duration))
+    if not (dt > 0.0 and float(np.min(t_end)) > dt):
+        raise ValueError(f"dt = {dt!r} and duration = {duration!r}: need 0 < dt < duration")
+    return v, u, np.broadcast_to(t_end, v.shape).astype(float)
+
+
+ENTRY_FIELDS = ("vehicle_mass", "pinion_mass", "mesh_stiffness", "mesh_damping",
+                "pressure_angle", "backlash", "piece_mass", "piece_stiffness", "piece_damping",
+                "piece_length", "grade_load", "synchronisation_slip", "handover_time",
+                "drive_gain", "transfer_length", "steady_force")
+"""Order of the compiled loop's parameter vector (:func:`_parameters`; SI)."""
+
+
+def _parameters(m: EntryModel) -> np.ndarray:
+    """The parameter vector of :data:`ENTRY_FIELDS` (c_m and the drive gain evaluated)."""
+    c_mesh = 2.0 * m.mesh_damping_ratio * math.sqrt(m.mesh_stiffness * m.effective_mass)
+    return np.array([m.vehicle_mass, m.pinion_mass, m.mesh_stiffness, c_mesh,
+                     m.pressure_angle, m.backlash, m.piece_mass, m.piece_stiffness,
+                     m.piece_damping, m.piece_length, m.grade_load, m.synchronisation_slip,
+                     m.handover_time, m.pinion_mass / m.drive_time_constant,
+                     max(m.transfer_length, 0.0), m.steady_force])
+
+
+@njit(cache=True)
+def _entry_run(p, v, u, t_end, dt, record_every, force):
+    """One entry run (module docstring) of speed v [m/s], phase u [-] and length t_end [s]
+    at the step dt [s] with the parameters p (:data:`ENTRY_FIELDS`); every record_every-th
+    step's normal mesh force into ``force`` (when record_every > 0). Returns (peak [N],
+    strikes, settled, first contact [s], transfer peak [N], transfer strikes)."""
+    m_v, m_p, k_m, c_m, alpha, j_t = p[0], p[1], p[2], p[3], p[4], p[5]
+    m_e, k_e, c_e, length, load, slip = p[6], p[7], p[8], p[9], p[10], p[11]
+    t_h, gain, l_tr, f_s = p[12], p[13], p[14], p[15]
+    ca = math.cos(alpha)
+    on_piece = length > 0.0
+    gap = u * j_t
+    f_lo, f_hi = (1.0 - SETTLE_TOLERANCE) * f_s, (1.0 + SETTLE_TOLERANCE) * f_s
+    x = q = w = 0.0
+    xd, qd, wd = v, v * (1.0 + slip), 0.0
+    t_contact = math.inf
+    in_contact, unsettled = False, False
+    strikes, tr_strikes = 0, 0
+    peak = 0.0
+    tr_peak = 0.0 if on_piece else math.nan
+    n = int(math.ceil(t_end / dt))
+    for k in range(n):
+        t = k * dt
+        if t >= t_end:
+            break
+        share = 0.0
+        if on_piece:  # the piece's share: 1 over it, 1 - lambda over the transfer, then 0
+            if l_tr > 0.0:
+                share = min(max((length + l_tr - x) / l_tr, 0.0), 1.0)
+            else:
+                share = 1.0 if x < length else 0.0
+        delta = (q - x + share * w - gap) * ca
+        rate = (qd - xd + share * wd) * ca
+        f = max(k_m * delta + c_m * rate, 0.0) if delta > 0.0 else 0.0
+        back = -delta - j_t * ca  # the reverse flank, j_t behind the working one
+        f_rev = max(k_m * back - c_m * rate, 0.0) if back > 0.0 else 0.0
+        touching = f > 0.0
+        onset = touching and not in_contact
+        strikes += onset
+        in_contact = touching
+        if on_piece and x >= length:
+            tr_strikes += onset
+            tr_peak = max(tr_peak, f)
+        if t >= t_end - SETTLE_WINDOW_S and (not touching or f < f_lo or f > f_hi):
+            unsettled = True
+        if touching and math.isinf(t_contact):
+            t_contact = t
+        peak = max(peak, f)
+        ft = (f - f_rev) * ca
+        engaged = not math.isinf(t_contact)
+        ramp = min(max((t - t_contact) / t_h, 0.0), 1.0) if engaged else 0.0
+        f_adh = load * (1.0 - ramp)
+        # the pinion drive: pitch speed (1 + s) v before contact, then the vehicle's speed v
+        speed_fb = (v - xd) if engaged else (v * (1.0 + slip) - qd)
+        f_drive = load * ramp + gain * speed_fb
+        xdd = (ft + f_adh - load) / m_v
+        qdd = (f_drive - ft) / m_p
+        wdd = (-share * ft - k_e * w - c_e * wd) / m_e if on_piece else 0.0
+        xd, qd, wd = xd + dt * xdd, qd + dt * qdd, wd + dt * wdd
+        x, q, w = x + dt * xd, q + dt * qd, w + dt * wd
+        if record_every > 0 and k % record_every == 0:
+            force[k // record_every] = f
+    return peak, strikes, not unsettled, t_contact, tr_peak, tr_strikes
+
+
 def simulate_entry(model: EntryModel, speed, phase, duration: float | None = None,
                    dt: float = 2e-5, record_every: int = 0) -> EntryResult:
     """Run the entry (module docstring) for speeds v [m/s] and phases u [-] (broadcast).
@@ -202,87 +305,25 @@ def simulate_entry(model: EntryModel, speed, phase, duration: float | None = Non
     ``duration`` [s]: every run's length; default each run until the pinion is on the fixed
     rack and the mesh has had :data:`SETTLE_WINDOW_S` to settle (module docstring).
     ``record_every`` > 0 keeps every n-th step of the normal mesh force (NaN after a run's
-    end).
+    end). Each run is one call of the compiled loop (:func:`_entry_run`; its NumPy reference
+    over a batch is rackdyn.rom.route._entry_reference).
     """
-    v, u = np.broadcast_arrays(np.asarray(speed, dtype=float), np.asarray(phase, dtype=float))
-    if np.any(v <= 0.0) or np.any((u < 0.0) | (u >= 1.0)):
-        raise ValueError(f"speed must be > 0 m/s and phase in [0, 1); got {speed!r}, {phase!r}")
-    m = model
-    on_piece = m.piece_length > 0.0
-    l_tr = max(m.transfer_length, 0.0)
-    gap = u * m.backlash
-    if duration is None:
-        contact = gap / (m.synchronisation_slip * v) if m.synchronisation_slip > 0 else 0.0
-        t_end = np.maximum((m.piece_length + l_tr) / v if on_piece else 0.0,
-                           contact + m.handover_time) + SETTLE_WINDOW_S
-    else:
-        t_end = np.full(v.shape, float(duration))
-    if not (dt > 0.0 and float(np.min(t_end)) > dt):
-        raise ValueError(f"dt = {dt!r} and duration = {duration!r}: need 0 < dt < duration")
-    ca = math.cos(m.pressure_angle)
-    c_mesh = 2.0 * m.mesh_damping_ratio * math.sqrt(m.mesh_stiffness * m.effective_mass)
-    x = np.zeros(v.shape)
-    q = np.zeros(v.shape)
-    w = np.zeros(v.shape)
-    xd, qd, wd = v.copy(), v * (1.0 + m.synchronisation_slip), np.zeros(v.shape)
-    t_contact = np.full(v.shape, np.inf)
-    in_contact = np.zeros(v.shape, dtype=bool)
-    strikes = np.zeros(v.shape, dtype=int)
-    tr_strikes = np.zeros(v.shape, dtype=int)
-    peak = np.zeros(v.shape)
-    tr_peak = np.full(v.shape, np.nan if not on_piece else 0.0)
-    unsettled = np.zeros(v.shape, dtype=bool)
-    f_lo, f_hi = (1.0 - SETTLE_TOLERANCE) * m.steady_force, \
-        (1.0 + SETTLE_TOLERANCE) * m.steady_force
-    gain = m.pinion_mass / m.drive_time_constant
-    n = int(math.ceil(float(np.max(t_end)) / dt))
-    rec_t, rec_f = [], []
-    for k in range(n):
-        t = k * dt
-        active = t < t_end
-        if on_piece:  # the piece's share: 1 over it, 1 - lambda over the transfer, then 0
-            share = np.clip((m.piece_length + l_tr - x) / l_tr, 0.0, 1.0) if l_tr > 0.0 \
-                else (x < m.piece_length).astype(float)
-            wk, wdk = share * w, share * wd
-        else:
-            share, wk, wdk = 0.0, 0.0, 0.0
-        delta = (q - x + wk - gap) * ca
-        rate = (qd - xd + wdk) * ca
-        f = np.where(delta > 0.0, np.maximum(m.mesh_stiffness * delta + c_mesh * rate, 0.0),
-                     0.0)
-        # the reverse flank, j_t behind the working one
-        back = -delta - m.backlash * ca
-        f_rev = np.where(back > 0.0, np.maximum(m.mesh_stiffness * back - c_mesh * rate, 0.0),
-                         0.0)
-        touching = (f > 0.0) & active
-        onset = touching & ~in_contact
-        strikes += onset
-        in_contact = touching
-        if on_piece:
-            transfer = active & (x >= m.piece_length)
-            tr_strikes += onset & transfer
-            tr_peak = np.where(transfer, np.maximum(tr_peak, f), tr_peak)
-        late = active & (t >= t_end - SETTLE_WINDOW_S)
-        unsettled |= late & (~touching | (f < f_lo) | (f > f_hi))
-        t_contact = np.where(touching & np.isinf(t_contact), t, t_contact)
-        peak = np.where(active, np.maximum(peak, f), peak)
-        ft = (f - f_rev) * ca
-        engaged = np.isfinite(t_contact)
-        ramp = np.where(engaged, np.clip((t - t_contact) / m.handover_time, 0.0, 1.0), 0.0)
-        f_adh = m.grade_load * (1.0 - ramp)
-        # the pinion drive: pitch speed (1 + s) v before contact, then the vehicle's speed v
-        speed_fb = np.where(engaged, v - xd, v * (1.0 + m.synchronisation_slip) - qd)
-        f_drive = m.grade_load * ramp + gain * speed_fb
-        xdd = (ft + f_adh - m.grade_load) / m.vehicle_mass
-        qdd = (f_drive - ft) / m.pinion_mass
-        wdd = (-share * ft - m.piece_stiffness * w - m.piece_damping * wd) / m.piece_mass \
-            if on_piece else 0.0
-        xd, qd, wd = xd + dt * xdd, qd + dt * qdd, wd + dt * wdd
-        x, q, w = x + dt * xd, q + dt * qd, w + dt * wd
-        if record_every and k % record_every == 0:
-            rec_t.append(t)
-            rec_f.append(np.where(active, f, np.nan))
-    time = np.array(rec_t) if record_every else None
-    force = np.moveaxis(np.array(rec_f), 0, -1) if record_every else None
-    return EntryResult(peak, m.steady_force, strikes, ~unsettled, t_contact, time, force,
-                       tr_peak, tr_strikes, t_end)
+    v, u, t_end = run_ends(model, speed, phase, duration, dt)
+    p = _parameters(model)
+    n_max = int(math.ceil(float(np.max(t_end)) / dt))
+    every = int(record_every)
+    n_rec = len(range(0, n_max, every)) if every > 0 else 0
+    shape = v.shape
+    out = {k: np.empty(shape) for k in ("peak", "settled", "contact", "tr_peak")}
+    strikes, tr_strikes = np.empty(shape, dtype=int), np.empty(shape, dtype=int)
+    force = np.full(shape + (max(n_rec, 1),), np.nan)
+    for idx in np.ndindex(shape):
+        row = force[idx]
+        pk, st, ok, tc, tp, ts = _entry_run(p, float(v[idx]), float(u[idx]), float(t_end[idx]),
+                                            float(dt), every, row)
+        out["peak"][idx], out["settled"][idx], out["contact"][idx] = pk, ok, tc
+        out["tr_peak"][idx], strikes[idx], tr_strikes[idx] = tp, st, ts
+    time = dt * np.arange(0, n_max, every) if every > 0 else None
+    return EntryResult(out["peak"], model.steady_force, strikes, out["settled"].astype(bool),
+                       out["contact"], time, force if every > 0 else None, out["tr_peak"],
+                       tr_strikes, t_end)
