@@ -266,7 +266,7 @@ curve_direction = "left"
 transition_out_m = 2.0
 traction = "rack"
 speed_kmh = 10.0
-deceleration_m_per_s2 = 1.0
+deceleration_m_per_s2 = 0.8
 [[section]]
 name = "terminus"
 length_m = 9.6
@@ -331,12 +331,12 @@ def test_downhill_section_runs_braked_through_the_pinions(downhill):
 def test_stop_of_the_schedule_is_run(downhill):
     """The stop runs as a service stop at the schedule's deceleration: its stopping distance
     and time against the closed forms v0^2 / (2a) + v0 t_b / 2 - a t_b^2 / 24 and
-    v0 / a + t_b / 2 (typed here; measured 8.6e-4 and 3.0e-4 relative)."""
+    v0 / a + t_b / 2 (typed here; measured 6.6e-4 and 3.1e-4 relative)."""
     stop = downhill.stops.iloc[0]
-    v0, a, tb = 10 / 3.6, 1.0, stop["build_up_time_s"]
+    v0, a, tb = 10 / 3.6, 0.8, stop["build_up_time_s"]
     assert stop["deceleration_m_per_s2"] == pytest.approx(a)
     assert stop["stop_distance_m"] == pytest.approx(v0**2 / (2 * a) + v0 * tb / 2
-                                                    - a * tb**2 / 24, rel=4e-3)
+                                                    - a * tb**2 / 24, rel=3e-3)
     assert stop["stop_time_s"] == pytest.approx(v0 / a + tb / 2, rel=1.5e-3)
     assert stop["section"] == 1 and stop["climb_out_margin_ratio_min"] > 0.0
 
