@@ -127,6 +127,23 @@ def write_route_report(result, route, out_dir) -> Path:
     body = "".join(
         "<tr>" + "".join(f"<td>{_cell(v)}</td>" for v in [*idx, *row.values]) + "</tr>"
         for idx, row in wide.iterrows())
+    extra = ""
+    for title, frame, cols in (
+            ("Stops", getattr(result, "stops", None),
+             ["stop", "at_m", "grade_permille", "speed_kmh", "deceleration_m_per_s2",
+              "stop_distance_m", "stop_distance_hand_m", "stop_time_s", "stop_time_hand_s",
+              "mesh_force_peak_N", "climb_out_margin_ratio_min"]),
+            ("Rack exits", getattr(result, "exits", None),
+             ["name", "at_m", "exit_grade_permille", "pinion_mesh_force_before_N",
+              "wheel_traction_after_N", "adhesion_required", "adhesion_available",
+              "adhesion_holds"])):
+        if frame is None or not len(frame):
+            continue
+        shown = [c for c in cols if c in frame.columns]
+        extra += (f"<h2>{title}</h2>\n<table border=\"1\" cellspacing=\"0\" cellpadding=\"3\">"
+                  "<tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in shown) + "</tr>"
+                  + "".join("<tr>" + "".join(f"<td>{_cell(r[c])}</td>" for c in shown)
+                            + "</tr>" for _, r in frame.iterrows()) + "</table>\n")
     page = f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>{html.escape(route.name)}: route</title></head>
 <body>
@@ -142,7 +159,8 @@ quasi-statically. Simulated {result.simulated_time:.1f} s in
 <p>Limits: (Y/Q)<sub>2m</sub> 0.8; (ΣY)<sub>2m</sub> Prud'homme's limit (column
 prudhomme_limit_N of route_summary.csv). Units: forces in N; ratios dimensionless.</p>
 <table border="1" cellspacing="0" cellpadding="3"><tr>{head}</tr>{body}</table>
-<p>Tables: route_summary.csv (every column with its unit in the name), route_safety.csv.</p>
+{extra}<p>Tables: route_summary.csv (every column with its unit in the name), route_safety.csv,
+route_stops.csv, route_exits.csv.</p>
 </body></html>
 """
     return atomic_write_text(out / "index.html", page)
