@@ -41,9 +41,9 @@ def test_safety_table_limits(run):
     # statics (docs/theory/route.md), on the sections that were run
     run_rows = sy[sy["section"].isin([1, 2])]
     np.testing.assert_allclose(run_rows["limit"], 10e3 + 71.056e3 / 3, rtol=1.5e-5)  # measured 3e-6
-    # the downhill section is not run: its dynamic indices are NaN, its quasi-static are not
+    # the downhill section runs in the descent mode: its dynamic and quasi-static indices
     down = table[table["section"] == 3].set_index("index")["value"]
-    assert np.isnan(down["mesh force peak"])
+    assert down["mesh force peak"] > 0.0
     assert not np.isnan(down["K_Hβ from the pinion's yaw"])
 
 
@@ -53,14 +53,16 @@ def test_page_and_figure_are_written(run):
                  "route_histories.nc"):
         assert (out / name).stat().st_size > 0, name
     page = (out / "index.html").read_text(encoding="utf-8")
-    assert "continuity between sections is not modelled" in page
+    assert "continuing from the previous section's final" in page
     assert (out / "route.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     table = pd.read_csv(out / "route_safety.csv")
     assert set(table["section"]) == {1, 2, 3}
-    # the route's clock runs on over the sections that are not run: the rack section's bins
-    # begin after the adhesion section's 4 s
+    # the route's clock runs on over the sections: the rack section's bins begin after the
+    # adhesion section's run over 8 rack segments (19.2 m, the nearest whole number to 20 m)
+    # at 5 m/s
     rack = res.histories.isel(distance=res.histories["section"].values == 1)
-    assert float(rack["time"].min()) == pytest.approx(4.0 + 0.25 / 5.0, abs=1e-12)
+    seg = 24 * np.pi * 31.831e-3  # 24 pitches pi m of the default rack (m = 31.831 mm)
+    assert float(rack["time"].min()) == pytest.approx(8 * seg / 5.0 + 0.25 / 5.0, abs=1e-6)
 
 
 def test_rack_entry_is_simulated_at_the_entry(run):
