@@ -1,4 +1,4 @@
-"""A line end to end, piecewise: ``rackdyn route ROUTE.toml --out DIR``.
+"""A line end to end, section after section: ``rackdyn route ROUTE.toml --out DIR``.
 
 :func:`run_route` checks a route against the case's vehicle
 (:func:`rackdyn.rom.route.checks.check_route`: overlapping sections, grade steps without a
