@@ -369,3 +369,30 @@ def test_chains_in_two_processes_give_the_same_route(tmp_path, downhill):
     pd.testing.assert_frame_equal(two.summary, downhill.summary)
     pd.testing.assert_frame_equal(two.stops, downhill.stops)
     xr.testing.assert_equal(two.histories, downhill.histories)  # attrs: the route file path
+
+
+def test_descent_sections_continue_as_one_run(tmp_path):
+    """Continuity downhill (the model's x points uphill: the reference runs backwards, the
+    flexible window shifts backwards, the track positions count down): two descent sections
+    of 4.8 m at 19.2 km/h are one ``rackdyn simulate --mode descent`` run of 1.8 s up to the
+    integrator's restart (measured: first sample 0.0 N; RMS within 6e-6; one blip of 115 N
+    where the flexible window moves on a step apart, as uphill: the runs' 4.8 m are 1.7 um
+    short of two segments, so a shift threshold falls a step earlier or later)."""
+    from rackdyn.rom.dynamics.simulate import read_histories
+
+    path = _route(tmp_path, STEADY.replace("grade_permille = 100.0", "grade_permille = -100.0"))
+    assert main(["route", str(path), "--out", str(tmp_path / "route"), "--seed", "7",
+                 "--full-histories"]) == 0
+    assert main(["simulate", "--mode", "descent", "--grade", "100", "--speed", "19.2",
+                 "--duration", "1.8", "--seed", "7", "--out", str(tmp_path / "sim")]) == 0
+    one = read_histories(tmp_path / "sim" / "histories.parquet")
+    sec2 = read_histories(tmp_path / "route" / "sections" / "02" / "histories.parquet")
+    i0 = int(np.searchsorted(one["time"].values, 0.9 - 1e-9))
+    for pin in (1, 2):
+        f1 = one["mesh_force"].sel(pinion=pin).values[i0:]
+        f2 = sec2["mesh_force"].sel(pinion=pin).values
+        n = min(f1.size, f2.size)
+        d = np.abs(f1[:n] - f2[:n])
+        assert d[0] < 1.0
+        assert d.max() < 5 * 116.0
+        assert np.std(f2) == pytest.approx(np.std(f1[:n]), rel=5 * 6.1e-6)
