@@ -176,3 +176,42 @@ def test_other_root_factors():
         stress_correction_factor(1.0, 1.0, 0.01, strict=True)
     with pytest.raises(ValueError, match="fillet_radius"):
         rack_root_form(1.0, 0.25, 1.0, 0.0, 0.5)
+
+
+# (L, q_s): (1.2 + 0.13 L, exponent 1 / (1.21 + 2.3 / L), q_s^exponent, Y_S), worked by hand
+# with a pocket calculator from ISO 6336-3:2019 eq. for Y_S (7.2), ten digits
+Y_S_BY_HAND = {
+    (1.5, 2.0): (1.395, 0.3645200486, 1.287453252, 1.795997287),
+    (0.8, 1.2): (1.304, 0.2447980416, 1.045642951, 1.363518408),
+    (2.5, 4.0): (1.525, 0.4694835681, 1.917155205, 2.923661687),
+}
+
+
+@pytest.mark.parametrize("L_qs", sorted(Y_S_BY_HAND))
+def test_stress_correction_factor_against_a_hand_calculation(L_qs):
+    """Y_S at given L = s_Fn / h_Fe and q_s = s_Fn / (2 rho_F), the standard's numbers worked
+    out by hand to ten digits (the tabulated Y_Sa above have two decimals only: the exponent's
+    1.21 changed to 1.25 moves Y_S by 0.36 % at (1.5, 2.0), which they cannot see)."""
+    L, qs = L_qs
+    _, _, _, y_s = Y_S_BY_HAND[L_qs]
+    h_fe = 1.0
+    s_fn = L * h_fe
+    rho_f = s_fn / (2.0 * qs)
+    # measured 1.2e-10 (the hand values' ten digits)
+    assert stress_correction_factor(s_fn, h_fe, rho_f) == pytest.approx(y_s, rel=6e-10)
+
+
+def test_default_pinion_stress_correction_from_the_generated_tooth():
+    """The default pinion's Y_S from the generated tooth's s_Fn, rho_F and h_Fe (sampled
+    trochoid of this file, not ISO's closed forms): L = 1.7984, q_s = 2.0334 give by hand
+    1.2 + 0.13 L = 1.43379, exponent 1 / (1.21 + 2.3 / L) = 0.401781, Y_S = 1.90689."""
+    case = default_case()
+    geo = pinion_rack_geometry(case)
+    f = stress_factors(case).pinion
+    s_d = geo.s_start - math.pi * case.gear.module * math.cos(case.gear.pressure_angle)
+    r_load = math.hypot(geo.base_radius, geo.s_base_tangent - s_d)
+    s_fn, rho_f, h_fe, _ = _numerical_root_form(geo, r_load)
+    assert s_fn / h_fe == pytest.approx(1.7984, abs=1e-4)
+    assert s_fn / (2 * rho_f) == pytest.approx(2.0334, abs=1e-4)
+    # measured 2.2e-6 (rho_F's finite differences and the hand value's six digits)
+    assert f.Y_S == pytest.approx(1.90689, rel=1e-5)
