@@ -394,13 +394,20 @@ def cmd_life(args) -> int:
     from rackdyn.rom.strength.tooth_factors import stress_factors
 
     stress_factors(case)  # refuse what the evaluation is not written for, before any work
-    sweep_case, grades = traffic_points(case, args.stiffness)
-    limits.check_sweep_request(sweep_case, [args.stiffness], grades, [], args.duration,
-                               args.workers, args.max_memory, out=args.out, life=True)
+    from rackdyn.rom.strength.traffic import traffic_weights
+
+    directions = traffic_weights(case.traffic).directions()
+    for direction in directions:  # each direction's sweep (the descents: braked, downhill)
+        sweep_case, grades = traffic_points(case, args.stiffness, direction)
+        limits.check_sweep_request(sweep_case, [args.stiffness], grades, [], args.duration,
+                                   args.workers, args.max_memory, out=args.out, life=True)
     res = run_life(case, args.out, args.stiffness, duration=args.duration, seed=args.seed,
                    workers=args.workers, fresh=args.fresh, max_memory=args.max_memory)
     d = res.damage
-    print(f"life: {len(grades)} grades at {case.traffic.climbing_speed * 3.6:g} km/h, "
+    t = case.traffic
+    ways = {"climb": f"climbing at {t.climbing_speed * 3.6:g} km/h",
+            "descent": f"braked descents at {t.descent_speed * 3.6:g} km/h"}
+    print(f"life: {len(t.grade)} grades, {' and '.join(ways[w] for w in directions)}, "
           f"{case.traffic.passages_per_day:g} passages a day, "
           f"{case.traffic.operating_days_per_year:g} days a year")
     for _, row in d.iterrows():

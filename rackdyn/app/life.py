@@ -2,10 +2,12 @@
 for the case's traffic.
 
 :func:`run_life` runs the operating points the traffic case needs through the sweep runner
-(:func:`rackdyn.app.sweep.run_sweep` with ``life=True``: every [traffic] grade at the
-climbing speed, one stiffness method; resumed or refused like a sweep, in ``out/sweep``),
-each point evaluated in its worker and kept as a life summary, then adds the summaries up with
-the traffic (:func:`rackdyn.rom.strength.life.life_from_summaries`) and writes the tables:
+(:func:`rackdyn.app.sweep.run_sweep` with ``life=True``, one stiffness method; resumed or
+refused like a sweep): every [traffic] grade climbing at the climbing speed (``out/sweep``)
+and, when [traffic] climbing_share < 1, every grade as a steady braked descent at the descent
+speed (``[braking] mode = "descent"``, event none: ``out/sweep_descent``). Each point is
+evaluated in its worker and kept as a life summary; the summaries are added up with the traffic
+(:func:`rackdyn.rom.strength.life.life_from_summaries`) and the tables written:
 
 ========================  ============================================================
 ``factors.csv``           the ISO factors: symbol, body, value, unit, standard and clause
@@ -17,12 +19,12 @@ the traffic (:func:`rackdyn.rom.strength.life.life_from_summaries`) and writes t
 ``damage.csv``            per part and criterion: damage per passage (climbing, descent) and
                           per year, life [years], the design-life safety factor, the
                           governing grade, ``governs`` on the part with the shortest life
-``notes.txt``             where ISO is used outside its range, which histories stood in
+``notes.txt``             the governing part, where ISO is used outside its range
 ========================  ============================================================
 
-The time loop runs the steady climb; a traffic with descents takes each grade's climbing
-history for its descent (``descent_proxy``; notes.txt says so). The tables are written as one
-group (:func:`rackdyn.meshes.files.deferred_writes`): all of them or none.
+The descents are simulated like the climbs (same duration and seed): they cost as much again
+(``benchmarks/bench_life.py`` measures both). The tables are written as one group
+(:func:`rackdyn.meshes.files.deferred_writes`): all of them or none.
 """
 
 from __future__ import annotations
@@ -67,10 +69,22 @@ def load_traffic(case: Case, path: str | os.PathLike) -> Case:
                       base=case)
 
 
-def traffic_points(case: Case, method: str):
-    """The sweep case and grades of the traffic: every [traffic] grade at the climbing speed."""
+def traffic_points(case: Case, method: str, direction: str = "climb"):
+    """The sweep case and grades of the traffic in one direction: every [traffic] grade at the
+    climbing speed (``"climb"``), or as a steady braked descent at the descent speed
+    (``"descent"``: ``[braking] mode = "descent"``, no event)."""
     t = case.traffic
-    return case.replace("operation", speed=t.climbing_speed), list(t.grade)
+    if direction == "climb":
+        return (case.replace("operation", speed=t.climbing_speed)
+                .replace("braking", mode="climb", event="none"), list(t.grade))
+    if direction == "descent":
+        return (case.replace("operation", speed=t.descent_speed)
+                .replace("braking", mode="descent", event="none"), list(t.grade))
+    raise ValueError(f"direction = {direction!r}: must be 'climb' or 'descent'")
+
+
+#: Where :func:`run_life` keeps each direction's sweep (under its ``out_dir``).
+SWEEP_DIRS = {"climb": "sweep", "descent": "sweep_descent"}
 
 
 def run_life(case: Case, out_dir, method: str = "analytical", *, duration=None, seed=None,
@@ -81,8 +95,8 @@ def run_life(case: Case, out_dir, method: str = "analytical", *, duration=None, 
     Parameters
     ----------
     case : the case; its [traffic] section is the traffic (see :func:`load_traffic`)
-    out_dir : output folder: the tables (:data:`LIFE_TABLES`, ``notes.txt``) and the sweep's
-        parts in ``sweep/`` (a rerun resumes from them)
+    out_dir : output folder: the tables (:data:`LIFE_TABLES`, ``notes.txt``) and the sweeps'
+        parts in ``sweep/`` (climbing) and ``sweep_descent/`` (a rerun resumes from them)
     method : stiffness method of the simulations ("analytical", "fe" or "iso")
     duration, seed : per simulation [s] (default: the case's)
     workers, fresh, max_memory : as :func:`rackdyn.app.sweep.run_sweep`
@@ -97,17 +111,20 @@ def run_life(case: Case, out_dir, method: str = "analytical", *, duration=None, 
 
     from .sweep import collect_life, run_sweep, sweep_points
 
-    traffic_weights(case.traffic)  # a hand-made case is checked before any work
+    weights = traffic_weights(case.traffic)  # a hand-made case is checked before any work
     stress_factors(case)  # and what the evaluation is not written for (Abt lamellae)
-    sweep_case, grades = traffic_points(case, method)
     out = Path(out_dir)
-    run_sweep(sweep_case, out / "sweep", [method], grades, [], duration=duration, seed=seed,
-              workers=workers, progress=progress, fresh=fresh, max_memory=max_memory,
-              life=True)
-    _, membership = sweep_points(sweep_case, [method], grades, [])
-    summaries = [s for _, _, s in collect_life(out / "sweep", membership)]
-    res = life_from_summaries(case, summaries, None, curves=strength_curves(case),
-                              descent_proxy=True)
+    summaries = {}
+    for direction in weights.directions():
+        sweep_case, grades = traffic_points(case, method, direction)
+        where = out / SWEEP_DIRS[direction]
+        run_sweep(sweep_case, where, [method], grades, [], duration=duration, seed=seed,
+                  workers=workers, progress=progress, fresh=fresh, max_memory=max_memory,
+                  life=True)
+        _, membership = sweep_points(sweep_case, [method], grades, [])
+        summaries[direction] = [s for _, _, s in collect_life(where, membership)]
+    res = life_from_summaries(case, summaries.get("climb", []), summaries.get("descent", []),
+                              curves=strength_curves(case))
     write_life_tables(res, out)
     return res
 

@@ -4,9 +4,28 @@ given to the pulse (tooth engagement, fastener passage) it starts in.
 
 Each cycle's range is the stress the S-N curve is read at: ISO 6336-3/-2's limits are for
 pulsating load (one tooth loading from 0 to the peak and back), which is the range of an
-engagement's main cycle; EN 1993-1-9 is written in stress ranges. The mean of a cycle is not
-corrected for (a cycle inside a pulse, between two non-zero loads, counts with its range as if
-pulsating: conservative for a pulsating-load curve, ISO 6336-6's practice).
+engagement's main cycle; EN 1993-1-9 is written in stress ranges. The mean of a cycle whose
+extremes have one sign is not corrected for (a cycle inside a pulse, between two non-zero
+loads, counts with its range as if pulsating: conservative for a pulsating-load curve, ISO
+6336-6's practice).
+
+Alternating bending (a tooth loaded on both flanks)
+---------------------------------------------------
+A root-stress history kept signed (+ the working flank's bending, - the reverse flank's) gives
+rainflow cycles whose extremes have opposite signs. Such a cycle, with the larger magnitude
+sigma_1 and the ratio R = sigma_min / sigma_max = -|sigma_2| / sigma_1 in [-1, 0), is read on
+the pulsating-load curve at the equivalent stress sigma_1 / Y_M with ISO 6336-3:2019's mean
+stress influence factor (its informative annex gives the guide values of M)
+
+    Y_M = 1 / (1 - R (1 - M) / (1 + M))
+
+(:func:`mean_stress_factor`; the Haigh line of slope M through the fully reversed and the
+pulsating strength). Written out, sigma_1 / Y_M = sigma_1 + |sigma_2| (1 - M) / (1 + M): a
+pulsating cycle (sigma_2 = 0) keeps its range, and the step is continuous there. **Choice:**
+M = 0.4 (:data:`MEAN_STRESS_SENSITIVITY`), the value for which a fully reversed cycle gets
+Y_M = 0.7, ISO 6336-5:2016's factor of 0.7 on sigma_Flim for alternating bending (idler
+gears). The tooth is symmetric, so a cycle of the reverse flank alone (both extremes <= 0)
+counts like one of the working flank, with its range.
 """
 
 from __future__ import annotations
@@ -20,7 +39,81 @@ from .cycles import Cycles, rainflow_cycles
 from .sn_curves import SNCurve
 
 __all__ = ["PulseDamage", "pulse_damage", "window_pulses", "safety_factor_for_life",
-           "cycle_classes"]
+           "cycle_classes", "MEAN_STRESS_SENSITIVITY", "mean_stress_factor",
+           "equivalent_pulsating_stress", "UnitDamage", "signed_unit_damage"]
+
+#: Mean stress sensitivity M of the tooth root (-): Y_M(R = -1) = (1 + M) / 2 = 0.7, ISO
+#: 6336-5:2016's factor for alternating bending (module doc).
+MEAN_STRESS_SENSITIVITY = 0.4
+
+
+def mean_stress_factor(ratio, sensitivity: float = MEAN_STRESS_SENSITIVITY):
+    """Mean stress influence factor Y_M (-) of ISO 6336-3:2019 (its annex gives the guide
+    values of M):  Y_M = 1 / (1 - R (1 - M) / (1 + M)) for stress ratios -1 <= R <= 0, 1 for R > 0 (a pulse
+    on one flank). ``ratio`` R (array or number), ``sensitivity`` M (0 <= M <= 1)."""
+    if not 0.0 <= sensitivity <= 1.0:
+        raise ValueError(f"mean stress sensitivity M = {sensitivity!r}: allowed 0 to 1")
+    r = np.asarray(ratio, dtype=float)
+    if np.any(r < -1.0 - 1e-12):
+        raise ValueError("stress ratio R below -1: give it with the larger magnitude as "
+                         "sigma_max")
+    return np.where(r < 0.0, 1.0 / (1.0 - r * (1.0 - sensitivity) / (1.0 + sensitivity)), 1.0)
+
+
+def equivalent_pulsating_stress(cycles: Cycles,
+                                sensitivity: float = MEAN_STRESS_SENSITIVITY) -> np.ndarray:
+    """The stress each rainflow cycle of a signed history is read at on a pulsating-load S-N
+    curve (unit of the history): its range when both extremes have one sign, sigma_1 / Y_M
+    when they have opposite signs (module doc, "Alternating bending")."""
+    hi = cycles.mean + 0.5 * cycles.range
+    lo = cycles.mean - 0.5 * cycles.range
+    big = np.maximum(np.abs(hi), np.abs(lo))
+    small = np.minimum(np.abs(hi), np.abs(lo))
+    across = (hi > 0.0) & (lo < 0.0)
+    ratio = np.where(across, -small / np.where(big > 0.0, big, 1.0), 0.0)
+    return np.where(across, big / mean_stress_factor(ratio, sensitivity), cycles.range)
+
+
+@dataclass(frozen=True)
+class UnitDamage:
+    """Damage of the units (teeth) of a signed history, each counted on its own.
+
+    Attributes
+    ----------
+    damage : (u,) - -- Miner sum of each unit's cycles
+    peak : (u,) unit of the stress -- largest magnitude of each unit
+    stress : (c,) unit of the stress -- every cycle's equivalent pulsating stress
+    count : (c,) - -- its count (1 or 0.5)
+    """
+
+    damage: np.ndarray
+    peak: np.ndarray
+    stress: np.ndarray
+    count: np.ndarray
+
+
+def signed_unit_damage(sequences, curve: SNCurve,
+                       sensitivity: float | None = MEAN_STRESS_SENSITIVITY) -> UnitDamage:
+    """Miner damage of each unit from its own signed stress sequence (Pa).
+
+    ``sequences``: one 1-D array per unit (a tooth: its engagements in time order, each between
+    zeros; working flank +, reverse flank -). Each is counted alone (ASTM E1049-85), so no
+    cycle spans two teeth; ``sensitivity`` M of :func:`equivalent_pulsating_stress` (None:
+    the cycles' ranges, for a criterion that is not signed).
+    """
+    dmg, peak, stress, count = [], [], [], []
+    for seq in sequences:
+        seq = np.asarray(seq, dtype=float)
+        cyc = rainflow_cycles(seq)
+        s = cyc.range if sensitivity is None else equivalent_pulsating_stress(cyc, sensitivity)
+        with np.errstate(divide="ignore"):
+            d = np.where(s > 0.0, cyc.count / curve.cycles_to_failure(s), 0.0)
+        dmg.append(float(d.sum()))
+        peak.append(float(np.abs(seq).max(initial=0.0)))
+        stress.append(s)
+        count.append(cyc.count)
+    cat = (lambda a: np.concatenate(a) if a else np.zeros(0))
+    return UnitDamage(np.asarray(dmg), np.asarray(peak), cat(stress), cat(count))
 
 
 @dataclass(frozen=True)

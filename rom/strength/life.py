@@ -8,12 +8,16 @@
     res.damage        # tidy tables with units in the column names
     res.points; res.stresses; res.factors
 
-For each pinion of a run (the variables ``mesh_force`` and ``pinion_rack_position`` of its
-labelled histories, at ``pinion = j``):
+For each pinion of a run (the variables ``mesh_force``, ``reverse_flank_force`` and
+``pinion_rack_position`` of its labelled histories, at ``pinion = j``):
 
 1. the tangential tooth force of every engagement (:mod:`.tooth_load`, load shares of a
    stiffness curve; by default the analytical method's,
-   :func:`rackdyn.fem.methods.stiffness_curve`),
+   :func:`rackdyn.fem.methods.stiffness_curve`); where the reverse flank carries load (a
+   tooth bent both ways), every tooth's signed history (:func:`.tooth_load.signed_teeth`:
+   + the working flank, - the reverse flank), counted tooth by tooth with ISO 6336-3's mean
+   stress influence factor Y_M for the cycles across both flanks
+   (:func:`.damage.signed_unit_damage`),
 2. root stress sigma_F = F_t Y_F Y_S Y_beta Y_B Y_DT K_A K_Fbeta / (b m_n) (ISO 6336-3 method B)
    and flank stress sigma_H = Z_B|D Z_H Z_E Z_eps Z_beta sqrt(K_A K_Hbeta F_t / (d_1 b))
    (ISO 6336-2) of the pinion and the rack tooth (:mod:`.tooth_factors`),
@@ -21,13 +25,22 @@ labelled histories, at ``pinion = j``):
    S-N curves (:mod:`.sn_curves`, :mod:`.damage`), per pinion tooth and per rack tooth
    engagement,
 4. on the flexible track, the rack fastener forces (``rack_fastener_vertical_force`` and
-   ``rack_fastener_longitudinal_force`` at pinion j, the support nearest it) as bolt stresses
-   (tension: Phi F_z / (n A_s); shear: F_x / (n A_s)) against EN 1993-1-9, one piece per
-   fastener passage,
+   ``rack_fastener_longitudinal_force`` at pinion j, the support nearest it) as signed bolt
+   stresses (tension: Phi F_z / (n A_s); shear: F_x / (n A_s)) against EN 1993-1-9's stress
+   range curves, one piece per fastener passage,
 5. K_v,sim and ISO 6336-1's K_v (:mod:`.dynamic_factor`).
 
-:func:`life` adds the points up with the traffic case (:mod:`.traffic`). The command line and
-the report are thin shells over these two functions and the tables they return.
+:func:`life` adds the points up with the traffic case (:mod:`.traffic`): the climbing
+passages from climbing runs, the descending ones from braked descents (``[braking] mode =
+"descent"``, each run's metadata says which it is). The command line and the report are thin
+shells over these two functions and the tables they return.
+
+Which flank a descent loads: the rack pushes the pinion uphill in a steady braked descent as
+in the climb (F_t = m g sin(theta) - W against m g sin(theta) + W), so the same working flanks
+of pinion and rack carry it, and the fasteners' longitudinal force keeps its sign; what
+differs is the force level, the speed, the rolling direction and the drive's braking
+dynamics. The reverse flank is loaded only where the force reverses (a stop harder than
+gravity, a fluctuation larger than the mean): the signed histories above count it.
 """
 
 from __future__ import annotations
@@ -41,7 +54,14 @@ import pandas as pd
 from rackdyn.meshes.geometry import pinion_rack_geometry
 
 from .cycles import rainflow_cycles
-from .damage import PulseDamage, pulse_damage, safety_factor_for_life, window_pulses
+from .damage import (
+    MEAN_STRESS_SENSITIVITY,
+    PulseDamage,
+    pulse_damage,
+    safety_factor_for_life,
+    signed_unit_damage,
+    window_pulses,
+)
 from .dynamic_factor import (
     IsoDynamicFactor,
     SimulatedDynamicFactor,
@@ -59,7 +79,7 @@ from .sn_curves import (
 )
 from .summary import PointSummary, safety_symbol, summarize
 from .tooth_factors import StressFactors, stress_factors
-from .tooth_load import Engagements, engagements
+from .tooth_load import Engagements, engagements, signed_teeth
 from .traffic import match_grade, traffic_weights
 
 __all__ = ["Criterion", "PinionStrength", "PointStrength", "LifeResult", "strength_curves",
@@ -70,8 +90,8 @@ MPA = 1e6
 
 #: The variables of a run's histories :func:`evaluate_point` reads (the fasteners' on the
 #: flexible track only; rackdyn.rom.dynamics.channels.VARIABLES names).
-HISTORY_VARIABLES = ("mesh_force", "pinion_rack_position", "rack_fastener_vertical_force",
-                     "rack_fastener_longitudinal_force")
+HISTORY_VARIABLES = ("mesh_force", "reverse_flank_force", "pinion_rack_position",
+                     "rack_fastener_vertical_force", "rack_fastener_longitudinal_force")
 
 
 @dataclass(frozen=True)
@@ -85,9 +105,11 @@ class Criterion:
     unit_damage : (u,) - -- Miner damage of each unit over the history: each pinion tooth
         (all its engagements), each rack tooth engagement, each fastener passage
     complete : (u,) bool -- the unit's load lies wholly inside the history
-    peak : Pa -- largest stress of the history
+    peak : Pa -- largest stress (magnitude) of the history
     unit_peaks : (u,) Pa -- largest stress of each unit
-    ranges, counts : rainflow cycles of the history (Pa, cycles)
+    ranges, counts : rainflow cycles of the history: the stress each is read at on the S-N
+        curve (Pa: its range, or sigma_1 / Y_M for a root cycle across both flanks,
+        :func:`rackdyn.rom.strength.damage.equivalent_pulsating_stress`) and its count
     units : - -- over how many units the cycles spread (z for the pinion)
     curve : SNCurve
     """
@@ -140,7 +162,7 @@ class PointStrength:
     grade : - (tan theta); speed : m/s; direction : "climb" or "descent"
     duration : s (recorded time); distance : m (speed x duration)
     pinions : tuple of PinionStrength
-    source : which history it came from (a descent may use a climbing history, see :func:`life`)
+    source : which history it came from ("simulated")
     """
 
     grade: float
@@ -247,6 +269,38 @@ def _gear_criteria(eng: Engagements, sc: StrengthCurves) -> list[Criterion]:
     return out
 
 
+def _signed_gear_criteria(geo, position, working, reverse, sc: StrengthCurves
+                          ) -> list[Criterion]:
+    """Root and flank criteria of pinion and rack tooth from every tooth's signed history
+    (:func:`.tooth_load.signed_teeth`), each tooth counted alone.
+
+    Root: the signed root stress with Y_M for cycles across both flanks
+    (:func:`.damage.signed_unit_damage`). Flank: sigma_H of |F_t| with the ranges; the two
+    flank surfaces of a tooth are counted as one (conservative: a tooth's damage is the sum of
+    both surfaces', where each surface wears alone).
+    """
+    teeth = signed_teeth(geo, position, working, reverse, sc.load_shares)
+    f = sc.factors
+    out = []
+    for crit, transform, per, sens in (
+            ("root", lambda x: x, lambda bf: bf.root_stress_per_force, MEAN_STRESS_SENSITIVITY),
+            ("flank", lambda x: np.sqrt(np.abs(x)),
+             lambda bf: bf.contact_stress_per_root_force, None)):
+        for body, part in (("pinion", "pinion"), ("rack", "rack_tooth")):
+            k = per(f.body(body))
+            seqs = teeth.pinion if part == "pinion" else teeth.rack
+            curve = sc.curves[(part, crit)]
+            ud = signed_unit_damage([transform(q) * k for q in seqs], curve, sens)
+            if part == "pinion":
+                complete = np.ones(len(seqs), bool)
+            else:
+                complete = teeth.rack_complete
+            out.append(Criterion(part, crit, ud.damage, complete,
+                                 float(ud.peak.max(initial=0.0)), ud.peak, ud.stress,
+                                 ud.count, max(len(seqs), 1), curve))
+    return out
+
+
 def _fastener_criteria(histories, j: int, position, case, sc: StrengthCurves
                        ) -> list[Criterion]:
     fz_name, fx_name = "rack_fastener_vertical_force", "rack_fastener_longitudinal_force"
@@ -294,17 +348,34 @@ def _pinion_indices(histories) -> list[int]:
     return [int(j) for j in histories["pinion"].values]
 
 
+def run_direction(result) -> str:
+    """"climb" or "descent": the run's ``[braking] mode`` (its metadata ``braking_mode``; a
+    run without it is a climb, the time loop's mode before descents existed)."""
+    mode = result.metadata.get("braking_mode", "climb")
+    if mode not in ("climb", "descent"):
+        raise ValueError(f"run metadata braking_mode = {mode!r}: must be 'climb' or 'descent'")
+    return mode
+
+
 def evaluate_point(case, result, *, curves: StrengthCurves | None = None,
-                   direction: str = "climb", source: str = "simulated") -> PointStrength:
+                   direction: str | None = None, source: str = "simulated") -> PointStrength:
     """Stresses, damage and dynamic factors of one simulated operating point.
 
     ``result``: a :class:`rackdyn.rom.dynamics.simulate.SimulationResult` (its labelled
-    histories and metadata ``grade``, ``speed_m_per_s``,
-    ``static_tangential_force_per_pinion_N``).
+    histories and metadata ``grade``, ``speed_m_per_s``, ``braking_mode``).
     ``curves``: :func:`strength_curves` of the case (computed if None).
+    ``direction``: "climb" or "descent"; None: the run's own (:func:`run_direction`). A
+    direction other than the run's is refused (a climbing history is not a descent).
     """
+    own = run_direction(result)
+    if direction is None:
+        direction = own
     if direction not in ("climb", "descent"):
         raise ValueError(f"direction = {direction!r}: must be 'climb' or 'descent'")
+    if direction != own:
+        raise ValueError(f"direction = {direction!r} for a run of braking_mode {own!r}: the "
+                         f"{direction} needs a {direction} run ([braking] mode = "
+                         f"{direction!r})")
     sc = strength_curves(case) if curves is None else curves
     hist, meta = result.histories, result.metadata
     t = np.asarray(hist["time"].values, dtype=float)
@@ -322,15 +393,23 @@ def evaluate_point(case, result, *, curves: StrengthCurves | None = None,
         raise ValueError("the histories have no mesh_force: no pinion to evaluate")
     for j in indices:
         force = _channel(hist, "mesh_force", j)
+        reverse = (_channel(hist, "reverse_flank_force", j) if "reverse_flank_force" in hist
+                   else np.zeros_like(force))
         position = _channel(hist, "pinion_rack_position", j)
         # quasi-static: the mean over the run (the static response of the pinion under its
         # share of the load; the equal share of the run's statics differs by the pinions'
-        # load split, 0.12 % in the default case)
-        quasi_static = float(np.mean(force))
-        dyn = simulated_dynamic_factor(force, quasi_static)
-        kv = _iso_kv(case, sc, speed, quasi_static * ca)
-        eng = engagements(geo, position, force * ca, sc.load_shares)
-        crit = _gear_criteria(eng, sc) + _fastener_criteria(hist, j, position, case, sc)
+        # load split, 0.12 % in the default case), of the net force on the working flank
+        # (a run whose mean lies on the reverse flank: K_v,sim of that flank's force)
+        net = force - reverse
+        quasi_static = float(np.mean(net))
+        dyn = simulated_dynamic_factor(math.copysign(1.0, quasi_static) * net,
+                                       abs(quasi_static))
+        kv = _iso_kv(case, sc, speed, abs(quasi_static) * ca)
+        if np.any(reverse > 0.0):  # teeth bent both ways: each tooth's signed history
+            gear = _signed_gear_criteria(geo, position, force * ca, reverse * ca, sc)
+        else:
+            gear = _gear_criteria(engagements(geo, position, force * ca, sc.load_shares), sc)
+        crit = gear + _fastener_criteria(hist, j, position, case, sc)
         pinions.append(PinionStrength(j, dyn, kv, tuple(crit)))
     return PointStrength(grade, speed, direction, duration, speed * duration, tuple(pinions),
                          source)
@@ -444,8 +523,8 @@ def _match(points: Sequence[PointSummary], weights, direction: str) -> list[Poin
     return out
 
 
-def life(case, climbing: Sequence = (), descending: Sequence | None = None, *,
-         curve=None, descent_proxy: bool = False) -> LifeResult:
+def life(case, climbing: Sequence = (), descending: Sequence = (), *,
+         curve=None) -> LifeResult:
     """Damage per passage and per year of the pinions, the rack teeth and the rack fasteners
     for the case's traffic (``case.traffic``), with the stresses, safety factors and dynamic
     factors of every operating point.
@@ -454,16 +533,13 @@ def life(case, climbing: Sequence = (), descending: Sequence | None = None, *,
     ----------
     case : rackdyn.meshes.case.Case
     climbing : SimulationResults of climbing runs, one per grade of [traffic] grade_permille
-    descending : SimulationResults of braked descents at those grades, or None
+    descending : SimulationResults of braked descents (``[braking] mode = "descent"``) at those
+        grades; needed when [traffic] climbing_share < 1
     curve : the StiffnessCurve whose load sharing splits the mesh force (None: analytical)
-    descent_proxy : with no descending histories, take the climbing history of each grade for
-        the descent (the tooth force differs by twice the running resistance, 4 % of the grade
-        force at 50 permille; the simulated speed is the climb's). Without it a traffic with
-        descents and no descending histories is refused.
 
-    Each point is evaluated (:func:`evaluate_point`), reduced to its summary
-    (:func:`rackdyn.rom.strength.summary.summarize`) and the summaries are added up by
-    :func:`life_from_summaries`, as for a sweep's parts.
+    Each point is evaluated (:func:`evaluate_point`, which refuses a run of the other
+    direction), reduced to its summary (:func:`rackdyn.rom.strength.summary.summarize`) and
+    the summaries are added up by :func:`life_from_summaries`, as for a sweep's parts.
 
     Returns
     -------
@@ -473,40 +549,37 @@ def life(case, climbing: Sequence = (), descending: Sequence | None = None, *,
     sc = strength_curves(case, curve)
     climb = [summarize(evaluate_point(case, r, curves=sc, direction="climb"))
              for r in climbing]
-    desc = None if descending is None else [
-        summarize(evaluate_point(case, r, curves=sc, direction="descent")) for r in descending]
-    return life_from_summaries(case, climb, desc, curves=sc, descent_proxy=descent_proxy)
+    desc = [summarize(evaluate_point(case, r, curves=sc, direction="descent"))
+            for r in descending]
+    return life_from_summaries(case, climb, desc, curves=sc)
 
 
 def life_from_summaries(case, climbing: Sequence[PointSummary],
-                        descending: Sequence[PointSummary] | None = None, *,
-                        curves: StrengthCurves | None = None,
-                        descent_proxy: bool = False) -> LifeResult:
+                        descending: Sequence[PointSummary] = (), *,
+                        curves: StrengthCurves | None = None) -> LifeResult:
     """The traffic sums of :func:`life` from point summaries (a sweep's life parts).
 
     ``climbing``, ``descending``: :class:`rackdyn.rom.strength.summary.PointSummary` of the
     climbing and descending points (one per grade of [traffic] grade_permille; more are kept in
     the points and stresses tables); ``curves``: :func:`strength_curves` of the case (for the
-    S-N curves of the design-life safety factor; computed if None). ``descent_proxy`` as in
-    :func:`life`.
+    S-N curves of the design-life safety factor; computed if None).
     """
     weights = traffic_weights(case.traffic)
     sc = strength_curves(case) if curves is None else curves
     climb_pts = list(climbing)
+    desc_pts = list(descending or ())
     notes = list(sc.factors.notes)
-    if descending is not None:
-        desc_pts = list(descending)
-    elif weights.descent > 0 and descent_proxy:
-        desc_pts = [p.with_direction("descent", "climbing history as proxy") for p in climb_pts]
-        notes.append("descent: the climbing histories stand in for the braked descent "
-                     "(descent_proxy)")
-    elif weights.descent > 0:
+    for pts, want in ((climb_pts, "climb"), (desc_pts, "descent")):
+        wrong = [p for p in pts if p.direction != want]
+        if wrong:
+            raise ValueError(f"the {want} points hold a {wrong[0].direction} history at "
+                             f"{1e3 * wrong[0].grade:g} permille; give each direction its own "
+                             "runs")
+    if weights.descent > 0 and not desc_pts:
         raise ValueError(
             f"[traffic] climbing_share = {weights.climbing:g} leaves {weights.descent:g} of the "
-            "passages descending, and no descending histories were given; give them, set "
-            "climbing_share = 1, or allow the climbing histories as proxy (descent_proxy)")
-    else:
-        desc_pts = []
+            "passages descending, and no descending histories were given; give braked descents "
+            "([braking] mode = \"descent\") at the traffic's grades, or set climbing_share = 1")
     by_dir = {"climb": _match(climb_pts, weights, "climb") if weights.climbing > 0 else [],
               "descent": _match(desc_pts, weights, "descent") if weights.descent > 0 else []}
 

@@ -103,13 +103,6 @@ class PointSummary:
         """(part, criterion) pairs in their order of first appearance."""
         return list(dict.fromkeys((c.part, c.criterion) for c in self.criteria))
 
-    def with_direction(self, direction: str, source: str) -> PointSummary:
-        """The same summary standing in for the other direction (its rows relabelled)."""
-        rows = tuple({**r, "direction": direction, "history": source} for r in self.points)
-        srows = tuple({**r, "direction": direction, "history": source} for r in self.stresses)
-        return PointSummary(self.grade, self.speed, direction, self.duration, self.distance,
-                            source, self.pinions, rows, srows, self.criteria)
-
     def to_json(self) -> str:
         def arr(a):
             return [float(f"{v:.9g}") for v in np.asarray(a, float)]

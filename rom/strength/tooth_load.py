@@ -24,7 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 from rackdyn.meshes.geometry import PinionRackGeometry, contact_states
 
-__all__ = ["Engagements", "load_shares", "engagements", "pulse_sequence"]
+__all__ = ["Engagements", "load_shares", "engagements", "pulse_sequence", "SignedTeeth",
+           "signed_teeth", "reverse_flank_teeth"]
 
 
 def load_shares(geo: PinionRackGeometry, positions, curve=None):
@@ -135,3 +136,100 @@ def engagements(geo: PinionRackGeometry, positions, tangential_force, curve=None
     np.maximum.at(peak, pos, pair_force)
     return Engagements(seq, lab, ids.astype(np.int64), np.mod(ids, geo.teeth).astype(np.int64),
                        complete, peak, int(geo.teeth))
+
+
+def reverse_flank_teeth(mirrored_tooth, teeth: int):
+    """Rack and pinion tooth of a reverse-flank contact from the working-flank index k' of the
+    mirrored position -x (int arrays).
+
+    The reverse flank's engagement at x is the working flank's at -x mirrored (docs/theory/
+    descent.md): rack flank k' at -x, x_k' = (k' + 1/2) p + w_0 (the uphill flank of rack
+    tooth k', :func:`rackdyn.meshes.geometry.contact_states`), lies mirrored at
+    -(k' + 1/2) p - w_0 = (-k' - 1 + 1/2) p - w_0, the downhill flank of rack tooth
+    j = -k' - 1. The pinion tooth on it sits in the tooth space between rack teeth j - 1 and j,
+    where the working flank's pinion tooth is labelled (j - 1) mod z (a tooth on the uphill
+    flank of rack tooth k is k mod z). Returns ``(rack tooth j, pinion tooth)``.
+    """
+    j = -np.asarray(mirrored_tooth, dtype=np.int64) - 1
+    return j, np.mod(j - 1, teeth)
+
+
+@dataclass(frozen=True)
+class SignedTeeth:
+    """Signed tangential tooth force of every tooth over a history, one sequence per tooth.
+
+    Working-flank contacts count +, reverse-flank contacts - (the tooth bent the other way);
+    each engagement (one flank's contact with one mating tooth) between zeros, in time order.
+
+    Attributes
+    ----------
+    pinion : list of z arrays, N -- each pinion tooth's sequence
+    rack : list of arrays, N -- each rack tooth's sequence (the teeth of ``rack_tooth``)
+    rack_tooth : (r,) int -- rack tooth index of each rack sequence
+    rack_complete : (r,) bool -- all the rack tooth's contacts lie inside the history
+    """
+
+    pinion: list
+    rack: list
+    rack_tooth: np.ndarray
+    rack_complete: np.ndarray
+
+
+def _unit_sequences(time, unit, engagement, value, units) -> list:
+    """Per unit (of ``units``), its samples in time order with a 0 before and after every
+    engagement, the engagements in the order of their first sample."""
+    key = np.stack([unit, engagement], axis=1)
+    pairs, inv = np.unique(key, axis=0, return_inverse=True)
+    inv = inv.ravel()
+    start = np.full(pairs.shape[0], np.iinfo(np.int64).max)
+    np.minimum.at(start, inv, time)
+    order = np.lexsort((time, inv, start[inv], unit))
+    u, g, v = unit[order], inv[order], value[order]
+    # a zero where the engagement changes, and at both ends of each unit
+    new = np.concatenate(([True], g[1:] != g[:-1]))
+    seq = np.insert(v, np.nonzero(new)[0], 0.0)
+    lab = np.insert(u, np.nonzero(new)[0], u[new])
+    cut = np.nonzero(np.concatenate(([True], lab[1:] != lab[:-1])))[0]
+    pieces = dict(zip(lab[cut].tolist(), np.split(seq, cut[1:]), strict=True))
+    return [np.concatenate((pieces[k], [0.0])) if k in pieces else np.zeros(1)
+            for k in units]
+
+
+def signed_teeth(geo: PinionRackGeometry, positions, working_force, reverse_force,
+                 curve=None) -> SignedTeeth:
+    """Every tooth's signed tangential force from the pinion's rack position x(t) (m) and the
+    tangential forces of its working and reverse flank (N, each >= 0).
+
+    The working flank's pairs and shares as :func:`engagements`; the reverse flank's those of
+    the working flank at -x (k_r(x) = k_m(-x), docs/theory/descent.md) mapped to the teeth
+    they are (:func:`reverse_flank_teeth`), with the reverse flank's force shared alike.
+    """
+    x = np.asarray(positions, dtype=float)
+    fw = np.asarray(working_force, dtype=float)
+    fr = np.asarray(reverse_force, dtype=float)
+    if not (x.shape == fw.shape == fr.shape) or x.ndim != 1:
+        raise ValueError(f"positions {x.shape}, working_force {fw.shape} and reverse_force "
+                         f"{fr.shape} must be 1-D of equal length")
+    z = int(geo.teeth)
+    cols = []
+    for sign, force, pos in ((1.0, fw, x), (-1.0, fr, -x)):
+        cs, share = load_shares(geo, pos, curve)
+        act = cs.active & (force[:, None] > 0.0) if sign < 0 else cs.active
+        t_idx = np.broadcast_to(np.arange(x.size)[:, None], act.shape)[act]
+        k = cs.tooth[act]
+        if sign > 0:
+            rack, pin = k.astype(np.int64), np.mod(k, z).astype(np.int64)
+        else:
+            rack, pin = reverse_flank_teeth(k, z)
+        flank = 0 if sign > 0 else 1
+        cols.append((t_idx, rack, pin, 2 * rack + flank, sign * (share * force[:, None])[act]))
+    t_idx, rack, pin, eng, val = (np.concatenate(c) for c in zip(*cols, strict=True))
+    pinion = _unit_sequences(t_idx, pin, eng, val, range(z))
+    teeth = np.unique(rack)
+    rack_seq = _unit_sequences(t_idx, rack, eng, val, teeth.tolist())
+    pos = np.searchsorted(teeth, rack)
+    first_t = np.full(teeth.size, x.size)
+    last_t = np.full(teeth.size, -1)
+    np.minimum.at(first_t, pos, t_idx)
+    np.maximum.at(last_t, pos, t_idx)
+    return SignedTeeth(pinion, rack_seq, teeth, (first_t > 0) & (last_t < x.size - 1))
