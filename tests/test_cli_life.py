@@ -64,7 +64,10 @@ def test_life_tables_have_units_clauses_and_the_governing_part(life_out):
     assert gov.life_years == damage.life_years.min()
     notes = (out / "notes.txt").read_text()
     assert notes.startswith(f"governing: {gov.part} {gov.criterion}")
-    assert "descent_proxy" in notes
+    assert "proxy" not in notes
+    # the descents are simulated: their own sweep, braked downhill
+    assert (out / "sweep_descent" / "sweep.csv").exists()
+    assert set(stresses.direction) == {"climb", "descent"}
     points = pd.read_csv(out / "points.csv")
     assert {"K_v_sim_peak", "K_v_sim_p99", "K_v_iso", "mesh_frequency_Hz"} <= set(points.columns)
     # 25 km/h over a 0.1 m pitch: f_m = v / p
@@ -73,17 +76,25 @@ def test_life_tables_have_units_clauses_and_the_governing_part(life_out):
 
 
 def test_life_sums_per_year_by_hand(life_out):
-    """Per year = passages per day x days x (c D_climb + (1 - c) D_descent); with the
-    climbing history standing in for the descent, D_climb = D_descent."""
+    """Per year = passages per day x days x (c D_climb + (1 - c) D_descent), c = 0.5, for the
+    parts that stay at the governing grade (250 permille for both directions here); the
+    pinion's teeth add up tooth by tooth, so at most the sum of the two directions' worst."""
     _, out = life_out
     damage = pd.read_csv(out / "damage.csv").set_index(["part", "criterion"])
     per_year = 20.0 * 300.0
-    for key in (("rack_tooth", "flank"), ("rack_fastener", "tension"), ("pinion", "flank")):
+    for key in (("rack_tooth", "flank"), ("rack_fastener", "tension")):
         row = damage.loc[key]
-        assert row.damage_per_passage_climbing == row.damage_per_passage_descent
-        assert row.damage_per_year == pytest.approx(per_year * row.damage_per_passage_climbing,
-                                                    rel=1e-5)
+        assert row.governing_grade_permille == 250.0
+        # the descent is its own run (m g s - W, braked; 0.4 s of it still holds the
+        # controller's start), not the climb's history
+        assert row.damage_per_passage_descent != row.damage_per_passage_climbing
+        assert row.damage_per_year == pytest.approx(
+            per_year * (0.5 * row.damage_per_passage_climbing
+                        + 0.5 * row.damage_per_passage_descent), rel=1e-5)
         assert row.life_years == pytest.approx(1.0 / row.damage_per_year, rel=1e-5)
+    row = damage.loc[("pinion", "flank")]
+    assert 0 < row.damage_per_year <= per_year * (0.5 * row.damage_per_passage_climbing
+                                                  + 0.5 * row.damage_per_passage_descent)
     # the fastener tension damages at these loads (EN 1993-1-9 m = 3 above the cut-off)
     assert damage.loc[("rack_fastener", "tension")].damage_per_year > 0
 
@@ -95,9 +106,13 @@ def test_life_command_equals_the_library_from_the_histories(life_out):
     case = load_traffic(default_case(), traffic)
     from rackdyn.rom.stiffness.model import stiffness_model
 
-    runs = simulate_batch(case, stiffness_model(case, "analytical"), grades=[0.05, 0.25],
-                          speeds=25 / 3.6, duration=0.4, progress=False)
-    res = life(case, runs, descent_proxy=True)
+    model = stiffness_model(case, "analytical")
+    runs = simulate_batch(case, model, grades=[0.05, 0.25], speeds=25 / 3.6, duration=0.4,
+                          progress=False)
+    down = case.replace("braking", mode="descent", event="none")
+    descents = simulate_batch(down, model, grades=[0.05, 0.25], speeds=25 / 3.6, duration=0.4,
+                              progress=False)
+    res = life(case, runs, descents)
     damage = pd.read_csv(out / "damage.csv")
     for col in ("damage_per_year", "safety_factor_design_life"):
         assert damage[col].to_numpy() == pytest.approx(res.damage[col].to_numpy(), rel=1e-5)
