@@ -1,7 +1,8 @@
 """The report's "Strength and life" section on a small sweep (one method, two grades, two
 speeds, 0.3 s runs): the figures and tables are there, the damage per year of each point is
 the traffic's passages times the summaries' damage by hand, the governing part is the one
-with the largest damage, and the traffic case appears only where the sweep holds it."""
+with the largest damage, the braked descents' table by hand from their own runs, and the
+traffic case appears only where the sweep holds it and descents are given."""
 
 import math
 import re
@@ -15,6 +16,7 @@ from rackdyn.rom.analysis.operating_points import OperatingPoint
 from rackdyn.rom.dynamics.simulate import read_histories
 from rackdyn.validation.strength_report import add_strength_section, point_damage_table
 
+from rackdyn.app.life import run_direction
 from rackdyn.app.report import FIGURE_VARIABLES, _Page
 from rackdyn.app.sweep import collect_life, histories_path, run_sweep, sweep_points
 
@@ -34,13 +36,15 @@ def small(tmp_path_factory):
               progress=False, life=True, keep_histories=[ref], history_variables=FIGURE_VARIABLES)
     _, membership = sweep_points(case, ["iso"], GRADES, SPEEDS)
     entries = collect_life(out / "sweep", membership)
-    return case, out, entries, read_histories(histories_path(out / "sweep", ref))
+    descents = run_direction(case, out / "sweep_descent", "iso", "descent", duration=0.3,
+                             workers=1, progress=False)
+    return case, out, entries, read_histories(histories_path(out / "sweep", ref)), descents
 
 
 def test_section_writes_its_figures_and_tables(small):
-    case, out, entries, hist = small
+    case, out, entries, hist, descents = small
     page = _Page(out / "page")
-    add_strength_section(page, case, entries, hist)
+    add_strength_section(page, case, entries, hist, descents=descents, descent_duration=0.3)
     text = page.write("strength")
     html = text.read_text()
     assert "11. Strength and life" in html
@@ -60,13 +64,36 @@ def test_section_writes_its_figures_and_tables(small):
     traffic = pd.read_csv(tables / "strength_traffic.csv")
     assert traffic.governs.sum() == 1
     assert re.search(r"the \w+ \(\w+\) governs", html)
+    assert (traffic.damage_per_passage_descent > 0).any()
+
+
+def test_descent_table_by_hand_from_the_descents_own_runs(small):
+    """A rack tooth at grade g: damage per passage = the sum over the pinions of one
+    engagement's mean damage, climbing from the grade sweep's point at the climbing speed,
+    descending from the braked descent's own summary (its direction and speed its own)."""
+    case, out, entries, _, descents = small
+    from rackdyn.validation.strength_report import direction_table
+
+    assert [d.direction for d in descents] == ["descent", "descent"]
+    assert all(d.speed == pytest.approx(25 / 3.6) for d in descents)
+    table = direction_table(case, entries, descents).set_index(["grade_permille", "part"])
+    assert len(table) == 2 * 3  # two grades; pinion, rack tooth, fastener
+    for d in descents:
+        up = next(s for _, pt, s in entries if abs(pt.speed - 30 / 3.6) < 1e-9
+                  and abs(s.grade - d.grade) < 1e-12)
+        row = table.loc[(1e3 * d.grade, "rack_tooth")]
+        for summary, col, crit in ((d, "descent", row.descent_criterion),
+                                   (up, "climb", row.climb_criterion)):
+            hand = sum(summary.criterion(j, "rack_tooth", crit).mean_damage
+                       for j in summary.pinions)
+            assert row[f"{col}_damage_per_passage"] == pytest.approx(hand, rel=1e-12)
 
 
 def test_point_damage_is_the_passages_times_the_summaries_damage(small):
     """Per point, the line all at its grade: rack tooth and fastener per year = passages a
-    year x the sum over the pinions of one unit's mean damage (climb and proxy descent are
-    the same history); the pinion = passages x line length / distance x its worst tooth."""
-    case, _, entries, _ = small
+    year x the sum over the pinions of one unit's mean damage (every passage climbing at the
+    point's speed); the pinion = passages x line length / distance x its worst tooth."""
+    case, _, entries, _, _ = small
     t = case.traffic
     per_year = t.passages_per_day * t.operating_days_per_year
     table = point_damage_table(case, entries)
@@ -93,11 +120,17 @@ def test_point_damage_is_the_passages_times_the_summaries_damage(small):
 
 
 def test_traffic_missing_from_the_sweep_is_said(small):
-    case, out, entries, _ = small
+    case, out, entries, _, descents = small
     page = _Page(out / "page2")
-    add_strength_section(page, default_case(), entries, None)  # traffic at five grades
+    add_strength_section(page, default_case(), entries, None,
+                         descents=descents)  # traffic at five grades
     text = "".join(page.parts)
     assert "not in the sweep" in text and "150, 200, 250 permille" in text
+    assert not any(p.name == "strength_traffic.csv" for p in page.files)
+    page = _Page(out / "page3")
+    add_strength_section(page, case, entries, None)  # descents in the traffic, none given
+    text = "".join(page.parts)
+    assert "no braked descents" in text
     assert not any(p.name == "strength_traffic.csv" for p in page.files)
 
 

@@ -14,14 +14,18 @@ evaluated in its worker (rackdyn.rom.strength.life.evaluate_point) and kept as a
    pinion) over the grade and speed sweeps against ISO 6336-1's K_v (method B);
 3. damage per year of the pinion, the rack tooth and the most-loaded rack fastener (flexible
    track) at every point of the sweeps, each point read as a line all at its grade and speed
-   with the case's passages (:func:`point_damage_table`), and the part that governs;
-4. where the sweeps hold the case's [traffic] (its grades at its climbing speed): the traffic
-   case's damage per year and life (rackdyn.rom.strength.life.life_from_summaries).
+   with the case's passages all climbing (:func:`point_damage_table`), and the part that
+   governs;
+4. climbing against braked descent per traffic grade (:func:`direction_table`): each part's
+   damage per passage from the climbing point of the grade sweep and from a steady braked
+   descent at the traffic's descent speed (``descents``: simulated by the report's
+   orchestration, rackdyn.app.life.run_direction, shorter than the sweep's runs);
+5. where the sweeps hold the case's [traffic] (its grades at its climbing speed): the traffic
+   case's damage per year and life, climbs and descents each from their own runs
+   (rackdyn.rom.strength.life.life_from_summaries).
 
-The time loop runs the steady climb: each point's climbing history stands in for the descent
-of the traffic's descending passages (``descent_proxy``, said in the text). The rack system:
-one lamella (the strength evaluation refuses Abt lamellae, whose histories carry one mesh
-force per pinion, not per disc).
+The rack system: one lamella (the strength evaluation refuses Abt lamellae, whose histories
+carry one mesh force per pinion, not per disc).
 """
 
 from __future__ import annotations
@@ -33,7 +37,8 @@ import pandas as pd
 from rackdyn.meshes.case import Case
 
 __all__ = ["PARTS", "add_strength_section", "point_damage_table", "traffic_damage_table",
-           "dynamic_factor_table", "strength_refusal", "add_strength_refusal"]
+           "direction_table", "dynamic_factor_table", "strength_refusal",
+           "add_strength_refusal"]
 
 #: The parts of the damage table and their labels.
 PARTS = (("pinion", "pinion"), ("rack_tooth", "rack tooth"),
@@ -66,9 +71,11 @@ def add_strength_refusal(page, reason: str) -> None:
     page.p(f"Not evaluated for this case: {reason}.")
 
 
-def _at_grade(case: Case, grade: float) -> Case:
-    """The case's traffic on a line all at one grade (tan theta)."""
-    return case.replace("traffic", grade=(float(grade),), grade_share=(1.0,))
+def _at_grade(case: Case, grade: float, climbing_share: float = 1.0) -> Case:
+    """The case's traffic on a line all at one grade (tan theta), a share of the passages
+    climbing (1: all)."""
+    return case.replace("traffic", grade=(float(grade),), grade_share=(1.0,),
+                        climbing_share=float(climbing_share))
 
 
 def dynamic_factor_table(entries) -> pd.DataFrame:
@@ -92,9 +99,8 @@ def point_damage_table(case: Case, entries, curves=None) -> pd.DataFrame:
     """Damage per year of each part at every point, the line all at that point's grade.
 
     For each ``(sweep, OperatingPoint, PointSummary)``: the case's traffic (passages per day,
-    operating days, climbing share, line length) on a line all at the point's grade, added up
-    by rackdyn.rom.strength.life.life_from_summaries (the climbing history standing in for the
-    descent). Per part the largest damage per year over its criteria [1/year], with the
+    operating days, line length) on a line all at the point's grade, every passage climbing at
+    the point's speed, added up by rackdyn.rom.strength.life.life_from_summaries. Per part the largest damage per year over its criteria [1/year], with the
     criterion; ``governing``: the part and criterion with the largest damage per year (the
     shortest life), ``life_years`` its life.
     """
@@ -103,8 +109,7 @@ def point_damage_table(case: Case, entries, curves=None) -> pd.DataFrame:
     sc = strength_curves(case) if curves is None else curves
     rows = []
     for sweep, pt, s in entries:
-        res = life_from_summaries(_at_grade(case, s.grade), [s], None, curves=sc,
-                                  descent_proxy=True)
+        res = life_from_summaries(_at_grade(case, s.grade), [s], curves=sc)
         d = res.damage
         row = {"method": pt.method, "sweep": sweep, "grade_permille": 1e3 * pt.grade,
                "speed_kmh": 3.6 * pt.speed}
@@ -124,9 +129,51 @@ def point_damage_table(case: Case, entries, curves=None) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def traffic_damage_table(case: Case, entries, curves=None) -> tuple[pd.DataFrame, list[str]]:
+def direction_table(case: Case, entries, descents, curves=None) -> pd.DataFrame:
+    """Damage per passage of each part climbing and in a braked descent, per traffic grade.
+
+    ``entries``: the sweep's ``(sweep, OperatingPoint, PointSummary)``, whose points at a
+    traffic grade and the traffic's climbing speed give the climb (the first method's);
+    ``descents``: PointSummary of braked descents (rackdyn.app.life.run_direction). Per grade
+    and part the largest damage per passage over the part's criteria on a line all at that
+    grade (the part's criterion named), and descent over climb.
+    """
+    from rackdyn.rom.strength.life import life_from_summaries, strength_curves
+    from rackdyn.rom.strength.traffic import match_grade
+
+    sc = strength_curves(case) if curves is None else curves
+    t = case.traffic
+    first = next(iter(dict.fromkeys(pt.method for _, pt, _ in entries)), None)
+    rows = []
+    for d in descents:
+        up = [s for _, pt, s in entries if pt.method == first
+              and abs(pt.speed - t.climbing_speed) < 1e-9
+              and match_grade(s.grade, [d.grade]) is not None]
+        if not up:
+            continue
+        climb = life_from_summaries(_at_grade(case, d.grade, 1.0), [up[0]], curves=sc).damage
+        down = life_from_summaries(_at_grade(case, d.grade, 0.0), [], [d], curves=sc).damage
+        for part, _ in PARTS:
+            c, w = climb[climb.part == part], down[down.part == part]
+            if c.empty or w.empty:
+                continue
+            kc = c.damage_per_passage_climbing.idxmax()
+            kd = w.damage_per_passage_descent.idxmax()
+            dc = float(c.damage_per_passage_climbing[kc])
+            dd = float(w.damage_per_passage_descent[kd])
+            rows.append({"grade_permille": 1e3 * d.grade, "part": part,
+                         "climb_criterion": c.criterion[kc], "climb_damage_per_passage": dc,
+                         "descent_criterion": w.criterion[kd],
+                         "descent_damage_per_passage": dd,
+                         "descent_over_climb": dd / dc if dc > 0 else math.nan})
+    return pd.DataFrame(rows)
+
+
+def traffic_damage_table(case: Case, entries, curves=None, descents=()
+                         ) -> tuple[pd.DataFrame, list[str]]:
     """The case's [traffic] from the grade sweep of each method, where the sweep holds every
-    traffic grade at the traffic's climbing speed: the damage table of
+    traffic grade at the traffic's climbing speed, with the braked descents ``descents``
+    (PointSummary, one per traffic grade) for the descending passages: the damage table of
     rackdyn.rom.strength.life.life_from_summaries with a first column ``method``; and the
     methods whose sweep does not hold the traffic (their reason, in words)."""
     from rackdyn.rom.strength.life import life_from_summaries, strength_curves
@@ -135,6 +182,10 @@ def traffic_damage_table(case: Case, entries, curves=None) -> tuple[pd.DataFrame
     sc = strength_curves(case) if curves is None else curves
     t = case.traffic
     frames, missing = [], []
+    descents = list(descents)
+    if t.climbing_share < 1.0 and not descents:
+        return pd.DataFrame(), ["every method: no braked descents for the traffic's "
+                                "descending passages"]
     for method in dict.fromkeys(pt.method for _, pt, _ in entries):
         at_speed = [s for _, pt, s in entries if pt.method == method
                     and abs(pt.speed - t.climbing_speed) < 1e-9]
@@ -145,7 +196,8 @@ def traffic_damage_table(case: Case, entries, curves=None) -> tuple[pd.DataFrame
             missing.append(f"{method}: no point at {', '.join(gone)} permille and "
                            f"{3.6 * t.climbing_speed:g} km/h")
             continue
-        res = life_from_summaries(case, at_speed, None, curves=sc, descent_proxy=True)
+        res = life_from_summaries(case, at_speed, descents if t.climbing_share < 1.0 else (),
+                                  curves=sc)
         df = res.damage.copy()
         df.insert(0, "method", method)
         frames.append(df)
@@ -164,13 +216,16 @@ def _trend(df: pd.DataFrame, axis: str, part: str) -> str:
             f"(x {hi[col] / lo[col]:.3g})")
 
 
-def add_strength_section(page, case: Case, entries, reference_histories=None) -> None:
+def add_strength_section(page, case: Case, entries, reference_histories=None,
+                         descents=(), descent_duration=None) -> None:
     """Report section "11. Strength and life" (see the module docstring).
 
     ``entries``: ``(sweep, OperatingPoint, PointSummary)`` of the report's sweep
     (rackdyn.app.sweep.collect_life); ``reference_histories``: the kept histories (an
     xarray.Dataset with ``mesh_force`` and ``pinion_rack_position``) of the case's operating
-    point for the stress figure, or None (no figure).
+    point for the stress figure, or None (no figure); ``descents``: PointSummary of steady
+    braked descents at the traffic's grades (the first method), simulated over
+    ``descent_duration`` [s] each.
     """
     import matplotlib.pyplot as plt
     from rackdyn.rom.strength.life import strength_curves, stress_histories
@@ -186,9 +241,13 @@ def add_strength_section(page, case: Case, entries, reference_histories=None) ->
            "E1049-85) and Palmgren-Miner damage against ISO 6336-5 S-N curves, the rack "
            "fastener bolts against EN 1993-1-9 (flexible track). Every point of the sweeps "
            "is evaluated where it is simulated; the theory is in docs/theory/strength.md. "
-           "The time loop runs the steady climb, so each point's climbing history also "
-           "stands in for the traffic's descents. One lamella: Abt's multi-lamella racks are "
-           "refused by the evaluation (the histories carry one mesh force per pinion).")
+           "The traffic's descents are steady braked descents simulated at its grades and "
+           "descent speed: the rack pushes the pinion uphill as in the climb, so they load "
+           "the same working flanks, with m g sin(theta) - W instead of + W. Tooth histories "
+           "are kept signed (the reverse flank bends a tooth the other way; cycles across "
+           "both flanks are read with ISO 6336-3's mean stress influence factor Y_M). One "
+           "lamella: Abt's multi-lamella racks are refused by the evaluation (the histories "
+           "carry one mesh force per pinion).")
 
     # 1. stresses at the case's operating point
     here = [s for sweep, pt, s in entries if pt.method == first
@@ -286,8 +345,26 @@ def add_strength_section(page, case: Case, entries, reference_histories=None) ->
            f"governs (life {gov.life_years:.3g} years). How damage moves ({first}): "
            + "; ".join(words) + ".")
 
-    # 4. the case's traffic
-    traffic, missing = traffic_damage_table(case, entries, sc)
+    # 4. climbing against braked descent
+    descents = list(descents)
+    if descents:
+        dirs = direction_table(case, entries, descents, sc)
+        if not dirs.empty:
+            page.table(dirs.set_index(["grade_permille", "part"]), "strength_directions",
+                       f"Damage per passage [-] climbing at "
+                       f"{3.6 * case.traffic.climbing_speed:g} km/h ({first}, the grade "
+                       f"sweep's runs) and in a steady braked descent at "
+                       f"{3.6 * case.traffic.descent_speed:g} km/h (its own runs, "
+                       f"{descent_duration or 0:g} s each), the largest over each part's "
+                       f"criteria, a line all at the grade")
+            r = dirs.descent_over_climb.replace([np.inf, -np.inf], np.nan).dropna()
+            if not r.empty:
+                page.p(f"The braked descent does between {r.min():.3g} and {r.max():.3g} times "
+                       "the climb's damage per passage: the same flanks, a lower force "
+                       "(m g sin(theta) - W) at a lower speed, with the brake's dynamics.")
+
+    # 5. the case's traffic
+    traffic, missing = traffic_damage_table(case, entries, sc, descents)
     if not traffic.empty:
         page.table(traffic.set_index(["method", "part", "criterion"]), "strength_traffic",
                    "The case's [traffic] from the grade sweep: damage per passage and per year, "

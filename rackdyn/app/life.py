@@ -37,7 +37,8 @@ from pathlib import Path
 from rackdyn.meshes.case import Case, CaseError, parse_case
 from rackdyn.meshes.files import atomic_write_text, deferred_writes
 
-__all__ = ["LIFE_TABLES", "load_traffic", "run_life", "write_life_tables"]
+__all__ = ["LIFE_TABLES", "SWEEP_DIRS", "REPORT_DESCENT_DURATION_S", "load_traffic",
+           "run_direction", "run_life", "traffic_points", "write_life_tables"]
 
 #: The tables :func:`run_life` writes (CSV), by LifeResult attribute.
 LIFE_TABLES = ("factors", "points", "stresses", "damage")
@@ -86,6 +87,29 @@ def traffic_points(case: Case, method: str, direction: str = "climb"):
 #: Where :func:`run_life` keeps each direction's sweep (under its ``out_dir``).
 SWEEP_DIRS = {"climb": "sweep", "descent": "sweep_descent"}
 
+#: Simulated time per descent point in the report [s]: the report's climbing points come from
+#: its own sweeps (their duration); its descents are extra runs, kept short (damage is taken
+#: per metre, so a shorter record changes the sampling of the irregularity, not the scale).
+REPORT_DESCENT_DURATION_S = 4.0
+
+
+def run_direction(case: Case, out_dir, method: str, direction: str, *, stiffness=None,
+                  duration=None, seed=None, workers: int | None = None, fresh: bool = False,
+                  progress: bool = True, max_memory: float | None = None) -> list:
+    """Simulate and evaluate every [traffic] grade in one direction (:func:`traffic_points`)
+    through the sweep runner with ``life=True`` in ``out_dir`` (resumed or refused like a
+    sweep); returns the points' life summaries
+    (:class:`rackdyn.rom.strength.summary.PointSummary`), in the traffic's grade order.
+    ``stiffness``: the method's series if already computed (else computed here)."""
+    from .sweep import collect_life, run_sweep, sweep_points
+
+    sweep_case, grades = traffic_points(case, method, direction)
+    run_sweep(sweep_case, out_dir, [method], grades, [], duration=duration, seed=seed,
+              workers=workers, progress=progress, fresh=fresh, max_memory=max_memory,
+              stiffness=None if stiffness is None else {method: stiffness}, life=True)
+    _, membership = sweep_points(sweep_case, [method], grades, [])
+    return [s for _, _, s in collect_life(out_dir, membership)]
+
 
 def run_life(case: Case, out_dir, method: str = "analytical", *, duration=None, seed=None,
              workers: int | None = None, fresh: bool = False, progress: bool = True,
@@ -109,20 +133,14 @@ def run_life(case: Case, out_dir, method: str = "analytical", *, duration=None, 
     from rackdyn.rom.strength.tooth_factors import stress_factors
     from rackdyn.rom.strength.traffic import traffic_weights
 
-    from .sweep import collect_life, run_sweep, sweep_points
-
     weights = traffic_weights(case.traffic)  # a hand-made case is checked before any work
     stress_factors(case)  # and what the evaluation is not written for (Abt lamellae)
     out = Path(out_dir)
     summaries = {}
     for direction in weights.directions():
-        sweep_case, grades = traffic_points(case, method, direction)
-        where = out / SWEEP_DIRS[direction]
-        run_sweep(sweep_case, where, [method], grades, [], duration=duration, seed=seed,
-                  workers=workers, progress=progress, fresh=fresh, max_memory=max_memory,
-                  life=True)
-        _, membership = sweep_points(sweep_case, [method], grades, [])
-        summaries[direction] = [s for _, _, s in collect_life(where, membership)]
+        summaries[direction] = run_direction(
+            case, out / SWEEP_DIRS[direction], method, direction, duration=duration, seed=seed,
+            workers=workers, fresh=fresh, progress=progress, max_memory=max_memory)
     res = life_from_summaries(case, summaries.get("climb", []), summaries.get("descent", []),
                               curves=strength_curves(case))
     write_life_tables(res, out)
