@@ -12,7 +12,11 @@ Fourier series) is run as the sweep runs a batch
   :func:`rackdyn.rom.strength.life.evaluate_point`, :func:`rackdyn.rom.strength.summary.summarize`
   and the JSON of the summary);
 * ``life_library_only``: the same with every cycle counted by the ``rainflow`` package's loop
-  (the NumPy extraction of the nested cycles switched off): the cost before it.
+  (the NumPy extraction of the nested cycles switched off): the cost before it;
+* ``descent_life``: the traffic's descents, the same grades as steady braked descents
+  (``[braking] mode = "descent"``) at the traffic's descent speed, with life: the new
+  simulations a traffic with descents needs (``rackdyn life`` runs them with the climbs'
+  duration, the report for at most ``rackdyn.app.life.REPORT_DESCENT_DURATION_S`` each).
 
 The three alternate ``--repeats`` times; least wall and CPU times. The figures: the life
 evaluation's CPU time over the plain batch's (the target: below 10 %), the same for the whole
@@ -34,7 +38,7 @@ import time  # noqa: E402
 import warnings  # noqa: E402
 
 
-def _batch(case, series, points, duration, strength, library_only=False):
+def _batch(case, series, points, duration, strength, library_only=False, down=None):
     """(wall s, CPU s, evaluation CPU s) of one batch; ``strength`` None: no life."""
     import numpy as np
     from rackdyn.rom.analysis.operating_points import run_points
@@ -55,6 +59,12 @@ def _batch(case, series, points, duration, strength, library_only=False):
         cycles.nested_cycles = lambda z: (np.arange(len(z)), np.zeros(0, np.int64),
                                           np.zeros(0, np.int64))
     try:
+        if down is not None:  # the same points as braked descents at the descent speed
+            from rackdyn.rom.analysis.operating_points import OperatingPoint
+
+            case = down
+            points = [OperatingPoint(p.method, p.grade, down.traffic.descent_speed)
+                      for p in points]
         w0, c0 = time.perf_counter(), time.process_time()
         if strength is None:
             run_points(case, series, points, duration)
@@ -84,12 +94,16 @@ def measure(duration: float = 20.0, repeats: int = 3, n_points: int = 2) -> dict
     strength = strength_curves(case, curve)
     grades = [0.05 + 0.2 * i / max(1, n_points - 1) for i in range(n_points)]
     points = [OperatingPoint("analytical", g, case.operation.speed) for g in grades]
+    down = case.replace("braking", mode="descent", event="none")
     _batch(case, series, points[:1], 0.2, strength)  # warm the evaluation's imports
-    best = {k: [float("inf")] * 3 for k in ("plain", "life", "life_library_only")}
+    _batch(case, series, points[:1], 0.2, strength, down=down)  # and the descent's actuators
+    best = {k: [float("inf")] * 3 for k in ("plain", "life", "life_library_only",
+                                            "descent_life")}
     for _ in range(repeats):
-        for name, st, lib in (("plain", None, False), ("life", strength, False),
-                              ("life_library_only", strength, True)):
-            got = _batch(case, series, points, duration, st, lib)
+        for name, st, lib, dn in (("plain", None, False, None), ("life", strength, False, None),
+                                  ("life_library_only", strength, True, None),
+                                  ("descent_life", strength, False, down)):
+            got = _batch(case, series, points, duration, st, lib, dn)
             best[name] = [min(a, b) for a, b in zip(best[name], got, strict=True)]
     return {"duration_s": duration, "points": n_points, **{
         f"{k}_{what}": v[i] for k, v in best.items()
@@ -120,6 +134,14 @@ def main(argv=None) -> int:
         "library_only_evaluation_cpu_s": (m["life_library_only_evaluation_cpu_s"], "s", None),
         "library_only_evaluation_share_of_sweep_cpu": (
             m["life_library_only_evaluation_cpu_s"] / plain, "-", None),
+        "descent_batch_with_life_cpu_s": (m["descent_life_cpu_s"], "s", None),
+        "descent_batch_with_life_wall_s": (m["descent_life_wall_s"], "s", None),
+        "descent_evaluation_cpu_s": (m["descent_life_evaluation_cpu_s"], "s", None),
+        "descent_evaluation_share_of_descent_batch_cpu": (
+            m["descent_life_evaluation_cpu_s"]
+            / (m["descent_life_cpu_s"] - m["descent_life_evaluation_cpu_s"]), "-", "< 0.10"),
+        "descent_batch_over_climbing_batch_cpu": (m["descent_life_cpu_s"] / m["life_cpu_s"],
+                                                  "-", None),
     }
     for key, (value, unit, target) in figures.items():
         print(f"{key:46s} {value:10.4g} {unit}{'  target ' + target if target else ''}")

@@ -351,14 +351,15 @@ def _build(case, out, *, methods, grades, speeds, duration, workers, progress, f
 
         _, membership = sweep_points(case, methods, grades, speeds)
         descents = []
+        down_s = min(REPORT_DESCENT_DURATION_S, duration or op.duration)
         if case.traffic.climbing_share < 1.0:  # the traffic's braked descents: short runs
             descents = run_direction(case, out / "sweep_descent", methods[0], "descent",
-                                     stiffness=series[methods[0]],
-                                     duration=REPORT_DESCENT_DURATION_S, workers=workers,
-                                     fresh=fresh, progress=progress, max_memory=max_memory)
+                                     stiffness=series[methods[0]], duration=down_s,
+                                     workers=workers, fresh=fresh, progress=progress,
+                                     max_memory=max_memory)
         add_strength_section(page, case, collect_life(out / "sweep", membership),
                              read_histories(histories_path(out / "sweep", ref[0])),
-                             descents=descents, descent_duration=REPORT_DESCENT_DURATION_S)
+                             descents=descents, descent_duration=down_s)
     else:
         add_strength_refusal(page, refusal)
     if rack_systems:  # only when asked, or for a case whose rack is not Strub
