@@ -125,7 +125,7 @@ def test_life_command_equals_the_library_from_the_histories(life_out):
     ("traffic", "[gear]\nmodule_mm = 30.0\n", "must hold a [traffic] section"),
     ("case", "[strength]\npinion_material_class = \"GG\"\n", "pinion_material_class"),
     ("case", "[strength]\nrack_material_class = \"GTS\"\n", "rack_material_class"),
-    ("case", "[rack]\nsystem = \"abt\"\n", "[rack] lamellae = 2"),  # one mesh force per pinion
+    ("case", "[gear]\nhelix_angle_deg = 10.0\n", "helix_angle_deg"),  # spur teeth only
 ])
 def test_life_refusals_exit_2_naming_the_field(tmp_path, where, text, needle):
     path = tmp_path / "in.toml"

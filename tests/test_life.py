@@ -261,3 +261,88 @@ def test_a_tooth_bent_both_ways_counts_the_alternating_cycle(lumped):
     flank = [p.pinions[0].criterion("pinion", "flank").unit_damage.sum()
              for p in (both, first, second)]
     assert flank[0] == pytest.approx(flank[1] + flank[2], rel=1e-9)  # measured 1e-16
+
+
+@pytest.fixture(scope="module")
+def abt():
+    from rackdyn.validation.rack_systems_report import system_case
+
+    case = system_case(default_case(), "abt", 2)  # two 25 mm lamellae, half a pitch apart
+    return case, strength_curves(case)
+
+
+def _abt_run(case, x, lamella_forces):
+    """A run's histories with one working-flank force per disc (time, lamella) [N]."""
+    import xarray as xr
+
+    run = _synthetic_run(x, lamella_forces.sum(axis=1), np.zeros(x.size))
+    two = np.stack([lamella_forces, lamella_forces], axis=1)  # (time, pinion, lamella)
+    run.histories["lamella_mesh_force"] = xr.DataArray(
+        two, dims=("time", "pinion", "lamella"),
+        coords={"lamella": np.arange(1, lamella_forces.shape[1] + 1)})
+    return run
+
+
+def test_abt_lamella_stress_is_the_single_lamella_stress_at_its_share(abt):
+    """n = 2 lamellae of equal thickness t = b/2 under the same total force F, shared 60/40:
+    each lamella's peak root and flank stress is that of one lamella of thickness t carrying
+    its share (sigma_F = share F Y / (t m)), and one lamella of thickness b carrying F has half
+    the root stress of one of thickness t (sigma_F ~ F / b; sigma_H ~ sqrt(F / b))."""
+    from rackdyn.meshes.rack_systems import lamella_case
+
+    case, sc = abt
+    t = case.rack.lamella_thickness[0]
+    assert case.rack.lamella_thickness == (t, t) and case.gear.face_width == pytest.approx(2 * t)
+    x = np.linspace(0.3, 2.7, 24001)
+    F, share = 40e3, (0.6, 0.4)
+    p = evaluate_point(case, _abt_run(case, x, np.stack([share[0] * np.full(x.size, F),
+                                                         share[1] * np.full(x.size, F)], 1)),
+                       curves=sc)
+    assert {c.part for c in p.pinions[0].criteria} == {
+        "pinion_lamella_1", "rack_tooth_lamella_1", "pinion_lamella_2", "rack_tooth_lamella_2"}
+    one = lamella_case(case, 0).case  # one lamella of thickness t, the first's phase
+    single = evaluate_point(one, _synthetic_run(x, np.full(x.size, F), np.zeros(x.size)))
+    wide = one.replace("gear", face_width=2 * t).replace("rack", lamella_thickness=(2 * t,))
+    broad = evaluate_point(wide, _synthetic_run(x, np.full(x.size, F), np.zeros(x.size)))
+    for part in ("pinion", "rack_tooth"):
+        ref_root = single.pinions[0].criterion(part, "root").peak
+        ref_flank = single.pinions[0].criterion(part, "flank").peak
+        for lam, sh in zip((1, 2), share, strict=True):
+            c = p.pinions[0]
+            # measured 1e-16 (constant force: the single-contact peak whatever the phase)
+            assert c.criterion(f"{part}_lamella_{lam}", "root").peak == pytest.approx(
+                sh * ref_root, rel=1e-12)
+            assert c.criterion(f"{part}_lamella_{lam}", "flank").peak == pytest.approx(
+                math.sqrt(sh) * ref_flank, rel=1e-12)
+        assert broad.pinions[0].criterion(part, "root").peak == pytest.approx(
+            ref_root / 2, rel=1e-12)
+        assert broad.pinions[0].criterion(part, "flank").peak == pytest.approx(
+            ref_flank / math.sqrt(2), rel=1e-12)
+
+
+def test_abt_damage_per_lamella_and_the_governing_one(abt):
+    """The more loaded lamella governs; the traffic table has a row per disc and lamella."""
+    case, sc = abt
+    x = np.linspace(0.3, 2.7, 24001)
+    F = 80e3 * (1.0 + 0.2 * np.sin(2 * np.pi * x / 0.43))
+    run = _abt_run(case, x, np.stack([0.45 * F, 0.55 * F], 1))
+    line = case.replace("traffic", grade=(0.1,), grade_share=(1.0,), climbing_share=1.0)
+    from rackdyn.rom.strength.life import life_from_summaries
+    from rackdyn.rom.strength.summary import summarize
+
+    res = life_from_summaries(line, [summarize(evaluate_point(line, run, curves=sc))],
+                              curves=sc)
+    d = res.damage.set_index(["part", "criterion"])
+    for part in ("pinion", "rack_tooth"):
+        for crit in ("root", "flank"):
+            assert (d.loc[(f"{part}_lamella_2", crit)].damage_per_year
+                    > d.loc[(f"{part}_lamella_1", crit)].damage_per_year)
+    assert "_lamella_2" in res.governing["part"]
+
+
+def test_abt_run_without_disc_forces_is_refused(abt):
+    case, sc = abt
+    x = np.linspace(0.3, 0.5, 201)
+    with pytest.raises(ValueError, match="lamella_mesh_force"):
+        evaluate_point(case, _synthetic_run(x, np.full(x.size, 1e4), np.zeros(x.size)),
+                       curves=sc)

@@ -135,13 +135,15 @@ def test_traffic_missing_from_the_sweep_is_said(small):
 
 
 def test_a_case_the_evaluation_refuses_gets_the_reason_not_a_failure(tmp_path):
-    """Abt's two lamellae: the report's sweeps run without strength, the section says why."""
+    """A helical mesh: the report's sweeps run without strength, the section says why; Abt's
+    lamellae are evaluated disc by disc (no refusal)."""
     from rackdyn.meshes.case import with_overrides
     from rackdyn.validation.strength_report import add_strength_refusal, strength_refusal
 
     assert strength_refusal(default_case()) is None
-    reason = strength_refusal(with_overrides(default_case(), {"rack.system": "abt"}))
-    assert reason is not None and "lamellae = 2" in reason
+    assert strength_refusal(with_overrides(default_case(), {"rack.system": "abt"})) is None
+    reason = strength_refusal(with_overrides(default_case(), {"gear.helix_angle_deg": 10.0}))
+    assert reason is not None and "helix_angle_deg" in reason
     page = _Page(tmp_path)
     add_strength_refusal(page, reason)
-    assert "11. Strength and life" in page.parts[0] and "lamellae = 2" in page.parts[1]
+    assert "11. Strength and life" in page.parts[0] and "helix_angle_deg" in page.parts[1]

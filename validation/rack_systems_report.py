@@ -10,8 +10,11 @@ Each system is the case with its ``[rack]`` and tooth keys replaced by the syste
 seed. Shown: each system's k_m(x) over a support bay and the amplitudes of its pitch orders
 (rackdyn.rom.stiffness.lamellae.pitch_order_amplitudes), the mesh force RMS about the mean and
 the peak over the case's speed sweep at its grade, the Abt discs' load share (the stiffness
-method's over a bay, the run's mean and range), and the case's own rack with typical
-geometric errors (rackdyn.rom.track.rack_errors) against the ideal rack.
+method's over a bay, the run's mean and range), the damage per year of each part with the
+governing lamella named, from the runs at the case's speed (:func:`strength_table`: the
+strength evaluation of rackdyn.rom.strength.life, each Abt disc on its lamella), and the
+case's own rack with typical geometric errors (rackdyn.rom.track.rack_errors) against the
+ideal rack.
 """
 
 from __future__ import annotations
@@ -26,7 +29,8 @@ from rackdyn.rom.analysis.spectra import amplitude_spectrum
 from rackdyn.rom.analysis.statistics import rms_about_mean
 
 __all__ = ["DURATION_S", "SYSTEMS", "TYPICAL_ERRORS", "add_rack_systems_section",
-           "error_comparison", "speed_sweep", "system_case", "system_stiffness"]
+           "error_comparison", "speed_sweep", "strength_table", "system_case",
+           "system_stiffness"]
 
 #: (label, [rack] system, lamellae) of the compared systems.
 SYSTEMS = (("Strub", "strub", 1), ("Riggenbach", "riggenbach", 1), ("Abt-2", "abt", 2),
@@ -96,10 +100,11 @@ def _force_figures(result) -> dict:
     return out
 
 
-def speed_sweep(case: Case, speeds=None, duration: float = DURATION_S):
+def speed_sweep(case: Case, speeds=None, duration: float = DURATION_S, evaluate=None):
     """Mesh force figures of every system of :data:`SYSTEMS` over ``speeds`` [m/s] (default
     the case's sweep) at the case's grade: a table indexed by (system, speed_kmh), the
-    curves {label: LamellaCurves} and the systems' cases."""
+    curves {label: LamellaCurves} and the systems' cases. ``evaluate(label, case, speed,
+    result)``, if given, is called with every run (e.g. :func:`strength_table`'s collector)."""
     speeds = case.operation.speed_sweep if speeds is None else speeds
     rows, curves, cases = [], {}, {}
     for label, system, n in SYSTEMS:
@@ -108,8 +113,41 @@ def speed_sweep(case: Case, speeds=None, duration: float = DURATION_S):
         cases[label] = (c, stiffness)
         for v, r in zip(speeds, _runs(c, stiffness, speeds, duration), strict=True):
             rows.append({"system": label, "speed_kmh": round(3.6 * v, 6), **_force_figures(r)})
+            if evaluate is not None:
+                evaluate(label, c, v, r)
     table = pd.DataFrame(rows).set_index(["system", "speed_kmh"])
     return table, curves, cases
+
+
+def strength_table(runs) -> pd.DataFrame:
+    """Damage per year of each part of each system from one run each.
+
+    ``runs``: {label: (system case, SimulationResult)} at one grade and speed. Each run is
+    evaluated (rackdyn.rom.strength.life.evaluate_point; an Abt rack disc by disc, each on its
+    lamella) and read as the case's traffic on a line all at the run's grade, every passage
+    climbing (rackdyn.rom.strength.life.life_from_summaries). Per system and part (Abt: each
+    pinion disc and each lamella's teeth) the largest damage per year [1/year] over its
+    criteria, with the criterion, and ``governs`` on the system's part with the shortest life.
+    """
+    from rackdyn.rom.strength.life import evaluate_point, life_from_summaries, strength_curves
+    from rackdyn.rom.strength.summary import summarize
+
+    rows = []
+    for label, (c, r) in runs.items():
+        grade = float(r.metadata.get("grade", c.operation.grade))
+        line = c.replace("traffic", grade=(grade,), grade_share=(1.0,), climbing_share=1.0)
+        sc = strength_curves(line)
+        res = life_from_summaries(line, [summarize(evaluate_point(line, r, curves=sc))],
+                                  curves=sc)
+        d = res.damage
+        for part in dict.fromkeys(d.part):
+            sub = d[d.part == part]
+            k = sub.damage_per_year.idxmax()
+            rows.append({"system": label, "part": part, "criterion": sub.criterion[k],
+                         "damage_per_year": float(sub.damage_per_year[k]),
+                         "life_years": float(sub.life_years[k]),
+                         "governs": bool(d.governs[k])})
+    return pd.DataFrame(rows)
 
 
 def error_comparison(case: Case, stiffness, duration: float = 4.0):
@@ -137,7 +175,15 @@ def add_rack_systems_section(page, case: Case, speeds=None,
            f"{op.grade * 1e3:g} permille, each rack from its preset (docs/guide/rack_systems.md)"
            f"; the lumped track, the analytical stiffness (one mesh per lamella for Abt), "
            f"{duration:g} s per run.")
-    table, curves, cases = speed_sweep(case, speeds, duration)
+    at_speed = {}
+    sweep_speeds = case.operation.speed_sweep if speeds is None else speeds
+    near = min(sweep_speeds, key=lambda v: abs(v - op.speed))  # the strength table's speed
+
+    def keep(label, c, v, r):
+        if v == near:
+            at_speed[label] = (c, r)
+
+    table, curves, cases = speed_sweep(case, speeds, duration, evaluate=keep)
 
     fig, axes = plt.subplots(1, 2, figsize=(12, 3.6))
     orders = np.arange(1, 7)
@@ -190,6 +236,31 @@ def add_rack_systems_section(page, case: Case, speeds=None,
     page.figure(fig, "rack_systems_load_share", "Each disc's share of its pinion's load over "
                 "a bay (analytical, rigid discs): each disc's share fluctuates more than the "
                 "total stiffness does.")
+
+    from rackdyn.rom.strength.life import check_strength
+
+    try:
+        check_strength(case)
+        refused = None
+    except ValueError as exc:
+        refused = str(exc)
+    if refused is None and at_speed:
+        st = strength_table(at_speed)
+        page.table(st.set_index(["system", "part"]), "rack_systems_strength",
+                   f"Damage per year [1/year] and life [years] of each part per system at "
+                   f"{near * 3.6:g} km/h and {op.grade * 1e3:g} permille (the runs above, "
+                   f"{duration:g} s each), the case's passages on a line all at that grade, "
+                   f"all climbing: Abt per pinion disc and per lamella")
+        words = []
+        for system, sub in st.groupby("system", sort=False):
+            g = sub[sub.governs]
+            if not g.empty:
+                g = g.iloc[0]
+                words.append(f"{system}: {g.part} ({g.criterion}), {g.damage_per_year:.3g} "
+                             "per year")
+        page.p("Governing part per system: " + "; ".join(words) + ".")
+    elif refused is not None:
+        page.p(f"No strength table: {refused}.")
 
     label = _case_label(case) or f"{case.rack.system} ({case.rack.lamellae})"
     c0 = case.replace("track", model="lumped")  # the case's own rack, as the file gives it

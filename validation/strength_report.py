@@ -51,15 +51,15 @@ STRESS_WINDOW_S = 0.25
 def strength_refusal(case: Case) -> str | None:
     """Why the strength evaluation cannot run for ``case`` (its refusal in words), or None.
 
-    The ISO factors of the case (rackdyn.rom.strength.tooth_factors.stress_factors) refuse
-    what the evaluation is not written for: more than one lamella, a helical or a
-    contact-ratio-2 mesh. The report then runs its sweeps without it and says why
+    The ISO factors of the case, or of each lamella of an Abt rack
+    (rackdyn.rom.strength.life.check_strength), refuse what the evaluation is not written
+    for: a helical or a contact-ratio-2 mesh. The report then runs its sweeps without it and says why
     (:func:`add_strength_refusal`).
     """
-    from rackdyn.rom.strength.tooth_factors import stress_factors
+    from rackdyn.rom.strength.life import check_strength
 
     try:
-        stress_factors(case)
+        check_strength(case)
     except ValueError as exc:
         return str(exc)
     return None

@@ -391,9 +391,9 @@ def cmd_life(args) -> int:
     case = load_case(args.case)
     if args.traffic is not None:
         case = load_traffic(case, args.traffic)
-    from rackdyn.rom.strength.tooth_factors import stress_factors
+    from rackdyn.rom.strength.life import check_strength
 
-    stress_factors(case)  # refuse what the evaluation is not written for, before any work
+    check_strength(case)  # refuse what the evaluation is not written for, before any work
     from rackdyn.rom.strength.traffic import traffic_weights
 
     directions = traffic_weights(case.traffic).directions()

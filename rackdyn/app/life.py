@@ -129,12 +129,11 @@ def run_life(case: Case, out_dir, method: str = "analytical", *, duration=None, 
     -------
     rackdyn.rom.strength.life.LifeResult
     """
-    from rackdyn.rom.strength.life import life_from_summaries, strength_curves
-    from rackdyn.rom.strength.tooth_factors import stress_factors
+    from rackdyn.rom.strength.life import check_strength, life_from_summaries, strength_curves
     from rackdyn.rom.strength.traffic import traffic_weights
 
     weights = traffic_weights(case.traffic)  # a hand-made case is checked before any work
-    stress_factors(case)  # and what the evaluation is not written for (Abt lamellae)
+    check_strength(case)  # and what the evaluation is not written for
     out = Path(out_dir)
     summaries = {}
     for direction in weights.directions():

@@ -83,14 +83,27 @@ from .tooth_load import Engagements, engagements, signed_teeth
 from .traffic import match_grade, traffic_weights
 
 __all__ = ["Criterion", "PinionStrength", "PointStrength", "LifeResult", "strength_curves",
+           "LamellaStrength", "base_part", "lamella_part", "check_strength",
            "evaluate_point", "stress_histories", "HISTORY_VARIABLES", "life",
            "life_from_summaries", "factor_table"]
 
 MPA = 1e6
 
+
+def lamella_part(part: str, lamella: int | None) -> str:
+    """The part's name for lamella ``lamella`` (1-based) of an Abt rack: "pinion_lamella_2"
+    (the pinion disc on lamella 2), "rack_tooth_lamella_2"; the part itself for None."""
+    return part if lamella is None else f"{part}_lamella_{lamella}"
+
+
+def base_part(part: str) -> str:
+    """"pinion", "rack_tooth" or "rack_fastener" of a part name (:func:`lamella_part`)."""
+    return part.split("_lamella_")[0]
+
 #: The variables of a run's histories :func:`evaluate_point` reads (the fasteners' on the
 #: flexible track only; rackdyn.rom.dynamics.channels.VARIABLES names).
-HISTORY_VARIABLES = ("mesh_force", "reverse_flank_force", "pinion_rack_position",
+HISTORY_VARIABLES = ("mesh_force", "reverse_flank_force", "lamella_mesh_force",
+                     "pinion_rack_position",
                      "rack_fastener_vertical_force", "rack_fastener_longitudinal_force")
 
 
@@ -175,24 +188,84 @@ class PointStrength:
 
 
 @dataclass(frozen=True)
+class LamellaStrength:
+    """One lamella of an Abt rack and its pinion disc, as the evaluation needs it.
+
+    index : 1-based lamella number (the histories' ``lamella`` label)
+    offset : m -- track x of the lamella's segment start: a pinion at X stands at X - offset
+        on it (:func:`rackdyn.meshes.rack_systems.lamella_case`)
+    geometry : its one-lamella PinionRackGeometry; factors : its StressFactors (face width
+        the lamella's thickness); load_shares : its StiffnessCurve (analytical, one bay)
+    """
+
+    index: int
+    offset: float
+    geometry: object
+    factors: StressFactors
+    load_shares: object
+
+
+@dataclass(frozen=True)
 class StrengthCurves:
-    """The case's factors, S-N curves and static data (what every point needs once)."""
+    """The case's factors, S-N curves and static data (what every point needs once).
+
+    ``lamellae``: for a rack of several lamellae, one :class:`LamellaStrength` each (then
+    ``factors`` and ``load_shares`` are the first lamella's); empty for one lamella."""
 
     factors: StressFactors
     curves: dict
     limits: dict
     load_shares: object
     iso: dict = field(default_factory=dict)
+    lamellae: tuple = ()
+
+
+def _lamella_strength(case) -> tuple:
+    """:class:`LamellaStrength` of every lamella of a multi-lamella rack (empty for one)."""
+    if getattr(case.rack, "lamellae", 1) == 1:
+        return ()
+    import warnings
+
+    from rackdyn.fem.methods import stiffness_curve
+    from rackdyn.meshes.rack_systems import lamella_cases
+
+    out = []
+    for lc in lamella_cases(case):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # Sainsot's range warning: the shares barely move
+            curve = stiffness_curve(lc.case, "analytical", "bay")
+        out.append(LamellaStrength(lc.index + 1, lc.offset, pinion_rack_geometry(lc.case),
+                                   stress_factors(lc.case), curve))
+    return tuple(out)
+
+
+def check_strength(case) -> None:
+    """Refuse (ValueError) what the evaluation is not written for, before any work: the ISO
+    factors of the case, or of each lamella of an Abt rack
+    (:func:`rackdyn.rom.strength.tooth_factors.stress_factors`)."""
+    if getattr(case.rack, "lamellae", 1) == 1:
+        stress_factors(case)
+        return
+    from rackdyn.meshes.rack_systems import lamella_cases
+
+    for lc in lamella_cases(case):
+        try:
+            stress_factors(lc.case)
+        except ValueError as exc:
+            raise ValueError(f"lamella {lc.index + 1}: {exc}") from None
 
 
 def strength_curves(case, curve=None) -> StrengthCurves:
     """Factors, material S-N curves and the load-share curve of a case (computed once).
 
     ``curve``: the StiffnessCurve whose load sharing splits the mesh force (None: the
-    analytical method's over one bay, :func:`rackdyn.fem.methods.stiffness_curve`).
+    analytical method's over one bay, :func:`rackdyn.fem.methods.stiffness_curve`). A rack of
+    several lamellae: each lamella's factors and analytical load sharing
+    (:class:`LamellaStrength`; ``curve`` is not used).
     """
     st, g = case.strength, case.gear
-    factors = stress_factors(case)
+    lamellae = _lamella_strength(case)
+    factors = lamellae[0].factors if lamellae else stress_factors(case)
     p_lim = material_limits(st.pinion_material_class, st.pinion_material_quality,
                             st.pinion_surface_hardness,
                             "[strength] pinion_material_class / _quality / _surface_hardness_HV")
@@ -211,6 +284,12 @@ def strength_curves(case, curve=None) -> StrengthCurves:
             st.rack_fastener_bolt_tension_category),
         ("rack_fastener", "shear"): bolt_shear_sn_curve(st.rack_fastener_bolt_shear_category),
     }
+    if lamellae:
+        curve = lamellae[0].load_shares
+        for lam in lamellae:  # the same material curves under each lamella's part names
+            for part in ("pinion", "rack_tooth"):
+                for crit in ("root", "flank"):
+                    curves[(lamella_part(part, lam.index), crit)] = curves[(part, crit)]
     if curve is None:
         import warnings
 
@@ -223,7 +302,7 @@ def strength_curves(case, curve=None) -> StrengthCurves:
 
     iso = iso_stiffness_for_case(case)
     return StrengthCurves(factors, curves, {"pinion": p_lim, "rack_tooth": r_lim}, curve,
-                          {"stiffness": iso})
+                          {"stiffness": iso}, lamellae)
 
 
 def _channel(histories, variable: str, j: int) -> np.ndarray:
@@ -235,7 +314,8 @@ def _channel(histories, variable: str, j: int) -> np.ndarray:
     return np.asarray(histories[variable].sel(pinion=j).values, dtype=float)
 
 
-def _gear_criteria(eng: Engagements, sc: StrengthCurves) -> list[Criterion]:
+def _gear_criteria(eng: Engagements, sc: StrengthCurves, factors: StressFactors | None = None,
+                   lamella: int | None = None) -> list[Criterion]:
     """Root and flank criteria of the pinion and the rack tooth from one pinion's engagements.
 
     The root stresses of both bodies are multiples of the tooth force, the flank stresses of
@@ -245,7 +325,7 @@ def _gear_criteria(eng: Engagements, sc: StrengthCurves) -> list[Criterion]:
     from .cycles import Cycles
 
     out = []
-    f = sc.factors
+    f = sc.factors if factors is None else factors
     for crit, transform, per in (
             ("root", lambda x: x, lambda bf: bf.root_stress_per_force),
             ("flank", lambda x: np.sqrt(np.maximum(x, 0.0)),
@@ -256,6 +336,7 @@ def _gear_criteria(eng: Engagements, sc: StrengthCurves) -> list[Criterion]:
             k = per(f.body(body))
             scaled = Cycles(cyc.range * k, cyc.mean * k, cyc.count, cyc.start)
             curve = sc.curves[(part, crit)]
+            name = lamella_part(part, lamella)
             pdmg = pulse_damage(base * k, eng.pulse, eng.count, curve, cycles=scaled)
             if part == "pinion":  # every engagement's damage to its pinion tooth
                 unit = np.bincount(eng.pinion_tooth, weights=pdmg.damage, minlength=eng.teeth)
@@ -264,7 +345,7 @@ def _gear_criteria(eng: Engagements, sc: StrengthCurves) -> list[Criterion]:
                 complete, units = np.ones(eng.teeth, bool), eng.teeth
             else:
                 unit, peaks, complete, units = pdmg.damage, pdmg.peak, eng.complete, eng.count
-            out.append(Criterion(part, crit, unit, complete, float(pdmg.peak.max(initial=0.0)),
+            out.append(Criterion(name, crit, unit, complete, float(pdmg.peak.max(initial=0.0)),
                                  peaks, scaled.range, scaled.count, max(units, 1), curve))
     return out
 
@@ -298,6 +379,29 @@ def _signed_gear_criteria(geo, position, working, reverse, sc: StrengthCurves
             out.append(Criterion(part, crit, ud.damage, complete,
                                  float(ud.peak.max(initial=0.0)), ud.peak, ud.stress,
                                  ud.count, max(len(seqs), 1), curve))
+    return out
+
+
+def _lamella_criteria(hist, j: int, position, reverse, sc: StrengthCurves) -> list[Criterion]:
+    """Root and flank criteria of every pinion disc and its lamella (Abt): the disc's own
+    working-flank force (``lamella_mesh_force`` at pinion j, lamella l), its position on the
+    lamella (x - offset: the lamella's phase), the lamella's factors (face width its
+    thickness) and load sharing; parts named by :func:`lamella_part`."""
+    if "lamella_mesh_force" not in hist:
+        raise ValueError("the histories have no variable 'lamella_mesh_force': a rack of "
+                         "several lamellae needs each disc's mesh force (the loop records it "
+                         "with one mesh per lamella)")
+    if np.any(reverse > 0.0):
+        raise ValueError("the reverse flank carries load in this run of an Abt rack, and its "
+                         "force is recorded per pinion, not per disc: the evaluation of a rack "
+                         "of several lamellae is written for runs on the working flank")
+    out = []
+    for lam in sc.lamellae:
+        ca = math.cos(lam.geometry.pressure_angle)
+        f_l = np.asarray(hist["lamella_mesh_force"].sel(pinion=j, lamella=lam.index).values,
+                         dtype=float)
+        eng = engagements(lam.geometry, position - lam.offset, f_l * ca, lam.load_shares)
+        out += _gear_criteria(eng, sc, lam.factors, lam.index)
     return out
 
 
@@ -405,7 +509,9 @@ def evaluate_point(case, result, *, curves: StrengthCurves | None = None,
         dyn = simulated_dynamic_factor(math.copysign(1.0, quasi_static) * net,
                                        abs(quasi_static))
         kv = _iso_kv(case, sc, speed, abs(quasi_static) * ca)
-        if np.any(reverse > 0.0):  # teeth bent both ways: each tooth's signed history
+        if sc.lamellae:  # Abt: each disc on its lamella, its own force, phase and width
+            gear = _lamella_criteria(hist, j, position, reverse, sc)
+        elif np.any(reverse > 0.0):  # teeth bent both ways: each tooth's signed history
             gear = _signed_gear_criteria(geo, position, force * ca, reverse * ca, sc)
         else:
             gear = _gear_criteria(engagements(geo, position, force * ca, sc.load_shares), sc)
@@ -601,7 +707,7 @@ def life_from_summaries(case, climbing: Sequence[PointSummary],
         for direction in weights.directions():
             share = weights.share(direction)
             pts = by_dir[direction]
-            if part == "pinion":  # travels the line: per tooth, share-weighted over grades
+            if base_part(part) == "pinion":  # travels the line: per tooth, share-weighted
                 per_pin = []
                 for j in pinions:
                     acc = 0.0
@@ -632,7 +738,7 @@ def life_from_summaries(case, climbing: Sequence[PointSummary],
                     vals.append(d)
                     per_year_grade[g_i] += weights.passages_per_year * share * d
                 per_pass[direction] = max(vals) if vals else 0.0
-        if part == "pinion":
+        if base_part(part) == "pinion":
             d_year = max(float(np.max(v)) for v in tooth_year)
         else:
             g_best = int(np.argmax(per_year_grade))

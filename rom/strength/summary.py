@@ -178,7 +178,8 @@ def summarize(p) -> PointSummary:
             r, n = cycle_classes(c.ranges, c.counts)
             crit.append(CriterionSummary(
                 pin.index, c.part, c.criterion,
-                np.asarray(c.unit_damage, float) if c.part == "pinion" else np.zeros(0),
+                np.asarray(c.unit_damage, float) if c.part.startswith("pinion")
+                else np.zeros(0),
                 c.mean_damage, c.max_damage, float(c.peak), int(c.units), r, n))
     return PointSummary(p.grade, p.speed, p.direction, p.duration, p.distance, p.source,
                         tuple(pin.index for pin in p.pinions), tuple(prow), tuple(srow),
