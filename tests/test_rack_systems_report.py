@@ -72,6 +72,22 @@ def test_section_statics_and_errors(section):
                                                                      "mesh_force_rms_kN"]
 
 
+def test_section_strength_per_system_and_lamella(section):
+    """The damage table: a row per part of each system, Abt per disc and per lamella, one
+    governing part per system."""
+    page, out = section
+    st = pd.read_csv(out / "tables" / "rack_systems_strength.csv")
+    assert set(st.system) == {"Strub", "Riggenbach", "Abt-2", "Abt-3"}
+    parts = {s: set(sub.part) for s, sub in st.groupby("system")}
+    assert parts["Strub"] == {"pinion", "rack_tooth"}  # the lumped track: no fasteners
+    assert parts["Abt-3"] == {f"{p}_lamella_{j}" for p in ("pinion", "rack_tooth")
+                              for j in (1, 2, 3)}
+    assert st.groupby("system").governs.sum().eq(1).all()
+    assert (st.damage_per_year >= 0).all()
+    text = "".join(page.parts)
+    assert "Governing part per system" in text and "Abt-2: " in text
+
+
 def test_report_option():
     from rackdyn.app.cli import build_parser
 
