@@ -46,6 +46,8 @@ def test_spur_and_rack_forms():
     assert zone_factor(a, a) == pytest.approx(2 / math.sqrt(math.sin(2 * a)), rel=1e-12)
     assert contact_ratio_factor(1.585) == pytest.approx(math.sqrt((4 - 1.585) / 3), rel=1e-12)
     assert helix_factor_flank(0.0) == 1.0
+    # 1 / sqrt(cos 15 deg) = 1 / sqrt(0.9659258) = 1.0174852, by hand (ISO 6336-2:2019 clause 9)
+    assert helix_factor_flank(math.radians(15.0)) == pytest.approx(1.0174852, rel=1e-7)
     assert single_pair_factor_rack(0.08, 0.1) == 1.0
     assert single_pair_factor_rack(0.09, 0.04) == pytest.approx(1.5)
     with pytest.raises(ValueError, match="base circle"):

@@ -215,3 +215,20 @@ def test_default_pinion_stress_correction_from_the_generated_tooth():
     assert s_fn / (2 * rho_f) == pytest.approx(2.0334, abs=1e-4)
     # measured 2.2e-6 (rho_F's finite differences and the hand value's six digits)
     assert f.Y_S == pytest.approx(1.90689, rel=1e-5)
+
+
+def test_rim_and_deep_tooth_factor_ranges_by_hand():
+    """ISO 6336-3:2019 8.2 and 8.3, the limits of their ranges worked by hand: Y_B's formula
+    meets 1 at s_R / h_t = 1.2 (1.6 ln(2.242 / 1.2) = 1.00006) and holds above 0.5; Y_DT =
+    -0.666 eps + 2.366 between 2.05 and 2.5 (0.98072 at 2.08, 0.701 at 2.5), 0.7 above."""
+    assert 1.6 * math.log(2.242 / 1.2) == pytest.approx(1.0, abs=1e-4)
+    assert rim_thickness_factor(1.25, 1.0) == 1.0
+    assert rim_thickness_factor(1.1, 1.0) == pytest.approx(1.139293, rel=1e-6)  # by hand
+    assert rim_thickness_factor(0.52, 1.0) == pytest.approx(2.338072, rel=1e-6)
+    with pytest.raises(ValueError, match="0.5"):
+        rim_thickness_factor(0.48, 1.0)
+    assert deep_tooth_factor(2.04, 4) == 1.0
+    assert deep_tooth_factor(2.08, 4) == pytest.approx(0.98072, rel=1e-12)
+    assert deep_tooth_factor(2.45, 4) == pytest.approx(0.7343, rel=1e-12)
+    assert deep_tooth_factor(2.55, 4) == 0.7
+    assert deep_tooth_factor(2.2, 5) == 1.0  # coarser than grade 4
