@@ -346,3 +346,29 @@ def test_abt_run_without_disc_forces_is_refused(abt):
     with pytest.raises(ValueError, match="lamella_mesh_force"):
         evaluate_point(case, _synthetic_run(x, np.full(x.size, 1e4), np.zeros(x.size)),
                        curves=sc)
+
+
+def test_abt_lamella_is_its_own_pair_in_its_own_frame(abt):
+    """Lamella 2 of the Abt rack (teeth half a pitch ahead) under a force that varies along
+    the rack gives the damage of its one-lamella case (rackdyn.meshes.rack_systems.
+    lamella_case: thickness t, its frame x' = x - e) run at x' with the same force: the
+    lamella's phase is where its teeth stand, not the first lamella's."""
+    from rackdyn.meshes.rack_systems import lamella_case
+
+    case, sc = abt
+    x = np.linspace(0.3, 2.7, 24001)
+    F = 50e3 * (1.0 + 0.5 * np.sin(2 * np.pi * x / (2 * case.gear.pitch)))  # two pitches
+    abt_point = evaluate_point(case, _abt_run(case, x, np.stack([F, F], 1)), curves=sc)
+    for lam in (1, 2):
+        lc = lamella_case(case, lam - 1)
+        one = evaluate_point(lc.case, _synthetic_run(x - lc.offset, F, np.zeros(x.size)))
+        for part in ("pinion", "rack_tooth"):
+            a = abt_point.pinions[0].criterion(f"{part}_lamella_{lam}", "root")
+            b = one.pinions[0].criterion(part, "root")
+            assert a.peak == pytest.approx(b.peak, rel=1e-12)
+            assert a.unit_damage.sum() == pytest.approx(b.unit_damage.sum(), rel=1e-12)
+    # the two lamellae differ: the force's two-pitch wave meets their teeth at other phases
+    assert abt_point.pinions[0].criterion("rack_tooth_lamella_1", "root").unit_damage.sum() \
+        != pytest.approx(
+        abt_point.pinions[0].criterion("rack_tooth_lamella_2", "root").unit_damage.sum(),
+        rel=1e-3)

@@ -56,3 +56,28 @@ def test_pulse_sequence_layout():
     assert list(ids) == [3, 7]
     assert list(seq) == [0.0, 1.0, 2.0, 0.0, 5.0, 3.0, 0.0]
     assert list(lab) == [-1, 0, 0, -1, 1, 1, -1]
+
+
+def test_reverse_flank_teeth_sit_in_the_tooth_space_of_the_contact():
+    """Where a reverse-flank contact lies (the working flank's at -x, mirrored): on the
+    downhill flank of rack tooth j, so between the centre j p of the tooth space it faces and
+    the tooth's centre (j + 1/2) p (rack tooth k centred at (k + 1/2) p); the pinion tooth in
+    that space is the one whose working flank touches rack tooth j - 1 there (label
+    (j - 1) mod z). The working contacts, for comparison: on the uphill flank of k, between
+    (k + 1/2) p and (k + 1) p, pinion tooth k mod z in the space centred at (k + 1) p."""
+    from rackdyn.meshes.geometry import contact_states
+    from rackdyn.rom.strength.tooth_load import reverse_flank_teeth
+
+    geo = pinion_rack_geometry(default_case())
+    p, z = geo.pitch, geo.teeth
+    x = np.linspace(0.0, 3 * p, 301)
+    work = contact_states(geo, x)
+    cx, k = work.contact_x[work.active], work.tooth[work.active]
+    assert np.all(((k + 0.5) * p < cx) & (cx < (k + 1) * p))
+    mirror = contact_states(geo, -x)
+    cx_r = -mirror.contact_x[mirror.active]  # the contact points mirrored back
+    j, pin = reverse_flank_teeth(mirror.tooth[mirror.active], z)
+    assert np.all((j * p < cx_r) & (cx_r < (j + 0.5) * p))
+    space = np.rint(cx_r / p).astype(int)  # the tooth space the pinion tooth stands in
+    assert np.array_equal(space, j)
+    assert np.array_equal(pin, np.mod(space - 1, z))

@@ -24,8 +24,9 @@ evaluated in its worker (rackdyn.rom.strength.life.evaluate_point) and kept as a
    case's damage per year and life, climbs and descents each from their own runs
    (rackdyn.rom.strength.life.life_from_summaries).
 
-The rack system: one lamella (the strength evaluation refuses Abt lamellae, whose histories
-carry one mesh force per pinion, not per disc).
+An Abt rack is evaluated disc by disc (rackdyn.rom.strength.life, parts per lamella); how
+damage moves with the rack system (Strub, Riggenbach, Abt-2, Abt-3) is in the report's "Rack
+systems" section (rackdyn.validation.rack_systems_report.strength_table), from its own runs.
 """
 
 from __future__ import annotations
@@ -245,9 +246,9 @@ def add_strength_section(page, case: Case, entries, reference_histories=None,
            "descent speed: the rack pushes the pinion uphill as in the climb, so they load "
            "the same working flanks, with m g sin(theta) - W instead of + W. Tooth histories "
            "are kept signed (the reverse flank bends a tooth the other way; cycles across "
-           "both flanks are read with ISO 6336-3's mean stress influence factor Y_M). One "
-           "lamella: Abt's multi-lamella racks are refused by the evaluation (the histories "
-           "carry one mesh force per pinion).")
+           "both flanks are read with ISO 6336-3's mean stress influence factor Y_M). An Abt "
+           "rack is evaluated disc by disc, each on its lamella; how damage moves with the "
+           "rack system is in the section \"Rack systems\" (rackdyn report --rack-systems).")
 
     # 1. stresses at the case's operating point
     here = [s for sweep, pt, s in entries if pt.method == first
