@@ -135,3 +135,22 @@ def test_life_refusals_exit_2_naming_the_field(tmp_path, where, text, needle):
     assert proc.returncode == 2, proc.stderr
     assert needle in proc.stderr and "Traceback" not in proc.stderr
     assert not out.exists() or not any(out.rglob("*.csv"))
+
+
+def test_life_of_an_abt_rack_per_disc_and_lamella(tmp_path):
+    """An Abt rack of two lamellae: the runs have one mesh per disc, the damage table a row
+    per disc and per lamella, the governing one named."""
+    case = tmp_path / "abt.toml"
+    case.write_text('[rack]\nsystem = "abt"\n[track]\nmodel = "lumped"\n')
+    traffic = tmp_path / "traffic.toml"
+    traffic.write_text("[traffic]\ngrade_permille = [100.0]\ngrade_share = [1.0]\n"
+                       "climbing_share = 1.0\n")
+    out = tmp_path / "out"
+    assert main(["life", "--case", str(case), "--traffic", str(traffic), "--duration", "0.3",
+                 "--workers", "1", "--out", str(out)]) == 0
+    damage = pd.read_csv(out / "damage.csv")
+    assert set(damage.part) == {"pinion_lamella_1", "pinion_lamella_2",
+                                "rack_tooth_lamella_1", "rack_tooth_lamella_2"}
+    gov = damage[damage.governs].iloc[0]
+    assert "_lamella_" in gov.part
+    assert (out / "notes.txt").read_text().startswith(f"governing: {gov.part}")

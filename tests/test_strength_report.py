@@ -135,13 +135,16 @@ def test_traffic_missing_from_the_sweep_is_said(small):
 
 
 def test_a_case_the_evaluation_refuses_gets_the_reason_not_a_failure(tmp_path):
-    """A helical mesh: the report's sweeps run without strength, the section says why; Abt's
-    lamellae are evaluated disc by disc (no refusal)."""
+    """A helical mesh: the report's sweeps run without strength, the section says why. Abt's
+    lamellae are evaluated disc by disc where the runs have one mesh per disc (rackdyn life,
+    the rack systems section), not in the report's sweeps of the total stiffness."""
     from rackdyn.meshes.case import with_overrides
     from rackdyn.validation.strength_report import add_strength_refusal, strength_refusal
 
     assert strength_refusal(default_case()) is None
-    assert strength_refusal(with_overrides(default_case(), {"rack.system": "abt"})) is None
+    abt = with_overrides(default_case(), {"rack.system": "abt"})
+    assert "lamellae = 2" in strength_refusal(abt)
+    assert strength_refusal(abt, sweep_discs=True) is None
     reason = strength_refusal(with_overrides(default_case(), {"gear.helix_angle_deg": 10.0}))
     assert reason is not None and "helix_angle_deg" in reason
     page = _Page(tmp_path)

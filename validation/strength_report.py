@@ -49,13 +49,16 @@ PARTS = (("pinion", "pinion"), ("rack_tooth", "rack tooth"),
 STRESS_WINDOW_S = 0.25
 
 
-def strength_refusal(case: Case) -> str | None:
+def strength_refusal(case: Case, sweep_discs: bool = False) -> str | None:
     """Why the strength evaluation cannot run for ``case`` (its refusal in words), or None.
 
     The ISO factors of the case, or of each lamella of an Abt rack
     (rackdyn.rom.strength.life.check_strength), refuse what the evaluation is not written
-    for: a helical or a contact-ratio-2 mesh. The report then runs its sweeps without it and says why
-    (:func:`add_strength_refusal`).
+    for: a helical or a contact-ratio-2 mesh. An Abt rack is evaluated disc by disc, which
+    needs each disc's mesh force: the report's sweeps run the pinion's total stiffness (one
+    mesh per pinion), so for them (``sweep_discs`` False) an Abt rack is refused too, and its
+    strength is in the section "Rack systems" (one mesh per lamella). The report then runs its
+    sweeps without the evaluation and says why (:func:`add_strength_refusal`).
     """
     from rackdyn.rom.strength.life import check_strength
 
@@ -63,6 +66,10 @@ def strength_refusal(case: Case) -> str | None:
         check_strength(case)
     except ValueError as exc:
         return str(exc)
+    if case.rack.lamellae > 1 and not sweep_discs:
+        return (f"[rack] lamellae = {case.rack.lamellae}: the report's sweeps run each "
+                "pinion's total mesh stiffness, not one mesh per disc; the damage of each "
+                "disc and lamella is in the section \"Rack systems\" and from rackdyn life")
     return None
 
 

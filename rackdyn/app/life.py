@@ -22,7 +22,9 @@ evaluated in its worker and kept as a life summary; the summaries are added up w
 ``notes.txt``             the governing part, where ISO is used outside its range
 ========================  ============================================================
 
-The descents are simulated like the climbs (same duration and seed): they cost as much again
+A rack of several lamellae (Abt) runs one mesh per disc (:func:`disc_stiffness`), so each
+disc's force is recorded and evaluated on its lamella. The descents are simulated like the
+climbs (same duration and seed): they cost as much again
 (``benchmarks/bench_life.py`` measures both). The tables are written as one group
 (:func:`rackdyn.meshes.files.deferred_writes`): all of them or none.
 """
@@ -37,7 +39,8 @@ from pathlib import Path
 from rackdyn.meshes.case import Case, CaseError, parse_case
 from rackdyn.meshes.files import atomic_write_text, deferred_writes
 
-__all__ = ["LIFE_TABLES", "SWEEP_DIRS", "REPORT_DESCENT_DURATION_S", "load_traffic",
+__all__ = ["LIFE_TABLES", "SWEEP_DIRS", "REPORT_DESCENT_DURATION_S", "disc_stiffness",
+           "load_traffic",
            "run_direction", "run_life", "traffic_points", "write_life_tables"]
 
 #: The tables :func:`run_life` writes (CSV), by LifeResult attribute.
@@ -93,6 +96,25 @@ SWEEP_DIRS = {"climb": "sweep", "descent": "sweep_descent"}
 REPORT_DESCENT_DURATION_S = 4.0
 
 
+def disc_stiffness(case: Case, method: str, progress: bool = True):
+    """The dynamics' stiffness for the life runs of a rack of several lamellae: one mesh per
+    disc (rackdyn.rom.contact.lamella_mesh.lamella_stiffness of the method's lamella curves,
+    rackdyn.fem.lamellae.lamella_curves), so that each disc's force is recorded; None for one
+    lamella (the sweep's own series of the method)."""
+    if case.rack.lamellae == 1:
+        return None
+    import warnings
+
+    from rackdyn.fem.lamellae import lamella_curves
+    from rackdyn.rom.contact.lamella_mesh import lamella_stiffness
+    from rackdyn.rom.stiffness.lamellae import lamella_series
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # Sainsot's range: rackdyn stiffness reports it
+        curves = lamella_curves(case, method, progress=progress)
+    return lamella_stiffness(lamella_series(curves, case), case)
+
+
 def run_direction(case: Case, out_dir, method: str, direction: str, *, stiffness=None,
                   duration=None, seed=None, workers: int | None = None, fresh: bool = False,
                   progress: bool = True, max_memory: float | None = None) -> list:
@@ -136,10 +158,12 @@ def run_life(case: Case, out_dir, method: str = "analytical", *, duration=None, 
     check_strength(case)  # and what the evaluation is not written for
     out = Path(out_dir)
     summaries = {}
+    stiffness = disc_stiffness(case, method, progress)
     for direction in weights.directions():
         summaries[direction] = run_direction(
-            case, out / SWEEP_DIRS[direction], method, direction, duration=duration, seed=seed,
-            workers=workers, fresh=fresh, progress=progress, max_memory=max_memory)
+            case, out / SWEEP_DIRS[direction], method, direction, stiffness=stiffness,
+            duration=duration, seed=seed, workers=workers, fresh=fresh, progress=progress,
+            max_memory=max_memory)
     res = life_from_summaries(case, summaries.get("climb", []), summaries.get("descent", []),
                               curves=strength_curves(case))
     write_life_tables(res, out)
