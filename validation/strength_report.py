@@ -255,7 +255,8 @@ def add_strength_section(page, case: Case, entries, reference_histories=None,
            "are kept signed (the reverse flank bends a tooth the other way; cycles across "
            "both flanks are read with ISO 6336-3's mean stress influence factor Y_M). An Abt "
            "rack is evaluated disc by disc, each on its lamella; how damage moves with the "
-           "rack system is in the section \"Rack systems\" (rackdyn report --rack-systems).")
+           "rack system (Strub, Riggenbach, Abt) is compared where the report compares the "
+           "rack systems (rackdyn report --rack-systems).")
 
     # 1. stresses at the case's operating point
     here = [s for sweep, pt, s in entries if pt.method == first
