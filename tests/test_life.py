@@ -372,3 +372,17 @@ def test_abt_lamella_is_its_own_pair_in_its_own_frame(abt):
         != pytest.approx(
         abt_point.pinions[0].criterion("rack_tooth_lamella_2", "root").unit_damage.sum(),
         rel=1e-3)
+
+
+@pytest.mark.slow
+def test_descent_pushes_the_fasteners_the_same_way_as_the_climb():
+    """The rack pushes the pinion uphill in both (F = m g s -/+ W > 0), so the pinion pushes
+    the rack downhill and its fasteners' longitudinal force (positive forward, uphill) is
+    negative on average in the braked descent as in the climb: not reversed."""
+    case = default_case()
+    for mode, speed in (("climb", 30 / 3.6), ("descent", 25 / 3.6)):
+        c = case.replace("braking", mode=mode, event="none")
+        h = simulate(c, 9e8, grade=0.25, speed=speed, duration=1.0, progress=False).histories
+        fx = h["rack_fastener_longitudinal_force"].mean("time").values
+        # measured -5.1 kN (climb) and -4.8 / -5.3 kN (descent) per pinion's nearest support
+        assert np.all(fx < -2e3)
