@@ -62,7 +62,8 @@ DIMENSIONS: dict[str, tuple | None] = {
 
 #: SI unit -> its spelling in a flat channel name.
 UNIT_SUFFIXES = {"N": "N", "N/m": "N_per_m", "m": "m", "rad/s^2": "rad_per_s2", "N m": "N_m",
-                 "m/s^2": "m_per_s2", "m/s": "m_per_s", "Pa": "Pa", "rad/s": "rad_per_s"}
+                 "m/s^2": "m_per_s2", "m/s": "m_per_s", "Pa": "Pa", "rad/s": "rad_per_s",
+                 "rad": "rad"}
 
 
 @dataclass(frozen=True)
@@ -105,6 +106,9 @@ VARIABLES: dict[str, Variable] = {
     "wheel_rail_lateral_displacement": Variable(("wheelset", "side"), "m", "wheel-rail offset"),
     "wheel_longitudinal_force": Variable(("wheelset", "side"), "N", "longitudinal creep force"),
     "wheelset_lateral_displacement": Variable(("wheelset",), "m", "wheelset-track offset"),
+    "wheelset_yaw": Variable(("wheelset",), "rad",
+                             "wheelset yaw to the track tangent (+ left; in a curve the "
+                             "angle of attack)"),
     "wheel_drive_torque": Variable(("wheelset",), "N m",
                                    "drive or brake torque on the wheelset (0: not driven)"),
     "wheelset_rotation_rate": Variable(("wheelset",), "rad/s", "spin rate of the wheelset"),

@@ -312,7 +312,7 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
             time_step: float | None = None, track_class: int | None = None,
             irregularity: bool = True, output_every: int | None = None,
             settling_time: float | None = None, channels=None,
-            max_memory: float | None = None) -> Prepared:
+            max_memory: float | None = None, curve=None) -> Prepared:
     """Assemble, solve the statics and check the step for a batch (arguments of simulate;
     ``channels`` as in :func:`simulate_batch`).
 
@@ -352,7 +352,7 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
     for g in sorted(set(grades)):  # a stop beyond what adhesion and the rack allow
         check_stop(case, g)
     n_lam = int(getattr(k_fast, "count", 1))  # one mesh per lamella: LamellaStiffness
-    systems = [build_system(case, g, v, k0, lamellae=n_lam)
+    systems = [build_system(case, g, v, k0, lamellae=n_lam, curve=curve)
                for g, v in zip(grades, speeds, strict=True)]
     if channels is not None:
         systems = _select_channels(systems, channels)
@@ -469,6 +469,7 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
         # "braking_mode", not "mode": scipy's netCDF writer keeps its own file mode in an
         # attribute of that name, which a global attribute "mode" would overwrite (to_netcdf)
         "braking_mode": case.braking.mode, "braking_event": case.braking.event,
+        "curvature_1_per_m": systems[0].curve.curvature, "cant_rad": systems[0].curve.cant,
     }
     return Prepared(systems, kernel, k_fast, equilibria, limits, offsets, dt, n_steps,
                     n_settle, output_every, settle, duration, seed, cls, bool(irregularity),
@@ -568,7 +569,8 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
                    track_class: int | None = None, irregularity: bool = True,
                    output_every: int | None = None,
                    settling_time: float | None = None,
-                   channels=None, max_memory: float | None = None) -> list[SimulationResult]:
+                   channels=None, max_memory: float | None = None,
+                   curve=None) -> list[SimulationResult]:
     """Simulate several operating points of one case as one batch (leading case axis).
 
     Parameters
@@ -586,6 +588,9 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
         :data:`rackdyn.rom.analysis.indices.INDEX_VARIABLES`, what a sweep's indices read);
         default all. Fewer channels: less recording, smaller histories; the recorded values
         are the same. The flexible track's outputs are always recorded.
+    curve : rackdyn.rom.dynamics.curve.TrackCurve, optional
+        Run every operating point on this constant-radius curve with cant (curvature
+        [1/m], cant [rad]; rackdyn.rom.dynamics.curve); None: straight track.
 
     Returns
     -------
@@ -606,7 +611,7 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
     prep = prepare(case, stiffness, grades, speeds, duration=duration, seed=seed,
                    time_step=time_step, track_class=track_class, irregularity=irregularity,
                    output_every=output_every, settling_time=settling_time,
-                   channels=channels, max_memory=max_memory)
+                   channels=channels, max_memory=max_memory, curve=curve)
     state = np.stack([eq.state for eq in prep.equilibria])
     started, cpu_started = time.perf_counter(), time.process_time()
     show = bool(progress) and prep.n_steps >= PROGRESS_MIN_STEPS

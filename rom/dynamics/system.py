@@ -68,6 +68,12 @@ from rackdyn.meshes.geometry import pinion_rack_geometry
 from rackdyn.rom.contact.mesh_force import mesh_damping, normal_backlash
 from rackdyn.rom.contact.wheel_rail import WheelRailParameters, wheel_rail_parameters
 from rackdyn.rom.dynamics.channels import Channel, channel
+from rackdyn.rom.dynamics.curve import (
+    STRAIGHT,
+    TrackCurve,
+    curve_channel_offsets,
+    curve_forces,
+)
 
 # the layout and the kernel have modules of their own (the static equilibrium uses them without
 # importing this builder, which calls it); their names stay importable from here
@@ -185,6 +191,7 @@ class CoupledSystem:
     statics: DriveStatics | None = None
     backlash: float = math.inf
     reference_lift: np.ndarray | None = field(default=None, repr=False)
+    curve: TrackCurve = STRAIGHT
 
     @property
     def variable_speed(self) -> bool:
@@ -252,7 +259,7 @@ def _check_speed_grade(grade: float, speed: float) -> None:
 
 def build_system(case: Case, grade: float, speed: float, mesh_k0: float,
                  lamellae: int = 1, *, backlash: float | None = None,
-                 lift=None) -> CoupledSystem:
+                 lift=None, curve: TrackCurve | None = None) -> CoupledSystem:
     """Assemble the coupled system of a case at one operating point.
 
     The case's ``[braking]`` mode and event set the travel direction, the reference motion
@@ -282,6 +289,11 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float,
         dz_ref [m] (CoupledSystem.reference_lift); default: solved on the lumped track
         (rackdyn.rom.dynamics.equilibrium.reference_lift, cached per case; the flexible
         track's run replaces it with its own, rackdyn.rom.dynamics.simulate).
+    curve : rackdyn.rom.dynamics.curve.TrackCurve, optional
+        A constant-radius curve with cant (curvature [1/m], cant [rad]) in the track-following
+        frame: its constant forces join F_0 and its creepage and rack-offset terms the
+        constant channel offsets (rackdyn.rom.dynamics.curve). None or straight: the
+        straight-track system, unchanged.
 
     Returns
     -------
@@ -325,6 +337,9 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float,
     resistance = running_resistance(case, veh.total_mass, grade)
     variable = motion[0] != KIND_STEADY
     disp, vel, e_mat, c0, cols = _channels(veh, con, lay, speed, direction, acts, variable)
+    if curve is not None and not curve.straight:  # straight: bit for bit the old system
+        f0[: veh.n_dof] += curve_forces(veh, curve, float(speed))
+        c0 += curve_channel_offsets(veh, con, lay, curve, direction, variable)
     _input_columns(cols, veh, resistance, variable)
     kin = np.vstack([disp.T, vel.T])  # (2n, nq)
 
@@ -349,7 +364,7 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float,
         mesh_k0=float(mesh_k0), relaxation_rate=float(speed) / con.relaxation_length,
         wheel_x=wheel_x, pinion_x=np.array([p.x for p in veh.pinions]),
         direction=direction, motion=motion, actuators=acts, statics=statics,
-        backlash=float(backlash),
+        backlash=float(backlash), curve=STRAIGHT if curve is None else curve,
     )
     o_channels, o_mat, o_off = _outputs(system)
     system = dataclasses.replace(system, output_channels=o_channels, output_matrix=o_mat,
@@ -580,6 +595,8 @@ def _outputs(sys: CoupledSystem) -> tuple[tuple[Channel, ...], np.ndarray, np.nd
         row = 0.5 * (unit(lay.QC.start + lay.LAT.start + 2 * j)
                      + unit(lay.QC.start + lay.LAT.start + 2 * j + 1))
         add("wheelset_lateral_displacement", (j + 1,), row)
+    for j, ws in enumerate(WHEELSETS):  # to its own track tangent (rackdyn.rom.dynamics.curve)
+        add("wheelset_yaw", (j + 1,), unit(lay.X.start + veh.dof(ws, "yaw")))
     # ride accelerations on the car-body floor (case vehicle.floor_height above top of rail)
     lc, floor = veh.bogie_centre_half_distance, sys.case.vehicle.floor_height
     for pos, xp in (("front", lc), ("centre", 0.0), ("rear", -lc)):
