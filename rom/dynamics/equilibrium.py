@@ -163,7 +163,7 @@ def static_equilibrium(system: CoupledSystem, stiffness, offset, *,
     k away from its equilibrium, and settles (the settling time is for that).
     """
     try:
-        return _newton(system, stiffness, offset, start_open)
+        return _solve(system, stiffness, offset, start_open)
     except RuntimeError:
         if not system.layout.n_pinions:
             raise
@@ -171,19 +171,67 @@ def static_equilibrium(system: CoupledSystem, stiffness, offset, *,
         kin = system.kinematics.copy()
         kin[:, lay.MX] = 0.0  # x = x_ref: the offsets alone
         frozen = dataclasses.replace(system, kinematics=kin)
-        eq = _newton(frozen, stiffness, offset, start_open)
+        eq = _solve(frozen, stiffness, offset, start_open)
         return dataclasses.replace(eq, frozen_position=True)
 
 
-def _newton(system: CoupledSystem, stiffness, offset, start_open: bool) -> Equilibrium:
-    """Newton's method of :func:`static_equilibrium` (module docstring)."""
+_CURVE_MIN_STEP = 1.0 / 512.0  # smallest step of the curve's continuation parameter
+
+
+def _solve(system: CoupledSystem, stiffness, offset, start_open: bool) -> Equilibrium:
+    """Newton's method; on a curve (``system.curve``) that does not converge from the
+    straight-track start, continuation in the curve's terms.
+
+    Steady curving with saturated creep and the flange springs is far from the straight-track
+    start (the wheelsets shift by the flange clearance, the creep forces saturate), and Newton
+    from there fails for tight curves. The curve's constant forces and channel offsets
+    (rackdyn.rom.dynamics.curve) are then scaled by alpha from 0 (straight track) to 1, each
+    solution the next one's start; alpha's step doubles after a success and halves after a
+    failure (down to 1/512). The result is the equilibrium of the full curve (alpha = 1),
+    converged to the same tolerance."""
+    try:
+        return _newton(system, stiffness, offset, start_open)
+    except RuntimeError:
+        if system.curve.straight:
+            raise
+    from rackdyn.rom.dynamics.curve import curve_channel_offsets, curve_forces
+
+    veh, lay = system.vehicle, system.layout
+    d_force = np.zeros(lay.n)
+    d_force[: veh.n_dof] = curve_forces(veh, system.curve, system.speed)
+    d_off = curve_channel_offsets(veh, system.contact, lay, system.curve, system.direction,
+                                  system.variable_speed)
+    off = np.asarray(offset, float)
+    done, step, start, last = 0.0, 0.5, None, None
+    while done < 1.0:
+        alpha = min(1.0, done + step)
+        scaled = dataclasses.replace(
+            system, constant_force=system.constant_force - (1.0 - alpha) * d_force)
+        try:
+            eq = _newton(scaled, stiffness, off - (1.0 - alpha) * d_off, start_open, start)
+        except RuntimeError as exc:
+            last = exc
+            step *= 0.5
+            if step < _CURVE_MIN_STEP:
+                raise RuntimeError(f"steady curving: no equilibrium beyond {done:.4g} of the "
+                                   f"curve's terms ({last})") from None
+            continue
+        done, start, step = alpha, eq.state, 2.0 * step
+    return Equilibrium(eq.state, off, eq.iterations, eq.residual)
+
+
+def _newton(system: CoupledSystem, stiffness, offset, start_open: bool,
+            start: np.ndarray | None = None) -> Equilibrium:
+    """Newton's method of :func:`static_equilibrium` (module docstring), from the state row
+    ``start`` if given."""
     lay = system.layout
     off = np.asarray(offset, float)
     where = _unknown_map(system)
     m = where.size
     single = BatchKernel([system], stiffness)
     kernel = BatchKernel([system] * (2 * m + 1), single.stiffness)
-    state = _initial_state(system, single.stiffness, off, start_open)
+    state = (_initial_state(system, single.stiffness, off, start_open) if start is None
+             else np.array(start, float))
     tol = _TOL_RELATIVE * system.contact.reference_load
     scale = np.where(where < lay.V.start, 1e-9, 1e-7)
     scale[where >= lay.FC.start] = 1e-3
