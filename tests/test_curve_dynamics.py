@@ -26,7 +26,7 @@ import pytest
 from rackdyn.meshes.case import default_case
 from rackdyn.rom.constants import GRAVITY
 from rackdyn.rom.contact.mesh_force import tabulate_stiffness
-from rackdyn.rom.dynamics.curve import TrackCurve, chord_coordinates
+from rackdyn.rom.dynamics.curve import TrackCurve
 from rackdyn.rom.dynamics.equilibrium import static_equilibrium
 from rackdyn.rom.dynamics.integrator import integrate
 from rackdyn.rom.dynamics.kernel import BatchKernel
@@ -90,9 +90,11 @@ def sys_out(sys, state):
 
 
 def chord_vector(veh, kappa):
-    """q^c (n_dof,): the chord coordinates on every body's y and yaw."""
+    """q^c (n_dof,): the chord coordinates on every body's y and yaw, by hand: a body centred
+    at x on the car body's chord sits -kappa x^2 / 2 off its own track, yawed -kappa x."""
     q_c = np.zeros(veh.n_dof)
-    y, yaw = chord_coordinates(veh.body_x, kappa)
+    x = np.asarray(veh.body_x, float)
+    y, yaw = -kappa * x * x / 2.0, -kappa * x
     for i in range(len(veh.body_mass)):
         q_c[veh.dof(i, "y")], q_c[veh.dof(i, "yaw")] = y[i], yaw[i]
     return q_c
@@ -191,7 +193,7 @@ def test_free_body_sum_of_lateral_wheel_forces(radius, cant):
     curve = TrackCurve(1.0 / radius, cant)
     sys, eq, out = steady(CASE, curve, speed)
     total = rail_lateral_forces(sys, out).sum()
-    expect = sys.vehicle.total_mass * curve.unbalanced_acceleration(speed)
+    expect = sys.vehicle.total_mass * (GRAVITY * cant - speed**2 / radius)
     assert abs(expect) > 1e3
     assert total == pytest.approx(expect, rel=5e-7)  # measured 1.05e-7 (300 m), 1.3e-13
 
@@ -308,3 +310,21 @@ def test_a_long_run_settles_at_the_steady_curving_equilibrium():
             assert abs(rec[0, -1, k] - target[k]) < tol, name
     k = names.index("flange_force_1_right_N")
     assert rec[0, -1, k] == pytest.approx(target[k], rel=2.7e-3)  # measured 5.5e-4
+
+
+def test_frame_pinion_off_its_bogie_centre_sits_off_the_rack_by_the_versine():
+    """A frame pinion d = 0.5 m ahead of its bogie centre with the rack's lateral channel on:
+    with every body on its own track (q = 0) the compiled kernel's rack offset channel is the
+    versine kappa d^2 / 2 (the rack follows the curve, the frame its tangent; the route's
+    quasi-static chord offset of rackdyn.rom.route.alignment at the bogie centre's tangent)."""
+    case = CASE.replace("rack", lateral_tolerance=0.004).replace("vehicle", pinion_offset=0.5)
+    kappa = 1.0 / 80.0
+    rows = []
+    for curve in (None, TrackCurve(kappa, 0.0)):
+        sys = build_system(case, 0.1, 5.0, 1e9, curve=curve)
+        state = np.zeros((1, sys.layout.size))
+        BatchKernel([sys], K_FAST).evaluate(state, sys.smooth_offset()[None, :])
+        lay = sys.layout
+        rows.append(state[0, lay.QC.start + lay.KW.start: lay.QC.start + lay.KW.stop])
+    assert rows[0].size == 2
+    assert np.allclose(rows[1] - rows[0], kappa * 0.5**2 / 2, rtol=1e-12)
