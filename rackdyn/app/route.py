@@ -19,10 +19,16 @@ What is piecewise, exactly
   equilibrium on its own grade; the vehicle's state at the end of one section is not carried
   into the next; speed changes, the acceleration and braking of the schedule, stops, the
   vertical curves, the transitions and the rack entry itself are not run in the dynamics.
-* **Curves are not in the dynamics** (the time loop runs on straight track): curvature, cant,
-  the bogie's curving and the pinion's offset and yaw to the rack are evaluated
-  quasi-statically along each section (:mod:`rackdyn.rom.route.curving`,
-  :mod:`rackdyn.rom.route.alignment`) and reported beside the dynamic figures.
+* **A curve section runs on its curve**: the circular part's constant curvature and cant
+  (:func:`rackdyn.rom.route.dynamic_curving.section_curve`) are in the dynamics over the whole
+  section (the track-following frame of :mod:`rackdyn.rom.dynamics.curve`: the unbalanced
+  lateral force, the creepages' curvature terms, the suspension's deflection on the curve,
+  flange contact), starting from the steady-curving equilibrium; the transitions are not run.
+  The dynamic angle of attack, flange forces, Y/Q and sum Y in the curve
+  (:func:`rackdyn.rom.route.dynamic_curving.curving_figures`, columns ``*_dynamic*``) sit
+  beside the quasi-static figures (Heumann's rigid bogie, :mod:`rackdyn.rom.route.curving`;
+  the pinion's offset and yaw to the rack, :mod:`rackdyn.rom.route.alignment`), which are
+  still evaluated along the whole section, transitions included.
 * **Vertical curves** are evaluated geometrically (the frame pinion's change of engagement
   depth, :meth:`rackdyn.rom.route.alignment.Alignment.depth_change`), not run.
 * On **adhesion sections** the vehicle runs with ``traction_mode = "adhesion"`` at the route's
@@ -85,7 +91,9 @@ from rackdyn.rom.analysis.running_safety import derailment_coefficient
 from rackdyn.rom.route.alignment import Alignment
 from rackdyn.rom.route.checks import adhesion_case, check_route
 from rackdyn.rom.route.rack_entry import arrival_phase, entry_model, simulate_entry
+from rackdyn.rom.route.dynamic_curving import CURVING_VARIABLES, curving_figures, section_curve
 from rackdyn.rom.route.section_geometry import section_geometry
+from rackdyn.rom.vehicle.braking import travel_direction
 
 __all__ = ["ENTRY_PHASES", "ENTRY_SPEED_FACTORS", "HISTORY_BIN_M", "RouteResult",
            "rack_entries", "run_route", "section_run_case"]
@@ -277,8 +285,9 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
     """Check a route against the case and run the vehicle along it section by section.
 
     Piecewise (module docstring): each uphill (or level) section one steady run at its grade
-    and target speed on the case's track; continuity between sections not modelled; curves
-    and vertical curves quasi-static; downhill sections not run.
+    and target speed on the case's track, a curve section on its constant curve and cant;
+    continuity between sections not modelled; transitions and vertical curves quasi-static;
+    downhill sections not run.
 
     Parameters
     ----------
@@ -355,10 +364,14 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
                 row["note"] = ""
                 sec_case = section_run_case(case, route, sec)
                 bar.set_postfix_str(sec.name[:30])
+                direction = travel_direction(sec_case)
+                curve = section_curve(sec, al.contact_distance, direction)
                 try:
                     res = simulate_batch(sec_case, model, sec.grade, v, duration=duration,
                                          seed=base_seed + sec.index, progress=False,
-                                         channels=INDEX_VARIABLES, max_memory=max_memory)[0]
+                                         channels=tuple(dict.fromkeys(
+                                             INDEX_VARIABLES + CURVING_VARIABLES)),
+                                         max_memory=max_memory, curve=curve)[0]
                 except RouteError:
                     raise
                 except ValueError as exc:
@@ -369,6 +382,7 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
                 dt = float(t[1] - t[0]) if t.size > 1 else duration
                 row.update(_mesh(res))
                 row.update(_safety(hist, distance, dt, static_load))
+                row.update(curving_figures(hist, curve, direction))
                 parts.append(_section_histories(hist, sec, distance, clock, t))
                 if full_histories:
                     runs[sec.index] = res

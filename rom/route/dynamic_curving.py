@@ -1,0 +1,108 @@
+"""A route section's curve in the dynamics: the run's curve and its curving figures.
+
+:func:`section_curve` turns a section's circular curve and cant into the
+rackdyn.rom.dynamics.curve.TrackCurve its run takes (the curvature and the cant angle in the
+vehicle's frame); :func:`curving_figures` reads the run's histories for the figures that sit
+beside the quasi-static ones of rackdyn.rom.route.section_geometry (Heumann's rigid bogie):
+
+* ``leading_angle_of_attack_dynamic_mrad``: the leading wheelset's yaw to its track tangent,
+  positive with its front towards the outer rail, mean over the run [mrad];
+* ``leading_flange_force_dynamic_N``: the outer rail on the leading wheelset's outer flange,
+  towards the curve's centre, mean [N] (Heumann's Y_1);
+* ``trailing_flange_force_dynamic_N``: the inner rail on the trailing wheelset's (of the
+  leading bogie) inner flange, outwards, mean [N] (Heumann's Y_2);
+* ``leading_outer_derailment_ratio_dynamic``: Y/Q of the leading outer wheel, its lateral
+  force on the rail outwards over its vertical force, mean [-] (beside
+  ``leading_outer_derailment_ratio_quasi_static``);
+* ``leading_track_shift_force_dynamic_N``: the leading wheelset's sum Y (both wheels' lateral
+  forces on the rails), outwards, mean [N];
+* ``flange_force_max_dynamic_N`` and ``track_shift_force_max_dynamic_N``: the largest |F_fl|
+  of any wheel and the largest |sum Y| of any wheelset over the run [N] (instantaneous).
+
+The leading wheelset is the front one in the direction of travel (wheelset 1 climbing,
+wheelset 4 descending: the vehicle's x points uphill). On straight track the figures that need
+an outer rail are NaN.
+
+Curve in the vehicle's frame: the route's chainage runs in the direction of travel, the
+vehicle's x uphill; running downhill (direction d = -1) the two are opposite, and a curve to
+the left along the chainage turns to the right in the vehicle's frame, its cant banks to the
+right too: kappa_vehicle = d kappa, phi_vehicle = d phi. The cant angle is the small-angle
+phi = u / b_c (cant height over the contact distance, as the route's cant deficiency
+a_q = g I / b_c, rackdyn.rom.route.alignment). The run takes the circular part's constant
+curvature and cant over the whole section: transitions are not run (their quasi-static
+figures are evaluated along them, rackdyn.rom.route.section_geometry).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from rackdyn.meshes.route import Section
+from rackdyn.rom.dynamics.curve import TrackCurve
+
+__all__ = ["CURVING_VARIABLES", "curving_figures", "section_curve"]
+
+CURVING_VARIABLES = ("wheelset_yaw", "flange_force", "wheel_lateral_force",
+                     "wheel_vertical_force")
+"""The variables :func:`curving_figures` reads (a run records them with ``channels=``)."""
+
+
+def section_curve(section: Section, contact_distance: float, direction: int = 1) -> TrackCurve:
+    """The constant curve a section's run takes (module docstring).
+
+    Parameters
+    ----------
+    section : rackdyn.meshes.route.Section
+        Its ``curvature`` [1/m, + left along the chainage] and ``cant`` [m, the outer rail's
+        height].
+    contact_distance : float
+        b_c [m] (rackdyn.rom.route.alignment.Alignment.contact_distance).
+    direction : int
+        d: +1 the vehicle's x along the chainage (climbing), -1 against it (descending).
+    """
+    if direction not in (1, -1):
+        raise ValueError(f"direction={direction!r} is not allowed; allowed: 1 or -1")
+    kappa = float(section.curvature)
+    if kappa == 0.0:
+        return TrackCurve(0.0, 0.0)
+    phi = math.copysign(float(section.cant) / float(contact_distance), kappa)
+    return TrackCurve(direction * kappa, direction * phi)
+
+
+def _series(hist, variable: str, **coords) -> np.ndarray:
+    return np.asarray(hist[variable].sel(**coords).values, dtype=float)
+
+
+def curving_figures(hist, curve: TrackCurve, direction: int = 1) -> dict[str, float]:
+    """The run's curving figures (module docstring) from its histories ``hist`` (an
+    xarray.Dataset with :data:`CURVING_VARIABLES`) on ``curve`` (in the vehicle's frame),
+    travelling in ``direction`` d."""
+    lead, trail = (1, 2) if direction == 1 else (4, 3)
+    fl = np.asarray(hist["flange_force"].values, dtype=float)
+    y = hist["wheel_lateral_force"]
+    sum_y = np.asarray(y.sum("side").values, dtype=float)
+    out = {"flange_force_max_dynamic_N": float(np.max(np.abs(fl))) if fl.size else math.nan,
+           "track_shift_force_max_dynamic_N": float(np.max(np.abs(sum_y))) if sum_y.size
+           else math.nan}
+    nan_keys = ("leading_angle_of_attack_dynamic_mrad", "leading_flange_force_dynamic_N",
+                "trailing_flange_force_dynamic_N", "leading_outer_derailment_ratio_dynamic",
+                "leading_track_shift_force_dynamic_N")
+    if curve.curvature == 0.0:
+        out.update(dict.fromkeys(nan_keys, math.nan))
+        return out
+    sign = 1.0 if curve.curvature > 0.0 else -1.0  # +1: centre on +y (left), outer rail right
+    outer, inner = ("right", "left") if sign > 0 else ("left", "right")
+    yaw = _series(hist, "wheelset_yaw", wheelset=lead)
+    out["leading_angle_of_attack_dynamic_mrad"] = 1e3 * float(np.mean(-direction * sign * yaw))
+    # flange_force is the force on the rail (+y): the rail on the flange is its negative
+    out["leading_flange_force_dynamic_N"] = float(np.mean(
+        -sign * _series(hist, "flange_force", wheelset=lead, side=outer)))
+    out["trailing_flange_force_dynamic_N"] = float(np.mean(
+        sign * _series(hist, "flange_force", wheelset=trail, side=inner)))
+    y_out = -sign * _series(hist, "wheel_lateral_force", wheelset=lead, side=outer)
+    q_out = _series(hist, "wheel_vertical_force", wheelset=lead, side=outer)
+    out["leading_outer_derailment_ratio_dynamic"] = float(np.mean(y_out / q_out))
+    out["leading_track_shift_force_dynamic_N"] = float(np.mean(
+        -sign * np.asarray(y.sel(wheelset=lead).sum("side").values, dtype=float)))
+    return out
