@@ -315,7 +315,8 @@ on level track without torques the vehicle's along-track position is otherwise f
 
 
 def reference_system(system: CoupledSystem) -> tuple[CoupledSystem, np.ndarray]:
-    """The system standing on level track with the mesh unloaded, and its offset factors.
+    """The system standing on level, straight track with the mesh unloaded, and its offset
+    factors.
 
     Where the engagement depth is nominal (rackdyn.rom.analysis.climb_out): the vehicle at rest
     on level track, its pinions clear of the rack (no reverse flank: b_n = inf; the pinion
@@ -334,8 +335,10 @@ def reference_system(system: CoupledSystem) -> tuple[CoupledSystem, np.ndarray]:
     kin = system.kinematics.copy()
     kin[:, lay.MD] = 0.0  # the mesh held open by 1 m: no force on the pinion or the rack
     kin[:, lay.MR] = 0.0
+    from rackdyn.rom.dynamics.curve import STRAIGHT, curve_channel_offsets
+
     ref = dataclasses.replace(system, grade=0.0, force_matrix=z, constant_force=f0,
-                              backlash=np.inf, kinematics=kin)
+                              backlash=np.inf, kinematics=kin, curve=STRAIGHT)
     keep = np.ones(lay.nq)
     keep[lay.FF] = 0.0
     keep[lay.MD] = keep[lay.MR] = 0.0
@@ -345,6 +348,9 @@ def reference_system(system: CoupledSystem) -> tuple[CoupledSystem, np.ndarray]:
         keep[tr + TR_SIGNALS.index(name)] = 0.0
     add = np.zeros(lay.nq)
     add[lay.MD] = -1.0
+    if not system.curve.straight:  # straight track: the curve's constant offsets taken out
+        add -= keep * curve_channel_offsets(veh, system.contact, lay, system.curve,
+                                            system.direction, system.variable_speed)
     return ref, (keep, add)
 
 
