@@ -328,3 +328,24 @@ def test_frame_pinion_off_its_bogie_centre_sits_off_the_rack_by_the_versine():
         rows.append(state[0, lay.QC.start + lay.KW.start: lay.QC.start + lay.KW.stop])
     assert rows[0].size == 2
     assert np.allclose(rows[1] - rows[0], kappa * 0.5**2 / 2, rtol=1e-12)
+
+
+def test_flexible_track_runs_the_curve_from_its_steady_curving():
+    """The flexible track (the route's default) couples the same constant terms: a 0.5 s run
+    on a 100 m curve with cant starts in the steady curving of the vehicle on the lumped
+    track's statics (the rails' flexibility shifts it a little) and stays about it over the
+    irregular track: the leading wheelset's mean yaw and outer flange force."""
+    curve = TrackCurve(0.01, 0.06 / 1.06)
+    run = simulate_batch(default_case(), 1e9, 0.1, SPEED, duration=0.5, settling_time=0.1,
+                         progress=False, curve=curve)[0]
+    assert run.metadata["curvature_1_per_m"] == 0.01
+    h = run.histories
+    sys = build_system(CASE, 0.1, SPEED, 1e9, curve=curve)
+    eq = static_equilibrium(sys, K_FAST, sys.smooth_offset())
+    out = sys_out(sys, eq.state)
+    names = list(sys.output_names)
+    yaw = float(h["wheelset_yaw"].sel(wheelset=1).mean())
+    flange = float(h["flange_force"].sel(wheelset=1, side="right").mean())
+    # measured -0.8 % and -1.6 %
+    assert yaw == pytest.approx(out[names.index("wheelset_yaw_1_rad")], rel=0.04)
+    assert flange == pytest.approx(out[names.index("flange_force_1_right_N")], rel=0.06)
