@@ -36,6 +36,7 @@ nav:
       - Rack systems: theory/rack_systems.md
       - Strength and life: theory/strength.md
       - The line: theory/route.md
+      - Curving in the dynamics: theory/curving.md
       - Descent and braking: theory/descent.md
       - The layout: theory/layout.md
   - Validation:

@@ -21,7 +21,8 @@ against the rack in plan and in elevation.
   section, (a^2 - x^2) / (2 R_v) deeper over a crest and shallower over a sag (an
   axle-mounted pinion follows its rail: 0).
 
-The section's curve and vertical curves are not run in the dynamics (``rackdyn.app.route``).
+The section's curve runs in the dynamics on its circular part (``rackdyn.app.route``,
+rackdyn.rom.route.dynamic_curving); its transitions and vertical curves are not run.
 """
 
 from __future__ import annotations
