@@ -349,3 +349,21 @@ def test_flexible_track_runs_the_curve_from_its_steady_curving():
     # measured -0.8 % and -1.6 %
     assert yaw == pytest.approx(out[names.index("wheelset_yaw_1_rad")], rel=0.04)
     assert flange == pytest.approx(out[names.index("flange_force_1_right_N")], rel=0.06)
+
+
+def test_divergence_check_leaves_the_wheelsets_spin_angles_alone():
+    """A wheelset's spin angle is cyclic: at a steady creep in a curve it drifts (0.06 rad/s
+    on the demonstration line's 200 m adhesion curve, past 1 rad in 15 s) while nothing
+    diverges. The integrator's bound on the displacements skips exactly the four spin angles;
+    a lateral displacement of 2 m is still divergence."""
+    from rackdyn.rom.dynamics.integrator import _check_chunk
+
+    sys = build_system(CASE, 0.1, 5.0, 1e9)
+    lay = sys.layout
+    state = np.zeros((1, lay.size))
+    for j in range(1, 5):
+        state[0, lay.X.start + sys.dof(f"wheelset_{j}.pitch")] = 5.0
+    _check_chunk(state, lay, 10, 1e-4)
+    state[0, lay.X.start + sys.dof("bogie_1.y")] = 2.0
+    with pytest.raises(RuntimeError, match="diverged"):
+        _check_chunk(state, lay, 10, 1e-4)

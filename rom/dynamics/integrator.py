@@ -93,7 +93,8 @@ CHUNK_STEPS = 2000
 """Steps whose excitation is precomputed at once (and progress-bar granularity)."""
 
 MAX_DISPLACEMENT_M = 1.0
-"""A displacement beyond this [m] counts as divergence (the static sag is about 0.25 m)."""
+"""A displacement beyond this [m] counts as divergence (the static sag is about 0.25 m); the
+wheelsets' spin angles are not checked (cyclic: ``_bounded_dofs``)."""
 
 WARN_FRACTION = 0.9
 """Warn when dt exceeds this fraction of the stability limit."""
@@ -481,9 +482,21 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
     return rec_steps, hist
 
 
+def _bounded_dofs(n: int) -> np.ndarray:
+    """The DOFs (of n) whose displacement is bounded: all but the wheelsets' spin angles,
+    cyclic coordinates that drift without bound at a spin-rate perturbation (a driven or
+    curving wheelset rolls at a steady creep: in a curve 0.06 rad/s, 1 rad in 15 s)."""
+    from rackdyn.rom.vehicle.bodies import BODY_DOFS, WHEELSETS
+
+    keep = np.ones(n, bool)
+    keep[[6 * w + BODY_DOFS.index("pitch") for w in WHEELSETS]] = False
+    return keep
+
+
 def _check_chunk(state, lay, last, dt) -> None:
     head = state[:, : lay.FC.stop]
-    if not np.all(np.isfinite(head)) or np.abs(state[:, lay.X]).max() > MAX_DISPLACEMENT_M:
+    disp = state[:, lay.X][:, _bounded_dofs(lay.n)]
+    if not np.all(np.isfinite(head)) or np.abs(disp).max() > MAX_DISPLACEMENT_M:
         raise RuntimeError(
             f"the integration diverged before step {last} (dt = {dt:g} s): the "
             f"state is no longer finite or a displacement exceeds {MAX_DISPLACEMENT_M:g}"
