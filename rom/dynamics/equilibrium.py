@@ -176,24 +176,23 @@ def static_equilibrium(system: CoupledSystem, stiffness, offset, *,
 
 
 _CURVE_MIN_STEP = 1.0 / 512.0  # smallest step of the curve's continuation parameter
+_CURVE_MAX_ITER = 15  # Newton iterations per continuation step before the step is halved
 
 
 def _solve(system: CoupledSystem, stiffness, offset, start_open: bool) -> Equilibrium:
-    """Newton's method; on a curve (``system.curve``) that does not converge from the
-    straight-track start, continuation in the curve's terms.
+    """Newton's method; on a curve (``system.curve``), continuation in the curve's terms.
 
     Steady curving with saturated creep and the flange springs is far from the straight-track
     start (the wheelsets shift by the flange clearance, the creep forces saturate), and Newton
     from there fails for tight curves. The curve's constant forces and channel offsets
-    (rackdyn.rom.dynamics.curve) are then scaled by alpha from 0 (straight track) to 1, each
-    solution the next one's start; alpha's step doubles after a success and halves after a
-    failure (down to 1/512). The result is the equilibrium of the full curve (alpha = 1),
+    (rackdyn.rom.dynamics.curve) are scaled by alpha from 0 (straight track) to 1, each
+    solution the next one's start: the first try is the whole curve (alpha = 1) from the
+    straight-track start, as on straight track; a step that does not converge within
+    :data:`_CURVE_MAX_ITER` iterations is halved (down to 1/512), one that converges is
+    doubled for the next. The result is the equilibrium of the full curve (alpha = 1),
     converged to the same tolerance."""
-    try:
+    if system.curve.straight:
         return _newton(system, stiffness, offset, start_open)
-    except RuntimeError:
-        if system.curve.straight:
-            raise
     from rackdyn.rom.dynamics.curve import curve_channel_offsets, curve_forces
 
     veh, lay = system.vehicle, system.layout
@@ -202,13 +201,14 @@ def _solve(system: CoupledSystem, stiffness, offset, start_open: bool) -> Equili
     d_off = curve_channel_offsets(veh, system.contact, lay, system.curve, system.direction,
                                   system.variable_speed)
     off = np.asarray(offset, float)
-    done, step, start, last = 0.0, 0.5, None, None
+    done, step, start, last = 0.0, 1.0, None, None
     while done < 1.0:
         alpha = min(1.0, done + step)
         scaled = dataclasses.replace(
             system, constant_force=system.constant_force - (1.0 - alpha) * d_force)
         try:
-            eq = _newton(scaled, stiffness, off - (1.0 - alpha) * d_off, start_open, start)
+            eq = _newton(scaled, stiffness, off - (1.0 - alpha) * d_off, start_open, start,
+                         max_iter=_CURVE_MAX_ITER)
         except RuntimeError as exc:
             last = exc
             step *= 0.5
@@ -221,9 +221,9 @@ def _solve(system: CoupledSystem, stiffness, offset, start_open: bool) -> Equili
 
 
 def _newton(system: CoupledSystem, stiffness, offset, start_open: bool,
-            start: np.ndarray | None = None) -> Equilibrium:
+            start: np.ndarray | None = None, max_iter: int = _MAX_ITER) -> Equilibrium:
     """Newton's method of :func:`static_equilibrium` (module docstring), from the state row
-    ``start`` if given."""
+    ``start`` if given, at most ``max_iter`` iterations."""
     lay = system.layout
     off = np.asarray(offset, float)
     where = _unknown_map(system)
@@ -242,7 +242,7 @@ def _newton(system: CoupledSystem, stiffness, offset, start_open: bool,
         return st, _residual(system, st)[0]
 
     current, res = evaluate(state)
-    for iteration in range(1, _MAX_ITER + 1):
+    for iteration in range(1, max_iter + 1):
         err = float(np.max(np.abs(res)))
         if err < tol:
             return Equilibrium(current[0], off, iteration - 1, err)
@@ -267,7 +267,7 @@ def _newton(system: CoupledSystem, stiffness, offset, start_open: bool,
             alpha *= 0.5
         current, res = cand, cand_res
     raise RuntimeError(
-        f"static equilibrium did not converge in {_MAX_ITER} Newton iterations (largest "
+        f"static equilibrium did not converge in {max_iter} Newton iterations (largest "
         f"residual {float(np.max(np.abs(res))):.4g} against the tolerance {tol:.3g}); check "
         f"grade={system.grade!r} and the stiffness"
     )
