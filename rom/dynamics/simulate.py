@@ -647,7 +647,7 @@ def simulate(case: Case, stiffness, grade: float | None = None, speed: float | N
              *, time_step: float | None = None, track_class: int | None = None,
              irregularity: bool = True, output_every: int | None = None,
              settling_time: float | None = None,
-             max_memory: float | None = None) -> SimulationResult:
+             max_memory: float | None = None, curve=None) -> SimulationResult:
     """Simulate the rack railcar on its grade at constant speed over an FRA-irregular track.
 
     Parameters
@@ -682,6 +682,9 @@ def simulate(case: Case, stiffness, grade: float | None = None, speed: float | N
         Memory limit [bytes] the run's estimate is checked against before anything large is
         allocated (rackdyn.rom.dynamics.resources.simulation_estimate); default this
         machine's memory.
+    curve : rackdyn.rom.dynamics.curve.TrackCurve, optional
+        A constant-radius curve with cant (curvature [1/m], cant [rad]) in the
+        track-following frame (docs/theory/curving.md); default straight track.
 
     Returns
     -------
@@ -698,7 +701,8 @@ def simulate(case: Case, stiffness, grade: float | None = None, speed: float | N
     return simulate_batch(case, stiffness, grade, speed, duration=duration, seed=seed,
                           progress=progress, time_step=time_step, track_class=track_class,
                           irregularity=irregularity, output_every=output_every,
-                          settling_time=settling_time, max_memory=max_memory)[0]
+                          settling_time=settling_time, max_memory=max_memory,
+                          curve=curve)[0]
 
 
 #: Metadata that measures the run rather than describes it (kept out of histories.parquet).
