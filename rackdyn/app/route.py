@@ -90,8 +90,8 @@ from rackdyn.rom.analysis.indices import INDEX_VARIABLES
 from rackdyn.rom.analysis.running_safety import derailment_coefficient
 from rackdyn.rom.route.alignment import Alignment
 from rackdyn.rom.route.checks import adhesion_case, check_route
-from rackdyn.rom.route.rack_entry import arrival_phase, entry_model, simulate_entry
 from rackdyn.rom.route.dynamic_curving import CURVING_VARIABLES, curving_figures, section_curve
+from rackdyn.rom.route.rack_entry import arrival_phase, entry_model, simulate_entry
 from rackdyn.rom.route.section_geometry import section_geometry
 from rackdyn.rom.vehicle.braking import travel_direction
 
