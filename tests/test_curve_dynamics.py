@@ -226,7 +226,8 @@ def test_car_body_sits_off_its_track_by_the_versine_of_the_bogie_centres():
 def test_a_wheelset_free_to_steer_curves_radially_at_the_pure_rolling_offset():
     """Soft primary yaw (springs x 1e-4; secondary yaw x 1e-3) on R = 5000 m at the
     equilibrium cant: every wheelset runs radially (yaw to its tangent 0 against the rigid
-    bogie's a/R = 0.22 mrad) at the pure-rolling offset y0 = r0 b / (lambda R) outwards (Wickens 2003 ch. 6)."""
+    bogie's a/R = 0.22 mrad) at the pure-rolling offset y0 = r0 b / (lambda R) outwards
+    (Wickens 2003 ch. 6)."""
     radius = 5000.0
     sys, eq, out = steady(scaled(primary=1e-4, secondary_longitudinal=1e-3), balanced(radius))
     con = sys.contact
