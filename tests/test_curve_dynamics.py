@@ -200,12 +200,21 @@ def test_free_body_sum_of_lateral_wheel_forces(radius, cant):
 
 def test_at_the_equilibrium_cant_the_lateral_wheel_forces_cancel():
     """At g phi = v^2 / R the unbalanced force is zero: the lateral forces of the 8 wheels
-    cancel (the creep steering forces of the wheelsets remain, each bogie's in pairs)."""
+    cancel; what remains per wheelset are the creep steering forces, which its primary
+    suspension balances (each wheelset's free body)."""
     sys, eq, out = steady(CASE, balanced(200.0, 30 / 3.6), 30 / 3.6)
     y = rail_lateral_forces(sys, out)
     per_wheelset = y.sum(axis=1)
     assert np.max(np.abs(per_wheelset)) > 1e3  # the steering forces are there
     assert abs(y.sum()) < 5e-8  # measured 9.4e-9 N beside 2.7-6.8 kN per wheelset
+    # each wheelset's free body (no unbalanced force at the equilibrium cant): its sum Y on
+    # the rails is what its primary suspension pushes it with, -K_s (q - q^c) on its y
+    veh = sys.vehicle
+    q = eq.state[sys.layout.X][: veh.n_dof]
+    spring = -veh.stiffness @ (q - chord_vector(veh, 1.0 / 200.0))
+    for j in range(4):
+        assert per_wheelset[j] == pytest.approx(spring[sys.dof(f"wheelset_{j + 1}.y")],
+                                                rel=6e-12)  # measured 1.2e-12
 
 
 def test_car_body_sits_off_its_track_by_the_versine_of_the_bogie_centres():
@@ -368,3 +377,24 @@ def test_divergence_check_leaves_the_wheelsets_spin_angles_alone():
     state[0, lay.X.start + sys.dof("bogie_1.y")] = 2.0
     with pytest.raises(RuntimeError, match="diverged"):
         _check_chunk(state, lay, 10, 1e-4)
+
+
+@pytest.mark.parametrize("kwargs, needle", [
+    ({"curvature": 0.2}, "curvature=0.2 1/m is not allowed"),
+    ({"curvature": math.nan}, "curvature=nan"),
+    ({"cant": 0.5}, "cant=0.5 rad is not allowed"),
+])
+def test_bad_curves_are_refused_naming_the_field(kwargs, needle):
+    with pytest.raises(ValueError, match=needle.replace("(", r"\(")):
+        TrackCurve(**kwargs)
+
+
+def test_curve_from_radius_and_cant_height():
+    """R = 80 m to the right with 30 mm over the 1.06 m contact distance: kappa = -1/80,
+    phi = 0.03 / 1.06 (small angle; signed by the caller); R = inf is straight; R = 0 is
+    refused."""
+    c = TrackCurve.from_radius(-80.0, -0.03, 1.06)
+    assert (c.curvature, c.cant) == (-1 / 80, pytest.approx(-0.03 / 1.06, rel=1e-15))
+    assert TrackCurve.from_radius(math.inf).straight
+    with pytest.raises(ValueError, match="radius=0.0 m is not allowed"):
+        TrackCurve.from_radius(0.0)
