@@ -13,8 +13,8 @@ What is piecewise, exactly
   (its ``grade_permille``) and its schedule's target speed, for the time the vehicle takes to
   run the section's length at that speed (length / speed), after the case's settling time,
   with the irregularity seed ``seed + section index`` (each section a different stretch of
-  irregular track). The run is the very run ``rackdyn simulate --grade G --speed V
-  --duration T --seed S`` makes (tests/test_cli_route.py).
+  irregular track). On straight track the run is the very run ``rackdyn simulate --grade G
+  --speed V --duration T --seed S`` makes (tests/test_cli_route.py).
 * **Continuity between sections is not modelled**: every section starts from the static
   equilibrium on its own grade; the vehicle's state at the end of one section is not carried
   into the next; speed changes, the acceleration and braking of the schedule, stops, the
