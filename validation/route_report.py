@@ -36,6 +36,11 @@ SAFETY_COLUMNS: dict[str, tuple[str, str, object]] = {
                                              None),
     "leading_outer_derailment_ratio_quasi_static": ("Y/Q leading outer wheel, quasi-static",
                                                     "-", DERAILMENT_RATIO_LIMIT),
+    "leading_outer_derailment_ratio_dynamic": ("Y/Q leading outer wheel, dynamic (mean)", "-",
+                                               DERAILMENT_RATIO_LIMIT),
+    "leading_flange_force_N": ("leading outer flange force, quasi-static", "N", None),
+    "leading_flange_force_dynamic_N": ("leading outer flange force, dynamic (mean)", "N",
+                                       None),
     "mesh_force_rms_N": ("mesh force RMS about the mean", "N", None),
     "mesh_force_peak_N": ("mesh force peak", "N", None),
     "face_load_factor_KHbeta": ("K_Hβ from the pinion's yaw", "-", None),
@@ -132,8 +137,9 @@ def write_route_report(result, route, out_dir) -> Path:
 <body>
 <h1>{html.escape(route.name)}</h1>
 <p>Piecewise: each uphill or level section is one steady run at its grade and target speed;
-continuity between sections is not modelled; curves and vertical curves are evaluated
-quasi-statically; downhill sections are not run. Simulated {result.simulated_time:.1f} s in
+continuity between sections is not modelled; a curve section runs on its circular part's
+curvature and cant (transitions and vertical curves are evaluated quasi-statically); downhill
+sections are not run. Simulated {result.simulated_time:.1f} s in
 {result.wall_time:.1f} s ({result.real_time_factor:.1f} times real time).</p>
 <img src="route.png" alt="profile, speed and mesh force along distance">
 <h2>Safety indices per section</h2>
