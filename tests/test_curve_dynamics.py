@@ -398,3 +398,19 @@ def test_curve_from_radius_and_cant_height():
     assert TrackCurve.from_radius(math.inf).straight
     with pytest.raises(ValueError, match="radius=0.0 m is not allowed"):
         TrackCurve.from_radius(0.0)
+
+
+def test_descending_the_same_curve_the_free_wheelset_still_shifts_outwards():
+    """Running downhill (d = -1) the geometric creepages change sign with the rolling
+    direction (xi_x: -d s (lambda y / r0 + b kappa)); the pure-rolling offset y0 = r0 b /
+    (lambda R) lies outwards whatever the direction (Wickens 2003 ch. 6): the wheelsets free
+    to steer sit at -y0 on a left curve descending too."""
+    radius = 5000.0
+    case = scaled(primary=1e-4, secondary_longitudinal=1e-3).replace("braking",
+                                                                     mode="descent")
+    sys, eq, out = steady(case, balanced(radius))
+    assert sys.direction == -1
+    con = sys.contact
+    y0 = con.radius * con.half_contact_distance / (con.conicity * radius)
+    y = np.array([out[f"wheelset_lateral_displacement_{j}_m"] for j in range(1, 5)])
+    assert np.allclose(y, -y0, rtol=3e-3)  # measured 7.6e-4 (the climb's, mirrored)
