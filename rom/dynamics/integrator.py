@@ -486,10 +486,11 @@ def _bounded_dofs(n: int) -> np.ndarray:
     """The DOFs (of n) whose displacement is bounded: all but the wheelsets' spin angles,
     cyclic coordinates that drift without bound at a spin-rate perturbation (a driven or
     curving wheelset rolls at a steady creep: in a curve 0.06 rad/s, 1 rad in 15 s)."""
-    from rackdyn.rom.vehicle.bodies import BODY_DOFS, WHEELSETS
+    from rackdyn.rom.vehicle.bodies import BODY_DOFS, N_BODIES, WHEELSETS
 
     keep = np.ones(n, bool)
-    keep[[6 * w + BODY_DOFS.index("pitch") for w in WHEELSETS]] = False
+    if n >= len(BODY_DOFS) * N_BODIES:  # a vehicle's state (not a test's small system)
+        keep[[len(BODY_DOFS) * w + BODY_DOFS.index("pitch") for w in WHEELSETS]] = False
     return keep
 
 
