@@ -5,11 +5,11 @@ the left, 1/m) with a cant angle phi (+ banking towards the left, rad: the outer
 left curve raised; phi = u / b_c for a cant height u over the contact distance b_c, small
 angles). Every body's coordinates are measured in its **own** track-following frame: lateral y
 from the track centre line at the body's centre, perpendicular to the local tangent, yaw psi
-from the local tangent (the radial line's normal), in the canted track plane. Straight track
-(kappa = 0, phi = 0) is the straight-track model term by term. References: Wickens, *Fundamentals of Rail
-Vehicle Dynamics*, 2003, ch. 6 (the wheelset and the bogie in a curve); Iwnicki (ed.),
-*Handbook of Railway Vehicle Dynamics*, 2006, ch. "Curving"; Garg & Dukkipati, *Dynamics of
-Railway Vehicle Systems*, 1984, ch. 5 (creepages in a curve).
+from the local tangent (the radial line's normal), in the canted track plane. With kappa = 0
+and phi = 0 every term vanishes: the straight-track model. References: Wickens,
+*Fundamentals of Rail Vehicle Dynamics*, 2003, ch. 6 (the wheelset and the bogie in a
+curve); Iwnicki (ed.), *Handbook of Railway Vehicle Dynamics*, 2006, ch. "Curving"; Garg &
+Dukkipati, *Dynamics of Railway Vehicle Systems*, 1984, ch. 5 (creepages in a curve).
 
 Terms (all constant on a constant curve; small angles, first order in kappa and phi)
 -----------------------------------------------------------------------------------
@@ -122,7 +122,8 @@ class TrackCurve:
 
     @property
     def straight(self) -> bool:
-        """True for straight, level track (build_system adds nothing: the straight-track system bit for bit)."""
+        """True without curvature and cant (build_system then adds nothing: the
+        straight-track system bit for bit)."""
         return self.curvature == 0.0 and self.cant == 0.0
 
     def unbalanced_acceleration(self, speed: float) -> float:
