@@ -26,8 +26,9 @@ What is run, exactly
   Not carried: the two-step integrator's previous acceleration (its restart gives a small
   transient, docs/theory/route.md). A chain restarts from the statics, on its own stretch of
   track (seed + k for a chain starting at section index k), where the traction changes
-  (adhesion and rack have other degrees of freedom) or the model's direction of travel does
-  (climb and descent: the model's x points uphill) (:func:`continues_from`). The first
+  (adhesion and rack have other degrees of freedom), the model's direction of travel does
+  (climb and descent: the model's x points uphill) or the run's curve does (below)
+  (:func:`continues_from`). The first
   section is the very run ``rackdyn simulate --grade G --speed V --duration T --seed S``
   makes (tests/test_cli_route.py).
 * **Grade and speed changes are steps** at the section boundary: the system is assembled for
@@ -43,10 +44,18 @@ What is run, exactly
   rack run and by hand, the wheels' traction or brake force after the handover at the exit
   grade and the adhesion it needs (``route_exits.csv``); the handover itself is
   quasi-static, the adhesion section's run starts from its statics.
-* **Curves are not in the dynamics** (the time loop runs on straight track): curvature, cant,
-  the bogie's curving and the pinion's offset and yaw to the rack are evaluated
-  quasi-statically along each section (:mod:`rackdyn.rom.route.curving`,
-  :mod:`rackdyn.rom.route.alignment`) and reported beside the dynamic figures.
+* **A curve section runs on its curve**: the circular part's constant curvature and cant
+  (:func:`rackdyn.rom.route.dynamic_curving.section_curve`, part of the section's run inputs
+  :func:`section_run`) are in the dynamics over the whole section (the track-following frame
+  of :mod:`rackdyn.rom.dynamics.curve`: the unbalanced lateral force, the creepages'
+  curvature terms, the suspension's deflection on the curve, flange contact); the transitions
+  are not run, so a change of the run's curve (curvature or cant) also restarts the chain,
+  from the steady-curving equilibrium (:func:`continues_from`), rather than stepping the
+  vehicle onto the curve. The dynamic angle of attack, flange forces, Y/Q and sum Y in the
+  curve (:func:`rackdyn.rom.route.dynamic_curving.curving_figures`, columns ``*_dynamic*``)
+  sit beside the quasi-static figures (Heumann's rigid bogie, :mod:`rackdyn.rom.route.curving`;
+  the pinion's offset and yaw to the rack, :mod:`rackdyn.rom.route.alignment`), which are
+  still evaluated along the whole section, transitions included.
 * On **adhesion sections** the vehicle runs with ``traction_mode = "adhesion"`` at the route's
   design adhesion (:func:`rackdyn.rom.route.checks.adhesion_case`): no pinion, no mesh force.
 * **The rack entry** (a rack section after an adhesion one) is a short simulation of its own
@@ -106,8 +115,10 @@ from rackdyn.rom.analysis.indices import INDEX_VARIABLES
 from rackdyn.rom.analysis.running_safety import derailment_coefficient
 from rackdyn.rom.route.alignment import Alignment
 from rackdyn.rom.route.checks import adhesion_case, check_route
+from rackdyn.rom.route.dynamic_curving import CURVING_VARIABLES, curving_figures, section_curve
 from rackdyn.rom.route.rack_entry import arrival_phase, entry_model, simulate_entry
 from rackdyn.rom.route.section_geometry import section_geometry
+from rackdyn.rom.vehicle.braking import travel_direction
 
 __all__ = ["ENTRY_PHASES", "ENTRY_SPEED_FACTORS", "HISTORY_BIN_M", "RUN_CHANNELS",
            "RouteResult", "SectionRun", "continues_from", "rack_entries", "run_length",
@@ -176,11 +187,12 @@ def section_run_case(case: Case, route: Route, section: Section) -> Case:
     return out.replace("braking", mode=mode, event="none")
 
 
-RUN_CHANNELS = INDEX_VARIABLES + ("reverse_flank_force", "pinion_lift",
-                                  "primary_vertical_force", "reference_position",
-                                  "position_deviation", "reference_speed", "speed_deviation")
-"""Variables a section's run records: the running-safety indices' and those of the climb-out
-margin and of a stop (:func:`rackdyn.rom.analysis.stops.braking_indices`,
+RUN_CHANNELS = tuple(dict.fromkeys(
+    INDEX_VARIABLES + CURVING_VARIABLES
+    + ("reverse_flank_force", "pinion_lift", "primary_vertical_force", "reference_position",
+       "position_deviation", "reference_speed", "speed_deviation")))
+"""Variables a section's run records: the running-safety indices', the curving figures', and
+those of the climb-out margin and of a stop (:func:`rackdyn.rom.analysis.stops.braking_indices`,
 :func:`rackdyn.rom.analysis.stops.simulated_stop`)."""
 
 
@@ -209,6 +221,9 @@ class SectionRun:
         (:func:`rackdyn.rom.dynamics.simulate.simulate_batch`).
     continues : bool
         Starts from the previous run's final state (no statics, no settling time).
+    curve : rackdyn.rom.dynamics.curve.TrackCurve
+        The section's constant curve and cant in the vehicle's frame
+        (:func:`rackdyn.rom.route.dynamic_curving.section_curve`; straight: zero curvature).
     kind : str
         "section" or "stop".
     """
@@ -222,7 +237,13 @@ class SectionRun:
     start: float
     position0: float
     continues: bool
+    curve: object = None
     kind: str = "section"
+
+    @property
+    def direction(self) -> int:
+        """d: +1 climbing (the vehicle's x along the chainage), -1 descending."""
+        return travel_direction(self.case)
 
     @property
     def length(self) -> float:
@@ -244,19 +265,22 @@ def run_length(case: Case, start: float, end: float) -> float:
     return seg * max(int(round((end - start) / seg)), 1)
 
 
-def section_run(case: Case, route: Route, section: Section, *, start: float,
+def section_run(case: Case, route: Route, al: Alignment, section: Section, *, start: float,
                 position0: float, seed: int, continues: bool) -> SectionRun:
     """The run of one section from chainage ``start`` (the previous run's end) at its target
     speed: the inputs of the dynamics for that section (its case by
-    :func:`section_run_case`, |grade|, speed, duration over :func:`run_length`)."""
+    :func:`section_run_case`, |grade|, speed, duration over :func:`run_length`, its curve by
+    :func:`rackdyn.rom.route.dynamic_curving.section_curve`)."""
     sec_case = section_run_case(case, route, section)
     v = section.schedule.speed
     length = run_length(sec_case, start, section.end)
+    curve = section_curve(section, al.contact_distance, travel_direction(sec_case))
     return SectionRun(section, sec_case, abs(section.grade), v, length / v, seed, start,
-                      position0, continues)
+                      position0, continues, curve)
 
 
-def stop_run(case: Case, route: Route, section: Section, stop: Stop, seed: int) -> SectionRun:
+def stop_run(case: Case, route: Route, al: Alignment, section: Section, stop: Stop,
+             seed: int) -> SectionRun:
     """The run of a stop of the schedule: a service stop at the schedule's deceleration from
     the section's target speed on its grade (``event = "service_stop"``, ``stop_set_by =
     "deceleration"``), from the static equilibrium, standing the case's ``hold_time`` after
@@ -265,18 +289,23 @@ def stop_run(case: Case, route: Route, section: Section, stop: Stop, seed: int) 
     sched = section.schedule
     stop_case = sec_case.replace("braking", event="service_stop", stop_set_by="deceleration",
                                  service_deceleration=sched.deceleration)
+    curve = section_curve(section, al.contact_distance, travel_direction(stop_case))
     return SectionRun(section, stop_case, abs(section.grade), sched.speed, 1.0, seed,
-                      stop.position, 0.0, False, "stop")
+                      stop.position, 0.0, False, curve, "stop")
 
 
 def continues_from(previous: Section | None, section: Section) -> bool:
     """Whether a section's run continues from the previous section's final state: same
-    traction (the same degrees of freedom) and the same direction of travel in the model
-    (climb or descent: the model's x points uphill, so a crest reverses it)."""
+    traction (the same degrees of freedom), the same direction of travel in the model
+    (climb or descent: the model's x points uphill, so a crest reverses it) and the same run
+    curve (curvature and cant: the transitions are not run, so a curve starts from its
+    steady-curving equilibrium instead of a step onto it)."""
     if previous is None:
         return False
     return (previous.traction == section.traction
-            and (previous.grade < 0.0) == (section.grade < 0.0))
+            and (previous.grade < 0.0) == (section.grade < 0.0)
+            and previous.curvature == section.curvature
+            and previous.cant == section.cant)
 
 
 def rack_entries(route: Route) -> list[Section]:
@@ -415,7 +444,7 @@ def _refuse(sec: Section, exc: Exception):
     return RouteError(f"[{sec.label}] {exc}")
 
 
-def _check_runs(case: Case, route: Route) -> None:
+def _check_runs(case: Case, route: Route, al: Alignment) -> None:
     """Refuse, before any run, a section whose drive or brake the adhesion cannot carry and a
     stop beyond what adhesion and the rack allow (naming the section)."""
     from rackdyn.rom.analysis.stop_limits import check_stop
@@ -440,7 +469,7 @@ def _check_runs(case: Case, route: Route) -> None:
             raise _refuse(sec, exc) from None
     for stop in route.stops:
         sec = route.section_at(stop.position)
-        spec = stop_run(case, route, sec, stop, 0)
+        spec = stop_run(case, route, al, sec, stop, 0)
         try:
             check_stop(spec.case, spec.grade)
         except ValueError as exc:
@@ -453,7 +482,8 @@ def _simulate(spec: SectionRun, model, initial, max_memory):
     from rackdyn.rom.dynamics.simulate import simulate_batch
 
     kw = {"duration": spec.duration, "seed": spec.seed, "progress": False,
-          "channels": RUN_CHANNELS, "max_memory": max_memory, "position0": spec.position0}
+          "channels": RUN_CHANNELS, "max_memory": max_memory, "position0": spec.position0,
+          "curve": spec.curve}
     if spec.continues and initial is not None:
         kw.update(initial=initial, settling_time=0.0)
     try:
@@ -533,7 +563,8 @@ def _exit_row(case: Case, route: Route, al: Alignment, sec: Section, nxt: Sectio
     return row
 
 
-def plan_chains(case: Case, route: Route, base_seed: int) -> list[list[SectionRun]]:
+def plan_chains(case: Case, route: Route, al: Alignment,
+                base_seed: int) -> list[list[SectionRun]]:
     """The route's runs in chains (:func:`continues_from`): each chain's sections run one
     after the other, each from the previous one's final state; the chains are independent
     (each from its own statics, on its own stretch of track: seed ``base_seed`` + the index
@@ -545,12 +576,12 @@ def plan_chains(case: Case, route: Route, base_seed: int) -> list[list[SectionRu
         cont = continues_from(secs[k - 1] if k else None, sec)
         if cont:
             prev = chains[-1][-1]
-            spec = section_run(case, route, sec, start=prev.start + prev.length,
+            spec = section_run(case, route, al, sec, start=prev.start + prev.length,
                                position0=prev.position0 + prev.length, seed=prev.seed,
                                continues=True)
             chains[-1].append(spec)
         else:
-            chains.append([section_run(case, route, sec, start=sec.start, position0=0.0,
+            chains.append([section_run(case, route, al, sec, start=sec.start, position0=0.0,
                                        seed=base_seed + k, continues=False)])
     return chains
 
@@ -596,6 +627,7 @@ def run_chain(case: Case, route: Route, al: Alignment, chain: list[SectionRun], 
             dt = float(t[1] - t[0]) if t.size > 1 else spec.duration
             row.update(_mesh(res))
             row.update(_safety(hist, distance, dt, static_load))
+            row.update(curving_figures(hist, spec.curve, spec.direction))
             if sec.traction == "rack":
                 row.update(_climb_out(spec, hist))
             part = _section_histories(hist, sec, distance, clock, t, spec.start,
@@ -612,7 +644,7 @@ def run_chain(case: Case, route: Route, al: Alignment, chain: list[SectionRun], 
             for stop in route.stops:
                 if route.section_at(stop.position).index != sec.index:
                     continue
-                sspec = stop_run(case, route, sec, stop, base_seed + sec.index)
+                sspec = stop_run(case, route, al, sec, stop, base_seed + sec.index)
                 sres = _simulate(sspec, model, None, max_memory)
                 stop_rows.append(_stop_row(sspec, stop, sres))
                 simulated += float(sres.time[-1] - sres.time[0])
@@ -673,7 +705,7 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
         route = load_route(route)
     al = check_route(route, case)
     base_seed = int(case.operation.seed if seed is None else seed)
-    _check_runs(case, route)  # refuse before any run
+    _check_runs(case, route, al)  # refuse before any run
     wall0, cpu0 = time.perf_counter(), time.process_time()
     static_load = static_wheel_loads(case)
     rows, parts, runs, entry_rows, stop_rows, exit_rows = [], [], {}, [], [], []
@@ -686,7 +718,7 @@ def run_route(route, case: Case, out_dir=None, *, stiffness="analytical",
         model = stiffness if hasattr(stiffness, "evaluate_space") else \
             stiffness_model(case, stiffness)
         k_mean = mean_stiffness(model)
-    chains = plan_chains(case, route, base_seed)
+    chains = plan_chains(case, route, al, base_seed)
     clocks = np.concatenate([[0.0], np.cumsum([sum(r.duration for r in c) for c in chains])])
     bar = tqdm(total=round(route.length, 1), disable=not progress, unit="m", desc="route")
     outputs = []

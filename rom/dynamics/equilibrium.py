@@ -163,7 +163,7 @@ def static_equilibrium(system: CoupledSystem, stiffness, offset, *,
     k away from its equilibrium, and settles (the settling time is for that).
     """
     try:
-        return _newton(system, stiffness, offset, start_open)
+        return _solve(system, stiffness, offset, start_open)
     except RuntimeError:
         if not system.layout.n_pinions:
             raise
@@ -171,19 +171,67 @@ def static_equilibrium(system: CoupledSystem, stiffness, offset, *,
         kin = system.kinematics.copy()
         kin[:, lay.MX] = 0.0  # x = x_ref: the offsets alone
         frozen = dataclasses.replace(system, kinematics=kin)
-        eq = _newton(frozen, stiffness, offset, start_open)
+        eq = _solve(frozen, stiffness, offset, start_open)
         return dataclasses.replace(eq, frozen_position=True)
 
 
-def _newton(system: CoupledSystem, stiffness, offset, start_open: bool) -> Equilibrium:
-    """Newton's method of :func:`static_equilibrium` (module docstring)."""
+_CURVE_MIN_STEP = 1.0 / 512.0  # smallest step of the curve's continuation parameter
+_CURVE_MAX_ITER = 15  # Newton iterations per continuation step before the step is halved
+
+
+def _solve(system: CoupledSystem, stiffness, offset, start_open: bool) -> Equilibrium:
+    """Newton's method; on a curve (``system.curve``), continuation in the curve's terms.
+
+    Steady curving with saturated creep and the flange springs is far from the straight-track
+    start (the wheelsets shift by the flange clearance, the creep forces saturate), and Newton
+    from there fails for tight curves. The curve's constant forces and channel offsets
+    (rackdyn.rom.dynamics.curve) are scaled by alpha from 0 (straight track) to 1, each
+    solution the next one's start: the first try is the whole curve (alpha = 1) from the
+    straight-track start, as on straight track; a step that does not converge within
+    :data:`_CURVE_MAX_ITER` iterations is halved (down to 1/512), one that converges is
+    doubled for the next. The result is the equilibrium of the full curve (alpha = 1),
+    converged to the same tolerance."""
+    if system.curve.straight:
+        return _newton(system, stiffness, offset, start_open)
+    from rackdyn.rom.dynamics.curve import curve_channel_offsets, curve_forces
+
+    veh, lay = system.vehicle, system.layout
+    d_force = np.zeros(lay.n)
+    d_force[: veh.n_dof] = curve_forces(veh, system.curve, system.speed)
+    d_off = curve_channel_offsets(veh, system.contact, lay, system.curve, system.direction,
+                                  system.variable_speed)
+    off = np.asarray(offset, float)
+    done, step, start, last = 0.0, 1.0, None, None
+    while done < 1.0:
+        alpha = min(1.0, done + step)
+        scaled = dataclasses.replace(
+            system, constant_force=system.constant_force - (1.0 - alpha) * d_force)
+        try:
+            eq = _newton(scaled, stiffness, off - (1.0 - alpha) * d_off, start_open, start,
+                         max_iter=_CURVE_MAX_ITER)
+        except RuntimeError as exc:
+            last = exc
+            step *= 0.5
+            if step < _CURVE_MIN_STEP:
+                raise RuntimeError(f"steady curving: no equilibrium beyond {done:.4g} of the "
+                                   f"curve's terms ({last})") from None
+            continue
+        done, start, step = alpha, eq.state, 2.0 * step
+    return Equilibrium(eq.state, off, eq.iterations, eq.residual)
+
+
+def _newton(system: CoupledSystem, stiffness, offset, start_open: bool,
+            start: np.ndarray | None = None, max_iter: int = _MAX_ITER) -> Equilibrium:
+    """Newton's method of :func:`static_equilibrium` (module docstring), from the state row
+    ``start`` if given, at most ``max_iter`` iterations."""
     lay = system.layout
     off = np.asarray(offset, float)
     where = _unknown_map(system)
     m = where.size
     single = BatchKernel([system], stiffness)
     kernel = BatchKernel([system] * (2 * m + 1), single.stiffness)
-    state = _initial_state(system, single.stiffness, off, start_open)
+    state = (_initial_state(system, single.stiffness, off, start_open) if start is None
+             else np.array(start, float))
     tol = _TOL_RELATIVE * system.contact.reference_load
     scale = np.where(where < lay.V.start, 1e-9, 1e-7)
     scale[where >= lay.FC.start] = 1e-3
@@ -194,7 +242,7 @@ def _newton(system: CoupledSystem, stiffness, offset, start_open: bool) -> Equil
         return st, _residual(system, st)[0]
 
     current, res = evaluate(state)
-    for iteration in range(1, _MAX_ITER + 1):
+    for iteration in range(1, max_iter + 1):
         err = float(np.max(np.abs(res)))
         if err < tol:
             return Equilibrium(current[0], off, iteration - 1, err)
@@ -219,7 +267,7 @@ def _newton(system: CoupledSystem, stiffness, offset, start_open: bool) -> Equil
             alpha *= 0.5
         current, res = cand, cand_res
     raise RuntimeError(
-        f"static equilibrium did not converge in {_MAX_ITER} Newton iterations (largest "
+        f"static equilibrium did not converge in {max_iter} Newton iterations (largest "
         f"residual {float(np.max(np.abs(res))):.4g} against the tolerance {tol:.3g}); check "
         f"grade={system.grade!r} and the stiffness"
     )
@@ -267,7 +315,8 @@ on level track without torques the vehicle's along-track position is otherwise f
 
 
 def reference_system(system: CoupledSystem) -> tuple[CoupledSystem, np.ndarray]:
-    """The system standing on level track with the mesh unloaded, and its offset factors.
+    """The system standing on level, straight track with the mesh unloaded, and its offset
+    factors.
 
     Where the engagement depth is nominal (rackdyn.rom.analysis.climb_out): the vehicle at rest
     on level track, its pinions clear of the rack (no reverse flank: b_n = inf; the pinion
@@ -286,8 +335,10 @@ def reference_system(system: CoupledSystem) -> tuple[CoupledSystem, np.ndarray]:
     kin = system.kinematics.copy()
     kin[:, lay.MD] = 0.0  # the mesh held open by 1 m: no force on the pinion or the rack
     kin[:, lay.MR] = 0.0
+    from rackdyn.rom.dynamics.curve import STRAIGHT, curve_channel_offsets
+
     ref = dataclasses.replace(system, grade=0.0, force_matrix=z, constant_force=f0,
-                              backlash=np.inf, kinematics=kin)
+                              backlash=np.inf, kinematics=kin, curve=STRAIGHT)
     keep = np.ones(lay.nq)
     keep[lay.FF] = 0.0
     keep[lay.MD] = keep[lay.MR] = 0.0
@@ -297,6 +348,9 @@ def reference_system(system: CoupledSystem) -> tuple[CoupledSystem, np.ndarray]:
         keep[tr + TR_SIGNALS.index(name)] = 0.0
     add = np.zeros(lay.nq)
     add[lay.MD] = -1.0
+    if not system.curve.straight:  # straight track: the curve's constant offsets taken out
+        add -= keep * curve_channel_offsets(veh, system.contact, lay, system.curve,
+                                            system.direction, system.variable_speed)
     return ref, (keep, add)
 
 

@@ -345,7 +345,8 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
             time_step: float | None = None, track_class: int | None = None,
             irregularity: bool = True, output_every: int | None = None,
             settling_time: float | None = None, channels=None,
-            max_memory: float | None = None, position0: float = 0.0) -> Prepared:
+            max_memory: float | None = None, curve=None,
+            position0: float = 0.0) -> Prepared:
     """Assemble, solve the statics and check the step for a batch (arguments of simulate;
     ``channels`` and ``position0`` as in :func:`simulate_batch`).
 
@@ -385,7 +386,7 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
     for g in sorted(set(grades)):  # a stop beyond what adhesion and the rack allow
         check_stop(case, g)
     n_lam = int(getattr(k_fast, "count", 1))  # one mesh per lamella: LamellaStiffness
-    systems = [build_system(case, g, v, k0, lamellae=n_lam)
+    systems = [build_system(case, g, v, k0, lamellae=n_lam, curve=curve)
                for g, v in zip(grades, speeds, strict=True)]
     if channels is not None:
         systems = _select_channels(systems, channels)
@@ -508,6 +509,7 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
         # "braking_mode", not "mode": scipy's netCDF writer keeps its own file mode in an
         # attribute of that name, which a global attribute "mode" would overwrite (to_netcdf)
         "braking_mode": case.braking.mode, "braking_event": case.braking.event,
+        "curvature_1_per_m": systems[0].curve.curvature, "cant_rad": systems[0].curve.cant,
     }
     return Prepared(systems, kernel, k_fast, equilibria, limits, offsets, dt, n_steps,
                     n_settle, output_every, settle, duration, seed, cls, bool(irregularity),
@@ -608,7 +610,8 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
                    output_every: int | None = None,
                    settling_time: float | None = None,
                    channels=None, max_memory: float | None = None,
-                   position0: float = 0.0, initial=None) -> list[SimulationResult]:
+                   curve=None, position0: float = 0.0,
+                   initial=None) -> list[SimulationResult]:
     """Simulate several operating points of one case as one batch (leading case axis).
 
     Parameters
@@ -626,6 +629,9 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
         :data:`rackdyn.rom.analysis.indices.INDEX_VARIABLES`, what a sweep's indices read);
         default all. Fewer channels: less recording, smaller histories; the recorded values
         are the same. The flexible track's outputs are always recorded.
+    curve : rackdyn.rom.dynamics.curve.TrackCurve, optional
+        Run every operating point on this constant-radius curve with cant (curvature
+        [1/m], cant [rad]; rackdyn.rom.dynamics.curve); None: straight track.
     position0 : float, default 0
         Track position [m] of the reference's s = 0: the irregularity and the rack's teeth
         (the mesh stiffness's phase, the rack's errors) are those at position0 + s + x. A run
@@ -657,7 +663,8 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
     prep = prepare(case, stiffness, grades, speeds, duration=duration, seed=seed,
                    time_step=time_step, track_class=track_class, irregularity=irregularity,
                    output_every=output_every, settling_time=settling_time,
-                   channels=channels, max_memory=max_memory, position0=position0)
+                   channels=channels, max_memory=max_memory, curve=curve,
+                   position0=position0)
     state = np.stack([eq.state for eq in prep.equilibria])
     if initial is not None:
         _start_from(prep, state, initial)
@@ -740,7 +747,7 @@ def simulate(case: Case, stiffness, grade: float | None = None, speed: float | N
              *, time_step: float | None = None, track_class: int | None = None,
              irregularity: bool = True, output_every: int | None = None,
              settling_time: float | None = None,
-             max_memory: float | None = None) -> SimulationResult:
+             max_memory: float | None = None, curve=None) -> SimulationResult:
     """Simulate the rack railcar on its grade at constant speed over an FRA-irregular track.
 
     Parameters
@@ -775,6 +782,9 @@ def simulate(case: Case, stiffness, grade: float | None = None, speed: float | N
         Memory limit [bytes] the run's estimate is checked against before anything large is
         allocated (rackdyn.rom.dynamics.resources.simulation_estimate); default this
         machine's memory.
+    curve : rackdyn.rom.dynamics.curve.TrackCurve, optional
+        A constant-radius curve with cant (curvature [1/m], cant [rad]) in the
+        track-following frame (docs/theory/curving.md); default straight track.
 
     Returns
     -------
@@ -791,7 +801,8 @@ def simulate(case: Case, stiffness, grade: float | None = None, speed: float | N
     return simulate_batch(case, stiffness, grade, speed, duration=duration, seed=seed,
                           progress=progress, time_step=time_step, track_class=track_class,
                           irregularity=irregularity, output_every=output_every,
-                          settling_time=settling_time, max_memory=max_memory)[0]
+                          settling_time=settling_time, max_memory=max_memory,
+                          curve=curve)[0]
 
 
 #: Metadata that measures the run rather than describes it (kept out of histories.parquet).
