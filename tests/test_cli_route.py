@@ -396,3 +396,31 @@ def test_descent_sections_continue_as_one_run(tmp_path):
         assert d[0] < 1.0
         assert d.max() < 5 * 116.0
         assert np.std(f2) == pytest.approx(np.std(f1[:n]), rel=5 * 6.1e-6)
+
+
+def test_chains_break_where_traction_direction_or_curve_change():
+    """A section continues the previous one only on the same traction, in the same direction
+    of travel and on the same run curve (the transitions are not run: a curve starts from
+    its steady-curving equilibrium)."""
+    from rackdyn.meshes.route import parse_route
+
+    from rackdyn.app.route import continues_from
+
+    rows = [
+        {"name": "a", "length_m": 50.0, "grade_permille": 100.0, "traction": "rack"},
+        {"name": "b", "length_m": 50.0, "grade_permille": 100.0, "traction": "rack"},
+        {"name": "c", "length_m": 100.0, "grade_permille": 100.0, "traction": "rack",
+         "curve_radius_m": 200.0, "curve_direction": "left", "transition_in_m": 20.0,
+         "transition_out_m": 20.0},
+        {"name": "d", "length_m": 50.0, "grade_permille": 100.0, "traction": "rack"},
+        {"name": "e", "length_m": 50.0, "grade_permille": -100.0, "traction": "rack",
+         "vertical_curve_radius_m": 300.0},
+        {"name": "f", "length_m": 50.0, "grade_permille": -50.0, "traction": "adhesion",
+         "vertical_curve_radius_m": 600.0},
+    ]
+    route = parse_route({"line": {"name": "chains", "design_adhesion_coefficient": 0.2},
+                         "schedule": {"speed_kmh": 18.0}, "section": rows})
+    s = route.sections
+    assert not continues_from(None, s[0])
+    assert [continues_from(s[k - 1], s[k]) for k in range(1, len(s))] == [
+        True, False, False, False, False]
