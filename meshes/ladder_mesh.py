@@ -55,12 +55,11 @@ from .case import Case
 from .geometry import PinionRackGeometry, pinion_rack_geometry, rack_half_thickness
 from .hexcheck import MeshError, check_size, gmsh_errors
 from .mesh_io import (
-    _QUAD_OPTIONS,
-    GOOD_QUAD,
-    QUAD_ALGORITHMS,
     _outward,
     _signed_areas,
+    all_quads,
     gmsh_session,
+    mesh_all_quad,
     quad_scaled_jacobians,
     threshold_field,
 )
@@ -325,50 +324,13 @@ def _even_curves(gmsh, tags: list[int]) -> None:
         gmsh.model.mesh.clear()
 
 
-def _quads_only(gmsh, tags: list[int]) -> bool:
-    for s in tags:
-        types, etags, _ = gmsh.model.mesh.getElements(2, s)
-        if any(t != 3 for t, tg in zip(types, etags, strict=True) if len(tg)):
-            return False
-    return True
-
-
 def _mesh_section(gmsh, surfaces, groups) -> LadderSection:
     """Mesh all regions with quadrilaterals (the algorithms of
     :func:`rackdyn.meshes.mesh_io.mesh_quad_section`, the subdivision as the fallback)."""
     tags = _all_surfaces(surfaces)
-    for key, value in _QUAD_OPTIONS.items():
-        gmsh.option.setNumber(key, value)
-    best = None
-    for algorithm in QUAD_ALGORITHMS:
-        gmsh.model.mesh.clear()
-        gmsh.option.setNumber("Mesh.Algorithm", algorithm)
-        try:
-            _even_curves(gmsh, tags)
-            gmsh.model.mesh.generate(2)
-        except Exception:  # gmsh: "1D mesh cannot be divided by 2" and the like
-            continue
-        if not _quads_only(gmsh, tags):
-            continue
-        try:
-            section = _read(gmsh, surfaces, groups, f"full-quad ({algorithm})")
-        except MeshError:  # a folded quadrilateral: try the next algorithm
-            continue
-        if best is None or section.min_quality > best.min_quality:
-            best = section
-        if best.min_quality >= GOOD_QUAD:
-            break
-    if best is not None and best.min_quality > 0.0:
-        return best
-    gmsh.model.mesh.clear()
-    gmsh.option.setNumber("Mesh.Algorithm", 8)
-    gmsh.option.setNumber("Mesh.RecombinationAlgorithm", 1)
-    gmsh.option.setNumber("Mesh.SubdivisionAlgorithm", 1)
-    gmsh.option.setNumber("Mesh.MeshSizeFactor", 2.0)
-    gmsh.model.mesh.generate(2)
-    if not _quads_only(gmsh, tags):
-        raise MeshError("the ladder section is not all-quadrilateral even after subdivision")
-    return _read(gmsh, surfaces, groups, "subdivision")
+    return mesh_all_quad(gmsh, lambda: _even_curves(gmsh, tags), lambda: all_quads(gmsh, tags),
+                         lambda algorithm: _read(gmsh, surfaces, groups, algorithm),
+                         "the ladder section")
 
 
 def _read(gmsh, surfaces, groups, algorithm: str) -> LadderSection:

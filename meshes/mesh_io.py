@@ -51,7 +51,7 @@ quietly and always finalised.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -184,6 +184,41 @@ def mesh_quad_section(gmsh, surface: int, curve_groups: Mapping[str, Sequence[in
     the size, recombined and every element subdivided (``Mesh.SubdivisionAlgorithm = 1``:
     all-quad by construction, same final size).
     """
+    return mesh_all_quad(
+        gmsh, lambda: _even_curve_meshes(gmsh, surface), lambda: all_quads(gmsh, [surface]),
+        lambda algorithm: _read_section(gmsh, surface, curve_groups, algorithm),
+        "the section mesh")
+
+
+def mesh_all_quad(gmsh, even_curves: Callable[[], None], quads_only: Callable[[], bool],
+                  read: Callable[[str], QuadSection], what: str):
+    """The all-quadrilateral meshing strategy shared by every section mesh.
+
+    Each algorithm of :data:`QUAD_ALGORITHMS` is tried with Blossom full-quad recombination
+    (``even_curves`` first meshes every curve with an even number of segments); a try that
+    gmsh refuses, that leaves a triangle (``quads_only`` false) or whose read-out is folded
+    (``read`` raising :class:`MeshError`) is skipped. The first section whose worst scaled
+    Jacobian reaches :data:`GOOD_QUAD` is kept, else the best one with a positive worst
+    Jacobian. Failing that, the surfaces are meshed at twice the size, recombined and every
+    element subdivided (``Mesh.SubdivisionAlgorithm = 1``: all-quad by construction, the
+    same final size).
+
+    Parameters
+    ----------
+    gmsh : module
+        The initialised gmsh module, the geometry defined and synchronised.
+    even_curves, quads_only : callable
+        The curve meshing and the all-quad test of the caller's surfaces.
+    read : callable
+        ``read(algorithm_label)`` returns the meshed section (with ``min_quality``).
+    what : str
+        The section's name in the error message.
+
+    Raises
+    ------
+    MeshError
+        Not all-quadrilateral even after subdivision.
+    """
     for key, value in _QUAD_OPTIONS.items():
         gmsh.option.setNumber(key, value)
     best = None
@@ -191,13 +226,16 @@ def mesh_quad_section(gmsh, surface: int, curve_groups: Mapping[str, Sequence[in
         gmsh.model.mesh.clear()
         gmsh.option.setNumber("Mesh.Algorithm", algorithm)
         try:
-            _even_curve_meshes(gmsh, surface)
+            even_curves()
             gmsh.model.mesh.generate(2)
         except Exception:  # gmsh: "1D mesh cannot be divided by 2" and the like
             continue
-        if not _all_quads(gmsh, surface):
+        if not quads_only():
             continue
-        section = _read_section(gmsh, surface, curve_groups, f"full-quad ({algorithm})")
+        try:
+            section = read(f"full-quad ({algorithm})")
+        except MeshError:  # a folded quadrilateral: try the next algorithm
+            continue
         if best is None or section.min_quality > best.min_quality:
             best = section
         if best.min_quality >= GOOD_QUAD:
@@ -210,9 +248,9 @@ def mesh_quad_section(gmsh, surface: int, curve_groups: Mapping[str, Sequence[in
     gmsh.option.setNumber("Mesh.SubdivisionAlgorithm", 1)
     gmsh.option.setNumber("Mesh.MeshSizeFactor", 2.0)
     gmsh.model.mesh.generate(2)
-    if not _all_quads(gmsh, surface):
-        raise MeshError("the section mesh is not all-quadrilateral even after subdivision")
-    return _read_section(gmsh, surface, curve_groups, "subdivision")
+    if not quads_only():
+        raise MeshError(f"{what} is not all-quadrilateral even after subdivision")
+    return read("subdivision")
 
 
 def _even_curve_meshes(gmsh, surface: int) -> None:
@@ -234,10 +272,13 @@ def _even_curve_meshes(gmsh, surface: int) -> None:
         gmsh.model.mesh.clear()
 
 
-def _all_quads(gmsh, surface: int) -> bool:
-    types, tags, _ = gmsh.model.mesh.getElements(2, surface)
-    # gmsh element type 3 = 4-node quadrangle
-    return all(t == 3 for t, tg in zip(types, tags, strict=True) if len(tg))
+def all_quads(gmsh, surfaces: Sequence[int]) -> bool:
+    """Whether every 2D element of ``surfaces`` is a quadrilateral (gmsh element type 3)."""
+    for surface in surfaces:
+        types, tags, _ = gmsh.model.mesh.getElements(2, surface)
+        if any(t != 3 for t, tg in zip(types, tags, strict=True) if len(tg)):
+            return False
+    return True
 
 
 def _read_section(gmsh, surface: int, curve_groups: Mapping[str, Sequence[int]],
