@@ -30,13 +30,13 @@ import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
-from pathlib import Path
 from typing import Any
 
 from .errors import CaseError
 from .files import atomic_write_text
 from .geometry import GEOMETRY_TOLERANCE, check_gear_geometry
 from .rack_systems import MAX_LAMELLAE, PRESETS, RACK_SYSTEMS, check_ladder, preset_values
+from .toml_files import read_toml
 
 __all__ = [
     "CaseError",
@@ -993,18 +993,7 @@ def load_case(path: str | os.PathLike | None = None) -> Case:
     """
     if path is None:
         return default_case()
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise CaseError(f"case file {str(path)!r} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CaseError(f"case file {str(path)!r} cannot be read: {exc}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise CaseError(f"case file {str(path)!r} is not valid TOML: {exc}") from None
-    return parse_case(data, source=str(path))
+    return parse_case(read_toml(path, "case file", CaseError), source=str(path))
 
 
 def write_case(case: Case | None, path: str | os.PathLike) -> None:

@@ -58,7 +58,6 @@ import bisect
 import csv
 import math
 import os
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -68,6 +67,7 @@ from .case import Key, _convert, _suggest, _toml_value
 from .errors import CaseError
 from .files import atomic_write_text
 from .rack_systems import RACK_SYSTEMS
+from .toml_files import read_toml
 
 __all__ = [
     "RACK_SYSTEMS",
@@ -609,16 +609,7 @@ def load_route(path: str | os.PathLike) -> Route:
     if path.suffix.lower() == ".csv":
         return parse_route({"section": read_sections_csv(path)}, source=str(path),
                            base_dir=path.parent)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise RouteError(f"route file {str(path)!r} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RouteError(f"route file {str(path)!r} cannot be read: {exc}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise RouteError(f"route file {str(path)!r} is not valid TOML: {exc}") from None
+    data = read_toml(path, "route file", RouteError)
     return parse_route(data, source=str(path), base_dir=path.parent)
 
 

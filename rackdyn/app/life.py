@@ -29,11 +29,11 @@ from __future__ import annotations
 
 import io
 import os
-import tomllib
 from pathlib import Path
 
 from rackdyn.meshes.case import Case, CaseError, parse_case
 from rackdyn.meshes.files import atomic_write_text, deferred_writes
+from rackdyn.meshes.toml_files import read_toml
 
 __all__ = ["LIFE_TABLES", "load_traffic", "run_life", "write_life_tables"]
 
@@ -50,14 +50,7 @@ def load_traffic(case: Case, path: str | os.PathLike) -> Case:
     shares that do not sum to 1.
     """
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise CaseError(f"traffic file {str(path)!r} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CaseError(f"traffic file {str(path)!r} cannot be read: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise CaseError(f"traffic file {str(path)!r} is not valid TOML: {exc}") from None
+    data = read_toml(path, "traffic file", CaseError)
     other = sorted(k for k in data if k != "traffic")
     if other or "traffic" not in data:
         raise CaseError(f"traffic file {str(path)!r}: must hold a [traffic] section and nothing "

@@ -78,7 +78,6 @@ import json
 import math
 import os
 import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
@@ -91,6 +90,7 @@ import pandas as pd
 from rackdyn.fem.methods import METHODS
 from rackdyn.meshes.case import Case, CaseError, schema_key, with_overrides
 from rackdyn.meshes.files import atomic_write_text
+from rackdyn.meshes.toml_files import read_toml
 
 __all__ = [
     "StudyError",
@@ -448,15 +448,7 @@ def study_file(name: str) -> Path:
 def load_study(path) -> Study:
     """Read and validate a study file (TOML)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise StudyError(f"study file {str(path)!r} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise StudyError(f"study file {str(path)!r} cannot be read: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise StudyError(f"study file {str(path)!r} is not valid TOML: {exc}") from None
-    return parse_study(data, str(path))
+    return parse_study(read_toml(path, "study file", StudyError), str(path))
 
 
 # --------------------------------------------------------------------------- samplers
