@@ -123,10 +123,13 @@ _MUTANT = textwrap.dedent("""
 @pytest.mark.slow
 def test_the_saturation_constant_moves_the_simulated_output(tmp_path):
     """Shen-Hedrick-Elkins' 27 replaced by 20 before compilation (a fresh numba cache):
-    the simulated lateral wheel forces change; with 27 they equal the in-process run."""
+    the simulated lateral wheel forces change; with 27 (the installation's cache: the
+    kernels compiled with 27) the subprocess equals the in-process run."""
     out = {}
     for value in ("27.0", "20.0"):
-        env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / value))
+        env = dict(os.environ)
+        if value != "27.0":
+            env["NUMBA_CACHE_DIR"] = str(tmp_path / value)
         done = subprocess.run([sys.executable, "-c", _MUTANT, value], env=env, check=True,
                               capture_output=True, text=True, timeout=600)
         out[value] = np.array(json.loads(done.stdout.strip().splitlines()[-1]))

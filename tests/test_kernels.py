@@ -28,6 +28,9 @@ before = kernels.cached_kernels()
 if sys.argv[1] == "compile":
     done = kernels.compile_kernels(lambda text: None)
     print(json.dumps({"done": done, "before": before, "after": kernels.cached_kernels()}))
+elif sys.argv[1] == "fe":  # the cheapest first work: the FE assembly alone
+    kernels._fe_assembly()
+    print(json.dumps({"misses": kernels.cache_misses(), "after": kernels.cached_kernels()}))
 else:
     from rackdyn.meshes.case import default_case
     from rackdyn.rom.analysis.indices import INDEX_VARIABLES
@@ -65,8 +68,10 @@ def test_cached_kernels_lists_each_kernel_once_under_its_module():
 @pytest.mark.slow
 def test_after_compile_a_first_run_compiles_nothing(tmp_path):
     cache = tmp_path / "numba"
-    cold = _run("run", tmp_path / "other")  # no rackdyn compile before: the run compiles
-    assert sum(cold["misses"].values()) > 0
+    # The miss counter sees a compilation: without rackdyn compile before, the FE assembly
+    # (the cheapest workload; the time loops would compile for a minute) compiles its kernel.
+    cold = _run("fe", tmp_path / "other")
+    assert cold["misses"]["rackdyn.fem.hex_assembly.scatter_elasticity"] > 0
     compiled = _run("compile", cache)
     assert [name for name, _ in compiled["done"]] == [name for name, _, _ in WORKLOADS]
     assert all(seconds > 0.0 for _, seconds in compiled["done"])

@@ -9,6 +9,7 @@ a rename, so an interrupted run leaves no half-written file.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
 import time
@@ -594,6 +595,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@functools.cache
+def _parser() -> argparse.ArgumentParser:
+    """The command line's parser, built once per process: building it (about 30 ms, most
+    of a refusal's time) is repeated by every in-process call of :func:`main` otherwise;
+    parsing leaves no state in it (no ``append`` actions, no default mutated by a command)."""
+    return build_parser()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``rackdyn`` command; returns the exit status.
 
@@ -603,8 +612,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     from .console import WarningLog
 
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args = _parser().parse_args(argv)
     prefix = f"rackdyn {args.command}"
     log = WarningLog()
     try:
