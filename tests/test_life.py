@@ -207,7 +207,8 @@ def _synthetic_run(x, working, reverse, grade=0.1, speed=25 / 3.6, mode="climb")
     import xarray as xr
 
     t = np.arange(x.size) * 1e-4
-    two = (lambda a: np.stack([a, a], axis=1))
+    def two(a):
+        return (np.stack([a, a], axis=1))
     ds = xr.Dataset({"mesh_force": (("time", "pinion"), two(working)),
                      "reverse_flank_force": (("time", "pinion"), two(reverse)),
                      "pinion_rack_position": (("time", "pinion"), two(x))},

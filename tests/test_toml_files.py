@@ -1,7 +1,6 @@
 """rackdyn.meshes.toml_files: every way a TOML input file can fail, in the caller's error."""
 
 import pytest
-
 from rackdyn.meshes.toml_files import read_toml
 
 

@@ -108,9 +108,10 @@ def point_damage_table(case: Case, entries, curves=None) -> pd.DataFrame:
 
     For each ``(sweep, OperatingPoint, PointSummary)``: the case's traffic (passages per day,
     operating days, line length) on a line all at the point's grade, every passage climbing at
-    the point's speed, added up by rackdyn.rom.strength.life.life_from_summaries. Per part the largest damage per year over its criteria [1/year], with the
-    criterion; ``governing``: the part and criterion with the largest damage per year (the
-    shortest life), ``life_years`` its life.
+    the point's speed, added up by rackdyn.rom.strength.life.life_from_summaries. Per part
+    the largest damage per year over its criteria [1/year], with the criterion;
+    ``governing``: the part and criterion with the largest damage per year (the shortest
+    life), ``life_years`` its life.
     """
     from rackdyn.rom.strength.life import life_from_summaries, strength_curves
 

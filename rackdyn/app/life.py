@@ -83,9 +83,10 @@ def traffic_points(case: Case, method: str, direction: str = "climb"):
 #: Where :func:`run_life` keeps each direction's sweep (under its ``out_dir``).
 SWEEP_DIRS = {"climb": "sweep", "descent": "sweep_descent"}
 
-#: Simulated time per descent point in the report [s] (at most the report's run duration): the
-#: report's climbing points come from its own sweeps; its descents are extra runs, kept short (damage is taken
-#: per metre, so a shorter record changes the sampling of the irregularity, not the scale).
+#: Simulated time per descent point in the report [s] (at most the report's run duration):
+#: the report's climbing points come from its own sweeps; its descents are extra runs, kept
+#: short (damage is taken per metre, so a shorter record changes the sampling of the
+#: irregularity, not the scale).
 REPORT_DESCENT_DURATION_S = 4.0
 
 

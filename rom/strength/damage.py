@@ -49,8 +49,8 @@ MEAN_STRESS_SENSITIVITY = 0.4
 
 def mean_stress_factor(ratio, sensitivity: float = MEAN_STRESS_SENSITIVITY):
     """Mean stress influence factor Y_M (-) of ISO 6336-3:2019 (its annex gives the guide
-    values of M):  Y_M = 1 / (1 - R (1 - M) / (1 + M)) for stress ratios -1 <= R <= 0, 1 for R > 0 (a pulse
-    on one flank). ``ratio`` R (array or number), ``sensitivity`` M (0 <= M <= 1)."""
+    values of M):  Y_M = 1 / (1 - R (1 - M) / (1 + M)) for stress ratios -1 <= R <= 0, 1 for
+    R > 0 (a pulse on one flank). ``ratio`` R (array or number), ``sensitivity`` M (0 <= M <= 1)."""
     if not 0.0 <= sensitivity <= 1.0:
         raise ValueError(f"mean stress sensitivity M = {sensitivity!r}: allowed 0 to 1")
     r = np.asarray(ratio, dtype=float)
@@ -112,7 +112,8 @@ def signed_unit_damage(sequences, curve: SNCurve,
         peak.append(float(np.abs(seq).max(initial=0.0)))
         stress.append(s)
         count.append(cyc.count)
-    cat = (lambda a: np.concatenate(a) if a else np.zeros(0))
+    def cat(a):
+        return (np.concatenate(a) if a else np.zeros(0))
     return UnitDamage(np.asarray(dmg), np.asarray(peak), cat(stress), cat(count))
 
 
