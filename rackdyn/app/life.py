@@ -33,11 +33,11 @@ from __future__ import annotations
 
 import io
 import os
-import tomllib
 from pathlib import Path
 
 from rackdyn.meshes.case import Case, CaseError, parse_case
 from rackdyn.meshes.files import atomic_write_text, deferred_writes
+from rackdyn.meshes.toml_files import read_toml
 
 __all__ = ["LIFE_TABLES", "SWEEP_DIRS", "REPORT_DESCENT_DURATION_S", "disc_stiffness",
            "load_traffic",
@@ -56,14 +56,7 @@ def load_traffic(case: Case, path: str | os.PathLike) -> Case:
     shares that do not sum to 1.
     """
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise CaseError(f"traffic file {str(path)!r} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CaseError(f"traffic file {str(path)!r} cannot be read: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise CaseError(f"traffic file {str(path)!r} is not valid TOML: {exc}") from None
+    data = read_toml(path, "traffic file", CaseError)
     other = sorted(k for k in data if k != "traffic")
     if other or "traffic" not in data:
         raise CaseError(f"traffic file {str(path)!r}: must hold a [traffic] section and nothing "
@@ -90,9 +83,10 @@ def traffic_points(case: Case, method: str, direction: str = "climb"):
 #: Where :func:`run_life` keeps each direction's sweep (under its ``out_dir``).
 SWEEP_DIRS = {"climb": "sweep", "descent": "sweep_descent"}
 
-#: Simulated time per descent point in the report [s] (at most the report's run duration): the
-#: report's climbing points come from its own sweeps; its descents are extra runs, kept short (damage is taken
-#: per metre, so a shorter record changes the sampling of the irregularity, not the scale).
+#: Simulated time per descent point in the report [s] (at most the report's run duration):
+#: the report's climbing points come from its own sweeps; its descents are extra runs, kept
+#: short (damage is taken per metre, so a shorter record changes the sampling of the
+#: irregularity, not the scale).
 REPORT_DESCENT_DURATION_S = 4.0
 
 
