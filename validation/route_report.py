@@ -36,6 +36,11 @@ SAFETY_COLUMNS: dict[str, tuple[str, str, object]] = {
                                              None),
     "leading_outer_derailment_ratio_quasi_static": ("Y/Q leading outer wheel, quasi-static",
                                                     "-", DERAILMENT_RATIO_LIMIT),
+    "leading_outer_derailment_ratio_dynamic": ("Y/Q leading outer wheel, dynamic (mean)", "-",
+                                               DERAILMENT_RATIO_LIMIT),
+    "leading_flange_force_N": ("leading outer flange force, quasi-static", "N", None),
+    "leading_flange_force_dynamic_N": ("leading outer flange force, dynamic (mean)", "N",
+                                       None),
     "mesh_force_rms_N": ("mesh force RMS about the mean", "N", None),
     "mesh_force_peak_N": ("mesh force peak", "N", None),
     "face_load_factor_KHbeta": ("K_Hβ from the pinion's yaw", "-", None),
@@ -127,20 +132,41 @@ def write_route_report(result, route, out_dir) -> Path:
     body = "".join(
         "<tr>" + "".join(f"<td>{_cell(v)}</td>" for v in [*idx, *row.values]) + "</tr>"
         for idx, row in wide.iterrows())
+    extra = ""
+    for title, frame, cols in (
+            ("Stops", getattr(result, "stops", None),
+             ["stop", "at_m", "grade_permille", "speed_kmh", "deceleration_m_per_s2",
+              "stop_distance_m", "stop_distance_hand_m", "stop_time_s", "stop_time_hand_s",
+              "mesh_force_peak_N", "climb_out_margin_ratio_min"]),
+            ("Rack exits", getattr(result, "exits", None),
+             ["name", "at_m", "exit_grade_permille", "pinion_mesh_force_before_N",
+              "wheel_traction_after_N", "adhesion_required", "adhesion_available",
+              "adhesion_holds"])):
+        if frame is None or not len(frame):
+            continue
+        shown = [c for c in cols if c in frame.columns]
+        extra += (f"<h2>{title}</h2>\n<table border=\"1\" cellspacing=\"0\" cellpadding=\"3\">"
+                  "<tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in shown) + "</tr>"
+                  + "".join("<tr>" + "".join(f"<td>{_cell(r[c])}</td>" for c in shown)
+                            + "</tr>" for _, r in frame.iterrows()) + "</table>\n")
     page = f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>{html.escape(route.name)}: route</title></head>
 <body>
 <h1>{html.escape(route.name)}</h1>
-<p>Piecewise: each uphill or level section is one steady run at its grade and target speed;
-continuity between sections is not modelled; curves and vertical curves are evaluated
-quasi-statically; downhill sections are not run. Simulated {result.simulated_time:.1f} s in
+<p>Section after section: each section one run at its grade and target speed (climbing
+uphill, braked in the descent mode downhill), continuing from the previous section's final
+state where the traction, the direction and the curve stay the same; a curve section runs on
+its circular part's curvature and cant; grade and speed changes are steps at the boundaries;
+transitions and vertical curves are evaluated quasi-statically; the stops are runs of their
+own. Simulated {result.simulated_time:.1f} s in
 {result.wall_time:.1f} s ({result.real_time_factor:.1f} times real time).</p>
 <img src="route.png" alt="profile, speed and mesh force along distance">
 <h2>Safety indices per section</h2>
 <p>Limits: (Y/Q)<sub>2m</sub> 0.8; (ΣY)<sub>2m</sub> Prud'homme's limit (column
 prudhomme_limit_N of route_summary.csv). Units: forces in N; ratios dimensionless.</p>
 <table border="1" cellspacing="0" cellpadding="3"><tr>{head}</tr>{body}</table>
-<p>Tables: route_summary.csv (every column with its unit in the name), route_safety.csv.</p>
+{extra}<p>Tables: route_summary.csv (every column with its unit in the name), route_safety.csv,
+route_stops.csv, route_exits.csv.</p>
 </body></html>
 """
     return atomic_write_text(out / "index.html", page)

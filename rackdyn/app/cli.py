@@ -9,6 +9,7 @@ a rename, so an interrupted run leaves no half-written file.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
 import time
@@ -307,14 +308,18 @@ def cmd_route(args) -> int:
     route = load_route(args.route)
     res = run_route(route, case, args.out, stiffness=args.stiffness, seed=args.seed,
                     progress=True, full_histories=args.full_histories,
-                    max_memory=args.max_memory)
+                    max_memory=args.max_memory, workers=args.workers)
     run = res.summary[res.summary["simulated"]]
     print(f"route {route.name!r}: {len(res.summary)} sections, {len(run)} run, "
           f"{res.simulated_time:.1f} s simulated in {res.wall_time:.1f} s "
           f"({res.real_time_factor:.1f} times real time)")
-    skipped = res.summary[~res.summary["simulated"]]
-    if len(skipped):
-        print(f"  not run (downhill): sections {', '.join(str(i) for i in skipped['section'])}")
+    for _, st in res.stops.iterrows():
+        print(f"  stop {st['stop']!r} at {st['at_m']:g} m: {st['stop_distance_m']:.2f} m in "
+              f"{st['stop_time_s']:.2f} s from {st['speed_kmh']:g} km/h (by hand "
+              f"{st['stop_distance_hand_m']:.2f} m, {st['stop_time_hand_s']:.2f} s)")
+    for _, ex in res.exits.iterrows():
+        print(f"  rack exit at {ex['at_m']:g} m: adhesion {ex['adhesion_required']:.3f} of "
+              f"{ex['adhesion_available']:g} needed at {ex['exit_grade_permille']:.0f} permille")
     for p in res.paths.values():
         print(f"  wrote {p}")
     return 0
@@ -391,16 +396,23 @@ def cmd_life(args) -> int:
     case = load_case(args.case)
     if args.traffic is not None:
         case = load_traffic(case, args.traffic)
-    from rackdyn.rom.strength.tooth_factors import stress_factors
+    from rackdyn.rom.strength.life import check_strength
 
-    stress_factors(case)  # refuse what the evaluation is not written for, before any work
-    sweep_case, grades = traffic_points(case, args.stiffness)
-    limits.check_sweep_request(sweep_case, [args.stiffness], grades, [], args.duration,
-                               args.workers, args.max_memory, out=args.out, life=True)
+    check_strength(case)  # refuse what the evaluation is not written for, before any work
+    from rackdyn.rom.strength.traffic import traffic_weights
+
+    directions = traffic_weights(case.traffic).directions()
+    for direction in directions:  # each direction's sweep (the descents: braked, downhill)
+        sweep_case, grades = traffic_points(case, args.stiffness, direction)
+        limits.check_sweep_request(sweep_case, [args.stiffness], grades, [], args.duration,
+                                   args.workers, args.max_memory, out=args.out, life=True)
     res = run_life(case, args.out, args.stiffness, duration=args.duration, seed=args.seed,
                    workers=args.workers, fresh=args.fresh, max_memory=args.max_memory)
     d = res.damage
-    print(f"life: {len(grades)} grades at {case.traffic.climbing_speed * 3.6:g} km/h, "
+    t = case.traffic
+    ways = {"climb": f"climbing at {t.climbing_speed * 3.6:g} km/h",
+            "descent": f"braked descents at {t.descent_speed * 3.6:g} km/h"}
+    print(f"life: {len(t.grade)} grades, {' and '.join(ways[w] for w in directions)}, "
           f"{case.traffic.passages_per_day:g} passages a day, "
           f"{case.traffic.operating_days_per_year:g} days a year")
     for _, row in d.iterrows():
@@ -504,16 +516,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("route", help="run the vehicle along a line, section by section "
-                       "(steady runs; curves and vertical curves quasi-static)")
+    p = sub.add_parser("route", help="run the vehicle along a line, section after section "
+                       "(continued runs, descent, stops; curves and vertical curves "
+                       "quasi-static)")
     _add_case(p)
     p.add_argument("route", metavar="ROUTE.toml", help="route file (TOML, or a CSV of sections)")
     p.add_argument("--stiffness", default="analytical", metavar="|".join(METHODS) + "|FILE",
                    help="stiffness method, or a curve CSV as written by `rackdyn stiffness`")
     p.add_argument("--seed", type=_key_type("operation", "seed"), metavar="N",
-                   help="irregularity seed of the first section (section k: N + k - 1)")
+                   help="irregularity seed of the first section (a chain of continued "
+                        "sections starting at section k: N + k - 1)")
     p.add_argument("--full-histories", action="store_true",
                    help="also write every section's full-rate histories (sections/NN/)")
+    p.add_argument("--workers", type=_positive_count, default=2, metavar="N",
+                   help="processes for the independent chains of sections (default 2)")
     _add_max_memory(p)
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_route)
@@ -594,6 +610,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@functools.cache
+def _parser() -> argparse.ArgumentParser:
+    """The command line's parser, built once per process: building it (about 30 ms, most
+    of a refusal's time) is repeated by every in-process call of :func:`main` otherwise;
+    parsing leaves no state in it (no ``append`` actions, no default mutated by a command)."""
+    return build_parser()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``rackdyn`` command; returns the exit status.
 
@@ -603,8 +627,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     from .console import WarningLog
 
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args = _parser().parse_args(argv)
     prefix = f"rackdyn {args.command}"
     log = WarningLog()
     try:

@@ -103,13 +103,6 @@ class PointSummary:
         """(part, criterion) pairs in their order of first appearance."""
         return list(dict.fromkeys((c.part, c.criterion) for c in self.criteria))
 
-    def with_direction(self, direction: str, source: str) -> PointSummary:
-        """The same summary standing in for the other direction (its rows relabelled)."""
-        rows = tuple({**r, "direction": direction, "history": source} for r in self.points)
-        srows = tuple({**r, "direction": direction, "history": source} for r in self.stresses)
-        return PointSummary(self.grade, self.speed, direction, self.duration, self.distance,
-                            source, self.pinions, rows, srows, self.criteria)
-
     def to_json(self) -> str:
         def arr(a):
             return [float(f"{v:.9g}") for v in np.asarray(a, float)]
@@ -185,7 +178,8 @@ def summarize(p) -> PointSummary:
             r, n = cycle_classes(c.ranges, c.counts)
             crit.append(CriterionSummary(
                 pin.index, c.part, c.criterion,
-                np.asarray(c.unit_damage, float) if c.part == "pinion" else np.zeros(0),
+                np.asarray(c.unit_damage, float) if c.part.startswith("pinion")
+                else np.zeros(0),
                 c.mean_damage, c.max_damage, float(c.peak), int(c.units), r, n))
     return PointSummary(p.grade, p.speed, p.direction, p.duration, p.distance, p.source,
                         tuple(pin.index for pin in p.pinions), tuple(prow), tuple(srow),
