@@ -9,6 +9,9 @@ import subprocess
 import sys
 
 from rackdyn.meshes.case import default_case_text
+from rackdyn.meshes.geometry import geometry_summary
+
+import rackdyn
 
 PROBE = ("import atexit, sys\n"
          "atexit.register(lambda: sys.stderr.write('exit handler ran\\n'))\n"
@@ -30,9 +33,6 @@ def test_the_script_ends_with_its_status_its_output_flushed_and_its_exit_handler
     assert ok.returncode == 0, ok.stderr
     assert ok.stdout == default_case_text()  # the whole default file through a pipe (27 kB)
     assert "exit handler ran" in ok.stderr and "not reached" not in ok.stderr
-    import rackdyn
-    from rackdyn.meshes.geometry import geometry_summary
-
     small = _run("geometry")  # print()s smaller than the pipe's buffer: flushed at the end
     assert small.returncode == 0, small.stderr
     assert small.stdout == geometry_summary(rackdyn.geometry(rackdyn.default_case())) + "\n"
