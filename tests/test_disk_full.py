@@ -66,7 +66,7 @@ def test_simulate_and_report_are_refused_before_starting(small_fs, capsys):
     assert 2 * MIB < free <= 3 * MIB
     assert main(["simulate", "--duration", "5", "--out", str(small_fs / "sim")]) == 2
     err = capsys.readouterr().err
-    # 5 s at 5.6 kHz x 111 channels in float32: about 12.3 MiB of histories
+    # 5 s at 5.6 kHz x 115 channels in float32: about 12.7 MiB of histories
     assert "refused before starting: the output needs about 12." in err, err
     assert "MiB on disk" in err and f"{free / MIB:.1f} MiB free at" in err
     assert "shorten --duration" in err and "choose another --out" in err

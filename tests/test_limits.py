@@ -188,14 +188,18 @@ def test_simulate_through_the_api_refuses_a_million_seconds():
     """It allocated until the machine ran out of memory before."""
     import rackdyn
 
-    err, peak = _quick(lambda: rackdyn.simulate(CASE, 8e8, duration=1e6, progress=False))
+    def refused():
+        return rackdyn.simulate(CASE, 8e8, duration=1e6, progress=False)
+
+    _quick(refused)  # the modules a run imports, loaded (in a new worker process, ~150 MB)
+    err, peak = _quick(refused)
     assert isinstance(err, limits.MemoryLimitError)
     assert err.needed > err.available == limits.machine_memory()
-    assert "refused before starting" in str(err) and "recorded rows x 111 channels" in str(err)
+    assert "refused before starting" in str(err) and "recorded rows x 115 channels" in str(err)
     assert "shorten duration" in err.change and "or raise max_memory [bytes]" in str(err)
     assert peak < 64e6  # nothing large was allocated
     # the figure needed is the estimate's (the same function the command line calls)
-    est = limits.simulation_estimate(CASE, 1e6, CASE.operation.speed, 111)
+    est = limits.simulation_estimate(CASE, 1e6, CASE.operation.speed, 115)
     assert err.needed == pytest.approx(est.bytes, rel=1e-12)
 
 
@@ -225,7 +229,7 @@ def test_sweep_and_report_through_the_api_refuse_before_writing(tmp_path):
 
 def test_simulation_files_estimate_is_not_below_what_is_written(tmp_path):
     """The output estimate against the bytes write_simulation writes (default case, flexible
-    track, 111 channels in float32)."""
+    track, 115 channels in float32)."""
     from rackdyn.rom.dynamics.simulate import simulate, write_simulation
 
     channels = limits.output_channels(CASE)

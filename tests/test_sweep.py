@@ -263,7 +263,7 @@ def test_kept_histories_of_some_variables_or_all(tmp_path, series):
         full.data_vars)
     # time, 2 pinions x 10, 8 wheels x 6, 4 wheelsets, 9 floor points, 2 x 2 bogie, 2 primary
     # suspensions, 5 scalars (speed and position deviation, the reference motion's three)
-    assert len(pq.read_table(path).column_names) == 1 + 2 * 10 + 8 * 6 + 4 + 9 + 2 * 2 + 2 + 5
+    assert len(pq.read_table(path).column_names) == 1 + 2 * 10 + 8 * 6 + 4 * 2 + 9 + 2 * 2 + 2 + 5
     out = tmp_path / "all"
     run_sweep(case, out, ["analytical"], [0.05, 0.1], [30 / 3.6], keep_histories="all", **kw)
     kept = sorted(p.name for p in (out / "parts").glob("*_histories.parquet"))

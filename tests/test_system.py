@@ -136,12 +136,13 @@ def test_output_channels_have_dims_and_units():
     assert by[("pinion_angular_acceleration", (1,))] == \
         "pinion_angular_acceleration_1_rad_per_s2"
     assert by[("speed_deviation", ())] == "speed_deviation_m_per_s"
-    # the channels fill their variables' grids: 2 pinions x 10, 8 wheels x 6, 4, 9, 2 x 2,
-    # 2 primary suspensions, 5 scalars (speed and position deviation, the reference's three)
+    # the channels fill their variables' grids: 2 pinions x 10, 8 wheels x 6, 4 wheelsets x 2
+    # (lateral displacement and yaw), 9, 2 x 2, 2 primary suspensions, 5 scalars
+    # (speed and position deviation, the reference's three)
     ds = histories_dataset(np.zeros(3), np.zeros((len(chans), 3)), chans)
     assert dict(ds.sizes) == {"time": 3, "pinion": 2, "wheelset": 4, "side": 2,
                               "direction": 3, "position": 3, "bogie": 2}
-    assert len(chans) == 2 * 10 + 8 * 6 + 4 + 9 + 2 * 2 + 2 + 5
+    assert len(chans) == 2 * 10 + 8 * 6 + 4 * 2 + 9 + 2 * 2 + 2 + 5
     names = SYS.output_names
     for name in ("mesh_force_1_N", "pinion_angular_acceleration_2_rad_per_s2",
                  "wheel_vertical_force_4_right_N", "wheel_lateral_force_1_left_N",
