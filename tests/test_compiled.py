@@ -110,7 +110,8 @@ _MUTANT = textwrap.dedent("""
     from rackdyn.meshes.case import default_case
     from rackdyn.rom.dynamics.simulate import simulate
     from rackdyn.rom.stiffness.fourier import fit_fourier
-    CASE = default_case().replace("track", model="lumped").replace("operation", lumped_time_step=1e-4)
+    CASE = default_case().replace("track", model="lumped").replace(
+        "operation", lumped_time_step=1e-4)
     x = np.arange(0.0, 0.6, 0.0005)
     k = 1e9 * (1 + 0.15 * np.cos(2 * np.pi * x / 0.1)) * (1 + 0.05 * np.cos(2 * np.pi * x / 0.6))
     r = simulate(CASE, fit_fourier(x, k, 0.1, 0.6), duration=0.3, settling_time=0.2,

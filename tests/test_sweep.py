@@ -229,7 +229,8 @@ def test_kept_histories_are_written_as_rackdyn_simulate_writes_them(tmp_path, se
     from rackdyn.app.sweep import histories_path
 
     # the lumped track: a file-writing check, cheaper than the flexible default
-    case = default_case().replace("track", model="lumped").replace("operation", lumped_time_step=1e-4)
+    case = default_case().replace("track", model="lumped").replace(
+        "operation", lumped_time_step=1e-4)
     point = OperatingPoint("analytical", 0.1, 30 / 3.6)
     run_sweep(case, tmp_path, ["analytical"], [0.1], [30 / 3.6], duration=0.05, workers=1,
               progress=False, stiffness={"analytical": series}, keep_histories=[point])
@@ -250,7 +251,8 @@ def test_kept_histories_of_some_variables_or_all(tmp_path, series):
 
     from rackdyn.app.sweep import histories_path
 
-    case = default_case().replace("track", model="lumped").replace("operation", lumped_time_step=1e-4)
+    case = default_case().replace("track", model="lumped").replace(
+        "operation", lumped_time_step=1e-4)
     point = OperatingPoint("analytical", 0.1, 30 / 3.6)
     kw = dict(duration=0.05, workers=1, progress=False, stiffness={"analytical": series})
     run_sweep(case, tmp_path, ["analytical"], [0.1], [30 / 3.6], keep_histories=[point],
@@ -275,7 +277,8 @@ def test_sweep_dataset_has_si_coordinates(tmp_path, series):
     value where the table has it, units from the table, NaN off the sweeps' cross."""
     from rackdyn.app.sweep import sweep_dataset
 
-    case = default_case().replace("track", model="lumped").replace("operation", lumped_time_step=1e-4)
+    case = default_case().replace("track", model="lumped").replace(
+        "operation", lumped_time_step=1e-4)
     table = run_sweep(case, tmp_path, ["analytical"], [0.05, 0.1], [20 / 3.6], duration=0.05,
                       workers=1, progress=False, stiffness={"analytical": series})
     ds = sweep_dataset(table)
