@@ -108,7 +108,9 @@ def folder_size(path: Path) -> float:
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.parse_args(argv)
+    parser.add_argument("--keep", metavar="DIR", help="copy the cold report's folder here "
+                        "(for docs/publish.py --report DIR)")
+    args = parser.parse_args(argv)
     from results import Recorder
 
     rec = Recorder("bench_report", notes="new NUMBA_CACHE_DIR; rackdyn compile, then rackdyn "
@@ -124,6 +126,8 @@ def main(argv=None) -> None:
         out = Path(tmp) / "report"
         rep = timed(["report", "--out", str(out)], env)
         size = folder_size(out)
+        if args.keep:
+            shutil.copytree(out, args.keep, dirs_exist_ok=True)
         rec.add("report_cold_wall_s", rep["wall"], "s", f"< {REPORT_TARGET_S:g}")
         rec.add("report_cold_cpu_s", rep["cpu"], "s")
         rec.add("report_peak_rss_process_GiB", rep["maxrss"] / 2**30, "GiB")
