@@ -35,7 +35,6 @@ if __name__ == "__main__":  # a script run: pin one BLAS thread before NumPy is 
 
 import argparse  # noqa: E402
 import time  # noqa: E402
-import warnings  # noqa: E402
 
 
 def _batch(case, series, points, duration, strength, library_only=False, down=None):
@@ -78,19 +77,11 @@ def _batch(case, series, points, duration, strength, library_only=False, down=No
 
 def measure(duration: float = 20.0, repeats: int = 3, n_points: int = 2) -> dict:
     """Least times (s) of the three variants (module docstring)."""
-    from rackdyn.fem.methods import stiffness_curve
-    from rackdyn.meshes.case import default_case
+    from default_series import default_series
     from rackdyn.rom.analysis.operating_points import OperatingPoint
-    from rackdyn.rom.dynamics.simulate import simulate
-    from rackdyn.rom.stiffness.model import fit_curve
     from rackdyn.rom.strength.life import strength_curves
 
-    case = default_case()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        curve = stiffness_curve(case, "analytical")
-    series = fit_curve(curve, case)
-    simulate(case, series, duration=0.05, progress=False)  # compile and build the track
+    case, curve, series = default_series()
     strength = strength_curves(case, curve)
     grades = [0.05 + 0.2 * i / max(1, n_points - 1) for i in range(n_points)]
     points = [OperatingPoint("analytical", g, case.operation.speed) for g in grades]

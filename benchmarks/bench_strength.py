@@ -21,23 +21,15 @@ if __name__ == "__main__":  # a script run: pin one BLAS thread before NumPy is 
 
 import argparse  # noqa: E402
 import time  # noqa: E402
-import warnings  # noqa: E402
 
 
 def measure(duration: float = 20.0, repeats: int = 7) -> dict:
     """Figures (s) of one simulation and of the evaluation of its history."""
-    from rackdyn.fem.methods import stiffness_curve
-    from rackdyn.meshes.case import default_case
+    from default_series import default_series
     from rackdyn.rom.dynamics.simulate import simulate
-    from rackdyn.rom.stiffness.model import fit_curve
     from rackdyn.rom.strength.life import evaluate_point, strength_curves
 
-    case = default_case()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        curve = stiffness_curve(case, "analytical")
-    series = fit_curve(curve, case)
-    simulate(case, series, duration=0.05, progress=False)  # compile and build the track
+    case, curve, series = default_series()
     w0, c0 = time.perf_counter(), time.process_time()
     result = simulate(case, series, duration=duration, progress=False)
     sim_wall, sim_cpu = time.perf_counter() - w0, time.process_time() - c0
