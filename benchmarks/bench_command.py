@@ -47,14 +47,8 @@ import subprocess  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 
-#: The dynamics benchmark's lumped case (bench_dynamics.PINNED_CASE_TOML).
-LUMPED_TOML = """\
-[track]
-model = "lumped"
-
-[operation]
-lumped_time_step_s = 1.0e-4
-"""
+from bench_dynamics import FLEXIBLE_CASE_TOML as FLEXIBLE_TOML  # noqa: E402
+from bench_dynamics import PINNED_CASE_TOML as LUMPED_TOML  # noqa: E402
 
 #: The default case on the lumped track, at the lumped track's own step.
 LUMPED_DEFAULT_TOML = """\
@@ -62,14 +56,6 @@ LUMPED_DEFAULT_TOML = """\
 model = "lumped"
 """
 
-#: The flexible track at its default step (bench_dynamics.FLEXIBLE_CASE_TOML).
-FLEXIBLE_TOML = """\
-[track]
-model = "flexible"
-
-[operation]
-time_step_s = 6.0e-5
-"""
 
 DURATIONS = (5.0, 40.0)
 """--duration values [s] of the slope (a 5 s and a 40 s run)."""
