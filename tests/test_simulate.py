@@ -384,6 +384,30 @@ def test_histories_parquet_is_the_file_pandas_conversion_writes(tmp_path):
         np.testing.assert_array_equal(ds[var].values, res.histories[var].values)
 
 
+@pytest.mark.parametrize("case", [CASE, FLEXIBLE], ids=["lumped", "flexible"])
+def test_file_precision_records_the_files_values_and_the_float64_statistics(case):
+    """file_precision=True (rackdyn simulate) in single precision: a float32 record equal to
+    the float64 record rounded once (what the files hold), and the statistics of the float64
+    outputs joined chunk by chunk, within round-off of each channel's size of the float64
+    record's (measured 3.6e-16 lumped, 2.5e-16 flexible, of sqrt(mean^2 + RMS^2)); the run
+    spans several chunks, the first ones in the settling time recording nothing."""
+    series = modulated_series()
+    ref = simulate(case, series, duration=0.4, progress=False)
+    got = simulate(case, series, duration=0.4, progress=False, file_precision=True)
+    assert ref.record.dtype == np.float64 and got.record.dtype == np.float32
+    assert ref.metadata["simulated_time_s"] / ref.metadata["time_step_s"] > 3 * 2000
+    np.testing.assert_array_equal(got.record, ref.record.astype(np.float32))
+    scale = np.hypot(*ref.statistics)
+    for r, g in zip(ref.statistics, got.statistics, strict=True):
+        assert np.all(np.abs(g - r) <= 1.8e-15 * scale)
+    double = case.replace("operation", output_precision="double")
+    same = simulate(double, series, duration=0.4, progress=False, file_precision=True)
+    assert same.record.dtype == np.float64  # double precision: the float64 path, its bits
+    np.testing.assert_array_equal(same.record, ref.record)
+    for r, g in zip(ref.statistics, same.statistics, strict=True):
+        np.testing.assert_array_equal(g, r)
+
+
 def test_netcdf_holds_the_labelled_histories(tmp_path):
     """to_netcdf: the Dataset in a netCDF file (scipy's classic-format writer) that xarray
     reads back with the same dims, coordinates, units and values (float32 storage: the

@@ -229,8 +229,14 @@ def cmd_simulate(args) -> int:
     # threads spinning on a busy 2-core machine (the command's fixed cost).
     with single_thread_blas():
         model = stiffness_model(case, args.stiffness)
+        # The command writes the files and reads no histories back, but for a stop's line:
+        # the record in the files' precision (half the memory in single precision; the
+        # statistics still from the float64 outputs, rackdyn.rom.dynamics.simulate)
+        from rackdyn.rom.vehicle.braking import stop_kind
+
         result = rackdyn.simulate(case, model, grade, speed, duration=args.duration,
-                                  seed=args.seed, progress=True, max_memory=args.max_memory)
+                                  seed=args.seed, progress=True, max_memory=args.max_memory,
+                                  file_precision=stop_kind(case) is None)
     with deferred_writes(args.out):  # both files or neither (a full disk, an interruption)
         paths = write_simulation(result, args.out)
     meta = result.metadata

@@ -13,6 +13,7 @@ import numpy as np
 from rackdyn.rom.arrays import finite_array, positive_scalar, window_length
 
 __all__ = [
+    "combine_mean_and_rms",
     "mean_and_rms_about_mean",
     "rms_about_mean",
     "running_mean",
@@ -61,6 +62,41 @@ def mean_and_rms_about_mean(x, axis: int = -1) -> tuple[np.ndarray, np.ndarray]:
     dev = arr - mean
     dev *= dev  # in place: one temporary of the signal's size, not two (the same values)
     return np.squeeze(mean, axis=axis)[()], np.sqrt(np.mean(dev, axis=axis))
+
+
+def combine_mean_and_rms(count_a, mean_a, rms_a, count_b, mean_b, rms_b):
+    """Mean and RMS about the mean of two parts of a record joined, from each part's count,
+    mean and RMS about the mean (:func:`mean_and_rms_about_mean`).
+
+    With n = n_a + n_b and delta = mean_b - mean_a, the pairwise update of the sums of
+    squares S = n RMS^2, S = S_a + S_b + delta^2 n_a n_b / n (Chan, Golub & LeVeque 1983,
+    "Algorithms for computing the sample variance: analysis and recommendations", The
+    American Statistician 37(3), 242-247), divided by n::
+
+        mean = mean_a + delta n_b / n
+        RMS^2 = (n_a RMS_a^2 + n_b RMS_b^2) / n + delta^2 (n_a / n) (n_b / n)
+
+    Parts taken in time order give the whole record's values to a few rounding errors per
+    part (no cancellation: every term is positive), without the record in one piece: a run
+    recorded in single precision takes its statistics from the float64 outputs chunk by
+    chunk (rackdyn.rom.dynamics.simulate). Arguments broadcast (e.g. one value per channel);
+    counts >= 0 with n > 0, in samples; means and RMS in the signal's unit.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray, numpy.ndarray)
+        n, mean and RMS about the mean of the joined record.
+    """
+    n_a, n_b = np.asarray(count_a, float), np.asarray(count_b, float)
+    if np.any(n_a < 0) or np.any(n_b < 0) or np.any(n_a + n_b <= 0):
+        raise ValueError(f"count_a={count_a!r}, count_b={count_b!r} are not allowed; "
+                         "allowed: counts >= 0 with a positive sum")
+    n = n_a + n_b
+    fa, fb = n_a / n, n_b / n
+    delta = np.asarray(mean_b, float) - np.asarray(mean_a, float)
+    mean = mean_a + delta * fb
+    var = fa * np.square(rms_a) + fb * np.square(rms_b) + delta * delta * fa * fb
+    return n, mean, np.sqrt(var)
 
 
 def running_mean(x, n_window: int, axis: int = -1) -> np.ndarray:

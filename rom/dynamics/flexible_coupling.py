@@ -324,20 +324,20 @@ class CompiledFlexibleKernel:
         return TrackCoupling(*self._coupling)
 
     def compiled_loop(self, state, n_steps, offsets, record_start, record_every, n_rec, dt,
-                      bar, output_dtype=np.float64):
+                      bar, output_dtype=np.float64, on_records=None):
         """Advance ``state`` (batch, size) and the track over steps 0..n_steps; the recorded
         outputs (batch, n_rec, n_out) of ``output_dtype`` as integrator.integrate returns
-        them."""
+        them (``on_records``: as there, rackdyn.rom.dynamics.integrator.ChunkRecord)."""
         from rackdyn.rom.dynamics.compiled import Steps
         from rackdyn.rom.dynamics.compiled_flexible import TrackState, flexible_steps
-        from rackdyn.rom.dynamics.integrator import CHUNK_STEPS, _check_chunk
+        from rackdyn.rom.dynamics.integrator import CHUNK_STEPS, ChunkRecord, _check_chunk
         from rackdyn.rom.track.flexible_compiled import permute, track_vectors
 
         lay = self.layout
         if not state.flags.c_contiguous:
             raise ValueError("state is not C-contiguous; allowed: a C-contiguous float array")
         n_out = self.output_matrix.shape[-1]
-        hist = np.empty((state.shape[0], n_out, n_rec), output_dtype)  # channel-major
+        out = ChunkRecord(state.shape[0], n_out, n_rec, output_dtype, record_every, on_records)
         prev = np.empty((state.shape[0], lay.n + lay.FC.stop - lay.FC.start))
         ti = self.track_arrays.ti
         perm = permute(np.arange(self.q.shape[1]), int(ti[1]), int(ti[0]))
@@ -346,21 +346,22 @@ class CompiledFlexibleKernel:
         q[:, perm], v[:, perm] = self.q, self.v
         ts = TrackState(q, v, tp, ta, self.origin, self._forces, self._d, self.plastic)
         k = self.kernel
-        veh, con, mesh, rec = k.vehicle(), k.contact(), k.mesh(), k.record(hist)
+        veh, con, mesh = k.vehicle(), k.contact(), k.mesh()
+        rec = k.record(out.target)  # channel-major
         cp = self.coupling()
-        k_rec = 0
         for c0 in range(0, n_steps + 1, CHUNK_STEPS):
             steps = np.arange(c0, min(c0 + CHUNK_STEPS, n_steps + 1))
             off = np.ascontiguousarray(offsets(steps), dtype=float)
             run = Steps(int(c0), int(n_steps), float(dt), int(record_start), int(record_every),
-                        int(k_rec), self.t_start)
-            k_rec = flexible_steps(state, prev, off, run, rec, veh, con, mesh,
-                                   self.track_arrays, ts, cp)
+                        int(out.start), self.t_start)
+            k_next = flexible_steps(state, prev, off, run, rec, veh, con, mesh,
+                                    self.track_arrays, ts, cp)
             bar.update(steps.size)
             _check_chunk(state, lay, steps[-1], dt)
+            out.taken(k_next)
         self.q[...], self.v[...] = q[:, perm], v[:, perm]
         self.step = n_steps + 1
-        return hist.transpose(0, 2, 1)  # (batch, records, n_out), each point Fortran-ordered
+        return out.hist.transpose(0, 2, 1)  # (batch, records, n_out), Fortran-ordered
 
 
 def track_output_values(cp: FlexibleCoupling, q, d, s: float, origin: float,

@@ -74,6 +74,7 @@ from rackdyn.rom.dynamics.modal import modal_analysis
 
 __all__ = [
     "CHUNK_STEPS",
+    "ChunkRecord",
     "MESH_STEPS_PER_PERIOD",
     "StabilityLimit",
     "check_time_step",
@@ -404,7 +405,7 @@ def check_time_step(time_step: float, limit: StabilityLimit, mesh_frequency: flo
 
 def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_start: int,
               record_every: int, *, progress: bool = False, description: str = "simulate",
-              output_dtype=np.float64):
+              output_dtype=np.float64, on_records=None):
     """Advance a batch with Zhai's method and record the output channels.
 
     Parameters
@@ -428,6 +429,10 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
         Of the recorded outputs (float32: rackdyn.rom.dynamics.simulate with the case's
         ``output_precision = "single"``). The state is integrated in float64 either way; each
         recorded value is the float64 output rounded once, on its store into the record.
+    on_records : callable, optional
+        Called after each chunk with that chunk's records in float64, (batch, n_out, k)
+        (k >= 1), in time order (the compiled loops; :class:`ChunkRecord`): what a record in
+        single precision takes its statistics from. The record holds the same values.
 
     Notes
     -----
@@ -462,8 +467,11 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
             if hasattr(kernel, "compiled_loop"):  # the flexible track
                 hist = kernel.compiled_loop(state, n_steps, offsets, record_start,
                                             record_every, rec_steps.size, dt, bar,
-                                            output_dtype)
+                                            output_dtype, on_records)
             elif not compiled:
+                if on_records is not None:
+                    raise ValueError("on_records is not allowed with the NumPy loop; allowed: "
+                                     "a compiled kernel")
                 hist = np.empty((rec_steps.size, b, n_out), output_dtype)
                 x = state[:, lay.X]
                 v = state[:, lay.V]
@@ -477,7 +485,7 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
             else:
                 hist = _compiled_loop(kernel, state, n_steps, offsets, record_start,
                                       record_every, rec_steps.size, n_out, dt, bar,
-                                      output_dtype)
+                                      output_dtype, on_records)
         finally:
             bar.close()
     return rec_steps, hist
@@ -527,27 +535,68 @@ def _check_chunk(state, lay, last, dt) -> None:
         )
 
 
+class ChunkRecord:
+    """Where a compiled loop's records go (channel-major, (batch, n_out, n_rec) of
+    ``output_dtype``: :attr:`hist`): straight into the record, or, given ``on_records``,
+    into a float64 buffer of one chunk (:attr:`target`, from index :attr:`start`) that
+    :meth:`taken` copies into the record (each value rounded once, as a store into it
+    rounds) after handing it to ``on_records``. A run recorded in single precision then
+    holds half the memory of the float64 record and still sees every float64 output (its
+    statistics, rackdyn.rom.dynamics.simulate)."""
+
+    def __init__(self, batch: int, n_out: int, n_rec: int, output_dtype, record_every: int,
+                 on_records=None):
+        self.hist = np.empty((batch, n_out, n_rec), output_dtype)
+        self.on_records = on_records
+        self.buf = (None if on_records is None else
+                    np.empty((batch, n_out, CHUNK_STEPS // max(int(record_every), 1) + 1)))
+        self.k = 0  # records taken
+
+    @property
+    def target(self) -> np.ndarray:
+        """The array the loop records into."""
+        return self.hist if self.buf is None else self.buf
+
+    @property
+    def start(self) -> int:
+        """The record index the next chunk starts at in :attr:`target`."""
+        return self.k if self.buf is None else 0
+
+    def taken(self, k_next: int) -> None:
+        """After a chunk whose loop returned the next record index ``k_next``."""
+        if self.buf is None:
+            self.k = int(k_next)
+            return
+        if k_next <= 0:
+            return
+        part = self.buf[:, :, :k_next]
+        self.on_records(part)
+        self.hist[:, :, self.k:self.k + k_next] = part
+        self.k += int(k_next)
+
+
 def _compiled_loop(kernel, state, n_steps, offsets, record_start, record_every, n_rec, n_out,
-                   dt, bar, output_dtype=np.float64):
+                   dt, bar, output_dtype=np.float64, on_records=None):
     """Chunks of CHUNK_STEPS steps through rackdyn.rom.dynamics.compiled.zhai_steps."""
     from rackdyn.rom.dynamics.compiled import Steps, zhai_steps
 
     lay = kernel.layout
     if not state.flags.c_contiguous:
         raise ValueError("state is not C-contiguous; allowed: a C-contiguous float array")
-    hist = np.empty((state.shape[0], n_out, n_rec), output_dtype)  # channel-major (zhai_steps)
+    out = ChunkRecord(state.shape[0], n_out, n_rec, output_dtype, record_every, on_records)
     prev = np.empty((state.shape[0], lay.n + lay.FC.stop - lay.FC.start))
-    veh, con, mesh, rec = kernel.vehicle(), kernel.contact(), kernel.mesh(), kernel.record(hist)
-    k_rec = 0
+    veh, con, mesh = kernel.vehicle(), kernel.contact(), kernel.mesh()
+    rec = kernel.record(out.target)  # channel-major (zhai_steps)
     for c0 in range(0, n_steps + 1, CHUNK_STEPS):
         steps = np.arange(c0, min(c0 + CHUNK_STEPS, n_steps + 1))
         off = np.ascontiguousarray(offsets(steps), dtype=float)
         run = Steps(int(c0), int(n_steps), float(dt), int(record_start), int(record_every),
-                    int(k_rec), 0.0)
-        k_rec = zhai_steps(state, prev, off, run, rec, veh, con, mesh)
+                    int(out.start), 0.0)
+        k_next = zhai_steps(state, prev, off, run, rec, veh, con, mesh)
         bar.update(steps.size)
         _check_chunk(state, lay, steps[-1], dt)
-    return hist.transpose(0, 2, 1)  # (batch, records, n_out), each point Fortran-ordered
+        out.taken(k_next)
+    return out.hist.transpose(0, 2, 1)  # (batch, records, n_out), each point Fortran-ordered
 
 
 def _loop(state, lay, n_steps, offsets, evaluate, outputs, rec_steps, hist, out_row, work, dt,

@@ -69,7 +69,7 @@ import numpy as np
 from rackdyn.meshes.case import Case
 from rackdyn.meshes.files import atomic_write
 from rackdyn.meshes.geometry import pinion_rack_geometry
-from rackdyn.rom.analysis.statistics import mean_and_rms_about_mean
+from rackdyn.rom.analysis.statistics import combine_mean_and_rms, mean_and_rms_about_mean
 from rackdyn.rom.contact.mesh_force import (
     mean_stiffness,
     stiffness_range,
@@ -106,6 +106,7 @@ if TYPE_CHECKING:  # pandas is imported where a table is made (0.3 s of a comman
     import pandas as pd
 
 __all__ = [
+    "ChunkStatistics",
     "RunState",
     "SimulationResult",
     "prepare",
@@ -132,7 +133,8 @@ class SimulationResult:
     time : numpy.ndarray (m,)
         Recording times [s] (t = 0 at the end of the settling time).
     record : numpy.ndarray (n_channels, m)
-        The recorded channels, one row each, float64 (a view of the run's record).
+        The recorded channels, one row each, float64 (a view of the run's record; float32
+        for a run with ``file_precision`` in single precision, :func:`simulate_batch`).
     channels : tuple of rackdyn.rom.dynamics.channels.Channel
         The channel of each row of ``record`` (variable, coordinates, unit).
     statistics : (numpy.ndarray (n_channels,), numpy.ndarray (n_channels,))
@@ -587,6 +589,37 @@ def summary_statistics(record: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mean, rms
 
 
+class ChunkStatistics:
+    """Mean and RMS about the mean of every channel of a run, from its records chunk by
+    chunk (the ``on_records`` of rackdyn.rom.dynamics.integrator.integrate: float64 blocks
+    (batch, channels, k) in time order): each chunk's own (:func:`summary_statistics`'s
+    formula, rackdyn.rom.analysis.statistics.mean_and_rms_about_mean) joined to the
+    previous ones' (rackdyn.rom.analysis.statistics.combine_mean_and_rms). The whole
+    record's values to about 1e-15 relative (tests/test_simulate.py), without the float64
+    record."""
+
+    def __init__(self):
+        self.count = 0
+        self.mean = self.rms = None
+
+    def __call__(self, block: np.ndarray) -> None:
+        k = block.shape[-1]
+        mean, rms = mean_and_rms_about_mean(block, axis=-1)
+        if self.count == 0:
+            self.mean, self.rms = mean, rms
+        else:
+            _, self.mean, self.rms = combine_mean_and_rms(self.count, self.mean, self.rms,
+                                                          k, mean, rms)
+        self.count += k
+
+    def of(self, b: int, shape) -> tuple[np.ndarray, np.ndarray]:
+        """(mean, RMS) (channels,) of operating point ``b`` (``shape``: its record's, for a
+        run that recorded nothing: NaN as the mean of no values)."""
+        if self.count == 0:
+            return np.full(shape[0], np.nan), np.full(shape[0], np.nan)
+        return np.array(self.mean[b]), np.array(self.rms[b])
+
+
 def summary_frame(mean, rms, channels) -> pd.DataFrame:
     """The summary table of :func:`summary_statistics`: indexed by the flat channel names
     (``quantity``), columns ``mean`` and ``rms_about_mean``, as summary.csv holds them."""
@@ -613,7 +646,7 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
                    settling_time: float | None = None,
                    channels=None, max_memory: float | None = None,
                    curve=None, position0: float = 0.0,
-                   initial=None) -> list[SimulationResult]:
+                   initial=None, file_precision: bool = False) -> list[SimulationResult]:
     """Simulate several operating points of one case as one batch (leading case axis).
 
     Parameters
@@ -644,6 +677,14 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
         on the flexible track the window's state too. Give ``settling_time=0`` with it (the
         state is already on the irregular track). The statics are still solved (the stability
         limit is linearised about them).
+    file_precision : bool, default False
+        True: record in the case's ``output_precision`` (the files' precision; for a caller
+        that only writes the files, ``rackdyn simulate``). In single precision the record is
+        float32, half the memory (:class:`~rackdyn.rom.dynamics.integrator.ChunkRecord`;
+        each value the float64 output rounded once, the values the files hold either way),
+        and the statistics come from the float64 outputs chunk by chunk
+        (:class:`ChunkStatistics`): equal to those of the float64 record to about 1e-15
+        relative, not to the bit. False: the float64 record.
 
     Returns
     -------
@@ -672,8 +713,11 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
         _start_from(prep, state, initial)
     started, cpu_started = time.perf_counter(), time.process_time()
     show = bool(progress) and prep.n_steps >= PROGRESS_MIN_STEPS
+    dtype = OUTPUT_DTYPES[case.operation.output_precision] if file_precision else np.float64
+    stream = ChunkStatistics() if dtype != np.float64 else None
     steps, out = integrate(prep.kernel, state, prep.time_step, prep.n_steps, prep.offsets,
-                           prep.record_start, prep.record_every, progress=show)
+                           prep.record_start, prep.record_every, progress=show,
+                           output_dtype=dtype, on_records=stream)
     wall = time.perf_counter() - started
     cpu = time.process_time() - cpu_started
     times = (steps - prep.record_start) * prep.time_step
@@ -695,8 +739,8 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
             "wall_time_s": wall, "cpu_time_s": cpu, "batch_size": len(prep.systems),
             "simulated_time_s": prep.n_steps * prep.time_step,
         })
-        results.append(SimulationResult(times, record, chans, summary_statistics(record),
-                                        meta, case, finals[b]))
+        stats = summary_statistics(record) if stream is None else stream.of(b, record.shape)
+        results.append(SimulationResult(times, record, chans, stats, meta, case, finals[b]))
     return results
 
 
@@ -749,7 +793,8 @@ def simulate(case: Case, stiffness, grade: float | None = None, speed: float | N
              *, time_step: float | None = None, track_class: int | None = None,
              irregularity: bool = True, output_every: int | None = None,
              settling_time: float | None = None,
-             max_memory: float | None = None, curve=None) -> SimulationResult:
+             max_memory: float | None = None, curve=None,
+             file_precision: bool = False) -> SimulationResult:
     """Simulate the rack railcar on its grade at constant speed over an FRA-irregular track.
 
     Parameters
@@ -789,6 +834,8 @@ def simulate(case: Case, stiffness, grade: float | None = None, speed: float | N
     curve : rackdyn.rom.dynamics.curve.TrackCurve, optional
         A constant-radius curve with cant (curvature [1/m], cant [rad]) in the
         track-following frame (docs/theory/curving.md); default straight track.
+    file_precision : bool, default False
+        Record in the case's ``output_precision`` (as :func:`simulate_batch`).
 
     Returns
     -------
@@ -806,7 +853,7 @@ def simulate(case: Case, stiffness, grade: float | None = None, speed: float | N
                           progress=progress, time_step=time_step, track_class=track_class,
                           irregularity=irregularity, output_every=output_every,
                           settling_time=settling_time, max_memory=max_memory,
-                          curve=curve)[0]
+                          curve=curve, file_precision=file_precision)[0]
 
 
 #: Metadata that measures the run rather than describes it (kept out of histories.parquet).
