@@ -31,6 +31,8 @@ Figures:
   track's 6e-5 s: the figure a user of the lumped track sees, before and after.
 * ``flexible_wall_s_per_simulated_s`` / ``..._cpu_...``: the same on the flexible track at
   dt = 6e-5 s (bench_dynamics.FLEXIBLE_CASE_TOML). Target 0.05 s/s (20x real time).
+* ``..._peak_rss_40s_MiB``: the largest peak resident memory of the 40 s runs of each of
+  the three (``ru_maxrss`` of the child).
 """
 
 import os
@@ -41,7 +43,6 @@ if __name__ == "__main__":
 
 import argparse  # noqa: E402
 import math  # noqa: E402
-import resource  # noqa: E402
 import shutil  # noqa: E402
 import subprocess  # noqa: E402
 import tempfile  # noqa: E402
@@ -73,15 +74,24 @@ def before_text(text: str) -> str:
     return text.replace("lumped_time_step_s", "time_step_s")
 
 
-def run_once(args: list[str], cmd: list[str] | None = None) -> tuple[float, float]:
+def run_once(args: list[str], cmd: list[str] | None = None,
+             peaks: list | None = None) -> tuple[float, float]:
     """(wall [s], CPU [s]: user + system of the finished child) of one command (``cmd``:
-    the executable, default :func:`command`)."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    the executable, default :func:`command`); its peak resident memory [MiB] (``ru_maxrss``
+    of that child, ``os.wait4``) is appended to ``peaks`` if given."""
     t0 = time.perf_counter()
-    subprocess.run((cmd or command()) + args, check=True, capture_output=True, text=True)
+    proc = subprocess.Popen((cmd or command()) + args, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+    err = proc.stderr.read()
+    _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    proc.stderr.close()
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        raise subprocess.CalledProcessError(proc.returncode, proc.args, stderr=err)
+    if peaks is not None:
+        peaks.append(usage.ru_maxrss / 1024.0)  # Linux: KiB
+    return wall, usage.ru_utime + usage.ru_stime
 
 
 def simulate_args(case, duration: float, out: str, j: int = 0) -> list[str]:
@@ -111,18 +121,20 @@ def slope(case: str, repeats: int, tmp: str, cmds) -> list[dict]:
     down, and the executables of ``cmds`` in turn); the slope [s/s] of each executable."""
     best = [{} for _ in cmds]
     rows = [[] for _ in cmds]
+    peaks = [[] for _ in cmds]  # of the longest runs
     for j, cmd in enumerate(cmds):
         run_once(simulate_args(case, 0.1, os.path.join(tmp, "warm"), j), cmd)
     for r in range(repeats):
         for d in DURATIONS if r % 2 == 0 else DURATIONS[::-1]:
             for j, cmd in enumerate(cmds):
-                wall, cpu = run_once(simulate_args(case, d, os.path.join(tmp, f"{d:g}"), j), cmd)
+                wall, cpu = run_once(simulate_args(case, d, os.path.join(tmp, f"{d:g}"), j), cmd,
+                                     peaks[j] if d == max(DURATIONS) else None)
                 rows[j].append((d, round(wall, 3), round(cpu, 3)))
                 lo_w, lo_c = best[j].get(d, (math.inf, math.inf))
                 best[j][d] = (min(lo_w, wall), min(lo_c, cpu))
     lo, hi = DURATIONS
     return [{"wall": (b[hi][0] - b[lo][0]) / (hi - lo), "cpu": (b[hi][1] - b[lo][1]) / (hi - lo),
-             "runs": rw} for b, rw in zip(best, rows, strict=True)]
+             "runs": rw, "peak_mib": max(pk)} for b, rw, pk in zip(best, rows, peaks, strict=True)]
 
 
 def main(argv=None) -> None:
@@ -169,8 +181,10 @@ def main(argv=None) -> None:
             for tag, got in zip(tags, slope(cases[name], args.repeats, tmp, cmds), strict=True):
                 rec.add(f"{tag}{name}_wall_s_per_simulated_s", got["wall"], "s/s", target)
                 rec.add(f"{tag}{name}_cpu_s_per_simulated_s", got["cpu"], "s/s")
+                rec.add(f"{tag}{name}_peak_rss_40s_MiB", got["peak_mib"], "MiB")
                 print(f"{tag}{name}: {got['wall']:.4f} s wall, {got['cpu']:.4f} s CPU per "
-                      f"simulated second (--duration 5 and 40, least of {args.repeats}); runs "
+                      f"simulated second (--duration 5 and 40, least of {args.repeats}); peak "
+                      f"memory of the 40 s runs {got['peak_mib']:.0f} MiB; runs "
                       f"(duration, wall, CPU): {got['runs']}")
     rec.write()
 

@@ -89,7 +89,7 @@ def test_parts_joined_in_order_give_the_whole_records_mean_and_rms():
     mean_ref, rms_ref = statistics.mean_and_rms_about_mean(x)
     cuts = np.r_[0, np.sort(rng.choice(np.arange(1, x.size), 9, replace=False)), x.size]
     n, mean, rms = 0, 0.0, 0.0
-    for a, b in zip(cuts[:-1], cuts[1:]):
+    for a, b in zip(cuts[:-1], cuts[1:], strict=True):
         m_c, r_c = statistics.mean_and_rms_about_mean(x[a:b])
         n, mean, rms = statistics.combine_mean_and_rms(n, mean, rms, b - a, m_c, r_c)
     assert n == x.size
