@@ -624,7 +624,19 @@ def parse_case(data: Mapping[str, Any], source: str = "<dict>", base: Case | Non
     Sections and keys that are absent take the value of ``base`` (the embedded default when
     ``base`` is None); unknown sections or keys are refused.
     """
-    return _parse(data, source, (base or default_case()).to_toml_dict())
+    return _parse(data, source, _default_values() if base is None else base.to_toml_dict())
+
+
+def _default_values() -> dict[str, dict[str, Any]]:
+    """The default case's file values, made once per process: the values every case file's
+    left-out keys take (read, never changed, by :func:`_parse`)."""
+    global _DEFAULT_VALUES
+    if _DEFAULT_VALUES is None:
+        _DEFAULT_VALUES = default_case().to_toml_dict()
+    return _DEFAULT_VALUES
+
+
+_DEFAULT_VALUES: dict[str, dict[str, Any]] | None = None
 
 
 #: ``[gear] pitch_mm``: the pitch p = pi m, accepted in place of ``module_mm`` (exactly one of

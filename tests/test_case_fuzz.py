@@ -139,9 +139,11 @@ def _run(command: str, case_file: Path, out: Path) -> tuple[int, str]:
 
 
 def _refused(commands, case_file: Path, needles) -> None:
-    for command in commands:
-        with tempfile.TemporaryDirectory() as tmp:
-            out = Path(tmp) / "out"
+    # One empty folder for all the commands, checked empty after each (a folder per command
+    # cost more than the command's refusal: creating and removing it, about 3 ms here).
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "out"
+        for command in commands:
             code, err = _run(command, case_file, out)
             assert code == 2, (command, err)
             assert "Traceback" not in err and "np.float64" not in err

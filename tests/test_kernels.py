@@ -1,10 +1,14 @@
 """``rackdyn compile`` (rackdyn.app.kernels): the numba kernels compiled ahead of the first run.
 
-The property that matters is checked from outside the process: in a new numba cache
-(``NUMBA_CACHE_DIR``), a first process runs :func:`compile_kernels`; a second process then runs
-what a user runs first (``rackdyn simulate`` on both track models, the channels a sweep
-records, the FE assembly) and numba reports no compilation the disk cache did not serve
-(``cache_misses``), where a process without the first one compiles every kernel.
+The property that matters is checked from outside the process: a first process runs
+:func:`compile_kernels`; a second process then runs what a user runs first (``rackdyn
+simulate`` on both track models, the channels a sweep records, the FE assembly) and numba
+reports no compilation the disk cache did not serve (``cache_misses``), and every signature the
+run's kernels have is one the compile process compiled or loaded. That pair holds whatever the
+cache held before ``rackdyn compile``, so the test uses the installation's own cache (which
+the rest of the suite fills anyway) rather than compiling every kernel a second time in an
+empty one (a minute of CPU); that a process in an empty cache compiles, and that the miss
+counter sees it, is shown on the FE assembly, the cheapest kernel.
 """
 
 from __future__ import annotations
@@ -24,10 +28,23 @@ FIRST_RUN = r"""
 import json, sys, warnings
 warnings.simplefilter("ignore")
 from rackdyn.app import kernels
+import importlib
+
+
+def signatures():  # {kernel: its signatures in this process, as text}
+    out = {}
+    for key in kernels.cached_kernels():
+        module, attr = key.rsplit(".", 1)
+        obj = getattr(importlib.import_module(module), attr)
+        out[key] = sorted(str(sig) for sig in obj.signatures)
+    return out
+
+
 before = kernels.cached_kernels()
 if sys.argv[1] == "compile":
     done = kernels.compile_kernels(lambda text: None)
-    print(json.dumps({"done": done, "before": before, "after": kernels.cached_kernels()}))
+    print(json.dumps({"done": done, "before": before, "after": kernels.cached_kernels(),
+                      "signatures": signatures()}))
 elif sys.argv[1] == "fe":  # the cheapest first work: the FE assembly alone
     kernels._fe_assembly()
     print(json.dumps({"misses": kernels.cache_misses(), "after": kernels.cached_kernels()}))
@@ -43,12 +60,18 @@ else:
         simulate_batch(case, series, duration=0.02, settling_time=0.01, progress=False,
                        channels=INDEX_VARIABLES)  # as a sweep records
     kernels._fe_assembly()
-    print(json.dumps({"misses": kernels.cache_misses(), "after": kernels.cached_kernels()}))
+    print(json.dumps({"misses": kernels.cache_misses(), "after": kernels.cached_kernels(),
+                      "signatures": signatures()}))
 """
 
 
-def _run(what: str, cache_dir) -> dict:
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache_dir)}
+def _run(what: str, cache_dir=None) -> dict:
+    """The script in a new process; ``cache_dir`` None: the installation's own numba cache."""
+    env = dict(os.environ)
+    if cache_dir is None:
+        env.pop("NUMBA_CACHE_DIR", None)
+    else:
+        env["NUMBA_CACHE_DIR"] = str(cache_dir)
     proc = subprocess.run([sys.executable, "-c", FIRST_RUN, what], capture_output=True,
                           text=True, check=False, env=env, timeout=900)
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -67,18 +90,21 @@ def test_cached_kernels_lists_each_kernel_once_under_its_module():
 
 @pytest.mark.slow
 def test_after_compile_a_first_run_compiles_nothing(tmp_path):
-    cache = tmp_path / "numba"
-    # The miss counter sees a compilation: without rackdyn compile before, the FE assembly
-    # (the cheapest workload; the time loops would compile for a minute) compiles its kernel.
-    cold = _run("fe", tmp_path / "other")
+    # The miss counter sees a compilation: in an empty cache, the FE assembly (the cheapest
+    # workload; the time loops would compile for a minute) compiles its kernel.
+    cold = _run("fe", tmp_path / "empty")
     assert cold["misses"]["rackdyn.fem.hex_assembly.scatter_elasticity"] > 0
-    compiled = _run("compile", cache)
+    compiled = _run("compile")
     assert [name for name, _ in compiled["done"]] == [name for name, _, _ in WORKLOADS]
     assert all(seconds > 0.0 for _, seconds in compiled["done"])
     assert sum(compiled["before"].values()) == 0  # a new process: nothing loaded yet
     assert set(compiled["after"]) == set(compiled["before"])
-    warm = _run("run", cache)
+    warm = _run("run")
     assert {k: v for k, v in warm["misses"].items() if v} == {}
+    # every specialisation the run uses is one rackdyn compile made or loaded, so a cache
+    # filled by nothing but rackdyn compile serves the run too
+    for kernel, used in warm["signatures"].items():
+        assert set(used) <= set(compiled["signatures"][kernel]), kernel
     # the kernels the run calls from Python were loaded (not compiled) in the warm process
     called = {k for k, v in warm["after"].items() if v}
     assert {"rackdyn.rom.dynamics.compiled.zhai_steps",
