@@ -75,13 +75,9 @@ def wheels(out, variable):
 
 
 def rail_lateral_forces(sys, out):
-    """The lateral forces of the wheels on the rails [N] (4, 2) as the model applies them: the
-    output wheel_lateral_force plus the lateral share lambda cot(delta_f) F_fl that the flange's
-    vertical component takes through the conical tread's contact row
-    (rackdyn.rom.dynamics.system: the flange column -disp[lat] - s cot disp[hz])."""
-    con = sys.contact
-    return (wheels(out, "wheel_lateral_force")
-            + con.conicity / math.tan(con.flange_angle) * wheels(out, "flange_force"))
+    """The lateral forces of the wheels on the rails [N] (4, 2): the output
+    wheel_lateral_force, which is the force the model applies (flange contact included)."""
+    return wheels(out, "wheel_lateral_force")
 
 
 def sys_out(sys, state):

@@ -28,23 +28,49 @@ def test_layout_keeps_the_integrated_blocks_adjacent():
 
 
 def test_generalised_forces_are_the_transposed_kinematics():
-    """Hertz, flange and mesh forces do virtual work on their own compressions; the flange's
-    normal force at the flange angle adds |F_fl| cot(delta_f) on the normal compression."""
+    """Hertz and mesh forces do virtual work on their own compressions."""
     lay, n = SYS.layout, SYS.n
     z = SYS.force_matrix
     disp = SYS.kinematics[:n].T  # channel rows on q
-    cot = 1.0 / math.tan(math.radians(70.0))  # the default flange angle
     for w in range(N_WHEELS):
-        side = 1.0 if w % 2 == 0 else -1.0
         np.testing.assert_allclose(z[lay.NF.start + w], -disp[lay.HZ.start + w])
-        np.testing.assert_allclose(z[lay.FL.start + w],
-                                   -disp[lay.LAT.start + w] - side * cot * disp[lay.HZ.start + w])
     sa = math.sin(math.radians(14.0))
     for j in range(2):
         np.testing.assert_allclose(z[lay.FM.start + j], -disp[lay.MD.start + j])
         # the reverse flank: delta_r = -delta - 2 sin(alpha) dz - b_n (both flanks push up)
         np.testing.assert_allclose(z[lay.FR.start + j],
                                    disp[lay.MD.start + j] + 2 * sa * disp[lay.LZ.start + j])
+
+
+def test_flange_force_acts_at_the_flange_angle_on_its_contact_point():
+    """A unit flange force on wheel w (F_fl = s: the wheel's own flange, against its rail) is
+    the normal force at the flange angle delta_f = 70 deg (the default) at the contact point
+    (0, s b, -R) from the wheelset centre: on the wheelset -s laterally, +cot(delta_f)
+    upwards, about x the moment r x F = (s b) F_z - (-R) F_y; on the rail the opposite
+    (Newton's third law). Geometry by hand, not the model's kinematic rows: the conical
+    tread's coupling of the Hertz row adds nothing sideways."""
+    veh, lay = SYS.vehicle, SYS.layout
+    z = SYS.force_matrix
+    con = SYS.contact
+    cot = 1.0 / math.tan(math.radians(70.0))
+    from rackdyn.rom.dynamics.system import WHEELSETS
+    from rackdyn.rom.track.lumped import TrackModel
+    for w in range(N_WHEELS):
+        s = 1.0 if w % 2 == 0 else -1.0
+        ws = WHEELSETS[w // 2]
+        col = s * z[lay.FL.start + w]  # F_fl = s: pushing the rail outwards (+s y)
+        f_y, f_z = -s, cot  # on the wheel
+        m_x = (s * con.half_contact_distance) * f_z - (-con.radius) * f_y
+        assert col[veh.dof(ws, "y")] == pytest.approx(f_y, abs=1e-15)
+        assert col[veh.dof(ws, "z")] == pytest.approx(f_z, abs=1e-15)
+        assert col[veh.dof(ws, "roll")] == pytest.approx(m_x, abs=1e-15)
+        rail_y = veh.n_dof + TrackModel.local(w, "rail.y")
+        rail_z = veh.n_dof + TrackModel.local(w, "rail.z")
+        assert col[rail_y] == pytest.approx(-f_y, abs=1e-15)
+        assert col[rail_z] == pytest.approx(-f_z, abs=1e-15)
+        others = np.delete(col, [veh.dof(ws, "y"), veh.dof(ws, "z"), veh.dof(ws, "roll"),
+                                 rail_y, rail_z])
+        assert np.all(others == 0.0)
 
 
 def test_creep_columns_are_the_contact_point_velocity():

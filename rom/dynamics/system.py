@@ -448,6 +448,7 @@ def _channels(veh: VehicleModel, con: WheelRailParameters, lay: Layout, speed: f
         disp[hz, rz] += 1.0
         disp[hz, z] -= 1.0
         disp[hz, roll] -= s * b
+        vertical = disp[hz].copy()  # the contact point's vertical approach, without the cone
         disp[hz] += s * lam * disp[lat]
         e_mat[w, hz] = 1.0
         e_mat[N_WHEELS + w, hz] = -s * lam
@@ -471,8 +472,11 @@ def _channels(veh: VehicleModel, con: WheelRailParameters, lay: Layout, speed: f
         cols["FC"][2 * w + 1, [y, roll, ry]] = (1.0, r, -1.0)
         cols["NF"][w] = -disp[hz]
         # flange: lateral -F_fl on the wheel, and its vertical component s F_fl cot(delta_f)
-        # lifting the wheel at the contact point (pressing the rail down)
-        cols["FL"][w] = -disp[lat] - s * cot_flange * disp[hz]
+        # lifting the wheel at the contact point (pressing the rail down). The vertical part
+        # works on the vertical approach alone: the tread's conicity term s lam y_rel of the
+        # Hertz row is the cone's geometry, not a direction of the flange's normal force (on
+        # the Hertz row the flange would also push lam cot(delta_f) F_fl sideways)
+        cols["FL"][w] = -disp[lat] - s * cot_flange * vertical
         cols["MZ"][w, yaw] = 1.0
     for j, pin in enumerate(veh.pinions):
         rows = np.zeros((3, n))
