@@ -113,15 +113,23 @@ def _repeat_outputs(n, out, col, q, d, s, pinion_x, origin, ti, tf, n_w):
         ct.track_outputs(out, col, q, d, s, pinion_x, origin, ti, tf, n_w)
 
 
+WALL: dict[int, float] = {}
+"""Least wall time per call (s) of the last :func:`_best` calls, by the CPU figure's id."""
+
+
 def _best(fn, calls: int, repeats: int) -> float:
-    """Least CPU time per call (s) of ``fn()`` (which makes ``calls`` calls)."""
+    """Least CPU time per call (s) of ``fn()`` (which makes ``calls`` calls); the least wall
+    time per call is kept in :data:`WALL` under the returned figure's id."""
     fn()  # compile
-    times = []
+    times, walls = [], []
     for _ in range(repeats):
-        t0 = time.process_time()
+        t0, w0 = time.process_time(), time.perf_counter()
         fn()
         times.append(time.process_time() - t0)
-    return min(times) / calls
+        walls.append(time.perf_counter() - w0)
+    cpu = min(times) / calls
+    WALL[id(cpu)] = min(walls) / calls
+    return cpu
 
 
 def step_parts(calls: int = 20000, repeats: int = 7) -> dict[str, float]:
@@ -195,9 +203,13 @@ def main(argv=None) -> None:
     print(f"flexible step, default case, best of {args.repeats} by CPU time "
           f"[load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} before, "
           f"{os.getloadavg()[0]:.2f} after]")
+    print(f"  {'part':44s} {'CPU':>7s}    {'wall':>7s}")
     for name, t in parts.items():
-        print(f"  {name:44s} {1e6 * t:7.3f} us")
+        wall = WALL.get(id(t))
+        print(f"  {name:44s} {1e6 * t:7.3f} us" + (f" {1e6 * wall:7.3f} us" if wall else ""))
         rec.add(f"flexible_step_{_slug(name)}_us", 1e6 * t, "us")
+        if wall is not None:
+            rec.add(f"flexible_step_{_slug(name)}_wall_us", 1e6 * wall, "us")
     rec.write()
 
 

@@ -190,12 +190,17 @@ def track_arrays(track, n_pinions: int) -> TrackArrays:
 def _row_groups(sten, val, stride: int) -> tuple:
     """The stencil (local row, local column, block offset; k, c) as the row groups of
     :func:`track_arrays` (``g_idx``, ``g_val``, ``g_kind``) for rows of ``stride``
-    positions."""
+    positions: each row's entries in pairs (undamped entries first; a single entry paired
+    with a zero of its own column), and two consecutive pairs of a row joined into one group
+    (``g_idx`` (n, 5): the row and four columns; ``g_val`` (n, 8): k, c of each column;
+    ``g_kind`` bit 0 the first pair damped, bit 1 the row's first group, bit 2 a second
+    pair, bit 3 the second pair damped; a single pair has zero columns 3, 4)."""
     order = np.lexsort((sten[:, 2], sten[:, 1], val[:, 1] != 0.0, sten[:, 0]))
     sten, val = sten[order], val[order]
     g_idx, g_val, g_kind = [], [], []
     for i in np.unique(sten[:, 0]):
         mine = np.flatnonzero(sten[:, 0] == i)
+        pairs = []
         for a in range(0, mine.size, 2):
             pair = mine[a:a + 2]
             cols = sten[pair, 1] * stride + sten[pair, 2] + ROW_START
@@ -203,9 +208,22 @@ def _row_groups(sten, val, stride: int) -> tuple:
             if pair.size == 1:  # a zero entry of the same column
                 cols = np.append(cols, cols[0])
                 kc = np.append(kc, [0.0, 0.0])
-            g_idx.append([i * stride + ROW_START, cols[0], cols[1]])
-            g_val.append(-kc)
-            g_kind.append(int(np.any(kc[1::2] != 0.0)) + 2 * (a == 0))
+            pairs.append((list(cols), list(-kc), int(np.any(kc[1::2] != 0.0))))
+        for a in range(0, len(pairs), 2):
+            (cols, kc, damped), kind = pairs[a], 2 * (a == 0)
+            kind += damped
+            cols, kc = list(cols), list(kc)
+            if a + 1 < len(pairs):
+                cols2, kc2, damped2 = pairs[a + 1]
+                cols += cols2
+                kc += kc2
+                kind += 4 + 8 * damped2
+            else:
+                cols += [0, 0]
+                kc += [0.0] * 4
+            g_idx.append([i * stride + ROW_START, *cols])
+            g_val.append(kc)
+            g_kind.append(kind)
     return (np.array(g_idx, np.int64), np.ascontiguousarray(g_val, dtype=float),
             np.array(g_kind, np.int64))
 
@@ -261,7 +279,9 @@ def track_accelerations(acc, q, v, trk):
     for g in range(g_kind.size):
         i0 = np.uint64(g_idx[g, 0])
         j1, j2 = np.uint64(g_idx[g, 1]), np.uint64(g_idx[g, 2])
+        j3, j4 = np.uint64(g_idx[g, 3]), np.uint64(g_idx[g, 4])
         k1, c1, k2, c2 = g_val[g, 0], g_val[g, 1], g_val[g, 2], g_val[g, 3]
+        k3, c3, k4, c4 = g_val[g, 4], g_val[g, 5], g_val[g, 6], g_val[g, 7]
         kind = g_kind[g]
         if kind == 0:
             for b in range(zero, last):
@@ -273,9 +293,41 @@ def track_accelerations(acc, q, v, trk):
         elif kind == 2:
             for b in range(zero, last):
                 acc[i0 + b] = k1 * q[j1 + b] + k2 * q[j2 + b]
-        else:
+        elif kind == 3:
             for b in range(zero, last):
                 acc[i0 + b] = k1 * q[j1 + b] + c1 * v[j1 + b] + k2 * q[j2 + b] + c2 * v[j2 + b]
+        elif kind == 4:
+            for b in range(zero, last):
+                acc[i0 + b] = (acc[i0 + b] + k1 * q[j1 + b] + k2 * q[j2 + b]
+                               + k3 * q[j3 + b] + k4 * q[j4 + b])
+        elif kind == 5 + 8:
+            for b in range(zero, last):
+                acc[i0 + b] = (acc[i0 + b] + k1 * q[j1 + b] + c1 * v[j1 + b]
+                               + k2 * q[j2 + b] + c2 * v[j2 + b]
+                               + k3 * q[j3 + b] + c3 * v[j3 + b]
+                               + k4 * q[j4 + b] + c4 * v[j4 + b])
+        elif kind == 4 + 8:
+            for b in range(zero, last):
+                acc[i0 + b] = (acc[i0 + b] + k1 * q[j1 + b] + k2 * q[j2 + b]
+                               + k3 * q[j3 + b] + c3 * v[j3 + b]
+                               + k4 * q[j4 + b] + c4 * v[j4 + b])
+        elif kind == 6:
+            for b in range(zero, last):
+                acc[i0 + b] = (k1 * q[j1 + b] + k2 * q[j2 + b]
+                               + k3 * q[j3 + b] + k4 * q[j4 + b])
+        elif kind == 7 + 8:
+            for b in range(zero, last):
+                acc[i0 + b] = (k1 * q[j1 + b] + c1 * v[j1 + b]
+                               + k2 * q[j2 + b] + c2 * v[j2 + b]
+                               + k3 * q[j3 + b] + c3 * v[j3 + b]
+                               + k4 * q[j4 + b] + c4 * v[j4 + b])
+        elif kind == 6 + 8:
+            for b in range(zero, last):
+                acc[i0 + b] = (k1 * q[j1 + b] + k2 * q[j2 + b]
+                               + k3 * q[j3 + b] + c3 * v[j3 + b]
+                               + k4 * q[j4 + b] + c4 * v[j4 + b])
+        else:  # a damped pair before an undamped one: not made by _row_groups
+            raise ValueError("track stencil: a damped pair before an undamped one")
     for r in range(e_rows.size):
         m = e_rows[r]
         a = acc[m]
