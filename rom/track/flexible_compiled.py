@@ -209,18 +209,16 @@ def _row_groups(sten, val, stride: int) -> tuple:
                 cols = np.append(cols, cols[0])
                 kc = np.append(kc, [0.0, 0.0])
             pairs.append((list(cols), list(-kc), int(np.any(kc[1::2] != 0.0))))
-        for a in range(0, len(pairs), 2):
-            (cols, kc, damped), kind = pairs[a], 2 * (a == 0)
-            kind += damped
-            cols, kc = list(cols), list(kc)
-            if a + 1 < len(pairs):
-                cols2, kc2, damped2 = pairs[a + 1]
-                cols += cols2
-                kc += kc2
-                kind += 4 + 8 * damped2
-            else:
-                cols += [0, 0]
-                kc += [0.0] * 4
+        # a row of three pairs is one group; otherwise pairs two by two
+        size = 3 if len(pairs) == 3 else 2
+        for a in range(0, len(pairs), size):
+            cols, kc, kind = [], [], 2 * (a == 0)
+            for p, (pc, pk, damped) in enumerate(pairs[a:a + size]):
+                cols += pc
+                kc += pk
+                kind += (4 ** p) * ((2 if p else 1) * damped + (1 if p else 0))
+            cols += [0] * (6 - len(cols))
+            kc += [0.0] * (12 - len(kc))
             g_idx.append([i * stride + ROW_START, *cols])
             g_val.append(kc)
             g_kind.append(kind)
@@ -280,8 +278,10 @@ def track_accelerations(acc, q, v, trk):
         i0 = np.uint64(g_idx[g, 0])
         j1, j2 = np.uint64(g_idx[g, 1]), np.uint64(g_idx[g, 2])
         j3, j4 = np.uint64(g_idx[g, 3]), np.uint64(g_idx[g, 4])
+        j5, j6 = np.uint64(g_idx[g, 5]), np.uint64(g_idx[g, 6])
         k1, c1, k2, c2 = g_val[g, 0], g_val[g, 1], g_val[g, 2], g_val[g, 3]
         k3, c3, k4, c4 = g_val[g, 4], g_val[g, 5], g_val[g, 6], g_val[g, 7]
+        k5, c5, k6, c6 = g_val[g, 8], g_val[g, 9], g_val[g, 10], g_val[g, 11]
         kind = g_kind[g]
         if kind == 0:
             for b in range(zero, last):
@@ -326,6 +326,32 @@ def track_accelerations(acc, q, v, trk):
                 acc[i0 + b] = (k1 * q[j1 + b] + k2 * q[j2 + b]
                                + k3 * q[j3 + b] + c3 * v[j3 + b]
                                + k4 * q[j4 + b] + c4 * v[j4 + b])
+        elif kind == 6 + 16:
+            for b in range(zero, last):
+                acc[i0 + b] = (k1 * q[j1 + b] + k2 * q[j2 + b]
+                               + k3 * q[j3 + b] + k4 * q[j4 + b]
+                               + k5 * q[j5 + b] + k6 * q[j6 + b])
+        elif kind == 6 + 16 + 32:
+            for b in range(zero, last):
+                acc[i0 + b] = (k1 * q[j1 + b] + k2 * q[j2 + b]
+                               + k3 * q[j3 + b] + k4 * q[j4 + b]
+                               + k5 * q[j5 + b] + c5 * v[j5 + b]
+                               + k6 * q[j6 + b] + c6 * v[j6 + b])
+        elif kind == 6 + 8 + 16 + 32:
+            for b in range(zero, last):
+                acc[i0 + b] = (k1 * q[j1 + b] + k2 * q[j2 + b]
+                               + k3 * q[j3 + b] + c3 * v[j3 + b]
+                               + k4 * q[j4 + b] + c4 * v[j4 + b]
+                               + k5 * q[j5 + b] + c5 * v[j5 + b]
+                               + k6 * q[j6 + b] + c6 * v[j6 + b])
+        elif kind == 7 + 8 + 16 + 32:
+            for b in range(zero, last):
+                acc[i0 + b] = (k1 * q[j1 + b] + c1 * v[j1 + b]
+                               + k2 * q[j2 + b] + c2 * v[j2 + b]
+                               + k3 * q[j3 + b] + c3 * v[j3 + b]
+                               + k4 * q[j4 + b] + c4 * v[j4 + b]
+                               + k5 * q[j5 + b] + c5 * v[j5 + b]
+                               + k6 * q[j6 + b] + c6 * v[j6 + b])
         else:  # a damped pair before an undamped one: not made by _row_groups
             raise ValueError("track stencil: a damped pair before an undamped one")
     for r in range(e_rows.size):
