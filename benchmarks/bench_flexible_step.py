@@ -43,7 +43,7 @@ from rackdyn.rom.dynamics.compiled import zhai_advance  # noqa: E402
 from rackdyn.rom.dynamics.simulate import simulate  # noqa: E402
 from rackdyn.rom.track import flexible_compiled as ct  # noqa: E402
 
-ARGUMENTS = "state prev offsets run rec veh con mesh trk ts cp".split()
+ARGUMENTS = "state prev offsets run rec veh con mesh trk ts cp fz".split()
 """Names of flexible_steps' arguments (the argument structures), in order."""
 
 

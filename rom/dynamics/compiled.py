@@ -440,7 +440,7 @@ def outputs_batch(state, out, rec):
 
 
 @njit(cache=True, error_model="numpy")
-def zhai_steps(state, prev, offsets, run, rec, veh, con, mesh):
+def zhai_steps(state, prev, offsets, run, rec, veh, con, mesh, forces):
     """Evaluate and advance the batch over the steps run.first .. run.first + m - 1.
 
     Parameters
@@ -462,6 +462,9 @@ def zhai_steps(state, prev, offsets, run, rec, veh, con, mesh):
         copy (the transposing copy cost 0.1 s per point, a fifth of the time loop), and the
         sparse output rows.
     veh, con, mesh : Vehicle, Contact, MeshTable
+    forces : (m, batch, n) or (0, batch, n)
+        The constant force F_0 [N, N m] of each step of the chunk (a grade that varies along
+        the track, rackdyn.rom.dynamics.alignment), or none: ``veh.f0`` at every step.
 
     Returns
     -------
@@ -500,13 +503,14 @@ def zhai_steps(state, prev, offsets, run, rec, veh, con, mesh):
             veh.f0[b]
         wpb, cmb, bnb, ob, ov = con.wp[b], con.cm[b], con.bn[b], rec.o_off[b], rec.o_val[b]
         k = k_buf = k_rec
+        varying = forces.shape[0] > 0
         for i in range(offsets.shape[0]):
             s = first_step + i
             # evaluate_row by entries (entry_channels: the same sums, faster)
             entry_channels(row, off_b[i], li, ch_rows, ch_idx, chv)
             row_contact(row, li, wpb, cmb, con.side, mesh, bnb, con.sa)
-            entry_accelerations(row, li, l_rows, l_idx, lv, f_rows, f_idx, fv, f0b,
-                                veh.inv_mass)
+            entry_accelerations(row, li, l_rows, l_idx, lv, f_rows, f_idx, fv,
+                                forces[i, b] if varying else f0b, veh.inv_mass)
             if s >= record_start and (s - record_start) % record_every == 0:
                 out = buf[k - k_buf]
                 for o in range(n_out):

@@ -125,7 +125,7 @@ class TrackCoupling(NamedTuple):
 
 
 @njit(cache=True, error_model="numpy")
-def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp):
+def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, fz):
     """Evaluate and advance vehicle and track over the steps run.first .. run.first + m - 1.
 
     Parameters
@@ -143,6 +143,8 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp):
         The track's state, advanced in place.
     cp : TrackCoupling
         Speeds, contact positions, pinion angles and the frozen rail DOFs' rows of B and Z.
+    fz : (m, batch, n) or (0, batch, n)
+        F_0 of each step (rackdyn.rom.dynamics.compiled.zhai_steps' ``forces``) or none.
 
     Returns
     -------
@@ -186,6 +188,7 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp):
     out = np.empty(hist.shape[1])
     ch_rows, l_rows, f_rows = entry_rows(veh.ch_ptr), entry_rows(veh.l_ptr), entry_rows(
         veh.f_ptr)
+    varying = fz.shape[0] > 0
     for i in range(offsets.shape[0]):
         s_i = first_step + i
         keep = s_i >= record_start and (s_i - record_start) % record_every == 0
@@ -242,7 +245,7 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp):
             entry_channels(row, off, li, ch_rows, ch_idx, ch_val[b])
             row_contact(row, li, wp[b], cm[b], side, mesh, con.bn[b], con.sa)
             entry_accelerations(row, li, l_rows, l_idx, l_val[b], f_rows, f_idx, f_val[b],
-                                f0[b], inv_mass)
+                                fz[i, b] if varying else f0[b], inv_mass)
             if keep:
                 for o in range(n_base):
                     a = o_off[b, o]

@@ -324,13 +324,13 @@ class CompiledFlexibleKernel:
         return TrackCoupling(*self._coupling)
 
     def compiled_loop(self, state, n_steps, offsets, record_start, record_every, n_rec, dt,
-                      bar, output_dtype=np.float64):
+                      bar, output_dtype=np.float64, forces=None):
         """Advance ``state`` (batch, size) and the track over steps 0..n_steps; the recorded
         outputs (batch, n_rec, n_out) of ``output_dtype`` as integrator.integrate returns
         them."""
         from rackdyn.rom.dynamics.compiled import Steps
         from rackdyn.rom.dynamics.compiled_flexible import TrackState, flexible_steps
-        from rackdyn.rom.dynamics.integrator import CHUNK_STEPS, _check_chunk
+        from rackdyn.rom.dynamics.integrator import CHUNK_STEPS, _check_chunk, chunk_forces
         from rackdyn.rom.track.flexible_compiled import permute, track_vectors
 
         lay = self.layout
@@ -355,7 +355,8 @@ class CompiledFlexibleKernel:
             run = Steps(int(c0), int(n_steps), float(dt), int(record_start), int(record_every),
                         int(k_rec), self.t_start)
             k_rec = flexible_steps(state, prev, off, run, rec, veh, con, mesh,
-                                   self.track_arrays, ts, cp)
+                                   self.track_arrays, ts, cp,
+                                   chunk_forces(forces, steps, off, veh.f0))
             bar.update(steps.size)
             _check_chunk(state, lay, steps[-1], dt)
         self.q[...], self.v[...] = q[:, perm], v[:, perm]

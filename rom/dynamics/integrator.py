@@ -404,7 +404,7 @@ def check_time_step(time_step: float, limit: StabilityLimit, mesh_frequency: flo
 
 def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_start: int,
               record_every: int, *, progress: bool = False, description: str = "simulate",
-              output_dtype=np.float64):
+              output_dtype=np.float64, forces=None):
     """Advance a batch with Zhai's method and record the output channels.
 
     Parameters
@@ -428,6 +428,11 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
         Of the recorded outputs (float32: rackdyn.rom.dynamics.simulate with the case's
         ``output_precision = "single"``). The state is integrated in float64 either way; each
         recorded value is the float64 output rounded once, on its store into the record.
+    forces : callable, optional
+        forces(steps, offsets, f0) -> (len(steps), batch, n): the constant force F_0 [N, N m]
+        of each step from the chunk's offsets and the kernel's F_0 (batch, n) (a grade that varies along the track,
+        rackdyn.rom.dynamics.alignment); None: the kernel's constant F_0 at every step. Only
+        the compiled loops take it.
 
     Notes
     -----
@@ -462,8 +467,11 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
             if hasattr(kernel, "compiled_loop"):  # the flexible track
                 hist = kernel.compiled_loop(state, n_steps, offsets, record_start,
                                             record_every, rec_steps.size, dt, bar,
-                                            output_dtype)
+                                            output_dtype, forces)
             elif not compiled:
+                if forces is not None:
+                    raise ValueError("forces is not allowed with the NumPy loop; allowed: a "
+                                     "compiled kernel (BatchKernel, the flexible track's)")
                 hist = np.empty((rec_steps.size, b, n_out), output_dtype)
                 x = state[:, lay.X]
                 v = state[:, lay.V]
@@ -477,7 +485,7 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
             else:
                 hist = _compiled_loop(kernel, state, n_steps, offsets, record_start,
                                       record_every, rec_steps.size, n_out, dt, bar,
-                                      output_dtype)
+                                      output_dtype, forces)
         finally:
             bar.close()
     return rec_steps, hist
@@ -528,7 +536,7 @@ def _check_chunk(state, lay, last, dt) -> None:
 
 
 def _compiled_loop(kernel, state, n_steps, offsets, record_start, record_every, n_rec, n_out,
-                   dt, bar, output_dtype=np.float64):
+                   dt, bar, output_dtype=np.float64, forces=None):
     """Chunks of CHUNK_STEPS steps through rackdyn.rom.dynamics.compiled.zhai_steps."""
     from rackdyn.rom.dynamics.compiled import Steps, zhai_steps
 
@@ -544,10 +552,24 @@ def _compiled_loop(kernel, state, n_steps, offsets, record_start, record_every, 
         off = np.ascontiguousarray(offsets(steps), dtype=float)
         run = Steps(int(c0), int(n_steps), float(dt), int(record_start), int(record_every),
                     int(k_rec), 0.0)
-        k_rec = zhai_steps(state, prev, off, run, rec, veh, con, mesh)
+        k_rec = zhai_steps(state, prev, off, run, rec, veh, con, mesh,
+                           chunk_forces(forces, steps, off, veh.f0))
         bar.update(steps.size)
         _check_chunk(state, lay, steps[-1], dt)
     return hist.transpose(0, 2, 1)  # (batch, records, n_out), each point Fortran-ordered
+
+
+def chunk_forces(forces, steps, off, f0) -> np.ndarray:
+    """F_0 of a chunk's steps for the compiled loops: forces(steps, off, f0) as a C-contiguous
+    (m, batch, n) array, or the empty (0, batch, n) without ``forces`` (the loops then take
+    F_0 = f0 (batch, n) at every step)."""
+    if forces is None:
+        return np.empty((0,) + f0.shape)
+    out = np.ascontiguousarray(forces(steps, off, f0), dtype=float)
+    if out.shape != (len(steps),) + f0.shape:
+        raise ValueError(f"forces gave shape {out.shape}; allowed: "
+                         f"{(len(steps),) + f0.shape}")
+    return out
 
 
 def _loop(state, lay, n_steps, offsets, evaluate, outputs, rec_steps, hist, out_row, work, dt,

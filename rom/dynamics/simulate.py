@@ -333,6 +333,7 @@ class Prepared:
     track_class: int
     irregularity: bool
     metadata: dict
+    forces: object = None
 
 
 OUTPUT_DTYPES = {"single": np.float32, "double": np.float64}
@@ -346,9 +347,9 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
             irregularity: bool = True, output_every: int | None = None,
             settling_time: float | None = None, channels=None,
             max_memory: float | None = None, curve=None,
-            position0: float = 0.0) -> Prepared:
+            position0: float = 0.0, alignment=None) -> Prepared:
     """Assemble, solve the statics and check the step for a batch (arguments of simulate;
-    ``channels`` and ``position0`` as in :func:`simulate_batch`).
+    ``channels``, ``position0`` and ``alignment`` as in :func:`simulate_batch`).
 
     Before the irregularity is sampled or the record allocated, the run's memory estimate
     (rackdyn.rom.dynamics.resources.simulation_estimate) is checked against ``max_memory``
@@ -392,6 +393,15 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
                for g, v in zip(grades, speeds, strict=True)]
     if channels is not None:
         systems = _select_channels(systems, channels)
+    terms = None
+    if alignment is not None:  # a grade varying along the track (rackdyn.rom.dynamics.alignment)
+        from rackdyn.rom.dynamics.alignment import AlignmentTerms
+
+        terms = [AlignmentTerms(s, alignment) for s in systems]
+        start = [_start_force(s, a, settle) for s, a in zip(systems, terms, strict=True)]
+        systems = [dataclasses.replace(s, constant_force=s.constant_force + np.pad(
+            df, (0, s.constant_force.size - df.size))) for s, df in zip(systems, start,
+                                                                       strict=True)]
     _check_memory(case, systems, duration, dt, output_every, settle, max_memory)
     kernel = BatchKernel(systems, k_fast)
     flexible = case.track.model == "flexible"  # rackdyn.rom.dynamics.flexible_coupling
@@ -459,7 +469,17 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
                                    case.gear.pressure_angle, error_channels,
                                    ramp(times, t_start, settle),
                                    exc.rack_alignment if irregularity else None)
+        if terms is not None:  # the alignment's rack heights and feed-forward
+            tr = base_kernel.layout.TR.start
+            for b, a in enumerate(terms):
+                out[:, b] += a.offsets(out[:, b, tr + TR_SIGNALS.index("position")],
+                                       out[:, b, tr + TR_SIGNALS.index("speed")],
+                                       out[:, b, tr + TR_SIGNALS.index("feed_forward_switch")])
         return out
+
+    step_forces = None
+    if terms is not None:
+        step_forces = _alignment_forces(terms, start, base_kernel.layout.TR.start)
 
     off0 = offsets([0], rough=False)[0]  # statics: smooth track
     if flexible:
@@ -515,7 +535,31 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
     }
     return Prepared(systems, kernel, k_fast, equilibria, limits, offsets, dt, n_steps,
                     n_settle, output_every, settle, duration, seed, cls, bool(irregularity),
-                    meta)
+                    meta, step_forces)
+
+
+def _start_force(system, terms, settling_time: float) -> np.ndarray:
+    """The alignment's force change (n_veh,) at the run's first step (the reference at
+    t = -settling_time), which F_0 holds so that the statics stand on the track there."""
+    s0, v0 = reference_at(-float(settling_time), system.motion)[:2]
+    return terms.forces(np.array([s0]), np.array([v0]))[0]
+
+
+def _alignment_forces(terms, start, tr: int):
+    """forces(steps, off, f0) of rackdyn.rom.dynamics.integrator.integrate: F_0 (which holds
+    the change at the first step ``start``, :func:`_start_force`) plus the alignment's change
+    since the first step, at each step's reference position and speed (the offsets' channels
+    TR)."""
+    i_s, i_v = tr + TR_SIGNALS.index("position"), tr + TR_SIGNALS.index("speed")
+
+    def forces(steps, off, f0):
+        out = np.repeat(np.asarray(f0, float)[None], len(steps), axis=0)
+        for b, a in enumerate(terms):
+            df = a.forces(off[:, b, i_s], off[:, b, i_v]) - start[b]
+            out[:, b, : df.shape[1]] += df
+        return out
+
+    return forces
 
 
 def _check_memory(case, systems, duration, dt, output_every, settle, max_memory) -> None:
@@ -613,7 +657,7 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
                    settling_time: float | None = None,
                    channels=None, max_memory: float | None = None,
                    curve=None, position0: float = 0.0,
-                   initial=None) -> list[SimulationResult]:
+                   initial=None, alignment=None) -> list[SimulationResult]:
     """Simulate several operating points of one case as one batch (leading case axis).
 
     Parameters
@@ -644,6 +688,12 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
         on the flexible track the window's state too. Give ``settling_time=0`` with it (the
         state is already on the irregular track). The statics are still solved (the stability
         limit is linearised about them).
+    alignment : rackdyn.rom.dynamics.alignment.TrackAlignment, optional
+        The grade angle theta(X) along the track coordinate X = s + x (the reference's
+        position plus the vehicle coordinate; +x uphill): gravity, the vertical curves'
+        centripetal and chord terms and the feed-forward follow it step by step
+        (rackdyn.rom.dynamics.alignment); the system is assembled at ``grades`` (the base
+        grade). None: the grade is ``grades`` everywhere (bit for bit the run without it).
 
     Returns
     -------
@@ -666,14 +716,15 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
                    time_step=time_step, track_class=track_class, irregularity=irregularity,
                    output_every=output_every, settling_time=settling_time,
                    channels=channels, max_memory=max_memory, curve=curve,
-                   position0=position0)
+                   position0=position0, alignment=alignment)
     state = np.stack([eq.state for eq in prep.equilibria])
     if initial is not None:
         _start_from(prep, state, initial)
     started, cpu_started = time.perf_counter(), time.process_time()
     show = bool(progress) and prep.n_steps >= PROGRESS_MIN_STEPS
     steps, out = integrate(prep.kernel, state, prep.time_step, prep.n_steps, prep.offsets,
-                           prep.record_start, prep.record_every, progress=show)
+                           prep.record_start, prep.record_every, progress=show,
+                           forces=prep.forces)
     wall = time.perf_counter() - started
     cpu = time.process_time() - cpu_started
     times = (steps - prep.record_start) * prep.time_step
