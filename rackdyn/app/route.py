@@ -115,7 +115,12 @@ from rackdyn.rom.analysis.indices import INDEX_VARIABLES
 from rackdyn.rom.analysis.running_safety import derailment_coefficient
 from rackdyn.rom.route.alignment import Alignment
 from rackdyn.rom.route.checks import adhesion_case, check_route
-from rackdyn.rom.route.dynamic_curving import CURVING_VARIABLES, curving_figures, section_curve
+from rackdyn.rom.route.dynamic_curving import (
+    CURVING_VARIABLES,
+    curving_figures,
+    section_curve,
+    section_grade,
+)
 from rackdyn.rom.route.rack_entry import arrival_phase, entry_model, simulate_entry
 from rackdyn.rom.route.section_geometry import section_geometry
 from rackdyn.rom.vehicle.braking import travel_direction
@@ -226,6 +231,9 @@ class SectionRun:
         (:func:`rackdyn.rom.route.dynamic_curving.section_curve`; straight: zero curvature).
     kind : str
         "section" or "stop".
+    alignment : rackdyn.rom.dynamics.alignment.TrackAlignment or None
+        The grade along the run in the vehicle's frame where a vertical curve reaches it
+        (:func:`rackdyn.rom.route.dynamic_curving.section_grade`); None: ``grade`` all along.
     """
 
     section: Section
@@ -239,6 +247,7 @@ class SectionRun:
     continues: bool
     curve: object = None
     kind: str = "section"
+    alignment: object = None
 
     @property
     def direction(self) -> int:
@@ -274,9 +283,11 @@ def section_run(case: Case, route: Route, al: Alignment, section: Section, *, st
     sec_case = section_run_case(case, route, section)
     v = section.schedule.speed
     length = run_length(sec_case, start, section.end)
-    curve = section_curve(section, al.contact_distance, travel_direction(sec_case))
+    d = travel_direction(sec_case)
+    curve = section_curve(section, al.contact_distance, d)
+    grade = section_grade(al, start, length, section.grade, d)
     return SectionRun(section, sec_case, abs(section.grade), v, length / v, seed, start,
-                      position0, continues, curve)
+                      position0, continues, curve, alignment=grade)
 
 
 def stop_run(case: Case, route: Route, al: Alignment, section: Section, stop: Stop,
@@ -483,7 +494,7 @@ def _simulate(spec: SectionRun, model, initial, max_memory):
 
     kw = {"duration": spec.duration, "seed": spec.seed, "progress": False,
           "channels": RUN_CHANNELS, "max_memory": max_memory, "position0": spec.position0,
-          "curve": spec.curve}
+          "curve": spec.curve, "alignment": spec.alignment}
     if spec.continues and initial is not None:
         kw.update(initial=initial, settling_time=0.0)
     try:

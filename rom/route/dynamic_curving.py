@@ -31,6 +31,12 @@ phi = u / b_c (cant height over the contact distance, as the route's cant defici
 a_q = g I / b_c, rackdyn.rom.route.alignment). The run takes the circular part's constant
 curvature and cant over the whole section: transitions are not run (their quasi-static
 figures are evaluated along them, rackdyn.rom.route.section_geometry).
+
+The grade in the vehicle's frame (:func:`section_grade`): the route's grade angle
+theta(c) along the chainage c becomes theta_vehicle(X) = d theta(c_0 + d X) along the run's
+track coordinate X = s + x (rackdyn.rom.dynamics.alignment; c_0 the chainage at the run's
+start, where the car body's centre is at t = 0, so that X = 0 there), a vertical curve's
+gradual change of grade in the run itself.
 """
 
 from __future__ import annotations
@@ -39,9 +45,16 @@ import math
 
 import numpy as np
 from rackdyn.meshes.route import Section
+from rackdyn.rom.dynamics.alignment import TrackAlignment
 from rackdyn.rom.dynamics.curve import TrackCurve
+from rackdyn.rom.route.alignment import Alignment, PiecewiseLinear
 
-__all__ = ["CURVING_VARIABLES", "curving_figures", "section_curve"]
+__all__ = ["CURVING_VARIABLES", "GRADE_REACH_M", "curving_figures", "section_curve",
+           "section_grade"]
+
+GRADE_REACH_M = 10.0
+"""Track beyond a run's ends [m] whose grade the run takes (the vehicle's axles reach 6.1 m
+from the car body's centre on the default case; beyond, theta stays at its last value)."""
 
 CURVING_VARIABLES = ("wheelset_yaw", "flange_force", "wheel_lateral_force",
                      "wheel_vertical_force")
@@ -68,6 +81,38 @@ def section_curve(section: Section, contact_distance: float, direction: int = 1)
         return TrackCurve(0.0, 0.0)
     phi = math.copysign(float(section.cant) / float(contact_distance), kappa)
     return TrackCurve(direction * kappa, direction * phi)
+
+
+def section_grade(al: Alignment, start: float, length: float, grade: float,
+                  direction: int = 1) -> TrackAlignment | None:
+    """The grade along a run in the vehicle's frame (module docstring), or None where the
+    grade is the run's base grade |i| all along (no vertical curve within
+    :data:`GRADE_REACH_M` of the run: the run is the constant-grade one, bit for bit).
+
+    Parameters
+    ----------
+    al : rackdyn.rom.route.alignment.Alignment
+        The route's geometry (its ``grade_angle`` theta(c) [rad]).
+    start, length : float
+        Chainage of the run's start [m] and the chainage it covers [m].
+    grade : float
+        The run's base grade |i| [-] (its system's, rackdyn.rom.dynamics.simulate).
+    direction : int
+        d: +1 climbing, -1 descending.
+    """
+    if direction not in (1, -1):
+        raise ValueError(f"direction={direction!r} is not allowed; allowed: 1 or -1")
+    law = al.grade_angle
+    lo, hi = start - GRADE_REACH_M, start + length + GRADE_REACH_M
+    inside = law.knots[(law.knots > lo) & (law.knots < hi)]
+    c = np.concatenate([[lo], inside, [hi]])
+    theta = direction * law(c)
+    base = math.atan(abs(float(grade)))
+    if np.all(theta == base) or np.allclose(theta, base, rtol=0.0, atol=1e-12):
+        return None
+    x = direction * (c - start)
+    order = np.argsort(x)
+    return TrackAlignment(PiecewiseLinear(x[order], theta[order]))
 
 
 def _series(hist, variable: str, **coords) -> np.ndarray:
