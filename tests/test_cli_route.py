@@ -303,23 +303,33 @@ def _mass_and_resistance(grade):
 
 def test_downhill_section_runs_braked_through_the_pinions(downhill):
     """A downhill rack section runs in the descent mode: the pinions hold the brake force
-    m g sin(theta) - W, so their mean normal mesh force is (m g sin(theta) - W) /
-    (n_p cos(alpha)) (the longitudinal balance by hand; measured 3.2e-3 relative for the
-    larger of the two pinions' means), with the
-    climb-out margin reported; the curve's versine offset of the frame pinion at the bogie
-    centre is a^2 / (2 R) = 1.1^2 / 200 m by hand."""
+    sum m_i g sin(theta_i) - W, so their normal mesh forces add up to (sum m_i g sin(theta_i)
+    - W) / cos(alpha) (the longitudinal balance by hand, each body at the grade under it: the
+    vertical curve into the terminus reaches the run's last 9 m, where the leading pinion sits
+    up to 6 mm shallower over the R_v = 100 m sag and the trailing one takes more of the force;
+    measured 5.3e-3 relative for the sum over the run), with the climb-out margin reported;
+    the curve's versine offset of the frame pinion at the bogie centre is a^2 / (2 R) =
+    1.1^2 / 200 m by hand."""
     import math
 
     from rackdyn.meshes.case import default_case
     from rackdyn.meshes.geometry import pinion_rack_geometry
+    from rackdyn.rom.vehicle.bodies import build_vehicle
 
     row = downhill.summary.iloc[0]
     assert row["mode"] == "descent" and row["simulated"]
     m, w = _mass_and_resistance(0.1)
     alpha = pinion_rack_geometry(default_case()).pressure_angle
-    n_p = 2 * default_case().vehicle.pinions_per_bogie
-    by_hand = (m * GRAVITY * math.sin(math.atan(0.1)) - w) / (n_p * math.cos(alpha))
-    assert row["mesh_force_mean_N"] == pytest.approx(by_hand, rel=1e-2)
+    h = downhill.histories
+    first = h.section.values == 0
+    chainage = h.distance.values[first]
+    veh = build_vehicle(default_case())
+    # descending: the body at vehicle x sits at chainage c - x, its grade along +x is -theta
+    theta = -downhill.alignment.grade_angle(chainage[:, None] - veh.body_x[None, :])
+    by_hand = ((veh.body_mass * GRAVITY * np.sin(theta)).sum(1) - w) / math.cos(alpha)
+    total = np.nansum(h["mesh_force_mean"].transpose("pinion", "distance").values[:, first], 0)
+    assert total.mean() == pytest.approx(by_hand.mean(), rel=1.5e-2)
+    assert m == pytest.approx(veh.body_mass.sum())
     assert 0.0 < row["climb_out_margin_ratio_min"] < 1.0
     assert row["engagement_depth_min_mm"] > 0.0
     assert row["pinion_offset_max_mm"] == pytest.approx(1e3 * 1.1**2 / 200.0, rel=1e-9)
