@@ -1,0 +1,128 @@
+"""Curvature and cant along the track in the dynamics (rackdyn.rom.dynamics.alignment): the
+constant curve is the special case (against the TrackCurve run), a long slow transition ends
+in the steady curving (flange force, angle of attack), the unbalanced lateral force along a
+transition against the route's cant deficiency (rackdyn.rom.route.alignment), and the cant's
+twist as a rigid roll of the vehicle model."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from rackdyn.meshes.case import default_case
+from rackdyn.rom.dynamics.alignment import AlignmentTerms, TrackAlignment, chord_offsets
+from rackdyn.rom.dynamics.curve import TrackCurve
+from rackdyn.rom.dynamics.simulate import prepare, simulate_batch
+from rackdyn.rom.route.alignment import (
+    PiecewiseLinear,
+    cant_deficiency,
+    unbalanced_lateral_acceleration,
+)
+from rackdyn.rom.vehicle.bodies import build_vehicle
+
+LUMPED = default_case().replace("track", model="lumped")
+KW = dict(irregularity=False, progress=False, settling_time=0.2)
+RADIUS, CANT = 200.0, 0.03  # m, rad (32 mm on metre gauge)
+SPEED = 5.0  # m/s
+
+
+def _quiet(fn, *a, **k):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return fn(*a, **k)
+
+
+@pytest.fixture(scope="module")
+def steady():
+    return _quiet(simulate_batch, LUMPED, 1e9, 0.2, SPEED,
+                  curve=TrackCurve(1.0 / RADIUS, CANT), duration=1.0, **KW)[0]
+
+
+def test_constant_alignment_is_the_curve(steady):
+    """kappa(X) = 1/R and phi(X) = phi everywhere on straight-track systems runs the
+    TrackCurve's run (its statics are the steady curving): the same laws body by body
+    (measured 2e-14 relative on the flange forces)."""
+    const = TrackAlignment(None, PiecewiseLinear(np.array([0.0]), np.array([1.0 / RADIUS])),
+                           PiecewiseLinear(np.array([0.0]), np.array([CANT])))
+    same = _quiet(simulate_batch, LUMPED, 1e9, 0.2, SPEED, alignment=const, duration=1.0,
+                  **KW)[0]
+    for var in ("wheelset_yaw", "flange_force", "wheel_lateral_force", "wheel_vertical_force"):
+        a, b = steady.histories[var].values, same.histories[var].values
+        assert np.abs(a - b).max() < 1e-9 * np.abs(a).max(), var
+
+
+def test_long_transition_ends_in_steady_curving(steady):
+    """After a 40 m transition at 5 m/s (straight to R = 200 m with 0.03 rad of cant) the
+    leading flange force and the wheelsets' angles of attack are the steady curve's (measured
+    8.3e-5 relative on the flange forces, 4.4e-3 on the trailing wheelsets' small yaw, still
+    settling, 2e-5 on the leading ones')."""
+    length = 40.0
+    tr = TrackAlignment.transition(5.0, length, 1.0 / RADIUS, CANT)
+    run = _quiet(simulate_batch, LUMPED, 1e9, 0.2, SPEED, alignment=tr,
+                 duration=(5.0 + length + 20.0) / SPEED, **KW)[0]
+    h = run.histories
+    s = h.reference_position.values
+    late = np.flatnonzero(s > 5.0 + length + 12.0)  # the whole vehicle 6 m into the curve
+    for var, rel in (("flange_force", 4e-4), ("wheelset_yaw", 1e-2)):
+        a = steady.histories[var].mean("time").values
+        b = h[var].isel(time=late).mean("time").values
+        big = np.abs(a) > 0.05 * np.abs(a).max()
+        np.testing.assert_allclose(b[big], a[big], rtol=rel, err_msg=var)
+    # along the transition the leading flange force grows with the curvature
+    ff = h.flange_force.sel(wheelset=h.wheelset.values[0]).values
+    ff = np.abs(ff).max(axis=-1) if ff.ndim > 1 else np.abs(ff)
+    mid = (s > 5.0 + 0.4 * length) & (s < 5.0 + 0.6 * length)
+    assert 0.0 < ff[mid].mean() < np.abs(steady.histories.flange_force.values).max()
+
+
+def test_unbalanced_force_along_the_transition():
+    """The lateral force the alignment puts on the vehicle, summed over its bodies (the
+    suspension's share is internal and cancels), is -M a_q with a_q = g I / b_c from the
+    route's cant deficiency I = b_c v^2 kappa / g - u at every body's own point of the
+    transition (rackdyn.rom.route.alignment)."""
+    prep = _quiet(prepare, LUMPED, 1e9, [0.2], [SPEED], duration=0.01, settling_time=0.0)
+    tr = TrackAlignment.transition(0.0, 30.0, 1.0 / RADIUS, CANT)
+    terms = AlignmentTerms(prep.systems[0], tr)
+    s = np.linspace(-10.0, 40.0, 51)
+    f = terms.forces(s, np.full(s.size, SPEED))
+    veh = build_vehicle(LUMPED)
+    y = [veh.dof(i, "y") for i in range(len(veh.body_mass))]
+    b_c = 1.06
+    x = s[:, None] + veh.body_x[None, :]
+    a_q = unbalanced_lateral_acceleration(
+        cant_deficiency(SPEED, tr.curvature(x), b_c * tr.cant(x), b_c), b_c)
+    np.testing.assert_allclose(f[:, y].sum(1), -(veh.body_mass * a_q).sum(1), rtol=1e-9,
+                               atol=1e-6)
+
+
+def test_uniform_roll_is_rigid():
+    """The cant's chord coordinates of a uniform roll c (roll c, y -c h) do no work on the
+    suspension: the rigid roll of the vehicle model about the track centre line."""
+    veh = build_vehicle(LUMPED)
+    q = np.zeros(veh.n_dof)
+    c = 1e-3
+    for i in range(len(veh.body_mass)):
+        q[veh.dof(i, "roll")] = c
+        q[veh.dof(i, "y")] = -c * veh.body_z[i]
+    assert np.abs(veh.stiffness @ q).max() < 1e-9 * np.abs(veh.stiffness).max() * c
+
+
+def test_chord_offsets_closed_form():
+    """On a clothoid kappa = k' X from X = 0 the track's offset from its tangent at 0 is
+    k' x^3 / 6 (the clothoid's cubic parabola) and its change with s is k' x^2 / 2."""
+    rate = 1.0 / (200.0 * 40.0)
+    al = TrackAlignment(None, PiecewiseLinear(np.array([0.0, 40.0]), np.array([0.0, 1 / 200])))
+    x = np.array([1.0, 5.0, 12.0])
+    y, dy = chord_offsets(al, np.array([[0.0]]), x)
+    np.testing.assert_allclose(y[0], rate * x**3 / 6.0, rtol=1e-12)
+    np.testing.assert_allclose(dy[0], rate * x**2 / 2.0, rtol=1e-12)
+
+
+def test_transition_refusals():
+    with pytest.raises(ValueError, match="curvature"):
+        TrackAlignment(None, PiecewiseLinear(np.array([0.0]), np.array([0.5])))
+    with pytest.raises(ValueError, match="without a law"):
+        TrackAlignment()
+    with pytest.raises(ValueError, match="length"):
+        TrackAlignment.transition(0.0, 0.0, 0.01)
