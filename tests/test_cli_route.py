@@ -409,9 +409,8 @@ def test_descent_sections_continue_as_one_run(tmp_path):
 
 
 def test_chains_break_where_traction_direction_or_curve_change():
-    """A section continues the previous one only on the same traction, in the same direction
-    of travel and on the same run curve (the transitions are not run: a curve starts from
-    its steady-curving equilibrium)."""
+    """A section continues the previous one on the same traction and in the same direction
+    of travel; curves do not break a chain (their transitions run)."""
     from rackdyn.meshes.route import parse_route
 
     from rackdyn.app.route import continues_from
@@ -433,4 +432,4 @@ def test_chains_break_where_traction_direction_or_curve_change():
     s = route.sections
     assert not continues_from(None, s[0])
     assert [continues_from(s[k - 1], s[k]) for k in range(1, len(s))] == [
-        True, False, False, False, False]
+        True, True, True, False, False]

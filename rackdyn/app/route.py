@@ -118,8 +118,8 @@ from rackdyn.rom.route.checks import adhesion_case, check_route
 from rackdyn.rom.route.dynamic_curving import (
     CURVING_VARIABLES,
     curving_figures,
+    section_alignment,
     section_curve,
-    section_grade,
 )
 from rackdyn.rom.route.rack_entry import arrival_phase, entry_model, simulate_entry
 from rackdyn.rom.route.section_geometry import section_geometry
@@ -232,8 +232,12 @@ class SectionRun:
     kind : str
         "section" or "stop".
     alignment : rackdyn.rom.dynamics.alignment.TrackAlignment or None
-        The grade along the run in the vehicle's frame where a vertical curve reaches it
-        (:func:`rackdyn.rom.route.dynamic_curving.section_grade`); None: ``grade`` all along.
+        The grade, curvature and cant along the run in the vehicle's frame where a vertical
+        curve or a transition reaches it
+        (:func:`rackdyn.rom.route.dynamic_curving.section_alignment`); None: ``grade`` and
+        ``run_curve`` all along.
+    run_curve : rackdyn.rom.dynamics.curve.TrackCurve or None
+        The run's own constant curve: the curve and cant at its start (None: ``curve``).
     """
 
     section: Section
@@ -248,6 +252,7 @@ class SectionRun:
     curve: object = None
     kind: str = "section"
     alignment: object = None
+    run_curve: object = None
 
     @property
     def direction(self) -> int:
@@ -285,9 +290,9 @@ def section_run(case: Case, route: Route, al: Alignment, section: Section, *, st
     length = run_length(sec_case, start, section.end)
     d = travel_direction(sec_case)
     curve = section_curve(section, al.contact_distance, d)
-    grade = section_grade(al, start, length, section.grade, d)
+    run_curve, track = section_alignment(al, start, length, section.grade, d)
     return SectionRun(section, sec_case, abs(section.grade), v, length / v, seed, start,
-                      position0, continues, curve, alignment=grade)
+                      position0, continues, curve, alignment=track, run_curve=run_curve)
 
 
 def stop_run(case: Case, route: Route, al: Alignment, section: Section, stop: Stop,
@@ -307,16 +312,26 @@ def stop_run(case: Case, route: Route, al: Alignment, section: Section, stop: St
 
 def continues_from(previous: Section | None, section: Section) -> bool:
     """Whether a section's run continues from the previous section's final state: same
-    traction (the same degrees of freedom), the same direction of travel in the model
-    (climb or descent: the model's x points uphill, so a crest reverses it) and the same run
-    curve (curvature and cant: the transitions are not run, so a curve starts from its
-    steady-curving equilibrium instead of a step onto it)."""
+    traction (the same degrees of freedom) and the same direction of travel in the model
+    (climb or descent: the model's x points uphill, so a crest reverses it). Curves do not
+    break a chain: their transitions run (a curvature or cant step without one is refused by
+    the route's checks), so the vehicle passes from one section's curve into the next."""
     if previous is None:
         return False
     return (previous.traction == section.traction
-            and (previous.grade < 0.0) == (section.grade < 0.0)
-            and previous.curvature == section.curvature
-            and previous.cant == section.cant)
+            and (previous.grade < 0.0) == (section.grade < 0.0))
+
+
+def _on_circle(spec: SectionRun, distance: np.ndarray) -> np.ndarray:
+    """The samples of a run (car body centre at chainage ``distance`` [m]) where the whole
+    vehicle (its outermost wheelsets) is on the section's circular part, between its
+    transitions: the dynamic curving figures' means are taken there."""
+    from rackdyn.rom.vehicle.bodies import build_vehicle
+
+    sec = spec.section
+    reach = float(np.max(np.abs(build_vehicle(spec.case).wheelset_x)))
+    lo, hi = sec.start + sec.transition_in, sec.end - sec.transition_out
+    return (distance - reach >= lo) & (distance + reach <= hi)
 
 
 def rack_entries(route: Route) -> list[Section]:
@@ -494,7 +509,8 @@ def _simulate(spec: SectionRun, model, initial, max_memory):
 
     kw = {"duration": spec.duration, "seed": spec.seed, "progress": False,
           "channels": RUN_CHANNELS, "max_memory": max_memory, "position0": spec.position0,
-          "curve": spec.curve, "alignment": spec.alignment}
+          "curve": spec.curve if spec.run_curve is None else spec.run_curve,
+          "alignment": spec.alignment}
     if spec.continues and initial is not None:
         kw.update(initial=initial, settling_time=0.0)
     try:
@@ -638,7 +654,8 @@ def run_chain(case: Case, route: Route, al: Alignment, chain: list[SectionRun], 
             dt = float(t[1] - t[0]) if t.size > 1 else spec.duration
             row.update(_mesh(res))
             row.update(_safety(hist, distance, dt, static_load))
-            row.update(curving_figures(hist, spec.curve, spec.direction))
+            row.update(curving_figures(hist, spec.curve, spec.direction,
+                                       _on_circle(spec, distance)))
             if sec.traction == "rack":
                 row.update(_climb_out(spec, hist))
             part = _section_histories(hist, sec, distance, clock, t, spec.start,

@@ -191,15 +191,21 @@ def _solve(system: CoupledSystem, stiffness, offset, start_open: bool) -> Equili
     :data:`_CURVE_MAX_ITER` iterations is halved (down to 1/512), one that converges is
     doubled for the next. The result is the equilibrium of the full curve (alpha = 1),
     converged to the same tolerance."""
-    if system.curve.straight:
+    if system.curve.straight and system.start_terms is None:
         return _newton(system, stiffness, offset, start_open)
     from rackdyn.rom.dynamics.curve import curve_channel_offsets, curve_forces
 
     veh, lay = system.vehicle, system.layout
     d_force = np.zeros(lay.n)
-    d_force[: veh.n_dof] = curve_forces(veh, system.curve, system.speed)
-    d_off = curve_channel_offsets(veh, system.contact, lay, system.curve, system.direction,
-                                  system.variable_speed)
+    d_off = np.zeros(lay.nq)
+    if not system.curve.straight:
+        d_force[: veh.n_dof] = curve_forces(veh, system.curve, system.speed)
+        d_off = curve_channel_offsets(veh, system.contact, lay, system.curve,
+                                      system.direction, system.variable_speed)
+    if system.start_terms is not None:  # the track alignment's at the run's first step
+        f_a, o_a = system.start_terms
+        d_force[: f_a.size] += f_a
+        d_off = d_off + o_a
     off = np.asarray(offset, float)
     done, step, start, last = 0.0, 1.0, None, None
     while done < 1.0:
@@ -338,7 +344,8 @@ def reference_system(system: CoupledSystem) -> tuple[CoupledSystem, np.ndarray]:
     from rackdyn.rom.dynamics.curve import STRAIGHT, curve_channel_offsets
 
     ref = dataclasses.replace(system, grade=0.0, force_matrix=z, constant_force=f0,
-                              backlash=np.inf, kinematics=kin, curve=STRAIGHT)
+                              backlash=np.inf, kinematics=kin, curve=STRAIGHT,
+                              start_terms=None)
     keep = np.ones(lay.nq)
     keep[lay.FF] = 0.0
     keep[lay.MD] = keep[lay.MR] = 0.0

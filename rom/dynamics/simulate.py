@@ -399,9 +399,11 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
 
         terms = [AlignmentTerms(s, alignment) for s in systems]
         start = [_start_force(s, a, settle) for s, a in zip(systems, terms, strict=True)]
-        systems = [dataclasses.replace(s, constant_force=s.constant_force + np.pad(
-            df, (0, s.constant_force.size - df.size))) for s, df in zip(systems, start,
-                                                                       strict=True)]
+        systems = [dataclasses.replace(
+            s, constant_force=s.constant_force + np.pad(df, (0, s.constant_force.size
+                                                              - df.size)),
+            start_terms=(df, _start_offset(s, a, settle)))
+            for s, a, df in zip(systems, terms, start, strict=True)]
     _check_memory(case, systems, duration, dt, output_every, settle, max_memory)
     kernel = BatchKernel(systems, k_fast)
     flexible = case.track.model == "flexible"  # rackdyn.rom.dynamics.flexible_coupling
@@ -453,8 +455,9 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
                       "LZ": lay0.LZ.start, "LZR": lay0.LZR.start,
                       "lamellae": lay0.n_lamellae}
 
-    def offsets(steps, rough=True):
-        """Channel offsets (len(steps), batch, nq) (rackdyn.rom.dynamics.compiled)."""
+    def offsets(steps, rough=True, aligned=True):
+        """Channel offsets (len(steps), batch, nq) (rackdyn.rom.dynamics.compiled); without the
+        alignment's (``aligned`` False: the reference lift's level, straight statics)."""
         st = np.ascontiguousarray(steps, dtype=np.int64)
         out = np.empty((st.size, base_kernel.batch, base_kernel.layout.nq))
         excitation_offsets(out, st, bool(rough and irregularity), exc_data)
@@ -469,7 +472,7 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
                                    case.gear.pressure_angle, error_channels,
                                    ramp(times, t_start, settle),
                                    exc.rack_alignment if irregularity else None)
-        if terms is not None:  # the alignment's rack heights and feed-forward
+        if terms is not None and aligned:  # the alignment's terms
             tr = base_kernel.layout.TR.start
             for b, a in enumerate(terms):
                 out[:, b] += a.offsets(out[:, b, tr + TR_SIGNALS.index("position")],
@@ -486,7 +489,8 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
         # where the engagement depth is nominal (the vehicle standing on level track, the
         # mesh open) on this track: the lift channels dz count from there (build_system
         # solved it on the lumped track; rackdyn.rom.dynamics.equilibrium)
-        lift = flexible_reference_lift(systems[0], k_fast, off0[0],
+        lift = flexible_reference_lift(systems[0], k_fast,
+                                       offsets([0], rough=False, aligned=False)[0, 0],
                                        float(reference_at(t_start, systems[0].motion)[0]))
         base_kernel.constant_offset[:, base_kernel.layout.LZ] = -lift  # exc_data.c0 too
         off0 = offsets([0], rough=False)[0]
@@ -543,6 +547,13 @@ def _start_force(system, terms, settling_time: float) -> np.ndarray:
     t = -settling_time), which F_0 holds so that the statics stand on the track there."""
     s0, v0 = reference_at(-float(settling_time), system.motion)[:2]
     return terms.forces(np.array([s0]), np.array([v0]))[0]
+
+
+def _start_offset(system, terms, settling_time: float) -> np.ndarray:
+    """The alignment's channel offsets (nq,) at the run's first step (:func:`_start_force`),
+    which the statics' continuation scales with the force (rackdyn.rom.dynamics.equilibrium)."""
+    s0, v0 = reference_at(-float(settling_time), system.motion)[:2]
+    return terms.offsets(np.array([s0]), np.array([v0]))[0]
 
 
 def _alignment_forces(terms, start, tr: int):

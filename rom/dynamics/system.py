@@ -192,6 +192,7 @@ class CoupledSystem:
     backlash: float = math.inf
     reference_lift: np.ndarray | None = field(default=None, repr=False)
     curve: TrackCurve = STRAIGHT
+    start_terms: tuple | None = field(default=None, repr=False)
 
     @property
     def variable_speed(self) -> bool:

@@ -32,11 +32,14 @@ a_q = g I / b_c, rackdyn.rom.route.alignment). The run takes the circular part's
 curvature and cant over the whole section: transitions are not run (their quasi-static
 figures are evaluated along them, rackdyn.rom.route.section_geometry).
 
-The grade in the vehicle's frame (:func:`section_grade`): the route's grade angle
-theta(c) along the chainage c becomes theta_vehicle(X) = d theta(c_0 + d X) along the run's
-track coordinate X = s + x (rackdyn.rom.dynamics.alignment; c_0 the chainage at the run's
-start, where the car body's centre is at t = 0, so that X = 0 there), a vertical curve's
-gradual change of grade in the run itself.
+The track along a run in the vehicle's frame (:func:`section_alignment`): the route's grade
+angle theta(c), curvature kappa(c) and cant angle u(c) / b_c along the chainage c become
+f_vehicle(X) = d f(c_0 + d X) along the run's track coordinate X = s + x
+(rackdyn.rom.dynamics.alignment; c_0 the chainage at the run's start, where the car body's
+centre is at t = 0, so that X = 0 there): a vertical curve's gradual change of grade and a
+transition's ramps of curvature and cant in the run itself. The run's system takes the curve
+at its start as its constant TrackCurve (its statics are the steady curving there), the
+alignment the differences along the run.
 """
 
 from __future__ import annotations
@@ -49,11 +52,11 @@ from rackdyn.rom.dynamics.alignment import TrackAlignment
 from rackdyn.rom.dynamics.curve import TrackCurve
 from rackdyn.rom.route.alignment import Alignment, PiecewiseLinear
 
-__all__ = ["CURVING_VARIABLES", "GRADE_REACH_M", "curving_figures", "section_curve",
-           "section_grade"]
+__all__ = ["CURVING_VARIABLES", "GRADE_REACH_M", "curving_figures", "section_alignment",
+           "section_curve"]
 
 GRADE_REACH_M = 10.0
-"""Track beyond a run's ends [m] whose grade the run takes (the vehicle's axles reach 6.1 m
+"""Track beyond a run's ends [m] whose grade, curvature and cant the run takes (the vehicle's axles reach 6.1 m
 from the car body's centre on the default case; beyond, theta stays at its last value)."""
 
 CURVING_VARIABLES = ("wheelset_yaw", "flange_force", "wheel_lateral_force",
@@ -83,16 +86,17 @@ def section_curve(section: Section, contact_distance: float, direction: int = 1)
     return TrackCurve(direction * kappa, direction * phi)
 
 
-def section_grade(al: Alignment, start: float, length: float, grade: float,
-                  direction: int = 1) -> TrackAlignment | None:
-    """The grade along a run in the vehicle's frame (module docstring), or None where the
-    grade is the run's base grade |i| all along (no vertical curve within
-    :data:`GRADE_REACH_M` of the run: the run is the constant-grade one, bit for bit).
+def section_alignment(al: Alignment, start: float, length: float, grade: float,
+                      direction: int = 1) -> tuple[TrackCurve, TrackAlignment | None]:
+    """The run's base curve and its alignment in the vehicle's frame (module docstring): the
+    curve and cant at the run's start, and the grade, curvature and cant along the run where
+    they vary within :data:`GRADE_REACH_M` of it (None where nothing varies: the run is the
+    constant one, bit for bit).
 
     Parameters
     ----------
     al : rackdyn.rom.route.alignment.Alignment
-        The route's geometry (its ``grade_angle`` theta(c) [rad]).
+        The route's geometry (theta(c) [rad], kappa(c) [1/m], u(c) [m] along the chainage).
     start, length : float
         Chainage of the run's start [m] and the chainage it covers [m].
     grade : float
@@ -102,27 +106,44 @@ def section_grade(al: Alignment, start: float, length: float, grade: float,
     """
     if direction not in (1, -1):
         raise ValueError(f"direction={direction!r} is not allowed; allowed: 1 or -1")
-    law = al.grade_angle
     lo, hi = start - GRADE_REACH_M, start + length + GRADE_REACH_M
-    inside = law.knots[(law.knots > lo) & (law.knots < hi)]
-    c = np.concatenate([[lo], inside, [hi]])
-    theta = direction * law(c)
-    base = math.atan(abs(float(grade)))
-    if np.all(theta == base) or np.allclose(theta, base, rtol=0.0, atol=1e-12):
-        return None
-    x = direction * (c - start)
-    order = np.argsort(x)
-    return TrackAlignment(PiecewiseLinear(x[order], theta[order]))
+    d = float(direction)
+
+    def law(f, knots, base):
+        """f in the vehicle's frame over the run's reach, or None where it is ``base``."""
+        inside = knots[(knots > lo) & (knots < hi)]
+        c = np.concatenate([[lo], inside, [hi]])
+        values = d * np.asarray(f(c), float)
+        if np.allclose(values, base, rtol=0.0, atol=1e-12):
+            return None
+        x = d * (c - start)
+        order = np.argsort(x)
+        return PiecewiseLinear(x[order], values[order])
+
+    b = al.contact_distance
+    kappa0 = d * float(al.curvature(start))
+    phi0 = d * float(al.cant(start)) / b
+    curve = TrackCurve(kappa0, phi0)
+    laws = (law(al.grade_angle, al.grade_angle.knots, math.atan(abs(float(grade)))),
+            law(al.curvature, al.curvature.knots, kappa0),
+            law(lambda c: al.cant(c) / b, al.cant.knots, phi0))
+    if all(x is None for x in laws):
+        return curve, None
+    return curve, TrackAlignment(*laws)
 
 
 def _series(hist, variable: str, **coords) -> np.ndarray:
     return np.asarray(hist[variable].sel(**coords).values, dtype=float)
 
 
-def curving_figures(hist, curve: TrackCurve, direction: int = 1) -> dict[str, float]:
+def curving_figures(hist, curve: TrackCurve, direction: int = 1,
+                    select=None) -> dict[str, float]:
     """The run's curving figures (module docstring) from its histories ``hist`` (an
     xarray.Dataset with :data:`CURVING_VARIABLES`) on ``curve`` (in the vehicle's frame),
-    travelling in ``direction`` d."""
+    travelling in ``direction`` d; the means over the samples ``select`` (a boolean mask over
+    time: the vehicle on the circular part) where given and not empty, else over the run."""
+    if select is not None and np.any(select):
+        hist = hist.isel(time=np.flatnonzero(select))
     lead, trail = (1, 2) if direction == 1 else (4, 3)
     fl = np.asarray(hist["flange_force"].values, dtype=float)
     y = hist["wheel_lateral_force"]
