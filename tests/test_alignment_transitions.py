@@ -126,3 +126,33 @@ def test_transition_refusals():
         TrackAlignment()
     with pytest.raises(ValueError, match="length"):
         TrackAlignment.transition(0.0, 0.0, 0.01)
+
+
+def test_cant_twist_unloads_by_hand():
+    """A cant ramp phi' = 0.03 rad over 40 m (no curvature) twists the track under each bogie:
+    relative to its frame the leading wheelset rolls by phi' a, the trailing one by -phi' a,
+    so the primary springs (k per axle box, 2 b_p apart) move the wheel loads by
+    dQ = 2 k a b_p^2 phi' / b_c in opposite senses on the two wheelsets (the left wheel of the
+    leading one unloaded on a cant rising to the left ahead; hand: 1183 N). The change against
+    the run without cant, leading minus trailing wheelset of each bogie, is -2 dQ: the bogie's
+    own roll is common to both and cancels; the lateral load transfer of the unbalanced
+    g phi, which differs between the wheelsets' creep forces, does not quite (measured 5.6 %
+    and 8.1 % above the hand figure on the two bogies)."""
+    length, phi = 40.0, CANT
+    tr = TrackAlignment(None, None, PiecewiseLinear(np.array([5.0, 5.0 + length]),
+                                                    np.array([0.0, phi])))
+    kw = dict(duration=(5.0 + length) / 2.0, **KW)
+    run = _quiet(simulate_batch, LUMPED, 1e9, 0.2, 2.0, alignment=tr, **kw)[0]
+    base = _quiet(simulate_batch, LUMPED, 1e9, 0.2, 2.0, **kw)[0]
+    s = run.histories.reference_position.values
+    v = LUMPED.vehicle
+    a, b_p, k = 0.5 * v.bogie_wheelbase, 0.5 * v.primary_spring_spacing, \
+        v.primary_vertical_stiffness
+    hand = 2.0 * k * a * b_p**2 * (phi / length) / 1.06
+    on = np.flatnonzero((s - 6.2 > 5.0 + 2.0) & (s + 6.2 < 5.0 + length))  # all on the ramp
+    q = (run.histories.wheel_vertical_force.isel(time=on).mean("time")
+         - base.histories.wheel_vertical_force.isel(time=on).mean("time"))
+    ws = run.histories.wheelset.values
+    for lead, trail in ((ws[0], ws[1]), (ws[2], ws[3])):
+        diff = float(q.sel(wheelset=lead, side="left") - q.sel(wheelset=trail, side="left"))
+        assert diff == pytest.approx(-2.0 * hand, rel=0.15)

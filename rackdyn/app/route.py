@@ -26,16 +26,19 @@ What is run, exactly
   Not carried: the two-step integrator's previous acceleration (its restart gives a small
   transient, docs/theory/route.md). A chain restarts from the statics, on its own stretch of
   track (seed + k for a chain starting at section index k), where the traction changes
-  (adhesion and rack have other degrees of freedom), the model's direction of travel does
-  (climb and descent: the model's x points uphill) or the run's curve does (below)
-  (:func:`continues_from`). The first
+  (adhesion and rack have other degrees of freedom) or the model's direction of travel does
+  (climb and descent: the model's x points uphill) (:func:`continues_from`); curves do not
+  break a chain (their transitions run, below). The first
   section is the very run ``rackdyn simulate --grade G --speed V --duration T --seed S``
   makes (tests/test_cli_route.py).
-* **Grade and speed changes are steps** at the section boundary: the system is assembled for
-  one grade and one speed, and the dynamics has no time-varying reference speed other than a
-  stop or coasting; the vertical curve's gradual change of grade and the schedule's
-  acceleration and braking between targets are not run (the vertical curve's change of
-  engagement depth is the geometric figure of :mod:`rackdyn.rom.route.section_geometry`).
+* **Vertical curves and transitions run; speed changes are steps.** A section's run is
+  assembled at the section's grade and the curve at the run's start; where a vertical curve
+  or a transition reaches the run, the grade, curvature and cant along it in the vehicle's
+  frame (:func:`rackdyn.rom.route.dynamic_curving.section_alignment`, the run's
+  ``alignment``) enter the dynamics step by step (:mod:`rackdyn.rom.dynamics.alignment`).
+  The dynamics has no time-varying reference speed other than a stop or coasting, so the
+  schedule's acceleration and braking between targets are not run: the target speed steps
+  at the boundary.
 * **Stops** of the schedule: each a run of its own (:func:`stop_run`), a service stop at the
   schedule's deceleration from the section's target speed on its grade, from the statics,
   standing the case's hold time; stopping distance and time against the closed forms
@@ -44,18 +47,18 @@ What is run, exactly
   rack run and by hand, the wheels' traction or brake force after the handover at the exit
   grade and the adhesion it needs (``route_exits.csv``); the handover itself is
   quasi-static, the adhesion section's run starts from its statics.
-* **A curve section runs on its curve**: the circular part's constant curvature and cant
-  (:func:`rackdyn.rom.route.dynamic_curving.section_curve`, part of the section's run inputs
-  :func:`section_run`) are in the dynamics over the whole section (the track-following frame
+* **A curve section runs on its curve and its transitions** (the track-following frame
   of :mod:`rackdyn.rom.dynamics.curve`: the unbalanced lateral force, the creepages'
-  curvature terms, the suspension's deflection on the curve, flange contact); the transitions
-  are not run, so a change of the run's curve (curvature or cant) also restarts the chain,
-  from the steady-curving equilibrium (:func:`continues_from`), rather than stepping the
-  vehicle onto the curve. The dynamic angle of attack, flange forces, Y/Q and sum Y in the
-  curve (:func:`rackdyn.rom.route.dynamic_curving.curving_figures`, columns ``*_dynamic*``)
-  sit beside the quasi-static figures (Heumann's rigid bogie, :mod:`rackdyn.rom.route.curving`;
-  the pinion's offset and yaw to the rack, :mod:`rackdyn.rom.route.alignment`), which are
-  still evaluated along the whole section, transitions included.
+  curvature terms, the suspension's deflection on the curve, flange contact; along a
+  transition body by body, with the cant's twist, :mod:`rackdyn.rom.dynamics.alignment`).
+  The dynamic angle of attack, flange forces, Y/Q and sum Y in the curve
+  (:func:`rackdyn.rom.route.dynamic_curving.curving_figures`, columns ``*_dynamic*``: means
+  while the whole vehicle is on the circular part, over the run where it never is; the
+  section's circular curve :func:`rackdyn.rom.route.dynamic_curving.section_curve` names the
+  outer rail) sit beside the quasi-static figures (Heumann's rigid bogie,
+  :mod:`rackdyn.rom.route.curving`; the pinion's offset and yaw to the rack,
+  :mod:`rackdyn.rom.route.alignment`), evaluated along the whole section, transitions
+  included.
 * On **adhesion sections** the vehicle runs with ``traction_mode = "adhesion"`` at the route's
   design adhesion (:func:`rackdyn.rom.route.checks.adhesion_case`): no pinion, no mesh force.
 * **The rack entry** (a rack section after an adhesion one) is a short simulation of its own

@@ -55,7 +55,8 @@ Where the terms go: the constant force F_0 (the body forces and K_s q^c) and the
 constant offsets (the creepages, the rack's offset), so the compiled loops take the curve
 through their existing argument structures (rackdyn.rom.dynamics.compiled.Vehicle.f0 and
 Excitation.c0) and the static equilibrium (rackdyn.rom.dynamics.equilibrium) is the steady
-curving solution. Not modelled: transitions (a varying curvature and cant ramp), the flange's
+curving solution. Transitions (curvature and cant varying along the track) are
+rackdyn.rom.dynamics.alignment's, with these laws body by body. Not modelled: the flange's
 lead and friction, the pinion's lateral guidance by the rack.
 """
 

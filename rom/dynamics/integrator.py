@@ -430,9 +430,9 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
         recorded value is the float64 output rounded once, on its store into the record.
     forces : callable, optional
         forces(steps, offsets, f0) -> (len(steps), batch, n): the constant force F_0 [N, N m]
-        of each step from the chunk's offsets and the kernel's F_0 (batch, n) (a grade that varies along the track,
-        rackdyn.rom.dynamics.alignment); None: the kernel's constant F_0 at every step. Only
-        the compiled loops take it.
+        of each step from the chunk's offsets and the kernel's F_0 (batch, n) (the track
+        along distance, rackdyn.rom.dynamics.alignment); None: the kernel's constant F_0 at
+        every step. Only the compiled loops take it.
 
     Notes
     -----

@@ -28,9 +28,9 @@ vehicle's x uphill; running downhill (direction d = -1) the two are opposite, an
 the left along the chainage turns to the right in the vehicle's frame, its cant banks to the
 right too: kappa_vehicle = d kappa, phi_vehicle = d phi. The cant angle is the small-angle
 phi = u / b_c (cant height over the contact distance, as the route's cant deficiency
-a_q = g I / b_c, rackdyn.rom.route.alignment). The run takes the circular part's constant
-curvature and cant over the whole section: transitions are not run (their quasi-static
-figures are evaluated along them, rackdyn.rom.route.section_geometry).
+a_q = g I / b_c, rackdyn.rom.route.alignment). The section's circular curve
+(:func:`section_curve`) names the outer rail of the figures; the run itself takes the track
+along it (:func:`section_alignment`), transitions included.
 
 The track along a run in the vehicle's frame (:func:`section_alignment`): the route's grade
 angle theta(c), curvature kappa(c) and cant angle u(c) / b_c along the chainage c become
@@ -56,8 +56,9 @@ __all__ = ["CURVING_VARIABLES", "GRADE_REACH_M", "curving_figures", "section_ali
            "section_curve"]
 
 GRADE_REACH_M = 10.0
-"""Track beyond a run's ends [m] whose grade, curvature and cant the run takes (the vehicle's axles reach 6.1 m
-from the car body's centre on the default case; beyond, theta stays at its last value)."""
+"""Track beyond a run's ends [m] whose grade, curvature and cant the run takes (the vehicle's
+axles reach 6.1 m from the car body's centre on the default case; beyond, each law stays at
+its last value)."""
 
 CURVING_VARIABLES = ("wheelset_yaw", "flange_force", "wheel_lateral_force",
                      "wheel_vertical_force")

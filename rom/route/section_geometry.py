@@ -21,8 +21,9 @@ against the rack in plan and in elevation.
   section, (a^2 - x^2) / (2 R_v) deeper over a crest and shallower over a sag (an
   axle-mounted pinion follows its rail: 0).
 
-The section's curve runs in the dynamics on its circular part (``rackdyn.app.route``,
-rackdyn.rom.route.dynamic_curving); its transitions and vertical curves are not run.
+The section's curve, its transitions and its vertical curves also run in the dynamics
+(``rackdyn.app.route``, rackdyn.rom.route.dynamic_curving, rackdyn.rom.dynamics.alignment);
+these are the geometric figures beside the run's.
 """
 
 from __future__ import annotations
