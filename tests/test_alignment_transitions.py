@@ -156,3 +156,20 @@ def test_cant_twist_unloads_by_hand():
     for lead, trail in ((ws[0], ws[1]), (ws[2], ws[3])):
         diff = float(q.sel(wheelset=lead, side="left") - q.sel(wheelset=trail, side="left"))
         assert diff == pytest.approx(-2.0 * hand, rel=0.15)
+
+
+def test_sampled_forces_follow_the_exact_ones():
+    """The loop's F_0 per step (:meth:`AlignmentTerms.step_forces`, evaluated every 1 cm of
+    travel and linear between) against the force of every step, across a transition's and a
+    vertical curve's ends at 0.3 mm per step (measured 1.2e-6 of the largest force)."""
+    prep = _quiet(prepare, LUMPED, 1e9, [0.2], [SPEED], duration=0.01, settling_time=0.0)
+    knots = np.array([0.0, 20.0, 50.0, 80.0])
+    al = TrackAlignment(PiecewiseLinear(knots, np.array([0.19, 0.19, 0.24, 0.24])),
+                        PiecewiseLinear(knots, np.array([0.0, 0.0, 0.01, 0.01])),
+                        PiecewiseLinear(knots, np.array([0.0, 0.0, 0.03, 0.03])))
+    terms = AlignmentTerms(prep.systems[0], al)
+    s = 18.0 + 3e-4 * np.arange(2000)
+    v = np.full(s.size, SPEED)
+    exact, sampled = terms.forces(s, v), terms.step_forces(s, v)
+    assert np.abs(sampled - exact).max() < 6e-6 * np.abs(exact).max()
+    np.testing.assert_array_equal(sampled[[0, -1]], exact[[0, -1]])

@@ -96,6 +96,12 @@ __all__ = ["MAX_GRADE_ANGLE_RAD", "AlignmentTerms", "TrackAlignment", "chord_hei
 MAX_GRADE_ANGLE_RAD = math.atan(0.5)
 """Largest |theta| accepted [rad] (500 permille, the range of build_system's grade)."""
 
+SAMPLE_SPACING_M = 0.01
+"""Largest distance [m] between the reference positions at which :meth:`AlignmentTerms.
+step_forces` evaluates the force change, linear in the step between (the time step moves
+the vehicle 0.1-1 mm: evaluating every step cost a fifth of the flexible track's loop; the
+alignment's laws change over metres, and a curvature jump is spread over at most 1 cm)."""
+
 FEED_FORWARD_STEP_RAD = 1e-3
 """Step of theta [rad] of the feed-forward's numerical derivative in sin theta."""
 
@@ -353,6 +359,25 @@ class AlignmentTerms:
                 dq[:, self.dof[name]] += dqc[k]
         out += q @ self.stiffness.T + dq @ self.damping.T
         return out
+
+    def step_forces(self, s, v, spacing: float = SAMPLE_SPACING_M) -> np.ndarray:
+        """:meth:`forces` (m, n_veh) of a chunk's consecutive steps (s, v (m,)), evaluated at
+        steps at most ``spacing`` [m] of travel apart (the first and last always) and linear in
+        the step index between them (:data:`SAMPLE_SPACING_M`)."""
+        s = np.asarray(s, float)
+        v = np.asarray(v, float)
+        m = s.size
+        if m < 3:
+            return self.forces(s, v)
+        travel = float(np.max(np.abs(np.diff(s))))
+        every = max(1, int(spacing / travel)) if travel > 0.0 else m
+        idx = np.unique(np.concatenate([np.arange(0, m, every), [m - 1]]))
+        if idx.size == m:
+            return self.forces(s, v)
+        f = self.forces(s[idx], v[idx])
+        j = np.minimum(np.searchsorted(idx, np.arange(m), side="right") - 1, idx.size - 2)
+        w = ((np.arange(m) - idx[j]) / (idx[j + 1] - idx[j]))[:, None]
+        return f[j] + w * (f[j + 1] - f[j])
 
     def offsets(self, s, v, g_ff=None) -> np.ndarray:
         """Channel offsets (m, nq) at reference positions s [m] and speeds v [m/s] (m,): the

@@ -566,7 +566,7 @@ def _alignment_forces(terms, start, tr: int):
     def forces(steps, off, f0):
         out = np.repeat(np.asarray(f0, float)[None], len(steps), axis=0)
         for b, a in enumerate(terms):
-            df = a.forces(off[:, b, i_s], off[:, b, i_v]) - start[b]
+            df = a.step_forces(off[:, b, i_s], off[:, b, i_v]) - start[b]
             out[:, b, : df.shape[1]] += df
         return out
 
