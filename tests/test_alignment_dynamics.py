@@ -182,6 +182,16 @@ def test_mesh_force_follows_the_grade(sag):
     assert fm[end].mean() == pytest.approx(bal[end].mean(), rel=4e-4)  # measured 8.0e-5
 
 
+def test_feed_forward_follows_the_grade(sag):
+    """The drives' feed-forward follows the grade, so the speed controller does not carry the
+    13 kN change: the position deviation stays small through the sag (measured 9.3 mm at most,
+    from the curve's dynamics; with the feed-forward at the base grade the PI carries the change
+    and lags by 41 mm, with its change of the wrong sign by 78 mm). A bound, not a reference:
+    the controller's lag is the code's own."""
+    run = sag[0]
+    assert np.abs(run.histories.position_deviation.values).max() < 0.02
+
+
 def test_vertical_balance_with_centripetal_force():
     """Inside a vertical curve the wheels and the mesh carry sum m_i (g cos theta_i +
     v^2 / R_v) (sag, 30 km/h, R_v = 300 m: v^2 / R_v = 0.23 m/s^2, 2.4 % of the load)."""
