@@ -55,8 +55,9 @@ def test_constant_alignment_is_the_curve(steady):
 def test_long_transition_ends_in_steady_curving(steady):
     """After a 40 m transition at 5 m/s (straight to R = 200 m with 0.03 rad of cant) the
     leading flange force and the wheelsets' angles of attack are the steady curve's (measured
-    8.3e-5 relative on the flange forces, 4.4e-3 on the trailing wheelsets' small yaw, still
-    settling, 2e-5 on the leading ones')."""
+    8.3e-5 and 8.8e-5 relative on the two flange forces; on the yaw 6.1e-5 and 2.5e-4 on the
+    bogies' leading wheelsets, 5.6e-4 and 4.4e-3 on the trailing ones' small yaw, still
+    settling)."""
     length = 40.0
     tr = TrackAlignment.transition(5.0, length, 1.0 / RADIUS, CANT)
     run = _quiet(simulate_batch, LUMPED, 1e9, 0.2, SPEED, alignment=tr,

@@ -70,7 +70,8 @@ def test_the_walk_finds_the_compiled_kernels():
     assert "rackdyn.rom.dynamics.compiled.zhai_steps" in found
     assert "rackdyn.rom.dynamics.compiled_flexible.flexible_steps" in found
     assert "rackdyn.rom.dynamics.kernel.BatchKernel.vehicle" in found
-    assert _positional(found["rackdyn.rom.dynamics.compiled_flexible.flexible_steps"]) == 11
+    # state prev offsets run rec veh con mesh trk ts cp fz (fz: the F_0 per step)
+    assert _positional(found["rackdyn.rom.dynamics.compiled_flexible.flexible_steps"]) == 12
 
 
 def test_no_library_function_takes_more_than_12_positional_parameters():
