@@ -324,7 +324,7 @@ class CompiledFlexibleKernel:
         return TrackCoupling(*self._coupling)
 
     def compiled_loop(self, state, n_steps, offsets, record_start, record_every, n_rec, dt,
-                      bar, output_dtype=np.float64, on_records=None, forces=None):
+                      bar, output_dtype=np.float64, *, on_records=None, forces=None):
         """Advance ``state`` (batch, size) and the track over steps 0..n_steps; the recorded
         outputs (batch, n_rec, n_out) of ``output_dtype`` as integrator.integrate returns
         them (``on_records``: as there, rackdyn.rom.dynamics.integrator.ChunkRecord)."""

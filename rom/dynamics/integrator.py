@@ -472,7 +472,8 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
             if hasattr(kernel, "compiled_loop"):  # the flexible track
                 hist = kernel.compiled_loop(state, n_steps, offsets, record_start,
                                             record_every, rec_steps.size, dt, bar,
-                                            output_dtype, on_records, forces)
+                                            output_dtype, on_records=on_records,
+                                            forces=forces)
             elif not compiled:
                 if on_records is not None or forces is not None:
                     raise ValueError("on_records and forces are not allowed with the NumPy "
@@ -491,7 +492,7 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
             else:
                 hist = _compiled_loop(kernel, state, n_steps, offsets, record_start,
                                       record_every, rec_steps.size, n_out, dt, bar,
-                                      output_dtype, on_records, forces)
+                                      output_dtype, on_records=on_records, forces=forces)
         finally:
             bar.close()
     return rec_steps, hist
@@ -582,7 +583,7 @@ class ChunkRecord:
 
 
 def _compiled_loop(kernel, state, n_steps, offsets, record_start, record_every, n_rec, n_out,
-                   dt, bar, output_dtype=np.float64, on_records=None, forces=None):
+                   dt, bar, output_dtype=np.float64, *, on_records=None, forces=None):
     """Chunks of CHUNK_STEPS steps through rackdyn.rom.dynamics.compiled.zhai_steps."""
     from rackdyn.rom.dynamics.compiled import Steps, zhai_steps
 
