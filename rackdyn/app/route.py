@@ -26,16 +26,19 @@ What is run, exactly
   Not carried: the two-step integrator's previous acceleration (its restart gives a small
   transient, docs/theory/route.md). A chain restarts from the statics, on its own stretch of
   track (seed + k for a chain starting at section index k), where the traction changes
-  (adhesion and rack have other degrees of freedom), the model's direction of travel does
-  (climb and descent: the model's x points uphill) or the run's curve does (below)
-  (:func:`continues_from`). The first
+  (adhesion and rack have other degrees of freedom) or the model's direction of travel does
+  (climb and descent: the model's x points uphill) (:func:`continues_from`); curves do not
+  break a chain (their transitions run, below). The first
   section is the very run ``rackdyn simulate --grade G --speed V --duration T --seed S``
   makes (tests/test_cli_route.py).
-* **Grade and speed changes are steps** at the section boundary: the system is assembled for
-  one grade and one speed, and the dynamics has no time-varying reference speed other than a
-  stop or coasting; the vertical curve's gradual change of grade and the schedule's
-  acceleration and braking between targets are not run (the vertical curve's change of
-  engagement depth is the geometric figure of :mod:`rackdyn.rom.route.section_geometry`).
+* **Vertical curves and transitions run; speed changes are steps.** A section's run is
+  assembled at the section's grade and the curve at the run's start; where a vertical curve
+  or a transition reaches the run, the grade, curvature and cant along it in the vehicle's
+  frame (:func:`rackdyn.rom.route.dynamic_curving.section_alignment`, the run's
+  ``alignment``) enter the dynamics step by step (:mod:`rackdyn.rom.dynamics.alignment`).
+  The dynamics has no time-varying reference speed other than a stop or coasting, so the
+  schedule's acceleration and braking between targets are not run: the target speed steps
+  at the boundary.
 * **Stops** of the schedule: each a run of its own (:func:`stop_run`), a service stop at the
   schedule's deceleration from the section's target speed on its grade, from the statics,
   standing the case's hold time; stopping distance and time against the closed forms
@@ -44,18 +47,18 @@ What is run, exactly
   rack run and by hand, the wheels' traction or brake force after the handover at the exit
   grade and the adhesion it needs (``route_exits.csv``); the handover itself is
   quasi-static, the adhesion section's run starts from its statics.
-* **A curve section runs on its curve**: the circular part's constant curvature and cant
-  (:func:`rackdyn.rom.route.dynamic_curving.section_curve`, part of the section's run inputs
-  :func:`section_run`) are in the dynamics over the whole section (the track-following frame
+* **A curve section runs on its curve and its transitions** (the track-following frame
   of :mod:`rackdyn.rom.dynamics.curve`: the unbalanced lateral force, the creepages'
-  curvature terms, the suspension's deflection on the curve, flange contact); the transitions
-  are not run, so a change of the run's curve (curvature or cant) also restarts the chain,
-  from the steady-curving equilibrium (:func:`continues_from`), rather than stepping the
-  vehicle onto the curve. The dynamic angle of attack, flange forces, Y/Q and sum Y in the
-  curve (:func:`rackdyn.rom.route.dynamic_curving.curving_figures`, columns ``*_dynamic*``)
-  sit beside the quasi-static figures (Heumann's rigid bogie, :mod:`rackdyn.rom.route.curving`;
-  the pinion's offset and yaw to the rack, :mod:`rackdyn.rom.route.alignment`), which are
-  still evaluated along the whole section, transitions included.
+  curvature terms, the suspension's deflection on the curve, flange contact; along a
+  transition body by body, with the cant's twist, :mod:`rackdyn.rom.dynamics.alignment`).
+  The dynamic angle of attack, flange forces, Y/Q and sum Y in the curve
+  (:func:`rackdyn.rom.route.dynamic_curving.curving_figures`, columns ``*_dynamic*``: means
+  while the whole vehicle is on the circular part, over the run where it never is; the
+  section's circular curve :func:`rackdyn.rom.route.dynamic_curving.section_curve` names the
+  outer rail) sit beside the quasi-static figures (Heumann's rigid bogie,
+  :mod:`rackdyn.rom.route.curving`; the pinion's offset and yaw to the rack,
+  :mod:`rackdyn.rom.route.alignment`), evaluated along the whole section, transitions
+  included.
 * On **adhesion sections** the vehicle runs with ``traction_mode = "adhesion"`` at the route's
   design adhesion (:func:`rackdyn.rom.route.checks.adhesion_case`): no pinion, no mesh force.
 * **The rack entry** (a rack section after an adhesion one) is a short simulation of its own
@@ -115,7 +118,12 @@ from rackdyn.rom.analysis.indices import INDEX_VARIABLES
 from rackdyn.rom.analysis.running_safety import derailment_coefficient
 from rackdyn.rom.route.alignment import Alignment
 from rackdyn.rom.route.checks import adhesion_case, check_route
-from rackdyn.rom.route.dynamic_curving import CURVING_VARIABLES, curving_figures, section_curve
+from rackdyn.rom.route.dynamic_curving import (
+    CURVING_VARIABLES,
+    curving_figures,
+    section_alignment,
+    section_curve,
+)
 from rackdyn.rom.route.rack_entry import arrival_phase, entry_model, simulate_entry
 from rackdyn.rom.route.section_geometry import section_geometry
 from rackdyn.rom.vehicle.braking import travel_direction
@@ -226,6 +234,13 @@ class SectionRun:
         (:func:`rackdyn.rom.route.dynamic_curving.section_curve`; straight: zero curvature).
     kind : str
         "section" or "stop".
+    alignment : rackdyn.rom.dynamics.alignment.TrackAlignment or None
+        The grade, curvature and cant along the run in the vehicle's frame where a vertical
+        curve or a transition reaches it
+        (:func:`rackdyn.rom.route.dynamic_curving.section_alignment`); None: ``grade`` and
+        ``run_curve`` all along.
+    run_curve : rackdyn.rom.dynamics.curve.TrackCurve or None
+        The run's own constant curve: the curve and cant at its start (None: ``curve``).
     """
 
     section: Section
@@ -239,6 +254,8 @@ class SectionRun:
     continues: bool
     curve: object = None
     kind: str = "section"
+    alignment: object = None
+    run_curve: object = None
 
     @property
     def direction(self) -> int:
@@ -274,9 +291,11 @@ def section_run(case: Case, route: Route, al: Alignment, section: Section, *, st
     sec_case = section_run_case(case, route, section)
     v = section.schedule.speed
     length = run_length(sec_case, start, section.end)
-    curve = section_curve(section, al.contact_distance, travel_direction(sec_case))
+    d = travel_direction(sec_case)
+    curve = section_curve(section, al.contact_distance, d)
+    run_curve, track = section_alignment(al, start, length, section.grade, d)
     return SectionRun(section, sec_case, abs(section.grade), v, length / v, seed, start,
-                      position0, continues, curve)
+                      position0, continues, curve, alignment=track, run_curve=run_curve)
 
 
 def stop_run(case: Case, route: Route, al: Alignment, section: Section, stop: Stop,
@@ -296,16 +315,26 @@ def stop_run(case: Case, route: Route, al: Alignment, section: Section, stop: St
 
 def continues_from(previous: Section | None, section: Section) -> bool:
     """Whether a section's run continues from the previous section's final state: same
-    traction (the same degrees of freedom), the same direction of travel in the model
-    (climb or descent: the model's x points uphill, so a crest reverses it) and the same run
-    curve (curvature and cant: the transitions are not run, so a curve starts from its
-    steady-curving equilibrium instead of a step onto it)."""
+    traction (the same degrees of freedom) and the same direction of travel in the model
+    (climb or descent: the model's x points uphill, so a crest reverses it). Curves do not
+    break a chain: their transitions run (a curvature or cant step without one is refused by
+    the route's checks), so the vehicle passes from one section's curve into the next."""
     if previous is None:
         return False
     return (previous.traction == section.traction
-            and (previous.grade < 0.0) == (section.grade < 0.0)
-            and previous.curvature == section.curvature
-            and previous.cant == section.cant)
+            and (previous.grade < 0.0) == (section.grade < 0.0))
+
+
+def _on_circle(spec: SectionRun, distance: np.ndarray) -> np.ndarray:
+    """The samples of a run (car body centre at chainage ``distance`` [m]) where the whole
+    vehicle (its outermost wheelsets) is on the section's circular part, between its
+    transitions: the dynamic curving figures' means are taken there."""
+    from rackdyn.rom.vehicle.bodies import build_vehicle
+
+    sec = spec.section
+    reach = float(np.max(np.abs(build_vehicle(spec.case).wheelset_x)))
+    lo, hi = sec.start + sec.transition_in, sec.end - sec.transition_out
+    return (distance - reach >= lo) & (distance + reach <= hi)
 
 
 def rack_entries(route: Route) -> list[Section]:
@@ -483,7 +512,8 @@ def _simulate(spec: SectionRun, model, initial, max_memory):
 
     kw = {"duration": spec.duration, "seed": spec.seed, "progress": False,
           "channels": RUN_CHANNELS, "max_memory": max_memory, "position0": spec.position0,
-          "curve": spec.curve}
+          "curve": spec.curve if spec.run_curve is None else spec.run_curve,
+          "alignment": spec.alignment}
     if spec.continues and initial is not None:
         kw.update(initial=initial, settling_time=0.0)
     try:
@@ -627,7 +657,8 @@ def run_chain(case: Case, route: Route, al: Alignment, chain: list[SectionRun], 
             dt = float(t[1] - t[0]) if t.size > 1 else spec.duration
             row.update(_mesh(res))
             row.update(_safety(hist, distance, dt, static_load))
-            row.update(curving_figures(hist, spec.curve, spec.direction))
+            row.update(curving_figures(hist, spec.curve, spec.direction,
+                                       _on_circle(spec, distance)))
             if sec.traction == "rack":
                 row.update(_climb_out(spec, hist))
             part = _section_histories(hist, sec, distance, clock, t, spec.start,

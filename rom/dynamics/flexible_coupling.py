@@ -324,13 +324,18 @@ class CompiledFlexibleKernel:
         return TrackCoupling(*self._coupling)
 
     def compiled_loop(self, state, n_steps, offsets, record_start, record_every, n_rec, dt,
-                      bar, output_dtype=np.float64, on_records=None):
+                      bar, output_dtype=np.float64, *, on_records=None, forces=None):
         """Advance ``state`` (batch, size) and the track over steps 0..n_steps; the recorded
         outputs (batch, n_rec, n_out) of ``output_dtype`` as integrator.integrate returns
         them (``on_records``: as there, rackdyn.rom.dynamics.integrator.ChunkRecord)."""
         from rackdyn.rom.dynamics.compiled import Steps
         from rackdyn.rom.dynamics.compiled_flexible import TrackState, flexible_steps
-        from rackdyn.rom.dynamics.integrator import CHUNK_STEPS, ChunkRecord, _check_chunk
+        from rackdyn.rom.dynamics.integrator import (
+            CHUNK_STEPS,
+            ChunkRecord,
+            _check_chunk,
+            chunk_forces,
+        )
         from rackdyn.rom.track.flexible_compiled import permute, track_vectors
 
         lay = self.layout
@@ -355,7 +360,8 @@ class CompiledFlexibleKernel:
             run = Steps(int(c0), int(n_steps), float(dt), int(record_start), int(record_every),
                         int(out.start), self.t_start)
             k_next = flexible_steps(state, prev, off, run, rec, veh, con, mesh,
-                                    self.track_arrays, ts, cp)
+                                    self.track_arrays, ts, cp,
+                                    chunk_forces(forces, steps, off, veh.f0))
             bar.update(steps.size)
             _check_chunk(state, lay, steps[-1], dt)
             out.taken(k_next)

@@ -405,7 +405,7 @@ def check_time_step(time_step: float, limit: StabilityLimit, mesh_frequency: flo
 
 def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_start: int,
               record_every: int, *, progress: bool = False, description: str = "simulate",
-              output_dtype=np.float64, on_records=None):
+              output_dtype=np.float64, on_records=None, forces=None):
     """Advance a batch with Zhai's method and record the output channels.
 
     Parameters
@@ -433,6 +433,11 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
         Called after each chunk with that chunk's records in float64, (batch, n_out, k)
         (k >= 1), in time order (the compiled loops; :class:`ChunkRecord`): what a record in
         single precision takes its statistics from. The record holds the same values.
+    forces : callable, optional
+        forces(steps, offsets, f0) -> (len(steps), batch, n): the constant force F_0 [N, N m]
+        of each step from the chunk's offsets and the kernel's F_0 (batch, n) (the track
+        along distance, rackdyn.rom.dynamics.alignment); None: the kernel's constant F_0 at
+        every step. Only the compiled loops take it.
 
     Notes
     -----
@@ -467,11 +472,13 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
             if hasattr(kernel, "compiled_loop"):  # the flexible track
                 hist = kernel.compiled_loop(state, n_steps, offsets, record_start,
                                             record_every, rec_steps.size, dt, bar,
-                                            output_dtype, on_records)
+                                            output_dtype, on_records=on_records,
+                                            forces=forces)
             elif not compiled:
-                if on_records is not None:
-                    raise ValueError("on_records is not allowed with the NumPy loop; allowed: "
-                                     "a compiled kernel")
+                if on_records is not None or forces is not None:
+                    raise ValueError("on_records and forces are not allowed with the NumPy "
+                                     "loop; allowed: a compiled kernel (BatchKernel, the "
+                                     "flexible track's)")
                 hist = np.empty((rec_steps.size, b, n_out), output_dtype)
                 x = state[:, lay.X]
                 v = state[:, lay.V]
@@ -485,7 +492,7 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
             else:
                 hist = _compiled_loop(kernel, state, n_steps, offsets, record_start,
                                       record_every, rec_steps.size, n_out, dt, bar,
-                                      output_dtype, on_records)
+                                      output_dtype, on_records=on_records, forces=forces)
         finally:
             bar.close()
     return rec_steps, hist
@@ -576,7 +583,7 @@ class ChunkRecord:
 
 
 def _compiled_loop(kernel, state, n_steps, offsets, record_start, record_every, n_rec, n_out,
-                   dt, bar, output_dtype=np.float64, on_records=None):
+                   dt, bar, output_dtype=np.float64, *, on_records=None, forces=None):
     """Chunks of CHUNK_STEPS steps through rackdyn.rom.dynamics.compiled.zhai_steps."""
     from rackdyn.rom.dynamics.compiled import Steps, zhai_steps
 
@@ -592,11 +599,25 @@ def _compiled_loop(kernel, state, n_steps, offsets, record_start, record_every, 
         off = np.ascontiguousarray(offsets(steps), dtype=float)
         run = Steps(int(c0), int(n_steps), float(dt), int(record_start), int(record_every),
                     int(out.start), 0.0)
-        k_next = zhai_steps(state, prev, off, run, rec, veh, con, mesh)
+        k_next = zhai_steps(state, prev, off, run, rec, veh, con, mesh,
+                            chunk_forces(forces, steps, off, veh.f0))
         bar.update(steps.size)
         _check_chunk(state, lay, steps[-1], dt)
         out.taken(k_next)
     return out.hist.transpose(0, 2, 1)  # (batch, records, n_out), each point Fortran-ordered
+
+
+def chunk_forces(forces, steps, off, f0) -> np.ndarray:
+    """F_0 of a chunk's steps for the compiled loops: forces(steps, off, f0) as a C-contiguous
+    (m, batch, n) array, or the empty (0, batch, n) without ``forces`` (the loops then take
+    F_0 = f0 (batch, n) at every step)."""
+    if forces is None:
+        return np.empty((0,) + f0.shape)
+    out = np.ascontiguousarray(forces(steps, off, f0), dtype=float)
+    if out.shape != (len(steps),) + f0.shape:
+        raise ValueError(f"forces gave shape {out.shape}; allowed: "
+                         f"{(len(steps),) + f0.shape}")
+    return out
 
 
 def _loop(state, lay, n_steps, offsets, evaluate, outputs, rec_steps, hist, out_row, work, dt,
