@@ -118,15 +118,20 @@ def track_arrays(track, n_pinions: int) -> TrackArrays:
     (S the stencil on the whole window: only the end blocks' rows, e.g. the free rail end and
     the end blocks' own masses) as compressed rows (:func:`track_accelerations`).
 
-    The stencil is stored as **row groups** (``g_idx`` (n, 3): the first vector position of
-    the row and of two columns, ``g_val`` (n, 4): k1, c1, k2, c2 of -M^-1 K, -M^-1 C,
-    ``g_kind`` (n,): bit 0 damped, bit 1 the row's first group): each local row's entries in
-    pairs, undamped ones first, so that a group loop reads and writes its row once for two
-    entries (a single entry is paired with a zero of its own column); the first group of a
-    row writes it, the others add to it. Measured against one loop per entry
+    The stencil is stored as **row groups** (``g_idx`` (n, 7): the first vector position of
+    the row and of up to six columns, ``g_val`` (n, 12): k, c of -M^-1 K, -M^-1 C for each
+    column, ``g_kind`` (n,): the bits of :func:`_row_groups`): each local row's entries in
+    pairs, undamped ones first (a single entry is paired with a zero of its own column), and
+    a row's pairs joined into groups -- a row of three pairs one group, otherwise two pairs a
+    group -- so that a group loop reads and writes its row once for up to six entries; the
+    first group of a row writes it, the others add to it. The terms of a row are summed in
+    the same order whatever the grouping (left to right, each product fused into the sum),
+    so the grouping changes no bit of the result. Measured against one loop per entry
     (benchmarks/bench_flexible_step.py): the pairs and the mass folded into the stencil
     take the product from 5.6 to 3.7 us per step at 40 blocks, fused multiply-adds to 3.1-3.4,
-    the aligned rows (:data:`ROW_START`) to 2.8.
+    the aligned rows (:data:`ROW_START`) to 2.8; the groups of two and three pairs (86 group
+    loops on the default track instead of 222 pairs) from 3.3 to 2.6 and 2.2 us (the three
+    layouts alternately in one process, least of 21).
     ``inv_mass`` (0 on the ghosts, in the loop's order) scales the contact loads
     (:func:`track_load`).
     """
@@ -191,10 +196,13 @@ def _row_groups(sten, val, stride: int) -> tuple:
     """The stencil (local row, local column, block offset; k, c) as the row groups of
     :func:`track_arrays` (``g_idx``, ``g_val``, ``g_kind``) for rows of ``stride``
     positions: each row's entries in pairs (undamped entries first; a single entry paired
-    with a zero of its own column), and two consecutive pairs of a row joined into one group
-    (``g_idx`` (n, 5): the row and four columns; ``g_val`` (n, 8): k, c of each column;
-    ``g_kind`` bit 0 the first pair damped, bit 1 the row's first group, bit 2 a second
-    pair, bit 3 the second pair damped; a single pair has zero columns 3, 4)."""
+    with a zero of its own column), and consecutive pairs of a row joined into one group
+    (``g_idx`` (n, 7): the row and six columns; ``g_val`` (n, 12): k, c of each column;
+    ``g_kind`` bit 0 the first pair damped, bit 1 the row's first group, bits 2 and 4 a
+    second and third pair, bits 3 and 5 the second and third pair damped; unused columns are
+    zero). A row of three pairs is one group, other rows are grouped two pairs at a time
+    (the rows of the default track have two to four pairs; the loop's branches are those
+    kinds): fewer passes over the row, the same terms in the same order."""
     order = np.lexsort((sten[:, 2], sten[:, 1], val[:, 1] != 0.0, sten[:, 0]))
     sten, val = sten[order], val[order]
     g_idx, g_val, g_kind = [], [], []
@@ -268,7 +276,9 @@ def track_accelerations(acc, q, v, trk):
     The group loops are sums of products of the negated stencil values; ``fastmath`` allows
     only ``contract`` (a * b + c as one fused multiply-add, rounded once): the loops are bound
     by the floating-point ports, and the fused form takes them from 3.7 to 3.1 us per step
-    (benchmarks/bench_flexible_step.py). No reassociation: the sums keep their order.
+    (benchmarks/bench_flexible_step.py). No reassociation: the sums keep their order. Each
+    branch is one kind of group (:func:`_row_groups`: g_kind's bits); a kind the builder does
+    not make (a damped pair before an undamped one) is refused.
     """
     g_idx, g_val, g_kind = trk.g_idx, trk.g_val, trk.g_kind
     e_rows, e_ptr, e_idx, e_val = trk.e_rows, trk.e_ptr, trk.e_idx, trk.e_val
