@@ -122,6 +122,36 @@ def test_track_accelerations_are_m_inverse_of_load_minus_kq_minus_cv(track):
     assert len(set(perm)) == track.n_dof and np.all(acc[ghosts] == 0)
 
 
+def test_row_groups_sum_each_row_in_the_order_of_single_pairs(track):
+    """The stencil's row groups of two and three pairs give the same bits as the same
+    stencil one pair per group loop (each row's first pair writing it, every other pair
+    adding to it: the terms in the same order), and every row of the default track is
+    covered by the joined kinds (fewer group loops than pairs)."""
+    trk = track_arrays(track, 2)
+    gi, gv, gk = [], [], []  # the groups split back into single pairs
+    for g in range(trk.g_kind.size):
+        i, v, k = trk.g_idx[g], trk.g_val[g], int(trk.g_kind[g])
+        gi.append([i[0], i[1], i[2], 0, 0, 0, 0])
+        gv.append([*v[:4], *[0.0] * 8])
+        gk.append(k & 3)
+        for p in (1, 2):
+            if k & (1 << 2 * p):
+                gi.append([i[0], i[2 * p + 1], i[2 * p + 2], 0, 0, 0, 0])
+                gv.append([*v[4 * p:4 * p + 4], *[0.0] * 8])
+                gk.append((k >> (2 * p + 1)) & 1)
+    pairs = trk._replace(g_idx=np.array(gi, np.int64), g_val=np.array(gv),
+                         g_kind=np.array(gk, np.int64))
+    assert trk.g_kind.size < pairs.g_kind.size  # measured 86 against 222 on this track
+    rng = np.random.default_rng(1)
+    perm = permute(np.arange(track.n_dof), track.block_size, track.n_blocks)
+    acc, acc_pairs, qp, vp = (a[0] for a in track_vectors(1, track.block_size,
+                                                           track.n_blocks, 4))
+    qp[perm], vp[perm] = (rng.normal(size=track.n_dof) for _ in range(2))
+    track_accelerations(acc, qp, vp, trk)
+    track_accelerations(acc_pairs, qp, vp, pairs)
+    assert np.array_equal(acc.view(np.uint64), acc_pairs.view(np.uint64))
+
+
 def test_zhai_advance_is_the_scheme():
     """The compiled step against integrator.zhai_update (first step and a later one)."""
     rng = np.random.default_rng(1)
