@@ -39,8 +39,8 @@ track-following frame, as the horizontal curve of rackdyn.rom.dynamics.curve)
   above the rail; pitch + nose down, so a uniform tilt is the rigid rotation z = beta x,
   pitch = -beta, x = -beta h of the vehicle model, on which the suspension does no work:
   tests/test_alignment_dynamics.py). Every suspension deflection D q becomes D (q - q^c),
-  i.e. the force K_s q^c + C_s dq^c/dt with dq^c/dt = v dq^c/ds. On a constant vertical curve the bogie
-  frame rides on the chord through its wheelsets: a frame pinion at the bogie centre sits
+  i.e. the force K_s q^c + C_s dq^c/dt with dq^c/dt = v dq^c/ds. On a constant vertical
+  curve the bogie frame rides on the chord through its wheelsets: a frame pinion at the bogie centre sits
   a^2 / (2 R_v) shallower over a sag, deeper over a crest (axles at +-a; a^2 / (2 R_v) is the
   versine, rackdyn.rom.route.alignment.Alignment.depth_change), an axle-mounted pinion sits
   on its axle: no change of depth.
