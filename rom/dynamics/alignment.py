@@ -40,10 +40,10 @@ track-following frame, as the horizontal curve of rackdyn.rom.dynamics.curve)
   pitch = -beta, x = -beta h of the vehicle model, on which the suspension does no work:
   tests/test_alignment_dynamics.py). Every suspension deflection D q becomes D (q - q^c),
   i.e. the force K_s q^c + C_s dq^c/dt with dq^c/dt = v dq^c/ds. On a constant vertical
-  curve the bogie frame rides on the chord through its wheelsets: a frame pinion at the bogie centre sits
-  a^2 / (2 R_v) shallower over a sag, deeper over a crest (axles at +-a; a^2 / (2 R_v) is the
-  versine, rackdyn.rom.route.alignment.Alignment.depth_change), an axle-mounted pinion sits
-  on its axle: no change of depth.
+  curve the bogie frame rides on the chord through its wheelsets: a frame pinion at the bogie centre
+  sits a^2 / (2 R_v) shallower over a sag, deeper over a crest (axles at +-a; a^2 / (2 R_v) is the
+  versine, rackdyn.rom.route.alignment.Alignment.depth_change), an axle-mounted pinion sits on its
+  axle: no change of depth.
 * A **frame pinion off its carrier's centre** (arm d): the rack sits Z_carrier(d) above the
   carrier's tangent, added as a rack height at the pinion (the rack's z_v column of the
   excitation, rackdyn.rom.dynamics.system: the lift and the transmission error) with its rate
