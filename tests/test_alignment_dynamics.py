@@ -163,16 +163,23 @@ def test_axle_pinion_depth_unchanged():
     assert np.abs(geo).max() < 0.05e-3  # measured 0.016 mm
 
 
+def _grade_balance(run, al, case, grade0):
+    """(t [s], s [m], the change of the weight's component along the track from the base grade
+    grade0, sum m_i g (sin theta(X_i) - sin theta_0) [N], the pinions' tangential force [N])
+    of a run."""
+    h = run.histories
+    t, s = h.time.values, h.reference_position.values
+    veh = build_vehicle(case)
+    theta = al.theta(s[:, None] + veh.body_x[None, :])
+    bal = (veh.body_mass * GRAVITY * (np.sin(theta) - math.sin(math.atan(grade0)))).sum(1)
+    return t, s, bal, h.mesh_tangential_force.sum("pinion").values
+
+
 def test_mesh_force_follows_the_grade(sag):
     """The pinions' tangential force changes with the weight's component along the track,
     sum m_i g sin theta(X_i), along the curve (4 m windows) and after it."""
     run, al, length, centre = sag
-    h = run.histories
-    t, s = h.time.values, h.reference_position.values
-    veh = build_vehicle(LUMPED)
-    theta = al.theta(s[:, None] + veh.body_x[None, :])
-    bal = (veh.body_mass * GRAVITY * (np.sin(theta) - math.sin(math.atan(0.2)))).sum(1)
-    fm = h.mesh_tangential_force.sum("pinion").values
+    t, s, bal, fm = _grade_balance(run, al, LUMPED, 0.2)
     fm = fm - fm[_before(t, s, centre, length)].mean()
     change = bal.max()  # 13.19 kN from 200 to 250 permille
     for w0 in np.arange(centre - 0.5 * length - 6.0, centre + 0.5 * length + 10.0, 4.0):
@@ -224,12 +231,7 @@ def test_flexible_track_vertical_curve():
     geo = _depth_change(run, al, case, centre, length)
     hand = HALF_WHEELBASE**2 / (2.0 * radius)
     assert geo[1] == pytest.approx(hand, rel=0.03)  # measured 1.0 %
-    h = run.histories
-    t, s = h.time.values, h.reference_position.values
-    veh = build_vehicle(case)
-    theta = al.theta(s[:, None] + veh.body_x[None, :])
-    bal = (veh.body_mass * GRAVITY * (np.sin(theta) - math.sin(math.atan(0.2)))).sum(1)
-    fm = h.mesh_tangential_force.sum("pinion").values
+    t, s, bal, fm = _grade_balance(run, al, case, 0.2)
     end, before = _after(s, centre, length), _before(t, s, centre, length)
     assert fm[end].mean() - fm[before].mean() == pytest.approx(bal[end].mean(), rel=2e-3)  # 4.8e-4
 
