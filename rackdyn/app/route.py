@@ -125,8 +125,16 @@ from rackdyn.rom.route.dynamic_curving import (
     section_curve,
 )
 from rackdyn.rom.route.rack_entry import arrival_phase, entry_model, simulate_entry
+from rackdyn.rom.route.schedule import ramp_rate
 from rackdyn.rom.route.section_geometry import section_geometry
 from rackdyn.rom.vehicle.braking import travel_direction
+from rackdyn.rom.vehicle.motion import (
+    SpeedRamp,
+    ramp_distance_at,
+    ramp_speed_at,
+    ramp_time,
+    ramp_time_for_distance,
+)
 
 __all__ = ["ENTRY_PHASES", "ENTRY_SPEED_FACTORS", "HISTORY_BIN_M", "RUN_CHANNELS",
            "RouteResult", "SectionRun", "continues_from", "rack_entries", "run_length",
@@ -241,6 +249,11 @@ class SectionRun:
         ``run_curve`` all along.
     run_curve : rackdyn.rom.dynamics.curve.TrackCurve or None
         The run's own constant curve: the curve and cant at its start (None: ``curve``).
+    entry_speed : float or None
+        Speed at the run's start [m/s] (None: ``speed``): a continued run starts at the
+        previous run's exit speed and ramps to ``speed`` at ``rate``.
+    rate : float
+        |a| of the ramp [m/s^2] (:func:`rackdyn.rom.route.schedule.ramp_rate`; 0: none).
     """
 
     section: Section
@@ -256,6 +269,8 @@ class SectionRun:
     kind: str = "section"
     alignment: object = None
     run_curve: object = None
+    entry_speed: float | None = None
+    rate: float = 0.0
 
     @property
     def direction(self) -> int:
@@ -263,9 +278,41 @@ class SectionRun:
         return travel_direction(self.case)
 
     @property
+    def start_speed(self) -> float:
+        """Speed at the run's start [m/s]."""
+        return self.speed if self.entry_speed is None else float(self.entry_speed)
+
+    @property
+    def speed_ramp(self) -> SpeedRamp | None:
+        """The run's change of speed (rackdyn.rom.vehicle.motion.SpeedRamp from the run's
+        start), None at constant speed."""
+        if self.start_speed == self.speed:
+            return None
+        return SpeedRamp(self.start_speed, self.rate)
+
+    def _ramp(self) -> tuple[float, float, float, float]:
+        """(v_s, a, t_r, v_1) [m/s, m/s^2 signed along the travel, s, m/s] of the run."""
+        v_s, v_1 = self.start_speed, self.speed
+        t_r = ramp_time(v_s, v_1, self.rate)
+        return v_s, math.copysign(self.rate, v_1 - v_s) if t_r else 0.0, t_r, v_1
+
+    @property
     def length(self) -> float:
-        """Chainage the run covers at its target speed [m] (a section run)."""
-        return self.speed * self.duration
+        """Chainage the run covers over its duration [m] (a section run): v t at constant
+        speed, the ramp's s(t) otherwise (rackdyn.rom.vehicle.motion.ramp_distance_at)."""
+        return float(ramp_distance_at(self.duration, *self._ramp()))
+
+    @property
+    def exit_speed(self) -> float:
+        """Speed at the run's end [m/s] (the target unless the ramp is longer than the run)."""
+        return float(ramp_speed_at(self.duration, *self._ramp()))
+
+    @property
+    def ramp_distance(self) -> float:
+        """Chainage the run covers while its speed changes [m] (0 at constant speed; the run's
+        length if the target is not reached)."""
+        v_s, a, t_r, v_1 = self._ramp()
+        return float(ramp_distance_at(min(t_r, self.duration), v_s, a, t_r, v_1))
 
 
 def segment_length(case: Case) -> float:
@@ -283,19 +330,27 @@ def run_length(case: Case, start: float, end: float) -> float:
 
 
 def section_run(case: Case, route: Route, al: Alignment, section: Section, *, start: float,
-                position0: float, seed: int, continues: bool) -> SectionRun:
-    """The run of one section from chainage ``start`` (the previous run's end) at its target
+                position0: float, seed: int, continues: bool,
+                entry_speed: float | None = None) -> SectionRun:
+    """The run of one section from chainage ``start`` (the previous run's end) to its target
     speed: the inputs of the dynamics for that section (its case by
     :func:`section_run_case`, |grade|, speed, duration over :func:`run_length`, its curve by
-    :func:`rackdyn.rom.route.dynamic_curving.section_curve`)."""
+    :func:`rackdyn.rom.route.dynamic_curving.section_curve`). From ``entry_speed`` [m/s]
+    (the previous run's exit speed; None: the target) the run ramps to the target at
+    :func:`rackdyn.rom.route.schedule.ramp_rate`; its duration is the time the ramp's s(t)
+    takes over the run's length (:func:`rackdyn.rom.vehicle.motion.ramp_time_for_distance`)."""
     sec_case = section_run_case(case, route, section)
     v = section.schedule.speed
+    v_s = v if entry_speed is None else float(entry_speed)
+    rate = ramp_rate(sec_case, section, v_s)
     length = run_length(sec_case, start, section.end)
     d = travel_direction(sec_case)
     curve = section_curve(section, al.contact_distance, d)
     run_curve, track = section_alignment(al, start, length, section.grade, d)
-    return SectionRun(section, sec_case, abs(section.grade), v, length / v, seed, start,
-                      position0, continues, curve, alignment=track, run_curve=run_curve)
+    duration = ramp_time_for_distance(length, v_s, v, rate) if v_s != v else length / v
+    return SectionRun(section, sec_case, abs(section.grade), v, duration, seed, start,
+                      position0, continues, curve, alignment=track, run_curve=run_curve,
+                      entry_speed=None if v_s == v else v_s, rate=rate)
 
 
 def stop_run(case: Case, route: Route, al: Alignment, section: Section, stop: Stop,
@@ -513,7 +568,7 @@ def _simulate(spec: SectionRun, model, initial, max_memory):
     kw = {"duration": spec.duration, "seed": spec.seed, "progress": False,
           "channels": RUN_CHANNELS, "max_memory": max_memory, "position0": spec.position0,
           "curve": spec.curve if spec.run_curve is None else spec.run_curve,
-          "alignment": spec.alignment}
+          "alignment": spec.alignment, "speed_ramp": spec.speed_ramp}
     if spec.continues and initial is not None:
         kw.update(initial=initial, settling_time=0.0)
     try:
@@ -608,7 +663,7 @@ def plan_chains(case: Case, route: Route, al: Alignment,
             prev = chains[-1][-1]
             spec = section_run(case, route, al, sec, start=prev.start + prev.length,
                                position0=prev.position0 + prev.length, seed=prev.seed,
-                               continues=True)
+                               continues=True, entry_speed=prev.exit_speed)
             chains[-1].append(spec)
         else:
             chains.append([section_run(case, route, al, sec, start=sec.start, position0=0.0,
@@ -640,6 +695,9 @@ def run_chain(case: Case, route: Route, al: Alignment, chain: list[SectionRun], 
             row = {"section": sec.index + 1, "name": sec.name, "start_m": sec.start,
                    "end_m": sec.end, "traction": sec.traction,
                    "grade_permille": 1e3 * sec.grade, "speed_kmh": 3.6 * v,
+                   "entry_speed_kmh": 3.6 * spec.start_speed,
+                   "exit_speed_kmh": 3.6 * spec.exit_speed,
+                   "ramp_rate_m_per_s2": spec.rate, "ramp_distance_m": spec.ramp_distance,
                    "mode": spec.case.braking.mode, "run_start_m": spec.start,
                    "run_end_m": spec.start + spec.length, "run_time_s": spec.duration,
                    "continued": spec.continues, "seed": spec.seed}
@@ -653,7 +711,8 @@ def run_chain(case: Case, route: Route, al: Alignment, chain: list[SectionRun], 
             row["note"] = "" if spec.continues else "from the static equilibrium"
             hist = res.histories
             t = np.asarray(res.time)
-            distance = spec.start + v * t  # chainage (either direction of the model's x)
+            # chainage: the reference's s(t) the run followed (signed along the model's x)
+            distance = spec.start + spec.direction * hist["reference_position"].values
             dt = float(t[1] - t[0]) if t.size > 1 else spec.duration
             row.update(_mesh(res))
             row.update(_safety(hist, distance, dt, static_load))

@@ -100,7 +100,7 @@ from rackdyn.rom.dynamics.system import TR_SIGNALS, BatchKernel, CoupledSystem, 
 from rackdyn.rom.stiffness.lookup_table import StiffnessTable
 from rackdyn.rom.track.excitation import build_excitation, ramp
 from rackdyn.rom.track.rack_errors import add_rack_error_offsets, rack_errors
-from rackdyn.rom.vehicle.motion import end_time, reference_at
+from rackdyn.rom.vehicle.motion import end_time, lowest_speed, reference_at
 
 if TYPE_CHECKING:  # pandas is imported where a table is made (0.3 s of a command's start)
     import pandas as pd
@@ -249,11 +249,19 @@ class RunState:
         The reference's signed position at the run's end [m] (from s = 0 at run time 0, the
         end of the settling time): the ``position0`` increment of a run that continues this
         one.
+    layout : rackdyn.rom.dynamics.layout.Layout or None
+        The layout of ``vehicle``: a next run whose layout differs only in its channels (a
+        steady run after a ramp or the other way round) takes the state before the channels
+        and the lamella discs' forces; its channels are recomputed from them.
+    speed : float
+        The reference's signed speed at the run's end [m/s] (nan if not known).
     """
 
     vehicle: np.ndarray
     track: dict | None
     distance: float
+    layout: object = None
+    speed: float = math.nan
 
 
 def _netcdf_attr(value):
@@ -349,9 +357,9 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
             irregularity: bool = True, output_every: int | None = None,
             settling_time: float | None = None, channels=None,
             max_memory: float | None = None, curve=None,
-            position0: float = 0.0, alignment=None) -> Prepared:
+            position0: float = 0.0, alignment=None, speed_ramp=None) -> Prepared:
     """Assemble, solve the statics and check the step for a batch (arguments of simulate;
-    ``channels``, ``position0`` and ``alignment`` as in :func:`simulate_batch`).
+    ``channels``, ``position0``, ``alignment`` and ``speed_ramp`` as in :func:`simulate_batch`).
 
     Before the irregularity is sampled or the record allocated, the run's memory estimate
     (rackdyn.rom.dynamics.resources.simulation_estimate) is checked against ``max_memory``
@@ -391,7 +399,7 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
     for g in sorted(set(grades)):  # a stop beyond what adhesion and the rack allow
         check_stop(case, g)
     n_lam = int(getattr(k_fast, "count", 1))  # one mesh per lamella: LamellaStiffness
-    systems = [build_system(case, g, v, k0, lamellae=n_lam, curve=curve)
+    systems = [build_system(case, g, v, k0, lamellae=n_lam, curve=curve, speed_ramp=speed_ramp)
                for g, v in zip(grades, speeds, strict=True)]
     if channels is not None:
         systems = _select_channels(systems, channels)
@@ -517,12 +525,14 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
                               sys.dof_names)
         if flexible:
             lim = track_stability_limit(lim, cp, k_hi)
-        if sys.variable_speed:  # the step must hold standing still too (rom.vehicle.motion)
-            if b == 0:  # once per batch: at rest the grade and speed hardly change it
-                rest = _standstill_limit(sys, eq, k_max, cp if flexible else None, k_hi)
+        if sys.variable_speed:  # the step must hold at the lowest speed too (rom.vehicle.motion)
+            if b == 0:  # once per batch: at low speed the grade and speed hardly change it
+                rest = _standstill_limit(sys, eq, k_max, cp if flexible else None, k_hi,
+                                         lowest_speed(sys.motion))
             lim = min(lim, rest, key=lambda x: x.time_step)
         limits.append(lim)
-        check_time_step(dt, lim, sys.speed / pitch, step_name)
+        fastest = max(abs(sys.motion[1]), abs(sys.motion[8]))  # a ramp's higher end speed
+        check_time_step(dt, lim, fastest / pitch, step_name)
     if flexible:
         # the compiled loop (rackdyn.rom.dynamics.compiled_flexible); its NumPy reference is
         # rackdyn.rom.dynamics._reference.FlexibleKernel
@@ -589,12 +599,15 @@ def _check_memory(case, systems, duration, dt, output_every, settle, max_memory)
                  "(or output_every), record fewer channels or simulate fewer points at once")
 
 
-def _standstill_limit(system, equilibrium, k_max, coupling, k_hi) -> StabilityLimit:
-    """The stability limit of the explicit step with the vehicle standing still (the creep
-    states at rest, no running resistance: rackdyn.rom.vehicle.motion), linearised about the
-    run's static state with the offsets of rest, for a run whose speed varies."""
+def _standstill_limit(system, equilibrium, k_max, coupling, k_hi,
+                      speed: float = 0.0) -> StabilityLimit:
+    """The stability limit of the explicit step at the lowest speed |v| = ``speed`` [m/s] of a
+    run whose speed varies (rackdyn.rom.vehicle.motion.lowest_speed: 0 for a stop, standing
+    still, the creep states at rest, no running resistance; a ramp's lower end speed; the
+    regularised speed max(|v|, v_eps) sets the creep states' rates), linearised about the
+    run's static state with the offsets of that speed."""
     lay = system.layout
-    rest = system.smooth_offset(speed=0.0)
+    rest = system.smooth_offset(speed=system.direction * float(speed))
     off = np.array(equilibrium.offset, dtype=float)
     for sl in (lay.TR, lay.FF):
         off[sl] = rest[sl]
@@ -604,7 +617,8 @@ def _standstill_limit(system, equilibrium, k_max, coupling, k_hi) -> StabilityLi
         from rackdyn.rom.dynamics.flexible_coupling import track_stability_limit
 
         lim = track_stability_limit(lim, coupling, k_hi)
-    return dataclasses.replace(lim, critical_state=f"{lim.critical_state} (standing still)")
+    where = "standing still" if speed == 0.0 else f"at {speed:.4g} m/s"
+    return dataclasses.replace(lim, critical_state=f"{lim.critical_state} ({where})")
 
 
 def _select_channels(systems, channels):
@@ -702,7 +716,7 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
                    channels=None, max_memory: float | None = None,
                    curve=None, position0: float = 0.0,
                    initial=None, file_precision: bool = False,
-                   alignment=None) -> list[SimulationResult]:
+                   alignment=None, speed_ramp=None) -> list[SimulationResult]:
     """Simulate several operating points of one case as one batch (leading case axis).
 
     Parameters
@@ -749,6 +763,12 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
         them step by step (rackdyn.rom.dynamics.alignment); the system is assembled at
         ``grades`` and ``curve`` (the base). None: the base everywhere (bit for bit the run
         without it).
+    speed_ramp : rackdyn.rom.vehicle.motion.SpeedRamp, optional
+        The reference speed changes from ``speed_ramp.start_speed`` to each point's speed at
+        ``speed_ramp.rate`` from ``speed_ramp.start_time`` on, then holds it (rackdyn.rom.vehicle.motion;
+        a case without a ``[braking]`` event). A ramp without a change (rate 0) is the steady
+        run. ``initial`` may then be the final state of a steady run (and the other way
+        round): the layouts differ only in the channels, which are recomputed.
 
     Returns
     -------
@@ -771,7 +791,7 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
                    time_step=time_step, track_class=track_class, irregularity=irregularity,
                    output_every=output_every, settling_time=settling_time,
                    channels=channels, max_memory=max_memory, curve=curve,
-                   position0=position0, alignment=alignment)
+                   position0=position0, alignment=alignment, speed_ramp=speed_ramp)
     state = np.stack([eq.state for eq in prep.equilibria])
     if initial is not None:
         _start_from(prep, state, initial)
@@ -823,10 +843,17 @@ def _start_from(prep: Prepared, state: np.ndarray, initial) -> None:
     kernel = prep.kernel
     for b, r in enumerate(rows):
         v = np.asarray(r.vehicle, float)
-        if v.shape != state[b].shape:
+        lay = prep.systems[b].layout
+        if v.shape != state[b].shape and _same_but_channels(r.layout, lay):
+            head = lay.QC.start  # q, q', F_c, the algebraic forces, the derivatives
+            state[b, :head] = v[:head]
+            state[b, lay.FJ] = v[r.layout.FJ]
+            # the channels: recomputed from the state at the first step
+        elif v.shape != state[b].shape:
             raise ValueError(f"initial state has {v.size} entries; allowed: {state[b].size} "
                              "(a final state of a run with the same layout)")
-        state[b] = v
+        else:
+            state[b] = v
         if hasattr(kernel, "compiled_loop") and r.track is not None:
             for name in _TRACK_STATE:
                 have = getattr(kernel, name)[b]
@@ -838,6 +865,16 @@ def _start_from(prep: Prepared, state: np.ndarray, initial) -> None:
                 getattr(kernel, name)[b] = new
 
 
+def _same_but_channels(a, b) -> bool:
+    """Whether the layouts a and b (rackdyn.rom.dynamics.layout.Layout) have the same state
+    before the channels QC and the same lamella discs (the slices up to QC.start equal)."""
+    if a is None or b is None:
+        return False
+    names = ("X", "V", "FC", "NF", "FL", "MZ", "FM", "KM", "FR", "TQ", "IN", "A", "DFC")
+    return (all(getattr(a, k) == getattr(b, k) for k in names)
+            and a.FJ.stop - a.FJ.start == b.FJ.stop - b.FJ.start)
+
+
 def _final_states(prep: Prepared, state: np.ndarray) -> list[RunState]:
     """The :class:`RunState` of each row after the run (``state`` the integrated rows)."""
     kernel = prep.kernel
@@ -847,8 +884,9 @@ def _final_states(prep: Prepared, state: np.ndarray) -> list[RunState]:
         track = None
         if hasattr(kernel, "compiled_loop"):
             track = {n.lstrip("_"): np.array(getattr(kernel, n)[b]) for n in _TRACK_STATE}
-        dist = float(reference_at(t1, sys.motion)[0] - reference_at(0.0, sys.motion)[0])
-        out.append(RunState(np.array(state[b]), track, dist))
+        s1, v1 = reference_at(t1, sys.motion)[:2]
+        dist = float(s1 - reference_at(0.0, sys.motion)[0])
+        out.append(RunState(np.array(state[b]), track, dist, sys.layout, float(v1)))
     return out
 
 

@@ -196,7 +196,7 @@ class CoupledSystem:
 
     @property
     def variable_speed(self) -> bool:
-        """True when the reference speed varies (a stop or coasting): the creepages' parts
+        """True when the reference speed varies (a stop, coasting, a ramp): the creepages' parts
         are channels of their own."""
         return self.motion is not None and self.motion[0] != KIND_STEADY
 
@@ -260,7 +260,7 @@ def _check_speed_grade(grade: float, speed: float) -> None:
 
 def build_system(case: Case, grade: float, speed: float, mesh_k0: float,
                  lamellae: int = 1, *, backlash: float | None = None,
-                 lift=None, curve: TrackCurve | None = None) -> CoupledSystem:
+                 lift=None, curve: TrackCurve | None = None, speed_ramp=None) -> CoupledSystem:
     """Assemble the coupled system of a case at one operating point.
 
     The case's ``[braking]`` mode and event set the travel direction, the reference motion
@@ -295,6 +295,9 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float,
         frame: its constant forces join F_0 and its creepage and rack-offset terms the
         constant channel offsets (rackdyn.rom.dynamics.curve). None or straight: the
         straight-track system, unchanged.
+    speed_ramp : rackdyn.rom.vehicle.motion.SpeedRamp, optional
+        A change of the reference speed from ``speed_ramp.start_speed`` to ``speed`` at
+        ``speed_ramp.rate`` (rackdyn.rom.vehicle.motion; a case without a ``[braking]`` event).
 
     Returns
     -------
@@ -313,7 +316,7 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float,
                               tangential_force=statics.pinion_tangential_force,
                               feed_forward_torque=0.0)
     acts = actuators(case, veh, float(grade))
-    motion = motion_parameters(case, float(grade), float(speed))
+    motion = motion_parameters(case, float(grade), float(speed), speed_ramp)
     n_p = len(veh.pinions)
     n = veh.n_dof + trk.n_dof
     lamellae = int(lamellae)

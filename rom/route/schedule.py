@@ -20,6 +20,25 @@ exact at the nodes for piecewise-constant a and d. The time to run a piece is
 A kinematic reference, applied to one point of the vehicle (the chainage the dynamics runs
 along): whether the drive can deliver it within the traction and brake limits is the dynamics'
 business (:mod:`rackdyn.rom.route.checks` refuses limits that cannot even hold the grade).
+
+The rate of a run's speed change (:func:`ramp_rate`)
+----------------------------------------------------
+Where a section's run changes the speed (rackdyn.app.route: from the previous section's exit
+speed to its own target, a ramp of rackdyn.rom.vehicle.motion), it does so at the section's
+service acceleration a (speeding up) or deceleration d (slowing), unless the traction or brake
+limit of the section binds. Newton's law along the direction of travel for the vehicle with
+its rotating parts (rackdyn.rom.vehicle.braking.equivalent_mass), on the section's grade i
+(signed along the chainage, + climbing)::
+
+    F_t = m_eq a_t + m g sin(arctan i) + W,     -F_B,max <= F_t <= F_T,max
+
+(F_t the drives' force in the travel direction at the pinions' and wheels' rims, a_t the
+acceleration in the travel direction, W the running resistance); so speeding up climbs at
+a_t = min(a, (F_T,max - m g sin - W) / m_eq) and slowing brakes at
+|a_t| = min(d, (F_B,max + m g sin + W) / m_eq): climbing, the traction limit binds the
+acceleration; descending (sin < 0), the brake limit binds the deceleration. m_eq includes
+the pinion drives' reflected inertia, which the motors accelerate as well (the limits are
+the drives' forces at the rims).
 """
 
 from __future__ import annotations
@@ -27,9 +46,47 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from rackdyn.meshes.route import BOUNDARY_TOLERANCE_M, Route
+from rackdyn.meshes.case import Case
+from rackdyn.meshes.route import BOUNDARY_TOLERANCE_M, Route, RouteError, Section
+from rackdyn.rom.vehicle.braking import equivalent_mass
+from rackdyn.rom.vehicle.traction import grade_force, running_resistance
 
-__all__ = ["SpeedProfile", "speed_profile"]
+__all__ = ["SpeedProfile", "ramp_rate", "speed_profile"]
+
+
+def ramp_rate(case: Case, section: Section, start_speed: float) -> float:
+    """|a_t| [m/s^2] at which the section's run changes the speed from ``start_speed`` [m/s]
+    to its target (module docstring): the schedule's acceleration or deceleration, less where
+    the traction or brake limit binds; 0 without a change.
+
+    ``case`` the case the section runs with (its traction sets m_eq: no pinion drives on an
+    adhesion section).
+
+    Raises
+    ------
+    rackdyn.meshes.route.RouteError
+        A limit that leaves no acceleration (speeding up) or deceleration (slowing) at all,
+        naming the section.
+    """
+    sched = section.schedule
+    v1 = sched.speed
+    if v1 == start_speed:
+        return 0.0
+    m = case.vehicle.car_body_mass + 2 * case.vehicle.bogie_mass + 4 * case.vehicle.wheelset_mass
+    hold = grade_force(m, section.grade) + running_resistance(case, m, section.grade)
+    m_eq = equivalent_mass(case)
+    if v1 > start_speed:
+        rate, room, key = sched.acceleration, sched.traction_limit - hold, "traction_limit_kN"
+        limit = sched.traction_limit
+    else:
+        rate, room, key = sched.deceleration, sched.brake_limit + hold, "brake_limit_kN"
+        limit = sched.brake_limit
+    if not room > 0.0:
+        raise RouteError(
+            f"[{section.label}] {key} = {limit / 1e3:g} leaves no force to change the speed "
+            f"from {3.6 * start_speed:g} to {3.6 * v1:g} km/h on {1e3 * section.grade:g} "
+            f"permille; allowed: {key} above {abs(hold) / 1e3:.1f}")
+    return min(rate, room / m_eq)
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,4 +1,5 @@
-"""The reference motion of a run: constant speed, a stop, coasting; the regularised speed.
+"""The reference motion of a run: constant speed, a stop, coasting, a speed ramp; the
+regularised speed.
 
 The dynamics' DOFs are perturbations about a reference that moves along the track
 (rackdyn.rom.vehicle.bodies): s(t) its position (+x uphill), v(t) = s'(t) its signed speed,
@@ -11,7 +12,31 @@ rackdyn.rom.vehicle.braking) follows
 * ``"coast"``: a_x = -(m g sin(theta) + d W) / m_eq from ``event_time`` on (gravity and the
   running resistance on the vehicle with its rotating parts, rackdyn.rom.vehicle.braking.
   equivalent_mass); a climbing vehicle's run ends when it stands still (it would then roll
-  back, which the reference does not follow).
+  back, which the reference does not follow);
+* a **speed ramp** (:class:`SpeedRamp`, a route's change of target speed,
+  rackdyn.app.route): from ``start_time`` the speed changes at a constant rate from the start
+  speed v_s to the set speed v_1, then holds v_1; with tau = t - t_e, a_x the signed rate
+  along +x and t_r = (v_1 - v_s) / a_x the ramp's time (:func:`ramp_distance_at`,
+  :func:`ramp_speed_at`)::
+
+      v(tau) = v_s + a_x tau,   s(tau) = v_s t_e + v_s tau + a_x tau^2 / 2    (tau < t_r)
+      v = v_1,   s = v_s t_e + (v_s + v_1) t_r / 2 + v_1 (tau - t_r)          (tau >= t_r)
+
+  with the drives' feed-forward and PI on (g_ff = g_pi = 1), so that the feed-forward
+  follows a_x and the PI corrects the deviation from the ramp. The system is assembled at
+  v_1 (the creepages at the set speed, the curve's unbalanced force: after the ramp the run
+  is the steady run at v_1); during the ramp the creepages and the relaxation follow v(t)
+  through the regularised speed below.
+
+Choice: the ramp's acceleration is a step from 0 to a_x at its start (no jerk-limited
+build-up). The ramp's rate is the schedule's service acceleration or deceleration
+(0.5 and 0.7 m/s^2 typical, below the traction or brake limit where one binds:
+rackdyn.rom.route.schedule.ramp_rate); a step of 0.5 m/s^2 in a_x changes the drives' force
+by m_eq a_x, about 15 kN on the default vehicle, within a tenth of a second through the PI
+and the feed-forward. The step excites the car body's longitudinal mode on its secondary
+suspension by the deflection m_c a_x / k_x; tests/test_motion.py measures the mesh force's
+overshoot (docs/theory/route.md). A drive's jerk limit (typically 0.5-1 m/s^3 for
+passenger comfort) would spread the step over about a second; it is not modelled.
 
 Because the reference carries the vehicle's rigid motion, the equations of motion get
 d'Alembert's forces of its acceleration (-m a_x on every body's x, -J a_x / r on the pinions'
@@ -53,6 +78,7 @@ by the compiled :func:`reference_at` in the loops' excitation (rackdyn.rom.dynam
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -71,13 +97,20 @@ from rackdyn.rom.vehicle.traction import running_resistance
 
 __all__ = [
     "KIND_COAST",
+    "KIND_RAMP",
     "KIND_STEADY",
     "KIND_STOP",
     "MOTION_FIELDS",
     "REGULARISING_SPEED",
     "coast_acceleration",
+    "SpeedRamp",
     "end_time",
+    "lowest_speed",
     "motion_parameters",
+    "ramp_distance_at",
+    "ramp_speed_at",
+    "ramp_time",
+    "ramp_time_for_distance",
     "reference_at",
     "regularised_speed",
     "speed_factors",
@@ -86,14 +119,43 @@ __all__ = [
 REGULARISING_SPEED = 1.0
 """v_eps [m/s] (module docstring)."""
 
-KIND_STEADY, KIND_STOP, KIND_COAST = 0.0, 1.0, 2.0
+KIND_STEADY, KIND_STOP, KIND_COAST, KIND_RAMP = 0.0, 1.0, 2.0, 3.0
 
 MOTION_FIELDS = ("kind", "speed0", "event_time", "deceleration", "build_up_time", "stop_time",
-                 "open_loop", "regularising_speed")
-"""Order of a row's motion parameters: kind (0 steady, 1 stop, 2 coast), v0 signed [m/s],
-the event's run time [s], the stop's full deceleration a > 0 or the coast's a_x [m/s^2], the
-build-up time [s], the time from the event to standstill [s] (inf without), 1 for a stop set
-by its brake force (PI off until standstill), v_eps [m/s]."""
+                 "open_loop", "regularising_speed", "ramp_speed0")
+"""Order of a row's motion parameters: kind (0 steady, 1 stop, 2 coast, 3 ramp), v0 signed
+[m/s] (the set speed the system is assembled at; a ramp's end speed v_1), the event's run
+time [s] (a ramp's start), the stop's full deceleration a > 0 or the coast's or the ramp's
+a_x [m/s^2], the build-up time [s], the time from the event to standstill [s] (inf without;
+a ramp's time t_r), 1 for a stop set by its brake force (PI off until standstill), v_eps
+[m/s], a ramp's start speed v_s signed [m/s] (v0 for the other kinds)."""
+
+
+@dataclass(frozen=True)
+class SpeedRamp:
+    """A change of the reference speed at a constant rate (module docstring), to the run's set
+    speed.
+
+    Attributes
+    ----------
+    start_speed : float
+        v_s [m/s], >= 0, in the travel direction.
+    rate : float
+        |a_x| [m/s^2], > 0 (0 only with start_speed equal to the set speed: the steady run).
+    start_time : float
+        Run time t_e of the ramp's start [s] (0: the end of the settling time).
+    """
+
+    start_speed: float
+    rate: float
+    start_time: float = 0.0
+
+    def __post_init__(self):
+        for name, lo in (("start_speed", 0.0), ("rate", 0.0), ("start_time", -math.inf)):
+            x = getattr(self, name)
+            if not (isinstance(x, (int, float)) and math.isfinite(x) and x >= lo):
+                raise ValueError(f"SpeedRamp {name}={x!r} is not allowed; allowed: a finite "
+                                 f"value >= {lo:g}")
 
 
 def regularised_speed(speed: float, eps: float = REGULARISING_SPEED) -> float:
@@ -102,11 +164,69 @@ def regularised_speed(speed: float, eps: float = REGULARISING_SPEED) -> float:
 
 
 @njit(cache=True)
+def ramp_speed_at(tau, v_s, a, t_r, v_1):
+    """v(tau) [m/s] of a ramp tau [s] after its start (module docstring): v_s + a tau [m/s,
+    m/s^2] up to t_r [s], then v_1 [m/s] (v_s before the start)."""
+    if tau <= 0.0:
+        return v_s
+    if tau >= t_r:
+        return v_1
+    return v_s + a * tau
+
+
+@njit(cache=True)
+def ramp_distance_at(tau, v_s, a, t_r, v_1):
+    """s(tau) [m] run since a ramp's start tau [s] before (module docstring): v_s tau + a tau^2
+    / 2 up to t_r, then (v_s + v_1) t_r / 2 + v_1 (tau - t_r) (v_s tau before the start)."""
+    if tau <= 0.0:
+        return v_s * tau
+    if tau < t_r:
+        return v_s * tau + 0.5 * a * tau * tau
+    return 0.5 * (v_s + v_1) * t_r + v_1 * (tau - t_r)
+
+
+def ramp_time(start_speed: float, end_speed: float, rate: float) -> float:
+    """t_r = |v_1 - v_s| / |a| [s] (0 without a change)."""
+    dv = abs(float(end_speed) - float(start_speed))
+    if dv == 0.0:
+        return 0.0
+    if not rate > 0.0:
+        raise ValueError(f"rate={rate!r} m/s^2 is not allowed for a change of speed from "
+                         f"{start_speed:g} to {end_speed:g} m/s; allowed: > 0")
+    return dv / float(rate)
+
+
+def ramp_time_for_distance(distance: float, start_speed: float, end_speed: float,
+                           rate: float) -> float:
+    """Time [s] a ramp from v_s to v_1 [m/s] at the rate |a| [m/s^2] takes to cover
+    ``distance`` [m] > 0 from its start: the root of v_s t + a t^2 / 2 = L within the ramp
+    (in the form 2 L / (v_s + sqrt(v_s^2 + 2 a L)), without cancellation), else
+    t_r + (L - s_r) / v_1 (s_r = (v_s + v_1) t_r / 2)."""
+    big_l, v_s, v_1 = float(distance), float(start_speed), float(end_speed)
+    t_r = ramp_time(v_s, v_1, rate)
+    s_r = 0.5 * (v_s + v_1) * t_r
+    if big_l >= s_r:
+        if v_1 <= 0.0:
+            raise ValueError(f"distance={big_l:g} m is not allowed: a ramp to standstill "
+                             f"covers {s_r:g} m")
+        return t_r + (big_l - s_r) / v_1
+    a = math.copysign(float(rate), v_1 - v_s)
+    root = v_s * v_s + 2.0 * a * big_l
+    return 2.0 * big_l / (v_s + math.sqrt(max(root, 0.0)))
+
+
+@njit(cache=True)
 def reference_at(t, p):
     """Reference (s [m], v [m/s], a_x [m/s^2], g_ff, g_pi) at run time t [s] of the motion
     parameters p (:data:`MOTION_FIELDS`): position, signed speed, acceleration along +x and
     the switches of the drives' feed-forward and PI (rackdyn.rom.vehicle.actuators)."""
     kind, v0, t_e = p[0], p[1], p[2]
+    if kind == 3.0:
+        v_s, a_r, t_r = p[8], p[3], p[5]
+        tau = t - t_e
+        s = v_s * t_e + ramp_distance_at(tau, v_s, a_r, t_r, v0)
+        ax = a_r if 0.0 <= tau < t_r else 0.0
+        return s, ramp_speed_at(tau, v_s, a_r, t_r, v0), ax, 1.0, 1.0
     if kind == 0.0 or t < t_e:
         return v0 * t, v0, 0.0, 1.0, 1.0
     d = 1.0 if v0 >= 0.0 else -1.0
@@ -146,13 +266,24 @@ def coast_acceleration(case: Case, grade: float) -> float:
     return -force / equivalent_mass(case)
 
 
-def motion_parameters(case: Case, grade: float, speed: float) -> np.ndarray:
+def motion_parameters(case: Case, grade: float, speed: float,
+                      ramp: SpeedRamp | None = None) -> np.ndarray:
     """The row's motion parameters (:data:`MOTION_FIELDS`) for the case's mode and event on the
-    grade i [-] at the set speed [m/s] (> 0; signed by the travel direction here)."""
+    grade i [-] at the set speed [m/s] (> 0; signed by the travel direction here), or for the
+    speed ramp ``ramp`` to the set speed (a case without an event)."""
     d = travel_direction(case)
     b = case.braking
     v0 = d * float(speed)
-    out = np.array([KIND_STEADY, v0, math.inf, 0.0, 0.0, math.inf, 0.0, REGULARISING_SPEED])
+    out = np.array([KIND_STEADY, v0, math.inf, 0.0, 0.0, math.inf, 0.0, REGULARISING_SPEED,
+                    v0])
+    if ramp is not None:
+        if b.event != "none":
+            raise ValueError(f"a speed ramp is not allowed with [braking] event = "
+                             f"{b.event!r}; allowed: event = \"none\"")
+        t_r = ramp_time(ramp.start_speed, speed, ramp.rate)
+        a_x = d * math.copysign(ramp.rate, float(speed) - ramp.start_speed) if t_r else 0.0
+        out[[0, 2, 3, 5, 8]] = (KIND_RAMP, ramp.start_time, a_x, t_r, d * ramp.start_speed)
+        return out
     kind = stop_kind(case)
     if kind is not None:
         stop = stop_schedule(case, grade, speed, kind)
@@ -170,10 +301,22 @@ def end_time(params: np.ndarray, duration: float, hold: float) -> float:
     """Run time [s] (0 at the end of the settling time) at which a run with these motion
     parameters ends: ``duration`` [s] for a steady run; standstill plus ``hold`` [s] for a stop
     (``duration`` is not used); ``duration``, or the standstill of a coasting climb if that
-    comes first."""
+    comes first; ``duration`` for a ramp."""
     kind, t_e, t_s = params[0], params[2], params[5]
-    if kind == KIND_STEADY:
+    if kind in (KIND_STEADY, KIND_RAMP):
         return duration
     if kind == KIND_STOP:
         return t_e + t_s + hold
     return min(duration, t_e + t_s)
+
+
+def lowest_speed(params: np.ndarray) -> float:
+    """The lowest |v| [m/s] the reference of these motion parameters passes: a ramp's lower
+    end speed; 0 for a stop or coasting (a descending coast speeds up, but rest is taken as
+    the bound); the set speed of a steady run. The explicit step is checked there
+    (rackdyn.rom.dynamics.simulate)."""
+    if params[0] == KIND_RAMP:
+        return float(min(abs(params[1]), abs(params[8])))
+    if params[0] == KIND_STEADY:
+        return float(abs(params[1]))
+    return 0.0
