@@ -1,6 +1,7 @@
 """``rackdyn route``: refusals naming the section (exit 2, nothing written), the steady section
 against ``rackdyn simulate``, and the outputs along distance."""
 
+import math
 import textwrap
 
 import numpy as np
@@ -433,3 +434,107 @@ def test_chains_break_where_traction_direction_or_curve_change():
     assert not continues_from(None, s[0])
     assert [continues_from(s[k - 1], s[k]) for k in range(1, len(s))] == [
         True, True, True, False, False]
+
+
+RAMPS = """
+[[section]]
+name = "slow"
+length_m = 4.8
+grade_permille = 100.0
+traction = "rack"
+speed_kmh = 10.0
+[[section]]
+name = "faster"
+length_m = 28.8
+grade_permille = 100.0
+traction = "rack"
+speed_kmh = 19.2
+[[section]]
+name = "slower"
+length_m = 14.4
+grade_permille = 100.0
+traction = "rack"
+speed_kmh = 12.0
+"""
+# Whole rack segments (2.4 m); the schedule's defaults: 0.5 m/s^2 up, 0.7 m/s^2 down.
+
+
+@pytest.fixture(scope="module")
+def ramps(tmp_path_factory):
+    """Three rack sections at 10, 19.2 and 12 km/h on the lumped track, one chain."""
+    from rackdyn.meshes.case import default_case
+
+    from rackdyn.app.route import run_route
+
+    tmp = tmp_path_factory.mktemp("ramps")
+    case = default_case().replace("track", model="lumped")
+    res = run_route(_route(tmp, RAMPS), case, tmp / "out", progress=False,
+                    full_histories=True, seed=5)
+    return res, tmp / "out"
+
+
+def _ramp_closed_form(v_s, v_1, a, length):
+    """(t_r, s_r, T): the ramp's time and distance, the time to cover ``length``."""
+    t_r = abs(v_1 - v_s) / a
+    s_r = v_s * t_r + math.copysign(a, v_1 - v_s) * t_r**2 / 2
+    return t_r, s_r, t_r + (length - s_r) / v_1
+
+
+def test_sections_of_different_speeds_ramp_to_their_targets(ramps):
+    """A continued section starts at the previous section's speed and ramps to its own target
+    at the schedule's acceleration (0.5 m/s^2) or deceleration (0.7 m/s^2): it ends at its
+    target, its run time is t_r + (L - s_r) / v_1 with s_r = v_s t_r + a t_r^2 / 2 (typed
+    here) for its whole segments L, and the reference it ran covered L (within a time step's
+    travel) and ends at the target speed."""
+    from rackdyn.meshes.case import default_case
+    from rackdyn.rom.dynamics.simulate import read_histories
+
+    from rackdyn.app.route import segment_length
+
+    case = default_case()
+    res, out = ramps
+    s = res.summary
+    assert list(s["continued"]) == [False, True, True]
+    assert list(s["entry_speed_kmh"]) == pytest.approx([10.0, 10.0, 19.2], rel=1e-12)
+    assert list(s["exit_speed_kmh"]) == pytest.approx([10.0, 19.2, 12.0], rel=1e-12)
+    assert list(s["ramp_rate_m_per_s2"]) == [0.0, 0.5, 0.7]
+    for k, (v_s, v_1, a, length) in ((1, (10 / 3.6, 19.2 / 3.6, 0.5, 28.8)),
+                                     (2, (19.2 / 3.6, 12 / 3.6, 0.7, 14.4))):
+        row = s.iloc[k]
+        seg = segment_length(case)  # 24 pitches of pi x 31.831 mm: 2.400001 m
+        assert length / seg == pytest.approx(round(length / seg), abs=1e-5)
+        length = round(length / seg) * seg
+        t_r, s_r, t_end = _ramp_closed_form(v_s, v_1, a, length)
+        assert row["run_time_s"] == pytest.approx(t_end, rel=1e-12)
+        assert row["ramp_distance_m"] == pytest.approx(s_r, rel=1e-12)
+        assert row["run_end_m"] - row["run_start_m"] == pytest.approx(length, abs=1e-9)
+        h = read_histories(out / "sections" / f"{k + 1:02d}" / "histories.parquet")
+        t = h["time"].values
+        ref = h["reference_position"].values
+        # the reference's end (single-precision file, measured 2.8e-7 m; the last step within
+        # dt / 2 of t_end: measured 3.1e-4 m short at most)
+        s_end = s_r + v_1 * (t[-1] - t_r)
+        assert ref[-1] == pytest.approx(s_end, abs=1.4e-6)
+        assert ref[-1] == pytest.approx(length, abs=v_1 * 1.6e-4 / 2)
+        assert h["reference_speed"].values[-1] == pytest.approx(v_1, rel=1.5e-7)  # 3e-8
+        # the car body follows (measured 0.031 m/s at most, after the step of a_x)
+        assert np.abs(h["speed_deviation"].values).max() < 0.05
+
+
+def test_route_clock_and_chainage_follow_the_ramp(ramps):
+    """The histories along distance: the time at a chainage inside the faster section's ramp
+    is the closed form's, the root of v_s t + a t^2 / 2 = c - c_0 added to the first
+    section's run time (it would be (c - c_0) / v at a step of the speed)."""
+    res, _ = ramps
+    h = res.histories
+    sec = h.section.values == 1
+    c = h.distance.values[sec]
+    t = h.time.values[sec]
+    row = res.summary.iloc[1]
+    c0, t0 = row["run_start_m"], res.summary.iloc[0]["run_time_s"]
+    v_s, a = 10 / 3.6, 0.5
+    inside = c - c0 < 20.0  # s_r = 20.7 m
+    want = t0 + (-v_s + np.sqrt(v_s**2 + 2 * a * (c[inside] - c0))) / a
+    # measured 5.2e-10 s at most (the bins' time interpolated between samples)
+    assert t[inside] == pytest.approx(want, abs=2.5e-9)
+    assert h.time.values[h.section.values == 2][0] > t0 + row["run_time_s"]
