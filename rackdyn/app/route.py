@@ -31,14 +31,26 @@ What is run, exactly
   break a chain (their transitions run, below). The first
   section is the very run ``rackdyn simulate --grade G --speed V --duration T --seed S``
   makes (tests/test_cli_route.py).
-* **Vertical curves and transitions run; speed changes are steps.** A section's run is
-  assembled at the section's grade and the curve at the run's start; where a vertical curve
-  or a transition reaches the run, the grade, curvature and cant along it in the vehicle's
-  frame (:func:`rackdyn.rom.route.dynamic_curving.section_alignment`, the run's
-  ``alignment``) enter the dynamics step by step (:mod:`rackdyn.rom.dynamics.alignment`).
-  The dynamics has no time-varying reference speed other than a stop or coasting, so the
-  schedule's acceleration and braking between targets are not run: the target speed steps
-  at the boundary.
+* **Vertical curves and transitions run.** A section's run is assembled at the section's
+  grade and the curve at the run's start; where a vertical curve or a transition reaches the
+  run, the grade, curvature and cant along it in the vehicle's frame
+  (:func:`rackdyn.rom.route.dynamic_curving.section_alignment`, the run's ``alignment``)
+  enter the dynamics step by step (:mod:`rackdyn.rom.dynamics.alignment`).
+* **Speed changes ramp.** A continued run starts at the previous run's exit speed and, where
+  that differs from its section's target, ramps to the target at a constant rate
+  (:class:`rackdyn.rom.vehicle.motion.SpeedRamp`: the reference speed, the drives'
+  feed-forward and d'Alembert's forces follow the ramp) at the section's schedule
+  acceleration or deceleration, less where its traction limit (speeding up) or brake limit
+  (slowing) binds (:func:`rackdyn.rom.route.schedule.ramp_rate`); then it holds the target.
+  The run's duration is the time the ramp's s(t) takes over its whole rack segments
+  (:func:`rackdyn.rom.vehicle.motion.ramp_time_for_distance`; a ramp longer than the run
+  ends it below its target, and the next run starts there), and the chainage of its
+  histories and the route's clock follow the reference s(t) the run ran. The speed change
+  happens in the later section (also when it slows: the vehicle enters a lower target at
+  the higher speed, unlike the braking curve of :func:`rackdyn.rom.route.schedule.
+  speed_profile`, which brakes before it). A chain's first run starts from the statics at
+  its target speed (the speed steps where a chain restarts). Summary columns
+  ``entry_speed_kmh``, ``exit_speed_kmh``, ``ramp_rate_m_per_s2``, ``ramp_distance_m``.
 * **Stops** of the schedule: each a run of its own (:func:`stop_run`), a service stop at the
   schedule's deceleration from the section's target speed on its grade, from the statics,
   standing the case's hold time; stopping distance and time against the closed forms
@@ -166,8 +178,8 @@ class RouteResult:
         Histories along distance (dim ``distance`` [m]; coordinates ``time`` [s], ``section``).
     alignment : rackdyn.rom.route.alignment.Alignment
     simulated_time : float
-        Sum of the runs' recorded times [s] (the sections' running time at the target speeds
-        and the stop runs).
+        Sum of the runs' recorded times [s] (the sections' running times, speed ramps
+        included, and the stop runs).
     wall_time, cpu_time : float
         Of the whole run [s].
     paths : dict

@@ -34,9 +34,11 @@ build-up). The ramp's rate is the schedule's service acceleration or deceleratio
 rackdyn.rom.route.schedule.ramp_rate); a step of 0.5 m/s^2 in a_x changes the drives' force
 by m_eq a_x, about 15 kN on the default vehicle, within a tenth of a second through the PI
 and the feed-forward. The step excites the car body's longitudinal mode on its secondary
-suspension by the deflection m_c a_x / k_x; tests/test_motion.py measures the mesh force's
-overshoot (docs/theory/route.md). A drive's jerk limit (typically 0.5-1 m/s^3 for
-passenger comfort) would spread the step over about a second; it is not modelled.
+suspension by the deflection m_c a_x / k_x: on the default vehicle at 200 permille (lumped
+track, smooth) the summed mesh force overshoots the ramp's mean by 2.3 kN (14 % of the
+15.7 kN inertia step) in the first 0.2 s and then follows the hand balance
+(docs/theory/route.md, tests/test_motion.py). A drive's jerk limit would spread the step over
+a second or so; it is not modelled, so the figures at a ramp's start are upper estimates.
 
 Because the reference carries the vehicle's rigid motion, the equations of motion get
 d'Alembert's forces of its acceleration (-m a_x on every body's x, -J a_x / r on the pinions'
