@@ -538,3 +538,21 @@ def test_route_clock_and_chainage_follow_the_ramp(ramps):
     # measured 5.2e-10 s at most (the bins' time interpolated between samples)
     assert t[inside] == pytest.approx(want, abs=2.5e-9)
     assert h.time.values[h.section.values == 2][0] > t0 + row["run_time_s"]
+
+
+@pytest.mark.parametrize("v_s_kmh, v_1_kmh, rate", [(19.2, 12.0, 0.7), (10.0, 19.2, 0.5)])
+def test_a_ramp_longer_than_its_run_ends_below_its_target(v_s_kmh, v_1_kmh, rate):
+    """A run of 1 s whose ramp takes longer: it ends at v_s + a t (a signed: slowing or
+    speeding up), having covered v_s t + a t^2 / 2 (typed here), all of it ramping."""
+    from rackdyn.meshes.case import default_case
+
+    from rackdyn.app.route import SectionRun
+
+    v_s, v_1 = v_s_kmh / 3.6, v_1_kmh / 3.6
+    spec = SectionRun(None, default_case(), 0.1, v_1, 1.0, 0, 0.0, 0.0, True,
+                      entry_speed=v_s, rate=rate)
+    a = rate if v_1 > v_s else -rate
+    assert spec.exit_speed == pytest.approx(v_s + a, rel=1e-12)
+    assert spec.length == pytest.approx(v_s + a / 2, rel=1e-12)
+    assert spec.ramp_distance == pytest.approx(spec.length, rel=1e-12)
+    assert spec.speed_ramp.start_speed == v_s and spec.speed_ramp.rate == rate
