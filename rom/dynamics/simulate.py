@@ -764,11 +764,12 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
         ``grades`` and ``curve`` (the base). None: the base everywhere (bit for bit the run
         without it).
     speed_ramp : rackdyn.rom.vehicle.motion.SpeedRamp, optional
-        The reference speed changes from ``speed_ramp.start_speed`` to each point's speed at
-        ``speed_ramp.rate`` from ``speed_ramp.start_time`` on, then holds it (rackdyn.rom.vehicle.motion;
-        a case without a ``[braking]`` event). A ramp without a change (rate 0) is the steady
-        run. ``initial`` may then be the final state of a steady run (and the other way
-        round): the layouts differ only in the channels, which are recomputed.
+        The reference speed changes from ``speed_ramp.start_speed`` to each point's speed
+        at ``speed_ramp.rate`` from ``speed_ramp.start_time`` on, then holds it
+        (rackdyn.rom.vehicle.motion; a case without a ``[braking]`` event). A ramp without a
+        change (rate 0) is the steady run. ``initial`` may then be the final state of a
+        steady run (and the other way round): the layouts differ only in the channels,
+        which are recomputed.
 
     Returns
     -------
