@@ -72,8 +72,15 @@ of the wheel material at the contact over v; Garg & Dukkipati ch. 5)::
 
 The rail's lateral velocity is left out of xi_y (with the 25 kg lumped rail the creep damper
 would have a decay rate f22/(v m_r) ~ 4e4 1/s); the rail still takes the reaction of every
-lateral force. The normal force's lateral component -s lambda N follows from the virtual work
-of N on the compression (the rows of the kinematics are the generalised-force columns).
+lateral force. That makes the lateral creep force a circulatory pair (stretched by the wheel
+alone, acting on both): on the flexible track at 8-16 km/h it feeds the wheel-rail contact
+resonance near 640 Hz, growing 0.13-0.28 1/s. With the rail's velocity in xi_y nothing grows,
+but the lag's contact spring f22/l on the rail's 17-30 kg contact point is then beyond the
+explicit step at 6e-5 s below about 10 km/h (docs/theory/flexible_track.md, "The low-speed
+wheel-load oscillation: its cause", with the fix it points to).
+
+The normal force's lateral component -s lambda N follows from the virtual work of N on the
+compression (the rows of the kinematics are the generalised-force columns).
 """
 
 from __future__ import annotations
