@@ -21,7 +21,7 @@ from rackdyn.rom.dynamics.flexible_coupling import (
     track_output_values,
 )
 from rackdyn.rom.dynamics.integrator import zhai_update
-from rackdyn.rom.dynamics.system import BatchKernel
+from rackdyn.rom.dynamics.system import N_WHEELS, BatchKernel
 from rackdyn.rom.track.flexible import shift_sleepers, shift_state
 from rackdyn.rom.vehicle.motion import reference_at
 
@@ -102,6 +102,7 @@ class FlexibleKernel:
         self.output_matrix = compiled.output_matrix
         self._d = np.zeros((len(self.couplings), self.couplings[0].n_channels))
         self._forces = compiled.initial_forces.copy()
+        self._lateral = compiled._lateral.copy()  # W_y q at the contacts, last step (NaN: none)
         self._q_eval = self.q.copy()  # the track state the last evaluation used
         self.plastic = compiled.plastic.copy()  # the sleepers' irreversible displacements
         self._plastic_eval = self.plastic.copy()
@@ -145,9 +146,18 @@ class FlexibleKernel:
                                                  cp.track.params.segment_bays)
                 self.origin[b] = origin
             speed = self._v(b, self.step)
-            d = w.displacement(self.q[b]) + w.local * self._forces[b]
+            wq = w.displacement(self.q[b])
+            d = wq + w.local * self._forces[b]
             r = w.rate(self.q[b], self.v[b], speed)
             self._d[b] = d
+            # the rail's share of the lateral creep forces (compiled_flexible.rail_creep_share)
+            lat, con = wq[N_WHEELS:2 * N_WHEELS], cp.system.contact
+            if np.all(np.isfinite(self._lateral[b])):
+                load = np.maximum(state[b, self.layout.NF], 0.0) / con.reference_load
+                state[b, self.layout.FC.start + 1:self.layout.FC.stop:2] += (
+                    con.creep.f22 / con.relaxation_length * load ** (2.0 / 3.0)
+                    * (lat - self._lateral[b]))
+            self._lateral[b] = lat
             off[b] += _channel_offsets(cp, d, r)
             rows.append(w)
         self._q_eval[...] = self.q

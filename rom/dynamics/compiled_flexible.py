@@ -64,7 +64,7 @@ from rackdyn.rom.track.flexible_compiled import (
     window_origin,
 )
 
-__all__ = ["TrackCoupling", "TrackState", "flexible_steps"]
+__all__ = ["TrackCoupling", "TrackState", "flexible_steps", "rail_creep_share"]
 
 
 class TrackState(NamedTuple):
@@ -80,6 +80,9 @@ class TrackState(NamedTuple):
     disp : (batch, n_ch) m -- contact displacements d = W q + c_l F of the last evaluated step
     plastic : (batch, n_sleepers) m -- the sleepers' irreversible longitudinal displacements
         u_p (rackdyn.rom.track.ballast; zero with the linear law)
+    lateral : (batch, n_w) m -- the rails' lateral displacement W_y q at each wheel's contact
+        at the last evaluated step (NaN: none yet), for the rail's share of the lateral creep
+        force (:func:`rail_creep_share`)
     """
 
     q: np.ndarray
@@ -90,6 +93,7 @@ class TrackState(NamedTuple):
     forces: np.ndarray
     disp: np.ndarray
     plastic: np.ndarray
+    lateral: np.ndarray
 
 
 class TrackCoupling(NamedTuple):
@@ -105,6 +109,8 @@ class TrackCoupling(NamedTuple):
     rv_ptr, rv_idx, rv_val : their velocity rows of B
     rf_ptr, rf_idx, rf_val : their generalised-force rows of Z over the state row from F_c:
         the contact forces on the rails
+    creep_lateral_stiffness : (batch,) N/m -- f22 / l at the reference load N_0, the lag's
+        tangential contact spring (:func:`rail_creep_share`)
     """
 
     speeds: np.ndarray
@@ -122,6 +128,30 @@ class TrackCoupling(NamedTuple):
     rf_ptr: np.ndarray
     rf_idx: np.ndarray
     rf_val: np.ndarray
+    creep_lateral_stiffness: np.ndarray
+
+
+@njit(cache=True, inline="always")
+def rail_creep_share(stiffness, normal, reference_load, lateral, previous):
+    """The change [N] of a wheel's lateral creep-force state over one step from its rail's
+    lateral motion: (f22 / l) (N / N_0)^(2/3) (y_r - y_r,prev), 0 without a previous step.
+
+    The lag tau F' + F = F_ss (tau = l / v, rackdyn.rom.contact.wheel_rail) with the rail's
+    lateral velocity in the lateral creepage, xi_y = (dy_w + R dphi_w - dy_r) / v - psi_w,
+    gives F' = ... + (f22 / l) dy_r, independent of the speed: the tangential contact spring
+    between wheel and rail. Integrated over the step as a displacement increment (y_r the
+    rail's lateral displacement W_y q at the moving contact: the rail's material velocity and
+    its local yaw v dW/dx q both counted) rather than by the creep state's two-step velocity
+    formula, the spring is a displacement force Zhai's scheme carries up to omega dt < 2;
+    through the velocity formula it is unstable on the rail's 17-30 kg contact point below
+    about 10 km/h at 6e-5 s (docs/theory/flexible_track.md). The relaxation -(v / l) F of the
+    whole state still acts on it (with the spring: a Maxwell element). f22 scales with the
+    normal load as in Kalker's law (wheel_rail.creep_forces_at: f22 ~ (N/N_0)^(2/3), N of the
+    last evaluation); the saturation is not applied to this share."""
+    if not np.isfinite(previous):
+        return 0.0
+    scale = np.cbrt(max(normal, 0.0) / reference_load)
+    return stiffness * scale * scale * (lateral - previous)
 
 
 @njit(cache=True, error_model="numpy")
@@ -166,6 +196,7 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, 
     rk_ptr, rk_idx, rk_val = cp.rk_ptr, cp.rk_idx, cp.rk_val
     rv_ptr, rv_idx, rv_val = cp.rv_ptr, cp.rv_idx, cp.rv_val
     rf_ptr, rf_idx, rf_val = cp.rf_ptr, cp.rf_idx, cp.rf_val
+    k_creep, lat_prev, nf0 = cp.creep_lateral_stiffness, ts.lateral, li[5]
     n = li[0]
     v0, a0, fc0, fm0 = li[3], li[10], li[4], li[8]
     md, mr, lz, lzr, tr, fr0 = li[16], li[17], li[L_LZ], li[L_LZR], li[L_TR], li[L_FR]
@@ -219,13 +250,18 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, 
                 xp[j] = s + pinion_x[j] - org
             contact_rows(xw, wheel_rails, xp, ti, tf, stride, rows)
             for c in range(n_ch):
-                dc = local[c] * fb[c]
+                dc = 0.0
                 rc = 0.0
                 for k in range(4 if c < n_r else WIDTH):  # rail rows use 4 entries
                     g = idx[c, k]
                     dc += wt[c, k] * q[g]
                     rc += wt[c, k] * v[g] + speed * sl[c, k] * q[g]
-                d[c] = dc
+                if n_w <= c < n_r:  # the rail's share of the wheel's lateral creep force
+                    w = c - n_w
+                    row[fc0 + 2 * w + 1] += rail_creep_share(
+                        k_creep[b], row[nf0 + w], wp[b, 1], dc, lat_prev[b, w])
+                    lat_prev[b, w] = dc
+                d[c] = dc + local[c] * fb[c]
                 rate[c] = rc
             for m in range(off.size):
                 off[m] = offsets[i, b, m]

@@ -291,6 +291,9 @@ class CompiledFlexibleKernel:
         self.initial_forces = np.array(forces, dtype=float)  # contact forces at the statics
         self._d = np.zeros((len(self.couplings), cp0.n_channels))
         self._forces = self.initial_forces.copy()  # contact forces of the last step
+        # the rails' lateral displacement at the wheels' contacts at the last step (NaN: none
+        # yet; the rail's share of the lateral creep force, compiled_flexible.rail_creep_share)
+        self._lateral = np.full((len(self.couplings), N_WHEELS), np.nan)
         cps = self.couplings
         self.track_arrays = track_arrays(cps[0].track, self.n_p)
         s0 = cps[0].system
@@ -300,7 +303,9 @@ class CompiledFlexibleKernel:
             cps[0].cos_a, cps[0].sin_a,
             *_sparse_columns(np.stack([c.rail_kinematics.T for c in cps])),
             *_sparse_columns(np.stack([c.rail_velocity_kinematics.T for c in cps])),
-            *_sparse_columns(np.stack([c.rail_forces for c in cps])))
+            *_sparse_columns(np.stack([c.rail_forces for c in cps])),
+            np.array([c.system.contact.creep.f22 / c.system.contact.relaxation_length
+                      for c in cps]))
 
     def outputs(self, state, out):
         """Base outputs then the track outputs of ``state`` (batch, size) at the kernel's
@@ -349,7 +354,8 @@ class CompiledFlexibleKernel:
         # DOF-type major, a ghost block at each end of each DOF type's aligned row
         q, v, tp, ta = track_vectors(self.q.shape[0], int(ti[1]), int(ti[0]))
         q[:, perm], v[:, perm] = self.q, self.v
-        ts = TrackState(q, v, tp, ta, self.origin, self._forces, self._d, self.plastic)
+        ts = TrackState(q, v, tp, ta, self.origin, self._forces, self._d, self.plastic,
+                        self._lateral)
         k = self.kernel
         veh, con, mesh = k.vehicle(), k.contact(), k.mesh()
         rec = k.record(out.target)  # channel-major
