@@ -70,14 +70,13 @@ of the wheel material at the contact over v; Garg & Dukkipati ch. 5)::
     xi_y = (dy_w + R dphi_w) / v - psi_w
     xi_sp = dpsi_w / v - s lambda / R
 
-The rail's lateral velocity is left out of xi_y (with the 25 kg lumped rail the creep damper
-would have a decay rate f22/(v m_r) ~ 4e4 1/s); the rail still takes the reaction of every
-lateral force. That makes the lateral creep force a circulatory pair (stretched by the wheel
-alone, acting on both): on the flexible track at 8-16 km/h it feeds the wheel-rail contact
-resonance near 640 Hz, growing 0.13-0.28 1/s. With the rail's velocity in xi_y nothing grows,
-but the lag's contact spring f22/l on the rail's 17-30 kg contact point is then beyond the
-explicit step at 6e-5 s below about 10 km/h (docs/theory/flexible_track.md, "The low-speed
-wheel-load oscillation: its cause", with the fix it points to).
+The rail's lateral velocity is left out of xi_y on the lumped track (with the 25 kg lumped
+rail the creep damper would have a decay rate f22/(v m_r) ~ 4e4 1/s); the rail still takes
+the reaction of every lateral force. On the flexible track the rail's lateral motion at the
+contact enters the lag as the displacement increment (f22 / l) (N/N_0)^(2/3) dy_r per step
+(rackdyn.rom.dynamics.compiled_flexible.rail_creep_share): without it the lateral creep force
+is a circulatory pair that grew a 640 Hz wheel-load oscillation at low speed
+(docs/theory/flexible_track.md, "The rail's share of the lateral creep force").
 
 The normal force's lateral component -s lambda N follows from the virtual work of N on the
 compression (the rows of the kinematics are the generalised-force columns).

@@ -13,7 +13,8 @@ operating point (row b):
    series with the previous step's force;
 3. the channel offsets: the frozen rail DOFs' rows of B times d = W q + c_l F, and the
    transmission error and its rate shifted by cos(a) W_x q + sin(a) W_z q and the same of
-   d/dt (W q) = W q' + v (dW/dx) q;
+   d/dt (W q) = W q' + v (dW/dx) q; each wheel's lateral creep-force state gains the rail's
+   share of the rail's lateral step W_y q since the last step (:func:`rail_creep_share`);
 4. the vehicle by rackdyn.rom.dynamics.compiled's row functions (called, not copied:
    entry_channels, row_contact, entry_accelerations, as zhai_steps runs them);
 5. the contact forces on the track (the frozen rail DOFs' generalised forces; -(cos a, sin a)
