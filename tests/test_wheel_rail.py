@@ -70,6 +70,25 @@ def test_saturation_factor_shen_hedrick_elkins():
     assert np.all(np.diff(sat) >= -1e-9)  # monotone
 
 
+def test_saturation_tangent_is_the_slope_of_the_saturated_force():
+    """The tangent against central differences of F_sat(F_lin) = eps(F_lin) F_lin."""
+    mu_n = 1e4
+
+    def sat(f_lin):
+        return wr.saturation_factor(f_lin, mu_n) * f_lin
+
+    for beta in (0.01, 0.5, 1.5, 2.5, 2.9):
+        f = beta * mu_n
+        h = 1e-4 * mu_n
+        slope = (sat(f + h) - sat(f - h)) / (2 * h)
+        # measured 3.7e-10 at every beta (the difference quotient's h^2 term)
+        assert wr.saturation_tangent(sat(f), mu_n) == pytest.approx(slope, rel=0, abs=2e-9)
+    assert wr.saturation_tangent(0.0, mu_n) == pytest.approx(1.0, rel=1e-12)
+    assert wr.saturation_tangent(sat(3.0 * mu_n), mu_n) < 1e-4  # saturated: no stiffness
+    assert wr.saturation_tangent(sat(5.0 * mu_n), mu_n) == 0.0
+    assert wr.saturation_tangent(10.0, 0.0) == 0.0  # unloaded wheel
+
+
 def test_creep_forces_linear_for_small_creepage_and_bounded():
     f11, f22, f23, f33 = 7e6, 6.3e6, 12e3, 30.0
     fx, fy, mz = wr.creep_forces(1e-6, -2e-6, 0.0, 35e3, 35e3, f11, f22, f23, f33, 0.3)

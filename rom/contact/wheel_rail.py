@@ -196,6 +196,25 @@ def saturation_factor(resultant: float, limit: float) -> float:
 
 
 @njit(cache=True)
+def saturation_tangent(saturated: float, limit: float) -> float:
+    """Tangent dF_sat / dF_lin [-] of :func:`saturation_factor`'s law along the resultant, from
+    the saturated resultant F_sat [N] and the limit mu N [N].
+
+    F_sat = eps F_lin = mu N (beta - beta^2/3 + beta^3/27) = mu N (1 - (1 - beta/3)^3) for
+    beta <= 3 (Shen, Hedrick & Elkins 1983), so dF_sat/dF_lin = (1 - beta/3)^2
+    = (1 - F_sat / (mu N))^(2/3): 1 without load, 0 at full saturation and beyond. The
+    contact's tangential stiffness to a further slip along the resultant, as the creep law
+    has it (the rail's share of the lateral creep force, rackdyn.rom.dynamics.
+    compiled_flexible.rail_creep_share).
+    """
+    rest = 1.0 - saturated / (limit + _TINY_FORCE)
+    if rest <= 0.0:
+        return 0.0
+    root = np.cbrt(rest)
+    return root * root
+
+
+@njit(cache=True)
 def creep_forces(xi_x: float, xi_y: float, xi_sp: float, normal: float, reference_load: float,
                  f11: float, f22: float, f23: float, f33: float, friction: float):
     """Saturated creep forces (F_x, F_y, M_z) [N, N, N m] on one wheel (compiled scalar law).

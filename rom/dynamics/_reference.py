@@ -13,7 +13,10 @@ NumPy step of the flexible track (:class:`FlexibleKernel`), for comparison with
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from rackdyn.rom.contact.wheel_rail import saturation_tangent
 from rackdyn.rom.dynamics.compiled import row_contact
 from rackdyn.rom.dynamics.flexible_coupling import (
     CompiledFlexibleKernel,
@@ -153,9 +156,14 @@ class FlexibleKernel:
             # the rail's share of the lateral creep forces (compiled_flexible.rail_creep_share)
             lat, con = wq[N_WHEELS:2 * N_WHEELS], cp.system.contact
             if np.all(np.isfinite(self._lateral[b])):
-                load = np.maximum(state[b, self.layout.NF], 0.0) / con.reference_load
+                normal = np.maximum(state[b, self.layout.NF], 0.0)
+                fc = state[b, self.layout.FC]
+                tangent = np.array([saturation_tangent(math.hypot(fc[2 * i], fc[2 * i + 1]),
+                                                       con.friction * normal[i])
+                                    for i in range(N_WHEELS)])
                 state[b, self.layout.FC.start + 1:self.layout.FC.stop:2] += (
-                    con.creep.f22 / con.relaxation_length * load ** (2.0 / 3.0)
+                    con.creep.f22 / con.relaxation_length
+                    * (normal / con.reference_load) ** (2.0 / 3.0) * tangent
                     * (lat - self._lateral[b]))
             self._lateral[b] = lat
             off[b] += _channel_offsets(cp, d, r)

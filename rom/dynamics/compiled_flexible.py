@@ -50,6 +50,7 @@ from rackdyn.rom.dynamics.compiled import (
     row_contact,
     zhai_advance,
 )
+from rackdyn.rom.contact.wheel_rail import saturation_tangent
 from rackdyn.rom.track.flexible_compiled import (
     WIDTH,
     ContactRows,
@@ -133,26 +134,32 @@ class TrackCoupling(NamedTuple):
 
 
 @njit(cache=True, inline="always")
-def rail_creep_share(stiffness, normal, reference_load, lateral, previous):
+def rail_creep_share(stiffness, normal, reference_load, friction, creep, lateral, previous):
     """The change [N] of a wheel's lateral creep-force state over one step from its rail's
-    lateral motion: (f22 / l) (N / N_0)^(2/3) (y_r - y_r,prev), 0 without a previous step.
+    lateral motion: (f22 / l) (N / N_0)^(2/3) t (y_r - y_r,prev), 0 without a previous step.
 
     The lag tau F' + F = F_ss (tau = l / v, rackdyn.rom.contact.wheel_rail) with the rail's
     lateral velocity in the lateral creepage, xi_y = (dy_w + R dphi_w - dy_r) / v - psi_w,
-    gives F' = ... + (f22 / l) dy_r, independent of the speed: the tangential contact spring
-    between wheel and rail. Integrated over the step as a displacement increment (y_r the
-    rail's lateral displacement W_y q at the moving contact: the rail's material velocity and
-    its local yaw v dW/dx q both counted) rather than by the creep state's two-step velocity
-    formula, the spring is a displacement force Zhai's scheme carries up to omega dt < 2;
-    through the velocity formula it is unstable on the rail's 17-30 kg contact point below
-    about 10 km/h at 6e-5 s (docs/theory/flexible_track.md). The relaxation -(v / l) F of the
-    whole state still acts on it (with the spring: a Maxwell element). f22 scales with the
-    normal load as in Kalker's law (wheel_rail.creep_forces_at: f22 ~ (N/N_0)^(2/3), N of the
-    last evaluation); the saturation is not applied to this share."""
+    gives F' = ... + (f22 / l) t dy_r, independent of the speed: the tangential contact
+    spring between wheel and rail. Integrated over the step as a displacement increment (y_r
+    the rail's lateral displacement W_y q at the moving contact: the rail's material velocity
+    and its local yaw v dW/dx q both counted) rather than by the creep state's two-step
+    velocity formula, the spring is a displacement force Zhai's scheme carries up to
+    omega dt < 2; through the velocity formula it is unstable on the rail's 17-30 kg contact
+    point below about 10 km/h at 6e-5 s (docs/theory/flexible_track.md). The relaxation
+    -(v / l) F of the whole state still acts on it (with the spring: a Maxwell element).
+    f22 scales with the normal load as in Kalker's law (wheel_rail.creep_forces_at:
+    f22 ~ (N/N_0)^(2/3), N of the last evaluation) and t is the saturation law's tangent at
+    the state's resultant ``creep`` [N] against ``friction`` mu N
+    (wheel_rail.saturation_tangent): the rail's slip meets the contact the wheel's own slip
+    meets, soft once the creep force nears mu N (without t a curve's saturated contact kept
+    the full spring and the flange force oscillated)."""
     if not np.isfinite(previous):
         return 0.0
-    scale = np.cbrt(max(normal, 0.0) / reference_load)
-    return stiffness * scale * scale * (lateral - previous)
+    load = max(normal, 0.0)
+    scale = np.cbrt(load / reference_load)
+    tangent = saturation_tangent(creep, friction * load)
+    return stiffness * scale * scale * tangent * (lateral - previous)
 
 
 @njit(cache=True, error_model="numpy")
@@ -260,7 +267,8 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, 
                 if n_w <= c < n_r:  # the rail's share of the wheel's lateral creep force
                     w = c - n_w
                     row[fc0 + 2 * w + 1] += rail_creep_share(
-                        k_creep[b], row[nf0 + w], wp[b, 1], dc, lat_prev[b, w])
+                        k_creep[b], row[nf0 + w], wp[b, 1], wp[b, 6],
+                        np.hypot(row[fc0 + 2 * w], row[fc0 + 2 * w + 1]), dc, lat_prev[b, w])
                     lat_prev[b, w] = dc
                 d[c] = dc + local[c] * fb[c]
                 rate[c] = rc
