@@ -38,6 +38,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from rackdyn.rom.contact.wheel_rail import saturation_tangent
 from rackdyn.rom.dynamics.compiled import (
     L_FR,
     L_LZ,
@@ -50,7 +51,6 @@ from rackdyn.rom.dynamics.compiled import (
     row_contact,
     zhai_advance,
 )
-from rackdyn.rom.contact.wheel_rail import saturation_tangent
 from rackdyn.rom.track.flexible_compiled import (
     WIDTH,
     ContactRows,

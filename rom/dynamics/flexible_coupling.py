@@ -304,7 +304,7 @@ class CompiledFlexibleKernel:
             *_sparse_columns(np.stack([c.rail_kinematics.T for c in cps])),
             *_sparse_columns(np.stack([c.rail_velocity_kinematics.T for c in cps])),
             *_sparse_columns(np.stack([c.rail_forces for c in cps])),
-            float(__import__("os").environ.get("EXP_SHARE", "1")) * np.array([c.system.contact.creep.f22 / c.system.contact.relaxation_length
+            np.array([c.system.contact.creep.f22 / c.system.contact.relaxation_length
                       for c in cps]))
 
     def outputs(self, state, out):
