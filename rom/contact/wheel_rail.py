@@ -70,10 +70,16 @@ of the wheel material at the contact over v; Garg & Dukkipati ch. 5)::
     xi_y = (dy_w + R dphi_w) / v - psi_w
     xi_sp = dpsi_w / v - s lambda / R
 
-The rail's lateral velocity is left out of xi_y (with the 25 kg lumped rail the creep damper
-would have a decay rate f22/(v m_r) ~ 4e4 1/s); the rail still takes the reaction of every
-lateral force. The normal force's lateral component -s lambda N follows from the virtual work
-of N on the compression (the rows of the kinematics are the generalised-force columns).
+The rail's lateral velocity is left out of xi_y on the lumped track (with the 25 kg lumped
+rail the creep damper would have a decay rate f22/(v m_r) ~ 4e4 1/s); the rail still takes
+the reaction of every lateral force. On the flexible track the rail's lateral motion at the
+contact enters the lag as the displacement increment (f22 / l) (N/N_0)^(2/3) dy_r per step
+(rackdyn.rom.dynamics.compiled_flexible.rail_creep_share): without it the lateral creep force
+is a circulatory pair that grew a 640 Hz wheel-load oscillation at low speed
+(docs/theory/flexible_track.md, "The rail's share of the lateral creep force").
+
+The normal force's lateral component -s lambda N follows from the virtual work of N on the
+compression (the rows of the kinematics are the generalised-force columns).
 """
 
 from __future__ import annotations
@@ -187,6 +193,25 @@ def saturation_factor(resultant: float, limit: float) -> float:
     if beta >= 3.0:
         return 3.0 * (SATURATION_CUBIC - 18.0) / (SATURATION_CUBIC * beta)
     return (SATURATION_CUBIC - 9.0 * beta + beta * beta) / SATURATION_CUBIC
+
+
+@njit(cache=True)
+def saturation_tangent(saturated: float, limit: float) -> float:
+    """Tangent dF_sat / dF_lin [-] of :func:`saturation_factor`'s law along the resultant, from
+    the saturated resultant F_sat [N] and the limit mu N [N].
+
+    F_sat = eps F_lin = mu N (beta - beta^2/3 + beta^3/27) = mu N (1 - (1 - beta/3)^3) for
+    beta <= 3 (Shen, Hedrick & Elkins 1983), so dF_sat/dF_lin = (1 - beta/3)^2
+    = (1 - F_sat / (mu N))^(2/3): 1 without load, 0 at full saturation and beyond. The
+    contact's tangential stiffness to a further slip along the resultant, as the creep law
+    has it (the rail's share of the lateral creep force, rackdyn.rom.dynamics.
+    compiled_flexible.rail_creep_share).
+    """
+    rest = 1.0 - saturated / (limit + _TINY_FORCE)
+    if rest <= 0.0:
+        return 0.0
+    root = np.cbrt(rest)
+    return root * root
 
 
 @njit(cache=True)

@@ -13,7 +13,8 @@ operating point (row b):
    series with the previous step's force;
 3. the channel offsets: the frozen rail DOFs' rows of B times d = W q + c_l F, and the
    transmission error and its rate shifted by cos(a) W_x q + sin(a) W_z q and the same of
-   d/dt (W q) = W q' + v (dW/dx) q;
+   d/dt (W q) = W q' + v (dW/dx) q; each wheel's lateral creep-force state gains the rail's
+   share of the rail's lateral step W_y q since the last step (:func:`rail_creep_share`);
 4. the vehicle by rackdyn.rom.dynamics.compiled's row functions (called, not copied:
    entry_channels, row_contact, entry_accelerations, as zhai_steps runs them);
 5. the contact forces on the track (the frozen rail DOFs' generalised forces; -(cos a, sin a)
@@ -37,6 +38,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from rackdyn.rom.contact.wheel_rail import saturation_tangent
 from rackdyn.rom.dynamics.compiled import (
     L_FR,
     L_LZ,
@@ -64,7 +66,7 @@ from rackdyn.rom.track.flexible_compiled import (
     window_origin,
 )
 
-__all__ = ["TrackCoupling", "TrackState", "flexible_steps"]
+__all__ = ["TrackCoupling", "TrackState", "flexible_steps", "rail_creep_share"]
 
 
 class TrackState(NamedTuple):
@@ -80,6 +82,9 @@ class TrackState(NamedTuple):
     disp : (batch, n_ch) m -- contact displacements d = W q + c_l F of the last evaluated step
     plastic : (batch, n_sleepers) m -- the sleepers' irreversible longitudinal displacements
         u_p (rackdyn.rom.track.ballast; zero with the linear law)
+    lateral : (batch, n_w) m -- the rails' lateral displacement W_y q at each wheel's contact
+        at the last evaluated step (NaN: none yet), for the rail's share of the lateral creep
+        force (:func:`rail_creep_share`)
     """
 
     q: np.ndarray
@@ -90,6 +95,7 @@ class TrackState(NamedTuple):
     forces: np.ndarray
     disp: np.ndarray
     plastic: np.ndarray
+    lateral: np.ndarray
 
 
 class TrackCoupling(NamedTuple):
@@ -105,6 +111,8 @@ class TrackCoupling(NamedTuple):
     rv_ptr, rv_idx, rv_val : their velocity rows of B
     rf_ptr, rf_idx, rf_val : their generalised-force rows of Z over the state row from F_c:
         the contact forces on the rails
+    creep_lateral_stiffness : (batch,) N/m -- f22 / l at the reference load N_0, the lag's
+        tangential contact spring (:func:`rail_creep_share`)
     """
 
     speeds: np.ndarray
@@ -122,6 +130,36 @@ class TrackCoupling(NamedTuple):
     rf_ptr: np.ndarray
     rf_idx: np.ndarray
     rf_val: np.ndarray
+    creep_lateral_stiffness: np.ndarray
+
+
+@njit(cache=True, inline="always")
+def rail_creep_share(stiffness, normal, reference_load, friction, creep, lateral, previous):
+    """The change [N] of a wheel's lateral creep-force state over one step from its rail's
+    lateral motion: (f22 / l) (N / N_0)^(2/3) t (y_r - y_r,prev), 0 without a previous step.
+
+    The lag tau F' + F = F_ss (tau = l / v, rackdyn.rom.contact.wheel_rail) with the rail's
+    lateral velocity in the lateral creepage, xi_y = (dy_w + R dphi_w - dy_r) / v - psi_w,
+    gives F' = ... + (f22 / l) t dy_r, independent of the speed: the tangential contact
+    spring between wheel and rail. Integrated over the step as a displacement increment (y_r
+    the rail's lateral displacement W_y q at the moving contact: the rail's material velocity
+    and its local yaw v dW/dx q both counted) rather than by the creep state's two-step
+    velocity formula, the spring is a displacement force Zhai's scheme carries up to
+    omega dt < 2; through the velocity formula it is unstable on the rail's 17-30 kg contact
+    point below about 10 km/h at 6e-5 s (docs/theory/flexible_track.md). The relaxation
+    -(v / l) F of the whole state still acts on it (with the spring: a Maxwell element).
+    f22 scales with the normal load as in Kalker's law (wheel_rail.creep_forces_at:
+    f22 ~ (N/N_0)^(2/3), N of the last evaluation) and t is the saturation law's tangent at
+    the state's resultant ``creep`` [N] against ``friction`` mu N
+    (wheel_rail.saturation_tangent): the rail's slip meets the contact the wheel's own slip
+    meets, soft once the creep force nears mu N (without t a curve's saturated contact kept
+    the full spring and the flange force oscillated)."""
+    if not np.isfinite(previous):
+        return 0.0
+    load = max(normal, 0.0)
+    scale = np.cbrt(load / reference_load)
+    tangent = saturation_tangent(creep, friction * load)
+    return stiffness * scale * scale * tangent * (lateral - previous)
 
 
 @njit(cache=True, error_model="numpy")
@@ -166,6 +204,7 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, 
     rk_ptr, rk_idx, rk_val = cp.rk_ptr, cp.rk_idx, cp.rk_val
     rv_ptr, rv_idx, rv_val = cp.rv_ptr, cp.rv_idx, cp.rv_val
     rf_ptr, rf_idx, rf_val = cp.rf_ptr, cp.rf_idx, cp.rf_val
+    k_creep, lat_prev, nf0 = cp.creep_lateral_stiffness, ts.lateral, li[5]
     n = li[0]
     v0, a0, fc0, fm0 = li[3], li[10], li[4], li[8]
     md, mr, lz, lzr, tr, fr0 = li[16], li[17], li[L_LZ], li[L_LZR], li[L_TR], li[L_FR]
@@ -219,13 +258,19 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, 
                 xp[j] = s + pinion_x[j] - org
             contact_rows(xw, wheel_rails, xp, ti, tf, stride, rows)
             for c in range(n_ch):
-                dc = local[c] * fb[c]
+                dc = 0.0
                 rc = 0.0
                 for k in range(4 if c < n_r else WIDTH):  # rail rows use 4 entries
                     g = idx[c, k]
                     dc += wt[c, k] * q[g]
                     rc += wt[c, k] * v[g] + speed * sl[c, k] * q[g]
-                d[c] = dc
+                if n_w <= c < n_r:  # the rail's share of the wheel's lateral creep force
+                    w = c - n_w
+                    row[fc0 + 2 * w + 1] += rail_creep_share(
+                        k_creep[b], row[nf0 + w], wp[b, 1], wp[b, 6],
+                        np.hypot(row[fc0 + 2 * w], row[fc0 + 2 * w + 1]), dc, lat_prev[b, w])
+                    lat_prev[b, w] = dc
+                d[c] = dc + local[c] * fb[c]
                 rate[c] = rc
             for m in range(off.size):
                 off[m] = offsets[i, b, m]
