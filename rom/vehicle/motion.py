@@ -68,7 +68,8 @@ lumped track) is stable up to 5.8e-5 s with v_eps = 0.01 m/s, 9.4e-5 s with 0.3 
 lumped track's 1e-4 s and the flexible track's 6e-5 s stable standing still; below it (the
 last 0.7 s of a stop at 1.5 m/s^2) the creep forces are those of a contact rolling at 1 m/s,
 which the pinion-braked vehicle hardly uses (its wheels only decelerate their own spin). A
-run whose speed varies checks its step at standstill too (rackdyn.rom.dynamics.simulate).
+run whose speed varies checks its step at its lowest speed too (:func:`lowest_speed`:
+standstill for a stop or coasting, a ramp's lower end speed; rackdyn.rom.dynamics.simulate).
 
 The running resistance acts against the motion: -W w(t) along x with w = v / V (+-1 moving,
 0 at rest, linear in between).
