@@ -9,32 +9,27 @@ import math
 import numpy as np
 import pytest
 from rackdyn.meshes.case import default_case
-from rackdyn.rom.dynamics.compiled_flexible import rail_creep_share, rail_creep_stiffness
+from rackdyn.rom.dynamics.compiled_flexible import rail_creep_share
 from rackdyn.rom.dynamics.simulate import simulate
 from scipy import signal
 
 from rackdyn import fit_series, stiffness_curve
 
 
-def test_rail_creep_stiffness_is_the_lags_contact_spring_at_the_load():
+def test_rail_creep_share_is_the_contact_spring_times_the_rails_lateral_step():
     k, n0, mu = 1.25e9, 35_000.0, 0.3  # N/m, N, -
     # (N / N_0)^(2/3): 1 at N_0, 4 at 8 N_0 (exact), 0 for a lifted wheel; no creep force:
     # the saturation's tangent is 1
-    assert rail_creep_stiffness(k, n0, n0, mu, 0.0) == pytest.approx(k, rel=1e-15)
-    assert rail_creep_stiffness(k, 8 * n0, n0, mu, 0.0) == pytest.approx(4 * k, rel=1e-14)
-    assert rail_creep_stiffness(k, -5.0, n0, mu, 0.0) == 0.0
+    assert rail_creep_share(k, n0, n0, mu, 0.0, 3e-7, 1e-7) == pytest.approx(k * 2e-7,
+                                                                            rel=1e-15)
+    assert rail_creep_share(k, 8 * n0, n0, mu, 0.0, 3e-7, 1e-7) == pytest.approx(
+        4 * k * 2e-7, rel=1e-14)
+    assert rail_creep_share(k, -5.0, n0, mu, 0.0, 3e-7, 1e-7) == 0.0
     # a creep force of 7/8 mu N: the tangent (1 - 7/8)^(2/3) = 1/4 (exact)
-    assert rail_creep_stiffness(k, n0, n0, mu, 0.875 * mu * n0) == pytest.approx(k / 4,
-                                                                                rel=1e-9)
-
-
-def test_rail_creep_share_takes_the_midpoint_stiffness_times_the_rails_step():
-    dy = 2e-7  # m
-    # the stiffness at the step's midpoint from the last two: 1.5 k1 - 0.5 k0 (a linear k(t))
-    assert rail_creep_share(3e9, 2e9, 3e-7, 1e-7) == pytest.approx(3.5e9 * dy, rel=1e-12)
-    assert rail_creep_share(3e9, math.nan, 3e-7, 1e-7) == pytest.approx(3e9 * dy, rel=1e-12)
+    assert rail_creep_share(k, n0, n0, mu, 0.875 * mu * n0, 3e-7, 1e-7) == pytest.approx(
+        k * 2e-7 / 4, rel=1e-9)
     # no previous step (the run's first): no share
-    assert rail_creep_share(3e9, 2e9, 3e-7, math.nan) == 0.0
+    assert rail_creep_share(k, n0, n0, mu, 0.0, 3e-7, math.nan) == 0.0
 
 
 def _band_rms(result, band, variable, seconds=1.0):

@@ -16,8 +16,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from rackdyn.rom.contact.wheel_rail import saturation_tangent
 from rackdyn.rom.dynamics.compiled import row_contact
-from rackdyn.rom.dynamics.compiled_flexible import rail_creep_share, rail_creep_stiffness
 from rackdyn.rom.dynamics.flexible_coupling import (
     CompiledFlexibleKernel,
     _channel_offsets,
@@ -106,8 +106,6 @@ class FlexibleKernel:
         self._d = np.zeros((len(self.couplings), self.couplings[0].n_channels))
         self._forces = compiled.initial_forces.copy()
         self._lateral = compiled._lateral.copy()  # W_y q at the contacts, last step (NaN: none)
-        self._rail_stiffness = compiled._rail_stiffness.copy()
-        self._rail_stiffness_previous = compiled._rail_stiffness_previous.copy()
         self._q_eval = self.q.copy()  # the track state the last evaluation used
         self.plastic = compiled.plastic.copy()  # the sleepers' irreversible displacements
         self._plastic_eval = self.plastic.copy()
@@ -156,25 +154,23 @@ class FlexibleKernel:
             r = w.rate(self.q[b], self.v[b], speed)
             self._d[b] = d
             # the rail's share of the lateral creep forces (compiled_flexible.rail_creep_share)
-            lat = wq[N_WHEELS:2 * N_WHEELS]
-            fc = self.layout.FC.start + 1
-            for i in range(N_WHEELS):
-                state[b, fc + 2 * i] += rail_creep_share(
-                    self._rail_stiffness[b, i], self._rail_stiffness_previous[b, i], lat[i],
-                    self._lateral[b, i])
+            lat, con = wq[N_WHEELS:2 * N_WHEELS], cp.system.contact
+            if np.all(np.isfinite(self._lateral[b])):
+                normal = np.maximum(state[b, self.layout.NF], 0.0)
+                fc = state[b, self.layout.FC]
+                tangent = np.array([saturation_tangent(math.hypot(fc[2 * i], fc[2 * i + 1]),
+                                                       con.friction * normal[i])
+                                    for i in range(N_WHEELS)])
+                state[b, self.layout.FC.start + 1:self.layout.FC.stop:2] += (
+                    con.creep.f22 / con.relaxation_length
+                    * (normal / con.reference_load) ** (2.0 / 3.0) * tangent
+                    * (lat - self._lateral[b]))
             self._lateral[b] = lat
             off[b] += _channel_offsets(cp, d, r)
             rows.append(w)
         self._q_eval[...] = self.q
         self._plastic_eval[...] = self.plastic
         self.kernel.evaluate(state, off)
-        for b, cp in enumerate(self.couplings):  # the rail's contact stiffness at this step
-            con, fc = cp.system.contact, state[b, self.layout.FC]
-            self._rail_stiffness_previous[b] = self._rail_stiffness[b]
-            self._rail_stiffness[b] = [rail_creep_stiffness(
-                con.creep.f22 / con.relaxation_length, state[b, self.layout.NF.start + i],
-                con.reference_load, con.friction, math.hypot(fc[2 * i], fc[2 * i + 1]))
-                for i in range(N_WHEELS)]
         acc = np.empty_like(self.q)
         for b, cp in enumerate(self.couplings):
             forces = cp.contact_forces(state[b], self.n_p)

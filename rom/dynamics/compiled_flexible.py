@@ -14,8 +14,7 @@ operating point (row b):
 3. the channel offsets: the frozen rail DOFs' rows of B times d = W q + c_l F, and the
    transmission error and its rate shifted by cos(a) W_x q + sin(a) W_z q and the same of
    d/dt (W q) = W q' + v (dW/dx) q; each wheel's lateral creep-force state gains the rail's
-   share of the rail's lateral step W_y q since the last step (:func:`rail_creep_share`;
-   after the contact laws, the rail's contact stiffness :func:`rail_creep_stiffness`);
+   share of the rail's lateral step W_y q since the last step (:func:`rail_creep_share`);
 4. the vehicle by rackdyn.rom.dynamics.compiled's row functions (called, not copied:
    entry_channels, row_contact, entry_accelerations, as zhai_steps runs them);
 5. the contact forces on the track (the frozen rail DOFs' generalised forces; -(cos a, sin a)
@@ -67,8 +66,7 @@ from rackdyn.rom.track.flexible_compiled import (
     window_origin,
 )
 
-__all__ = ["TrackCoupling", "TrackState", "flexible_steps", "rail_creep_share",
-           "rail_creep_stiffness"]
+__all__ = ["TrackCoupling", "TrackState", "flexible_steps", "rail_creep_share"]
 
 
 class TrackState(NamedTuple):
@@ -87,8 +85,6 @@ class TrackState(NamedTuple):
     lateral : (batch, n_w) m -- the rails' lateral displacement W_y q at each wheel's contact
         at the last evaluated step (NaN: none yet), for the rail's share of the lateral creep
         force (:func:`rail_creep_share`)
-    rail_stiffness, rail_stiffness_previous : (batch, n_w) N/m -- :func:`rail_creep_stiffness`
-        at the last two evaluated steps (NaN: none yet)
     """
 
     q: np.ndarray
@@ -100,8 +96,6 @@ class TrackState(NamedTuple):
     disp: np.ndarray
     plastic: np.ndarray
     lateral: np.ndarray
-    rail_stiffness: np.ndarray
-    rail_stiffness_previous: np.ndarray
 
 
 class TrackCoupling(NamedTuple):
@@ -140,46 +134,32 @@ class TrackCoupling(NamedTuple):
 
 
 @njit(cache=True, inline="always")
-def rail_creep_stiffness(stiffness, normal, reference_load, friction, creep):
-    """The tangential contact stiffness [N/m] the rail's lateral slip meets at one wheel:
-    (f22 / l) (N / N_0)^(2/3) t.
+def rail_creep_share(stiffness, normal, reference_load, friction, creep, lateral, previous):
+    """The change [N] of a wheel's lateral creep-force state over one step from its rail's
+    lateral motion: (f22 / l) (N / N_0)^(2/3) t (y_r - y_r,prev), 0 without a previous step.
 
     The lag tau F' + F = F_ss (tau = l / v, rackdyn.rom.contact.wheel_rail) with the rail's
     lateral velocity in the lateral creepage, xi_y = (dy_w + R dphi_w - dy_r) / v - psi_w,
     gives F' = ... + (f22 / l) t dy_r, independent of the speed: the tangential contact
-    spring between wheel and rail (``stiffness`` f22 / l at the reference load N_0). f22
-    scales with the normal load N as in Kalker's law (wheel_rail.creep_forces_at:
-    f22 ~ (N/N_0)^(2/3)) and t is the saturation law's tangent at the creep state's resultant
-    ``creep`` [N] against ``friction`` mu N (wheel_rail.saturation_tangent): the rail's slip
-    meets the contact the wheel's own slip meets, soft once the creep force nears mu N
-    (without t a curve's saturated contact kept the full spring and the flange force
-    oscillated)."""
-    load = max(normal, 0.0)
-    scale = np.cbrt(load / reference_load)
-    return stiffness * scale * scale * saturation_tangent(creep, friction * load)
-
-
-@njit(cache=True, inline="always")
-def rail_creep_share(coefficient, previous_coefficient, lateral, previous):
-    """The change [N] of a wheel's lateral creep-force state over the step from its rail's
-    lateral motion: k_(n-1/2) (y_r,n - y_r,n-1), 0 without a previous step.
-
-    y_r [m] is the rail's lateral displacement W_y q at the moving contact (the rail's
-    material velocity and its local yaw v dW/dx q both counted); k_(n-1/2) =
-    1.5 k_(n-1) - 0.5 k_(n-2) the contact stiffness of :func:`rail_creep_stiffness` at the
-    step's midpoint, extrapolated from the last two evaluations (k_(n-1) alone while there is
-    only one: the lagged stiffness alone made the lateral forces converge at first order).
-    Integrated over the step as a displacement increment rather than by the creep state's
-    two-step velocity formula, the spring is a displacement force Zhai's scheme carries up to
+    spring between wheel and rail. Integrated over the step as a displacement increment (y_r
+    the rail's lateral displacement W_y q at the moving contact: the rail's material velocity
+    and its local yaw v dW/dx q both counted) rather than by the creep state's two-step
+    velocity formula, the spring is a displacement force Zhai's scheme carries up to
     omega dt < 2; through the velocity formula it is unstable on the rail's 17-30 kg contact
     point below about 10 km/h at 6e-5 s (docs/theory/flexible_track.md). The relaxation
-    -(v / l) F of the whole state still acts on it (with the spring: a Maxwell element)."""
+    -(v / l) F of the whole state still acts on it (with the spring: a Maxwell element).
+    f22 scales with the normal load as in Kalker's law (wheel_rail.creep_forces_at:
+    f22 ~ (N/N_0)^(2/3), N of the last evaluation) and t is the saturation law's tangent at
+    the state's resultant ``creep`` [N] against ``friction`` mu N
+    (wheel_rail.saturation_tangent): the rail's slip meets the contact the wheel's own slip
+    meets, soft once the creep force nears mu N (without t a curve's saturated contact kept
+    the full spring and the flange force oscillated)."""
     if not np.isfinite(previous):
         return 0.0
-    k = coefficient
-    if np.isfinite(previous_coefficient):
-        k = 1.5 * coefficient - 0.5 * previous_coefficient
-    return k * (lateral - previous)
+    load = max(normal, 0.0)
+    scale = np.cbrt(load / reference_load)
+    tangent = saturation_tangent(creep, friction * load)
+    return stiffness * scale * scale * tangent * (lateral - previous)
 
 
 @njit(cache=True, error_model="numpy")
@@ -225,7 +205,6 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, 
     rv_ptr, rv_idx, rv_val = cp.rv_ptr, cp.rv_idx, cp.rv_val
     rf_ptr, rf_idx, rf_val = cp.rf_ptr, cp.rf_idx, cp.rf_val
     k_creep, lat_prev, nf0 = cp.creep_lateral_stiffness, ts.lateral, li[5]
-    k_rail, k_rail_prev = ts.rail_stiffness, ts.rail_stiffness_previous
     n = li[0]
     v0, a0, fc0, fm0 = li[3], li[10], li[4], li[8]
     md, mr, lz, lzr, tr, fr0 = li[16], li[17], li[L_LZ], li[L_LZR], li[L_TR], li[L_FR]
@@ -288,7 +267,8 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, 
                 if n_w <= c < n_r:  # the rail's share of the wheel's lateral creep force
                     w = c - n_w
                     row[fc0 + 2 * w + 1] += rail_creep_share(
-                        k_rail[b, w], k_rail_prev[b, w], dc, lat_prev[b, w])
+                        k_creep[b], row[nf0 + w], wp[b, 1], wp[b, 6],
+                        np.hypot(row[fc0 + 2 * w], row[fc0 + 2 * w + 1]), dc, lat_prev[b, w])
                     lat_prev[b, w] = dc
                 d[c] = dc + local[c] * fb[c]
                 rate[c] = rc
@@ -309,11 +289,6 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, 
             # order as zhai_steps runs them: channels, contact laws, accelerations)
             entry_channels(row, off, li, ch_rows, ch_idx, ch_val[b])
             row_contact(row, li, wp[b], cm[b], side, mesh, con.bn[b], con.sa)
-            for w in range(n_w):  # the rail's contact stiffness at this step
-                k_rail_prev[b, w] = k_rail[b, w]
-                k_rail[b, w] = rail_creep_stiffness(
-                    k_creep[b], row[nf0 + w], wp[b, 1], wp[b, 6],
-                    np.hypot(row[fc0 + 2 * w], row[fc0 + 2 * w + 1]))
             entry_accelerations(row, li, l_rows, l_idx, l_val[b], f_rows, f_idx, f_val[b],
                                 fz[i, b] if varying else f0[b], inv_mass)
             if keep:

@@ -294,8 +294,6 @@ class CompiledFlexibleKernel:
         # the rails' lateral displacement at the wheels' contacts at the last step (NaN: none
         # yet; the rail's share of the lateral creep force, compiled_flexible.rail_creep_share)
         self._lateral = np.full((len(self.couplings), N_WHEELS), np.nan)
-        self._rail_stiffness = np.full((len(self.couplings), N_WHEELS), np.nan)
-        self._rail_stiffness_previous = self._rail_stiffness.copy()
         cps = self.couplings
         self.track_arrays = track_arrays(cps[0].track, self.n_p)
         s0 = cps[0].system
@@ -357,7 +355,7 @@ class CompiledFlexibleKernel:
         q, v, tp, ta = track_vectors(self.q.shape[0], int(ti[1]), int(ti[0]))
         q[:, perm], v[:, perm] = self.q, self.v
         ts = TrackState(q, v, tp, ta, self.origin, self._forces, self._d, self.plastic,
-                        self._lateral, self._rail_stiffness, self._rail_stiffness_previous)
+                        self._lateral)
         k = self.kernel
         veh, con, mesh = k.vehicle(), k.contact(), k.mesh()
         rec = k.record(out.target)  # channel-major

@@ -242,9 +242,7 @@ class RunState:
         The flexible track's window state (``q``, ``v`` [m, rad and their rates], the
         sleepers' irreversible displacements ``plastic`` [m], the contact forces ``forces``
         [N] and displacements ``disp`` [m] of the last step, the rails' lateral displacement at
-        the wheels' contacts ``lateral`` [m] and the rail's contact stiffness at the last two
-        steps ``rail_stiffness``, ``rail_stiffness_previous`` [N/m]), window-local: valid for
-        a next
+        the wheels' contacts ``lateral`` [m]), window-local: valid for a next
         run whose reference starts at the same position within a rack segment (the window
         follows the vehicle by whole segments, rackdyn.rom.track.flexible). None on the
         lumped track.
@@ -811,8 +809,7 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
     return results
 
 
-_TRACK_STATE = ("q", "v", "plastic", "_forces", "_d", "_lateral", "_rail_stiffness",
-                "_rail_stiffness_previous")
+_TRACK_STATE = ("q", "v", "plastic", "_forces", "_d", "_lateral")
 """The flexible kernel's attributes a :class:`RunState` carries (its ``track`` keys without
 the underscore)."""
 
