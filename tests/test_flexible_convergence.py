@@ -51,13 +51,23 @@ def test_halving_the_time_step_converges_at_second_order():
     """The default step 6e-5 s against 3e-5 and 1.5e-5 s, nothing else changed (2 s at
     30 km/h, 100 permille). Zhai's scheme is second order (Zhai 1996): each halving divides
     the change of the histories by about 4 (measured 4.9 for the mesh force and the pinion's
-    angular acceleration); the RMS values move by 1.9e-5 at most from 6e-5 to 3e-5 s."""
+    angular acceleration); the RMS values move by 1.9e-5 at most from 6e-5 to 3e-5 s, the
+    lateral wheel force's (first order) by 1.3e-4."""
     assert CASE.track.model == "flexible" and CASE.operation.time_step == 6e-5
     h = {dt: _histories(CASE, dt) for dt in (6e-5, 3e-5, 1.5e-5)}
     assert all(x.sizes["time"] == h[6e-5].sizes["time"] for x in h.values())
     rms = {dt: _rms(x) for dt, x in h.items()}
     change = np.abs(rms[6e-5] / rms[3e-5] - 1.0)
-    assert change.max() < 9.5e-5, dict(zip(map(str, COLUMNS), change, strict=True))  # 1.9e-5
+    lateral = COLUMNS.index(("wheel_lateral_force", {"wheelset": 1, "side": "left"}))
+    others = np.delete(change, lateral)
+    assert others.max() < 9.5e-5, dict(zip(map(str, COLUMNS), change, strict=True))  # 1.9e-5
+    # the lateral wheel force converges at first order: the rail's share of the lateral creep
+    # force takes the saturation tangent and the load at the step's start
+    # (rackdyn.rom.dynamics.compiled_flexible.rail_creep_share); measured 1.28e-4, then
+    # 6.4e-5 from 3e-5 to 1.5e-5 s (a ratio of 2.0)
+    assert change[lateral] < 6.4e-4
+    finer = abs(rms[3e-5][lateral] / rms[1.5e-5][lateral] - 1.0)
+    assert 1.5 < change[lateral] / finer < 3.0
     for col, own in ((COLUMNS[0], 0.0084), (COLUMNS[2], 0.013)):  # mesh force 1, pinion 1
         x = {dt: _channel(h[dt], col) for dt in h}
         d1 = np.abs(x[6e-5] - x[3e-5]).max()
