@@ -119,6 +119,37 @@ def test_batch_rows_are_independent_and_identical():
     assert not np.allclose(two[1, lay.A], one[0, lay.A])
 
 
+def test_copies_of_a_kernel_are_the_stacked_kernel_row_for_row():
+    """``BatchKernel.copies`` (the statics' Jacobian rows) against the kernel of the same
+    system stacked ``count`` times, which it replaces: the same forces, outputs and offsets
+    bit for bit on rows of different states."""
+    lay = SYS.layout
+    rng = np.random.default_rng(7)
+    block = np.zeros((5, lay.size))
+    block[:, : 2 * SYS.n] = 1e-5 * rng.standard_normal((5, 2 * SYS.n))
+    block[:, lay.X.start + SYS.dof("rail_1_left.z")] = 5e-5
+    off = np.broadcast_to(SYS.smooth_offset(), (5, lay.nq))
+    stacked = BatchKernel([SYS] * 5, K_CONST)
+    copies = BatchKernel([SYS], K_CONST).copies(5)
+    assert copies.batch == 5 and len(copies.systems) == 5
+    a, b = block.copy(), block.copy()
+    stacked.evaluate(a, off)
+    copies.evaluate(b, off)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a[0, lay.A], a[1, lay.A])  # the rows differ
+    n_out = stacked.output_matrix.shape[-1]
+    out_a, out_b = np.empty((5, n_out)), np.empty((5, n_out))
+    stacked.outputs(a, out_a)
+    copies.outputs(b, out_b)
+    assert np.array_equal(out_a, out_b)
+    e = rng.standard_normal((5, stacked.excitation_matrix.shape[1]))
+    assert np.array_equal(stacked.offsets(e), copies.offsets(e))
+    with pytest.raises(ValueError, match="one row"):
+        stacked.copies(2)
+    with pytest.raises(ValueError, match="count"):
+        BatchKernel([SYS], K_CONST).copies(0)
+
+
 def test_kernel_rejects_a_wrong_state_shape():
     k = BatchKernel([SYS], K_CONST)
     with pytest.raises(ValueError, match="state has shape"):

@@ -235,7 +235,7 @@ def _newton(system: CoupledSystem, stiffness, offset, start_open: bool,
     where = _unknown_map(system)
     m = where.size
     single = BatchKernel([system], stiffness)
-    kernel = BatchKernel([system] * (2 * m + 1), single.stiffness)
+    kernel = single.copies(2 * m + 1)  # the Jacobian's rows: the same system
     state = (_initial_state(system, single.stiffness, off, start_open) if start is None
              else np.array(start, float))
     tol = _TOL_RELATIVE * system.contact.reference_load

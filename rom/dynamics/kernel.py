@@ -169,6 +169,45 @@ class BatchKernel:
         self.side = np.ascontiguousarray(WHEEL_SIDE)
         self._vehicle = None
 
+    def copies(self, count: int) -> BatchKernel:
+        """A kernel of ``count`` rows, each this one-row kernel's system: its compiled
+        arguments (the compressed columns' values and the per-row parameters) repeated, the
+        dense matrices it was built from shared as read-only views (``numpy.broadcast_to``).
+
+        The same arrays as ``BatchKernel([system] * count, stiffness)`` has, row for row,
+        without stacking ``count`` copies of the dense matrices and compressing the stack
+        again: that took 20-60 ms per Newton solve of the statics (2 m + 1 rows of the
+        Jacobian's central differences, rackdyn.rom.dynamics.equilibrium), 0.4 s of a
+        command on the flexible track, whose statics solve seven times (profiled,
+        docs/performance.md). tests/test_system.py holds it to the stacked kernel."""
+        if self.batch != 1:
+            raise ValueError(f"copies of a kernel of {self.batch} rows; allowed: a kernel of "
+                             "one row")
+        count = int(count)
+        if count < 1:
+            raise ValueError(f"count={count!r} is not allowed; allowed: integers >= 1")
+        new = object.__new__(BatchKernel)
+        new.__dict__.update(self.__dict__)
+        new.systems = self.systems * count
+        new.batch = count
+
+        def rows(a):  # a (1, ...) C-contiguous array -> (count, ...), C-contiguous
+            return np.repeat(a, count, axis=0)
+
+        for name in ("kinematics", "force_matrix", "output_matrix", "excitation_matrix"):
+            view = getattr(self, name)
+            new.__dict__[name] = np.broadcast_to(view, (count, *view.shape[1:]))
+        for name in ("constant_force", "output_offset", "constant_offset", "wheel_parameters",
+                     "mesh_damping", "backlash", "motion"):
+            new.__dict__[name] = rows(getattr(self, name))
+        new.ex = (self.ex[0], self.ex[1], rows(self.ex[2]))
+        new.ch = (self.ch[0], self.ch[1], rows(self.ch[2]))
+        new.fz = (self.fz[0], self.fz[1], rows(self.fz[2]))
+        new.fl = (self.fl[0], self.fl[1], rows(self.fl[2]))
+        new.out = (self.out[0], self.out[1], rows(self.out[2]))
+        new._vehicle = None
+        return new
+
     def vehicle(self):
         """The vehicle's linear part for the compiled loops
         (rackdyn.rom.dynamics.compiled.Vehicle)."""
