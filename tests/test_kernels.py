@@ -125,3 +125,53 @@ def test_rackdyn_compile_command_prints_each_workload_and_exits_0():
         assert f"  {name}: " in proc.stdout
     assert "kernels compiled or loaded in" in proc.stdout
     assert proc.stderr == ""
+
+
+def test_package_folders_are_the_installed_modules_folders():
+    import rackdyn.rom.dynamics.simulate
+
+    import rackdyn.app.cli
+    from rackdyn.app.kernels import package_folders
+
+    folders = [os.path.realpath(f) for f in package_folders()]
+    for module in (rackdyn.app.cli, rackdyn.rom.dynamics.simulate):
+        path = os.path.realpath(module.__file__)
+        assert any(path.startswith(f + os.sep) for f in folders), (path, folders)
+
+
+def test_compile_bytecode_writes_what_an_import_without_bytecode_writing_reads(tmp_path):
+    """``rackdyn compile``'s bytecode: a module of a folder it compiled is then imported
+    from its ``.pyc`` by a process that writes no bytecode (``PYTHONDONTWRITEBYTECODE``),
+    without compiling the source; an edited module is compiled from source again."""
+    import importlib.util
+
+    from rackdyn.app.kernels import compile_bytecode
+
+    pkg = tmp_path / "probe_pkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "sub" / "__init__.py").write_text("")
+    (pkg / "sub" / "mod.py").write_text("VALUE = 1\n")
+    assert compile_bytecode([str(pkg)]) == []
+    cached = importlib.util.cache_from_source(str(pkg / "sub" / "mod.py"))
+    assert os.path.isfile(cached)
+    code = ("import importlib._bootstrap_external as be, json, sys\n"
+            "seen = []\n"
+            "orig = be.SourceLoader.source_to_code\n"
+            "def spy(self, data, path, *a, **k):\n"
+            "    seen.append(path)\n"
+            "    return orig(self, data, path, *a, **k)\n"
+            "be.SourceLoader.source_to_code = spy\n"
+            "import probe_pkg.sub.mod as m\n"
+            "print(json.dumps([m.VALUE, [p for p in seen if 'probe_pkg' in p]]))\n")
+    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1", "PYTHONPATH": str(tmp_path)}
+
+    def probe():
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              env=env, check=True)
+        return json.loads(proc.stdout)
+
+    assert probe() == [1, []]  # from the bytecode
+    (pkg / "sub" / "mod.py").write_text("VALUE = 22\n")  # another size: the .pyc is stale
+    value, compiled = probe()
+    assert value == 22 and compiled == [str(pkg / "sub" / "mod.py")]

@@ -432,9 +432,12 @@ def cmd_life(args) -> int:
 
 
 def cmd_compile(args) -> int:
-    from .kernels import cached_kernels, compile_kernels
+    from .kernels import cached_kernels, compile_bytecode, compile_kernels
 
     t0 = time.perf_counter()
+    for folder in compile_bytecode():  # the modules' bytecode, where it is not written
+        print(f"  bytecode not written in {folder} (not writable): imports compile it",
+              file=sys.stderr)
     done = compile_kernels(lambda text: print(f"compiling {text} ...", flush=True))
     for name, seconds in done:
         print(f"  {name}: {seconds:.1f} s")
@@ -597,8 +600,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_life)
 
-    p = sub.add_parser("compile", help="compile the numba kernels ahead of the first run "
-                       "(once per installation, and after an upgrade of numba)")
+    p = sub.add_parser("compile", help="compile the numba kernels and the modules' bytecode "
+                       "ahead of the first run (once per installation, and after an upgrade "
+                       "of numba)")
     p.set_defaults(func=cmd_compile)
 
     p = sub.add_parser("mesh", help="build an all-hexahedral mesh of the pinion or the rack")

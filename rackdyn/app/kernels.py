@@ -25,7 +25,8 @@ import importlib
 import time
 from collections.abc import Callable
 
-__all__ = ["WORKLOADS", "cache_misses", "cached_kernels", "compile_kernels"]
+__all__ = ["WORKLOADS", "cache_misses", "cached_kernels", "compile_bytecode",
+           "compile_kernels", "package_folders"]
 
 
 def _simulations(model: str) -> Callable[[], None]:
@@ -85,6 +86,45 @@ def compile_kernels(progress: Callable[[str], None] | None = None) -> list[tuple
         run()
         out.append((name, time.perf_counter() - t0))
     return out
+
+
+#: The package and the folders pyproject.toml's ``package-dir`` maps into it.
+PACKAGES = ("rackdyn", "rackdyn.meshes", "rackdyn.fem", "rackdyn.rom", "rackdyn.validation")
+
+
+def package_folders() -> list[str]:
+    """The installation's folders of :data:`PACKAGES` (an editable install: the checkout's
+    ``rackdyn/``, ``meshes/``, ``fem/``, ``rom/``, ``validation/``), found without importing
+    the subpackages."""
+    import importlib.util
+
+    out: list[str] = []
+    for name in PACKAGES:
+        spec = importlib.util.find_spec(name)
+        for folder in (spec.submodule_search_locations or ()) if spec else ():
+            if folder not in out:
+                out.append(folder)
+    return out
+
+
+def compile_bytecode(folders=None) -> list[str]:
+    """Write the bytecode (``__pycache__/*.pyc``) of every module of ``folders`` (default
+    :func:`package_folders`) that has none or an outdated one; returns the folders where it
+    could not be written (read-only).
+
+    A wheel install has its bytecode from pip. An editable install gets it from the first
+    import, unless bytecode is not written (``PYTHONDONTWRITEBYTECODE``, ``python -B``):
+    then every command compiled the package's ~70 modules it imports from source, 0.2 s of
+    ``rackdyn simulate --duration 0.1`` (profiled, docs/performance.md). Python reads a
+    ``.pyc`` whatever that setting, and checks it against the source's time stamp and size
+    (a module edited since is compiled from source again)."""
+    import compileall
+
+    failed = []
+    for folder in package_folders() if folders is None else folders:
+        if not compileall.compile_dir(folder, quiet=2, workers=1):
+            failed.append(str(folder))
+    return failed
 
 
 #: The modules that define cached kernels.
