@@ -372,3 +372,42 @@ def test_elastic_supports_in_the_mesh_stiffness_are_refused_on_the_flexible_trac
     with pytest.raises(ValueError, match=r"vertical_stiffness_MN_per_m = 500.*allowed: inf"):
         flexible_parameters(case)
     flexible_parameters(default_case())  # rigid supports (inf): accepted
+
+
+def test_stored_window_is_the_built_one_and_a_changed_input_misses(tmp_path, monkeypatch):
+    """rackdyn.rom.track.flexible.stored_flexible_track: the result cache's window is the
+    assembled one bit for bit (matrices, masses, names, highest frequency); a second call
+    loads it without assembling; another parameter or window length assembles anew."""
+    import rackdyn.rom.track.flexible as flexible
+
+    monkeypatch.setenv("RACKDYN_CACHE_DIR", str(tmp_path))
+    built = []
+    build = flexible.build_flexible_track
+
+    def counting(params, n_blocks):
+        built.append((params, n_blocks))
+        return build(params, n_blocks)
+
+    monkeypatch.setattr(flexible, "build_flexible_track", counting)
+    ref = build(P, 3)
+    first = flexible.stored_flexible_track(P, 3)
+    second = flexible.stored_flexible_track(P, 3)
+    assert len(built) == 1  # stored by the first call, loaded by the second
+    for got in (first, second):
+        assert (got.n_blocks, got.block_size, got.n_dof) == (ref.n_blocks, ref.block_size,
+                                                            ref.n_dof)
+        assert np.array_equal(got.mass, ref.mass) and got.dof_names == ref.dof_names
+        for name in ("stiffness", "damping"):
+            a, b = getattr(got, name), getattr(ref, name)
+            for arr in ("data", "indices", "indptr"):
+                assert np.array_equal(getattr(a, arr), getattr(b, arr)), (name, arr)
+                assert getattr(a, arr).dtype == getattr(b, arr).dtype
+        assert got.highest_frequency() == ref.highest_frequency()
+    stiffer = replace(P, pad_k=2.0 * P.pad_k)
+    other = flexible.stored_flexible_track(stiffer, 3)
+    assert len(built) == 2 and built[-1][0] == stiffer  # another pad stiffness: assembled
+    assert abs(other.stiffness - ref.stiffness).max() == pytest.approx(P.pad_k)  # its pads
+    flexible.stored_flexible_track(P, 4)
+    assert len(built) == 3  # another window length: assembled
+    flexible.stored_flexible_track(P, 3)
+    assert len(built) == 3

@@ -47,8 +47,8 @@ from rackdyn.rom.dynamics.integrator import StabilityLimit, zhai_critical_omega
 from rackdyn.rom.dynamics.system import N_WHEELS, BatchKernel, CoupledSystem, _sparse_columns
 from rackdyn.rom.track.flexible import (
     FlexibleTrack,
-    build_flexible_track,
     flexible_parameters,
+    stored_flexible_track,
     window_blocks,
 )
 from rackdyn.rom.track.lumped import SIDES
@@ -128,9 +128,10 @@ def _frozen_columns(system: CoupledSystem) -> np.ndarray:
 
 @functools.lru_cache(maxsize=4)
 def _track(params, n_blocks: int) -> FlexibleTrack:
-    """The assembled window (1.2 s of Python assembly), shared by the points of a batch or a
-    sweep: it depends only on the case's track parameters and the window length."""
-    return build_flexible_track(params, n_blocks)
+    """The assembled window, shared by the points of a batch or a sweep: it depends only on
+    the case's track parameters and the window length (kept in the result cache too,
+    rackdyn.rom.track.flexible.stored_flexible_track)."""
+    return stored_flexible_track(params, n_blocks)
 
 
 def couple_flexible(system: CoupledSystem) -> FlexibleCoupling:

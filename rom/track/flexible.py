@@ -134,6 +134,7 @@ __all__ = [
     "FlexibleTrackParameters",
     "RAIL_COMPONENTS",
     "build_flexible_track",
+    "stored_flexible_track",
     "flexible_parameters",
     "hermite",
     "hermite_curvature",
@@ -938,6 +939,61 @@ def build_flexible_track(params: FlexibleTrackParameters, n_blocks: int) -> Flex
     # the last rail node of the window has no element ahead: it stays as it is (free end)
     k, c = asm.build(n)
     return replace(trk, mass=asm.mass, stiffness=k, damping=c, dof_names=_names(trk))
+
+
+_STORED_MATRICES = ("stiffness", "damping")
+
+
+def _stored_track_key(params: FlexibleTrackParameters, n_blocks: int) -> str:
+    """The result cache's key of a window: its parameters, its length, the source of this
+    module (the assembly and :meth:`FlexibleTrack.highest_frequency`) and the versions of
+    NumPy and SciPy (the sparse conversion that sums the triplets, ARPACK)."""
+    import scipy
+    from rackdyn.meshes.provenance import code_version, stable_hash
+
+    return stable_hash({"what": "flexible track window", "params": params,
+                        "n_blocks": int(n_blocks), "code": code_version(files=(__file__,)),
+                        "numpy": np.__version__, "scipy": scipy.__version__})
+
+
+def stored_flexible_track(params: FlexibleTrackParameters, n_blocks: int) -> FlexibleTrack:
+    """:func:`build_flexible_track` with its :meth:`~FlexibleTrack.highest_frequency`, kept in
+    the result cache (rackdyn.fem.fe_cache: ``$RACKDYN_CACHE_DIR``, else ~/.cache/rackdyn).
+
+    The window of the default case (40 segments, 3160 DOFs) took 75 ms to assemble (Python
+    loops over its elements) and 25 ms for ARPACK's highest frequency in every run on the
+    flexible track, a tenth of the command's fixed cost; loading the stored matrices (their
+    CSR arrays and the mass vector, 0.4 MB) takes about 3 ms. The key
+    (:func:`_stored_track_key`) holds every parameter, the window length, this module's source
+    and NumPy's and SciPy's versions, so that any change computes the window again; the arrays
+    are the built ones, so a loaded window is the built one bit for bit
+    (tests/test_flexible_track.py)."""
+    from rackdyn.fem import fe_cache
+
+    key = _stored_track_key(params, n_blocks)
+    hit = fe_cache.load(key)
+    names = ("mass", "omega_max", *(f"{m}_{a}" for m in _STORED_MATRICES
+                                     for a in ("data", "indices", "indptr")))
+    if hit is not None and set(hit) == set(names):
+        n = int(hit["mass"].size)
+        mats = {m: sp.csr_matrix((hit[f"{m}_data"], hit[f"{m}_indices"], hit[f"{m}_indptr"]),
+                                 shape=(n, n)) for m in _STORED_MATRICES}
+        trk = FlexibleTrack(params, int(n_blocks), n // int(n_blocks), n, hit["mass"],
+                            mats["stiffness"], mats["damping"], ())
+        trk = replace(trk, dof_names=_names(trk))
+        trk.__dict__["_omega_max"] = float(hit["omega_max"])  # the cached_property's value
+        return trk
+    trk = build_flexible_track(params, n_blocks)
+    arrays = {"mass": trk.mass, "omega_max": np.array(trk.highest_frequency())}
+    for m in _STORED_MATRICES:
+        mat = getattr(trk, m)
+        arrays.update({f"{m}_data": mat.data, f"{m}_indices": mat.indices,
+                       f"{m}_indptr": mat.indptr})
+    try:
+        fe_cache.store(key, arrays)
+    except OSError:  # a read-only or full cache costs only the next run
+        pass
+    return trk
 
 
 def _names(trk: FlexibleTrack) -> tuple[str, ...]:
