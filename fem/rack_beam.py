@@ -29,8 +29,8 @@ point ``(x_c, e)`` (e: height above the centroidal axis) is the generalised load
 ``(N, V, M) = (-cos a, -sin a, e cos a) F`` on the section at ``x_c``; the work-conjugate
 displacement is the contact point's displacement along ``-n``. The compliance between two
 contacts is ``c_ij = g_i^T F g_j`` with F the nodal flexibility (dense inverse of the
-constrained stiffness) and ``g`` the loads interpolated to the two nodes of the element
-holding the contact.
+constrained stiffness, solved for the columns the contacts touch) and ``g`` the loads
+interpolated to the two nodes of the element holding the contact.
 
 Other sections: :func:`build_section_beam` takes any section symmetric about its horizontal
 centroidal axis by its area, second moment, shear coefficient and height (the ladder rack's
@@ -58,25 +58,56 @@ def shear_coefficient(poisson_ratio: float) -> float:
     return 10.0 * (1.0 + poisson_ratio) / (12.0 + 11.0 * poisson_ratio)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class RackBeam:
     """Nodal flexibility of the supported rack bar.
 
     Attributes
     ----------
     nodes : (n,) m -- node positions along the bar
-    flexibility : (3n, 3n) m/N, rad/(N m) -- inverse of the constrained stiffness (dofs per
-        node: u, w, theta; constrained dofs have zero rows/columns)
+    factor : (6, n_free) -- the upper banded Cholesky factor of the constrained stiffness on
+        its free dofs (LAPACK ``pbtrf``, ``scipy.linalg.cholesky_banded``; dofs per node: u,
+        w, theta)
+    free : (3n,) bool -- the dofs not held by a rigid point support
     height : m -- bar height h (below the rack root line)
     axis_y : m -- track-frame height of the centroidal axis
     length : m -- segment length
+
+    The flexibility (the inverse of the constrained stiffness) is solved for the columns a
+    use needs (:meth:`flexibility_block`): the contacts of a bay's positions touch 84 of the
+    default bar's 1470 dofs, and the whole inverse (:attr:`flexibility`, 17 MB) took 0.1 s of
+    every analytical curve. LAPACK's banded solve (``pbtrs``) solves each right-hand side on
+    its own, so a column is the whole inverse's column bit for bit
+    (tests/test_rack_beam.py).
     """
 
     nodes: np.ndarray
-    flexibility: np.ndarray
+    factor: np.ndarray
+    free: np.ndarray
     height: float
     axis_y: float
     length: float
+
+    def flexibility_block(self, dofs) -> np.ndarray:
+        """F[dofs][:, dofs] (m/N, rad/(N m)) of the flexibility for the global dofs ``dofs``
+        (k,): columns solved from the factor, zero rows and columns at held dofs."""
+        from scipy.linalg import cho_solve_banded
+
+        dofs = np.asarray(dofs, dtype=np.int64)
+        where = np.cumsum(self.free) - 1  # global dof -> free dof
+        cols = np.nonzero(self.free[dofs])[0]
+        rhs = np.zeros((self.factor.shape[1], cols.size))
+        rhs[where[dofs[cols]], np.arange(cols.size)] = 1.0
+        solved = cho_solve_banded((self.factor, False), rhs, check_finite=False)
+        out = np.zeros((dofs.size, dofs.size))
+        out[np.ix_(cols, cols)] = solved[where[dofs[cols]]]
+        return out
+
+    @property
+    def flexibility(self) -> np.ndarray:
+        """(3n, 3n) m/N, rad/(N m) -- the whole inverse of the constrained stiffness
+        (constrained dofs have zero rows/columns)."""
+        return self.flexibility_block(np.arange(self.free.size))
 
     def load_vectors(self, x, y, pressure_angle):
         """Interpolated generalised loads of unit contact forces at points ``(x, y)`` (m).
@@ -107,9 +138,11 @@ class RackBeam:
         ``-n`` per unit force at contact j.
         """
         idx, wt = self.load_vectors(x, y, pressure_angle)
-        F = self.flexibility
+        dofs, at = np.unique(idx, return_inverse=True)  # the dofs the contacts touch
+        at = at.reshape(idx.shape)
+        F = self.flexibility_block(dofs)
         # (..., k, 6) x (..., k, 6) -> (..., k, k)
-        sub = F[idx[..., :, None, :, None], idx[..., None, :, None, :]]
+        sub = F[at[..., :, None, :, None], at[..., None, :, None, :]]
         return np.einsum("...ia,...ijab,...jb->...ij", wt, sub, wt)
 
 
@@ -231,12 +264,10 @@ def build_section_beam(length, section: BeamSection, axis_y, support_positions, 
     try:
         import scipy.linalg  # here: importing the module needs no scipy.linalg
 
-        Ff = scipy.linalg.solveh_banded(banded, np.eye(nf), check_finite=False)
+        factor = scipy.linalg.cholesky_banded(banded, lower=False, check_finite=False)
     except np.linalg.LinAlgError:
         raise ValueError(
             "the rack bar is not held: the supports leave a rigid-body motion free "
             "(at least two supports, or one with both stiffnesses, are needed)"
         ) from None
-    F = np.zeros((ndof, ndof))
-    F[np.ix_(free, free)] = Ff
-    return RackBeam(nodes, F, height, axis_y, length)
+    return RackBeam(nodes, factor, free, height, axis_y, length)

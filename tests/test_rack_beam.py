@@ -99,3 +99,23 @@ def test_cowper_shear_coefficient_of_a_rectangle():
     assert shear_coefficient(0.0) == pytest.approx(5 / 6, rel=1e-15)
     assert shear_coefficient(0.3) == pytest.approx(0.850, abs=5e-4)  # 0.84967
     assert shear_coefficient(0.5) == pytest.approx(6 / 7, rel=1e-15)
+
+
+def test_flexibility_columns_are_the_whole_inverse_bit_for_bit():
+    """The columns a compliance needs (RackBeam.flexibility_block) are those of the whole
+    inverse, bit for bit (LAPACK's banded solve takes each right-hand side on its own), with
+    zero rows and columns at the dofs a point support holds; the whole inverse times the
+    bar's stiffness is the identity on the free dofs (the factor's own product U^T U)."""
+    beam = build_rack_beam(1.2, H, B, -0.06, [0.0, 0.6, 1.2], 0.0, E, NU)  # pins: held dofs
+    whole = beam.flexibility
+    held = np.nonzero(~beam.free)[0]
+    assert held.size > 0 and not whole[held].any() and not whole[:, held].any()
+    rng = np.random.default_rng(3)
+    dofs = np.concatenate([rng.choice(beam.free.size, 40, replace=False), held[:2]])
+    assert np.array_equal(beam.flexibility_block(dofs), whole[np.ix_(dofs, dofs)])
+    u = beam.factor  # upper banded: row bw - d holds diagonal d
+    bw, nf = u.shape[0] - 1, u.shape[1]
+    dense_u = sum(np.diag(u[bw - d, d:], d) for d in range(bw + 1))
+    stiffness = dense_u.T @ dense_u
+    product = whole[np.ix_(beam.free, beam.free)] @ stiffness
+    assert np.abs(product - np.eye(nf)).max() < 1e-10  # measured 1.9e-11 (condition 2e7)
