@@ -119,7 +119,8 @@ def output_channels(case) -> int:
     from rackdyn.rom.dynamics.system import build_system
 
     op = case.operation
-    return channels_of(case, len(build_system(case, op.grade, op.speed, 1e9).output_names))
+    system = build_system(case, op.grade, op.speed, 1e9, solve_lift=False)  # a count only
+    return channels_of(case, len(system.output_names))
 
 
 def variable_channels(case, variables=None) -> int:
@@ -132,7 +133,7 @@ def variable_channels(case, variables=None) -> int:
     from rackdyn.rom.dynamics.system import build_system
 
     op = case.operation
-    chans = tuple(build_system(case, op.grade, op.speed, 1e9).output_channels)
+    chans = tuple(build_system(case, op.grade, op.speed, 1e9, solve_lift=False).output_channels)
     if case.track.model == "flexible":
         from rackdyn.rom.dynamics.flexible_coupling import track_output_channels
         from rackdyn.rom.vehicle.bodies import build_vehicle

@@ -391,7 +391,9 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
     for g in sorted(set(grades)):  # a stop beyond what adhesion and the rack allow
         check_stop(case, g)
     n_lam = int(getattr(k_fast, "count", 1))  # one mesh per lamella: LamellaStiffness
-    systems = [build_system(case, g, v, k0, lamellae=n_lam, curve=curve)
+    # the flexible track solves its own reference lift below: no lumped statics for it
+    systems = [build_system(case, g, v, k0, lamellae=n_lam, curve=curve,
+                            solve_lift=case.track.model != "flexible")
                for g, v in zip(grades, speeds, strict=True)]
     if channels is not None:
         systems = _select_channels(systems, channels)

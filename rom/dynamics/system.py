@@ -260,7 +260,8 @@ def _check_speed_grade(grade: float, speed: float) -> None:
 
 def build_system(case: Case, grade: float, speed: float, mesh_k0: float,
                  lamellae: int = 1, *, backlash: float | None = None,
-                 lift=None, curve: TrackCurve | None = None) -> CoupledSystem:
+                 lift=None, curve: TrackCurve | None = None,
+                 solve_lift: bool = True) -> CoupledSystem:
     """Assemble the coupled system of a case at one operating point.
 
     The case's ``[braking]`` mode and event set the travel direction, the reference motion
@@ -290,6 +291,11 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float,
         dz_ref [m] (CoupledSystem.reference_lift); default: solved on the lumped track
         (rackdyn.rom.dynamics.equilibrium.reference_lift, cached per case; the flexible
         track's run replaces it with its own, rackdyn.rom.dynamics.simulate).
+    solve_lift : bool, default True
+        False: without ``lift``, dz_ref = 0 instead of the lumped track's statics, for a system
+        whose lift is replaced before it is used (the flexible track's run, which solves its
+        own) or whose lift is not read (a count of its output channels): the lumped statics
+        cost a Newton solve and the lumped system's assembly, 30 ms of such a command.
     curve : rackdyn.rom.dynamics.curve.TrackCurve, optional
         A constant-radius curve with cant (curvature [1/m], cant [rad]) in the track-following
         frame: its constant forces join F_0 and its creepage and rack-offset terms the
@@ -373,7 +379,7 @@ def build_system(case: Case, grade: float, speed: float, mesh_k0: float,
     from rackdyn.rom.dynamics.equilibrium import with_reference_lift
 
     if lift is None:
-        lift = _lumped_reference_lift(case) if n_p else np.zeros(0)
+        lift = _lumped_reference_lift(case) if n_p and solve_lift else np.zeros(n_p)
     return with_reference_lift(system, lift)
 
 
