@@ -57,6 +57,25 @@ def test_import_rackdyn_loads_no_heavy_library():
     assert _loaded(got, NOT_ON_IMPORT) == []
 
 
+#: Never imported by the command line's module and its parser (what every command, its
+#: ``--help`` and a refused option load before any work): the numerical libraries come with
+#: the work that needs them (numba's import alone is about 0.3 s).
+NOT_IN_COMMAND_LINE = ("scipy", "numba", "llvmlite", "pyarrow", "pandas", "xarray",
+                       "matplotlib", "tqdm", "skfem", "gmsh", "meshio",
+                       "rackdyn.rom.dynamics.simulate", "rackdyn.rom.track.flexible")
+
+
+def test_command_line_module_and_its_parser_load_no_numerical_library():
+    got = _modules("import contextlib, io, json, sys\n"
+                   "from rackdyn.app.cli import main\n"
+                   "with contextlib.redirect_stdout(io.StringIO()), "
+                   "contextlib.suppress(SystemExit):\n"
+                   "    main(['simulate', '--help'])\n"
+                   "print(json.dumps(sorted(sys.modules)))")
+    assert "rackdyn.app.cli" in got and "argparse" in got  # the probe parsed
+    assert _loaded(got, NOT_IN_COMMAND_LINE) == []
+
+
 @pytest.mark.slow
 def test_simulate_command_loads_only_what_the_lumped_run_uses(tmp_path):
     """The whole command (case, analytical stiffness and its fit, statics, stability check,
