@@ -257,8 +257,11 @@ class BatchKernel:
                 f"state has shape {state.shape}; allowed: float ({self.batch}, "
                 f"{self.layout.size})"
             )
-        return np.ascontiguousarray(np.broadcast_to(offset, (self.batch, self.layout.nq)),
-                                    dtype=float)
+        # a writable copy: a broadcast view of one row of the batch's shape is read-only,
+        # another type for numba, and a second specialisation of the kernel to load (6 ms
+        # of each command) besides the one of a batch of several rows
+        return np.array(np.broadcast_to(offset, (self.batch, self.layout.nq)), dtype=float,
+                        order="C")
 
     def evaluate(self, state: np.ndarray, offset: np.ndarray) -> None:
         """Fill the forces, q'' and F_c' of ``state`` (batch, size) in place.
