@@ -28,7 +28,12 @@ Figures:
   (``[track] model = "lumped"`` only): its own step, ``[operation] lumped_time_step_s``
   (1.6e-4 s, recording every step; held to the 1e-4 s loop by tests/test_lumped_step.py).
   An installation from before the lumped track had its own step runs it at the flexible
-  track's 6e-5 s: the figure a user of the lumped track sees, before and after.
+  track's 6e-5 s: the figure a user of the lumped track sees, before and after (a "before"
+  installation whose ``rackdyn case`` prints ``lumped_time_step_s`` reads the same files).
+
+The notes of the result file say whether the measured installation has its modules' bytecode
+(``rackdyn compile`` writes it; with ``PYTHONDONTWRITEBYTECODE`` set, imports do not, and an
+editable install then compiles its modules from source in every command).
 * ``flexible_wall_s_per_simulated_s`` / ``..._cpu_...``: the same on the flexible track at
   dt = 6e-5 s (bench_dynamics.FLEXIBLE_CASE_TOML). Target 0.05 s/s (20x real time).
 * ``..._peak_rss_40s_MiB``: the largest peak resident memory of the 40 s runs of each of
@@ -72,6 +77,25 @@ def before_text(text: str) -> str:
     """A case file for an installation from before the lumped track had its own step: one
     ``time_step_s`` for both models."""
     return text.replace("lumped_time_step_s", "time_step_s")
+
+
+def knows_lumped_step(cmd: list[str]) -> bool:
+    """Whether the installation of ``cmd`` has ``[operation] lumped_time_step_s`` (its
+    ``rackdyn case`` prints it): then the "before" executable reads the same case files."""
+    proc = subprocess.run(cmd + ["case"], capture_output=True, text=True, check=True)
+    return "lumped_time_step_s" in proc.stdout
+
+
+def bytecode_note() -> str:
+    """Whether the measured installation has its modules' bytecode (``rackdyn compile``
+    writes it; imports do not where ``PYTHONDONTWRITEBYTECODE`` is set, and every command
+    then compiles the package's modules from source, docs/performance.md)."""
+    import importlib.util
+
+    origin = importlib.util.find_spec("rackdyn.app.cli").origin
+    has = os.path.exists(importlib.util.cache_from_source(origin))
+    return (f"PYTHONDONTWRITEBYTECODE={os.environ.get('PYTHONDONTWRITEBYTECODE', '')!r}; "
+            f"bytecode of rackdyn.app.cli {'present' if has else 'absent'}")
 
 
 def run_once(args: list[str], cmd: list[str] | None = None,
@@ -149,8 +173,11 @@ def main(argv=None) -> None:
     from results import Recorder
 
     rec = Recorder("bench_command", notes=f"arguments: {vars(args)}; least of the runs; "
-                                          "CPU = user + system of the child")
+                                          "CPU = user + system of the child; "
+                                          f"{bytecode_note()}")
     cmds = [command()] + ([[args.before]] if args.before else [])
+    # a "before" executable that already has the lumped track's own step reads the same files
+    convert = bool(args.before) and not knows_lumped_step(cmds[-1])
     tags = [""] + (["before_"] if args.before else [])
     with tempfile.TemporaryDirectory() as tmp:
         only = set(args.only.split(",")) if args.only else None
@@ -161,7 +188,7 @@ def main(argv=None) -> None:
             for j in range(len(cmds)):  # the "before" executable: its own file format
                 path = os.path.join(tmp, f"{name}_{j}.toml")
                 with open(path, "w", encoding="utf-8") as fh:
-                    fh.write(text if j == 0 else before_text(text))
+                    fh.write(before_text(text) if j and convert else text)
                 cases[name].append(path)
         for case, key, label in ((cases["lumped"], "fixed", "lumped, dt = 1e-4 s"),
                                  (None, "fixed_default", "the default case")):
