@@ -6,10 +6,9 @@ twist as a rigid roll of the vehicle model."""
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import pytest
+from quiet_calls import quiet
 from rackdyn.meshes.case import default_case
 from rackdyn.rom.dynamics.alignment import AlignmentTerms, TrackAlignment, chord_offsets
 from rackdyn.rom.dynamics.curve import TrackCurve
@@ -27,15 +26,9 @@ RADIUS, CANT = 200.0, 0.03  # m, rad (32 mm on metre gauge)
 SPEED = 5.0  # m/s
 
 
-def _quiet(fn, *a, **k):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return fn(*a, **k)
-
-
 @pytest.fixture(scope="module")
 def steady():
-    return _quiet(simulate_batch, LUMPED, 1e9, 0.2, SPEED,
+    return quiet(simulate_batch, LUMPED, 1e9, 0.2, SPEED,
                   curve=TrackCurve(1.0 / RADIUS, CANT), duration=1.0, **KW)[0]
 
 
@@ -45,7 +38,7 @@ def test_constant_alignment_is_the_curve(steady):
     (measured 2e-14 relative on the flange forces)."""
     const = TrackAlignment(None, PiecewiseLinear(np.array([0.0]), np.array([1.0 / RADIUS])),
                            PiecewiseLinear(np.array([0.0]), np.array([CANT])))
-    same = _quiet(simulate_batch, LUMPED, 1e9, 0.2, SPEED, alignment=const, duration=1.0,
+    same = quiet(simulate_batch, LUMPED, 1e9, 0.2, SPEED, alignment=const, duration=1.0,
                   **KW)[0]
     for var in ("wheelset_yaw", "flange_force", "wheel_lateral_force", "wheel_vertical_force"):
         a, b = steady.histories[var].values, same.histories[var].values
@@ -60,7 +53,7 @@ def test_long_transition_ends_in_steady_curving(steady):
     settling)."""
     length = 40.0
     tr = TrackAlignment.transition(5.0, length, 1.0 / RADIUS, CANT)
-    run = _quiet(simulate_batch, LUMPED, 1e9, 0.2, SPEED, alignment=tr,
+    run = quiet(simulate_batch, LUMPED, 1e9, 0.2, SPEED, alignment=tr,
                  duration=(5.0 + length + 20.0) / SPEED, **KW)[0]
     h = run.histories
     s = h.reference_position.values
@@ -82,7 +75,7 @@ def test_unbalanced_force_along_the_transition():
     suspension's share is internal and cancels), is -M a_q with a_q = g I / b_c from the
     route's cant deficiency I = b_c v^2 kappa / g - u at every body's own point of the
     transition (rackdyn.rom.route.alignment)."""
-    prep = _quiet(prepare, LUMPED, 1e9, [0.2], [SPEED], duration=0.01, settling_time=0.0)
+    prep = quiet(prepare, LUMPED, 1e9, [0.2], [SPEED], duration=0.01, settling_time=0.0)
     tr = TrackAlignment.transition(0.0, 30.0, 1.0 / RADIUS, CANT)
     terms = AlignmentTerms(prep.systems[0], tr)
     s = np.linspace(-10.0, 40.0, 51)
@@ -143,8 +136,8 @@ def test_cant_twist_unloads_by_hand():
     tr = TrackAlignment(None, None, PiecewiseLinear(np.array([5.0, 5.0 + length]),
                                                     np.array([0.0, phi])))
     kw = dict(duration=(5.0 + length) / 2.0, **KW)
-    run = _quiet(simulate_batch, LUMPED, 1e9, 0.2, 2.0, alignment=tr, **kw)[0]
-    base = _quiet(simulate_batch, LUMPED, 1e9, 0.2, 2.0, **kw)[0]
+    run = quiet(simulate_batch, LUMPED, 1e9, 0.2, 2.0, alignment=tr, **kw)[0]
+    base = quiet(simulate_batch, LUMPED, 1e9, 0.2, 2.0, **kw)[0]
     s = run.histories.reference_position.values
     v = LUMPED.vehicle
     a, b_p, k = 0.5 * v.bogie_wheelbase, 0.5 * v.primary_spring_spacing, \
@@ -163,7 +156,7 @@ def test_sampled_forces_follow_the_exact_ones():
     """The loop's F_0 per step (:meth:`AlignmentTerms.step_forces`, evaluated every 1 cm of
     travel and linear between) against the force of every step, across a transition's and a
     vertical curve's ends at 0.3 mm per step (measured 1.2e-6 of the largest force)."""
-    prep = _quiet(prepare, LUMPED, 1e9, [0.2], [SPEED], duration=0.01, settling_time=0.0)
+    prep = quiet(prepare, LUMPED, 1e9, [0.2], [SPEED], duration=0.01, settling_time=0.0)
     knots = np.array([0.0, 20.0, 50.0, 80.0])
     al = TrackAlignment(PiecewiseLinear(knots, np.array([0.19, 0.19, 0.24, 0.24])),
                         PiecewiseLinear(knots, np.array([0.0, 0.0, 0.01, 0.01])),

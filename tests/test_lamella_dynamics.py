@@ -9,10 +9,10 @@ in the spectrum of the total mesh force.
 """
 
 import math
-import warnings
 
 import numpy as np
 import pytest
+from quiet_calls import quiet
 from rackdyn.fem.lamellae import lamella_curves
 from rackdyn.meshes.case import default_case, load_case
 from rackdyn.rom.analysis.spectra import amplitude_spectrum
@@ -30,20 +30,14 @@ ABT = (load_case("examples/abt_two_lamellae.toml").replace("track", model="lumpe
 STRUB = default_case().replace("track", model="lumped").replace("operation", lumped_time_step=1e-4)
 
 
-def _quiet(fn, *args, **kw):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return fn(*args, **kw)
-
-
 def _series(case):
-    curves = _quiet(lamella_curves, case, "analytical")
+    curves = quiet(lamella_curves, case, "analytical")
     return curves, lamella_series(curves, case)
 
 
 def _run(case, stiffness, duration=0.6, **kw):
     kw.setdefault("irregularity", False)
-    return _quiet(simulate, case, stiffness, grade=0.1, speed=V30, duration=duration,
+    return quiet(simulate, case, stiffness, grade=0.1, speed=V30, duration=duration,
                   progress=False, settling_time=0.2, **kw)
 
 
@@ -86,7 +80,7 @@ def test_lamella_forces_sum_to_the_grade_force(abt2):
 def test_one_lamella_is_the_single_mesh_bit_for_bit():
     """The Strub default as one lamella (LamellaStiffness of its series) runs the single mesh
     exactly: same histories, same bits."""
-    curves = _quiet(lamella_curves, STRUB, "analytical")
+    curves = quiet(lamella_curves, STRUB, "analytical")
     series = fit_curve(curves.total, STRUB)
     a = _run(STRUB, series, duration=0.2, irregularity=True)
     b = _run(STRUB, lamella_stiffness([series], STRUB), duration=0.2, irregularity=True)
@@ -144,7 +138,7 @@ def test_shaft_coupling_moves_the_load_share_as_the_stiffness_method_does():
     assert err < 0.04  # measured 9.5e-3 (the rigid discs' share is 0.11 away)
     # RMS over the run: measured 3.3e-3; with twice or half the coupling 0.011 and 0.016
     assert np.sqrt(np.mean((run_share - ref) ** 2)) < 0.008
-    rigid = _quiet(lamella_curves, ABT, "analytical").load_share[:, 0]
+    rigid = quiet(lamella_curves, ABT, "analytical").load_share[:, 0]
     assert np.ptp(curves.load_share[:, 0]) < 0.5 * np.ptp(rigid)  # measured 0.23
 
 

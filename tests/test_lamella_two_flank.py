@@ -5,10 +5,10 @@ mirror_lamellae), against the plain two-flank formula written out and the hand s
 climb braked harder than gravity decelerates it."""
 
 import math
-import warnings
 
 import numpy as np
 import pytest
+from quiet_calls import quiet
 from rackdyn.fem.lamellae import lamella_curves
 from rackdyn.meshes.case import default_case, load_case
 from rackdyn.meshes.rack_systems import lamella_offsets
@@ -28,14 +28,8 @@ ABT3 = ABT2.replace_sections({"rack": {"lamellae": 3, "lamella_thickness": (0.02
                               "gear": {"face_width": 0.06}})
 
 
-def _quiet(fn, *args, **kw):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return fn(*args, **kw)
-
-
 def _stiffness(case):
-    return lamella_stiffness(lamella_series(_quiet(lamella_curves, case, "analytical"), case),
+    return lamella_stiffness(lamella_series(quiet(lamella_curves, case, "analytical"), case),
                              case)
 
 
@@ -122,7 +116,7 @@ def test_braking_a_climb_harder_than_gravity_loads_every_discs_reverse_flank():
     case = ABT2.replace("braking", mode="climb", event="emergency_stop",
                         stop_set_by="deceleration", hold_time=0.5)
     k = _stiffness(case)
-    res = _quiet(simulate, case, k, 0.05, 25 / 3.6, progress=False, irregularity=False,
+    res = quiet(simulate, case, k, 0.05, 25 / 3.6, progress=False, irregularity=False,
                  output_every=1)
     h = res.to_dataframe()
     hand = drive_statics(case, 0.05, direction=1, acceleration=-1.5)

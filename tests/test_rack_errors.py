@@ -7,10 +7,10 @@ with zero tolerances, bit for bit.
 """
 
 import math
-import warnings
 
 import numpy as np
 import pytest
+from quiet_calls import quiet
 from rackdyn.fem.lamellae import lamella_curves
 from rackdyn.meshes.case import CaseError, default_case, load_case
 from rackdyn.rom.analysis.spectra import amplitude_spectrum
@@ -22,20 +22,14 @@ V30 = 30 / 3.6
 LUMPED = default_case().replace("track", model="lumped").replace("operation", lumped_time_step=1e-4)
 
 
-def _quiet(fn, *args, **kw):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return fn(*args, **kw)
-
-
 @pytest.fixture(scope="module")
 def series():
-    return fit_curve(_quiet(lamella_curves, LUMPED, "analytical").total, LUMPED)
+    return fit_curve(quiet(lamella_curves, LUMPED, "analytical").total, LUMPED)
 
 
 def _run(case, series, duration, **kw):
     kw.setdefault("irregularity", False)
-    return _quiet(simulate, case, series, grade=0.1, speed=V30, duration=duration,
+    return quiet(simulate, case, series, grade=0.1, speed=V30, duration=duration,
                   progress=False, settling_time=0.5, **kw)
 
 
@@ -247,7 +241,7 @@ def test_lateral_offset_narrows_the_contact(series):
            .replace("operation", lumped_time_step=1e-4)
            .replace_sections({"rack": {"lateral_tolerance": 2e-3,
                                        "lamella_thickness": (0.030, 0.020)}}))
-    k = lamella_stiffness(lamella_series(_quiet(curves_of, abt, "analytical"), abt), abt)
+    k = lamella_stiffness(lamella_series(quiet(curves_of, abt, "analytical"), abt), abt)
     h = _run(abt, k, 2.0).histories
     x = h["pinion_rack_position"].sel(pinion=1).values
     kl = k.effective(x)  # each disc loses the same width, its own share of it
