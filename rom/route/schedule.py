@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 from rackdyn.meshes.case import Case
 from rackdyn.meshes.route import BOUNDARY_TOLERANCE_M, Route, RouteError, Section
-from rackdyn.rom.vehicle.braking import equivalent_mass
+from rackdyn.rom.vehicle.braking import equivalent_mass, vehicle_mass
 from rackdyn.rom.vehicle.traction import grade_force, running_resistance
 
 __all__ = ["SpeedProfile", "ramp_rate", "speed_profile"]
@@ -72,7 +72,7 @@ def ramp_rate(case: Case, section: Section, start_speed: float) -> float:
     v1 = sched.speed
     if v1 == start_speed:
         return 0.0
-    m = case.vehicle.car_body_mass + 2 * case.vehicle.bogie_mass + 4 * case.vehicle.wheelset_mass
+    m = vehicle_mass(case)
     hold = grade_force(m, section.grade) + running_resistance(case, m, section.grade)
     m_eq = equivalent_mass(case)
     if v1 > start_speed:

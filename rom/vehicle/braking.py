@@ -75,6 +75,7 @@ __all__ = [
     "stopping_distance",
     "stopping_time",
     "travel_direction",
+    "vehicle_mass",
 ]
 
 
@@ -104,11 +105,17 @@ def _pinion_count(case: Case) -> int:
     return 0 if wheel_traction_share(case) == 1.0 else 2 * case.vehicle.pinions_per_bogie
 
 
+def vehicle_mass(case: Case) -> float:
+    """m = m_car + 2 m_bogie + 4 m_wheelset [kg]: the vehicle's rigid-body mass."""
+    v = case.vehicle
+    return v.car_body_mass + 2 * v.bogie_mass + 4 * v.wheelset_mass
+
+
 def equivalent_mass(case: Case) -> float:
     """m_eq = m + n_p J / r^2 + 4 J_w / R^2 [kg] (module docstring): the vehicle's mass with
     its pinion drives and wheelsets spinning along."""
     v = case.vehicle
-    m = v.car_body_mass + 2 * v.bogie_mass + 4 * v.wheelset_mass
+    m = vehicle_mass(case)
     r = pinion_rack_geometry(case).pitch_radius
     return (m + _pinion_count(case) * v.pinion_inertia / r**2
             + 4 * v.wheelset_pitch_inertia / v.wheel_radius**2)
@@ -136,8 +143,7 @@ def full_deceleration(case: Case, grade: float, kind: str | None = None) -> floa
         return getattr(b, f"{kind}_deceleration")
     force = getattr(b, f"{kind}_brake_force")
     key = f"[braking] {kind}_brake_force_kN = {force / 1e3:g}"
-    v = case.vehicle
-    m = v.car_body_mass + 2 * v.bogie_mass + 4 * v.wheelset_mass
+    m = vehicle_mass(case)
     d = travel_direction(case)
     grade_f = m * GRAVITY * math.sin(math.atan(grade))
     a = (force + d * grade_f + running_resistance(case, m, grade)) / equivalent_mass(case)

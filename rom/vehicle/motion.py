@@ -95,6 +95,7 @@ from rackdyn.rom.vehicle.braking import (
     stop_schedule,
     stop_speed_at,
     travel_direction,
+    vehicle_mass,
 )
 from rackdyn.rom.vehicle.traction import running_resistance
 
@@ -262,8 +263,7 @@ def speed_factors(v, v0, eps):
 def coast_acceleration(case: Case, grade: float) -> float:
     """a_x [m/s^2] of a coasting vehicle on the grade i [-] in the case's direction:
     -(m g sin(theta) + d W) / m_eq (module docstring)."""
-    v = case.vehicle
-    m = v.car_body_mass + 2 * v.bogie_mass + 4 * v.wheelset_mass
+    m = vehicle_mass(case)
     d = travel_direction(case)
     force = m * GRAVITY * math.sin(math.atan(grade)) + d * running_resistance(case, m, grade)
     return -force / equivalent_mass(case)
