@@ -218,17 +218,42 @@ def test_products_by_entries_equal_the_dense_products_and_the_row_form():
 
     veh = compiled.Vehicle(li, ch_ptr, ch_idx, ch_val[None], l_ptr, l_idx, l_val[None], f_ptr,
                            f_idx, f_val[None], f0[None], inv_mass)
-    by_rows, by_entries = row.copy(), row.copy()
+    by_rows = row.copy()
     compiled.row_channels(by_rows, off, veh, 0)
-    compiled.entry_channels(by_entries, off, li, compiled.entry_rows(ch_ptr), ch_idx, ch_val)
-    expected = dense_b @ row[:2 * n] + off
-    np.testing.assert_allclose(by_entries[qc0:qc0 + nq], expected, rtol=1e-13, atol=1e-13)
-    assert np.array_equal(by_entries, by_rows)
-
     compiled.row_accelerations(by_rows, veh, 0)
-    compiled.entry_accelerations(by_entries, li, compiled.entry_rows(l_ptr), l_idx, l_val,
-                                 compiled.entry_rows(f_ptr), f_idx, f_val, f0, inv_mass)
     head = np.concatenate([row[:v0], row[v0:v0 + n]])
-    expected = inv_mass * (f0 + dense_k @ head + dense_f @ row)
-    np.testing.assert_allclose(by_entries[a0:a0 + n], expected, rtol=1e-12, atol=1e-12)
-    assert np.array_equal(by_entries, by_rows)
+
+    def pattern_order(ptr):  # the entries in pattern order: (rows, identity)
+        return np.repeat(np.arange(ptr.size - 1), np.diff(ptr)), np.arange(ptr[-1])
+
+    for order in (pattern_order, compiled.entry_order):  # the time loop's: interleaved
+        by_entries = row.copy()
+        (ch_rows, ch_ord), (l_rows, l_ord), (f_rows, f_ord) = (order(p) for p in (ch_ptr, l_ptr,
+                                                                                 f_ptr))
+        compiled.entry_channels(by_entries, off, li, ch_rows, ch_idx[ch_ord], ch_val[ch_ord])
+        expected = dense_b @ row[:2 * n] + off
+        np.testing.assert_allclose(by_entries[qc0:qc0 + nq], expected, rtol=1e-13, atol=1e-13)
+        compiled.entry_accelerations(by_entries, li, l_rows, l_idx[l_ord], l_val[l_ord],
+                                     f_rows, f_idx[f_ord], f_val[f_ord], f0, inv_mass)
+        expected = inv_mass * (f0 + dense_k @ head + dense_f @ by_entries)
+        np.testing.assert_allclose(by_entries[a0:a0 + n], expected, rtol=1e-12, atol=1e-12)
+        assert np.array_equal(by_entries, by_rows)
+
+
+def test_entry_order_interleaves_rows_and_keeps_each_rows_order():
+    """compiled.entry_order on a pattern with empty rows: a permutation of the entries, each
+    entry with its own row, each row's entries in pattern order, and no two neighbours in
+    one row while other rows have entries left (the first entries of the rows in turn, then
+    the second ones, ...)."""
+    from rackdyn.rom.dynamics import compiled
+
+    ptr = np.array([0, 3, 3, 4, 8, 9], np.int64)  # rows of 3, 0, 1, 4 and 1 entries
+    rows, order = compiled.entry_order(ptr)
+    assert sorted(order) == list(range(9))
+    owner = np.repeat(np.arange(5), np.diff(ptr))
+    assert np.array_equal(rows, owner[order])
+    for r in range(5):
+        assert np.all(np.diff(order[rows == r]) > 0)
+    # by rank: rank 0 of rows 0, 2, 3, 4; rank 1 of rows 0, 3; rank 2 of 0, 3; rank 3 of 3
+    assert list(order) == [0, 3, 4, 8, 1, 5, 2, 6, 7]
+    assert list(rows) == [0, 2, 3, 4, 0, 3, 0, 3, 3]

@@ -70,7 +70,7 @@ __all__ = [
     "WHEEL_PARAMETERS",
     "entry_accelerations",
     "entry_channels",
-    "entry_rows",
+    "entry_order",
     "evaluate_batch",
     "evaluate_row",
     "excitation_offsets",
@@ -362,17 +362,34 @@ def row_accelerations(row, veh, b):
 
 
 @njit(cache=True)
-def entry_rows(ptr):
-    """Row of every entry of a compressed pattern (ptr of length rows + 1) -> (ptr[-1],) int64.
+def entry_order(ptr):
+    """The entries of a compressed pattern (ptr of length rows + 1) interleaved across rows:
+    (rows, order), both (ptr[-1],) int64, ``order`` the entries' pattern indices and ``rows``
+    the row of each: first every row's first entry (rows in turn), then every row's second,
+    and so on.
 
-    The entry-ordered form of the sparse products of :func:`zhai_steps` (see
-    :func:`entry_channels`).
+    Each row's entries keep their pattern order, so a row's sum adds the same terms in the
+    same order as the pattern's own (the same bits, tests/test_compiled.py). Why: the time
+    loop's products accumulate into the row (``row[r] += v * row[j]``); in pattern order
+    consecutive entries update the same row, a chain of dependent load-add-store steps the
+    processor runs one after another (each waits for the last store), while interleaved
+    rows' updates are independent and overlap. Measured on the default case's lumped step:
+    2.16 against 1.83 us (docs/performance.md).
     """
+    n_rows = ptr.size - 1
+    longest = 0
+    for i in range(n_rows):
+        longest = max(longest, ptr[i + 1] - ptr[i])
     rows = np.empty(ptr[-1], np.int64)
-    for i in range(ptr.size - 1):
-        for k in range(ptr[i], ptr[i + 1]):
-            rows[k] = i
-    return rows
+    order = np.empty(ptr[-1], np.int64)
+    k = 0
+    for rank in range(longest):
+        for i in range(n_rows):
+            if ptr[i] + rank < ptr[i + 1]:
+                order[k] = ptr[i] + rank
+                rows[k] = i
+                k += 1
+    return rows, order
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -383,8 +400,11 @@ def entry_channels(row, off, li, ch_rows, ch_idx, ch_val):
     adds its entries in pattern order), so the same bits (tests/test_compiled.py). Why a
     second form: the compressed form's inner loops have 0-6 entries, and the exit of each
     short loop of varying length is a mispredicted branch; one loop over all entries with
-    the row of each entry (:func:`entry_rows`) has none. Profiled: 13 % of the
-    time loop. The compressed form stays the interface (evaluate_row, the statics).
+    the row of each entry has none. Profiled: 13 % of the time loop. The entries come in
+    :func:`entry_order` (interleaved across rows: ``ch_rows`` that order's rows, ``ch_idx``
+    and ``ch_val`` the pattern's arrays taken in it) or in pattern order; either way each
+    channel adds its entries in pattern order. The compressed form stays the interface
+    (evaluate_row, the statics).
     """
     qc0, nq = li[12], li[19]
     for c in range(nq):
@@ -485,10 +505,13 @@ def zhai_steps(state, prev, offsets, run, rec, veh, con, mesh, forces):
     n_out = hist.shape[1]
     first_step, last_step, dt = run.first, run.last, run.dt
     record_start, record_every, k_rec = run.record_start, run.record_every, run.k_rec
-    ch_idx, l_idx, f_idx, o_idx = veh.ch_idx, veh.l_idx, veh.f_idx, rec.o_idx
-    ch_rows, l_rows, f_rows = entry_rows(veh.ch_ptr), entry_rows(veh.l_ptr), entry_rows(
-        veh.f_ptr)
-    o_rows = entry_rows(rec.o_ptr)
+    # the sparse products by entries, interleaved across rows (entry_order)
+    ch_rows, ch_ord = entry_order(veh.ch_ptr)
+    l_rows, l_ord = entry_order(veh.l_ptr)
+    f_rows, f_ord = entry_order(veh.f_ptr)
+    o_rows, o_ord = entry_order(rec.o_ptr)
+    ch_idx, l_idx, f_idx, o_idx = veh.ch_idx[ch_ord], veh.l_idx[l_ord], veh.f_idx[f_ord], \
+        rec.o_idx[o_ord]
     # The operating points of the batch are independent: each runs the whole chunk in turn,
     # so that its views (row parts, parameters) are made once per chunk, not at every step.
     # Records gather record-major in buf and go to the channel-major hist RECORD_BLOCK at a
@@ -499,9 +522,10 @@ def zhai_steps(state, prev, offsets, run, rec, veh, con, mesh, forces):
     for b in range(n_batch):
         row, pb, hb = state[b], prev[b], hist[b]
         x, y, d = row[:n], row[v0:v0 + ny], row[a0:a0 + ny]
-        off_b, chv, lv, fv, f0b = offsets[:, b], veh.ch_val[b], veh.l_val[b], veh.f_val[b], \
-            veh.f0[b]
-        wpb, cmb, bnb, ob, ov = con.wp[b], con.cm[b], con.bn[b], rec.o_off[b], rec.o_val[b]
+        off_b, chv, lv, fv, f0b = offsets[:, b], veh.ch_val[b][ch_ord], \
+            veh.l_val[b][l_ord], veh.f_val[b][f_ord], veh.f0[b]
+        wpb, cmb, bnb, ob, ov = con.wp[b], con.cm[b], con.bn[b], rec.o_off[b], \
+            rec.o_val[b][o_ord]
         k = k_buf = k_rec
         varying = forces.shape[0] > 0
         for i in range(offsets.shape[0]):
@@ -577,12 +601,13 @@ def excitation_offsets(out, steps, rough, exc):
         exc.pin_x
     ramp_start, ramp_length, x0, dx, coef = exc.ramp_start, exc.ramp_length, exc.x0, exc.dx, \
         exc.coef
-    e_idx, e_val, c0, tr = exc.e_idx, exc.e_val, exc.c0, exc.tr
+    c0, tr = exc.c0, exc.tr
     n_w = wheel_x.size
     n_p = pin_x.size
     ff = 2 * n_w + 3 * n_p
     e = np.empty(ff + 3)
-    e_rows = entry_rows(exc.e_ptr)  # by entries, as in zhai_steps (entry_channels)
+    e_rows, e_ord = entry_order(exc.e_ptr)  # by entries, as in zhai_steps (entry_channels)
+    e_idx, e_val = exc.e_idx[e_ord], exc.e_val[:, e_ord]
     for i in range(steps.size):
         t = t_start + steps[i] * dt
         fac, rate = ramp_scalar(t, ramp_start, ramp_length)

@@ -47,7 +47,7 @@ from rackdyn.rom.dynamics.compiled import (
     N_WHEELS,
     entry_accelerations,
     entry_channels,
-    entry_rows,
+    entry_order,
     row_contact,
     zhai_advance,
 )
@@ -225,8 +225,13 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, 
     xp = np.empty(n_p)
     f_rail = np.empty(n_w)
     out = np.empty(hist.shape[1])
-    ch_rows, l_rows, f_rows = entry_rows(veh.ch_ptr), entry_rows(veh.l_ptr), entry_rows(
-        veh.f_ptr)
+    # the sparse products by entries, interleaved across rows (compiled.entry_order)
+    ch_rows, ch_ord = entry_order(veh.ch_ptr)
+    l_rows, l_ord = entry_order(veh.l_ptr)
+    f_rows, f_ord = entry_order(veh.f_ptr)
+    ch_i, ch_v = ch_idx[ch_ord], ch_val[:, ch_ord]
+    l_i, l_v = l_idx[l_ord], l_val[:, l_ord]
+    f_i, f_v = f_idx[f_ord], f_val[:, f_ord]
     varying = fz.shape[0] > 0
     for i in range(offsets.shape[0]):
         s_i = first_step + i
@@ -287,9 +292,9 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, 
                 off[lzr + j] -= rate[cz]
             # compiled.evaluate_row in its entry-ordered form (the same sums in the same
             # order as zhai_steps runs them: channels, contact laws, accelerations)
-            entry_channels(row, off, li, ch_rows, ch_idx, ch_val[b])
+            entry_channels(row, off, li, ch_rows, ch_i, ch_v[b])
             row_contact(row, li, wp[b], cm[b], side, mesh, con.bn[b], con.sa)
-            entry_accelerations(row, li, l_rows, l_idx, l_val[b], f_rows, f_idx, f_val[b],
+            entry_accelerations(row, li, l_rows, l_i, l_v[b], f_rows, f_i, f_v[b],
                                 fz[i, b] if varying else f0[b], inv_mass)
             if keep:
                 for o in range(n_base):
