@@ -38,6 +38,10 @@ editable install then compiles its modules from source in every command).
   dt = 6e-5 s (bench_dynamics.FLEXIBLE_CASE_TOML). Target 0.05 s/s (20x real time).
 * ``..._peak_rss_40s_MiB``: the largest peak resident memory of the 40 s runs of each of
   the three (``ru_maxrss`` of the child).
+* ``..._cpu_s_per_simulated_s_paired_median``: the median over the repeats of each repeat's
+  own slope (its 5 s and 40 s runs, :func:`paired_slopes`), robust to a machine whose speed
+  drifts between repeats; with ``--before``, ``..._cpu_ratio_to_before_paired_median``: the
+  median over the repeats of this installation's paired slope over the other's.
 """
 
 import os
@@ -49,6 +53,7 @@ if __name__ == "__main__":
 import argparse  # noqa: E402
 import math  # noqa: E402
 import shutil  # noqa: E402
+import statistics  # noqa: E402
 import subprocess  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
@@ -140,9 +145,33 @@ def fixed_cost(case: str | None, runs: int, tmp: str, cmds) -> list[tuple[float,
     return [(min(t[0] for t in ts), min(t[1] for t in ts)) for ts in times]
 
 
+def paired_slopes(runs: list[tuple[float, float, float]]) -> list[tuple[float, float]]:
+    """(wall, CPU) slopes [s/s] of each repeat: ``runs`` (duration [s], wall [s], CPU [s]) of
+    one executable in run order, each repeat one run of each of :data:`DURATIONS` (either
+    order); the slope of a repeat is that of its own two runs, made minutes apart at most.
+
+    Why beside the least times: on a machine whose speed drifts (this virtual machine's step
+    time changed 2.4x within minutes, docs/performance.md), the least 5 s and the least 40 s
+    run can come from different states of the machine; a repeat's two runs share one.
+    """
+    lo, hi = DURATIONS
+    if len(runs) % 2:
+        raise ValueError(f"{len(runs)} runs; allowed: whole repeats of {DURATIONS}")
+    out = []
+    for k in range(0, len(runs), 2):
+        pair = {d: (w, c) for d, w, c in runs[k:k + 2]}
+        if set(pair) != {lo, hi}:
+            raise ValueError(f"runs {k} and {k + 1} are of {sorted(pair)} s; allowed: one of "
+                             f"each of {DURATIONS}")
+        out.append(((pair[hi][0] - pair[lo][0]) / (hi - lo),
+                    (pair[hi][1] - pair[lo][1]) / (hi - lo)))
+    return out
+
+
 def slope(case: str, repeats: int, tmp: str, cmds) -> list[dict]:
     """Least time per duration of :data:`DURATIONS`, run alternately (durations up then
-    down, and the executables of ``cmds`` in turn); the slope [s/s] of each executable."""
+    down, and the executables of ``cmds`` in turn); the slope [s/s] of each executable, and
+    the median of its repeats' own slopes (:func:`paired_slopes`)."""
     best = [{} for _ in cmds]
     rows = [[] for _ in cmds]
     peaks = [[] for _ in cmds]  # of the longest runs
@@ -158,7 +187,8 @@ def slope(case: str, repeats: int, tmp: str, cmds) -> list[dict]:
                 best[j][d] = (min(lo_w, wall), min(lo_c, cpu))
     lo, hi = DURATIONS
     return [{"wall": (b[hi][0] - b[lo][0]) / (hi - lo), "cpu": (b[hi][1] - b[lo][1]) / (hi - lo),
-             "runs": rw, "peak_mib": max(pk)} for b, rw, pk in zip(best, rows, peaks, strict=True)]
+             "paired": paired_slopes(rw), "runs": rw, "peak_mib": max(pk)}
+            for b, rw, pk in zip(best, rows, peaks, strict=True)]
 
 
 def main(argv=None) -> None:
@@ -205,14 +235,24 @@ def main(argv=None) -> None:
                              ("flexible", "<= 0.05 (20x real time)")):
             if only is not None and name not in only:
                 continue
-            for tag, got in zip(tags, slope(cases[name], args.repeats, tmp, cmds), strict=True):
+            got_all = slope(cases[name], args.repeats, tmp, cmds)
+            for tag, got in zip(tags, got_all, strict=True):
+                paired_cpu = float(statistics.median(c for _, c in got["paired"]))
                 rec.add(f"{tag}{name}_wall_s_per_simulated_s", got["wall"], "s/s", target)
                 rec.add(f"{tag}{name}_cpu_s_per_simulated_s", got["cpu"], "s/s")
+                rec.add(f"{tag}{name}_cpu_s_per_simulated_s_paired_median", paired_cpu, "s/s")
                 rec.add(f"{tag}{name}_peak_rss_40s_MiB", got["peak_mib"], "MiB")
                 print(f"{tag}{name}: {got['wall']:.4f} s wall, {got['cpu']:.4f} s CPU per "
-                      f"simulated second (--duration 5 and 40, least of {args.repeats}); peak "
+                      f"simulated second (--duration 5 and 40, least of {args.repeats}; the "
+                      f"median of the repeats' own slopes {paired_cpu:.4f} s CPU); peak "
                       f"memory of the 40 s runs {got['peak_mib']:.0f} MiB; runs "
                       f"(duration, wall, CPU): {got['runs']}")
+            if len(got_all) == 2:  # after against before, repeat by repeat
+                ratio = float(statistics.median([a[1] / b[1] for a, b in zip(
+                    got_all[0]["paired"], got_all[1]["paired"], strict=True)]))
+                rec.add(f"{name}_cpu_ratio_to_before_paired_median", ratio, "-")
+                print(f"{name}: CPU per simulated second against before, the median of the "
+                      f"repeats' ratios: {ratio:.3f}")
     rec.write()
 
 
