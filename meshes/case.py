@@ -317,6 +317,7 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         _k("duration_s", "s", 1.0, 0.0, 3600.0, lo_open=True),
         _k("time_step_s", "s", 1.0, 0.0, 0.01, lo_open=True),
         _k("lumped_time_step_s", "s", 1.0, 0.0, 0.01, lo_open=True),
+        _k("lumped_variable_speed_time_step_s", "s", 1.0, 0.0, 0.01, lo_open=True),
         _k("output_interval_s", "s", 1.0, 0.0, 0.01, lo_open=True),
         _k("output_precision", kind="str", choices=("single", "double")),
         _k("settling_time_s", "s", 1.0, 0.0, 600.0),
@@ -512,17 +513,42 @@ class Case:
 
     @property
     def time_step(self) -> float:
-        """The explicit time step of the case's track model [s]: ``[operation]
-        lumped_time_step_s`` on the lumped track, ``time_step_s`` on the flexible track (each
-        model's stability limit differs: docs/theory/dynamics.md, "A time step per track
-        model")."""
-        op = self.operation
-        return op.lumped_time_step if self.track.model == "lumped" else op.time_step
+        """The explicit time step of the case's runs [s]: :meth:`track_time_step` with the
+        speed varying when the ``[braking]`` event is a coast or a stop."""
+        return self.track_time_step(self.braking.event != "none")
 
     @property
     def time_step_key(self) -> str:
         """The file key of :attr:`time_step` (named in a refusal of the step)."""
-        name = "lumped_time_step_s" if self.track.model == "lumped" else "time_step_s"
+        return self.track_time_step_key(self.braking.event != "none")
+
+    def track_time_step(self, variable_speed: bool = False) -> float:
+        """The explicit time step [s] of a run on the case's track model: ``[operation]
+        time_step_s`` on the flexible track; on the lumped track ``lumped_time_step_s``, or
+        for a run whose speed varies (a coast, a stop, a speed ramp) the smaller of it and
+        ``lumped_variable_speed_time_step_s``.
+
+        Why two steps for the lumped track: each model's stability limit differs
+        (docs/theory/dynamics.md, "A time step per track model"), and the lumped track's
+        falls at low speed, where the creep states stiffen (1.36e-4 s standing still against
+        1.86e-4 s at the default sweeps' slowest point, 10 km/h): its constant-speed step
+        would be refused for a stop. The flexible track's step holds standing still."""
+        op = self.operation
+        if self.track.model != "lumped":
+            return op.time_step
+        if variable_speed:
+            return min(op.lumped_time_step, op.lumped_variable_speed_time_step)
+        return op.lumped_time_step
+
+    def track_time_step_key(self, variable_speed: bool = False) -> str:
+        """The file key of :meth:`track_time_step` (named in a refusal of the step)."""
+        op = self.operation
+        if self.track.model != "lumped":
+            name = "time_step_s"
+        elif variable_speed and op.lumped_variable_speed_time_step < op.lumped_time_step:
+            name = "lumped_variable_speed_time_step_s"
+        else:
+            name = "lumped_time_step_s"
         return f"[operation] {name}"
 
     def replace(self, section: str, **changes: Any) -> Case:

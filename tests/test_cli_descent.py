@@ -37,6 +37,32 @@ def test_emergency_stop_from_the_command_line(tmp_path, case_file, capsys):
     assert hist["reference_speed_m_per_s"].iloc[-1] == 0.0
 
 
+def test_a_stop_on_the_lumped_track_runs_at_the_defaults(tmp_path, capsys):
+    """The lumped track's constant-speed step (1.6e-4 s) is above its stability limit
+    standing still (1.36e-4 s): a stop takes ``[operation] lumped_variable_speed_time_step_s``
+    (1.2e-4 s) and runs with no step set in the case; recorded every second step (the 2e-4 s
+    output interval in whole steps), its stopping distance the closed form's to the printed
+    centimetres (v0^2 / 2a + v0 t_b / 2 - a t_b^2 / 24 = 3.25 m from 10 km/h at 1.5 m/s^2;
+    printed: 3.26 m simulated)."""
+    path = tmp_path / "lumped_default.toml"
+    path.write_text("[track]\nmodel = \"lumped\"\n")
+    out = tmp_path / "stop"
+    assert main(["simulate", "--case", str(path), "--mode", "stop", "--downhill",
+                 "--from-speed", "10", "--grade", "100", "--stiffness", "analytical",
+                 "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    v0, a, t_b = 10 / 3.6, 1.5, 0.5
+    by_hand = v0 * v0 / (2 * a) + v0 * t_b / 2 - a * t_b * t_b / 24
+    import re
+
+    simulated, hand = map(float, re.search(r"stopping distance ([\d.]+) m \(v\^2/2a with the "
+                                           r"build-up: ([\d.]+) m\)", text).groups())
+    assert hand == round(by_hand, 2)
+    assert simulated == pytest.approx(by_hand, abs=0.02)  # measured 3.26 against 3.2528
+    step = pd.read_parquet(out / "histories.parquet")["time_s"].diff().iloc[1:]
+    assert step.to_numpy() == pytest.approx(2 * 1.2e-4, rel=1e-9)
+
+
 @pytest.mark.parametrize("args, needle", [
     (["--mode", "stop", "--brake-force", "-5"], "--brake-force: -5 kN is not allowed"),
     (["--mode", "stop", "--deceleration", "6"], "--deceleration: 6 m/s2 is not allowed"),

@@ -511,11 +511,13 @@ def test_sections_of_different_speeds_ramp_to_their_targets(ramps):
         h = read_histories(out / "sections" / f"{k + 1:02d}" / "histories.parquet")
         t = h["time"].values
         ref = h["reference_position"].values
-        # the reference's end (single-precision file, measured 2.8e-7 m; the last step within
-        # dt / 2 of t_end: measured 3.1e-4 m short at most)
+        # the reference's end (single-precision file, measured 2.8e-7 m; the last record
+        # within one recorded interval of t_end: the last step is within dt / 2 of it, and
+        # a ramp on the lumped track at 1.2e-4 s records every second step: measured
+        # 4.6e-4 m short at most)
         s_end = s_r + v_1 * (t[-1] - t_r)
         assert ref[-1] == pytest.approx(s_end, abs=1.4e-6)
-        assert ref[-1] == pytest.approx(length, abs=v_1 * 1.6e-4 / 2)
+        assert ref[-1] == pytest.approx(length, abs=v_1 * (t[1] - t[0]))
         assert h["reference_speed"].values[-1] == pytest.approx(v_1, rel=1.5e-7)  # 3e-8
         # the car body follows (measured 0.031 m/s at most, after the step of a_x)
         assert np.abs(h["speed_deviation"].values).max() < 0.05

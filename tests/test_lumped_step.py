@@ -74,8 +74,10 @@ def test_band_amplitudes_of_two_sines():
 def test_each_track_model_takes_its_own_step_and_a_refusal_names_its_key():
     """The lumped track runs at ``lumped_time_step_s``, the flexible at ``time_step_s``; the
     default lumped step is below 90 % of the limit at the default sweeps' stiffest corner
-    (250 permille, 10 km/h: no warning), and a stop (its limit at standstill is lower) is
-    refused at it with the key to change."""
+    (250 permille, 10 km/h: no warning). A stop (its limit standing still is lower: 1.36e-4
+    s measured) takes ``lumped_variable_speed_time_step_s`` and runs at the defaults without
+    a warning; set above that limit it is refused with its key, and a constant-speed step
+    below it is kept (the smaller of the two)."""
     from rackdyn.rom.dynamics.simulate import prepare
 
     flexible = default_case()
@@ -91,11 +93,23 @@ def test_each_track_model_takes_its_own_step_and_a_refusal_names_its_key():
     assert prep.time_step < 0.9 * prep.limits[0].time_step  # measured 1.86e-4 s
     assert prep.record_every == 1  # 2e-4 s rounded to whole steps of 1.6e-4 s: every step
     stop = DEFAULT.replace("braking", event="emergency_stop")
-    with pytest.raises(ValueError, match=r"\[operation\] lumped_time_step_s=0.00016 s is not "
-                       r"allowed.*allowed: \[operation\] lumped_time_step_s <= 0.0001"):
-        prepare(stop, 1e9, [0.1], [30 / 3.6], duration=0.01)  # measured limit 1.36e-4 s
-    assert prepare(stop.replace("operation", lumped_time_step=1.2e-4), 1e9, [0.1],
-                   [30 / 3.6], duration=0.01).time_step == 1.2e-4
+    assert stop.time_step == op.lumped_variable_speed_time_step < op.lumped_time_step
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # 1.2e-4 s is below 90 % of the standstill limit
+        run = prepare(stop, 1e9, [0.1], [30 / 3.6], duration=0.01)
+    assert run.time_step == op.lumped_variable_speed_time_step
+    assert run.limits[0].time_step < op.lumped_time_step  # 1.6e-4 s would be refused
+    assert "standing still" in run.limits[0].describe()
+    with pytest.raises(ValueError, match=r"\[operation\] lumped_variable_speed_time_step_s="
+                       r"0.00015 s is not allowed.*allowed: \[operation\] "
+                       r"lumped_variable_speed_time_step_s <= 0.0001"):
+        prepare(stop.replace("operation", lumped_variable_speed_time_step=1.5e-4), 1e9, [0.1],
+                [30 / 3.6], duration=0.01)
+    fine = stop.replace("operation", lumped_time_step=1e-4)  # the smaller of the two
+    assert prepare(fine, 1e9, [0.1], [30 / 3.6], duration=0.01).time_step == 1e-4
+    assert fine.time_step_key == "[operation] lumped_time_step_s"
+    assert default_case().replace("braking", event="emergency_stop").time_step == (
+        flexible.operation.time_step)  # the flexible track's step holds standing still
 
 
 @pytest.mark.slow

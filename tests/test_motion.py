@@ -147,6 +147,7 @@ def test_ramp_without_a_change_is_the_steady_run_bit_for_bit():
 
     model = stiffness_model(LUMPED, "analytical")
     kw = {"duration": 0.5, "seed": 3, "progress": False, "settling_time": 0.2}
+    kw["time_step"] = LUMPED.track_time_step(variable_speed=True)  # a ramp's, for both
     ramp = simulate_batch(LUMPED, model, 0.1, 15 / 3.6, speed_ramp=SpeedRamp(15 / 3.6, 0.0),
                           **kw)[0]
     steady = simulate_batch(LUMPED, model, 0.1, 15 / 3.6, **kw)[0]
@@ -158,19 +159,25 @@ def test_ramp_without_a_change_is_the_steady_run_bit_for_bit():
 
 def test_step_is_checked_at_the_ramps_lowest_speed():
     """The explicit step of a ramp holds over all its speeds: the lumped track's 1.6e-4 s is
-    stable at 18 km/h (limit 2.09e-4 s, measured) but not at 1 m/s (1.40e-4 s), so a ramp
-    that slows from 18 km/h to 1 m/s is refused (its statics stand at 18 km/h: the check at
-    the lowest speed finds it), as is one that speeds up from 1 m/s (statics there)."""
+    stable at 18 km/h (limit 2.09e-4 s, measured) but not at 1 m/s (1.40e-4 s), so with that
+    step for ramps too a ramp that slows from 18 km/h to 1 m/s is refused (its statics stand
+    at 18 km/h: the check at the lowest speed finds it), as is one that speeds up from 1 m/s
+    (statics there). At the defaults a ramp takes ``lumped_variable_speed_time_step_s``
+    (1.2e-4 s) and both run."""
     from rackdyn.rom.dynamics.simulate import prepare
     from rackdyn.rom.stiffness.model import stiffness_model
 
     model = stiffness_model(LUMPED, "analytical")
-    ok = prepare(LUMPED, model, [0.2], [18 / 3.6], duration=1.0,
+    op = LUMPED.operation
+    same = LUMPED.replace("operation", lumped_variable_speed_time_step=op.lumped_time_step)
+    ok = prepare(same, model, [0.2], [18 / 3.6], duration=1.0,
                  speed_ramp=SpeedRamp(10 / 3.6, 0.5))
-    assert ok.limits[0].time_step > LUMPED.time_step
+    assert ok.time_step == op.lumped_time_step < ok.limits[0].time_step
     for v_s, v_1 in ((18 / 3.6, 1.0), (1.0, 18 / 3.6)):
         with pytest.raises(ValueError, match=r"lumped_time_step_s=0.00016 s is not allowed"):
-            prepare(LUMPED, model, [0.2], [v_1], duration=1.0, speed_ramp=SpeedRamp(v_s, 0.5))
+            prepare(same, model, [0.2], [v_1], duration=1.0, speed_ramp=SpeedRamp(v_s, 0.5))
+        run = prepare(LUMPED, model, [0.2], [v_1], duration=1.0, speed_ramp=SpeedRamp(v_s, 0.5))
+        assert run.time_step == op.lumped_variable_speed_time_step < run.limits[0].time_step
 
 
 def _section(**schedule):

@@ -8,13 +8,14 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 from rackdyn.meshes.case import default_case
-from rackdyn.validation.descent_report import LUMPED_STOP_TIME_STEP_S, stop_table
+from rackdyn.validation.descent_report import stop_table
 
 
 @pytest.mark.slow
 def test_stops_on_two_workers_are_the_stops_of_one_process():
     case = default_case().replace("track", model="lumped")  # its default step, 1.6e-4 s
-    assert case.time_step > LUMPED_STOP_TIME_STEP_S  # a stop there would be refused
+    op = case.operation  # a stop takes the variable-speed step, stable standing still
+    assert op.lumped_variable_speed_time_step < op.lumped_time_step
     kw = dict(grades=[0.1], speeds_kmh=(10.0, 15.0), limiting_grade=None)
     one = stop_table(case, 1.2e9, workers=1, **kw)
     two = stop_table(case, 1.2e9, workers=2, **kw)

@@ -51,12 +51,6 @@ OUTPUT_INTERVAL_S = 6e-4
 """Recorded time of the descent runs, hold after standstill of the stops [s], recording
 interval [s] (peaks of 25-160 Hz mesh dynamics need no finer one)."""
 
-LUMPED_STOP_TIME_STEP_S = 1.2e-4
-"""Largest step of a stop on the lumped track [s]: a run whose speed varies must be stable
-standing still, where the creep states bound the lumped track's step at 1.36e-4 s, below
-its default ``[operation] lumped_time_step_s`` (docs/theory/dynamics.md, "A time step per
-track model")."""
-
 FIELD_TEST = {"grade": 0.120, "sleeper_displacement_limit_m": 2e-3,
               "ballast_instability_grade": 0.240}
 """The published field test of emergency braking on a rack line: at 120 permille the
@@ -107,8 +101,8 @@ def stop_table(case: Case, stiffness, grades=None, speeds_kmh=STOP_SPEEDS_KMH,
                      stop_set_by="deceleration")
     if c.track.model == "flexible":  # the sleepers may slide (module docstring)
         c = c.replace("track", ballast_longitudinal_law="uic_774_3")
-    elif c.time_step > LUMPED_STOP_TIME_STEP_S:  # stable standing still too
-        c = c.replace("operation", lumped_time_step=LUMPED_STOP_TIME_STEP_S)
+    # on the lumped track a stop runs at [operation] lumped_variable_speed_time_step_s
+    # (rackdyn.meshes.case.Case.track_time_step): stable standing still too
     speeds_kmh = list(speeds_kmh)
     by_speed: dict = {}
     map_tasks(_stop_rows, [(c, stiffness, grades, v_kmh) for v_kmh in speeds_kmh],

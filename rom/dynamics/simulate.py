@@ -371,9 +371,12 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
         raise ValueError(f"case={case!r} is not allowed; allowed: a rackdyn.meshes.case.Case")
     k_obj = _as_stiffness(stiffness)
     op = case.operation
-    # each track model its own step (rackdyn.meshes.case.Case.time_step)
-    dt = _positive("time_step", case.time_step if time_step is None else time_step, "s")
-    step_name = case.time_step_key if time_step is None else "time_step"
+    # each track model its own step, the lumped track a smaller one for a run whose speed
+    # varies (a [braking] coast or stop, a speed ramp: rackdyn.meshes.case.Case.track_time_step)
+    varies = case.braking.event != "none" or speed_ramp is not None
+    dt = _positive("time_step", case.track_time_step(varies) if time_step is None
+                   else time_step, "s")
+    step_name = case.track_time_step_key(varies) if time_step is None else "time_step"
     duration = _positive("duration", op.duration if duration is None else duration, "s")
     settle = float(op.settling_time if settling_time is None else settling_time)
     if not (math.isfinite(settle) and settle >= 0.0):
@@ -921,8 +924,9 @@ def simulate(case: Case, stiffness, grade: float | None = None, speed: float | N
         tqdm bar for runs of at least PROGRESS_MIN_STEPS steps.
     time_step : float, optional
         dt [s]; default the case's step of its track model (case.time_step:
-        ``[operation] lumped_time_step_s`` or ``time_step_s``). Refused above the stability
-        limit.
+        ``[operation] time_step_s`` on the flexible track, ``lumped_time_step_s`` on the
+        lumped track, at most ``lumped_variable_speed_time_step_s`` there for a coast or a
+        stop). Refused above the stability limit.
     track_class : int, optional
         FRA class 1..6; default case.operation.track_class.
     irregularity : bool, default True
