@@ -19,6 +19,16 @@ def case_file(tmp_path):
     return path
 
 
+def _printed_stop_distances(text: str) -> tuple[float, float]:
+    """(simulated, closed form) stopping distances [m] of the command's stop line."""
+    import re
+
+    found = re.search(r"stopping distance ([\d.]+) m \(v\^2/2a with the build-up: ([\d.]+) m\)",
+                      text)
+    assert found, text
+    return float(found.group(1)), float(found.group(2))
+
+
 def test_emergency_stop_from_the_command_line(tmp_path, case_file, capsys):
     """A descent's emergency stop from 25 km/h on 200 permille: the run ends at standstill
     plus the hold (0.5 + 5.13 + 2 s) and prints the stopping distance against the closed form
@@ -27,10 +37,11 @@ def test_emergency_stop_from_the_command_line(tmp_path, case_file, capsys):
     assert main(["simulate", "--case", str(case_file), "--mode", "stop", "--downhill",
                  "--from-speed", "25", "--grade", "200", "--stiffness", "analytical",
                  "--out", str(out)]) == 0
-    text = capsys.readouterr().out
+    simulated, hand = _printed_stop_distances(capsys.readouterr().out)
     v0, a, t_b = 25 / 3.6, 1.5, 0.5
     by_hand = v0 * v0 / (2 * a) + v0 * t_b / 2 - a * t_b * t_b / 24
-    assert f"{by_hand:.2f} m" in text and "stopping distance" in text
+    assert hand == round(by_hand, 2)
+    assert simulated == pytest.approx(by_hand, abs=0.02)  # printed 17.80 against 17.796
     hist = pd.read_parquet(out / "histories.parquet")
     assert hist["time_s"].iloc[-1] == pytest.approx(0.5 + v0 / a + t_b / 2 + 2.0, abs=2e-4)
     assert hist["reference_speed_m_per_s"].iloc[0] == pytest.approx(-v0)
@@ -50,13 +61,9 @@ def test_a_stop_on_the_lumped_track_runs_at_the_defaults(tmp_path, capsys):
     assert main(["simulate", "--case", str(path), "--mode", "stop", "--downhill",
                  "--from-speed", "10", "--grade", "100", "--stiffness", "analytical",
                  "--out", str(out)]) == 0
-    text = capsys.readouterr().out
+    simulated, hand = _printed_stop_distances(capsys.readouterr().out)
     v0, a, t_b = 10 / 3.6, 1.5, 0.5
     by_hand = v0 * v0 / (2 * a) + v0 * t_b / 2 - a * t_b * t_b / 24
-    import re
-
-    simulated, hand = map(float, re.search(r"stopping distance ([\d.]+) m \(v\^2/2a with the "
-                                           r"build-up: ([\d.]+) m\)", text).groups())
     assert hand == round(by_hand, 2)
     assert simulated == pytest.approx(by_hand, abs=0.02)  # measured 3.26 against 3.2528
     step = pd.read_parquet(out / "histories.parquet")["time_s"].diff().iloc[1:]
