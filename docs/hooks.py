@@ -9,6 +9,8 @@ Not part of the package. ``mkdocs build --strict`` (``tests/test_docs.py``) runs
 * ``on_page_markdown``: markers in a page are replaced by tables made from the repository's
   result files, so that no measured figure is typed by hand:
 
+  - ``<!-- targets -->``: every figure with a target, from the latest run that measured it,
+    met or not;
   - ``<!-- benchmarks -->``: every benchmark's latest run (``benchmarks/results/*.json``:
     figures with unit and target, the commit, machine and load of the run), then each
     figure's history over all runs;
@@ -95,6 +97,51 @@ def _run_context(run: dict) -> str:
     return (f"{run.get('time_utc', '?')}, commit {commit}, {m.get('cpu', '?')}, "
             f"{m.get('cores', '?')} cores, {m.get('memory_GiB', '?')} GiB; load average "
             f"{load.get('start', '?')} at the start, {load.get('end', '?')} at the end")
+
+
+_TARGET = re.compile(r"^\s*(<=|>=|<|>)\s*([-+0-9.eE]+)")
+_COMPARE = {"<": lambda a, b: a < b, "<=": lambda a, b: a <= b, ">": lambda a, b: a > b,
+            ">=": lambda a, b: a >= b}
+
+
+def target_met(value: float, target: str) -> bool | None:
+    """Whether ``value`` meets a benchmark target written as a comparison and a number
+    (``"< 60"``, ``"<= 0.01 (100x real time)"``, ``">= 5 (5x real time)"``); None for a
+    target in other words."""
+    found = _TARGET.match(target or "")
+    if not found:
+        return None
+    try:
+        bound = float(found.group(2))
+    except ValueError:
+        return None
+    return _COMPARE[found.group(1)](value, bound)
+
+
+def targets_table(runs: list[dict]) -> str:
+    """Markdown: every figure with a target, from the latest run that measured it (a
+    ``before_`` figure, another installation's, left out): its value, the target, whether it
+    is met, and the run's date, commit and load (``runs`` oldest first)."""
+    latest: dict[tuple[str, str], dict] = {}
+    for run in runs:
+        for key, fig in run.get("figures", {}).items():
+            if fig.get("target") and not key.startswith("before_"):
+                latest[(run["benchmark"], key)] = run
+    if not latest:
+        return "*No figure with a target in the benchmark result files yet.*"
+    rows = []
+    for (bench, key), run in sorted(latest.items()):
+        fig = run["figures"][key]
+        met = target_met(fig["value"], fig["target"])
+        load = run.get("load_average_1min", {}).get("start", "")
+        unit = fig.get("unit", "")
+        unit = "" if unit in ("-", "1") else unit  # a ratio: no unit shown
+        rows.append([bench, key, f"{_format(fig['value'])} {unit}".strip(),
+                     fig["target"], {True: "met", False: "not met", None: ""}[met],
+                     f"{run.get('time_utc', '?')[:10]}, {(run.get('commit') or '?')[:10]}, "
+                     f"load {load}"])
+    return _md_table(["benchmark", "figure", "latest", "target", "", "run (date, commit, load)"],
+                     rows)
 
 
 def benchmark_tables(runs: list[dict]) -> str:
@@ -188,6 +235,8 @@ _CSV = re.compile(r"<!--\s*csv:\s*(\S+)\s*-->")
 
 
 def on_page_markdown(markdown: str, page, config, files, **kwargs):
+    if "<!-- targets -->" in markdown:
+        markdown = markdown.replace("<!-- targets -->", targets_table(load_results()))
     if "<!-- benchmarks -->" in markdown:
         markdown = markdown.replace("<!-- benchmarks -->", benchmark_tables(load_results()))
     if "<!-- changelog -->" in markdown:

@@ -51,6 +51,37 @@ def test_benchmark_tables_show_each_figure_of_the_latest_run(tmp_path):
     assert "2 runs" in text and "| 2026-01-01T00:00:00Z | 0.5 | 2.5 |" in text
 
 
+@pytest.mark.parametrize("value, target, met", [
+    (59.9, "< 60", True), (60.0, "< 60", False), (0.01, "<= 0.01 (100x real time)", True),
+    (0.0101, "<= 0.01 (100x real time)", False), (5.0, ">= 5 (5x real time)", True),
+    (4.9, ">= 5 (5x real time)", False), (3e-10, "< 1e-9", True), (1.0, "fast", None),
+    (1.0, "", None)])
+def test_target_met_reads_the_comparison_and_the_number(value, target, met):
+    assert _hooks().target_met(value, target) is met
+
+
+def test_targets_table_takes_each_figure_from_its_latest_run(tmp_path):
+    """The latest run that measured a figure gives its row (an older value of it, and another
+    installation's ``before_`` figure, are left out); a figure measured only in an older run
+    keeps that run's value and date."""
+    hooks = _hooks()
+    runs = [("2026-01-01T00:00:00Z", {"loop_s": (2.5, "< 2"), "fixed_s": (0.8, "< 1")}),
+            ("2026-01-02T00:00:00Z", {"loop_s": (1.25, "< 2"), "before_loop_s": (9.0, "< 2"),
+                                      "untargeted_s": (3.0, "")})]
+    for i, (t, figures) in enumerate(runs):
+        (tmp_path / f"{i}.json").write_text(json.dumps({
+            "benchmark": "bench_x", "time_utc": t, "commit": f"{i}123456789abcdef",
+            "load_average_1min": {"start": 0.5 + i},
+            "figures": {k: {"value": v, "unit": "s", "target": g}
+                        for k, (v, g) in figures.items()}}))
+    text = hooks.targets_table(hooks.load_results(tmp_path))
+    assert "| bench_x | loop_s | 1.25 s | < 2 | met | 2026-01-02, 1123456789, load 1.5 |" in text
+    assert "| bench_x | fixed_s | 0.8 s | < 1 | met | 2026-01-01, 0123456789, load 0.5 |" in text
+    assert "before_loop_s" not in text and "untargeted_s" not in text and "2.5" not in text
+    first = hooks.targets_table(hooks.load_results(tmp_path)[:1])
+    assert "| bench_x | loop_s | 2.5 s | < 2 | not met |" in first
+
+
 def test_csv_table_keeps_the_header_and_rounds_numbers(tmp_path):
     path = tmp_path / "t.csv"
     path.write_text("grade_permille,mesh_force_rms_N\n50,1023.456789\n")
