@@ -54,11 +54,22 @@ def run_once(route: Path, out: Path, workers: int = 2) -> tuple[float, float, fl
     return wall, cpu, float(m.group(1))
 
 
+DEFAULT_WORKERS = 2
+"""``rackdyn route``'s default process count: its figures have no suffix."""
+
+
+def figure_suffix(workers: int) -> str:
+    """The suffix of a figure measured with ``workers`` processes: none for the command's
+    default (:data:`DEFAULT_WORKERS`, so that every run's default figures share one name),
+    ``_workers<N>`` otherwise, whatever the order of ``--workers``."""
+    return "" if workers == DEFAULT_WORKERS else f"_workers{workers}"
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--route", type=Path, default=ROOT / "examples" / "demo_line.toml")
-    parser.add_argument("--workers", type=int, nargs="+", default=[2])
+    parser.add_argument("--workers", type=int, nargs="+", default=[DEFAULT_WORKERS])
     args = parser.parse_args(argv)
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from rackdyn.meshes.route import load_route
@@ -76,7 +87,7 @@ def main(argv=None) -> None:
                       f"load {os.getloadavg()[0]:.2f}", flush=True)
     for w in args.workers:
         wall, cpu, simulated = min(runs[w])
-        tag = "" if w == args.workers[0] else f"_workers{w}"
+        tag = figure_suffix(w)
         rec.add(f"route_command_wall_s{tag}", wall, "s", workers=w)
         rec.add(f"route_command_cpu_s{tag}", cpu, "s", workers=w)
         rec.add(f"route_simulated_time_s{tag}", simulated, "s")
