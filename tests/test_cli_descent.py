@@ -19,14 +19,25 @@ def case_file(tmp_path):
     return path
 
 
-def _printed_stop_distances(text: str) -> tuple[float, float]:
-    """(simulated, closed form) stopping distances [m] of the command's stop line."""
+def _emergency_stop(case_file, speed_kmh: float, grade_permille: float, out, capsys):
+    """Run ``rackdyn simulate --mode stop --downhill`` from ``speed_kmh`` on
+    ``grade_permille``; (simulated, closed form) stopping distances [m] of its stop line."""
     import re
 
+    assert main(["simulate", "--case", str(case_file), "--mode", "stop", "--downhill",
+                 "--from-speed", f"{speed_kmh:g}", "--grade", f"{grade_permille:g}",
+                 "--stiffness", "analytical", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
     found = re.search(r"stopping distance ([\d.]+) m \(v\^2/2a with the build-up: ([\d.]+) m\)",
                       text)
     assert found, text
     return float(found.group(1)), float(found.group(2))
+
+
+def _stop_distance_by_hand(v0: float, a: float = 1.5, t_b: float = 0.5) -> float:
+    """v0^2 / 2a + v0 t_b / 2 - a t_b^2 / 24 [m]: a stop from v0 [m/s] at a [m/s^2] after a
+    linear build-up over t_b [s] (rackdyn.rom.vehicle.braking, typed here)."""
+    return v0 * v0 / (2 * a) + v0 * t_b / 2 - a * t_b * t_b / 24
 
 
 def test_emergency_stop_from_the_command_line(tmp_path, case_file, capsys):
@@ -34,12 +45,9 @@ def test_emergency_stop_from_the_command_line(tmp_path, case_file, capsys):
     plus the hold (0.5 + 5.13 + 2 s) and prints the stopping distance against the closed form
     (v0^2 / 2a + v0 t_b / 2 - a t_b^2 / 24 = 17.80 m by hand)."""
     out = tmp_path / "stop"
-    assert main(["simulate", "--case", str(case_file), "--mode", "stop", "--downhill",
-                 "--from-speed", "25", "--grade", "200", "--stiffness", "analytical",
-                 "--out", str(out)]) == 0
-    simulated, hand = _printed_stop_distances(capsys.readouterr().out)
+    simulated, hand = _emergency_stop(case_file, 25, 200, out, capsys)
     v0, a, t_b = 25 / 3.6, 1.5, 0.5
-    by_hand = v0 * v0 / (2 * a) + v0 * t_b / 2 - a * t_b * t_b / 24
+    by_hand = _stop_distance_by_hand(v0, a, t_b)
     assert hand == round(by_hand, 2)
     assert simulated == pytest.approx(by_hand, abs=0.02)  # printed 17.80 against 17.796
     hist = pd.read_parquet(out / "histories.parquet")
@@ -58,12 +66,8 @@ def test_a_stop_on_the_lumped_track_runs_at_the_defaults(tmp_path, capsys):
     path = tmp_path / "lumped_default.toml"
     path.write_text("[track]\nmodel = \"lumped\"\n")
     out = tmp_path / "stop"
-    assert main(["simulate", "--case", str(path), "--mode", "stop", "--downhill",
-                 "--from-speed", "10", "--grade", "100", "--stiffness", "analytical",
-                 "--out", str(out)]) == 0
-    simulated, hand = _printed_stop_distances(capsys.readouterr().out)
-    v0, a, t_b = 10 / 3.6, 1.5, 0.5
-    by_hand = v0 * v0 / (2 * a) + v0 * t_b / 2 - a * t_b * t_b / 24
+    simulated, hand = _emergency_stop(path, 10, 100, out, capsys)
+    by_hand = _stop_distance_by_hand(10 / 3.6)
     assert hand == round(by_hand, 2)
     assert simulated == pytest.approx(by_hand, abs=0.02)  # measured 3.26 against 3.2528
     step = pd.read_parquet(out / "histories.parquet")["time_s"].diff().iloc[1:]
