@@ -512,15 +512,21 @@ class Case:
     source: str = "<default>"
 
     @property
+    def speed_varies(self) -> bool:
+        """Whether the case's runs change speed: a ``[braking]`` event (a coast or a stop). A
+        speed ramp is a run's own (rackdyn.rom.dynamics.simulate.simulate_batch)."""
+        return self.braking.event != "none"
+
+    @property
     def time_step(self) -> float:
-        """The explicit time step of the case's runs [s]: :meth:`track_time_step` with the
-        speed varying when the ``[braking]`` event is a coast or a stop."""
-        return self.track_time_step(self.braking.event != "none")
+        """The explicit time step of the case's runs [s]: :meth:`track_time_step` of
+        :attr:`speed_varies`."""
+        return self.track_time_step(self.speed_varies)
 
     @property
     def time_step_key(self) -> str:
         """The file key of :attr:`time_step` (named in a refusal of the step)."""
-        return self.track_time_step_key(self.braking.event != "none")
+        return self.track_time_step_key(self.speed_varies)
 
     def track_time_step(self, variable_speed: bool = False) -> float:
         """The explicit time step [s] of a run on the case's track model: ``[operation]
@@ -533,23 +539,20 @@ class Case:
         falls at low speed, where the creep states stiffen (1.36e-4 s standing still against
         1.86e-4 s at the default sweeps' slowest point, 10 km/h): its constant-speed step
         would be refused for a stop. The flexible track's step holds standing still."""
-        op = self.operation
-        if self.track.model != "lumped":
-            return op.time_step
-        if variable_speed:
-            return min(op.lumped_time_step, op.lumped_variable_speed_time_step)
-        return op.lumped_time_step
+        return self._track_step(variable_speed)[0]
 
     def track_time_step_key(self, variable_speed: bool = False) -> str:
         """The file key of :meth:`track_time_step` (named in a refusal of the step)."""
+        return f"[operation] {self._track_step(variable_speed)[1]}"
+
+    def _track_step(self, variable_speed: bool) -> tuple[float, str]:
+        """(step [s], its key in ``[operation]``) of :meth:`track_time_step`."""
         op = self.operation
         if self.track.model != "lumped":
-            name = "time_step_s"
-        elif variable_speed and op.lumped_variable_speed_time_step < op.lumped_time_step:
-            name = "lumped_variable_speed_time_step_s"
-        else:
-            name = "lumped_time_step_s"
-        return f"[operation] {name}"
+            return op.time_step, "time_step_s"
+        if variable_speed and op.lumped_variable_speed_time_step < op.lumped_time_step:
+            return op.lumped_variable_speed_time_step, "lumped_variable_speed_time_step_s"
+        return op.lumped_time_step, "lumped_time_step_s"
 
     def replace(self, section: str, **changes: Any) -> Case:
         """A copy with SI attribute values of one section changed (validated again).

@@ -373,7 +373,7 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
     op = case.operation
     # each track model its own step, the lumped track a smaller one for a run whose speed
     # varies (a [braking] coast or stop, a speed ramp: rackdyn.meshes.case.Case.track_time_step)
-    varies = case.braking.event != "none" or speed_ramp is not None
+    varies = case.speed_varies or speed_ramp is not None
     dt = _positive("time_step", case.track_time_step(varies) if time_step is None
                    else time_step, "s")
     step_name = case.track_time_step_key(varies) if time_step is None else "time_step"
