@@ -78,6 +78,7 @@ __all__ = [
     "row_accelerations",
     "row_channels",
     "row_contact",
+    "vehicle_entries",
     "row_lamellae",
     "zhai_advance",
     "zhai_steps",
@@ -392,6 +393,21 @@ def entry_order(ptr):
     return rows, order
 
 
+@njit(cache=True)
+def vehicle_entries(veh):
+    """The vehicle's three sparse products (a :class:`Vehicle`) by entries in
+    :func:`entry_order`, as the time loops take them: ((rows, idx, val) of the channels B,
+    of the springs and dampers, of the force columns), each ``val`` every row's values
+    (b, nnz) or (b, nnz, 2) in that order (:func:`entry_channels`,
+    :func:`entry_accelerations`)."""
+    ch_rows, ch_ord = entry_order(veh.ch_ptr)
+    l_rows, l_ord = entry_order(veh.l_ptr)
+    f_rows, f_ord = entry_order(veh.f_ptr)
+    return ((ch_rows, veh.ch_idx[ch_ord], veh.ch_val[:, ch_ord]),
+            (l_rows, veh.l_idx[l_ord], veh.l_val[:, l_ord]),
+            (f_rows, veh.f_idx[f_ord], veh.f_val[:, f_ord]))
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def entry_channels(row, off, li, ch_rows, ch_idx, ch_val):
     """:func:`row_channels` by entries: one flat loop over the nonzeros of B.
@@ -506,12 +522,10 @@ def zhai_steps(state, prev, offsets, run, rec, veh, con, mesh, forces):
     first_step, last_step, dt = run.first, run.last, run.dt
     record_start, record_every, k_rec = run.record_start, run.record_every, run.k_rec
     # the sparse products by entries, interleaved across rows (entry_order)
-    ch_rows, ch_ord = entry_order(veh.ch_ptr)
-    l_rows, l_ord = entry_order(veh.l_ptr)
-    f_rows, f_ord = entry_order(veh.f_ptr)
+    (ch_rows, ch_idx, ch_val), (l_rows, l_idx, l_val), (f_rows, f_idx, f_val) = \
+        vehicle_entries(veh)
     o_rows, o_ord = entry_order(rec.o_ptr)
-    ch_idx, l_idx, f_idx, o_idx = veh.ch_idx[ch_ord], veh.l_idx[l_ord], veh.f_idx[f_ord], \
-        rec.o_idx[o_ord]
+    o_idx = rec.o_idx[o_ord]
     # The operating points of the batch are independent: each runs the whole chunk in turn,
     # so that its views (row parts, parameters) are made once per chunk, not at every step.
     # Records gather record-major in buf and go to the channel-major hist RECORD_BLOCK at a
@@ -522,8 +536,7 @@ def zhai_steps(state, prev, offsets, run, rec, veh, con, mesh, forces):
     for b in range(n_batch):
         row, pb, hb = state[b], prev[b], hist[b]
         x, y, d = row[:n], row[v0:v0 + ny], row[a0:a0 + ny]
-        off_b, chv, lv, fv, f0b = offsets[:, b], veh.ch_val[b][ch_ord], \
-            veh.l_val[b][l_ord], veh.f_val[b][f_ord], veh.f0[b]
+        off_b, chv, lv, fv, f0b = offsets[:, b], ch_val[b], l_val[b], f_val[b], veh.f0[b]
         wpb, cmb, bnb, ob, ov = con.wp[b], con.cm[b], con.bn[b], rec.o_off[b], \
             rec.o_val[b][o_ord]
         k = k_buf = k_rec

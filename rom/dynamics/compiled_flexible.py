@@ -47,8 +47,8 @@ from rackdyn.rom.dynamics.compiled import (
     N_WHEELS,
     entry_accelerations,
     entry_channels,
-    entry_order,
     row_contact,
+    vehicle_entries,
     zhai_advance,
 )
 from rackdyn.rom.track.flexible_compiled import (
@@ -194,8 +194,7 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, 
     record_start, record_every, k_rec = run.record_start, run.record_every, run.k_rec
     hist = rec.hist
     o_ptr, o_idx, o_val, o_off = rec.o_ptr, rec.o_idx, rec.o_val, rec.o_off
-    ch_idx, ch_val, l_idx, l_val = veh.ch_idx, veh.ch_val, veh.l_idx, veh.l_val
-    f_idx, f_val, f0, inv_mass = veh.f_idx, veh.f_val, veh.f0, veh.inv_mass
+    f0, inv_mass = veh.f0, veh.inv_mass
     wp, cm, side = con.wp, con.cm, con.side
     tq, tv, tp, ta, origin, forces, disp = ts.q, ts.v, ts.prev, ts.acc, ts.origin, \
         ts.forces, ts.disp
@@ -226,12 +225,7 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, 
     f_rail = np.empty(n_w)
     out = np.empty(hist.shape[1])
     # the sparse products by entries, interleaved across rows (compiled.entry_order)
-    ch_rows, ch_ord = entry_order(veh.ch_ptr)
-    l_rows, l_ord = entry_order(veh.l_ptr)
-    f_rows, f_ord = entry_order(veh.f_ptr)
-    ch_i, ch_v = ch_idx[ch_ord], ch_val[:, ch_ord]
-    l_i, l_v = l_idx[l_ord], l_val[:, l_ord]
-    f_i, f_v = f_idx[f_ord], f_val[:, f_ord]
+    (ch_rows, ch_i, ch_v), (l_rows, l_i, l_v), (f_rows, f_i, f_v) = vehicle_entries(veh)
     varying = fz.shape[0] > 0
     for i in range(offsets.shape[0]):
         s_i = first_step + i
