@@ -5,7 +5,9 @@ Run ``python benchmarks/bench_command.py`` (about 2-3 minutes on 2 idle cores; o
 ``--repeats N`` runs of each duration, default 3; ``--fixed-runs N`` runs of the fixed cost,
 default 7; ``--before EXE`` another installation's ``rackdyn`` executable, e.g. of a
 checkout of the previous commit in its own venv, measured in the same run, alternately with
-this one: its figures are recorded with the prefix ``before_``). Every figure is measured in
+this one: its figures are recorded with the prefix ``before_``; ``--before-just-in-time``
+the same with this installation's kernels compiled ahead of time turned off,
+``RACKDYN_AHEAD_OF_TIME=0``). Every figure is measured in
 a new process of the installed command, in the user's environment (all cores, the
 installation's numba cache and result cache as they are: warm after one run or ``rackdyn
 compile``), and the least of the runs is kept (the load of a shared machine only adds time);
@@ -33,7 +35,8 @@ Figures:
 
 The notes of the result file say whether the measured installation has its modules' bytecode
 (``rackdyn compile`` writes it; with ``PYTHONDONTWRITEBYTECODE`` set, imports do not, and an
-editable install then compiles its modules from source in every command).
+editable install then compiles its modules from source in every command), and whether it has
+its kernels compiled ahead of time (``rackdyn compile`` builds them too).
 * ``flexible_wall_s_per_simulated_s`` / ``..._cpu_...``: the same on the flexible track at
   dt = 6e-5 s (bench_dynamics.FLEXIBLE_CASE_TOML). Target 0.05 s/s (20x real time).
 * ``..._peak_rss_40s_MiB``: the largest peak resident memory of the 40 s runs of each of
@@ -60,6 +63,8 @@ import time  # noqa: E402
 
 from bench_dynamics import FLEXIBLE_CASE_TOML as FLEXIBLE_TOML  # noqa: E402
 from bench_dynamics import PINNED_CASE_TOML as LUMPED_TOML  # noqa: E402
+
+from rackdyn.app.kernels import AHEAD_OF_TIME_ENV  # noqa: E402
 
 #: The default case on the lumped track, at the lumped track's own step.
 LUMPED_DEFAULT_TOML = """\
@@ -101,6 +106,16 @@ def bytecode_note() -> str:
     has = os.path.exists(importlib.util.cache_from_source(origin))
     return (f"PYTHONDONTWRITEBYTECODE={os.environ.get('PYTHONDONTWRITEBYTECODE', '')!r}; "
             f"bytecode of rackdyn.app.cli {'present' if has else 'absent'}")
+
+
+def ahead_of_time_note() -> str:
+    """Whether the measured installation has its kernels compiled ahead of time (``rackdyn
+    compile`` builds them; rackdyn.app.kernels)."""
+    from rackdyn.app.kernels import ahead_of_time_folder
+
+    folder = ahead_of_time_folder()
+    built = (folder / "index.pickle").is_file()
+    return f"kernels compiled ahead of time {'present' if built else 'absent'} ({folder})"
 
 
 def run_once(args: list[str], cmd: list[str] | None = None,
@@ -197,6 +212,9 @@ def main(argv=None) -> None:
     parser.add_argument("--fixed-runs", type=int, default=7, help="runs of the fixed cost")
     parser.add_argument("--before", default=None,
                         help="another installation's rackdyn executable, measured alternately")
+    parser.add_argument("--before-just-in-time", action="store_true",
+                        help="as --before: this installation with its kernels compiled ahead "
+                        "of time turned off (RACKDYN_AHEAD_OF_TIME=0)")
     parser.add_argument("--only", default=None, help="comma-separated figures to measure "
                         "(fixed, fixed_default, lumped, lumped_default, flexible); default all")
     args = parser.parse_args(argv)
@@ -204,8 +222,14 @@ def main(argv=None) -> None:
 
     rec = Recorder("bench_command", notes=f"arguments: {vars(args)}; least of the runs; "
                                           "CPU = user + system of the child; "
-                                          f"{bytecode_note()}")
-    cmds = [command()] + ([[args.before]] if args.before else [])
+                                          f"{bytecode_note()}; {ahead_of_time_note()}")
+    if args.before and args.before_just_in_time:
+        parser.error("--before and --before-just-in-time: one of them")
+    if args.before_just_in_time:
+        args.before = "env"  # a "before" executable: this one, just in time
+        cmds = [command(), ["env", f"{AHEAD_OF_TIME_ENV}=0"] + command()]
+    else:
+        cmds = [command()] + ([[args.before]] if args.before else [])
     # a "before" executable that already has the lumped track's own step reads the same files
     convert = bool(args.before) and not knows_lumped_step(cmds[-1])
     tags = [""] + (["before_"] if args.before else [])

@@ -41,6 +41,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from rackdyn.meshes import ahead_of_time
 
 
 class ElementArrays(NamedTuple):
@@ -254,3 +255,6 @@ def scatter_elasticity(data, elements, reference, lam, mu, slots, both):
                             if pt >= 0:
                                 data[pt] += v
     return n_bad, first_bad
+
+
+ahead_of_time.attach(__name__)  # the kernels compiled ahead of time, if enabled

@@ -16,7 +16,8 @@ The first task that fails cancels the tasks not yet started.
 Inside :func:`shared_pools` the process pools stay open from one :func:`map_tasks` call to the
 next (one per number of workers) and are closed at its end: a spawned worker imports the
 library and loads the compiled kernels before its first task (1.5-2 s of CPU each, measured
-on the report's runs), which a report of several sections of runs (rackdyn.app.report) would
+on the report's runs, before the kernels compiled ahead of time; a worker loads those if this
+process did), which a report of several sections of runs (rackdyn.app.report) would
 otherwise pay again for every section.
 """
 
@@ -88,15 +89,24 @@ def _pool(n: int):
 
     if _SHARED is not None and n in _SHARED:
         return contextlib.nullcontext(_SHARED[n])
-    pool = ProcessPoolExecutor(n, mp_context=mp.get_context("spawn"), initializer=_worker_init)
+    from rackdyn.meshes import ahead_of_time
+
+    pool = ProcessPoolExecutor(n, mp_context=mp.get_context("spawn"), initializer=_worker_init,
+                               initargs=(ahead_of_time.enabled_folder(),))
     if _SHARED is None:
         return pool  # its own context shuts it down
     _SHARED[n] = pool
     return contextlib.nullcontext(pool)
 
 
-def _worker_init() -> None:
+def _worker_init(ahead_of_time_folder=None) -> None:
+    """A spawned worker: one OpenMP thread; the kernels compiled ahead of time that this
+    process loaded (rackdyn.meshes.ahead_of_time), if any."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    if ahead_of_time_folder is not None:
+        from rackdyn.meshes import ahead_of_time
+
+        ahead_of_time.enable(ahead_of_time_folder)
 
 
 def _recording(fn, args):

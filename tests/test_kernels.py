@@ -114,9 +114,48 @@ def test_after_compile_a_first_run_compiles_nothing(tmp_path):
     assert called <= {k for k, v in compiled["after"].items() if v}
 
 
+def test_kernel_modules_are_every_module_that_defines_a_cached_kernel():
+    """KERNEL_MODULES against the sources: every module of the package folders with an
+    ``njit(cache=True ...)`` decorator (the list is what the ahead-of-time build exports and
+    what cached_kernels reports)."""
+    import re
+    from pathlib import Path
+
+    from rackdyn.app.kernels import PACKAGES, package_folders
+
+    found = set()
+    for package, folder in zip(PACKAGES, package_folders(), strict=True):
+        root = Path(folder)
+        for path in root.rglob("*.py"):
+            if re.search(r"^@njit\(cache=True", path.read_text(encoding="utf-8"), re.M):
+                rel = path.relative_to(root).with_suffix("")
+                found.add(".".join((package, *rel.parts)))
+    assert found == set(KERNEL_MODULES)
+
+
+#: A lumped-track run of the command in this process, then what it used of numba: the
+#: functions attached from the build and whether numba's registries were built.
+COMMAND_RUN = r"""
+import json, sys
+from rackdyn.app.cli import main
+status = main(["simulate", "--case", sys.argv[1], "--duration", "0.2", "--out", sys.argv[2]])
+from rackdyn.meshes import ahead_of_time
+print(json.dumps({"status": status, "attached": ahead_of_time.attached(),
+                  "registries": "numba.np.arraymath" in sys.modules}))
+"""
+
+
 @pytest.mark.slow
-def test_rackdyn_compile_command_prints_each_workload_and_exits_0():
-    """The command as installed (the installation's own cache: loads, or compiles once)."""
+def test_rackdyn_compile_command_prints_each_workload_and_exits_0(tmp_path):
+    """The command as installed (the installation's own numba cache: loads, or compiles
+    once), building the kernels ahead of time into the suite's result cache; then a lumped
+    run of ``rackdyn simulate`` with that build attached compiles nothing, never builds
+    numba's registries, and writes the same histories as a run without it
+    (``RACKDYN_AHEAD_OF_TIME=0``)."""
+    import pyarrow.parquet as pq
+
+    from rackdyn.app.kernels import ahead_of_time_folder
+
     proc = subprocess.run([sys.executable, "-m", "rackdyn.app.cli", "compile"],
                           capture_output=True, text=True, check=False, timeout=900)
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -124,7 +163,26 @@ def test_rackdyn_compile_command_prints_each_workload_and_exits_0():
         assert f"compiling {name}: {what} ..." in proc.stdout
         assert f"  {name}: " in proc.stdout
     assert "kernels compiled or loaded in" in proc.stdout
+    assert "compiling the kernels ahead of time for this processor ..." in proc.stdout
+    assert f"-> {ahead_of_time_folder()}" in proc.stdout
     assert proc.stderr == ""
+    case = tmp_path / "lumped.toml"
+    case.write_text('[track]\nmodel = "lumped"\n')
+    runs = {}
+    for aot in ("1", "0"):
+        env = dict(os.environ, RACKDYN_AHEAD_OF_TIME=aot)
+        out = tmp_path / f"out{aot}"
+        run = subprocess.run([sys.executable, "-c", COMMAND_RUN, str(case), str(out)],
+                             capture_output=True, text=True, check=False, env=env, timeout=600)
+        assert run.returncode == 0, run.stderr[-2000:]
+        runs[aot] = (json.loads(run.stdout.splitlines()[-1]),
+                     pq.read_table(out / "histories.parquet"))
+    (with_build, table), (without, reference) = runs["1"], runs["0"]
+    assert with_build["status"] == 0 and without["status"] == 0
+    assert with_build["registries"] is False and without["registries"] is True
+    assert with_build["attached"]["rackdyn.rom.dynamics.compiled"] >= 1  # zhai_steps at least
+    assert without["attached"] == {}
+    assert table.equals(reference)  # every value, bit for bit
 
 
 def test_package_folders_are_the_installed_modules_folders():

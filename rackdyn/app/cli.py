@@ -432,7 +432,13 @@ def cmd_life(args) -> int:
 
 
 def cmd_compile(args) -> int:
-    from .kernels import cached_kernels, compile_bytecode, compile_kernels
+    from .kernels import (
+        ahead_of_time_folder,
+        build_ahead_of_time,
+        cached_kernels,
+        compile_bytecode,
+        compile_kernels,
+    )
 
     t0 = time.perf_counter()
     for folder in compile_bytecode():  # the modules' bytecode, where it is not written
@@ -444,10 +450,29 @@ def cmd_compile(args) -> int:
     kernels = cached_kernels()
     print(f"{sum(1 for n in kernels.values() if n)} kernels compiled or loaded in "
           f"{time.perf_counter() - t0:.1f} s; later runs load them from the cache")
+    if args.just_in_time:
+        return 0
+    print("compiling the kernels ahead of time for this processor ...", flush=True)
+    try:
+        functions, seconds = build_ahead_of_time()
+    except RuntimeError as exc:
+        print(f"rackdyn compile: warning: {exc}. The kernels compiled just in time serve "
+              "every command; each command's first kernel costs about 0.4 s more. A C "
+              "compiler and setuptools are what the ahead-of-time build needs.",
+              file=sys.stderr)
+        return 0
+    print(f"  {functions} kernel functions in {seconds:.1f} s -> {ahead_of_time_folder()}; "
+          "the commands load them without numba's compiler")
     return 0
 
 
 # --------------------------------------------------------------------------- parser
+
+#: The commands that run numba kernels: they load the kernels compiled ahead of time, if
+#: ``rackdyn compile`` built them for this installation (rackdyn.app.kernels).
+KERNEL_COMMANDS = frozenset({"stiffness", "table", "simulate", "route", "sweep", "study",
+                             "report", "life"})
+
 
 
 
@@ -602,7 +627,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("compile", help="compile the numba kernels and the modules' bytecode "
                        "ahead of the first run (once per installation, and after an upgrade "
-                       "of numba)")
+                       "of numba), and the kernels into an extension module for this "
+                       "processor that the commands load without numba's compiler")
+    p.add_argument("--just-in-time", action="store_true",
+                   help="only fill numba's cache (no extension module; no C compiler needed)")
     p.set_defaults(func=cmd_compile)
 
     p = sub.add_parser("mesh", help="build an all-hexahedral mesh of the pinion or the rack")
@@ -644,6 +672,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("always")  # every one reaches the log, which merges them
             warnings.showwarning = log.record
+            if args.command in KERNEL_COMMANDS:
+                from .kernels import enable_ahead_of_time
+
+                enable_ahead_of_time()
             return int(args.func(args) or 0)
     except (CaseError, UsageError, ValueError) as exc:
         print(f"{prefix}: error: {exc}", file=sys.stderr)

@@ -17,6 +17,20 @@ Why not ship the cache in the wheel: a custom build backend that compiles during
 install`` was tried; it made the install depend on every runtime package at build time and
 the cache is valid only on the building machine's processor. Compiling ahead of time is one
 command and needs no build machinery.
+
+**Ahead of time, without numba's start.** Loading a kernel from numba's cache still costs
+the first call of a process 0.4-0.45 s (numba's typing and lowering registries;
+rackdyn.meshes.ahead_of_time). ``rackdyn compile`` therefore also builds the kernels into a
+CPython extension module for this installation and processor
+(:func:`build_ahead_of_time`: numba.pycc links the kernels the workloads compiled or loaded
+into one extension), in the result cache's
+``kernels/<key>/`` folder, the key a hash of the installation's sources (path, size and
+modification time of each module), Python's, numba's, NumPy's and llvmlite's versions and the
+processor (:func:`installation_key`). The commands that compute load it
+(:func:`enable_ahead_of_time`; ``RACKDYN_AHEAD_OF_TIME=0`` turns it off); a key that matches
+no build (an edited module, an upgrade, another processor) leaves the kernels just in time,
+as before. The build needs a C compiler and setuptools; without them ``rackdyn compile``
+says so and the cache of the just-in-time kernels still serves.
 """
 
 from __future__ import annotations
@@ -25,8 +39,9 @@ import importlib
 import time
 from collections.abc import Callable
 
-__all__ = ["WORKLOADS", "cache_misses", "cached_kernels", "compile_bytecode",
-           "compile_kernels", "package_folders"]
+__all__ = ["AHEAD_OF_TIME_ENV", "KERNEL_MODULES", "WORKLOADS", "ahead_of_time_folder",
+           "build_ahead_of_time", "cache_misses", "cached_kernels", "compile_bytecode",
+           "compile_kernels", "enable_ahead_of_time", "installation_key", "package_folders"]
 
 
 def _simulations(model: str) -> Callable[[], None]:
@@ -129,11 +144,12 @@ def compile_bytecode(folders=None) -> list[str]:
 
 #: The modules that define cached kernels.
 KERNEL_MODULES = ("rackdyn.fem.hex_assembly", "rackdyn.rom.contact.anti_climb",
-                  "rackdyn.rom.contact.mesh_force", "rackdyn.rom.contact.wheel_rail",
-                  "rackdyn.rom.dynamics.compiled", "rackdyn.rom.dynamics.compiled_flexible",
+                  "rackdyn.rom.contact.lamella_mesh", "rackdyn.rom.contact.mesh_force",
+                  "rackdyn.rom.contact.wheel_rail", "rackdyn.rom.dynamics.compiled",
+                  "rackdyn.rom.dynamics.compiled_flexible", "rackdyn.rom.route.rack_entry",
                   "rackdyn.rom.track.ballast", "rackdyn.rom.track.excitation",
                   "rackdyn.rom.track.flexible_compiled", "rackdyn.rom.track.irregularity",
-                  "rackdyn.rom.vehicle.braking")
+                  "rackdyn.rom.vehicle.braking", "rackdyn.rom.vehicle.motion")
 
 
 def cached_kernels() -> dict[str, int]:
@@ -163,6 +179,90 @@ def cache_misses() -> dict[str, int]:
         obj = getattr(importlib.import_module(module), attr)
         out[key] = sum(obj.stats.cache_misses.values())
     return out
+
+
+#: Set to ``0`` to leave the kernels just in time (the build is not loaded).
+AHEAD_OF_TIME_ENV = "RACKDYN_AHEAD_OF_TIME"
+
+
+def installation_key() -> str:
+    """Hex digest naming this installation's build of the kernels compiled ahead of time:
+    each module's path, size and modification time (numba's own test of a cached kernel's
+    source) in :func:`package_folders`, the versions of Python, numba, NumPy and llvmlite,
+    and the processor as numba's just-in-time compiler sees it (name and features, or
+    ``NUMBA_CPU_NAME`` / ``NUMBA_CPU_FEATURES``)."""
+    import hashlib
+    import platform
+    import sys
+    from pathlib import Path
+
+    import llvmlite
+    import llvmlite.binding as ll
+    import numba
+    import numpy
+    from numba.core import config
+
+    h = hashlib.sha256()
+    for part in (sys.version, platform.machine(), numba.__version__, numpy.__version__,
+                 llvmlite.__version__, config.CPU_NAME or ll.get_host_cpu_name(),
+                 config.CPU_FEATURES or ll.get_host_cpu_features().flatten()):
+        h.update(str(part).encode() + b"\0")
+    for folder in package_folders():
+        root = Path(folder)
+        for path in sorted(root.rglob("*.py")):
+            st = path.stat()
+            h.update(f"{path.relative_to(root)}:{st.st_size}:{st.st_mtime_ns}\0".encode())
+    return h.hexdigest()[:24]
+
+
+def ahead_of_time_folder():
+    """This installation's build folder: ``kernels/<installation_key()>`` in the result cache
+    (rackdyn.fem.fe_cache.cache_dir: ``$RACKDYN_CACHE_DIR``, else ~/.cache/rackdyn)."""
+    from rackdyn.fem.fe_cache import cache_dir
+
+    return cache_dir() / "kernels" / installation_key()
+
+
+def enable_ahead_of_time() -> bool:
+    """Load this installation's kernels compiled ahead of time, if built
+    (rackdyn.meshes.ahead_of_time.enable); True if loaded. Not with
+    ``RACKDYN_AHEAD_OF_TIME=0``."""
+    import os
+
+    from rackdyn.meshes import ahead_of_time
+
+    if os.environ.get(AHEAD_OF_TIME_ENV, "1") == "0":
+        return False
+    return ahead_of_time.enable(ahead_of_time_folder())
+
+
+def build_ahead_of_time(folder=None) -> tuple[int, float]:
+    """Build the kernels this process has compiled or loaded (:func:`compile_kernels` first)
+    into an extension module in ``folder`` (default :func:`ahead_of_time_folder`;
+    rackdyn.meshes.ahead_of_time.build); other installations' builds beside it are removed.
+    Returns (functions exported, seconds). Raises RuntimeError naming what is missing if
+    numba.pycc cannot build (no C compiler, no setuptools)."""
+    import shutil
+    from pathlib import Path
+
+    from rackdyn.meshes import ahead_of_time
+
+    folder = Path(ahead_of_time_folder() if folder is None else folder)
+    t0 = time.perf_counter()
+    try:
+        n = ahead_of_time.build(folder, KERNEL_MODULES)
+    except (ImportError, OSError) as exc:  # setuptools missing; no compiler (CompileError)
+        raise RuntimeError(f"the kernels could not be compiled ahead of time "
+                           f"({type(exc).__name__}: {exc})") from exc
+    except Exception as exc:  # distutils' CompileError and LinkError are not OSErrors
+        if type(exc).__name__ not in ("CompileError", "LinkError", "DistutilsExecError"):
+            raise
+        raise RuntimeError(f"the kernels could not be compiled ahead of time: no working C "
+                           f"compiler ({type(exc).__name__}: {exc})") from exc
+    for other in folder.parent.iterdir():
+        if other != folder and other.is_dir() and not other.name.startswith("."):
+            shutil.rmtree(other, ignore_errors=True)
+    return n, time.perf_counter() - t0
 
 
 if __name__ == "__main__":  # the wheel build runs ``python -m rackdyn.app.kernels``

@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass
 
 from numba import njit
+from rackdyn.meshes import ahead_of_time
 from rackdyn.meshes.case import Case
 from rackdyn.rom.contact.mesh_force import mesh_force
 
@@ -64,3 +65,6 @@ def anti_climb_stop(case: Case) -> AntiClimbStop:
     v = case.vehicle
     gap = v.anti_climb_clearance if v.anti_climb_device == "stop" else math.inf
     return AntiClimbStop(gap, v.anti_climb_stiffness, v.anti_climb_damping)
+
+
+ahead_of_time.attach(__name__)  # the kernels compiled ahead of time, if enabled

@@ -51,6 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 from rackdyn.fem.load_sharing import disc_load_sharing
+from rackdyn.meshes import ahead_of_time
 
 from .mesh_force import TABLE_POINTS_PER_PERIOD, LoopTable, tabulate_stiffness
 
@@ -257,3 +258,6 @@ def lamella_stiffness(lamellae: Sequence, case=None, coupling_compliance: float 
                 raise ValueError(f"{len(tuple(parts))} lamella stiffnesses for [rack] "
                                  f"lamellae = {case.rack.lamellae}; allowed: one per lamella")
     return LamellaStiffness(tuple(parts), float(coupling_compliance))
+
+
+ahead_of_time.attach(__name__)  # the kernels compiled ahead of time, if enabled

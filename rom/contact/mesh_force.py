@@ -74,6 +74,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from rackdyn.meshes import ahead_of_time
 
 __all__ = [
     "FLANKS",
@@ -422,3 +423,6 @@ def static_flank_compressions(tangential_force: float, pressure_angle: float, st
         return delta, reverse_flank_compression(delta, lift, backlash, s)
     delta_r = normal / reverse_stiffness
     return reverse_flank_compression(delta_r, lift, backlash, s), delta_r
+
+
+ahead_of_time.attach(__name__)  # the kernels compiled ahead of time, if enabled

@@ -89,6 +89,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from rackdyn.meshes import ahead_of_time
 from rackdyn.meshes.case import Case
 from rackdyn.rom.constants import GRAVITY
 from rackdyn.rom.contact.kalker import CreepCoefficients, creep_coefficients
@@ -364,3 +365,6 @@ def wheel_rail_parameters(case: Case, total_mass: float) -> WheelRailParameters:
         flange_angle=t.flange_angle,
         relaxation_length=t.creep_relaxation_length,
     )
+
+
+ahead_of_time.attach(__name__)  # the kernels compiled ahead of time, if enabled

@@ -53,6 +53,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from rackdyn.meshes import ahead_of_time
 from rackdyn.rom.contact.lamella_mesh import contact_width_factor
 from rackdyn.rom.contact.mesh_force import two_flank_mesh_force_tables
 from rackdyn.rom.contact.wheel_rail import creep_forces_at, flange_force, hertz_force_and_cube_root
@@ -666,3 +667,6 @@ def excitation_offsets(out, steps, rough, exc):
             ob[tr + 6] = r_f
             ob[tr + 7] = g_ff
             ob[tr + 8] = g_pi
+
+
+ahead_of_time.attach(__name__)  # the kernels compiled ahead of time, if enabled

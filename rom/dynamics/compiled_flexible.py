@@ -38,6 +38,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from rackdyn.meshes import ahead_of_time
 from rackdyn.rom.contact.wheel_rail import saturation_tangent
 from rackdyn.rom.dynamics.compiled import (
     L_FR,
@@ -326,3 +327,6 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, 
         if s_i == last_step:
             break
     return k_rec
+
+
+ahead_of_time.attach(__name__)  # the kernels compiled ahead of time, if enabled

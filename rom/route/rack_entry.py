@@ -80,6 +80,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from rackdyn.meshes import ahead_of_time
 from rackdyn.meshes.case import Case
 from rackdyn.meshes.geometry import pinion_rack_geometry
 from rackdyn.rom.vehicle.bodies import build_vehicle
@@ -327,3 +328,6 @@ def simulate_entry(model: EntryModel, speed, phase, duration: float | None = Non
     return EntryResult(out["peak"], model.steady_force, strikes, out["settled"].astype(bool),
                        out["contact"], time, force if every > 0 else None, out["tr_peak"],
                        tr_strikes, t_end)
+
+
+ahead_of_time.attach(__name__)  # the kernels compiled ahead of time, if enabled

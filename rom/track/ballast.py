@@ -50,6 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from rackdyn.meshes import ahead_of_time
 from rackdyn.meshes.case import Case
 
 __all__ = [
@@ -219,3 +220,6 @@ def single_sleeper_response(law: BallastLaw, mass: float, damping: float, time_s
                                      fastener_stiffness, fastener_damping, time_step, drive,
                                      force is not None)
     return SleeperResponse(time_step * np.arange(drive.size), u, up, res, load)
+
+
+ahead_of_time.attach(__name__)  # the kernels compiled ahead of time, if enabled

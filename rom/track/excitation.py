@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from rackdyn.meshes import ahead_of_time
 from rackdyn.rom.track.irregularity import TrackIrregularity
 
 __all__ = [
@@ -312,3 +313,6 @@ def build_excitation(x_min: float, x_max: float, track_class: int, seed: int,
         UniformCubicSpline(x, z_l), UniformCubicSpline(x, z_r), UniformCubicSpline(x, y_l),
         UniformCubicSpline(x, y_r), UniformCubicSpline(x, irr.vertical),
     )
+
+
+ahead_of_time.attach(__name__)  # the kernels compiled ahead of time, if enabled

@@ -34,6 +34,7 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 from numba import njit
+from rackdyn.meshes import ahead_of_time
 from rackdyn.rom.track.ballast import elastic_plastic_force
 from rackdyn.rom.track.flexible import WIDTH  # entries per contact row
 
@@ -734,3 +735,6 @@ def sleeper_extremes(q, plastic, trk):
         u_max = max(u_max, abs(q[pos[i]]))
         p_max = max(p_max, abs(plastic[i]))
     return u_max, p_max
+
+
+ahead_of_time.attach(__name__)  # the kernels compiled ahead of time, if enabled

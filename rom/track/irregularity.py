@@ -62,6 +62,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
+from rackdyn.meshes import ahead_of_time
 from rackdyn.rom.constants import CM2_TO_M2
 
 __all__ = [
@@ -634,3 +635,6 @@ class TrackIrregularity:
         """RMS about the mean, sqrt(mean((z - mean z)^2)) [m], of each kind
         (docs/theory/indices.md)."""
         return {k: float(np.std(getattr(self, k))) for k in KINDS}
+
+
+ahead_of_time.attach(__name__)  # the kernels compiled ahead of time, if enabled

@@ -55,6 +55,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from rackdyn.meshes import ahead_of_time
 from rackdyn.meshes.case import Case, CaseError
 from rackdyn.meshes.geometry import pinion_rack_geometry
 from rackdyn.rom.constants import GRAVITY
@@ -317,3 +318,6 @@ def feed_forward_torque_line(case: Case, grade: float, direction: int) -> tuple[
     f0 = drive_statics(case, grade, direction=direction).pinion_tangential_force
     f1 = drive_statics(case, grade, direction=direction, acceleration=1.0)
     return r * f0, r * (f1.pinion_tangential_force - f0) + j / r
+
+
+ahead_of_time.attach(__name__)  # the kernels compiled ahead of time, if enabled

@@ -85,6 +85,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from rackdyn.meshes import ahead_of_time
 from rackdyn.meshes.case import Case
 from rackdyn.rom.constants import GRAVITY
 from rackdyn.rom.vehicle.braking import (
@@ -323,3 +324,6 @@ def lowest_speed(params: np.ndarray) -> float:
     if params[0] == KIND_STEADY:
         return float(abs(params[1]))
     return 0.0
+
+
+ahead_of_time.attach(__name__)  # the kernels compiled ahead of time, if enabled
