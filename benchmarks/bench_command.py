@@ -22,7 +22,7 @@ Figures:
   warm (one run first): imports, case, analytical stiffness and its fit, statics, stability
   check, 0.6 s simulated, both output files. Target: under 1 s.
 * ``fixed_default_wall_s`` / ``..._cpu_s``: the same on the default case (the flexible track
-  at its default step).
+  at its default step). Target: under 1 s.
 * ``lumped_wall_s_per_simulated_s`` / ``..._cpu_...``: the slope between ``--duration 5``
   and ``--duration 40`` (run alternately, up then down, ``--repeats`` times each; least
   time per duration) on the lumped track at dt = 1e-4 s. Target 0.01 s/s (100x real time).
@@ -250,7 +250,7 @@ def main(argv=None) -> None:
                 continue
             for tag, (wall, cpu) in zip(tags, fixed_cost(case, args.fixed_runs, tmp, cmds),
                                         strict=True):
-                rec.add(f"{tag}{key}_wall_s", wall, "s", "< 1" if key == "fixed" else None)
+                rec.add(f"{tag}{key}_wall_s", wall, "s", "< 1")
                 rec.add(f"{tag}{key}_cpu_s", cpu, "s")
                 print(f"{tag}rackdyn simulate --duration 0.1 ({label}, warm), least of "
                       f"{args.fixed_runs}: {wall:.3f} s wall, {cpu:.3f} s CPU")
