@@ -233,3 +233,20 @@ def test_compile_bytecode_writes_what_an_import_without_bytecode_writing_reads(t
     (pkg / "sub" / "mod.py").write_text("VALUE = 22\n")  # another size: the .pyc is stale
     value, compiled = probe()
     assert value == 22 and compiled == [str(pkg / "sub" / "mod.py")]
+
+
+@pytest.mark.slow
+def test_rackdyn_compile_without_a_c_compiler_warns_and_the_cache_still_serves(tmp_path):
+    """No working C compiler (``CC`` naming none): the ahead-of-time build is a warning on
+    the standard error, the exit status 0, nothing left in the build folder; the just-in-time
+    kernels are compiled or loaded as before."""
+    env = dict(os.environ, CC=str(tmp_path / "no-such-cc"), RACKDYN_CACHE_DIR=str(tmp_path))
+    proc = subprocess.run([sys.executable, "-m", "rackdyn.app.cli", "compile"], env=env,
+                          capture_output=True, text=True, check=False, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "kernels compiled or loaded in" in proc.stdout
+    assert "rackdyn compile: warning: the kernels could not be compiled ahead of time" \
+        in proc.stderr
+    assert "The kernels compiled just in time serve every command" in proc.stderr
+    assert not any((tmp_path / "kernels").glob("*/index.pickle"))
+    assert "Traceback" not in proc.stderr

@@ -251,14 +251,15 @@ def build_ahead_of_time(folder=None) -> tuple[int, float]:
     t0 = time.perf_counter()
     try:
         n = ahead_of_time.build(folder, KERNEL_MODULES)
-    except (ImportError, OSError) as exc:  # setuptools missing; no compiler (CompileError)
-        raise RuntimeError(f"the kernels could not be compiled ahead of time "
-                           f"({type(exc).__name__}: {exc})") from exc
-    except Exception as exc:  # distutils' CompileError and LinkError are not OSErrors
-        if type(exc).__name__ not in ("CompileError", "LinkError", "DistutilsExecError"):
+    except Exception as exc:
+        # setuptools missing (ImportError); no C compiler (numba's RuntimeError, distutils'
+        # CompileError, LinkError, DistutilsExecError); a full disk (OSError)
+        if not isinstance(exc, (ImportError, OSError, RuntimeError)) and type(exc).__name__ \
+                not in ("CompileError", "LinkError", "DistutilsExecError"):
             raise
-        raise RuntimeError(f"the kernels could not be compiled ahead of time: no working C "
-                           f"compiler ({type(exc).__name__}: {exc})") from exc
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        raise RuntimeError(f"the kernels could not be compiled ahead of time "
+                           f"({type(exc).__name__}: {first})") from exc
     for other in folder.parent.iterdir():
         if other != folder and other.is_dir() and not other.name.startswith("."):
             shutil.rmtree(other, ignore_errors=True)
