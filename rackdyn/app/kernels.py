@@ -35,6 +35,7 @@ says so and the cache of the just-in-time kernels still serves.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import time
 from collections.abc import Callable
@@ -185,12 +186,14 @@ def cache_misses() -> dict[str, int]:
 AHEAD_OF_TIME_ENV = "RACKDYN_AHEAD_OF_TIME"
 
 
+@functools.cache
 def installation_key() -> str:
     """Hex digest naming this installation's build of the kernels compiled ahead of time:
     each module's path, size and modification time (numba's own test of a cached kernel's
     source) in :func:`package_folders`, the versions of Python, numba, NumPy and llvmlite,
     and the processor as numba's just-in-time compiler sees it (name and features, or
-    ``NUMBA_CPU_NAME`` / ``NUMBA_CPU_FEATURES``)."""
+    ``NUMBA_CPU_NAME`` / ``NUMBA_CPU_FEATURES``). Computed once per process (the modules a
+    process runs are those it imported)."""
     import hashlib
     import platform
     import sys
