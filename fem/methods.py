@@ -77,8 +77,8 @@ def stiffness_curve(case: Case, method: str, span: str = "bay", n_positions: int
 
         return lamella_curves(case, method, span=span, n_positions=n_positions, size=size,
                               progress=progress).total
-    if method == "analytical":
-        from .analytical import analytical_curve
+    if method == "analytical":  # kept in the result cache (rackdyn.fem.analytical_cache)
+        from .analytical_cache import analytical_curve
 
         return analytical_curve(case, span=span, n_positions=n_positions)
     if method == "iso":
