@@ -107,7 +107,9 @@ def _assemble(basis, youngs_modulus, poisson_ratio, intorder, keep, upper: bool,
     if not all(np.array_equal(vdofs[c::3], 3 * node_dofs + c) for c in range(3)):
         raise RuntimeError("unexpected vector dof numbering in scikit-fem (expected 3 s + c)")
     if mirror is None:
-        node, flip = node_dofs, np.zeros(node_dofs.shape, dtype=bool)
+        # int64 as the mirror's node map gives: one compiled specialisation of the kernel for
+        # both, which rackdyn compile's small assembly compiles (and builds ahead of time)
+        node, flip = node_dofs.astype(np.int64), np.zeros(node_dofs.shape, dtype=bool)
         weight, n_nodes = np.ones(node_dofs.shape[1]), basis.N // 3
         pattern = _block_pattern(node, n_nodes)
     else:
