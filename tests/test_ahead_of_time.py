@@ -39,6 +39,13 @@ KERNELS = textwrap.dedent('''
         return out.size
 
 
+    @njit(cache=True)
+    def checked(x):
+        if x < 0.0:
+            raise ValueError("x < 0: allowed x >= 0")
+        return x
+
+
     def worker_probe():  # a task of rackdyn.rom.parallel's workers
         return (str(ahead_of_time.enabled_folder()), ahead_of_time.attached(),
                 float(ratio(1.0, 4.0)), len(ratio.signatures))
@@ -55,6 +62,7 @@ BUILD = textwrap.dedent('''
     from rackdyn.meshes import ahead_of_time
     k.ratio(1.0, 2.0)
     k.scaled_sum(k.Pair(np.arange(3.0), 2.0), np.zeros(1))
+    k.checked(1.0)
     print(ahead_of_time.build(sys.argv[1], ["aot_demo_kernels"]))
 ''')
 
@@ -68,11 +76,18 @@ RUN = textwrap.dedent('''
     out = np.zeros(1)
     n = k.scaled_sum(k.Pair(np.arange(3.0), 2.0), out)
     by_zero = k.ratio(1.0, 0.0)
+    try:
+        k.checked(-1.0)
+        raised = None
+    except ValueError as exc:
+        raised = str(exc)
     before = {"ratio": len(k.ratio.signatures), "scaled_sum": len(k.scaled_sum.signatures),
+              "checked": len(k.checked.signatures),
               "registries": "numba.np.arraymath" in sys.modules}
     ints = k.ratio(1, 2)  # not a type the build holds: compiled just in time
     print(json.dumps({"enabled": bool(enabled), "attached": ahead_of_time.attached(),
                       "sum": out[0], "n": n, "by_zero": repr(by_zero), "ints": ints,
+                      "raised": raised,
                       "before": before, "after": len(k.ratio.signatures)}))
 ''')
 
@@ -96,7 +111,8 @@ def built(tmp_path_factory):
 @pytest.mark.slow
 def test_build_exports_each_compiled_signature_and_writes_its_index(built):
     tmp, proc = built
-    assert int(proc.stdout.split()[-1]) == 2  # ratio(float64, float64), scaled_sum(Pair, array)
+    # ratio(float64, float64), scaled_sum(Pair, array), checked(float64)
+    assert int(proc.stdout.split()[-1]) == 3
     names = sorted(p.name for p in (tmp / "build").iterdir())
     assert names[0] == ahead_of_time.INDEX_NAME
     assert names[1].startswith(ahead_of_time.EXTENSION_NAME) and len(names) == 2
@@ -108,12 +124,14 @@ def test_a_run_with_the_build_enabled_compiles_nothing_and_keeps_each_kernels_op
     aot = _python(tmp, RUN, tmp / "build", "aot", cache="numba-aot")
     assert aot.returncode == 0, aot.stderr[-3000:]
     got = json.loads(aot.stdout.splitlines()[-1])
-    assert got["enabled"] and got["attached"] == {"aot_demo_kernels": 2}
+    assert got["enabled"] and got["attached"] == {"aot_demo_kernels": 3}
     assert got["sum"] == 6.0 and got["n"] == 1  # 2 x (0 + 1 + 2), out.size
     # error_model="numpy" kept: 1/0 is inf (the Python error model raises ZeroDivisionError)
     assert got["by_zero"] == "inf"
+    # a kernel's exception reaches the caller, its type and message kept
+    assert got["raised"] == "x < 0: allowed x >= 0"
     # no kernel compiled or loaded by numba, and its registries never built
-    assert got["before"] == {"ratio": 0, "scaled_sum": 0, "registries": False}
+    assert got["before"] == {"ratio": 0, "scaled_sum": 0, "checked": 0, "registries": False}
     # a call with other types is numba's as before
     assert got["ints"] == 0.5 and got["after"] == 1
     jit = _python(tmp, RUN, tmp / "build", "jit", cache="numba-jit")
@@ -121,8 +139,8 @@ def test_a_run_with_the_build_enabled_compiles_nothing_and_keeps_each_kernels_op
     ref = json.loads(jit.stdout.splitlines()[-1])
     assert not ref["enabled"] and ref["attached"] == {}
     assert ref["before"]["registries"] and ref["before"]["ratio"] == 1
-    assert (ref["sum"], ref["n"], ref["by_zero"], ref["ints"]) == \
-        (got["sum"], got["n"], got["by_zero"], got["ints"])
+    assert (ref["sum"], ref["n"], ref["by_zero"], ref["ints"], ref["raised"]) == \
+        (got["sum"], got["n"], got["by_zero"], got["ints"], got["raised"])
 
 
 @pytest.mark.slow
@@ -155,7 +173,7 @@ def test_spawned_workers_load_the_build_their_parent_loaded(built):
     proc = _python(tmp, WORKERS, tmp / "build", cache="numba-workers")
     assert proc.returncode == 0, proc.stderr[-3000:]
     for folder, attached, quarter, signatures in json.loads(proc.stdout.splitlines()[-1]):
-        assert folder == str(tmp / "build") and attached == {"aot_demo_kernels": 2}
+        assert folder == str(tmp / "build") and attached == {"aot_demo_kernels": 3}
         assert quarter == 0.25 and signatures == 0  # the build's function, not numba's
 
 

@@ -166,23 +166,30 @@ def test_rackdyn_compile_command_prints_each_workload_and_exits_0(tmp_path):
     assert "compiling the kernels ahead of time for this processor ..." in proc.stdout
     assert f"-> {ahead_of_time_folder()}" in proc.stdout
     assert proc.stderr == ""
-    case = tmp_path / "lumped.toml"
-    case.write_text('[track]\nmodel = "lumped"\n')
-    runs = {}
-    for aot in ("1", "0"):
-        env = dict(os.environ, RACKDYN_AHEAD_OF_TIME=aot)
-        out = tmp_path / f"out{aot}"
-        run = subprocess.run([sys.executable, "-c", COMMAND_RUN, str(case), str(out)],
-                             capture_output=True, text=True, check=False, env=env, timeout=600)
-        assert run.returncode == 0, run.stderr[-2000:]
-        runs[aot] = (json.loads(run.stdout.splitlines()[-1]),
-                     pq.read_table(out / "histories.parquet"))
-    (with_build, table), (without, reference) = runs["1"], runs["0"]
-    assert with_build["status"] == 0 and without["status"] == 0
-    assert with_build["registries"] is False and without["registries"] is True
-    assert with_build["attached"]["rackdyn.rom.dynamics.compiled"] >= 1  # zhai_steps at least
-    assert without["attached"] == {}
-    assert table.equals(reference)  # every value, bit for bit
+    lumped = tmp_path / "lumped.toml"
+    lumped.write_text('[track]\nmodel = "lumped"\n')
+    default = tmp_path / "default.toml"
+    default.write_text("")  # the default case: the flexible track
+    for case, loop_module in ((lumped, "rackdyn.rom.dynamics.compiled"),
+                              (default, "rackdyn.rom.dynamics.compiled_flexible")):
+        runs = {}
+        for aot in ("1", "0"):
+            env = dict(os.environ, RACKDYN_AHEAD_OF_TIME=aot)
+            out = tmp_path / f"{case.stem}{aot}"
+            run = subprocess.run([sys.executable, "-c", COMMAND_RUN, str(case), str(out)],
+                                 capture_output=True, text=True, check=False, env=env,
+                                 timeout=600)
+            assert run.returncode == 0, run.stderr[-2000:]
+            runs[aot] = (json.loads(run.stdout.splitlines()[-1]),
+                         pq.read_table(out / "histories.parquet"))
+        (with_build, table), (without, reference) = runs["1"], runs["0"]
+        assert with_build["status"] == 0 and without["status"] == 0
+        assert with_build["registries"] is False and without["registries"] is True
+        assert with_build["attached"][loop_module] >= 1  # the time loop at least
+        assert without["attached"] == {}
+        # every value, bit for bit (the flexible track's stencil contracts products into
+        # FMAs: built for another processor's features, its bits would differ)
+        assert table.equals(reference), case.stem
 
 
 def test_package_folders_are_the_installed_modules_folders():
