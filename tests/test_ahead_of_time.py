@@ -71,6 +71,8 @@ RUN = textwrap.dedent('''
     import json, math, sys
     import numpy as np
     from rackdyn.meshes import ahead_of_time
+    if sys.argv[2] == "after":  # the module imported first, then the build enabled
+        import aot_demo_kernels as k
     enabled = sys.argv[2] != "jit" and ahead_of_time.enable(sys.argv[1])
     import aot_demo_kernels as k
     out = np.zeros(1)
@@ -141,6 +143,16 @@ def test_a_run_with_the_build_enabled_compiles_nothing_and_keeps_each_kernels_op
     assert ref["before"]["registries"] and ref["before"]["ratio"] == 1
     assert (ref["sum"], ref["n"], ref["by_zero"], ref["ints"], ref["raised"]) == \
         (got["sum"], got["n"], got["by_zero"], got["ints"], got["raised"])
+
+
+@pytest.mark.slow
+def test_enable_attaches_the_kernel_modules_imported_before_it(built):
+    tmp, _ = built
+    proc = _python(tmp, RUN, tmp / "build", "after", cache="numba-after")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    got = json.loads(proc.stdout.splitlines()[-1])
+    assert got["attached"] == {"aot_demo_kernels": 3}
+    assert got["before"] == {"ratio": 0, "scaled_sum": 0, "checked": 0, "registries": False}
 
 
 @pytest.mark.slow
