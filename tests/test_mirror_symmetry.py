@@ -203,3 +203,19 @@ def test_fe_curve_on_the_half_equals_the_whole_model(tmp_path, monkeypatch):
         assert np.abs(a - b).max() < tol * np.abs(b).max(), key
     rel = np.abs(half_curve.mesh_stiffness / whole_curve.mesh_stiffness - 1).max()
     assert rel < 8e-13, rel  # measured 1.6e-13
+
+
+def test_the_half_and_the_whole_assembly_share_one_compiled_kernel():
+    """The element node indices reach the assembly kernel as int64 with or without the
+    mirror (whose node map is int64), so the FE curve's half assembly runs the one
+    specialisation rackdyn compile's small whole assembly compiles (and builds ahead of
+    time: rackdyn.app.kernels)."""
+    from rackdyn.fem.hex_assembly import scatter_elasticity
+
+    mesh = _bar(3)
+    _, basis = assemble_stiffness(mesh, E, NU, "hex8")
+    mirror = mirror_symmetry(basis)
+    assemble_half_upper(basis, E, NU, mirror, mirror.half_free_dofs(
+        free_dofs(basis, np.array([], dtype=int))))
+    element_types = {str(sig[1]) for sig in scatter_elasticity.signatures}
+    assert len(element_types) == 1, element_types
