@@ -4,9 +4,12 @@ measured separately, with its peak memory and the size of its folder.
 Run ``python benchmarks/bench_report.py`` (about 3-4 minutes on 2 idle cores). In a new
 numba cache (``NUMBA_CACHE_DIR``, a temporary folder: what a new installation has):
 
-1. ``rackdyn compile``: the compile time of the kernels (``compile_wall_s``, ``..._cpu_s``);
-2. ``rackdyn report --out DIR`` with those kernels and an empty result cache
-   (``RACKDYN_CACHE_DIR``: the FE curve and the stability limits are computed): the cold
+1. ``rackdyn compile``: the compile time of the kernels, their build ahead of time (into the
+   new result cache) included (``compile_wall_s``, ``..._cpu_s``);
+2. ``rackdyn report --out DIR`` with those kernels and a result cache empty but for that
+   build and what compile's short runs store (``RACKDYN_CACHE_DIR``: the FE curve and the
+   stability limits are computed; ``RACKDYN_AHEAD_OF_TIME=0`` in the environment leaves the
+   build unused, the notes say which): the cold
    report without compilation (``report_cold_wall_s``, target < 60 s on 2 idle cores, and
    ``report_cold_cpu_s``: user + system of the command and its worker processes); its peak
    memory, sampled every 0.1 s over the process tree (``report_peak_rss_tree_GiB``: the sum
@@ -113,8 +116,13 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     from results import Recorder
 
-    rec = Recorder("bench_report", notes="new NUMBA_CACHE_DIR; rackdyn compile, then rackdyn "
-                                         "report with an empty RACKDYN_CACHE_DIR")
+    aot = os.environ.get("RACKDYN_AHEAD_OF_TIME", "")
+    rec = Recorder("bench_report", notes="new NUMBA_CACHE_DIR; rackdyn compile (its kernels "
+                                         "built ahead of time in the new RACKDYN_CACHE_DIR), "
+                                         "then rackdyn report with that cache, empty but for "
+                                         "the build and what compile's runs store; "
+                                         f"RACKDYN_AHEAD_OF_TIME={aot!r} (0: the build not "
+                                         "loaded)")
     with tempfile.TemporaryDirectory() as tmp:
         env = {**os.environ, "NUMBA_CACHE_DIR": os.path.join(tmp, "numba"),
                "RACKDYN_CACHE_DIR": os.path.join(tmp, "cache")}
