@@ -257,3 +257,17 @@ def test_rackdyn_compile_without_a_c_compiler_warns_and_the_cache_still_serves(t
     assert "The kernels compiled just in time serve every command" in proc.stderr
     assert not any((tmp_path / "kernels").glob("*/index.pickle"))
     assert "Traceback" not in proc.stderr
+
+
+def test_prune_builds_keeps_the_newest_builds_and_the_current_one(tmp_path):
+    from rackdyn.app.kernels import prune_builds
+
+    for i, name in enumerate(["a", "b", "c", "d", "e", "current"]):
+        (tmp_path / name).mkdir()
+        os.utime(tmp_path / name, (1000.0 + i, 1000.0 + i))  # a oldest ... e newest
+    os.utime(tmp_path / "current", (500.0, 500.0))  # the current build, however old
+    (tmp_path / ".tmp-build").mkdir()  # another process's build in progress: not touched
+    removed = prune_builds(tmp_path / "current", keep=4)
+    assert sorted(p.name for p in removed) == ["a", "b"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".tmp-build", "c", "current", "d",
+                                                          "e"]

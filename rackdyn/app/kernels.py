@@ -29,7 +29,8 @@ modification time of each module), Python's, numba's, NumPy's and llvmlite's ver
 processor (:func:`installation_key`). The commands that compute load it
 (:func:`enable_ahead_of_time`; ``RACKDYN_AHEAD_OF_TIME=0`` turns it off); a key that matches
 no build (an edited module, an upgrade, another processor) leaves the kernels just in time,
-as before. The build needs a C compiler and setuptools; without them ``rackdyn compile``
+as before (the four newest builds are kept, so installations sharing a result cache each keep
+theirs). The build needs a C compiler and setuptools; without them ``rackdyn compile``
 says so and the cache of the just-in-time kernels still serves.
 """
 
@@ -42,7 +43,8 @@ from collections.abc import Callable
 
 __all__ = ["AHEAD_OF_TIME_ENV", "KERNEL_MODULES", "WORKLOADS", "ahead_of_time_folder",
            "build_ahead_of_time", "cache_misses", "cached_kernels", "compile_bytecode",
-           "compile_kernels", "enable_ahead_of_time", "installation_key", "package_folders"]
+           "compile_kernels", "enable_ahead_of_time", "installation_key", "package_folders",
+           "prune_builds"]
 
 
 def _simulations(model: str) -> Callable[[], None]:
@@ -242,10 +244,10 @@ def enable_ahead_of_time() -> bool:
 def build_ahead_of_time(folder=None) -> tuple[int, float]:
     """Build the kernels this process has compiled or loaded (:func:`compile_kernels` first)
     into an extension module in ``folder`` (default :func:`ahead_of_time_folder`;
-    rackdyn.meshes.ahead_of_time.build); other installations' builds beside it are removed.
+    rackdyn.meshes.ahead_of_time.build); the oldest builds beside it are removed
+    (:func:`prune_builds`).
     Returns (functions exported, seconds). Raises RuntimeError naming what is missing if
     numba.pycc cannot build (no C compiler, no setuptools)."""
-    import shutil
     from pathlib import Path
 
     from rackdyn.meshes import ahead_of_time
@@ -263,10 +265,30 @@ def build_ahead_of_time(folder=None) -> tuple[int, float]:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
         raise RuntimeError(f"the kernels could not be compiled ahead of time "
                            f"({type(exc).__name__}: {first})") from exc
-    for other in folder.parent.iterdir():
-        if other != folder and other.is_dir() and not other.name.startswith("."):
-            shutil.rmtree(other, ignore_errors=True)
+    prune_builds(folder)
     return n, time.perf_counter() - t0
+
+
+#: Builds kept in the result cache's ``kernels/`` folder (the newest; about 1.2 MB each).
+KEPT_BUILDS = 4
+
+
+def prune_builds(current, keep: int = KEPT_BUILDS) -> list:
+    """Remove the oldest builds beside ``current`` (a build folder) so that ``keep`` remain,
+    ``current`` among them; returns the folders removed. Each edit of a module or upgrade
+    makes a new key: the old builds would pile up, but two installations sharing one result
+    cache (two virtual environments, a checkout beside a release) each keep theirs."""
+    import shutil
+    from pathlib import Path
+
+    current = Path(current)
+    others = [p for p in current.parent.iterdir()
+              if p != current and p.is_dir() and not p.name.startswith(".")]
+    others.sort(key=lambda p: p.stat().st_mtime, reverse=True)
+    removed = others[max(keep - 1, 0):]
+    for folder in removed:
+        shutil.rmtree(folder, ignore_errors=True)
+    return removed
 
 
 if __name__ == "__main__":  # the wheel build runs ``python -m rackdyn.app.kernels``
