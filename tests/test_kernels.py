@@ -166,10 +166,12 @@ def test_rackdyn_compile_command_prints_each_workload_and_exits_0(tmp_path):
     assert "compiling the kernels ahead of time for this processor ..." in proc.stdout
     assert f"-> {ahead_of_time_folder()}" in proc.stdout
     assert proc.stderr == ""
+    # histories in double precision: the float64 outputs themselves are compared
+    double = '[operation]\noutput_precision = "double"\n'
     lumped = tmp_path / "lumped.toml"
-    lumped.write_text('[track]\nmodel = "lumped"\n')
+    lumped.write_text('[track]\nmodel = "lumped"\n' + double)
     default = tmp_path / "default.toml"
-    default.write_text("")  # the default case: the flexible track
+    default.write_text(double)  # the default case: the flexible track
     for case, loop_module in ((lumped, "rackdyn.rom.dynamics.compiled"),
                               (default, "rackdyn.rom.dynamics.compiled_flexible")):
         runs = {}
