@@ -12,65 +12,70 @@ The Python API (SI units throughout: m, rad, kg, N, s; a grade is tan(theta), a 
     table = rackdyn.sweep(case, "out/sweep", ["iso"], grades=[0.05, 0.25])
     index = rackdyn.build_report(case, "out/report", ["analytical", "iso"])
 
-========================  ==================================================================
-name                      what it is (the one implementation it re-exports)
-========================  ==================================================================
-``load_case(path)``       case file (TOML, keys with units) -> validated :class:`Case`
-                          (:func:`rackdyn.meshes.case.load_case`); ``None``: the default
-``default_case()``        the study's case (:func:`rackdyn.meshes.case.default_case`)
-``geometry(case)``        pitch/base/tip/root radii [m], path of contact [m], contact ratio
-                          [-] (:func:`rackdyn.meshes.geometry.pinion_rack_geometry`)
-``stiffness_curve``       ``(case, method, span="bay", n_positions=None, *, size=None [m],
-                          progress=True)``: k_m(x) [N/m] of "analytical", "fe" or "iso"
-                          (:func:`rackdyn.fem.methods.stiffness_curve`)
-``fit_series``            ``(curve, case, n_terms=None, rms_target_percent=None)``: the
-                          Fourier series of a curve, k(x) [N/m]
-                          (:func:`rackdyn.rom.stiffness.model.fit_curve`)
-``simulate``              ``(case, stiffness, grade=None [-], speed=None [m/s], duration=None
-                          [s], seed=None, ...)``: a result whose ``histories`` are an
-                          xarray Dataset (dims time, pinion, wheelset, side, ...; a ``units``
-                          attribute on every variable), with ``indices()``, ``spectrum()``,
-                          ``to_netcdf()``, ``to_parquet()``
-                          (:func:`rackdyn.rom.dynamics.simulate.simulate`)
-``sweep``                 ``(case, out_dir, methods, grades [-], speeds [m/s], ...)``: the
-                          grade and speed sweeps as a tidy table (value, unit)
-                          (:func:`rackdyn.app.sweep.run_sweep`)
-``life``                  ``(case, out_dir, method="analytical", *, duration [s], ...)``: the
-                          strength and life of pinion, rack teeth and fasteners for the
-                          case's [traffic]: tidy tables with units (damage per passage and
-                          per year, stresses [MPa], S_F, S_H, K_v)
-                          (:func:`rackdyn.app.life.run_life`)
-``route``                 ``(route, case, out_dir=None, *, stiffness="analytical", ...)``:
-                          a route (file or :class:`rackdyn.meshes.route.Route`) checked and
-                          run section by section: the per-section summary with units and
-                          the histories along distance (:func:`rackdyn.app.route.run_route`)
-``build_report``          ``(case, out_dir, methods, *, grades [-], speeds [m/s], duration
-                          [s], ...)``: the HTML report, returns the path of ``index.html``
-                          (:func:`rackdyn.app.report.build_report`)
-``Case``, ``CaseError``   the case type and the error a bad case raises (a ValueError)
-``geometry_summary``      ``(geometry)``: the geometry as readable text
-                          (:func:`rackdyn.meshes.geometry.geometry_summary`)
-``drive_statics``         ``(case, grade [-])``: the hand statics of the drive on a smooth
-                          grade: pinion and mesh force [N], wheelset loads and axle load
-                          transfer [N] with its split by cause, adhesion demand [-]
-                          (:func:`rackdyn.rom.vehicle.drive.drive_statics`)
-``static_mesh_force``     ``(case, grade [-])``: the mean normal mesh force per pinion [N]
-                          statics requires (:func:`rackdyn.rom.analysis.statics.static_mesh_force`)
-``simulation_indices``    ``(histories, case, grade [-], speed [m/s])``: the ride and safety
-                          indices of a run as (quantity, value, unit) rows
-                          (:func:`rackdyn.rom.analysis.indices.simulation_indices`)
-``amplitude_spectrum``    ``(x, dt [s], window="boxcar")``: one-sided peak-amplitude spectrum,
-                          frequencies [Hz] (:func:`rackdyn.rom.analysis.spectra.amplitude_spectrum`)
-``channel_spectrum``      ``(histories, variable="mesh_force", window="hann", **coords)``:
-                          the spectrum of one channel of a run, e.g. ``pinion=1``
-                          (:func:`rackdyn.rom.analysis.spectra.channel_spectrum`)
-``find_mesh_peaks``       ``(freq [Hz], spectrum, f_mesh [Hz], f_support [Hz], ...)``: the mesh
-                          line, its sidebands and harmonics located in a spectrum
-                          (:func:`rackdyn.rom.analysis.spectra.find_mesh_peaks`)
-``bay_summary``           ``(curve, support_spacing [m])``: mean, extremes, RMS about the mean
-                          and the spectral lines at 1/L and 1/p of a bay curve [N/m]
-                          (:func:`rackdyn.rom.analysis.bay_curve.bay_summary`)
-========================  ==================================================================
+=========================  ==================================================================
+name                       what it is (the one implementation it re-exports)
+=========================  ==================================================================
+``load_case(path)``        case file (TOML, keys with units) -> validated :class:`Case`
+                           (:func:`rackdyn.meshes.case.load_case`); ``None``: the default
+``default_case()``         the study's case (:func:`rackdyn.meshes.case.default_case`)
+``geometry(case)``         pitch/base/tip/root radii [m], path of contact [m], contact ratio
+                           [-] (:func:`rackdyn.meshes.geometry.pinion_rack_geometry`)
+``stiffness_curve``        ``(case, method, span="bay", n_positions=None, *, size=None [m],
+                           progress=True)``: k_m(x) [N/m] of "analytical", "fe" or "iso"
+                           (:func:`rackdyn.fem.methods.stiffness_curve`)
+``fit_series``             ``(curve, case, n_terms=None, rms_target_percent=None)``: the
+                           Fourier series of a curve, k(x) [N/m]
+                           (:func:`rackdyn.rom.stiffness.model.fit_curve`)
+``simulate``               ``(case, stiffness, grade=None [-], speed=None [m/s], duration=None
+                           [s], seed=None, ...)``: a result whose ``histories`` are an
+                           xarray Dataset (dims time, pinion, wheelset, side, ...; a ``units``
+                           attribute on every variable), with ``indices()``, ``spectrum()``,
+                           ``to_netcdf()``, ``to_parquet()``
+                           (:func:`rackdyn.rom.dynamics.simulate.simulate`)
+``sweep``                  ``(case, out_dir, methods, grades [-], speeds [m/s], ...)``: the
+                           grade and speed sweeps as a tidy table (value, unit)
+                           (:func:`rackdyn.app.sweep.run_sweep`)
+``life``                   ``(case, out_dir, method="analytical", *, duration [s], ...)``: the
+                           strength and life of pinion, rack teeth and fasteners for the
+                           case's [traffic]: tidy tables with units (damage per passage and
+                           per year, stresses [MPa], S_F, S_H, K_v)
+                           (:func:`rackdyn.app.life.run_life`)
+``route``                  ``(route, case, out_dir=None, *, stiffness="analytical", ...)``:
+                           a route (file or :class:`rackdyn.meshes.route.Route`) checked and
+                           run section by section: the per-section summary with units and
+                           the histories along distance (:func:`rackdyn.app.route.run_route`)
+``build_report``           ``(case, out_dir, methods, *, grades [-], speeds [m/s], duration
+                           [s], ...)``: the HTML report, returns the path of ``index.html``
+                           (:func:`rackdyn.app.report.build_report`)
+``Case``, ``CaseError``    the case type and the error a bad case raises (a ValueError)
+``geometry_summary``       ``(geometry)``: the geometry as readable text
+                           (:func:`rackdyn.meshes.geometry.geometry_summary`)
+``drive_statics``          ``(case, grade [-])``: the hand statics of the drive on a smooth
+                           grade: pinion and mesh force [N], wheelset loads and axle load
+                           transfer [N] with its split by cause, adhesion demand [-]
+                           (:func:`rackdyn.rom.vehicle.drive.drive_statics`)
+``static_mesh_force``      ``(case, grade [-])``: the mean normal mesh force per pinion [N]
+                           statics requires (:func:`rackdyn.rom.analysis.statics.static_mesh_force`)
+``simulation_indices``     ``(histories, case, grade [-], speed [m/s])``: the ride and safety
+                           indices of a run as (quantity, value, unit) rows
+                           (:func:`rackdyn.rom.analysis.indices.simulation_indices`)
+``amplitude_spectrum``     ``(x, dt [s], window="boxcar")``: one-sided peak-amplitude spectrum,
+                           frequencies [Hz]
+                           (:func:`rackdyn.rom.analysis.spectra.amplitude_spectrum`)
+``channel_spectrum``       ``(histories, variable="mesh_force", window="hann", **coords)``:
+                           the spectrum of one channel of a run, e.g. ``pinion=1``
+                           (:func:`rackdyn.rom.analysis.spectra.channel_spectrum`)
+``find_mesh_peaks``        ``(freq [Hz], spectrum, f_mesh [Hz], f_support [Hz], ...)``: the mesh
+                           line, its sidebands and harmonics located in a spectrum
+                           (:func:`rackdyn.rom.analysis.spectra.find_mesh_peaks`)
+``bay_summary``            ``(curve, support_spacing [m])``: mean, extremes, RMS about the mean
+                           and the spectral lines at 1/L and 1/p of a bay curve [N/m]
+                           (:func:`rackdyn.rom.analysis.bay_curve.bay_summary`)
+``load_compiled_kernels``  ``()``: load the kernels ``rackdyn compile`` built ahead of time for
+                           this installation, so that this process's kernels start without
+                           numba's compiler; True if loaded (the commands do it themselves)
+                           (:func:`rackdyn.app.kernels.enable_ahead_of_time`)
+=========================  ==================================================================
 
 The names are loaded on first use (PEP 562 module ``__getattr__``), so ``import rackdyn``
 stays cheap. The packages: :mod:`rackdyn.meshes` (case, geometry, Gmsh meshes),
@@ -99,6 +104,7 @@ def _version() -> str:
         return "0+unknown"
 
 if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
+    from rackdyn.app.kernels import enable_ahead_of_time as load_compiled_kernels
     from rackdyn.app.life import run_life as life
     from rackdyn.app.report import build_report
     from rackdyn.app.route import run_route as route
@@ -137,6 +143,7 @@ _API = {
     "channel_spectrum": ("rackdyn.rom.analysis.spectra", "channel_spectrum"),
     "find_mesh_peaks": ("rackdyn.rom.analysis.spectra", "find_mesh_peaks"),
     "bay_summary": ("rackdyn.rom.analysis.bay_curve", "bay_summary"),
+    "load_compiled_kernels": ("rackdyn.app.kernels", "enable_ahead_of_time"),
 }
 
 __all__ = [
@@ -145,7 +152,7 @@ __all__ = [
     "route",
     "geometry_summary",
     "drive_statics", "static_mesh_force", "simulation_indices", "amplitude_spectrum",
-    "channel_spectrum", "find_mesh_peaks", "bay_summary",
+    "channel_spectrum", "find_mesh_peaks", "bay_summary", "load_compiled_kernels",
 ]
 
 

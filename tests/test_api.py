@@ -15,7 +15,7 @@ API = ["load_case", "default_case", "Case", "CaseError", "geometry", "stiffness_
        "fit_series", "simulate", "sweep", "build_report", "life", "route", "geometry_summary",
        "drive_statics",
        "static_mesh_force", "simulation_indices", "amplitude_spectrum", "channel_spectrum",
-       "find_mesh_peaks", "bay_summary"]
+       "find_mesh_peaks", "bay_summary", "load_compiled_kernels"]
 
 
 def test_api_names_are_the_package_functions():
@@ -91,3 +91,17 @@ def test_iso_curve_switches_pairs_as_the_hand_contact_ratio_says():
     assert series.k0 == pytest.approx(curve.mean, rel=7e-7)  # measured 1.4e-7
     x = np.linspace(curve.position[0], curve.position[-1], 7)
     assert np.all(series.evaluate_space(x) > 0)
+
+
+def test_load_compiled_kernels_is_false_without_a_build_or_when_turned_off(tmp_path,
+                                                                           monkeypatch):
+    """No build in the result cache (the suite's own), or RACKDYN_AHEAD_OF_TIME=0: False, the
+    kernels just in time. (True after rackdyn compile: tests/test_kernels.py.)"""
+    from rackdyn.meshes import ahead_of_time
+
+    monkeypatch.setattr(ahead_of_time, "_ENABLED", None)
+    monkeypatch.setenv("RACKDYN_CACHE_DIR", str(tmp_path))
+    assert rackdyn.load_compiled_kernels() is False
+    monkeypatch.setenv("RACKDYN_AHEAD_OF_TIME", "0")
+    assert rackdyn.load_compiled_kernels() is False
+    assert ahead_of_time.enabled_folder() is None

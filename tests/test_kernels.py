@@ -166,6 +166,10 @@ def test_rackdyn_compile_command_prints_each_workload_and_exits_0(tmp_path):
     assert "compiling the kernels ahead of time for this processor ..." in proc.stdout
     assert f"-> {ahead_of_time_folder()}" in proc.stdout
     assert proc.stderr == ""
+    api = subprocess.run([sys.executable, "-c", "import rackdyn; "
+                          "print(rackdyn.load_compiled_kernels())"],
+                         capture_output=True, text=True, check=True)
+    assert api.stdout.split() == ["True"]  # the API's call finds the build
     # histories in double precision: the float64 outputs themselves are compared
     double = '[operation]\noutput_precision = "double"\n'
     lumped = tmp_path / "lumped.toml"
