@@ -33,6 +33,7 @@ if __name__ == "__main__":
 import argparse  # noqa: E402
 import resource  # noqa: E402
 import shutil  # noqa: E402
+import statistics  # noqa: E402
 import subprocess  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
@@ -113,7 +114,13 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--keep", metavar="DIR", help="copy the cold report's folder here "
                         "(for docs/publish.py --report DIR)")
+    parser.add_argument("--before-just-in-time", type=int, default=0, metavar="N",
+                        help="then N pairs of cold reports, alternately with the kernels "
+                        "built ahead of time loaded and not (RACKDYN_AHEAD_OF_TIME=0), each "
+                        "from the same result cache as the first")
     args = parser.parse_args(argv)
+    if args.before_just_in_time and os.environ.get("RACKDYN_AHEAD_OF_TIME") == "0":
+        parser.error("--before-just-in-time with RACKDYN_AHEAD_OF_TIME=0: nothing to compare")
     from results import Recorder
 
     aot = os.environ.get("RACKDYN_AHEAD_OF_TIME", "")
@@ -131,6 +138,8 @@ def main(argv=None) -> None:
         rec.add("compile_cpu_s", comp["cpu"], "s")
         print(f"rackdyn compile (new numba cache): {comp['wall']:.1f} s wall, "
               f"{comp['cpu']:.1f} s CPU")
+        snapshot = Path(tmp) / "cache0"  # the result cache as compile left it
+        shutil.copytree(env["RACKDYN_CACHE_DIR"], snapshot)
         out = Path(tmp) / "report"
         rep = timed(["report", "--out", str(out)], env)
         size = folder_size(out)
@@ -149,7 +158,35 @@ def main(argv=None) -> None:
               f"{rep['maxrss'] / 2**30:.2f} GiB (largest process), "
               f"{rep['tree_peak'] / 2**30:.2f} GiB (process tree, sampled); folder "
               f"{size / 1e6:.1f} MB")
+        if args.before_just_in_time:
+            alternate(args.before_just_in_time, env, snapshot, Path(tmp), rec)
     rec.write()
+
+
+def alternate(pairs: int, env: dict, snapshot: Path, tmp: Path, rec) -> None:
+    """``pairs`` pairs of cold reports, with the build loaded and without, in turn (each from
+    a copy of ``snapshot``): the least wall and CPU time of each, and the median over the
+    pairs of the CPU time with the build over the time without."""
+    runs: dict[str, list[dict]] = {"with_build": [], "without_build": []}
+    for i in range(pairs):
+        for mode in runs:
+            cache = tmp / f"cache_{mode}_{i}"
+            shutil.copytree(snapshot, cache)
+            run_env = {**env, "RACKDYN_CACHE_DIR": str(cache)}
+            if mode == "without_build":
+                run_env["RACKDYN_AHEAD_OF_TIME"] = "0"
+            got = timed(["report", "--out", str(tmp / f"report_{mode}_{i}")], run_env)
+            runs[mode].append(got)
+            print(f"  pair {i + 1}, {mode.replace('_', ' ')}: {got['wall']:.1f} s wall, "
+                  f"{got['cpu']:.1f} s CPU")
+    for mode, got in runs.items():
+        rec.add(f"alternate_{mode}_wall_s", min(g["wall"] for g in got), "s")
+        rec.add(f"alternate_{mode}_cpu_s", min(g["cpu"] for g in got), "s")
+    ratio = statistics.median(a["cpu"] / b["cpu"] for a, b in
+                              zip(runs["with_build"], runs["without_build"], strict=True))
+    rec.add("alternate_cpu_ratio_with_over_without_build_median", ratio, "-")
+    print(f"cold report, CPU with the build over without, median of {pairs} pairs: "
+          f"{ratio:.3f}")
 
 
 if __name__ == "__main__":
