@@ -100,6 +100,14 @@ def _python(tmp_path, code, *args, cache="numba"):
                           env=env, capture_output=True, text=True, check=False, timeout=600)
 
 
+def _run(tmp_path, build, mode, cache) -> dict:
+    """The :data:`RUN` script on the build in ``build`` (``mode``: "aot", "jit", "after"),
+    in a new process with the numba cache ``cache``: what it printed."""
+    proc = _python(tmp_path, RUN, build, mode, cache=cache)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads(proc.stdout.splitlines()[-1])
+
+
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     """(folder, build process) of the demo kernels' build."""
@@ -123,9 +131,7 @@ def test_build_exports_each_compiled_signature_and_writes_its_index(built):
 @pytest.mark.slow
 def test_a_run_with_the_build_enabled_compiles_nothing_and_keeps_each_kernels_options(built):
     tmp, _ = built
-    aot = _python(tmp, RUN, tmp / "build", "aot", cache="numba-aot")
-    assert aot.returncode == 0, aot.stderr[-3000:]
-    got = json.loads(aot.stdout.splitlines()[-1])
+    got = _run(tmp, tmp / "build", "aot", "numba-aot")
     assert got["enabled"] and got["attached"] == {"aot_demo_kernels": 3}
     assert got["sum"] == 6.0 and got["n"] == 1  # 2 x (0 + 1 + 2), out.size
     # error_model="numpy" kept: 1/0 is inf (the Python error model raises ZeroDivisionError)
@@ -136,9 +142,7 @@ def test_a_run_with_the_build_enabled_compiles_nothing_and_keeps_each_kernels_op
     assert got["before"] == {"ratio": 0, "scaled_sum": 0, "checked": 0, "registries": False}
     # a call with other types is numba's as before
     assert got["ints"] == 0.5 and got["after"] == 1
-    jit = _python(tmp, RUN, tmp / "build", "jit", cache="numba-jit")
-    assert jit.returncode == 0, jit.stderr[-3000:]
-    ref = json.loads(jit.stdout.splitlines()[-1])
+    ref = _run(tmp, tmp / "build", "jit", "numba-jit")
     assert not ref["enabled"] and ref["attached"] == {}
     assert ref["before"]["registries"] and ref["before"]["ratio"] == 1
     assert (ref["sum"], ref["n"], ref["by_zero"], ref["ints"], ref["raised"]) == \
@@ -148,9 +152,7 @@ def test_a_run_with_the_build_enabled_compiles_nothing_and_keeps_each_kernels_op
 @pytest.mark.slow
 def test_enable_attaches_the_kernel_modules_imported_before_it(built):
     tmp, _ = built
-    proc = _python(tmp, RUN, tmp / "build", "after", cache="numba-after")
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    got = json.loads(proc.stdout.splitlines()[-1])
+    got = _run(tmp, tmp / "build", "after", "numba-after")
     assert got["attached"] == {"aot_demo_kernels": 3}
     assert got["before"] == {"ratio": 0, "scaled_sum": 0, "checked": 0, "registries": False}
 
@@ -161,8 +163,8 @@ def test_a_build_from_kernels_loaded_from_numbas_cache_runs_the_same(built):
     # the build's own numba cache now holds the kernels: this build links what it loaded
     proc = _python(tmp, BUILD, tmp / "again", cache="numba-build")
     assert proc.returncode == 0, proc.stderr[-3000:]
-    first = json.loads(_python(tmp, RUN, tmp / "build", "aot", cache="r1").stdout)
-    again = json.loads(_python(tmp, RUN, tmp / "again", "aot", cache="r2").stdout)
+    first = _run(tmp, tmp / "build", "aot", "r1")
+    again = _run(tmp, tmp / "again", "aot", "r2")
     assert again == first and again["before"]["registries"] is False
 
 
