@@ -225,14 +225,13 @@ def main(argv=None) -> None:
                                           f"{bytecode_note()}; {ahead_of_time_note()}")
     if args.before and args.before_just_in_time:
         parser.error("--before and --before-just-in-time: one of them")
-    if args.before_just_in_time:
-        args.before = "env"  # a "before" executable: this one, just in time
+    if args.before_just_in_time:  # the "before": this installation, just in time
         cmds = [command(), ["env", f"{AHEAD_OF_TIME_ENV}=0"] + command()]
     else:
         cmds = [command()] + ([[args.before]] if args.before else [])
     # a "before" executable that already has the lumped track's own step reads the same files
-    convert = bool(args.before) and not knows_lumped_step(cmds[-1])
-    tags = [""] + (["before_"] if args.before else [])
+    convert = len(cmds) == 2 and not knows_lumped_step(cmds[-1])
+    tags = ["", "before_"][:len(cmds)]
     with tempfile.TemporaryDirectory() as tmp:
         only = set(args.only.split(",")) if args.only else None
         cases = {}
