@@ -207,3 +207,61 @@ def test_attach_without_enable_does_nothing(monkeypatch):
         warnings.simplefilter("error")
         assert ahead_of_time.attach("rackdyn.rom.dynamics.compiled") == 0
     assert ahead_of_time.attached() == {}
+
+
+#: Calls some of the kernels (argv[3]: comma-separated names), then builds them into argv[1]
+#: as the extension argv[2]: one part of a build made in several processes.
+BUILD_PART = textwrap.dedent('''
+    import sys
+    import numpy as np
+    import aot_demo_kernels as k
+    from rackdyn.meshes import ahead_of_time
+    calls = {"ratio": lambda: k.ratio(1.0, 2.0),
+             "scaled_sum": lambda: k.scaled_sum(k.Pair(np.arange(3.0), 2.0), np.zeros(1)),
+             "checked": lambda: k.checked(1.0)}
+    for name in sys.argv[3].split(","):
+        calls[name]()
+    print(ahead_of_time.build(sys.argv[1], ["aot_demo_kernels"], sys.argv[2]))
+''')
+
+
+@pytest.mark.slow
+def test_parts_built_in_two_processes_merge_into_one_build_that_runs_the_same(built,
+                                                                              monkeypatch):
+    """Two parts, each built by its own process from the kernels it called (``ratio`` in
+    both), joined by merge: each kernel's types attached once, from the first part that
+    has them; the run compiles nothing and gives the single build's results."""
+    tmp, _ = built
+    monkeypatch.syspath_prepend(str(tmp))  # merge reads the argument types (the Pair class)
+    parts = []
+    for i, names in enumerate(("ratio,scaled_sum", "ratio,checked"), start=1):
+        part = tmp / f"part{i}"
+        proc = _python(tmp, BUILD_PART, part, f"demo_part_{i}", names, cache=f"numba-p{i}")
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        assert int(proc.stdout.split()[-1]) == 2
+        parts.append(part)
+    assert ahead_of_time.merge(tmp / "merged", parts) == 3
+    files = sorted(p.name.split(".")[0] for p in (tmp / "merged").iterdir())
+    assert files == ["demo_part_1", "demo_part_2", ahead_of_time.INDEX_NAME.split(".")[0]]
+    merged = _run(tmp, tmp / "merged", "aot", "numba-merged")
+    single = _run(tmp, tmp / "build", "aot", "numba-single")
+    assert merged == single and merged["attached"] == {"aot_demo_kernels": 3}
+    assert merged["before"]["registries"] is False
+
+
+def test_merge_refuses_parts_of_one_extension_name_and_leaves_the_folder(tmp_path):
+    import pickle
+
+    for i in (1, 2):
+        part = tmp_path / f"p{i}"
+        part.mkdir()
+        (part / "same.so").write_bytes(b"")
+        with open(part / ahead_of_time.INDEX_NAME, "wb") as f:
+            pickle.dump({"extensions": ["same.so"], "modules": {}}, f)
+    target = tmp_path / "build"
+    target.mkdir()
+    (target / "kept").write_text("a build before")
+    with pytest.raises(ValueError, match="share the extension name 'same.so'"):
+        ahead_of_time.merge(target, [tmp_path / "p1", tmp_path / "p2"])
+    assert (target / "kept").read_text() == "a build before"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".build-")]

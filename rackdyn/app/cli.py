@@ -432,37 +432,29 @@ def cmd_life(args) -> int:
 
 
 def cmd_compile(args) -> int:
-    from .kernels import (
-        ahead_of_time_folder,
-        build_ahead_of_time,
-        cached_kernels,
-        compile_bytecode,
-        compile_kernels,
-    )
+    from .kernels import ahead_of_time_folder, compile_bytecode, compile_installation
 
     t0 = time.perf_counter()
     for folder in compile_bytecode():  # the modules' bytecode, where it is not written
         print(f"  bytecode not written in {folder} (not writable): imports compile it",
               file=sys.stderr)
-    done = compile_kernels(lambda text: print(f"compiling {text} ...", flush=True))
-    for name, seconds in done:
+    if not args.just_in_time:
+        print("compiling the kernels ahead of time for this processor ...", flush=True)
+    done = compile_installation(lambda text: print(f"compiling {text} ...", flush=True),
+                                workers=os.cpu_count() or 1,  # a process per workload
+                                ahead_of_time=not args.just_in_time)
+    for name, seconds in done.workloads:
         print(f"  {name}: {seconds:.1f} s")
-    kernels = cached_kernels()
-    print(f"{sum(1 for n in kernels.values() if n)} kernels compiled or loaded in "
-          f"{time.perf_counter() - t0:.1f} s; later runs load them from the cache")
-    if args.just_in_time:
-        return 0
-    print("compiling the kernels ahead of time for this processor ...", flush=True)
-    try:
-        functions, seconds = build_ahead_of_time()
-    except RuntimeError as exc:
-        print(f"rackdyn compile: warning: {exc}. The kernels compiled just in time serve "
-              "every command; each command's first kernel costs about 0.4 s more. A C "
+    if done.error is not None:
+        print(f"rackdyn compile: warning: {done.error}. The kernels compiled just in time "
+              "serve every command; each command's first kernel costs about 0.4 s more. A C "
               "compiler and setuptools are what the ahead-of-time build needs.",
               file=sys.stderr)
-        return 0
-    print(f"  {functions} kernel functions in {seconds:.1f} s -> {ahead_of_time_folder()}; "
-          "the commands load them without numba's compiler")
+    elif done.functions:
+        print(f"  {done.functions} kernel functions built in {done.build_seconds:.1f} s -> "
+              f"{ahead_of_time_folder()}; the commands load them without numba's compiler")
+    print(f"the kernels compiled or loaded in {time.perf_counter() - t0:.1f} s "
+          f"({done.processes} processes); later runs load them from the cache")
     return 0
 
 

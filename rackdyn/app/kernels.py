@@ -40,11 +40,13 @@ import functools
 import importlib
 import time
 from collections.abc import Callable
+from typing import NamedTuple
 
-__all__ = ["AHEAD_OF_TIME_ENV", "KERNEL_MODULES", "WORKLOADS", "ahead_of_time_folder",
-           "build_ahead_of_time", "cache_misses", "cached_kernels", "compile_bytecode",
-           "compile_kernels", "enable_ahead_of_time", "installation_key", "package_folders",
-           "prune_builds"]
+__all__ = ["AHEAD_OF_TIME_ENV", "EXTENSION_PREFIX", "KERNEL_MODULES", "WORKLOADS", "Compiled",
+           "ahead_of_time_folder", "build_ahead_of_time", "cache_misses", "cached_kernels",
+           "compile_bytecode", "compile_installation", "compile_kernels", "compile_part",
+           "enable_ahead_of_time", "ensure_ahead_of_time", "installation_key",
+           "package_folders", "prune_builds", "run_workload"]
 
 
 def _simulations(model: str) -> Callable[[], None]:
@@ -92,18 +94,24 @@ WORKLOADS: tuple[tuple[str, str, Callable[[], None]], ...] = (
 
 
 def compile_kernels(progress: Callable[[str], None] | None = None) -> list[tuple[str, float]]:
-    """Run every :data:`WORKLOADS` entry once; returns (name, seconds) of each.
-
-    ``progress(text)`` is called before each workload (the command line prints it).
-    """
+    """Run every :data:`WORKLOADS` entry once in this process; returns (name, seconds) of
+    each. ``progress(text)`` is called before each workload (the command line prints it).
+    In several processes at once: :func:`compile_installation`."""
     out = []
-    for name, what, run in WORKLOADS:
+    for i, (name, what, _) in enumerate(WORKLOADS):
         if progress is not None:
             progress(f"{name}: {what}")
-        t0 = time.perf_counter()
-        run()
-        out.append((name, time.perf_counter() - t0))
+        out.append((name, run_workload(i)[0]))
     return out
+
+
+def run_workload(index: int) -> tuple[float, list[str]]:
+    """Run :data:`WORKLOADS` entry ``index`` in this process; returns (seconds, the kernels
+    it compiled or loaded: :func:`cached_kernels` with a signature). The task of
+    :func:`compile_kernels`' worker processes."""
+    t0 = time.perf_counter()
+    WORKLOADS[index][2]()
+    return time.perf_counter() - t0, [k for k, n in cached_kernels().items() if n]
 
 
 #: The package and the folders pyproject.toml's ``package-dir`` maps into it.
@@ -257,16 +265,164 @@ def build_ahead_of_time(folder=None) -> tuple[int, float]:
     try:
         n = ahead_of_time.build(folder, KERNEL_MODULES)
     except Exception as exc:
-        # setuptools missing (ImportError); no C compiler (numba's RuntimeError, distutils'
-        # CompileError, LinkError, DistutilsExecError); a full disk (OSError)
-        if not isinstance(exc, (ImportError, OSError, RuntimeError)) and type(exc).__name__ \
-                not in ("CompileError", "LinkError", "DistutilsExecError"):
-            raise
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-        raise RuntimeError(f"the kernels could not be compiled ahead of time "
-                           f"({type(exc).__name__}: {first})") from exc
+        raise _build_error(exc) from exc
     prune_builds(folder)
     return n, time.perf_counter() - t0
+
+
+def _build_error(exc: Exception) -> RuntimeError:
+    """The RuntimeError that names why numba.pycc could not build; ``exc`` itself if it is
+    none of the build's failures (a bug, not a missing tool)."""
+    # setuptools missing (ImportError); no C compiler (numba's RuntimeError, distutils'
+    # CompileError, LinkError, DistutilsExecError); a full disk (OSError)
+    if not isinstance(exc, (ImportError, OSError, RuntimeError)) and type(exc).__name__ \
+            not in ("CompileError", "LinkError", "DistutilsExecError"):
+        raise exc
+    first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    return RuntimeError(f"the kernels could not be compiled ahead of time "
+                        f"({type(exc).__name__}: {first})")
+
+
+class Compiled(NamedTuple):
+    """What :func:`compile_installation` did.
+
+    Attributes
+    ----------
+    workloads : [(name, seconds)] of each :data:`WORKLOADS` entry, in its order
+    processes : how many processes ran them
+    functions : kernel functions built ahead of time (0: no build)
+    build_seconds : s -- the build (the longest of its parts, which run at once)
+    error : why the build failed (no C compiler, no setuptools), or None
+    """
+
+    workloads: list
+    processes: int
+    functions: int
+    build_seconds: float
+    error: str | None
+
+
+def compile_installation(progress: Callable[[str], None] | None = None, *,
+                         workers: int = 1, ahead_of_time: bool = True) -> Compiled:
+    """``rackdyn compile``: every :data:`WORKLOADS` entry (:func:`compile_kernels`), then,
+    with ``ahead_of_time``, this installation's build in :func:`ahead_of_time_folder`.
+
+    With ``workers`` > 1 the workloads are shared out over that many spawned processes (at
+    most one per workload, workload i to process i mod n) and each process builds what it
+    compiled as a part of its own (rackdyn.meshes.ahead_of_time.build), as soon as its
+    workloads are done; the parts are then joined into one build
+    (rackdyn.meshes.ahead_of_time.merge). So the build of one process overlaps the
+    compilation of the other: on two cores 34-40 s instead of 60 s in one process (measured,
+    docs/performance.md). This process then holds none of the kernels. ``progress(text)``
+    is called before each workload. A build that fails leaves the workloads' cache and
+    says why in :attr:`Compiled.error`.
+    """
+    import shutil
+    import tempfile
+    from pathlib import Path
+
+    n = max(1, min(int(workers), len(WORKLOADS)))
+    folder = ahead_of_time_folder()
+    if n == 1:
+        done = compile_kernels(progress)
+        if not ahead_of_time:
+            return Compiled(done, 1, 0, 0.0, None)
+        try:
+            functions, seconds = build_ahead_of_time(folder)
+        except RuntimeError as exc:
+            return Compiled(done, 1, 0, 0.0, str(exc))
+        return Compiled(done, 1, functions, seconds, None)
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix=f".{folder.name}-parts-", dir=folder.parent))
+    try:
+        groups = [list(range(g, len(WORKLOADS), n)) for g in range(n)]
+        with ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = []
+            for g, group in enumerate(groups):
+                for i in group:
+                    if progress is not None:
+                        progress(f"{WORKLOADS[i][0]}: {WORKLOADS[i][1]}")
+                part = (work / f"part{g + 1}") if ahead_of_time else None
+                futures.append(pool.submit(compile_part, group, part,
+                                           f"{EXTENSION_PREFIX}_{g + 1}"))
+            results = [f.result() for f in futures]
+        seconds = dict(zip((i for group in groups for i in group),
+                           (t for times, _, _, _ in results for t in times), strict=True))
+        done = [(name, seconds[i]) for i, (name, _, _) in enumerate(WORKLOADS)]
+        if not ahead_of_time:
+            return Compiled(done, n, 0, 0.0, None)
+        errors = [error for _, _, _, error in results if error is not None]
+        if errors:
+            return Compiled(done, n, 0, 0.0, errors[0])
+        from rackdyn.meshes.ahead_of_time import merge
+
+        functions = merge(folder, [work / f"part{g + 1}" for g in range(n)])
+        prune_builds(folder)
+        return Compiled(done, n, functions, max(t for _, _, t, _ in results), None)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+#: The extension names of a build's parts (``rackdyn_kernels_1``, ...).
+EXTENSION_PREFIX = "rackdyn_kernels"
+
+
+def compile_part(indices, folder, name: str):
+    """The task of :func:`compile_installation`'s worker processes: the workloads
+    ``indices`` (:func:`run_workload`), then, if ``folder`` is given, the kernels this
+    process compiled or loaded built into the extension ``name`` there. Returns (each
+    workload's seconds, functions built, the build's seconds, why it failed or None)."""
+    from rackdyn.meshes import ahead_of_time
+
+    times = [run_workload(i)[0] for i in indices]
+    if folder is None:
+        return times, 0, 0.0, None
+    t0 = time.perf_counter()
+    try:
+        functions = ahead_of_time.build(folder, KERNEL_MODULES, name)
+    except Exception as exc:  # noqa: BLE001 - _build_error re-raises what is not a build's
+        return times, 0, 0.0, str(_build_error(exc))
+    return times, functions, time.perf_counter() - t0, None
+
+
+def ensure_ahead_of_time(progress: Callable[[str], None] | None = None, *,
+                         workers: int | None = None) -> bool:
+    """Load this installation's kernels compiled ahead of time, building them first if there
+    is no build (the first long job after an install or an edit: ``rackdyn report``);
+    returns True if loaded.
+
+    The build is :func:`compile_installation` on ``workers`` processes (default: every
+    core), what ``rackdyn compile`` does (35-60 s on two cores). So the job's own work
+    starts with every kernel compiled, its worker processes load the build instead of each
+    compiling the same kernels, and the time is reported apart from the job's.
+    ``progress(text)`` is told what is compiled and how long it took.
+    ``RACKDYN_AHEAD_OF_TIME=0``: nothing is loaded or built (False). A build that fails (no
+    C compiler, a full disk) warns (RuntimeWarning) and returns False: the kernels compile
+    just in time.
+    """
+    import os
+    import warnings
+
+    if os.environ.get(AHEAD_OF_TIME_ENV, "1") == "0":
+        return False
+    if enable_ahead_of_time():
+        return True
+    t0 = time.perf_counter()
+    done = compile_installation(
+        None if progress is None else (lambda text: progress(f"compiling {text} ...")),
+        workers=(os.cpu_count() or 1) if workers is None else workers)
+    if done.error is not None:
+        warnings.warn(f"{done.error}; the kernels compile just in time (a C compiler and "
+                      "setuptools are what the build needs)", RuntimeWarning, stacklevel=2)
+        return False
+    if progress is not None:
+        progress(f"compiled the kernels ahead of time for this installation in "
+                 f"{time.perf_counter() - t0:.1f} s ({done.functions} functions, "
+                 f"{done.processes} processes; once, until a module or a version changes)")
+    return enable_ahead_of_time()
 
 
 #: Builds kept in the result cache's ``kernels/`` folder (the newest; about 1.2 MB each).
