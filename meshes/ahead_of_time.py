@@ -223,6 +223,19 @@ def _compile(cc) -> None:
         shutil.rmtree(work, ignore_errors=True)
 
 
+def _check_c_compiler() -> None:
+    """Raise RuntimeError if the C compiler the build would call (``CC``, else Python's own,
+    as distutils chooses) is not found: said before the LLVM work rather than after it."""
+    import shlex
+    import sysconfig
+
+    cc = os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc"
+    program = shlex.split(cc)[0] if cc.strip() else "cc"
+    if shutil.which(program) is None:
+        raise RuntimeError(f"no C compiler: {program!r} (the CC environment variable, else "
+                           "Python's own compiler) is not found")
+
+
 def build(folder, module_names, name: str = EXTENSION_NAME) -> int:
     """Write the kernels of ``module_names`` compiled in this process into an extension
     module ``name`` and its index in ``folder`` (replaced whole, or left as it was on
@@ -237,6 +250,7 @@ def build(folder, module_names, name: str = EXTENSION_NAME) -> int:
     from numba.core.errors import NumbaPendingDeprecationWarning
 
     folder = Path(folder)
+    _check_c_compiler()
     exports = _exports(module_names)
     if not exports:
         raise ValueError(f"no compiled kernel in {', '.join(module_names)}: call them first")

@@ -416,7 +416,8 @@ def ensure_ahead_of_time(progress: Callable[[str], None] | None = None, *,
         workers=(os.cpu_count() or 1) if workers is None else workers)
     if done.error is not None:
         warnings.warn(f"{done.error}; the kernels compile just in time (a C compiler and "
-                      "setuptools are what the build needs)", RuntimeWarning, stacklevel=2)
+                      "setuptools are what the build needs; RACKDYN_AHEAD_OF_TIME=0 skips "
+                      "the attempt)", RuntimeWarning, stacklevel=2)
         return False
     if progress is not None:
         progress(f"compiled the kernels ahead of time for this installation in "
