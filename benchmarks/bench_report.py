@@ -19,13 +19,6 @@ numba cache (``NUMBA_CACHE_DIR``, a temporary folder: what a new installation ha
    report's stages (``stage_<name>_wall_s``, from the ``[  t s] stage`` lines it prints: from
    one stage's start to the next's), where the time goes.
 
-``--first-run N`` then measures N pairs of first reports of a new installation (a new numba
-cache and a new result cache each), alternately: the report as it runs, which first builds
-the kernels ahead of time for the installation (``first_run_wall_s``, ``..._cpu_s``, and
-the build's own time from the line it prints, ``first_run_compile_wall_s``), and with
-``RACKDYN_AHEAD_OF_TIME=0``, the kernels compiled just in time by the report's processes
-(``first_run_just_in_time_wall_s``, ``..._cpu_s``); least times.
-
 The command runs in the user's environment (both cores, no thread pinning). The load average
 at the start and end goes into the result file (benchmarks/results.py): on a shared machine
 the wall time grows with the other jobs, the CPU time much less.
@@ -125,11 +118,6 @@ def main(argv=None) -> None:
                         help="then N pairs of cold reports, alternately with the kernels "
                         "built ahead of time loaded and not (RACKDYN_AHEAD_OF_TIME=0), each "
                         "from the same result cache as the first")
-    parser.add_argument("--first-run", type=int, default=0, metavar="N",
-                        help="then N pairs of first reports of a new installation, "
-                        "alternately building the kernels ahead of time first (the report's "
-                        "own behaviour) and compiling them just in time "
-                        "(RACKDYN_AHEAD_OF_TIME=0)")
     args = parser.parse_args(argv)
     if args.before_just_in_time and os.environ.get("RACKDYN_AHEAD_OF_TIME") == "0":
         parser.error("--before-just-in-time with RACKDYN_AHEAD_OF_TIME=0: nothing to compare")
@@ -172,45 +160,7 @@ def main(argv=None) -> None:
               f"{size / 1e6:.1f} MB")
         if args.before_just_in_time:
             alternate(args.before_just_in_time, env, snapshot, Path(tmp), rec)
-        if args.first_run:
-            first_runs(args.first_run, Path(tmp), rec)
     rec.write()
-
-
-def first_runs(pairs: int, tmp: Path, rec) -> None:
-    """``pairs`` pairs of first reports of a new installation (new numba and result caches
-    each), the report building the kernels ahead of time first and the kernels just in time
-    (``RACKDYN_AHEAD_OF_TIME=0``) in turn: the least wall and CPU time of each, and the
-    least of the build's own time as the report printed it."""
-    import re
-
-    runs: dict[str, list[dict]] = {"": [], "just_in_time_": []}
-    builds = []
-    for i in range(pairs):
-        for mode in runs:
-            root = tmp / f"first_{mode}{i}"
-            env = {**os.environ, "NUMBA_CACHE_DIR": str(root / "numba"),
-                   "RACKDYN_CACHE_DIR": str(root / "cache")}
-            env.pop("RACKDYN_AHEAD_OF_TIME", None)
-            if mode:
-                env["RACKDYN_AHEAD_OF_TIME"] = "0"
-            got = timed(["report", "--out", str(root / "report")], env)
-            runs[mode].append(got)
-            said = re.search(r"^\[kernels\] compiled the kernels ahead of time .* in "
-                             r"([0-9.]+) s", got["stdout"], flags=re.MULTILINE)
-            if not mode:
-                if said is None:
-                    raise RuntimeError("the first report did not build the kernels ahead of "
-                                       "time (no '[kernels] compiled ...' line)")
-                builds.append(float(said.group(1)))
-            print(f"  first report {i + 1}, {'just in time' if mode else 'building first'}: "
-                  f"{got['wall']:.1f} s wall, {got['cpu']:.1f} s CPU"
-                  + ("" if mode else f" (the build {builds[-1]:.1f} s)"))
-            shutil.rmtree(root, ignore_errors=True)
-    for mode, got in runs.items():
-        rec.add(f"first_run_{mode}wall_s", min(g["wall"] for g in got), "s")
-        rec.add(f"first_run_{mode}cpu_s", min(g["cpu"] for g in got), "s")
-    rec.add("first_run_compile_wall_s", min(builds), "s")
 
 
 def alternate(pairs: int, env: dict, snapshot: Path, tmp: Path, rec) -> None:

@@ -11,12 +11,6 @@ run goes to a temporary folder, removed at the end, unless ``RACKDYN_CACHE_DIR``
 test run neither reads the user's ``~/.cache/rackdyn`` nor fills it, and every run starts
 cold, as on a new machine. The folder is made before
 the workers start (pytest-xdist's workers inherit the environment), so they share it.
-
-The kernels run just in time (numba's cache) unless a test asks for the build compiled
-ahead of time: ``RACKDYN_AHEAD_OF_TIME=0`` unless set, so that a report under test does not
-first build the kernels for the installation (rackdyn.app.kernels.ensure_ahead_of_time,
-about 40 s of two cores); tests/test_kernels.py and tests/test_ahead_of_time.py build and
-load it themselves.
 """
 
 import os
@@ -34,7 +28,6 @@ def pytest_collection_modifyitems(session, config, items):
 
 
 def pytest_configure(config):
-    os.environ.setdefault("RACKDYN_AHEAD_OF_TIME", "0")
     if "RACKDYN_CACHE_DIR" not in os.environ and not hasattr(config, "workerinput"):
         folder = tempfile.mkdtemp(prefix="rackdyn-test-cache-")
         os.environ["RACKDYN_CACHE_DIR"] = folder

@@ -101,7 +101,6 @@ def test_load_compiled_kernels_is_false_without_a_build_or_when_turned_off(tmp_p
 
     monkeypatch.setattr(ahead_of_time, "_ENABLED", None)
     monkeypatch.setenv("RACKDYN_CACHE_DIR", str(tmp_path))
-    monkeypatch.delenv("RACKDYN_AHEAD_OF_TIME")  # the suite's own turns the build off
     assert rackdyn.load_compiled_kernels() is False
     monkeypatch.setenv("RACKDYN_AHEAD_OF_TIME", "0")
     assert rackdyn.load_compiled_kernels() is False

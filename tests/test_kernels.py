@@ -168,8 +168,7 @@ def test_rackdyn_compile_command_prints_each_workload_and_exits_0(tmp_path):
     assert proc.stderr == ""
     api = subprocess.run([sys.executable, "-c", "import rackdyn; "
                           "print(rackdyn.load_compiled_kernels())"],
-                         capture_output=True, text=True, check=True,
-                         env=dict(os.environ, RACKDYN_AHEAD_OF_TIME="1"))
+                         capture_output=True, text=True, check=True)
     assert api.stdout.split() == ["True"]  # the API's call finds the build
     # histories in double precision: the float64 outputs themselves are compared
     double = '[operation]\noutput_precision = "double"\n'
@@ -278,80 +277,3 @@ def test_prune_builds_keeps_the_newest_builds_and_the_current_one(tmp_path):
     assert sorted(p.name for p in removed) == ["a", "b"]
     assert sorted(p.name for p in tmp_path.iterdir()) == [".tmp-build", "c", "current", "d",
                                                           "e"]
-
-
-class _Installation:
-    """Stand-ins for the build and its load (rackdyn.app.kernels), recording the calls."""
-
-    def __init__(self, monkeypatch, built=False, error=None):
-        from rackdyn.app import kernels
-
-        self.calls, self.built, self.error = [], built, error
-        monkeypatch.setattr(kernels, "enable_ahead_of_time", self.enable)
-        monkeypatch.setattr(kernels, "compile_installation", self.compile)
-
-    def enable(self):
-        self.calls.append("enable")
-        return self.built
-
-    def compile(self, progress=None, *, workers=1, ahead_of_time=True):
-        from rackdyn.app.kernels import Compiled
-
-        self.calls.append(("compile", workers, ahead_of_time))
-        if progress is not None:
-            progress("lumped track: ...")
-        self.built = self.error is None
-        return Compiled([("lumped track", 1.0)], workers, 0 if self.error else 40, 2.0,
-                        self.error)
-
-
-def test_ensure_ahead_of_time_builds_only_without_a_build_and_not_when_turned_off(monkeypatch):
-    from rackdyn.app.kernels import ensure_ahead_of_time
-
-    monkeypatch.setenv("RACKDYN_AHEAD_OF_TIME", "1")
-    have = _Installation(monkeypatch, built=True)
-    assert ensure_ahead_of_time() is True and have.calls == ["enable"]  # loaded, not built
-    none = _Installation(monkeypatch)
-    said = []
-    assert ensure_ahead_of_time(said.append, workers=3) is True
-    assert none.calls == ["enable", ("compile", 3, True), "enable"]  # built, then loaded
-    assert said[0] == "compiling lumped track: ... ..."
-    assert said[-1].startswith("compiled the kernels ahead of time for this installation in")
-    assert "40 functions, 3 processes" in said[-1]
-    monkeypatch.setenv("RACKDYN_AHEAD_OF_TIME", "0")
-    off = _Installation(monkeypatch)
-    assert ensure_ahead_of_time() is False and off.calls == []  # neither loaded nor built
-
-
-def test_ensure_ahead_of_time_warns_and_goes_on_just_in_time_when_the_build_fails(monkeypatch):
-    from rackdyn.app.kernels import ensure_ahead_of_time
-
-    monkeypatch.setenv("RACKDYN_AHEAD_OF_TIME", "1")
-    failing = _Installation(monkeypatch, error="the kernels could not be compiled ahead of "
-                                               "time (CompileError: no cc)")
-    with pytest.warns(RuntimeWarning, match=r"no cc\); the kernels compile just in time"):
-        assert ensure_ahead_of_time(workers=2) is False
-    assert failing.calls == ["enable", ("compile", 2, True)]  # not loaded after a failure
-
-
-def test_the_report_loads_or_builds_the_kernels_before_its_own_work(monkeypatch, tmp_path):
-    """build_report calls ensure_ahead_of_time after checking its request and before any
-    stage (its stage times exclude the compilation): a failure there writes nothing."""
-    from rackdyn.meshes.case import default_case
-
-    from rackdyn.app import kernels
-    from rackdyn.app.report import build_report
-
-    class Stop(Exception):
-        pass
-
-    seen = []
-
-    def ensure(progress=None, *, workers=None):
-        seen.append(workers)
-        raise Stop
-
-    monkeypatch.setattr(kernels, "ensure_ahead_of_time", ensure)
-    with pytest.raises(Stop):
-        build_report(default_case(), tmp_path / "report", workers=2, progress=False)
-    assert seen == [2] and not (tmp_path / "report").exists()

@@ -2,8 +2,10 @@
 
 The time loops, the track excitation and the FE assembly are numba kernels compiled on their
 first call and cached on disk (``cache=True``: in the ``__pycache__`` folder beside each
-module, or under ``NUMBA_CACHE_DIR``). Compiling them costs about 15-20 s of CPU once per
-installation, and a first ``rackdyn report`` paid it with every worker process at once.
+module, or under ``NUMBA_CACHE_DIR``). Compiling them costs about 40 s of CPU once per
+installation, and a first ``rackdyn report`` pays it in its worker processes as they go.
+``rackdyn compile`` (:func:`compile_installation`) runs the workloads in a process each,
+as many at once as there are cores.
 
 :func:`compile_kernels` calls each kernel with the argument types a real run gives it, on the
 smallest inputs that do: a 0.01 s simulation on each track model (all channels and the
@@ -45,8 +47,8 @@ from typing import NamedTuple
 __all__ = ["AHEAD_OF_TIME_ENV", "EXTENSION_PREFIX", "KERNEL_MODULES", "WORKLOADS", "Compiled",
            "ahead_of_time_folder", "build_ahead_of_time", "cache_misses", "cached_kernels",
            "compile_bytecode", "compile_installation", "compile_kernels", "compile_part",
-           "enable_ahead_of_time", "ensure_ahead_of_time", "installation_key",
-           "package_folders", "prune_builds", "run_workload"]
+           "enable_ahead_of_time", "installation_key", "package_folders", "prune_builds",
+           "run_workload"]
 
 
 def _simulations(model: str) -> Callable[[], None]:
@@ -101,17 +103,15 @@ def compile_kernels(progress: Callable[[str], None] | None = None) -> list[tuple
     for i, (name, what, _) in enumerate(WORKLOADS):
         if progress is not None:
             progress(f"{name}: {what}")
-        out.append((name, run_workload(i)[0]))
+        out.append((name, run_workload(i)))
     return out
 
 
-def run_workload(index: int) -> tuple[float, list[str]]:
-    """Run :data:`WORKLOADS` entry ``index`` in this process; returns (seconds, the kernels
-    it compiled or loaded: :func:`cached_kernels` with a signature). The task of
-    :func:`compile_kernels`' worker processes."""
+def run_workload(index: int) -> float:
+    """Run :data:`WORKLOADS` entry ``index`` in this process; returns its seconds."""
     t0 = time.perf_counter()
     WORKLOADS[index][2]()
-    return time.perf_counter() - t0, [k for k, n in cached_kernels().items() if n]
+    return time.perf_counter() - t0
 
 
 #: The package and the folders pyproject.toml's ``package-dir`` maps into it.
@@ -312,8 +312,9 @@ def compile_installation(progress: Callable[[str], None] | None = None, *,
     compiled as a part of its own (rackdyn.meshes.ahead_of_time.build), as soon as its
     workloads are done; the parts are then joined into one build
     (rackdyn.meshes.ahead_of_time.merge). So the build of one process overlaps the
-    compilation of the other: on two cores 34-40 s instead of 60 s in one process (measured,
-    docs/performance.md). This process then holds none of the kernels. ``progress(text)``
+    compilation of the other: on two cores 47-49 s instead of 60 s in one process, from an
+    empty numba cache (measured, docs/performance.md). This process then holds none of the
+    kernels. ``progress(text)``
     is called before each workload. A build that fails leaves the workloads' cache and
     says why in :attr:`Compiled.error`.
     """
@@ -377,7 +378,7 @@ def compile_part(indices, folder, name: str):
     workload's seconds, functions built, the build's seconds, why it failed or None)."""
     from rackdyn.meshes import ahead_of_time
 
-    times = [run_workload(i)[0] for i in indices]
+    times = [run_workload(i) for i in indices]
     if folder is None:
         return times, 0, 0.0, None
     t0 = time.perf_counter()
@@ -386,44 +387,6 @@ def compile_part(indices, folder, name: str):
     except Exception as exc:  # noqa: BLE001 - _build_error re-raises what is not a build's
         return times, 0, 0.0, str(_build_error(exc))
     return times, functions, time.perf_counter() - t0, None
-
-
-def ensure_ahead_of_time(progress: Callable[[str], None] | None = None, *,
-                         workers: int | None = None) -> bool:
-    """Load this installation's kernels compiled ahead of time, building them first if there
-    is no build (the first long job after an install or an edit: ``rackdyn report``);
-    returns True if loaded.
-
-    The build is :func:`compile_installation` on ``workers`` processes (default: every
-    core), what ``rackdyn compile`` does (35-60 s on two cores). So the job's own work
-    starts with every kernel compiled, its worker processes load the build instead of each
-    compiling the same kernels, and the time is reported apart from the job's.
-    ``progress(text)`` is told what is compiled and how long it took.
-    ``RACKDYN_AHEAD_OF_TIME=0``: nothing is loaded or built (False). A build that fails (no
-    C compiler, a full disk) warns (RuntimeWarning) and returns False: the kernels compile
-    just in time.
-    """
-    import os
-    import warnings
-
-    if os.environ.get(AHEAD_OF_TIME_ENV, "1") == "0":
-        return False
-    if enable_ahead_of_time():
-        return True
-    t0 = time.perf_counter()
-    done = compile_installation(
-        None if progress is None else (lambda text: progress(f"compiling {text} ...")),
-        workers=(os.cpu_count() or 1) if workers is None else workers)
-    if done.error is not None:
-        warnings.warn(f"{done.error}; the kernels compile just in time (a C compiler and "
-                      "setuptools are what the build needs; RACKDYN_AHEAD_OF_TIME=0 skips "
-                      "the attempt)", RuntimeWarning, stacklevel=2)
-        return False
-    if progress is not None:
-        progress(f"compiled the kernels ahead of time for this installation in "
-                 f"{time.perf_counter() - t0:.1f} s ({done.functions} functions, "
-                 f"{done.processes} processes; once, until a module or a version changes)")
-    return enable_ahead_of_time()
 
 
 #: Builds kept in the result cache's ``kernels/`` folder (the newest; about 1.2 MB each).

@@ -262,17 +262,10 @@ def build_report(case: Case, out_dir: str | os.PathLike,
     check_report_request(case, methods, grades, speeds, duration, workers, max_memory,
                          out=out_dir, comparison_duration=comparison_duration, words=API,
                          history_variables=None if full_histories else FIGURE_VARIABLES)
+    t0 = time.perf_counter()
     out = Path(out_dir)
     if not fresh:  # a sweep of other inputs is refused before any stiffness is computed
         check_sweep_dir(out / "sweep", sweep_inputs(case, duration))
-    # The kernels compiled ahead of time, built first if this installation has none (the
-    # first report after an install): the compilation is timed apart from the report's,
-    # and the workers load the build instead of each compiling the same kernels.
-    from .kernels import ensure_ahead_of_time
-
-    ensure_ahead_of_time((lambda text: print(f"[kernels] {text}", flush=True))
-                         if progress else None, workers=workers)
-    t0 = time.perf_counter()
     from rackdyn.rom.parallel import shared_pools
 
     # one pool of workers for every section's runs: each new worker imports the library and
