@@ -14,6 +14,7 @@ from rackdyn.rom.dynamics.integrator import integrate
 from rackdyn.rom.dynamics.simulate import prepare
 from rackdyn.rom.track.flexible import build_flexible_track, flexible_parameters
 from rackdyn.rom.track.flexible_compiled import (
+    ballast_elastic_plastic,
     ballast_step,
     shift_sleepers,
     track_arrays,
@@ -50,7 +51,7 @@ def test_loop_step_on_one_sleeper_follows_uic_774_3_through_a_reversal():
     got, up = [], []
     for u in u_path:
         q[0, g], acc[0, g] = u, 0.0
-        ballast_step(acc[0], q[0], plastic, one)
+        ballast_step(acc[0], q[0], plastic, one.tf, one.sleeper_pos, one.inv_mass)
         got.append(k_e * u - acc[0, g] / one.inv_mass[g])
         up.append(plastic[0])
     n1, n2 = 301, 301 + 601
@@ -75,7 +76,8 @@ def test_linear_law_adds_nothing_and_the_sleepers_move_with_the_window():
     q, acc = track_vectors(1, track.block_size, track.n_blocks, 2)
     q[0, trk.sleeper_pos] = 0.05
     plastic = np.zeros(trk.sleeper_pos.size)
-    ballast_step(acc[0], q[0], plastic, trk)
+    ballast_step(acc[0], q[0], plastic, trk.tf, trk.sleeper_pos, trk.inv_mass)
+    assert not ballast_elastic_plastic(trk.tf)  # the loop does not call it
     assert not np.any(acc) and not np.any(plastic)
     nsb = track.params.segment_bays
     base = np.arange(1.0, track.n_sleepers + 1)

@@ -2,8 +2,8 @@
 
 The NumPy reference is rackdyn.rom.dynamics._reference.FlexibleKernel (the coupling is
 written down in rackdyn.rom.dynamics.flexible_coupling's and rackdyn.rom.track.flexible's
-docstrings); this module runs the same step without leaving compiled code. Per step and
-operating point (row b):
+docstrings); this module runs the same step without leaving compiled code. Per operating
+point (row b), each running the whole chunk in turn, and step:
 
 1. the window follows the rearmost contact by whole rack segments (``window_origin``: the
    last joint ``window_margin`` behind it); when it moves by k segments the track's q, q' and
@@ -19,10 +19,10 @@ operating point (row b):
    entry_channels, row_contact, entry_accelerations, as zhai_steps runs them);
 5. the contact forces on the track (the frozen rail DOFs' generalised forces; -(cos a, sin a)
    F_m on the rack) and the track's q'' = -M^-1 (K q + C q') + M^-1 W^T F
-   (track_accelerations, track_load), the wheels' longitudinal creep forces -F_cx on the
-   rails (rail_axial_load), with the longitudinal ballast law's correction on the
-   sleepers (ballast_step: k_e u - R(u, u_p), the irreversible displacements u_p updated;
-   rackdyn.rom.track.ballast);
+   (track_accelerations' stencil_accelerations, track_load), the wheels' longitudinal creep
+   forces -F_cx on the rails (rail_axial_load), with the longitudinal ballast law's
+   correction on the sleepers (ballast_step: k_e u - R(u, u_p), the irreversible
+   displacements u_p updated; rackdyn.rom.track.ballast; not called for the linear law);
 6. recording (base outputs, then the track outputs) and Zhai's update (Zhai 1996,
    psi = phi = 1/2; the first step psi = phi = 0) of vehicle and track.
 
@@ -55,13 +55,14 @@ from rackdyn.rom.dynamics.compiled import (
 from rackdyn.rom.track.flexible_compiled import (
     WIDTH,
     ContactRows,
+    ballast_elastic_plastic,
     ballast_step,
     contact_rows,
     rail_axial_load,
     shift_sleepers,
     shift_window,
     sleeper_extremes,
-    track_accelerations,
+    stencil_accelerations,
     track_load,
     track_outputs,
     window_origin,
@@ -228,15 +229,33 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, 
     # the sparse products by entries, interleaved across rows (compiled.entry_order)
     (ch_rows, ch_i, ch_v), (l_rows, l_i, l_v), (f_rows, f_i, f_v) = vehicle_entries(veh)
     varying = fz.shape[0] > 0
-    for i in range(offsets.shape[0]):
-        s_i = first_step + i
-        keep = s_i >= record_start and (s_i - record_start) % record_every == 0
-        for b in range(state.shape[0]):
-            row = state[b]
-            q, v, pq, acc = tq[b], tv[b], tp[b], ta[b]
-            fb, d = forces[b], disp[b]
-            # the reference motion's position and speed (rackdyn.rom.vehicle.motion), from the
-            # channels TR of the offsets (s = v t at constant speed)
+    # the arrays the step's calls take, not the TrackArrays struct (each array a call is given
+    # counts a reference up and down: flexible_compiled.stencil_accelerations)
+    g_idx, g_val, g_kind = trk.g_idx, trk.g_val, trk.g_kind
+    e_rows, e_ptr, e_idx, e_val = trk.e_rows, trk.e_ptr, trk.e_idx, trk.e_val
+    t_inv_mass, sleeper_pos = trk.inv_mass, trk.sleeper_pos
+    elastic_plastic = ballast_elastic_plastic(tf)
+    k_next = k_rec
+    # The operating points are independent: each runs the whole chunk in turn, so that its
+    # views (its rows of the state, the track's vectors, the parameters) are made once per
+    # chunk, not at every step: each view counts a reference up and down (numba's NRT,
+    # atomic), about 20 per step here, which perf put at a fifth of the loop's time.
+    for b in range(state.shape[0]):
+        row, pb = state[b], prev[b]
+        x, y, dd = row[:n], row[v0:v0 + ny], row[a0:a0 + ny]
+        q, v, pq, acc = tq[b], tv[b], tp[b], ta[b]
+        fb, d, plastic, lat_b = forces[b], disp[b], ts.plastic[b], lat_prev[b]
+        wpb, cmb, bnb, f0b = wp[b], cm[b], con.bn[b], f0[b]
+        chv, lv, fv = ch_v[b], l_v[b], f_v[b]
+        rkv, rvv, rfv = rk_val[b], rv_val[b], rf_val[b]
+        ob, ov, hb = o_off[b], o_val[b], hist[b]
+        kc = k_creep[b]
+        k = k_rec
+        for i in range(offsets.shape[0]):
+            s_i = first_step + i
+            keep = s_i >= record_start and (s_i - record_start) % record_every == 0
+            # the reference motion's position and speed (rackdyn.rom.vehicle.motion), from
+            # the channels TR of the offsets (s = v t at constant speed)
             speed = offsets[i, b, tr + 1]
             s = offsets[i, b, tr + 2]
             rear = np.inf
@@ -246,11 +265,11 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, 
                 rear = min(rear, s + pinion_x[j])
             org = window_origin(rear, tf)
             if org != origin[b]:
-                k = int(np.rint((org - origin[b]) / seg))
-                shift_window(q, k, nb, stride)
-                shift_window(v, k, nb, stride)
-                shift_window(pq, k, nb, stride)
-                shift_sleepers(ts.plastic[b], k, nsb)
+                kk = int(np.rint((org - origin[b]) / seg))
+                shift_window(q, kk, nb, stride)
+                shift_window(v, kk, nb, stride)
+                shift_window(pq, kk, nb, stride)
+                shift_sleepers(plastic, kk, nsb)
                 origin[b] = org
             for w in range(n_w):
                 xw[w] = s + wheel_x[w] - org
@@ -260,25 +279,25 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, 
             for c in range(n_ch):
                 dc = 0.0
                 rc = 0.0
-                for k in range(4 if c < n_r else WIDTH):  # rail rows use 4 entries
-                    g = idx[c, k]
-                    dc += wt[c, k] * q[g]
-                    rc += wt[c, k] * v[g] + speed * sl[c, k] * q[g]
+                for e in range(4 if c < n_r else WIDTH):  # rail rows use 4 entries
+                    g = idx[c, e]
+                    dc += wt[c, e] * q[g]
+                    rc += wt[c, e] * v[g] + speed * sl[c, e] * q[g]
                 if n_w <= c < n_r:  # the rail's share of the wheel's lateral creep force
                     w = c - n_w
                     row[fc0 + 2 * w + 1] += rail_creep_share(
-                        k_creep[b], row[nf0 + w], wp[b, 1], wp[b, 6],
-                        np.hypot(row[fc0 + 2 * w], row[fc0 + 2 * w + 1]), dc, lat_prev[b, w])
-                    lat_prev[b, w] = dc
+                        kc, row[nf0 + w], wpb[1], wpb[6],
+                        np.hypot(row[fc0 + 2 * w], row[fc0 + 2 * w + 1]), dc, lat_b[w])
+                    lat_b[w] = dc
                 d[c] = dc + local[c] * fb[c]
                 rate[c] = rc
             for m in range(off.size):
                 off[m] = offsets[i, b, m]
             for c in range(n_r):
-                for k in range(rk_ptr[c], rk_ptr[c + 1]):
-                    off[rk_idx[k]] += rk_val[b, k] * d[c]
-                for k in range(rv_ptr[c], rv_ptr[c + 1]):
-                    off[rv_idx[k]] += rv_val[b, k] * rate[c]
+                for e in range(rk_ptr[c], rk_ptr[c + 1]):
+                    off[rk_idx[e]] += rkv[e] * d[c]
+                for e in range(rv_ptr[c], rv_ptr[c + 1]):
+                    off[rv_idx[e]] += rvv[e] * rate[c]
             for j in range(n_p):
                 cx, cz = n_r + j, n_r + n_p + j
                 off[md + j] += cos_a[j] * d[cx] + sin_a[j] * d[cz]
@@ -287,46 +306,49 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, 
                 off[lzr + j] -= rate[cz]
             # compiled.evaluate_row in its entry-ordered form (the same sums in the same
             # order as zhai_steps runs them: channels, contact laws, accelerations)
-            entry_channels(row, off, li, ch_rows, ch_i, ch_v[b])
-            row_contact(row, li, wp[b], cm[b], side, mesh, con.bn[b], con.sa)
-            entry_accelerations(row, li, l_rows, l_i, l_v[b], f_rows, f_i, f_v[b],
-                                fz[i, b] if varying else f0[b], inv_mass)
+            entry_channels(row, off, li, ch_rows, ch_i, chv)
+            row_contact(row, li, wpb, cmb, side, mesh, bnb, con.sa)
+            if varying:
+                entry_accelerations(row, li, l_rows, l_i, lv, f_rows, f_i, fv, fz[i, b],
+                                    inv_mass)
+            else:
+                entry_accelerations(row, li, l_rows, l_i, lv, f_rows, f_i, fv, f0b, inv_mass)
             if keep:
                 for o in range(n_base):
-                    a = o_off[b, o]
-                    for k in range(o_ptr[o], o_ptr[o + 1]):
-                        a += o_val[b, k] * row[o_idx[k]]
+                    a = ob[o]
+                    for e in range(o_ptr[o], o_ptr[o + 1]):
+                        a += ov[e] * row[o_idx[e]]
                     out[o] = a
                 track_outputs(out, n_base, q, d, s, pinion_x, org, ti, tf, n_w)
-                u_max, p_max = sleeper_extremes(q, ts.plastic[b], trk)
+                u_max, p_max = sleeper_extremes(q, plastic, sleeper_pos)
                 out[n_base + n_track_out] = u_max
                 out[n_base + n_track_out + 1] = p_max
                 for o in range(out.size):
-                    hist[b, o, k_rec] = out[o]
+                    hb[o, k] = out[o]
+                k += 1
             # contact forces on the track and the track's q''
             for c in range(n_r):
                 f = 0.0
-                for k in range(rf_ptr[c], rf_ptr[c + 1]):
-                    f += rf_val[b, k] * row[fc0 + rf_idx[k]]
+                for e in range(rf_ptr[c], rf_ptr[c + 1]):
+                    f += rfv[e] * row[fc0 + rf_idx[e]]
                 fb[c] = f
             for j in range(n_p):  # both flanks (rackdyn.rom.contact.mesh_force)
                 fb[n_r + j] = -cos_a[j] * (row[fm0 + j] - row[fr0 + j])
                 fb[n_r + n_p + j] = -sin_a[j] * (row[fm0 + j] + row[fr0 + j])
-            track_accelerations(acc, q, v, trk)
-            track_load(acc, rows, fb, n_r, trk.inv_mass)
+            stencil_accelerations(acc, q, v, g_idx, g_val, g_kind, e_rows, e_ptr, e_idx,
+                                  e_val, nb)
+            track_load(acc, rows, fb, n_r, t_inv_mass)
             for w in range(n_w):  # the creep force on the wheel is F_cx; on the rail -F_cx
                 f_rail[w] = -row[fc0 + 2 * w]
-            rail_axial_load(acc, xw, wheel_rails, f_rail, ti, tf, trk.inv_mass)
-            ballast_step(acc, q, ts.plastic[b], trk)
+            rail_axial_load(acc, xw, wheel_rails, f_rail, ti, tf, t_inv_mass)
+            if elastic_plastic:
+                ballast_step(acc, q, plastic, tf, sleeper_pos, t_inv_mass)
             if s_i == last_step:
-                continue
-            zhai_advance(row[:n], row[v0:v0 + ny], row[a0:a0 + ny], prev[b], s_i == 0, dt)
+                break
+            zhai_advance(x, y, dd, pb, s_i == 0, dt)
             zhai_advance(q, v, acc, pq, s_i == 0, dt)
-        if keep:
-            k_rec += 1
-        if s_i == last_step:
-            break
-    return k_rec
+        k_next = k
+    return k_next
 
 
 ahead_of_time.attach(__name__)  # the kernels compiled ahead of time, if enabled

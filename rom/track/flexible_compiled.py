@@ -40,8 +40,9 @@ from rackdyn.rom.track.flexible import WIDTH  # entries per contact row
 
 __all__ = ["ballast_step", "rail_axial_load", "shift_sleepers", "sleeper_extremes",
            "ContactRows", "ROW_START", "TRACK_FLOATS", "TRACK_INTS", "TrackArrays", "WIDTH",
-           "contact_rows", "hermite_values", "new_contact_rows", "permute", "row_stride",
-           "shift_window", "track_accelerations", "track_arrays", "track_load",
+           "ballast_elastic_plastic", "contact_rows", "hermite_values", "new_contact_rows",
+           "permute", "row_stride", "shift_window", "stencil_accelerations",
+           "track_accelerations", "track_arrays", "track_load",
            "timoshenko_values", "track_outputs", "track_vectors", "window_origin"]
 
 
@@ -268,11 +269,24 @@ def track_vectors(n_rows: int, block_size: int, n_blocks: int, count: int = 4) -
     return out
 
 
-@njit(cache=True, fastmath={"contract"})
+@njit(cache=True)
 def track_accelerations(acc, q, v, trk):
     """acc = -M^-1 (K q + C q') on the window's DOFs (all vectors DOF-type major with ghosts,
-    ``trk`` a :class:`TrackArrays`; the ghosts of acc are not written: they stay 0). The
-    contact loads M^-1 W^T F are added after it (:func:`track_load`).
+    ``trk`` a :class:`TrackArrays`; the ghosts of acc are not written: they stay 0): the
+    stencil's arrays passed to :func:`stencil_accelerations`. The contact loads M^-1 W^T F
+    are added after it (:func:`track_load`)."""
+    stencil_accelerations(acc, q, v, trk.g_idx, trk.g_val, trk.g_kind, trk.e_rows,
+                          trk.e_ptr, trk.e_idx, trk.e_val, trk.ti[0])
+
+
+@njit(cache=True, fastmath={"contract"})
+def stencil_accelerations(acc, q, v, g_idx, g_val, g_kind, e_rows, e_ptr, e_idx, e_val,
+                          n_blocks):
+    """:func:`track_accelerations` on the arrays of a :class:`TrackArrays` (``n_blocks`` its
+    ``ti[0]``), the form the time loop calls at every step: a compiled function counts a
+    reference up and down (numba's NRT, atomic) for every array it is given, 14 of them in
+    a TrackArrays, and passing the struct cost the step 0.2 us (4 %, measured alternately,
+    benchmarks/bench_flexible_step.py's chunk; the same bits).
 
     The group loops are sums of products of the negated stencil values; ``fastmath`` allows
     only ``contract`` (a * b + c as one fused multiply-add, rounded once): the loops are bound
@@ -281,9 +295,7 @@ def track_accelerations(acc, q, v, trk):
     branch is one kind of group (:func:`_row_groups`: g_kind's bits); a kind the builder does
     not make (a damped pair before an undamped one) is refused.
     """
-    g_idx, g_val, g_kind = trk.g_idx, trk.g_val, trk.g_kind
-    e_rows, e_ptr, e_idx, e_val = trk.e_rows, trk.e_ptr, trk.e_idx, trk.e_val
-    last = np.uint64(trk.ti[0])  # unsigned: no negative-index wraparound, so the inner
+    last = np.uint64(n_blocks)  # unsigned: no negative-index wraparound, so the inner
     zero = np.uint64(0)      # loops vectorise (3-4x)
     for g in range(g_kind.size):
         i0 = np.uint64(g_idx[g, 0])
@@ -692,17 +704,27 @@ def track_outputs(out, col, q, d, s, pinion_x, origin, ti, tf, n_w):
 
 
 
+@njit(cache=True, inline="always")
+def ballast_elastic_plastic(tf) -> bool:
+    """True if the sleepers' longitudinal law has a finite limit (``tf``'s F_y, the UIC
+    774-3 law: :func:`ballast_step` corrects the spring), False for the linear law (nothing
+    to correct: the time loop then does not call it)."""
+    return math.isfinite(tf[18])
+
+
 @njit(cache=True)
-def ballast_step(acc, q, plastic, trk):
+def ballast_step(acc, q, plastic, tf, pos, inv_mass):
     """The longitudinal ballast law on the window's sleepers (compiled form of
     FlexibleTrack.ballast_correction): acc += M^-1 (k_e u - R(u, u_p)) on each sleeper's
     longitudinal DOF, u_p (``plastic``, (n_sleepers,) m) updated in place by
-    rackdyn.rom.track.ballast.elastic_plastic_force. Nothing for the linear law."""
-    k_e = trk.tf[17]
-    limit = trk.tf[18]
-    if not math.isfinite(limit):
+    rackdyn.rom.track.ballast.elastic_plastic_force. ``tf``, ``pos`` and ``inv_mass`` are a
+    :class:`TrackArrays`' ``tf``, ``sleeper_pos`` and ``inv_mass`` (arrays, not the struct:
+    see :func:`stencil_accelerations`). Nothing for the linear law
+    (:func:`ballast_elastic_plastic` False)."""
+    k_e = tf[17]
+    limit = tf[18]
+    if not ballast_elastic_plastic(tf):
         return
-    pos, inv_mass = trk.sleeper_pos, trk.inv_mass
     for i in range(pos.size):
         g = pos[i]
         u = q[g]
@@ -725,10 +747,9 @@ def shift_sleepers(plastic, k, nsb):
 
 
 @njit(cache=True)
-def sleeper_extremes(q, plastic, trk):
-    """(max |u|, max |u_p|) [m] over the window's sleepers: the longitudinal displacement
-    and its irreversible part."""
-    pos = trk.sleeper_pos
+def sleeper_extremes(q, plastic, pos):
+    """(max |u|, max |u_p|) [m] over the window's sleepers (``pos``: a :class:`TrackArrays`'
+    ``sleeper_pos``): the longitudinal displacement and its irreversible part."""
     u_max = 0.0
     p_max = 0.0
     for i in range(pos.size):
