@@ -227,3 +227,43 @@ def test_stability_limit_is_kept_in_the_result_cache(tmp_path, monkeypatch):
     second = ig.stability_limit(mat, np.array([1.0]), ["x"])
     assert len(list(tmp_path.glob("*.npz"))) == 2
     assert second.undamped_bound == pytest.approx(0.5 * first.undamped_bound, rel=1e-12)
+
+
+def _oscillator_pair(eigenvalues, dt):
+    """(omega_h [rad/s], zeta_h) of the oscillating pair among one step's eigenvalues."""
+    lam = eigenvalues[np.argmax(np.abs(np.imag(eigenvalues)))]
+    s = np.log(lam) / dt  # = -zeta_h omega_h + i omega_h sqrt(1 - zeta_h^2)
+    return abs(s), -s.real / abs(s)
+
+
+def test_the_scheme_over_damps_a_damped_mode_by_a_second_order_factor():
+    """Zhai's scheme on x'' + 2 zeta w x' + w^2 x = 0: its frequency is nearly exact (+0.6 %
+    at 1 kHz and 6e-5 s, w dt = 0.377) but its damping ratio is (1 + 0.47 (w dt)^2) times the
+    true one (measured 1.0665 at zeta = 0.05, 1.152 at 9e-5 s): the explicit velocity of the
+    damping force, not the period, is the loop's error at 600-1000 Hz
+    (docs/theory/flexible_track.md). The decay of a free response run through zhai_update is
+    the amplification matrix's pair (a fit of the run's three-term recurrence), and the
+    factor grows as (w dt)^2: from 6e-5 to 9e-5 s it grows 2.25 times."""
+    w, zeta = 2 * math.pi * 1000.0, 0.05
+    got = {}
+    for dt in (6e-5, 9e-5):
+        mat = np.array([[0.0, 1.0], [-w * w, -2 * zeta * w]])
+        w_h, z_h = _oscillator_pair(np.linalg.eigvals(ig.zhai_amplification(mat, 1, dt)), dt)
+        x, v = np.array([1.0]), np.array([0.0])
+        prev, hist = None, []
+        for _ in range(400):  # about 24 and 36 periods
+            acc = -w * w * x - 2 * zeta * w * v
+            ig.zhai_update(x, v, acc, prev, dt)
+            prev = acc
+            hist.append(x[0])
+        h = np.array(hist[50:])  # past the first step's own start
+        rows = np.column_stack([h[2:-1], h[1:-2], h[:-3]])
+        coef = np.linalg.lstsq(rows, h[3:], rcond=None)[0]  # x_n+1 = a x_n + b x_n-1 + c x_n-2
+        w_run, z_run = _oscillator_pair(np.roots([1.0, *(-coef)]), dt)
+        assert w_run == pytest.approx(w_h, rel=1e-9) and z_run == pytest.approx(z_h, rel=1e-8)
+        got[dt] = (w_h / w, z_h / zeta)
+    for dt, (w_ratio, z_ratio) in got.items():  # 6e-5 s: 1.0064 and 1.0665 measured
+        assert abs(w_ratio - 1) < 0.02 and z_ratio - 1 > 8 * (w_ratio - 1), dt  # 10.4x, 9.8x
+        assert (z_ratio - 1) / (w * dt) ** 2 == pytest.approx(0.47, abs=0.01)  # 0.468, 0.474
+    growth = (got[9e-5][1] - 1) / (got[6e-5][1] - 1)
+    assert growth == pytest.approx(2.25, rel=0.05)  # (9/6)^2; measured 2.28 (1.3 % off)
