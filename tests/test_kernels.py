@@ -277,3 +277,20 @@ def test_prune_builds_keeps_the_newest_builds_and_the_current_one(tmp_path):
     assert sorted(p.name for p in removed) == ["a", "b"]
     assert sorted(p.name for p in tmp_path.iterdir()) == [".tmp-build", "c", "current", "d",
                                                           "e"]
+
+
+@pytest.mark.slow
+def test_compile_installation_runs_every_workload_in_this_process_or_in_several():
+    """Without the build (``ahead_of_time=False``): in this process (one worker) and shared
+    out over two spawned processes, every workload is run once and reported in the order of
+    WORKLOADS with its time, and nothing is built; the processes say how many ran them."""
+    from rackdyn.app.kernels import compile_installation
+
+    for workers, processes in ((1, 1), (2, 2), (9, len(WORKLOADS))):
+        said = []
+        done = compile_installation(said.append, workers=workers, ahead_of_time=False)
+        names = [name for name, _, _ in WORKLOADS]
+        assert [name for name, _ in done.workloads] == names
+        assert all(seconds > 0.0 for _, seconds in done.workloads)
+        assert sorted(said) == sorted(f"{name}: {what}" for name, what, _ in WORKLOADS)
+        assert (done.processes, done.functions, done.error) == (processes, 0, None)
