@@ -265,3 +265,16 @@ def test_merge_refuses_parts_of_one_extension_name_and_leaves_the_folder(tmp_pat
         ahead_of_time.merge(target, [tmp_path / "p1", tmp_path / "p2"])
     assert (target / "kept").read_text() == "a build before"
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".build-")]
+
+
+def test_a_missing_c_compiler_is_said_before_any_kernel_is_looked_at(tmp_path, monkeypatch):
+    """``CC`` naming no program: build raises the RuntimeError that names it, before it looks
+    for compiled kernels (here there are none, which would be a ValueError) or does any LLVM
+    work; a compiler that exists passes the check."""
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc") + " -O2")
+    with pytest.raises(RuntimeError, match=r"no C compiler: '.*no-such-cc' \(the CC"):
+        ahead_of_time.build(tmp_path / "build", ["aot_no_such_module"])
+    assert not (tmp_path / "build").exists()
+    monkeypatch.setenv("CC", sys.executable)  # a program that exists
+    with pytest.raises(ModuleNotFoundError):  # past the check: the modules are looked at
+        ahead_of_time.build(tmp_path / "build", ["aot_no_such_module"])
