@@ -22,10 +22,10 @@ command and needs no build machinery.
 
 **Ahead of time, without numba's start.** Loading a kernel from numba's cache still costs
 the first call of a process 0.4-0.45 s (numba's typing and lowering registries;
-rackdyn.meshes.ahead_of_time). ``rackdyn compile`` therefore also builds the kernels into a
-CPython extension module for this installation and processor
-(:func:`build_ahead_of_time`: numba.pycc links the kernels the workloads compiled or loaded
-into one extension), in the result cache's
+rackdyn.meshes.ahead_of_time). ``rackdyn compile`` therefore also builds the kernels into
+CPython extension modules for this installation and processor (numba.pycc links the kernels
+the workloads compiled or loaded: :func:`build_ahead_of_time` in one process, or a part per
+worker process joined into one build by :func:`compile_installation`), in the result cache's
 ``kernels/<key>/`` folder, the key a hash of the installation's sources (path, size and
 modification time of each module), Python's, numba's, NumPy's and llvmlite's versions and the
 processor (:func:`installation_key`). The commands that compute load it
