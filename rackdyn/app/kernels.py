@@ -24,8 +24,8 @@ command and needs no build machinery.
 the first call of a process 0.4-0.45 s (numba's typing and lowering registries;
 rackdyn.meshes.ahead_of_time). ``rackdyn compile`` therefore also builds the kernels into
 CPython extension modules for this installation and processor (numba.pycc links the kernels
-the workloads compiled or loaded: :func:`build_ahead_of_time` in one process, or a part per
-worker process joined into one build by :func:`compile_installation`), in the result cache's
+the workloads compiled or loaded: a part per process that ran them, joined into one build
+by :func:`compile_installation`), in the result cache's
 ``kernels/<key>/`` folder, the key a hash of the installation's sources (path, size and
 modification time of each module), Python's, numba's, NumPy's and llvmlite's versions and the
 processor (:func:`installation_key`). The commands that compute load it
@@ -44,8 +44,8 @@ import time
 from collections.abc import Callable
 from typing import NamedTuple
 
-__all__ = ["AHEAD_OF_TIME_ENV", "EXTENSION_PREFIX", "KERNEL_MODULES", "WORKLOADS", "Compiled",
-           "ahead_of_time_folder", "build_ahead_of_time", "cache_misses", "cached_kernels",
+__all__ = ["AHEAD_OF_TIME_ENV", "KERNEL_MODULES", "WORKLOADS", "Compiled",
+           "ahead_of_time_folder", "cache_misses", "cached_kernels",
            "compile_bytecode", "compile_installation", "compile_kernels", "compile_part",
            "enable_ahead_of_time", "installation_key", "package_folders", "prune_builds",
            "run_workload"]
@@ -249,27 +249,6 @@ def enable_ahead_of_time() -> bool:
     return ahead_of_time.enable(ahead_of_time_folder())
 
 
-def build_ahead_of_time(folder=None) -> tuple[int, float]:
-    """Build the kernels this process has compiled or loaded (:func:`compile_kernels` first)
-    into an extension module in ``folder`` (default :func:`ahead_of_time_folder`;
-    rackdyn.meshes.ahead_of_time.build); the oldest builds beside it are removed
-    (:func:`prune_builds`).
-    Returns (functions exported, seconds). Raises RuntimeError naming what is missing if
-    numba.pycc cannot build (no C compiler, no setuptools)."""
-    from pathlib import Path
-
-    from rackdyn.meshes import ahead_of_time
-
-    folder = Path(ahead_of_time_folder() if folder is None else folder)
-    t0 = time.perf_counter()
-    try:
-        n = ahead_of_time.build(folder, KERNEL_MODULES)
-    except Exception as exc:
-        raise _build_error(exc) from exc
-    prune_builds(folder)
-    return n, time.perf_counter() - t0
-
-
 def _build_error(exc: Exception) -> RuntimeError:
     """The RuntimeError that names why numba.pycc could not build; ``exc`` itself if it is
     none of the build's failures (a bug, not a missing tool)."""
@@ -304,52 +283,49 @@ class Compiled(NamedTuple):
 
 def compile_installation(progress: Callable[[str], None] | None = None, *,
                          workers: int = 1, ahead_of_time: bool = True) -> Compiled:
-    """``rackdyn compile``: every :data:`WORKLOADS` entry (:func:`compile_kernels`), then,
-    with ``ahead_of_time``, this installation's build in :func:`ahead_of_time_folder`.
+    """``rackdyn compile``: every :data:`WORKLOADS` entry, then, with ``ahead_of_time``, this
+    installation's build in :func:`ahead_of_time_folder` (the oldest builds beside it
+    removed, :func:`prune_builds`).
 
-    With ``workers`` > 1 the workloads are shared out over that many spawned processes (at
-    most one per workload, workload i to process i mod n) and each process builds what it
-    compiled as a part of its own (rackdyn.meshes.ahead_of_time.build), as soon as its
-    workloads are done; the parts are then joined into one build
+    The workloads are shared out over ``workers`` processes (at most one per workload,
+    workload i to process i mod n; one: this process, more: spawned ones) and each process
+    builds what it compiled as a part of its own (rackdyn.meshes.ahead_of_time.build), as
+    soon as its workloads are done; the parts are then joined into one build
     (rackdyn.meshes.ahead_of_time.merge). So the build of one process overlaps the
     compilation of the other: on two cores 47-49 s instead of 60 s in one process, from an
-    empty numba cache (measured, docs/performance.md). This process then holds none of the
-    kernels. ``progress(text)``
-    is called before each workload. A build that fails leaves the workloads' cache and
-    says why in :attr:`Compiled.error`.
+    empty numba cache (measured, docs/performance.md). ``progress(text)`` is called before
+    each workload. A build that fails (no C compiler, no setuptools) leaves the workloads'
+    cache and says why in :attr:`Compiled.error`.
     """
     import shutil
     import tempfile
     from pathlib import Path
 
+    from rackdyn.meshes.ahead_of_time import EXTENSION_NAME, merge
+
     n = max(1, min(int(workers), len(WORKLOADS)))
     folder = ahead_of_time_folder()
-    if n == 1:
-        done = compile_kernels(progress)
-        if not ahead_of_time:
-            return Compiled(done, 1, 0, 0.0, None)
-        try:
-            functions, seconds = build_ahead_of_time(folder)
-        except RuntimeError as exc:
-            return Compiled(done, 1, 0, 0.0, str(exc))
-        return Compiled(done, 1, functions, seconds, None)
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
     folder.parent.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix=f".{folder.name}-parts-", dir=folder.parent))
     try:
         groups = [list(range(g, len(WORKLOADS), n)) for g in range(n)]
-        with ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = []
-            for g, group in enumerate(groups):
-                for i in group:
-                    if progress is not None:
-                        progress(f"{WORKLOADS[i][0]}: {WORKLOADS[i][1]}")
-                part = (work / f"part{g + 1}") if ahead_of_time else None
-                futures.append(pool.submit(compile_part, group, part,
-                                           f"{EXTENSION_PREFIX}_{g + 1}"))
-            results = [f.result() for f in futures]
+        tasks = [(group, work / f"part{g + 1}" if ahead_of_time else None,
+                  f"{EXTENSION_NAME}_{g + 1}") for g, group in enumerate(groups)]
+        if n == 1:
+            results = [compile_part(*tasks[0], progress=progress)]
+        else:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            spawn = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(n, mp_context=spawn) as pool:
+                futures = []
+                for task in tasks:
+                    for i in task[0]:
+                        if progress is not None:
+                            progress(f"{WORKLOADS[i][0]}: {WORKLOADS[i][1]}")
+                    futures.append(pool.submit(compile_part, *task))
+                results = [f.result() for f in futures]
         seconds = dict(zip((i for group in groups for i in group),
                            (t for times, _, _, _ in results for t in times), strict=True))
         done = [(name, seconds[i]) for i, (name, _, _) in enumerate(WORKLOADS)]
@@ -358,27 +334,25 @@ def compile_installation(progress: Callable[[str], None] | None = None, *,
         errors = [error for _, _, _, error in results if error is not None]
         if errors:
             return Compiled(done, n, 0, 0.0, errors[0])
-        from rackdyn.meshes.ahead_of_time import merge
-
-        functions = merge(folder, [work / f"part{g + 1}" for g in range(n)])
+        functions = merge(folder, [task[1] for task in tasks])
         prune_builds(folder)
         return Compiled(done, n, functions, max(t for _, _, t, _ in results), None)
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
 
-#: The extension names of a build's parts (``rackdyn_kernels_1``, ...).
-EXTENSION_PREFIX = "rackdyn_kernels"
-
-
-def compile_part(indices, folder, name: str):
-    """The task of :func:`compile_installation`'s worker processes: the workloads
-    ``indices`` (:func:`run_workload`), then, if ``folder`` is given, the kernels this
-    process compiled or loaded built into the extension ``name`` there. Returns (each
-    workload's seconds, functions built, the build's seconds, why it failed or None)."""
+def compile_part(indices, folder, name: str, progress: Callable[[str], None] | None = None):
+    """The task of :func:`compile_installation`'s processes: the workloads ``indices``
+    (:func:`run_workload`; ``progress(text)`` before each), then, if ``folder`` is given, the
+    kernels this process compiled or loaded built into the extension ``name`` there. Returns
+    (each workload's seconds, functions built, the build's seconds, why it failed or None)."""
     from rackdyn.meshes import ahead_of_time
 
-    times = [run_workload(i) for i in indices]
+    times = []
+    for i in indices:
+        if progress is not None:
+            progress(f"{WORKLOADS[i][0]}: {WORKLOADS[i][1]}")
+        times.append(run_workload(i))
     if folder is None:
         return times, 0, 0.0, None
     t0 = time.perf_counter()
