@@ -238,8 +238,8 @@ def flexible_steps(state, prev, offsets, run, rec, veh, con, mesh, trk, ts, cp, 
     k_next = k_rec
     # The operating points are independent: each runs the whole chunk in turn, so that its
     # views (its rows of the state, the track's vectors, the parameters) are made once per
-    # chunk, not at every step: each view counts a reference up and down (numba's NRT,
-    # atomic), about 20 per step here, which perf put at a fifth of the loop's time.
+    # chunk, not at every step (as zhai_steps does; about 1 % of the step, measured: the
+    # reference counts perf put at a fifth of the loop's time were the struct's, above).
     for b in range(state.shape[0]):
         row, pb = state[b], prev[b]
         x, y, dd = row[:n], row[v0:v0 + ny], row[a0:a0 + ny]
