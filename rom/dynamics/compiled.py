@@ -57,6 +57,7 @@ from rackdyn.meshes import ahead_of_time
 from rackdyn.rom.contact.lamella_mesh import contact_width_factor
 from rackdyn.rom.contact.mesh_force import two_flank_mesh_force_tables
 from rackdyn.rom.contact.wheel_rail import creep_forces_at, flange_force, hertz_force_and_cube_root
+from rackdyn.rom.kernel_options import NO_REFERENCE_COUNTS
 from rackdyn.rom.track.excitation import ramp_scalar, spline_slope, spline_value
 from rackdyn.rom.vehicle.motion import reference_at, speed_factors
 
@@ -513,6 +514,22 @@ def zhai_steps(state, prev, offsets, run, rec, veh, con, mesh, forces):
     Zhai (1996), psi = phi = 1/2: X += dt V + dt^2 (A_n - A_{n-1}/2),
     Y += dt (3/2 A_n - 1/2 A_{n-1}) for Y = [q', F_c] with derivatives [q'', F_c'].
     """
+    # the sparse products by entries, interleaved across rows (entry_order), and the record's
+    # buffer: made here, so that the loop allocates nothing and runs without reference counts
+    o_rows, o_ord = entry_order(rec.o_ptr)
+    outputs = (o_rows, rec.o_idx[o_ord], rec.o_val[:, o_ord])
+    buf = np.empty((RECORD_BLOCK, rec.hist.shape[1]))
+    return _zhai_chunk(state, prev, offsets, run, rec, veh, con, mesh, forces,
+                       vehicle_entries(veh), outputs, buf)
+
+
+@njit(cache=True, error_model="numpy", **NO_REFERENCE_COUNTS)
+def _zhai_chunk(state, prev, offsets, run, rec, veh, con, mesh, forces, entries, outputs,
+                buf):
+    """:func:`zhai_steps`' loop, given the products by entries (:func:`vehicle_entries`), the
+    output rows by entries (rows, idx, val (batch, nnz)) and a record buffer (RECORD_BLOCK,
+    n_out); compiled without reference counts (rackdyn.rom.kernel_options: 23 a step with
+    them)."""
     li = veh.li
     n = li[0]
     v0, a0 = li[3], li[10]
@@ -522,24 +539,19 @@ def zhai_steps(state, prev, offsets, run, rec, veh, con, mesh, forces):
     n_out = hist.shape[1]
     first_step, last_step, dt = run.first, run.last, run.dt
     record_start, record_every, k_rec = run.record_start, run.record_every, run.k_rec
-    # the sparse products by entries, interleaved across rows (entry_order)
-    (ch_rows, ch_idx, ch_val), (l_rows, l_idx, l_val), (f_rows, f_idx, f_val) = \
-        vehicle_entries(veh)
-    o_rows, o_ord = entry_order(rec.o_ptr)
-    o_idx = rec.o_idx[o_ord]
+    (ch_rows, ch_idx, ch_val), (l_rows, l_idx, l_val), (f_rows, f_idx, f_val) = entries
+    o_rows, o_idx, o_val = outputs
     # The operating points of the batch are independent: each runs the whole chunk in turn,
     # so that its views (row parts, parameters) are made once per chunk, not at every step.
     # Records gather record-major in buf and go to the channel-major hist RECORD_BLOCK at a
     # time: storing one record straight into hist touches n_out pages (one per channel),
     # which cost 0.30-0.35 us per step at 20 s simulated against 0.17-0.19 us.
-    buf = np.empty((RECORD_BLOCK, n_out))
     k_next = k_rec
     for b in range(n_batch):
         row, pb, hb = state[b], prev[b], hist[b]
         x, y, d = row[:n], row[v0:v0 + ny], row[a0:a0 + ny]
         off_b, chv, lv, fv, f0b = offsets[:, b], ch_val[b], l_val[b], f_val[b], veh.f0[b]
-        wpb, cmb, bnb, ob, ov = con.wp[b], con.cm[b], con.bn[b], rec.o_off[b], \
-            rec.o_val[b][o_ord]
+        wpb, cmb, bnb, ob, ov = con.wp[b], con.cm[b], con.bn[b], rec.o_off[b], o_val[b]
         k = k_buf = k_rec
         varying = forces.shape[0] > 0
         for i in range(offsets.shape[0]):

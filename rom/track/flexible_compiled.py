@@ -35,6 +35,7 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit
 from rackdyn.meshes import ahead_of_time
+from rackdyn.rom.kernel_options import NO_REFERENCE_COUNTS
 from rackdyn.rom.track.ballast import elastic_plastic_force
 from rackdyn.rom.track.flexible import WIDTH  # entries per contact row
 
@@ -279,14 +280,15 @@ def track_accelerations(acc, q, v, trk):
                           trk.e_ptr, trk.e_idx, trk.e_val, trk.ti[0])
 
 
-@njit(cache=True, fastmath={"contract"})
+@njit(cache=True, fastmath={"contract"}, **NO_REFERENCE_COUNTS)
 def stencil_accelerations(acc, q, v, g_idx, g_val, g_kind, e_rows, e_ptr, e_idx, e_val,
                           n_blocks):
     """:func:`track_accelerations` on the arrays of a :class:`TrackArrays` (``n_blocks`` its
     ``ti[0]``), the form the time loop calls at every step: a compiled function counts a
     reference up and down (numba's NRT, atomic) for every array it is given, 14 of them in
     a TrackArrays, and passing the struct cost the step 0.2 us (4 %, measured alternately,
-    benchmarks/bench_flexible_step.py's chunk; the same bits).
+    benchmarks/bench_flexible_step.py's chunk; the same bits). Compiled without reference
+    counts (rackdyn.rom.kernel_options: 10 a step of its own with them).
 
     The group loops are sums of products of the negated stencil values; ``fastmath`` allows
     only ``contract`` (a * b + c as one fused multiply-add, rounded once): the loops are bound
@@ -615,7 +617,7 @@ def _rack_rows(x, ti, tf, nbp, idx, wt, sl, cx, cz):
             wt[c, 6 + k] = lb * wb
 
 
-@njit(cache=True)
+@njit(cache=True, **NO_REFERENCE_COUNTS)
 def contact_rows(x_wheels, wheel_rails, x_pinions, ti, tf, nbp, rows):
     """All contact rows at window positions (m), in place into ``rows`` (:class:`ContactRows`):
     (n_ch, WIDTH) DOF indices (block-major for nbp = 0, else DOF-type major, :func:`_index`),
@@ -624,7 +626,8 @@ def contact_rows(x_wheels, wheel_rails, x_pinions, ti, tf, nbp, rows):
     longitudinal per pinion, rack vertical per pinion. A rail row has 4 entries: its entries
     4.. are not written (pass zeroed arrays: weight 0 at index 0); the rack rows' unused
     entries have weight 0 and a valid index. Wheels at the same position as the wheel before
-    them (an axle's two wheels) reuse its element and shape functions."""
+    them (an axle's two wheels) reuse its element and shape functions. Compiled without
+    reference counts (rackdyn.rom.kernel_options: 61 a step with them)."""
     idx, wt, sl, local = rows.idx, rows.wt, rows.sl, rows.local
     n_w, n_p = x_wheels.size, x_pinions.size
     el, xi = 0, 0.0
