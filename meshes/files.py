@@ -27,8 +27,8 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["atomic_write", "atomic_write_text", "atomic_write_bytes", "deferred_writes",
-           "is_disk_full"]
+__all__ = ["atomic_file", "atomic_write", "atomic_write_text", "atomic_write_bytes",
+           "deferred_writes", "is_disk_full"]
 
 #: The errors of a full filesystem: no space, or the user's quota exceeded.
 _FULL = (errno.ENOSPC, errno.EDQUOT)
@@ -137,15 +137,12 @@ def _make_parent(parent: Path, group: _Group | None) -> None:
         group.made_dirs += reversed(missing)
 
 
-def atomic_write(path: str | os.PathLike, write: Callable[[str], None], *,
-                 size_hint: float | None = None) -> Path:
-    """Call ``write(tmp_path)`` on a temporary file beside ``path``, then rename it to ``path``
-    (inside :func:`deferred_writes` covering ``path``: when the group ends).
-
-    The temporary file keeps the target's suffix (some writers choose the format by it). On
-    any error the temporary file is removed and the target is left as it was; a full disk
-    raises :class:`rackdyn.meshes.resources.DiskSpaceError`, naming the file, the space it
-    needs (``size_hint`` [bytes] if given, else at least what was written) and the space free.
+@contextlib.contextmanager
+def atomic_file(path: str | os.PathLike, *, size_hint: float | None = None):
+    """A temporary file beside ``path`` to write in the block (its name, ``str``), renamed to
+    ``path`` when the block ends without error (inside :func:`deferred_writes` covering
+    ``path``: when the group ends); for a file written while other work runs (a run's
+    histories as it goes, rackdyn.rom.dynamics.simulate). As :func:`atomic_write` otherwise.
     """
     shown = Path(path)
     path = Path(os.path.abspath(path))
@@ -160,7 +157,7 @@ def atomic_write(path: str | os.PathLike, write: Callable[[str], None], *,
         raise
     os.close(fd)
     try:
-        write(tmp)
+        yield tmp
         # mkstemp makes the file private (0600); a result file gets the mode any new file
         # of the user gets (0666 less the umask, e.g. 0644), as if written in place.
         os.chmod(tmp, 0o666 & ~_UMASK)
@@ -176,7 +173,21 @@ def atomic_write(path: str | os.PathLike, write: Callable[[str], None], *,
         if is_disk_full(exc):
             raise _full(shown, size_hint, written) from exc
         raise
-    return shown
+
+
+def atomic_write(path: str | os.PathLike, write: Callable[[str], None], *,
+                 size_hint: float | None = None) -> Path:
+    """Call ``write(tmp_path)`` on a temporary file beside ``path``, then rename it to ``path``
+    (inside :func:`deferred_writes` covering ``path``: when the group ends).
+
+    The temporary file keeps the target's suffix (some writers choose the format by it). On
+    any error the temporary file is removed and the target is left as it was; a full disk
+    raises :class:`rackdyn.meshes.resources.DiskSpaceError`, naming the file, the space it
+    needs (``size_hint`` [bytes] if given, else at least what was written) and the space free.
+    """
+    with atomic_file(path, size_hint=size_hint) as tmp:
+        write(tmp)
+    return Path(path)
 
 
 def _full(path: Path, size_hint: float | None, written: int):

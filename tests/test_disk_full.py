@@ -129,13 +129,11 @@ def test_enospc_injected_at_the_parquet_writer(tmp_path, capsys, monkeypatch):
     errno 28); the command gives one message and leaves nothing."""
     import pyarrow.parquet as pq
 
-    def full(table, where, **kwargs):
-        with open(where, "wb") as fh:
-            fh.write(b"PAR1" + bytes(1000))
+    def full(self, table, row_group_size=None):  # a row group's write fails
         raise OSError(f"[Errno {errno.ENOSPC}] Error writing bytes to file. Detail: "
                       f"[errno {errno.ENOSPC}] No space left on device")
 
-    monkeypatch.setattr(pq, "write_table", full)
+    monkeypatch.setattr(pq.ParquetWriter, "write_table", full)
     out = tmp_path / "sim"
     assert main(["simulate", "--duration", "0.05", "--out", str(out)]) == 2
     err = capsys.readouterr().err

@@ -115,9 +115,10 @@ def run_cli(*args, cwd=None):
     # _ArrayMemoryError traceback before; now the case file's range of duration_s
     (["simulate", "--duration", "1e9", "--out", "d"],
      "1e9 s is not allowed; must be a number > 0 and <= 3600 s"),
-    # within the range but beyond a small memory limit: refused by the estimate
-    (["simulate", "--duration", "600", "--max-memory", "1", "--out", "d"],
-     r"recorded rows x \d+ channels\), more than 1\.0 GiB \(--max-memory\)"),
+    # within the range but beyond a small memory limit: refused by the estimate (its
+    # histories written as it goes, the run needs about 0.22 GiB whatever its duration)
+    (["simulate", "--duration", "600", "--max-memory", "0.2", "--out", "d"],
+     r"recorded rows x \d+ channels\), more than 204\.8 MiB \(--max-memory\)"),
     # NotADirectoryError traceback before
     (["report", "--out", "/etc/passwd/x"], "'/etc/passwd' is a file, not a directory"),
     # printed an FE progress bar before refusing

@@ -221,24 +221,27 @@ def cmd_simulate(args) -> int:
 
     check_adhesion(case, grade)  # refuse an impossible drive before computing any stiffness
     check_stop(case, grade)  # and a stop beyond what adhesion and the rack allow
+    from rackdyn.rom.vehicle.braking import stop_kind
+
+    # The command reads no histories back, but for a stop's line: the histories go to their
+    # file as the run goes, no record held (rackdyn.rom.dynamics.simulate); a stop keeps its.
+    streamed = stop_kind(case) is None
     limits.check_simulation_request(case, args.stiffness, args.duration, speed,
-                                    args.max_memory, out=args.out)
+                                    args.max_memory, out=args.out, streamed=streamed)
     from rackdyn.rom.dynamics.integrator import single_thread_blas
 
     # One BLAS thread: the Fourier fit's least squares took 2.8 s instead of 0.3 s with
     # threads spinning on a busy 2-core machine (the command's fixed cost).
     with single_thread_blas():
         model = stiffness_model(case, args.stiffness)
-        # The command writes the files and reads no histories back, but for a stop's line:
-        # the record in the files' precision (half the memory in single precision; the
-        # statistics still from the float64 outputs, rackdyn.rom.dynamics.simulate)
-        from rackdyn.rom.vehicle.braking import stop_kind
+        from pathlib import Path
 
-        result = rackdyn.simulate(case, model, grade, speed, duration=args.duration,
-                                  seed=args.seed, progress=True, max_memory=args.max_memory,
-                                  file_precision=stop_kind(case) is None)
-    with deferred_writes(args.out):  # both files or neither (a full disk, an interruption)
-        paths = write_simulation(result, args.out)
+        with deferred_writes(args.out):  # both files or neither (a full disk, a failed run)
+            result = rackdyn.simulate(
+                case, model, grade, speed, duration=args.duration, seed=args.seed,
+                progress=True, max_memory=args.max_memory,
+                histories_to=Path(args.out) / "histories.parquet" if streamed else None)
+            paths = write_simulation(result, args.out)
     meta = result.metadata
     print(f"simulated {meta.get('simulated_time_s', 0):.1f} s at {grade * 1e3:g} permille, "
           f"{speed * 3.6:g} km/h in {meta.get('wall_time_s', 0):.1f} s")

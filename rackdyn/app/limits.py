@@ -261,14 +261,16 @@ def check_dynamics_case(case) -> None:
 
 def check_simulation_request(case, stiffness: str, duration: float | None,
                              speed: float | None, max_memory: float | None = None,
-                             out=None, words: Wording = CLI) -> Estimate:
+                             out=None, words: Wording = CLI,
+                             streamed: bool = False) -> Estimate:
     """Refuse a simulation too large for the memory limit or whose files do not fit where
-    ``out`` is (``rackdyn simulate``), or of a case the dynamics refuses
-    (:func:`check_dynamics_case`)."""
+    ``out`` is (``rackdyn simulate``; ``streamed``: its histories written as it goes), or of
+    a case the dynamics refuses (:func:`check_dynamics_case`)."""
     check_dynamics_case(case)
     op = case.operation
     est = simulation_estimate(case, op.duration if duration is None else duration,
-                              op.speed if speed is None else speed, output_channels(case))
+                              op.speed if speed is None else speed, output_channels(case),
+                              streamed=streamed)
     hint = f"shorten {words.duration} or lengthen [operation] output_interval_s"
     est = _memory(_model_estimate(case, stiffness) + est, max_memory, hint, words)
     return _disk(est, out, hint, words)

@@ -75,6 +75,7 @@ from rackdyn.rom.dynamics.modal import modal_analysis
 __all__ = [
     "CHUNK_STEPS",
     "ChunkRecord",
+    "record_steps",
     "MESH_STEPS_PER_PERIOD",
     "StabilityLimit",
     "check_time_step",
@@ -429,6 +430,8 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
         Of the recorded outputs (float32: rackdyn.rom.dynamics.simulate with the case's
         ``output_precision = "single"``). The state is integrated in float64 either way; each
         recorded value is the float64 output rounded once, on its store into the record.
+        None (with ``on_records``, the compiled loops): no record is kept, the outputs reach
+        ``on_records`` only; the returned outputs have no records.
     on_records : callable, optional
         Called after each chunk with that chunk's records in float64, (batch, n_out, k)
         (k >= 1), in time order (the compiled loops; :class:`ChunkRecord`): what a record in
@@ -462,7 +465,7 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
     lay = kernel.layout
     n, dt = lay.n, float(time_step)
     b = state.shape[0]
-    rec_steps = np.arange(record_start, n_steps + 1, record_every)
+    rec_steps = record_steps(record_start, n_steps, record_every)
     n_out = kernel.output_matrix.shape[-1]
     compiled = hasattr(kernel, "vehicle")
     bar = progress_bar(n_steps + 1, progress, description)
@@ -496,6 +499,12 @@ def integrate(kernel, state, time_step: float, n_steps: int, offsets, record_sta
         finally:
             bar.close()
     return rec_steps, hist
+
+
+def record_steps(record_start: int, n_steps: int, record_every: int) -> np.ndarray:
+    """The recorded step indices of a run of ``n_steps`` steps (the states 0..n_steps):
+    record_start + k record_every up to n_steps (:func:`integrate`)."""
+    return np.arange(record_start, n_steps + 1, record_every)
 
 
 class _NoBar:
@@ -549,11 +558,17 @@ class ChunkRecord:
     :meth:`taken` copies into the record (each value rounded once, as a store into it
     rounds) after handing it to ``on_records``. A run recorded in single precision then
     holds half the memory of the float64 record and still sees every float64 output (its
-    statistics, rackdyn.rom.dynamics.simulate)."""
+    statistics, rackdyn.rom.dynamics.simulate). ``output_dtype`` None (with
+    ``on_records``): no record is kept (:attr:`hist` has no records); the outputs reach
+    ``on_records`` only (a run writing its histories file as it goes)."""
 
     def __init__(self, batch: int, n_out: int, n_rec: int, output_dtype, record_every: int,
                  on_records=None):
-        self.hist = np.empty((batch, n_out, n_rec), output_dtype)
+        if output_dtype is None and on_records is None:
+            raise ValueError("output_dtype=None keeps no record; allowed with on_records only")
+        self.keep = output_dtype is not None
+        self.hist = np.empty((batch, n_out, n_rec if self.keep else 0),
+                             np.float64 if output_dtype is None else output_dtype)
         self.on_records = on_records
         self.buf = (None if on_records is None else
                     np.empty((batch, n_out, CHUNK_STEPS // max(int(record_every), 1) + 1)))
@@ -578,7 +593,8 @@ class ChunkRecord:
             return
         part = self.buf[:, :, :k_next]
         self.on_records(part)
-        self.hist[:, :, self.k:self.k + k_next] = part
+        if self.keep:
+            self.hist[:, :, self.k:self.k + k_next] = part
         self.k += int(k_next)
 
 

@@ -74,13 +74,16 @@ def history_file_bytes(rows: float, channels: int, value_bytes: float) -> float:
 def simulation_estimate(case, duration: float, speed: float, channels: int,
                         batch: int = 1, *, time_step: float | None = None,
                         output_every: int | None = None,
-                        settling_time: float | None = None) -> Estimate:
+                        settling_time: float | None = None,
+                        streamed: bool = False) -> Estimate:
     """Memory, time and files of simulating ``batch`` points of ``duration`` s at ``speed``
     m/s recording ``channels`` channels (step, interval and settling time: the case's unless
     given, as in :func:`rackdyn.rom.dynamics.simulate.prepare`).
 
     Time steps (settling + duration) / dt; recorded rows duration / output interval times
-    ``channels`` (+ time) per point, :data:`HISTORY_COPIES` copies in memory; the
+    ``channels`` (+ time) per point, :data:`HISTORY_COPIES` copies in memory, or for a run
+    that writes its histories as it goes (``streamed``, rackdyn.rom.dynamics.histories_file)
+    two copies of a row group at most (the writer's buffer and Arrow's pages); the
     irregularity sampled at lambda_min / 20 over the distance travelled
     (rackdyn.rom.track.excitation). Output: ``histories.parquet`` and ``summary.csv`` per
     point (:func:`history_file_bytes`).
@@ -91,7 +94,12 @@ def simulation_estimate(case, duration: float, speed: float, channels: int,
     steps = (settle + duration) / dt
     rows = recorded_rows(case, duration, dt, output_every)
     value_bytes = 4.0 if op.output_precision == "single" else 8.0  # + time_s in float64
-    hist = rows * (channels * value_bytes + 8.0) * HISTORY_COPIES * batch
+    if streamed:
+        from .histories_file import ROW_GROUP_RECORDS
+
+        hist = min(rows, ROW_GROUP_RECORDS) * (channels * value_bytes + 8.0) * 2 * batch
+    else:
+        hist = rows * (channels * value_bytes + 8.0) * HISTORY_COPIES * batch
     track = track_samples(case, duration, speed, settle) * BYTES_PER_TRACK_SAMPLE
     files = batch * (history_file_bytes(rows, channels, value_bytes)
                      + SUMMARY_FIXED_BYTES + SUMMARY_BYTES_PER_CHANNEL * channels)

@@ -54,10 +54,12 @@ Summary: mean and RMS about the mean of every channel
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import json
 import math
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -94,6 +96,7 @@ from rackdyn.rom.dynamics.integrator import (
     StabilityLimit,
     check_time_step,
     integrate,
+    record_steps,
     stability_limit,
 )
 from rackdyn.rom.dynamics.system import TR_SIGNALS, BatchKernel, CoupledSystem, build_system
@@ -132,9 +135,11 @@ class SimulationResult:
     ----------
     time : numpy.ndarray (m,)
         Recording times [s] (t = 0 at the end of the settling time).
-    record : numpy.ndarray (n_channels, m)
+    record : numpy.ndarray (n_channels, m) or None
         The recorded channels, one row each, float64 (a view of the run's record; float32
-        for a run with ``file_precision`` in single precision, :func:`simulate_batch`).
+        for a run with ``file_precision`` in single precision, :func:`simulate_batch`);
+        None for a run that wrote its histories to a file as it went (``histories_to``):
+        :meth:`held_record` reads them from :attr:`histories_file`.
     channels : tuple of rackdyn.rom.dynamics.channels.Channel
         The channel of each row of ``record`` (variable, coordinates, unit).
     statistics : (numpy.ndarray (n_channels,), numpy.ndarray (n_channels,))
@@ -146,6 +151,9 @@ class SimulationResult:
         The case simulated (for :meth:`indices`).
     final_state : RunState or None
         The state at the run's last step (:class:`RunState`), to continue from.
+    histories_file : pathlib.Path or None
+        The histories file the run wrote as it went (``histories_to``); in place once the
+        run returns (inside rackdyn.meshes.files.deferred_writes: when the group ends).
 
     The labelled histories are :attr:`histories` (an :class:`xarray.Dataset` built over
     ``record`` without copying it, on first use); :attr:`summary` the table of the
@@ -160,6 +168,16 @@ class SimulationResult:
     metadata: dict = field(default_factory=dict)
     case: Case | None = None
     final_state: RunState | None = None
+    histories_file: Path | None = None
+
+    def held_record(self) -> np.ndarray:
+        """:attr:`record`, or for a run that wrote its histories as it went, the record read
+        from :attr:`histories_file` (float64 of the file's values, (n_channels, m))."""
+        if self.record is not None:
+            return self.record
+        if self.histories_file is None:
+            raise ValueError("this result has neither a record nor a histories file")
+        return _read_file(self.histories_file)[1]
 
     @functools.cached_property
     def summary(self) -> pd.DataFrame:
@@ -172,7 +190,8 @@ class SimulationResult:
         """The labelled histories (:func:`rackdyn.rom.dynamics.channels.histories_dataset`):
         coordinate ``time`` [s], one variable per quantity with dims ``("time", *dims)`` and
         a ``units`` attribute; the run's metadata as attributes. Views of :attr:`record`."""
-        return histories_dataset(self.time, self.record, self.channels, self.metadata)
+        return histories_dataset(self.time, self.held_record(), self.channels,
+                                 self.metadata)
 
     @property
     def names(self) -> list[str]:
@@ -183,7 +202,7 @@ class SimulationResult:
         """The wide table: ``time_s`` and one column per channel by its flat name
         (``mesh_force_1_N``, ...), as ``histories.parquet`` holds it (a view of the
         record)."""
-        return wide_frame(self.time, self.record, self.channels)
+        return wide_frame(self.time, self.held_record(), self.channels)
 
     def indices(self) -> pd.DataFrame:
         """The ride and safety indices of the run
@@ -358,7 +377,8 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
             irregularity: bool = True, output_every: int | None = None,
             settling_time: float | None = None, channels=None,
             max_memory: float | None = None, curve=None,
-            position0: float = 0.0, alignment=None, speed_ramp=None) -> Prepared:
+            position0: float = 0.0, alignment=None, speed_ramp=None,
+            streamed: bool = False) -> Prepared:
     """Assemble, solve the statics and check the step for a batch (arguments of simulate;
     ``channels``, ``position0``, ``alignment`` and ``speed_ramp`` as in :func:`simulate_batch`).
 
@@ -420,7 +440,7 @@ def prepare(case: Case, stiffness, grades: Sequence[float], speeds: Sequence[flo
                                                               - df.size)),
             start_terms=(df, _start_offset(s, a, settle)))
             for s, a, df in zip(systems, terms, start, strict=True)]
-    _check_memory(case, systems, duration, dt, output_every, settle, max_memory)
+    _check_memory(case, systems, duration, dt, output_every, settle, max_memory, streamed)
     kernel = BatchKernel(systems, k_fast)
     flexible = case.track.model == "flexible"  # rackdyn.rom.dynamics.flexible_coupling
     if flexible:  # imported here: its sparse track model (scipy.sparse) is the flexible's
@@ -591,16 +611,19 @@ def _alignment_forces(terms, start, tr: int):
     return forces
 
 
-def _check_memory(case, systems, duration, dt, output_every, settle, max_memory) -> None:
+def _check_memory(case, systems, duration, dt, output_every, settle, max_memory,
+                  streamed: bool = False) -> None:
     """Refuse a batch whose estimated memory exceeds ``max_memory`` [bytes] (None: this
-    machine's), before anything large is allocated."""
+    machine's), before anything large is allocated (``streamed``: a run writing its
+    histories as it goes, rackdyn.rom.dynamics.resources.simulation_estimate)."""
     from rackdyn.meshes.resources import check_memory
 
     from .resources import channels_of, simulation_estimate
 
     est = simulation_estimate(case, duration, max(s.speed for s in systems),
                               channels_of(case, len(systems[0].output_names)), len(systems),
-                              time_step=dt, output_every=output_every, settling_time=settle)
+                              time_step=dt, output_every=output_every, settling_time=settle,
+                              streamed=streamed)
     check_memory(est, max_memory, "shorten duration, lengthen [operation] output_interval_s "
                  "(or output_every), record fewer channels or simulate fewer points at once")
 
@@ -722,7 +745,8 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
                    channels=None, max_memory: float | None = None,
                    curve=None, position0: float = 0.0,
                    initial=None, file_precision: bool = False,
-                   alignment=None, speed_ramp=None) -> list[SimulationResult]:
+                   alignment=None, speed_ramp=None,
+                   histories_to=None) -> list[SimulationResult]:
     """Simulate several operating points of one case as one batch (leading case axis).
 
     Parameters
@@ -776,6 +800,15 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
         change (rate 0) is the steady run. ``initial`` may then be the final state of a
         steady run (and the other way round): the layouts differ only in the channels,
         which are recomputed.
+    histories_to : sequence of path-like, optional
+        One histories file per operating point, written as the run goes (each chunk's records
+        in the case's ``output_precision``, rackdyn.rom.dynamics.histories_file: the bytes
+        :func:`write_histories` writes of the same run held in memory), atomically
+        (rackdyn.meshes.files.atomic_file: inside ``deferred_writes`` when its group ends;
+        removed if the run fails). No record is held (each result's ``record`` is None, its
+        ``histories_file`` the path; the statistics from the float64 outputs chunk by chunk,
+        as with ``file_precision``): the memory and the first touch of a record's pages are
+        not paid (``rackdyn simulate``).
 
     Returns
     -------
@@ -798,41 +831,98 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
                    time_step=time_step, track_class=track_class, irregularity=irregularity,
                    output_every=output_every, settling_time=settling_time,
                    channels=channels, max_memory=max_memory, curve=curve,
-                   position0=position0, alignment=alignment, speed_ramp=speed_ramp)
+                   position0=position0, alignment=alignment, speed_ramp=speed_ramp,
+                   streamed=histories_to is not None)
     state = np.stack([eq.state for eq in prep.equilibria])
     if initial is not None:
         _start_from(prep, state, initial)
-    started, cpu_started = time.perf_counter(), time.process_time()
     show = bool(progress) and prep.n_steps >= PROGRESS_MIN_STEPS
-    dtype = OUTPUT_DTYPES[case.operation.output_precision] if file_precision else np.float64
-    stream = ChunkStatistics() if dtype != np.float64 else None
-    steps, out = integrate(prep.kernel, state, prep.time_step, prep.n_steps, prep.offsets,
-                           prep.record_start, prep.record_every, progress=show,
-                           output_dtype=dtype, on_records=stream, forces=prep.forces)
-    wall = time.perf_counter() - started
-    cpu = time.process_time() - cpu_started
-    times = (steps - prep.record_start) * prep.time_step
     chans = prep.systems[0].output_channels + getattr(prep.kernel, "track_output_channels", ())
+    times = (record_steps(prep.record_start, prep.n_steps, prep.record_every)
+             - prep.record_start) * prep.time_step
+    metas = [_point_metadata(prep, b) for b in range(len(prep.systems))]
+    paths = None if histories_to is None else [Path(p) for p in histories_to]
+    if paths is not None and len(paths) != len(prep.systems):
+        raise ValueError(f"histories_to has {len(paths)} path(s); allowed: one per operating "
+                         f"point ({len(prep.systems)})")
+    dtype = (OUTPUT_DTYPES[case.operation.output_precision]
+             if file_precision or paths is not None else np.float64)
+    stream = ChunkStatistics() if dtype != np.float64 or paths is not None else None
+    with contextlib.ExitStack() as files:
+        sink = stream
+        if paths is not None:  # each point's file, written as the run goes
+            writers = [files.enter_context(_streamed_histories(p, chans, dtype, metas[b],
+                                                               times.size))
+                       for b, p in enumerate(paths)]
+            sink = _StreamedRecords(stream, writers, times)
+        started, cpu_started = time.perf_counter(), time.process_time()
+        _, out = integrate(prep.kernel, state, prep.time_step, prep.n_steps, prep.offsets,
+                           prep.record_start, prep.record_every, progress=show,
+                           output_dtype=None if paths is not None else dtype,
+                           on_records=sink, forces=prep.forces)
+        wall = time.perf_counter() - started
+        cpu = time.process_time() - cpu_started
     finals = _final_states(prep, state)
     results = []
-    for b, sys in enumerate(prep.systems):
-        record = out[b].T  # (channels, times): a view, channel-major (integrate)
-        lim = prep.limits[b]
-        meta = dict(prep.metadata)
-        meta.update({
-            "grade": sys.grade, "grade_permille": 1e3 * sys.grade, "speed_m_per_s": sys.speed,
-            "speed_kmh": 3.6 * sys.speed, "stability_limit_s": lim.time_step,
-            "stability_limit_undamped_s": lim.undamped_bound,
-            "stability_limiting_mode": lim.describe(),
-            "equilibrium_iterations": prep.equilibria[b].iterations,
-            "equilibrium_residual": prep.equilibria[b].residual,
-            "static_tangential_force_per_pinion_N": sys.controller.tangential_force,
-            "wall_time_s": wall, "cpu_time_s": cpu, "batch_size": len(prep.systems),
-            "simulated_time_s": prep.n_steps * prep.time_step,
-        })
-        stats = summary_statistics(record) if stream is None else stream.of(b, record.shape)
-        results.append(SimulationResult(times, record, chans, stats, meta, case, finals[b]))
+    for b in range(len(prep.systems)):
+        record = None if paths is not None else out[b].T  # (channels, times): a view
+        meta = {**metas[b], "wall_time_s": wall, "cpu_time_s": cpu}
+        shape = (len(chans), times.size)
+        stats = summary_statistics(record) if stream is None else stream.of(b, shape)
+        results.append(SimulationResult(times, record, chans, stats, meta, case, finals[b],
+                                        None if paths is None else paths[b]))
     return results
+
+
+def _point_metadata(prep: Prepared, b: int) -> dict:
+    """The run metadata of operating point ``b`` known before the run (all but the wall and
+    CPU times): the case's, the point's, its stability limit and statics."""
+    sys, lim = prep.systems[b], prep.limits[b]
+    meta = dict(prep.metadata)
+    meta.update({
+        "grade": sys.grade, "grade_permille": 1e3 * sys.grade, "speed_m_per_s": sys.speed,
+        "speed_kmh": 3.6 * sys.speed, "stability_limit_s": lim.time_step,
+        "stability_limit_undamped_s": lim.undamped_bound,
+        "stability_limiting_mode": lim.describe(),
+        "equilibrium_iterations": prep.equilibria[b].iterations,
+        "equilibrium_residual": prep.equilibria[b].residual,
+        "static_tangential_force_per_pinion_N": sys.controller.tangential_force,
+        "batch_size": len(prep.systems),
+        "simulated_time_s": prep.n_steps * prep.time_step,
+    })
+    return meta
+
+
+@contextlib.contextmanager
+def _streamed_histories(path: Path, chans, dtype, metadata: dict, n_records: int):
+    """A histories file at ``path`` written as the run goes: the writer
+    (rackdyn.rom.dynamics.histories_file.HistoriesWriter) on an atomic temporary, with the
+    metadata :func:`write_simulation` gives a result's file (the same bytes)."""
+    from rackdyn.meshes.files import atomic_file
+    from rackdyn.rom.dynamics.histories_file import HistoriesWriter
+
+    size = _histories_size((len(chans), n_records), dtype)
+    with atomic_file(path, size_hint=size) as tmp, HistoriesWriter(
+            tmp, [c.name for c in chans], dtype,
+            _histories_keys(chans, _histories_metadata(metadata), True)) as writer:
+        yield writer
+
+
+class _StreamedRecords:
+    """The ``on_records`` of a run writing its histories as it goes: each chunk's float64
+    records (batch, channels, k) to the statistics and to each point's writer, with their
+    times (``times`` (m,) s of all records, in order)."""
+
+    def __init__(self, statistics: ChunkStatistics, writers, times: np.ndarray):
+        self.statistics, self.writers, self.times = statistics, writers, times
+        self.k = 0
+
+    def __call__(self, block: np.ndarray) -> None:
+        self.statistics(block)
+        k = block.shape[-1]
+        for writer, values in zip(self.writers, block, strict=True):
+            writer.append(self.times[self.k:self.k + k], values)
+        self.k += k
 
 
 _TRACK_STATE = ("q", "v", "plastic", "_forces", "_d", "_lateral")
@@ -903,7 +993,7 @@ def simulate(case: Case, stiffness, grade: float | None = None, speed: float | N
              irregularity: bool = True, output_every: int | None = None,
              settling_time: float | None = None,
              max_memory: float | None = None, curve=None,
-             file_precision: bool = False) -> SimulationResult:
+             file_precision: bool = False, histories_to=None) -> SimulationResult:
     """Simulate the rack railcar on its grade at constant speed over an FRA-irregular track.
 
     Parameters
@@ -946,6 +1036,9 @@ def simulate(case: Case, stiffness, grade: float | None = None, speed: float | N
         track-following frame (docs/theory/curving.md); default straight track.
     file_precision : bool, default False
         Record in the case's ``output_precision`` (as :func:`simulate_batch`).
+    histories_to : path-like, optional
+        Write the histories to this file as the run goes, holding no record (as
+        :func:`simulate_batch`; ``rackdyn simulate``).
 
     Returns
     -------
@@ -963,7 +1056,8 @@ def simulate(case: Case, stiffness, grade: float | None = None, speed: float | N
                           progress=progress, time_step=time_step, track_class=track_class,
                           irregularity=irregularity, output_every=output_every,
                           settling_time=settling_time, max_memory=max_memory,
-                          curve=curve, file_precision=file_precision)[0]
+                          curve=curve, file_precision=file_precision,
+                          histories_to=None if histories_to is None else [histories_to])[0]
 
 
 #: Metadata that measures the run rather than describes it (kept out of histories.parquet).
@@ -976,20 +1070,21 @@ def write_histories(path, result: SimulationResult, metadata: dict | None = None
 
     Columns ``time_s`` (float64) and one per channel by its flat name
     (:meth:`SimulationResult.to_dataframe`), in ``precision`` ("single": float32, "double":
-    float64; default: the case's ``output_precision``). ``variables``: write only the
-    channels of these variables (names of rackdyn.rom.dynamics.channels.VARIABLES; default
-    all). ``metadata`` (str -> str) goes into the schema metadata beside pandas' own and the
+    float64; default: the case's ``output_precision``), by row groups
+    (rackdyn.rom.dynamics.histories_file: the same bytes as the file a run writes as it goes,
+    :func:`simulate_batch`'s ``histories_to``). ``variables``: write only the channels of
+    these variables (names of rackdyn.rom.dynamics.channels.VARIABLES; default all).
+    ``metadata`` (str -> str) goes into the schema metadata beside pandas' own and the
     channel list (key ``rackdyn_channels``, :func:`read_histories`); the pandas frame read
-    back equals the wide table. The one writer of histories (:func:`write_simulation`, the
-    kept points of rackdyn.app.sweep).
+    back equals the wide table. The one writer of histories held in memory
+    (:func:`write_simulation`, the kept points of rackdyn.app.sweep).
     """
-    import pyarrow as pa
-    import pyarrow.parquet as pq
+    from rackdyn.rom.dynamics.histories_file import HistoriesWriter
 
     if not isinstance(result, SimulationResult):
         raise ValueError(f"result={result!r} is not allowed; allowed: a SimulationResult")
     dtype = OUTPUT_DTYPES[_precision(result, precision)]
-    chans, record = result.channels, result.record
+    chans, record = result.channels, result.held_record()
     if variables is not None:
         chosen = select_variables(chans, variables)
         if not chosen:
@@ -999,72 +1094,39 @@ def write_histories(path, result: SimulationResult, metadata: dict | None = None
         chans, record = chosen, record[rows]
 
     def write_parquet(tmp):
-        names = [c.name for c in chans]
-        # The schema pandas' own conversion gives (its pandas metadata included,
-        # :func:`_pandas_metadata`); the columns as Arrow arrays over NumPy memory: the same
-        # file as pa.Table.from_pandas of the wide table (tests/test_simulate.py).
-        # Every column declared non-null (a history has no missing values; the loop stops on
-        # a non-finite state): the writer then encodes no definition levels, a pass of its
-        # own over every value (profiled with perf: 7 % of write_table; the write of a 40 s
-        # record took 0.071 instead of 0.085 s, min of 10). Readers see the same values.
-        arrow_type = pa.from_numpy_dtype(np.dtype(dtype))
-        schema = pa.schema([pa.field("time_s", pa.float64(), nullable=False)]
-                           + [pa.field(n, arrow_type, nullable=False) for n in names],
-                           metadata=_pandas_metadata(["time_s", *names],
-                                                     ["float64"] + [np.dtype(dtype).name]
-                                                     * len(names)))
-        # Each channel cast to the file's dtype on its own (a row of the record, contiguous
-        # in time: the float64 row and its float32 copy stay in the cache for the writer).
-        columns = [_arrow_column(np.asarray(result.time, float))]
-        columns += [_arrow_column(row.astype(dtype, copy=False)) for row in record]
-        table = pa.Table.from_arrays(columns, schema=schema)
-        extra = {k.encode(): v.encode() for k, v in (metadata or {}).items()}
-        extra[b"rackdyn_channels"] = channels_to_json(chans).encode()
-        extra[b"rackdyn_all_channels"] = b"1" if variables is None else b"0"  # of the run
-        table = table.replace_schema_metadata({**(table.schema.metadata or {}), **extra})
-        # float channels: dictionary encoding never pays and costs 10x the write time; no
-        # compression either: snappy made the file of 20 s 9 % smaller (59 instead of 65 MB)
-        # and cost 0.0016 s CPU per simulated second, 8 % of the command's 0.02 s budget.
-        # The data are the same; pass the file through a compressor if needed.
-        # Column statistics (min/max per row group) for time_s only: the one column a
-        # reader filters rows by; for the 80 float channels they were a pass of their own
-        # over the record (0.0006 s CPU per simulated second, profiled at 20 s simulated:
-        # 0.056 s with, 0.043 s without).
-        pq.write_table(table, tmp, use_dictionary=False, compression="none",
-                       write_statistics=["time_s"])
+        # The schema pandas' own conversion gives (its pandas metadata included); the
+        # columns as Arrow arrays over NumPy memory: the same file as pa.Table.from_pandas
+        # of the wide table (tests/test_simulate.py).
+        with HistoriesWriter(tmp, [c.name for c in chans], dtype,
+                             _histories_keys(chans, metadata, variables is None)) as writer:
+            writer.write_record(np.asarray(result.time, float), record)
 
     # the size of the values: what a full disk's message names as needed (plain encoding)
-    size = float((record.shape[0] * np.dtype(dtype).itemsize + 8) * record.shape[1])
-    return atomic_write(path, write_parquet, size_hint=size)
+    return atomic_write(path, write_parquet, size_hint=_histories_size(record.shape, dtype))
 
 
-def _arrow_column(values: np.ndarray):
-    """A 1-D float NumPy array as an Arrow array over its memory, without nulls (as
-    ``pa.array`` gives it; pa.array also asks whether pandas is installed, importing it:
-    0.3 s of a command's start)."""
-    import pyarrow as pa
+def _histories_keys(chans, metadata: dict | None, all_channels: bool) -> dict[bytes, bytes]:
+    """rackdyn's schema metadata of a histories file: ``metadata`` (str -> str), the channel
+    list (``rackdyn_channels``) and whether they are all of the run's
+    (``rackdyn_all_channels``)."""
+    extra = {k.encode(): v.encode() for k, v in (metadata or {}).items()}
+    extra[b"rackdyn_channels"] = channels_to_json(chans).encode()
+    extra[b"rackdyn_all_channels"] = b"1" if all_channels else b"0"
+    return extra
 
-    values = np.ascontiguousarray(values)
-    return pa.Array.from_buffers(pa.from_numpy_dtype(values.dtype), values.size,
-                                 [None, pa.py_buffer(values)])
+
+def _histories_size(shape, dtype) -> float:
+    """The size [bytes] of a record of ``shape`` (channels, times) in a histories file of
+    ``dtype`` with its time column (plain encoding): what a full disk's message names."""
+    return float((shape[0] * np.dtype(dtype).itemsize + 8) * shape[1])
 
 
-def _pandas_metadata(names, dtypes) -> dict[bytes, bytes]:
-    """The schema metadata ``pa.Schema.from_pandas(frame, preserve_index=False)`` gives a
-    frame of float columns ``names`` of the NumPy ``dtypes`` (pyarrow.pandas_compat.
-    construct_metadata: no index, the column entries, the frame's empty ``attrs``, creator
-    and pandas version), made without importing pandas (0.3 s of a command's start); the
-    key order is pyarrow's. tests/test_simulate.py holds it to pyarrow's own conversion."""
-    from importlib.metadata import version
-
-    import pyarrow as pa
-
-    columns = [{"name": n, "field_name": n, "pandas_type": t, "numpy_type": t,
-                "metadata": None} for n, t in zip(names, dtypes, strict=True)]
-    meta = {"index_columns": [], "column_indexes": [], "columns": columns, "attributes": {},
-            "creator": {"library": "pyarrow", "version": pa.__version__},
-            "pandas_version": version("pandas")}
-    return {b"pandas": json.dumps(meta).encode("utf8")}
+def _histories_metadata(metadata: dict) -> dict[str, str]:
+    """The ``rackdyn`` key of a histories file: the run's metadata as JSON without what
+    measures the run (:data:`_TIMINGS`: wall and CPU times differ from run to run, so that
+    the same inputs give the same bytes, tests/test_determinism.py)."""
+    return {"rackdyn": json.dumps({k: v for k, v in metadata.items() if k not in _TIMINGS},
+                                  default=str, sort_keys=True)}
 
 
 def write_summary_csv(fh, result: SimulationResult) -> None:
@@ -1093,6 +1155,13 @@ def read_histories(path):
     The channels come from the file's channel list (schema metadata ``rackdyn_channels``),
     not from the column names; the run's metadata (key ``rackdyn``) becomes the attributes.
     """
+    time_s, record, chans, attrs = _read_file(path)
+    return histories_dataset(time_s, record, chans, attrs)
+
+
+def _read_file(path):
+    """(time (m,) s, record (n_channels, m) float64, channels, run metadata) of a histories
+    file (:func:`read_histories`)."""
     import pyarrow.parquet as pq
 
     table = pq.read_table(path)
@@ -1110,7 +1179,7 @@ def read_histories(path):
     for row, name in zip(record, names, strict=True):
         row[:] = table.column(name).to_numpy()
     attrs = json.loads(meta[b"rackdyn"].decode()) if b"rackdyn" in meta else {}
-    return histories_dataset(table.column("time_s").to_numpy(), record, chans, attrs)
+    return table.column("time_s").to_numpy(), record, chans, attrs
 
 
 def write_simulation(result: SimulationResult, out_dir) -> dict[str, Path]:
@@ -1128,10 +1197,6 @@ def write_simulation(result: SimulationResult, out_dir) -> dict[str, Path]:
     if not isinstance(result, SimulationResult):
         raise ValueError(f"result={result!r} is not allowed; allowed: a SimulationResult")
     out = Path(out_dir)
-    # Wall and CPU times differ from run to run: they go to summary.csv only, so that the same
-    # inputs give the same bytes of histories.parquet (tests/test_determinism.py).
-    meta = json.dumps({k: v for k, v in result.metadata.items() if k not in _TIMINGS},
-                      default=str, sort_keys=True)
     hist_path, sum_path = out / "histories.parquet", out / "summary.csv"
 
     def write_csv(tmp):
@@ -1142,6 +1207,10 @@ def write_simulation(result: SimulationResult, out_dir) -> dict[str, Path]:
                 fh.write(f"# {key}: {' '.join(str(value).split())}\n")
             write_summary_csv(fh, result)
 
-    write_histories(hist_path, result, {"rackdyn": meta})
+    # Wall and CPU times go to summary.csv only (_histories_metadata). A run that wrote its
+    # histories as it went (histories_to) wrote them there already.
+    streamed = result.histories_file
+    if streamed is None or Path(os.path.abspath(streamed)) != Path(os.path.abspath(hist_path)):
+        write_histories(hist_path, result, _histories_metadata(result.metadata))
     atomic_write(sum_path, write_csv)
     return {"histories": hist_path, "summary": sum_path}
