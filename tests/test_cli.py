@@ -38,6 +38,24 @@ def test_simulate_with_a_curve_file(tmp_path):
     assert (tmp_path / "sim" / "summary.csv").exists()
 
 
+def test_simulate_writes_its_histories_as_the_run_goes(tmp_path, monkeypatch):
+    """The command's histories go to their file chunk by chunk (rackdyn.rom.dynamics.
+    histories_file), not from a record held to the end; the file is the one read back."""
+    from rackdyn.rom.dynamics.histories_file import HistoriesWriter
+    from rackdyn.rom.dynamics.simulate import read_histories
+
+    appended, records = [], []
+    append, write_record = HistoriesWriter.append, HistoriesWriter.write_record
+    monkeypatch.setattr(HistoriesWriter, "append",
+                        lambda self, t, v: (appended.append(v.shape[1]), append(self, t, v)))
+    monkeypatch.setattr(HistoriesWriter, "write_record",
+                        lambda self, t, r: (records.append(r.shape), write_record(self, t, r)))
+    out = tmp_path / "sim"
+    assert main(["simulate", "--duration", "0.3", "--out", str(out)]) == 0
+    assert len(appended) > 1 and not records  # several chunks, no whole record
+    assert read_histories(out / "histories.parquet").sizes["time"] == sum(appended)
+
+
 def test_sweep_full_histories_writes_every_channel(tmp_path, monkeypatch):
     """rackdyn sweep --full-histories keeps every point's full histories (default: none);
     rackdyn report passes --full-histories to build_report."""

@@ -62,6 +62,33 @@ def test_simulation_estimate_is_not_below_the_measured_peak(tmp_path):
 
 
 @pytest.mark.slow
+def test_a_streamed_simulation_estimate_is_not_below_its_peak_nor_grows_with_the_record(
+        tmp_path):
+    """A run writing its histories as it goes (``rackdyn simulate``): the estimate covers the
+    measured peak, and 100 s more add less than one copy of the record they would hold
+    (the track's samples only, the histories' memory being a row group)."""
+    from rackdyn.rom.dynamics.simulate import simulate
+
+    channels = limits.output_channels(CASE)
+    path = tmp_path / "h.parquet"
+    simulate(CASE, 8e8, duration=0.05, progress=False, histories_to=path)  # warm-up
+    peak = _peak(lambda: simulate(CASE, 8e8, duration=1.0, progress=False,
+                                  histories_to=path))
+    est = limits.simulation_estimate(CASE, 1.0, CASE.operation.speed, channels,
+                                     streamed=True)
+    assert peak <= est.bytes
+    longer = limits.simulation_estimate(CASE, 101.0, CASE.operation.speed, channels,
+                                        streamed=True)
+    rows = 100.0 / CASE.operation.output_interval
+    assert 0 < longer.bytes - est.bytes < rows * (channels * 4 + 8)
+    # the command's check: an hour streamed fits 1 GiB, held it does not
+    limits.check_simulation_request(CASE, "analytical", 3600.0, None, 2.0 ** 30,
+                                    streamed=True)
+    with pytest.raises(ValueError, match="more than 1.0 GiB"):
+        limits.check_simulation_request(CASE, "analytical", 3600.0, None, 2.0 ** 30)
+
+
+@pytest.mark.slow
 def test_fe_dof_estimate_against_a_real_mesh():
     """The power law (README convergence table) against the dofs of a mesh built here."""
     from rackdyn.fem.curve import default_bay
