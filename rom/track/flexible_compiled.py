@@ -405,15 +405,18 @@ def rail_axial_load(acc, xw, wheel_rails, forces, ti, tf, inv_mass):
     window positions ``xw`` (8,) m (rails ``wheel_rails``), shared between the axial DOFs of
     the two nodes of the element by (1 - xi, xi): the compiled form of
     rackdyn.rom.track.flexible.FlexibleTrack.rail_axial_load (its rail_dof and permute)."""
-    l, bs, npb, nb, stride = tf[0], ti[1], ti[2], ti[0], ti[7]
+    l, npb, nb, stride = tf[0], ti[2], ti[0], ti[7]
     n_nodes = nb * npb
     for w in range(xw.size):
         el = min(max(int(math.floor(xw[w] / l)), 0), n_nodes - 2)
         xi = xw[w] / l - el
         rail = wheel_rails[w]
         for node, share in ((el, 1.0 - xi), (el + 1, xi)):
-            g = (node // npb) * bs + (rail * npb + node % npb) * 5 + 4
-            pos = (g % bs) * stride + g // bs + ROW_START
+            # the DOF u of the node: local index (rail npb + node mod npb) 5 + 4 in block
+            # node // npb (rail_dof), at _index's DOF-type-major place; one integer division
+            # (the block's index and the local one, from the block-major index, took four)
+            block, in_block = divmod(node, npb)
+            pos = _index(ti, stride, block, (rail * npb + in_block) * 5 + 4)
             acc[pos] += share * forces[w] * inv_mass[pos]
 
 
