@@ -189,7 +189,8 @@ class SimulationResult:
     def histories(self):
         """The labelled histories (:func:`rackdyn.rom.dynamics.channels.histories_dataset`):
         coordinate ``time`` [s], one variable per quantity with dims ``("time", *dims)`` and
-        a ``units`` attribute; the run's metadata as attributes. Views of :attr:`record`."""
+        a ``units`` attribute; the run's metadata as attributes. Views of :attr:`record` (of
+        the record read from :attr:`histories_file` for a run that wrote it as it went)."""
         return histories_dataset(self.time, self.held_record(), self.channels,
                                  self.metadata)
 
@@ -201,7 +202,7 @@ class SimulationResult:
     def to_dataframe(self) -> pd.DataFrame:
         """The wide table: ``time_s`` and one column per channel by its flat name
         (``mesh_force_1_N``, ...), as ``histories.parquet`` holds it (a view of the
-        record)."""
+        record; :meth:`held_record`)."""
         return wide_frame(self.time, self.held_record(), self.channels)
 
     def indices(self) -> pd.DataFrame:
