@@ -89,6 +89,23 @@ def test_saturation_tangent_is_the_slope_of_the_saturated_force():
     assert wr.saturation_tangent(10.0, 0.0) == 0.0  # unloaded wheel
 
 
+def test_saturation_rest_is_the_cube_of_one_less_a_third_of_beta():
+    """1 - F_sat / (mu N) = (1 - beta/3)^3 of Shen, Hedrick & Elkins' cubic (beta = F_lin /
+    (mu N) <= 3), 0 beyond saturation: the cube of the tangent's square root."""
+    mu_n = 1e4
+    for beta in (0.0, 0.01, 0.5, 1.5, 2.5, 2.9):
+        f_sat = wr.saturation_factor(beta * mu_n, mu_n) * beta * mu_n
+        rest = wr.saturation_rest(f_sat, mu_n)
+        # measured at most 3.75e-11 (beta 1.5): the 1e-6 N guard on the limit shifts beta
+        # by 1e-10 of itself
+        assert rest == pytest.approx((1.0 - beta / 3.0) ** 3, rel=0, abs=1.9e-10)
+        # measured at most 8.9e-16
+        assert rest ** (2.0 / 3.0) == pytest.approx(wr.saturation_tangent(f_sat, mu_n),
+                                                    rel=4.4e-15, abs=1e-15)
+    assert wr.saturation_rest(2.0 * mu_n, mu_n) == 0.0  # beyond mu N: none
+    assert wr.saturation_rest(10.0, 0.0) == 0.0  # unloaded wheel
+
+
 def test_creep_forces_linear_for_small_creepage_and_bounded():
     f11, f22, f23, f33 = 7e6, 6.3e6, 12e3, 30.0
     fx, fy, mz = wr.creep_forces(1e-6, -2e-6, 0.0, 35e3, 35e3, f11, f22, f23, f33, 0.3)

@@ -208,11 +208,17 @@ def saturation_tangent(saturated: float, limit: float) -> float:
     has it (the rail's share of the lateral creep force, rackdyn.rom.dynamics.
     compiled_flexible.rail_creep_share).
     """
-    rest = 1.0 - saturated / (limit + _TINY_FORCE)
-    if rest <= 0.0:
-        return 0.0
-    root = np.cbrt(rest)
+    root = np.cbrt(saturation_rest(saturated, limit))
     return root * root
+
+
+@njit(cache=True, inline="always")
+def saturation_rest(saturated: float, limit: float) -> float:
+    """(1 - beta/3)^3 = 1 - F_sat / (mu N) [-], at least 0: the cube of the square root of
+    :func:`saturation_tangent` (Shen, Hedrick & Elkins 1983), from the saturated resultant
+    F_sat [N] and the limit mu N [N]; for a caller that takes the cube root of a product
+    (rackdyn.rom.dynamics.compiled_flexible.rail_creep_share: one cube root instead of two)."""
+    return max(1.0 - saturated / (limit + _TINY_FORCE), 0.0)
 
 
 @njit(cache=True)
