@@ -13,8 +13,8 @@ cannot allocate (``np.empty`` and the like do not compile without the runtime), 
 allocate their work arrays in a caller compiled with it and pass them in.
 
 Measured alternately in one process on a mid-run chunk, CPU time, least of 15 or 25, the
-same bits of every state and record: the flexible step 5.98 against 5.23 us (the contact rows
-and the stencil without counts), the lumped step 1.267 against 1.083 us.
+same bits of every state and record: the flexible step 5.81 against 5.00 us (the contact rows
+and the stencil without counts), the lumped step 1.130 against 0.993 us.
 
 ``_nrt`` is numba's internal option (numba 0.6x, the flag its own pre-runtime code used); a
 numba release without it fails at import, in every test.

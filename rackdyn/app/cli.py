@@ -204,6 +204,8 @@ def cmd_mesh(args) -> int:
 
 
 def cmd_simulate(args) -> int:
+    from pathlib import Path
+
     from rackdyn.meshes.files import deferred_writes
     from rackdyn.rom.dynamics.simulate import write_simulation
     from rackdyn.rom.stiffness.model import stiffness_model
@@ -234,8 +236,6 @@ def cmd_simulate(args) -> int:
     # threads spinning on a busy 2-core machine (the command's fixed cost).
     with single_thread_blas():
         model = stiffness_model(case, args.stiffness)
-        from pathlib import Path
-
         with deferred_writes(args.out):  # both files or neither (a full disk, a failed run)
             result = rackdyn.simulate(
                 case, model, grade, speed, duration=args.duration, seed=args.seed,

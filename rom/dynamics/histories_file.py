@@ -12,11 +12,11 @@ goes (:meth:`HistoriesWriter.append`, each chunk's records as the loop hands the
 ``rackdyn simulate``) from one buffer of a row group, reused: the run holds no record of its
 own. A record held in memory is written in the same row groups
 (:meth:`HistoriesWriter.write_record`), so both give the same bytes (tests/
-test_histories_file.py). Why: on the virtual machines the benchmarks run on, the first touch
-of new memory is the cost of a record (its pages backed by the host one by one): the 40 s
-run's float32 record of 96 MB cost the lumped track's command about 2.6 ms per simulated
-second of its 10.9 (docs/performance.md); a row group of the default case's 96 channels is
-12.6 MB, touched once.
+test_histories_file.py). Why: a run's memory no longer grows with its duration (the 40 s
+lumped run's peak 182 against 258 MiB through the command, a row group of the default
+case's 96 channels being 12.6 MB, touched once). The time it was meant to save, the first
+touch of a record's new pages (about 2.6 ms of the lumped command's simulated second in an
+earlier profile), measured within the noise when it was built (docs/performance.md).
 """
 
 from __future__ import annotations
@@ -103,8 +103,7 @@ class HistoriesWriter:
         self.schema = histories_schema(names, self.dtype, metadata)
         self.n_channels = len(names)
         self.records = 0  # written or buffered
-        self._buffer = None  # (n_channels, ROW_GROUP_RECORDS), made at the first append
-        self._time = np.empty(ROW_GROUP_RECORDS)
+        self._buffer = self._time = None  # a row group's values and times, at the first append
         self._filled = 0
         self._groups = 0  # row groups written
         self._writer = pq.ParquetWriter(path, self.schema, use_dictionary=False,
@@ -118,8 +117,8 @@ class HistoriesWriter:
             if kind is None:
                 self._flush()
                 if self._groups == 0:  # no records: one empty row group, as write_record
-                    self._group(self._time[:0], (np.empty(0, self.dtype) for _ in
-                                                 range(self.n_channels)))
+                    self._group(np.empty(0), (np.empty(0, self.dtype) for _ in
+                                              range(self.n_channels)))
         finally:
             self._writer.close()
 
@@ -141,6 +140,7 @@ class HistoriesWriter:
                              f"{time.shape}; allowed: ({self.n_channels}, k) and (k,)")
         if self._buffer is None:
             self._buffer = np.empty((self.n_channels, ROW_GROUP_RECORDS), self.dtype)
+            self._time = np.empty(ROW_GROUP_RECORDS)
         k, i = values.shape[1], 0
         while i < k:
             take = min(k - i, ROW_GROUP_RECORDS - self._filled)

@@ -828,12 +828,16 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
         ) from None
     grades = [_grade(g) for g in grades.ravel()]
     speeds = [_speed(s) for s in speeds.ravel()]
+    paths = None if histories_to is None else [Path(p) for p in histories_to]
+    if paths is not None and len(paths) != len(grades):  # refused before the statics
+        raise ValueError(f"histories_to has {len(paths)} path(s); allowed: one per operating "
+                         f"point ({len(grades)})")
     prep = prepare(case, stiffness, grades, speeds, duration=duration, seed=seed,
                    time_step=time_step, track_class=track_class, irregularity=irregularity,
                    output_every=output_every, settling_time=settling_time,
                    channels=channels, max_memory=max_memory, curve=curve,
                    position0=position0, alignment=alignment, speed_ramp=speed_ramp,
-                   streamed=histories_to is not None)
+                   streamed=paths is not None)
     state = np.stack([eq.state for eq in prep.equilibria])
     if initial is not None:
         _start_from(prep, state, initial)
@@ -842,10 +846,6 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
     times = (record_steps(prep.record_start, prep.n_steps, prep.record_every)
              - prep.record_start) * prep.time_step
     metas = [_point_metadata(prep, b) for b in range(len(prep.systems))]
-    paths = None if histories_to is None else [Path(p) for p in histories_to]
-    if paths is not None and len(paths) != len(prep.systems):
-        raise ValueError(f"histories_to has {len(paths)} path(s); allowed: one per operating "
-                         f"point ({len(prep.systems)})")
     dtype = (OUTPUT_DTYPES[case.operation.output_precision]
              if file_precision or paths is not None else np.float64)
     stream = ChunkStatistics() if dtype != np.float64 or paths is not None else None
@@ -865,10 +865,10 @@ def simulate_batch(case: Case, stiffness, grades=None, speeds=None, *,
         cpu = time.process_time() - cpu_started
     finals = _final_states(prep, state)
     results = []
+    shape = (len(chans), times.size)  # of each point's record
     for b in range(len(prep.systems)):
         record = None if paths is not None else out[b].T  # (channels, times): a view
         meta = {**metas[b], "wall_time_s": wall, "cpu_time_s": cpu}
-        shape = (len(chans), times.size)
         stats = summary_statistics(record) if stream is None else stream.of(b, shape)
         results.append(SimulationResult(times, record, chans, stats, meta, case, finals[b],
                                         None if paths is None else paths[b]))
