@@ -65,9 +65,12 @@ def _simulations(model: str) -> Callable[[], None]:
         series = stiffness_model(case, "iso")  # a Fourier series, as the commands give
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            for channels in (None, INDEX_VARIABLES):  # what simulate and a sweep record
+            # what simulate records (in the files' precision: the chunks' statistics
+            # compiled) and what a sweep records
+            for channels, file_precision in ((None, True), (INDEX_VARIABLES, False)):
                 simulate_batch(case, series, duration=0.01, settling_time=0.005,
-                               progress=False, channels=channels)
+                               progress=False, channels=channels,
+                               file_precision=file_precision)
             op = case.operation
             static_channels(case, series, op.grade, op.speed)  # the output rows alone
     return run
@@ -154,7 +157,8 @@ def compile_bytecode(folders=None) -> list[str]:
 
 
 #: The modules that define cached kernels.
-KERNEL_MODULES = ("rackdyn.fem.hex_assembly", "rackdyn.rom.contact.anti_climb",
+KERNEL_MODULES = ("rackdyn.fem.hex_assembly", "rackdyn.rom.analysis.compiled_statistics",
+                  "rackdyn.rom.contact.anti_climb",
                   "rackdyn.rom.contact.lamella_mesh", "rackdyn.rom.contact.mesh_force",
                   "rackdyn.rom.contact.wheel_rail", "rackdyn.rom.dynamics.compiled",
                   "rackdyn.rom.dynamics.compiled_flexible", "rackdyn.rom.route.rack_entry",

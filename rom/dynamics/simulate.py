@@ -71,6 +71,7 @@ import numpy as np
 from rackdyn.meshes.case import Case
 from rackdyn.meshes.files import atomic_write
 from rackdyn.meshes.geometry import pinion_rack_geometry
+from rackdyn.rom.analysis.compiled_statistics import block_mean_and_rms
 from rackdyn.rom.analysis.statistics import combine_mean_and_rms, mean_and_rms_about_mean
 from rackdyn.rom.contact.mesh_force import (
     mean_stiffness,
@@ -692,7 +693,8 @@ class ChunkStatistics:
     """Mean and RMS about the mean of every channel of a run, from its records chunk by
     chunk (the ``on_records`` of rackdyn.rom.dynamics.integrator.integrate: float64 blocks
     (batch, channels, k) in time order): each chunk's own (:func:`summary_statistics`'s
-    formula, rackdyn.rom.analysis.statistics.mean_and_rms_about_mean) joined to the
+    formula, rackdyn.rom.analysis.statistics.mean_and_rms_about_mean, in its compiled loop
+    rackdyn.rom.analysis.compiled_statistics.block_mean_and_rms) joined to the
     previous ones' (rackdyn.rom.analysis.statistics.combine_mean_and_rms). The whole
     record's values to about 1e-15 relative (tests/test_simulate.py), without the float64
     record."""
@@ -703,7 +705,7 @@ class ChunkStatistics:
 
     def __call__(self, block: np.ndarray) -> None:
         k = block.shape[-1]
-        mean, rms = mean_and_rms_about_mean(block, axis=-1)
+        mean, rms = block_mean_and_rms(block)
         if self.count == 0:
             self.mean, self.rms = mean, rms
         else:
