@@ -56,6 +56,46 @@ def test_the_writer_refuses_values_of_another_shape(tmp_path):
             writer.append(np.zeros(3), np.zeros((2, 3)))
 
 
+def test_full_row_groups_are_written_by_another_thread_in_order(tmp_path, monkeypatch):
+    """Each full row group is written by the writer's thread while append fills the other
+    buffer (the last, partial one at the end of the block, here); the groups in order, each
+    the values appended (the bytes are held to write_record above)."""
+    import threading
+
+    calls = []
+    original = HistoriesWriter._group
+
+    def spy(self, time, rows):
+        rows = list(rows)
+        calls.append((threading.get_ident(), float(time[0]), float(rows[0][0])))
+        original(self, time, rows)
+
+    monkeypatch.setattr(HistoriesWriter, "_group", spy)
+    n = 2 * ROW_GROUP_RECORDS + 5
+    time = np.arange(n, dtype=float)
+    with HistoriesWriter(tmp_path / "h.parquet", ["a_N"], np.float64, {}) as writer:
+        for start in range(0, n, 1000):
+            writer.append(time[start:start + 1000], time[None, start:start + 1000])
+    main = threading.get_ident()
+    assert [c[0] != main for c in calls] == [True, True, False]
+    assert [c[1] for c in calls] == [c[2] for c in calls] == [0, ROW_GROUP_RECORDS,
+                                                               2 * ROW_GROUP_RECORDS]
+    back = pq.read_table(tmp_path / "h.parquet").column("a_N").to_numpy()
+    np.testing.assert_array_equal(back, time)
+
+
+def test_an_error_of_a_background_write_is_raised_by_the_writer(tmp_path, monkeypatch):
+    """A row group whose write fails in the writer's thread raises its error in the caller
+    (at the next full group or at the end of the block), not lost with the thread."""
+    def fail(self, time, rows):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(HistoriesWriter, "_group", fail)
+    with pytest.raises(OSError, match="disk full"):
+        with HistoriesWriter(tmp_path / "h.parquet", ["a_N"], np.float64, {}) as writer:
+            writer.append(np.zeros(ROW_GROUP_RECORDS), np.zeros((1, ROW_GROUP_RECORDS)))
+
+
 @pytest.mark.slow
 def test_a_run_writing_as_it_goes_gives_the_file_of_its_record(tmp_path):
     """Over two row groups (6 s of the lumped track at 1.6e-4 s, 37,501 records): the same

@@ -103,9 +103,13 @@ class HistoriesWriter:
         self.schema = histories_schema(names, self.dtype, metadata)
         self.n_channels = len(names)
         self.records = 0  # written or buffered
-        self._buffer = self._time = None  # a row group's values and times, at the first append
+        # two buffers of a row group's values and times, made at the first append: one
+        # filled by append while the other is written (:meth:`_flush`)
+        self._buffers: list[tuple[np.ndarray, np.ndarray]] = []
         self._filled = 0
         self._groups = 0  # row groups written
+        self._pending = None  # the row group being written in the background (a Future)
+        self._thread = None  # its executor, made at the first background write
         self._writer = pq.ParquetWriter(path, self.schema, use_dictionary=False,
                                         compression="none", write_statistics=["time_s"])
 
@@ -114,12 +118,15 @@ class HistoriesWriter:
 
     def __exit__(self, kind, value, traceback) -> None:
         try:
+            self._wait(raise_error=kind is None)
             if kind is None:
-                self._flush()
+                self._flush(background=False)
                 if self._groups == 0:  # no records: one empty row group, as write_record
                     self._group(np.empty(0), (np.empty(0, self.dtype) for _ in
                                               range(self.n_channels)))
         finally:
+            if self._thread is not None:
+                self._thread.shutdown(wait=True)
             self._writer.close()
 
     def _group(self, time: np.ndarray, rows) -> None:
@@ -134,29 +141,58 @@ class HistoriesWriter:
     def append(self, time: np.ndarray, values: np.ndarray) -> None:
         """Append records: ``time`` (k,) s and ``values`` (n_channels, k) (float64 outputs:
         each value rounded once to the file's precision, as a store into a float32 record
-        rounds), through the reused buffer; a row group is written when it is full."""
+        rounds), through the reused buffer; a row group is written when it is full, in the
+        background (:meth:`_flush`)."""
         if values.shape[0] != self.n_channels or time.shape[0] != values.shape[1]:
             raise ValueError(f"values of shape {values.shape} and time of shape "
                              f"{time.shape}; allowed: ({self.n_channels}, k) and (k,)")
-        if self._buffer is None:
-            self._buffer = np.empty((self.n_channels, ROW_GROUP_RECORDS), self.dtype)
-            self._time = np.empty(ROW_GROUP_RECORDS)
+        if not self._buffers:
+            self._buffers = [(np.empty((self.n_channels, ROW_GROUP_RECORDS), self.dtype),
+                              np.empty(ROW_GROUP_RECORDS)) for _ in range(2)]
         k, i = values.shape[1], 0
         while i < k:
+            buffer, times = self._buffers[0]
             take = min(k - i, ROW_GROUP_RECORDS - self._filled)
-            self._buffer[:, self._filled:self._filled + take] = values[:, i:i + take]
-            self._time[self._filled:self._filled + take] = time[i:i + take]
+            buffer[:, self._filled:self._filled + take] = values[:, i:i + take]
+            times[self._filled:self._filled + take] = time[i:i + take]
             self._filled += take
             i += take
             if self._filled == ROW_GROUP_RECORDS:
-                self._flush()
+                self._flush(background=True)
         self.records += k
 
-    def _flush(self) -> None:
-        if self._filled:
-            n = self._filled
-            self._group(self._time[:n], (row[:n] for row in self._buffer))
-            self._filled = 0
+    def _wait(self, raise_error: bool = True) -> None:
+        """Wait for the row group being written in the background; its error, if any, is
+        raised here (``raise_error`` False: dropped, the run's own error goes on)."""
+        pending, self._pending = self._pending, None
+        if pending is not None:
+            error = pending.exception()
+            if error is not None and raise_error:
+                raise error
+
+    def _flush(self, background: bool) -> None:
+        """Write the filled part of the current buffer as a row group: ``background`` True
+        in a thread of its own while :meth:`append` fills the other buffer (Arrow's
+        ``write_table`` runs without the GIL, so the write overlaps the time loop on a second
+        core; the row groups are written one at a time, in order: the same bytes), else
+        here. Choice: one writer thread and two buffers; the run's memory estimate counts
+        the two (rackdyn.rom.dynamics.resources)."""
+        if not self._filled:
+            return
+        self._wait()
+        n = self._filled
+        buffer, times = self._buffers[0]
+        rows = [row[:n] for row in buffer]
+        if background:
+            from concurrent.futures import ThreadPoolExecutor
+
+            if self._thread is None:
+                self._thread = ThreadPoolExecutor(1, thread_name_prefix="histories")
+            self._pending = self._thread.submit(self._group, times[:n], rows)
+            self._buffers.reverse()  # fill the other buffer meanwhile
+        else:
+            self._group(times[:n], rows)
+        self._filled = 0
 
     def write_record(self, time: np.ndarray, record: np.ndarray) -> None:
         """Write a whole record held in memory: ``time`` (m,) s, ``record`` (n_channels, m),

@@ -64,6 +64,7 @@ against (to 1e-9 over 1 s). Figures:
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import math
 import warnings
@@ -528,16 +529,21 @@ def progress_bar(total: int, progress: bool, description: str | None = None):
     return tqdm(total=total, desc=description, unit="step", leave=False, mininterval=0.5)
 
 
+@functools.lru_cache(maxsize=8)
 def _bounded_dofs(n: int) -> np.ndarray:
     """The DOFs (of n) whose displacement is bounded: all but the wheelsets' spin angles,
     cyclic coordinates that drift without bound at a spin-rate perturbation (a driven or
-    curving wheelset rolls at a steady creep: in a curve 0.06 rad/s, 1 rad in 15 s)."""
+    curving wheelset rolls at a steady creep: in a curve 0.06 rad/s, 1 rad in 15 s). Their
+    indices (read-only), made once per n: the check of every chunk takes them (made per
+    chunk they were 0.1-0.2 ms per simulated second of the lumped command, profiled)."""
     from rackdyn.rom.vehicle.bodies import BODY_DOFS, N_BODIES, WHEELSETS
 
     keep = np.ones(n, bool)
     if n >= len(BODY_DOFS) * N_BODIES:  # a vehicle's state (not a test's small system)
         keep[[len(BODY_DOFS) * w + BODY_DOFS.index("pitch") for w in WHEELSETS]] = False
-    return keep
+    index = np.flatnonzero(keep)
+    index.flags.writeable = False
+    return index
 
 
 def _check_chunk(state, lay, last, dt) -> None:
