@@ -86,14 +86,23 @@ def test_full_row_groups_are_written_by_another_thread_in_order(tmp_path, monkey
 
 def test_an_error_of_a_background_write_is_raised_by_the_writer(tmp_path, monkeypatch):
     """A row group whose write fails in the writer's thread raises its error in the caller
-    (at the next full group or at the end of the block), not lost with the thread."""
-    def fail(self, time, rows):
-        raise OSError("disk full")
+    (at the next full group or at the end of the block), not lost with the thread: here the
+    first group's write fails and the block's end, whose own writes succeed, raises it."""
+    calls = []
+    original = HistoriesWriter._group
 
-    monkeypatch.setattr(HistoriesWriter, "_group", fail)
+    def fail_first(self, time, rows):
+        calls.append(len(time))
+        if len(calls) == 1:
+            raise OSError("disk full")
+        original(self, time, rows)
+
+    monkeypatch.setattr(HistoriesWriter, "_group", fail_first)
     with pytest.raises(OSError, match="disk full"):
         with HistoriesWriter(tmp_path / "h.parquet", ["a_N"], np.float64, {}) as writer:
-            writer.append(np.zeros(ROW_GROUP_RECORDS), np.zeros((1, ROW_GROUP_RECORDS)))
+            writer.append(np.zeros(ROW_GROUP_RECORDS + 3),
+                          np.zeros((1, ROW_GROUP_RECORDS + 3)))
+    assert calls[0] == ROW_GROUP_RECORDS
 
 
 @pytest.mark.slow
