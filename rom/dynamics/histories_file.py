@@ -10,7 +10,9 @@ dictionary encoding, no compression, statistics for ``time_s`` only (the reasons
 Row groups of :data:`ROW_GROUP_RECORDS` records. A run can then write its histories as it
 goes (:meth:`HistoriesWriter.append`, each chunk's records as the loop hands them over:
 ``rackdyn simulate``) from one buffer of a row group, reused: the run holds no record of its
-own. A record held in memory is written in the same row groups
+own; each full row group is written by a thread of its own while the run fills a second
+buffer (Arrow writes without the GIL, so the write, with its page-cache copies, overlaps the
+time loop on a second core). A record held in memory is written in the same row groups
 (:meth:`HistoriesWriter.write_record`), so both give the same bytes (tests/
 test_histories_file.py). Why: a run's memory no longer grows with its duration (the 40 s
 lumped run's peak 182 against 258 MiB through the command, a row group of the default
