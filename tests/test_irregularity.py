@@ -7,10 +7,13 @@ estimate with fs = 1/dx is per cycle/m, S_f = 2 pi S_Omega at Omega = 2 pi f.
 import numpy as np
 import pytest
 from rackdyn.rom.track.irregularity import (
+    CHIRP_PHASE_LIMIT,
     FRA_CLASSES,
     KINDS,
+    MIN_CHIRP_BLOCK,
     TrackIrregularity,
     band_rms,
+    chirp_block,
     fra_psd,
     fra_psd_si,
     omega_band,
@@ -261,28 +264,45 @@ def test_bad_inputs_raise(call, word):
         call()
 
 
-def test_uniform_grid_recurrence_equals_the_cosine_series():
-    """The phasor recurrence on a uniform grid gives the cosine series (non-uniform grid,
-    one point moved) to rounding."""
+def test_uniform_grid_chirp_z_equals_the_cosine_series():
+    """The chirp-z evaluation on a uniform grid (3,100 points, two blocks of 1,571) gives the
+    cosine series (the non-uniform grid, one point moved, summed directly) to rounding."""
     x = 0.075 * np.arange(-100, 3000)
+    assert chirp_block(2048, (omega_band()[1] - omega_band()[0]) / 2048, 0.075) < x.size
     z = sample_irregularity("alignment", x, 5, seed=3)
     moved = x.copy()
     moved[5] += 1e-6
     ref = sample_irregularity("alignment", moved, 5, seed=3)
     keep = np.arange(x.size) != 5
-    assert np.max(np.abs(z - ref)[keep]) < 1.3e-13 * np.std(ref)  # measured 2.1e-14
+    assert np.max(np.abs(z - ref)[keep]) < 3.3e-13 * np.std(ref)  # measured 6.5e-14
 
 
-@pytest.mark.parametrize("n_components", [3, 2047])
-def test_recurrence_with_components_left_over_from_groups_of_four(n_components):
-    """The recurrence advances four components together and the rest one by one: with 3 and
-    2047 components (none / 511 groups of four, 3 left over) it still gives the cosine series
-    (the non-uniform grid) to rounding."""
+@pytest.mark.parametrize(("n_components", "measured"), [(3, 0.0), (2047, 4.4e-14)])
+def test_a_coarse_frequency_grid_is_summed_directly_and_a_fine_one_by_chirp_z(n_components,
+                                                                              measured):
+    """With 3 components the chirp's phase allows blocks of 135 points only (below
+    MIN_CHIRP_BLOCK): the series is summed directly, the bits of the non-uniform grid's sum;
+    with 2047 (an odd count) by the chirp-z transform, to rounding."""
     x = 0.075 * np.arange(-100, 1500)
+    d_omega = (omega_band()[1] - omega_band()[0]) / n_components
+    assert (chirp_block(n_components, d_omega, 0.075) < MIN_CHIRP_BLOCK) == (n_components == 3)
     z = sample_irregularity("vertical", x, 5, seed=4, n_components=n_components)
     moved = x.copy()
     moved[5] += 1e-6
     ref = sample_irregularity("vertical", moved, 5, seed=4, n_components=n_components)
     keep = np.arange(x.size) != 5
     assert np.std(ref) > 0.0
-    assert np.max(np.abs(z - ref)[keep]) < 1.3e-13 * np.std(ref)  # measured 2.1e-14
+    assert np.max(np.abs(z - ref)[keep]) <= 5 * measured * np.std(ref)
+
+
+@pytest.mark.parametrize(("n_components", "d_omega", "dx"), [(2048, 2.04e-3, 0.075),
+                                                             (3, 1.40, 0.075), (2048, 1.0, 1.0)])
+def test_the_chirp_block_keeps_the_largest_chirp_phase_within_its_limit(n_components, d_omega,
+                                                                        dx):
+    """dOmega dx (block + K)^2 / 2 <= CHIRP_PHASE_LIMIT < dOmega dx (block + 1 + K)^2 / 2,
+    or no block at all when K's own chirp exceeds the limit."""
+    block = chirp_block(n_components, d_omega, dx)
+    phase = 0.5 * d_omega * dx
+    if block > 0:
+        assert phase * (block + n_components) ** 2 <= CHIRP_PHASE_LIMIT
+    assert phase * (block + 1 + n_components) ** 2 > CHIRP_PHASE_LIMIT

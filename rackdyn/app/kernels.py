@@ -163,7 +163,7 @@ KERNEL_MODULES = ("rackdyn.fem.hex_assembly", "rackdyn.rom.analysis.compiled_sta
                   "rackdyn.rom.contact.wheel_rail", "rackdyn.rom.dynamics.compiled",
                   "rackdyn.rom.dynamics.compiled_flexible", "rackdyn.rom.route.rack_entry",
                   "rackdyn.rom.track.ballast", "rackdyn.rom.track.excitation",
-                  "rackdyn.rom.track.flexible_compiled", "rackdyn.rom.track.irregularity",
+                  "rackdyn.rom.track.flexible_compiled",
                   "rackdyn.rom.vehicle.braking", "rackdyn.rom.vehicle.motion")
 
 

@@ -61,8 +61,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
-from rackdyn.meshes import ahead_of_time
 from rackdyn.rom.constants import CM2_TO_M2
 
 __all__ = [
@@ -360,8 +358,9 @@ def _series_sample(x, kind, track_class, w_lo, w_hi, n_components, rng, chunk_el
         dx = (x[-1] - x[0]) / (x.size - 1)
         uniform = dx > 0.0 and np.max(np.abs(np.diff(x) - dx)) <= 1e-12 * max(abs(x[0]),
                                                                                abs(x[-1]), dx)
-        if uniform:
-            return _series_uniform(float(x[0]), float(dx), x.size, omega, phase, amp)
+        block = chirp_block(n_components, d_omega, dx) if uniform else 0
+        if n_components >= 2 and block >= MIN_CHIRP_BLOCK:
+            return _series_uniform(float(x[0]), float(dx), x.size, omega, phase, amp, block)
     z = np.zeros_like(x)
     step = max(1, int(chunk_elems // max(x.size, 1)))
     for j0 in range(0, n_components, step):  # chunks over components, vectorised over x
@@ -370,65 +369,60 @@ def _series_sample(x, kind, track_class, w_lo, w_hi, n_components, rng, chunk_el
     return z
 
 
-_RESTART = 256  # points between exact restarts of the rotation recurrence
+#: Largest chirp phase dOmega dx m^2 / 2 [rad] of the chirp-z evaluation
+#: (:func:`_series_uniform`): its rounding, about 1.1e-16 of the phase, is the method's error
+#: (1e3 rad: 1.1e-13 rad, the rounding of the cosine series' own phase Omega x + phi at
+#: x = 250 m). It sets the points per block.
+CHIRP_PHASE_LIMIT = 1e3
+#: Fewest points per block for which the chirp-z evaluation is used; below (a coarse
+#: frequency grid, or a long step dx), the cosine series is summed directly.
+MIN_CHIRP_BLOCK = 256
 
 
-@njit(cache=True)
-def _series_uniform(x0, dx, n, omega, phase, amp):
-    """The same trigonometric series on a uniform grid x0 + i dx, by rotating each component's
-    phasor by exp(i Omega dx) from point to point (restarted exactly every _RESTART points,
-    so the rounding error stays below ~_RESTART machine epsilons of the amplitude): the
-    series at a few flops per term instead of a cosine.
+def chirp_block(n_components: int, d_omega: float, dx: float) -> int:
+    """Points per block of :func:`_series_uniform` for ``n_components`` frequencies dOmega
+    [rad/m] apart on a grid of dx [m]: the most for which the largest chirp phase
+    dOmega dx (block + n_components)^2 / 2 stays within :data:`CHIRP_PHASE_LIMIT`."""
+    return max(0, int(np.sqrt(2.0 * CHIRP_PHASE_LIMIT / (d_omega * dx))) - n_components)
 
-    Four components advance together (:func:`_rotate_four`): their four recurrences are
-    independent, so the processor overlaps them, where one recurrence at a time waited for
-    each rotation to finish (the set-up of a run scaled with the track length at
-    0.0025 s per simulated second). Each point still adds its components in index order,
-    so the sums, and the bits, are those of one component at a time."""
-    z = np.zeros(n)
-    grouped = omega.size - omega.size % 4
-    for k in range(0, grouped, 4):
-        _rotate_four(z, x0, dx, omega[k:k + 4], phase[k:k + 4], amp[k:k + 4])
-    for k in range(grouped, omega.size):
-        cs, sn = np.cos(omega[k] * dx), np.sin(omega[k] * dx)
-        a = amp[k]
-        for i0 in range(0, n, _RESTART):
-            ang = omega[k] * (x0 + i0 * dx) + phase[k]
-            c, s = np.cos(ang), np.sin(ang)
-            for i in range(i0, min(i0 + _RESTART, n)):
-                z[i] += a * c
-                c, s = c * cs - s * sn, s * cs + c * sn
+
+def _series_uniform(x0, dx, n, omega, phase, amp, block):
+    """The trigonometric series z_i = sum_k a_k cos(Omega_k x_i + phi_k) on a uniform grid
+    x_i = x0 + i dx (i < n), for equally spaced Omega_k = Omega_0 + k dOmega (k < K, K >= 2),
+    by the chirp-z transform (Bluestein 1970, "A linear filtering approach to the
+    computation of discrete Fourier transform", IEEE Trans. Audio Electroacoust. 18(4),
+    451-455): with c_k = a_k exp(i (Omega_k X + phi_k)) at a block's first point X and
+    W = exp(i dOmega dx), the block's sum is exp(i Omega_0 j dx) sum_k c_k W^(jk), and
+    jk = (j^2 + k^2 - (j - k)^2) / 2 makes it a convolution, done by FFTs, ``block`` points
+    at a time (:func:`chirp_block`).
+
+    The error is the rounding of the chirps' phases: measured against the cosine series on
+    4,542 points of 0.075 m with 2048 components, 3.2e-14 of the profile's standard
+    deviation, as the phasor rotation it replaced (1.8e-14); tests/test_irregularity.py
+    holds it to the cosine series. Choice: the set-up of a run samples its irregularity over
+    the distance travelled, four kinds of 2048 components; the rotation (a few flops per
+    component and point) cost 0.8 ms per simulated second of the lumped track's command,
+    this about 0.1 ms (9.7 against 1.2 ms a kind for a 40 s run's 4,542 points, measured
+    in one process)."""
+    n_k = omega.size
+    z = np.empty(n)
+    half_alpha = 0.5 * (omega[1] - omega[0]) * dx
+    block = min(block, n)
+    size = 1 << int(np.ceil(np.log2(block + n_k - 1)))  # the convolution's FFT length
+    m = np.arange(max(block, n_k), dtype=float)
+    chirp = np.exp(1j * half_alpha * (m * m))  # W^(m^2 / 2)
+    kernel = np.zeros(size, complex)  # W^(-(j - k)^2 / 2) for j - k = -(K - 1) .. block - 1
+    kernel[:block] = np.conj(chirp[:block])
+    kernel[size - n_k + 1:] = np.conj(chirp[1:n_k][::-1])
+    kernel_f = np.fft.fft(kernel)
+    base = chirp[:block] * np.exp(1j * omega[0] * dx * np.arange(block))
+    coef = np.zeros(size, complex)
+    for i0 in range(0, n, block):
+        count = min(block, n - i0)
+        coef[:n_k] = amp * np.exp(1j * (omega * (x0 + i0 * dx) + phase)) * chirp[:n_k]
+        conv = np.fft.ifft(np.fft.fft(coef) * kernel_f)[:count]
+        z[i0:i0 + count] = (base[:count] * conv).real
     return z
-
-
-@njit(cache=True)
-def _rotate_four(z, x0, dx, omega, phase, amp):
-    """Add four components (omega, phase, amp of length 4) to z, as :func:`_series_uniform`."""
-    cs0, sn0 = np.cos(omega[0] * dx), np.sin(omega[0] * dx)
-    cs1, sn1 = np.cos(omega[1] * dx), np.sin(omega[1] * dx)
-    cs2, sn2 = np.cos(omega[2] * dx), np.sin(omega[2] * dx)
-    cs3, sn3 = np.cos(omega[3] * dx), np.sin(omega[3] * dx)
-    a0, a1, a2, a3 = amp[0], amp[1], amp[2], amp[3]
-    n = z.size
-    for i0 in range(0, n, _RESTART):
-        x = x0 + i0 * dx
-        ang0 = omega[0] * x + phase[0]
-        ang1 = omega[1] * x + phase[1]
-        ang2 = omega[2] * x + phase[2]
-        ang3 = omega[3] * x + phase[3]
-        c0, s0 = np.cos(ang0), np.sin(ang0)
-        c1, s1 = np.cos(ang1), np.sin(ang1)
-        c2, s2 = np.cos(ang2), np.sin(ang2)
-        c3, s3 = np.cos(ang3), np.sin(ang3)
-        for i in range(i0, min(i0 + _RESTART, n)):
-            zi = z[i] + a0 * c0
-            zi += a1 * c1
-            zi += a2 * c2
-            z[i] = zi + a3 * c3
-            c0, s0 = c0 * cs0 - s0 * sn0, s0 * cs0 + c0 * sn0
-            c1, s1 = c1 * cs1 - s1 * sn1, s1 * cs1 + c1 * sn1
-            c2, s2 = c2 * cs2 - s2 * sn2, s2 * cs2 + c2 * sn2
-            c3, s3 = c3 * cs3 - s3 * sn3, s3 * cs3 + c3 * sn3
 
 
 def _fft_sample(x, kind, track_class, w_lo, w_hi, lam_max, rng):
@@ -636,5 +630,3 @@ class TrackIrregularity:
         (docs/theory/indices.md)."""
         return {k: float(np.std(getattr(self, k))) for k in KINDS}
 
-
-ahead_of_time.attach(__name__)  # the kernels compiled ahead of time, if enabled
