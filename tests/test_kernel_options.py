@@ -78,3 +78,29 @@ def test_the_lumped_tracks_loop_counts_no_references(monkeypatch):
     args = (state, prev, offsets, run, rec, veh, con, mesh, forces,
             compiled.vehicle_entries(veh), outputs, buffer)
     assert _counts(compiled._zhai_chunk, tuple(typeof(a) for a in args)) == (0, 0)
+
+
+@pytest.mark.slow
+def test_the_excitation_offsets_loop_counts_no_references(monkeypatch):
+    """The loop of the channel offsets (every step of both tracks' runs) without counts; the
+    same source with the runtime counts references (each step's views)."""
+    from numba import typeof
+    from rackdyn.rom.dynamics import simulate as simulate_module
+
+    taken = []
+    offsets = simulate_module.excitation_offsets
+
+    def spy(*args):
+        taken.append(args)
+        return offsets(*args)
+
+    monkeypatch.setattr(simulate_module, "excitation_offsets", spy)
+    simulate(CASE.replace("track", model="lumped"), 1.2e9, duration=0.002)
+    out, steps, rough, exc = taken[0]
+    e_rows, e_order = compiled.entry_order(exc.e_ptr)  # as excitation_offsets makes them
+    e = np.empty(2 * exc.wheel_x.size + 3 * exc.pin_x.size + 3)
+    args = (out, steps, rough, exc, e, e_rows, exc.e_idx[e_order], exc.e_val[:, e_order])
+    signature = tuple(typeof(a) for a in args)
+    assert _counts(compiled._excitation_chunk, signature) == (0, 0)
+    inc, dec = _counts(compiled._excitation_chunk, signature, _nrt=True)
+    assert inc > 0 and dec > 0

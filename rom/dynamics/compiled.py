@@ -623,6 +623,19 @@ def excitation_offsets(out, steps, rough, exc):
     g_ff, g_ff w, g_ff a_x (rackdyn.rom.vehicle.actuators). ``rough`` False: smooth track
     (f = 0). E is sparse by channel (e_ptr over nq, e_idx into e).
     """
+    n_w, n_p = exc.wheel_x.size, exc.pin_x.size
+    e = np.empty(2 * n_w + 3 * n_p + 3)
+    e_rows, e_ord = entry_order(exc.e_ptr)  # by entries, as in zhai_steps (entry_channels)
+    _excitation_chunk(out, steps, rough, exc, e, e_rows, exc.e_idx[e_ord],
+                      exc.e_val[:, e_ord])
+
+
+@njit(cache=True, error_model="numpy", **NO_REFERENCE_COUNTS)
+def _excitation_chunk(out, steps, rough, exc, e, e_rows, e_idx, e_val):
+    """:func:`excitation_offsets`' loop, given the work vector ``e`` and E by entries
+    (:func:`entry_order`: rows, idx, val (batch, nnz)); compiled without reference counts
+    (rackdyn.rom.kernel_options): the views of each step (a row of the output, of the
+    motion, of E) counted references at every step."""
     t_start, dt, motion, wheel_x, pin_x = exc.t_start, exc.dt, exc.motion, exc.wheel_x, \
         exc.pin_x
     ramp_start, ramp_length, x0, dx, coef = exc.ramp_start, exc.ramp_length, exc.x0, exc.dx, \
@@ -631,9 +644,6 @@ def excitation_offsets(out, steps, rough, exc):
     n_w = wheel_x.size
     n_p = pin_x.size
     ff = 2 * n_w + 3 * n_p
-    e = np.empty(ff + 3)
-    e_rows, e_ord = entry_order(exc.e_ptr)  # by entries, as in zhai_steps (entry_channels)
-    e_idx, e_val = exc.e_idx[e_ord], exc.e_val[:, e_ord]
     for i in range(steps.size):
         t = t_start + steps[i] * dt
         fac, rate = ramp_scalar(t, ramp_start, ramp_length)

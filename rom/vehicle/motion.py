@@ -220,11 +220,13 @@ def ramp_time_for_distance(distance: float, start_speed: float, end_speed: float
     return 2.0 * big_l / (v_s + math.sqrt(max(root, 0.0)))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def reference_at(t, p):
     """Reference (s [m], v [m/s], a_x [m/s^2], g_ff, g_pi) at run time t [s] of the motion
     parameters p (:data:`MOTION_FIELDS`): position, signed speed, acceleration along +x and
-    the switches of the drives' feed-forward and PI (rackdyn.rom.vehicle.actuators)."""
+    the switches of the drives' feed-forward and PI (rackdyn.rom.vehicle.actuators).
+    Inlined into the kernels that call it (their offsets' loop runs without reference counts:
+    a call counted a reference to ``p`` up and down at every step)."""
     kind, v0, t_e = p[0], p[1], p[2]
     if kind == 3.0:
         v_s, a_r, t_r = p[8], p[3], p[5]
