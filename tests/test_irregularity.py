@@ -274,7 +274,7 @@ def test_uniform_grid_chirp_z_equals_the_cosine_series():
     moved[5] += 1e-6
     ref = sample_irregularity("alignment", moved, 5, seed=3)
     keep = np.arange(x.size) != 5
-    assert np.max(np.abs(z - ref)[keep]) < 3.3e-13 * np.std(ref)  # measured 6.5e-14
+    assert np.max(np.abs(z - ref)[keep]) < 3.2e-13 * np.std(ref)  # measured 6.5e-14
 
 
 @pytest.mark.parametrize(("n_components", "measured"), [(3, 0.0), (2047, 4.4e-14)])
