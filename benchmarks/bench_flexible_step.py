@@ -146,6 +146,10 @@ def step_parts(calls: int = 20000, repeats: int = 7) -> dict[str, float]:
     s = cp.speeds[b] * (run.t_start + run.first * run.dt)
     ds = cp.speeds[b] * run.dt
     xw, xp = s + cp.wheel_x - ts.origin[b], s + cp.pinion_x - ts.origin[b]
+    # the rows at the chunk's first positions, as the step has them when it adds the loads
+    # (fresh rows point every entry at DOF 0: the loads then form one chain of
+    # read-modify-writes of one value, 0.42 us a call against the step's own)
+    ct.contact_rows(xw, cp.wheel_rails, xp, ti, tf, ti[7], rows)
 
     def whole(record: bool):
         args = dict(a)
