@@ -88,6 +88,35 @@ def test_a_streamed_simulation_estimate_is_not_below_its_peak_nor_grows_with_the
         limits.check_simulation_request(CASE, "analytical", 3600.0, None, 2.0 ** 30)
 
 
+def test_a_streamed_estimate_counts_the_writers_row_group_buffers_per_channel(tmp_path):
+    """The streamed estimate's memory per recorded channel against the memory a histories
+    writer holds per channel while it streams (tracemalloc: its two row-group buffers; 2.5
+    row groups of float32 channels, 96 against 16 channels, after a warm-up): measured
+    0.17 % above the estimate's two row groups."""
+    from rackdyn.rom.dynamics.histories_file import ROW_GROUP_RECORDS, HistoriesWriter
+
+    def writer_peak(channels: int) -> int:
+        time, values = np.arange(2000.0), np.ones((channels, 2000))
+        tracemalloc.start()
+        try:
+            with HistoriesWriter(tmp_path / f"h{channels}.parquet",
+                                 [f"c{i}_N" for i in range(channels)], np.float32,
+                                 {}) as writer:
+                for _ in range(5 * ROW_GROUP_RECORDS // 2 // 2000):
+                    writer.append(time, values)
+            return tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+
+    writer_peak(16)  # warm-up: the first writer's one-off allocations
+    measured = writer_peak(96) - writer_peak(16)
+    speed = CASE.operation.speed
+    estimated = (limits.simulation_estimate(CASE, 20.0, speed, 96, streamed=True).bytes
+                 - limits.simulation_estimate(CASE, 20.0, speed, 16, streamed=True).bytes)
+    assert CASE.operation.output_precision == "single"
+    assert abs(measured / estimated - 1.0) <= 0.0085
+
+
 @pytest.mark.slow
 def test_fe_dof_estimate_against_a_real_mesh():
     """The power law (README convergence table) against the dofs of a mesh built here."""

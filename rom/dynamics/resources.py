@@ -83,8 +83,9 @@ def simulation_estimate(case, duration: float, speed: float, channels: int,
     Time steps (settling + duration) / dt; recorded rows duration / output interval times
     ``channels`` (+ time) per point, :data:`HISTORY_COPIES` copies in memory, or for a run
     that writes its histories as it goes (``streamed``, rackdyn.rom.dynamics.histories_file)
-    three copies of a row group at most (the writer's two buffers, one filled while the
-    other is written, and Arrow's pages); the
+    two row groups (the writer's two buffers, one filled while the other is written; Arrow's
+    own pages while it writes a group measured 2 % of one: rackdyn.rom.dynamics.
+    histories_file); the
     irregularity sampled at lambda_min / 20 over the distance travelled
     (rackdyn.rom.track.excitation). Output: ``histories.parquet`` and ``summary.csv`` per
     point (:func:`history_file_bytes`).
@@ -98,7 +99,7 @@ def simulation_estimate(case, duration: float, speed: float, channels: int,
     if streamed:
         from .histories_file import ROW_GROUP_RECORDS
 
-        hist = min(rows, ROW_GROUP_RECORDS) * (channels * value_bytes + 8.0) * 3 * batch
+        hist = min(rows, ROW_GROUP_RECORDS) * (channels * value_bytes + 8.0) * 2 * batch
     else:
         hist = rows * (channels * value_bytes + 8.0) * HISTORY_COPIES * batch
     track = track_samples(case, duration, speed, settle) * BYTES_PER_TRACK_SAMPLE
