@@ -9,8 +9,8 @@ dictionary encoding, no compression, statistics for ``time_s`` only (the reasons
 
 Row groups of :data:`ROW_GROUP_RECORDS` records. A run can then write its histories as it
 goes (:meth:`HistoriesWriter.append`, each chunk's records as the loop hands them over:
-``rackdyn simulate``) from one buffer of a row group, reused: the run holds no record of its
-own; each full row group is written by a thread of its own while the run fills a second
+``rackdyn simulate``) from two buffers of a row group, reused: the run holds no record of
+its own; each full row group is written by a thread of its own while the run fills the other
 buffer (Arrow writes without the GIL, so the write, with its page-cache copies, overlaps the
 time loop on a second core). A record held in memory is written in the same row groups
 (:meth:`HistoriesWriter.write_record`), so both give the same bytes (tests/
@@ -143,7 +143,7 @@ class HistoriesWriter:
     def append(self, time: np.ndarray, values: np.ndarray) -> None:
         """Append records: ``time`` (k,) s and ``values`` (n_channels, k) (float64 outputs:
         each value rounded once to the file's precision, as a store into a float32 record
-        rounds), through the reused buffer; a row group is written when it is full, in the
+        rounds), through the reused buffers; a row group is written when it is full, in the
         background (:meth:`_flush`)."""
         if values.shape[0] != self.n_channels or time.shape[0] != values.shape[1]:
             raise ValueError(f"values of shape {values.shape} and time of shape "
