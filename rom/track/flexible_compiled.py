@@ -40,7 +40,8 @@ from rackdyn.rom.track.ballast import elastic_plastic_force
 from rackdyn.rom.track.flexible import WIDTH  # entries per contact row
 
 __all__ = ["ballast_step", "rail_axial_load", "shift_sleepers", "sleeper_extremes",
-           "ContactRows", "ROW_START", "TRACK_FLOATS", "TRACK_INTS", "TrackArrays", "WIDTH",
+           "ContactRows", "ROW_ALIGN", "ROW_START", "TRACK_FLOATS", "TRACK_INTS", "TrackArrays",
+           "WIDTH",
            "ballast_elastic_plastic", "contact_rows", "hermite_values", "new_contact_rows",
            "permute", "row_stride", "shift_window", "stencil_accelerations",
            "track_accelerations", "track_arrays", "track_load",
@@ -92,12 +93,22 @@ TRACK_INTS = ("n_blocks", "block_size", "nodes_per_block", "segment_bays", "n_sl
               "n_dof", "n_pinions", "row_stride")
 """Order of the integer track vector ``ti`` (row_stride: :func:`row_stride`)."""
 
-ROW_START = 4
+ROW_ALIGN = 8
+"""Alignment of the rows of the loop's vectors, in doubles: 8 (64 bytes, one cache line and
+one 512-bit vector). numba's LLVM compiles the stencil's group loops to 8-wide vectors on
+a processor with AVX-512; a row starting 32 bytes off a line makes every vector load and
+store of it span two lines. Against 4 (32 bytes, the width of AVX2), measured alternately
+on this machine (AMD EPYC, AVX-512): the stencil alone 1.82 against 2.22 us (least of 4
+runs of benchmarks/bench_flexible_step.py, each the best of 5 x 20,000 calls), and
+``rackdyn simulate`` on the default case 0.093 against 0.112 s per simulated second (the
+slope between 5 s and 40 s runs, least of 3 alternations), for 9 % longer vectors (stride
+48 instead of 44 at 40 blocks). On an AVX2 processor the 64-byte rows are 32-byte aligned too."""
+ROW_START = ROW_ALIGN
 """Position of block 0 in each DOF type's row of the loop's vectors (the ghost block before
-it at ROW_START - 1): with a row stride that is a multiple of 4 every row starts 32-byte
-aligned (4 doubles), which took the stencil from 3.3-3.4 to 2.8 us per step against rows of
-n_blocks + 2 starting at 1 (benchmarks/bench_flexible_step.py; 3.1-3.2 to 2.6-2.7 in a
-layout test of the stencil alone)."""
+it at ROW_START - 1): with a row stride that is a multiple of :data:`ROW_ALIGN` every row
+starts aligned. The first alignment (32 bytes) took the stencil from 3.3-3.4 to 2.8 us per
+step against rows of n_blocks + 2 starting at 1 (benchmarks/bench_flexible_step.py; 3.1-3.2
+to 2.6-2.7 in a layout test of the stencil alone)."""
 TRACK_FLOATS = ("element_length", "bay", "block_length", "length", "window_margin",
                 "rail_EI_vertical", "rail_EI_lateral", "rack_contact_height",
                 "rack_load_spread", "rack_kx", "rack_kz", "rack_fastener_offset", "joint_gap",
@@ -112,7 +123,7 @@ def track_arrays(track, n_pinions: int) -> TrackArrays:
     Inside the compiled loop the track's vectors are held **DOF-type major** with a ghost block
     at each end: track DOF g sits at ``(g % block_size) stride + g // block_size + ROW_START``
     (:func:`permute`, :func:`row_stride`), so one DOF type runs contiguously over the blocks,
-    each row 32-byte aligned, and the ghosts (always 0, like the padding between rows) stand
+    each row 64-byte aligned, and the ghosts (always 0, like the padding between rows) stand
     for the track beyond the window. K, C and the mass depend only on block indices
     in the window's interior (rackdyn.rom.track.flexible), so the interior block rows of
     M^-1 K and M^-1 C are one **stencil** -- (local row, local column, block offset; values)
@@ -240,14 +251,14 @@ def _row_groups(sten, val, stride: int) -> tuple:
 def row_stride(n_blocks: int) -> int:
     """Positions per DOF type in the loop's vectors: the n_blocks blocks from ROW_START, the
     ghost blocks before and after them (the one after may be the next row's first, padding,
-    position), rounded up to a multiple of 4 doubles (32 bytes)."""
-    return 4 * ((ROW_START + n_blocks + 3) // 4)
+    position), rounded up to a multiple of :data:`ROW_ALIGN` doubles (64 bytes)."""
+    return ROW_ALIGN * ((ROW_START + n_blocks + ROW_ALIGN - 1) // ROW_ALIGN)
 
 
 def _vector_size(block_size: int, n_blocks: int) -> int:
     """Length of the loop's track vectors: block_size rows of :func:`row_stride` and the last
-    row's ghost after it, rounded to a multiple of 4."""
-    return block_size * row_stride(n_blocks) + 4
+    row's ghost after it, rounded to a multiple of :data:`ROW_ALIGN`."""
+    return block_size * row_stride(n_blocks) + ROW_ALIGN
 
 
 def permute(g, block_size: int, n_blocks: int):
@@ -260,7 +271,7 @@ def permute(g, block_size: int, n_blocks: int):
 def track_vectors(n_rows: int, block_size: int, n_blocks: int, count: int = 4) -> list:
     """``count`` zero arrays (n_rows, size) for the loop's track vectors (q, q', previous q'',
     q''), the first row on a 64-byte boundary, so that every row of every DOF type starts
-    32-byte aligned (:data:`ROW_START`; the size is a multiple of 4)."""
+    64-byte aligned (:data:`ROW_START`; the size is a multiple of :data:`ROW_ALIGN`)."""
     size = _vector_size(block_size, n_blocks)
     out = []
     for _ in range(count):
@@ -657,7 +668,7 @@ def shift_window(arr, k, nb, stride):
     """shift_state in place on a DOF-type-major vector with ghosts: every DOF type moves back
     by k blocks, the k front blocks start at 0; k < 0 (a window following a vehicle running
     downhill) moves them forward by -k blocks, the -k rear blocks starting at 0."""
-    for i0 in range(ROW_START, arr.size - 4, stride):
+    for i0 in range(ROW_START, arr.size - ROW_ALIGN, stride):
         if k >= 0:
             for b in range(nb - k):
                 arr[i0 + b] = arr[i0 + b + k]
