@@ -19,10 +19,12 @@ from rackdyn.rom.track.flexible import (
     hermite_curvature,
 )
 from rackdyn.rom.track.flexible_compiled import (
+    ROW_START,
     contact_rows,
     hermite_values,
     new_contact_rows,
     permute,
+    row_stride,
     track_accelerations,
     track_arrays,
     track_load,
@@ -120,6 +122,21 @@ def test_track_accelerations_are_m_inverse_of_load_minus_kq_minus_cv(track):
     scale = np.abs(track.stiffness @ q / track.mass).max()
     assert np.max(np.abs(acc[perm] - want)) < 6e-16 * scale  # measured 1.1e-16
     assert len(set(perm)) == track.n_dof and np.all(acc[ghosts] == 0)
+
+
+def test_every_dof_types_row_starts_on_a_cache_line(track):
+    """The loop's vectors hold each DOF type's blocks contiguously from a 64-byte boundary
+    (a cache line, one 512-bit vector: ROW_ALIGN's measured reason), in every row of a batch,
+    and the permutation puts block 0 of each DOF type there."""
+    stride = row_stride(track.n_blocks)
+    for vec in track_vectors(3, track.block_size, track.n_blocks, 2):
+        for b in range(3):
+            starts = [vec[b, ROW_START + t * stride:].ctypes.data
+                      for t in range(track.block_size)]
+            assert all(a % 64 == 0 for a in starts), [a % 64 for a in starts]
+    first = permute(np.arange(track.block_size), track.block_size, track.n_blocks)
+    assert np.array_equal(first, ROW_START + np.arange(track.block_size) * stride)
+    assert stride >= ROW_START + track.n_blocks  # the ghost after a row is padding
 
 
 def test_row_groups_sum_each_row_in_the_order_of_single_pairs(track):
