@@ -97,12 +97,14 @@ ROW_ALIGN = 8
 """Alignment of the rows of the loop's vectors, in doubles: 8 (64 bytes, one cache line and
 one 512-bit vector). numba's LLVM compiles the stencil's group loops to 8-wide vectors on
 a processor with AVX-512; a row starting 32 bytes off a line makes every vector load and
-store of it span two lines. Against 4 (32 bytes, the width of AVX2), measured alternately
-on this machine (AMD EPYC, AVX-512): the stencil alone 1.82 against 2.22 us (least of 4
-runs of benchmarks/bench_flexible_step.py, each the best of 5 x 20,000 calls), and
-``rackdyn simulate`` on the default case 0.093 against 0.112 s per simulated second (the
-slope between 5 s and 40 s runs, least of 3 alternations), for 9 % longer vectors (stride
-48 instead of 44 at 40 blocks). On an AVX2 processor the 64-byte rows are 32-byte aligned too."""
+store of it span two lines. Against 4 (32 bytes, the width of AVX2), measured on this
+machine (AMD EPYC, AVX-512): the stencil alone on the default track 1.71 against 2.01 us
+(both layouts alternately in one process, least of 21 runs of 20,000 calls; 2.24 against
+2.51 in a slower spell), the same values; ``rackdyn simulate`` on the default case 0.102
+against 0.107 s per simulated second (benchmarks/bench_command.py --before, least of 5
+alternations; the machine's noise is of the same size). The vectors are 9 % longer (stride
+48 instead of 44 at 40 blocks). On an AVX2 processor the 64-byte rows are 32-byte aligned
+too."""
 ROW_START = ROW_ALIGN
 """Position of block 0 in each DOF type's row of the loop's vectors (the ghost block before
 it at ROW_START - 1): with a row stride that is a multiple of :data:`ROW_ALIGN` every row
