@@ -131,6 +131,32 @@ def test_wheel_load_reduction_is_against_the_wheels_own_mean():
     assert rows["wheel_load_reduction_rate_max"] == pytest.approx(0.2, rel=1e-3)
 
 
+def test_wheel_vertical_force_rms_of_known_histories():
+    """Each wheel a sine of its own amplitude over whole periods about its own mean: its RMS
+    about the mean is A / sqrt(2) (the means, 40 kN and 35 kN, left out); the index averages
+    them over the eight wheels, takes the largest, and averages wheelset 1's two."""
+    n = 1000
+    t = np.arange(n) / n
+    amplitude = {(j, side): 1e3 * (j + (0.5 if side == "right" else 0.0))
+                 for j in range(1, 5) for side in ("left", "right")}
+    data = {}
+    for (j, side), a in amplitude.items():
+        mean = 40e3 if side == "left" else 35e3
+        data[channel("wheel_vertical_force", j, side)] = mean + a * np.sin(2 * np.pi * 3 * t)
+        data[channel("wheel_lateral_force", j, side)] = np.zeros(n)
+    data[channel("mesh_force", 1)] = np.ones(n)
+    data[channel("pinion_angular_acceleration", 1)] = np.zeros(n)
+    hist = histories_dataset(t, np.array(list(data.values())), list(data))
+    rows = {q: (v, u) for q, v, u in simulation_indices(hist, CASE, 0.1, 1.0)}
+    a = np.array(list(amplitude.values())) / math.sqrt(2)
+    rel = 1e-15  # measured 2.2e-16 (one rounding)
+    assert rows["wheel_vertical_force_rms"] == (pytest.approx(a.mean(), rel=rel), "N")
+    assert rows["wheel_vertical_force_rms_max"][0] == pytest.approx(4.5e3 / math.sqrt(2),
+                                                                     rel=rel)
+    assert rows["wheel_vertical_force_rms_wheelset_1"][0] == pytest.approx(
+        (1e3 + 1.5e3) / 2 / math.sqrt(2), rel=rel)
+
+
 def test_rack_fastener_indices_of_known_histories():
     """Two pinions' fasteners over whole periods: -3 kN +- 2 kN sine and -1 kN +- 4 kN
     cosine (longitudinal), the vertical a constant -2.5 kN: largest |F| 5 kN (3 + 2; 1 + 4),

@@ -153,6 +153,14 @@ def test_small_report_is_complete(small_report):
     assert set(drive.grade_permille) == {50.0, 250.0}
     sweep = pd.read_csv(tmp_path / "tables" / "drive_mounting_speed_sweep.csv")
     assert set(sweep.mounting) == {"bogie frame", "leading axle"} and len(sweep) == 4
+    # the frame-mounted pinion is the case: its rows are the sweep's (not run again)
+    tidy = pd.read_csv(tmp_path / "sweep" / "sweep.csv")
+    at = tidy[(tidy.method == "analytical") & (tidy.quantity == "mesh_force_rms")
+              & (tidy.grade_permille == 1e3 * default_case().operation.grade)]
+    frame = sweep[sweep.mounting == "bogie frame"].set_index("speed_kmh")
+    for v, value in zip(at.speed_kmh, at.value, strict=True):
+        # the page's tables hold 4 significant digits (rounding: at most 5e-4 relative)
+        assert frame.loc[v, "mesh_force_rms_kN"] == pytest.approx(value / 1e3, rel=5e-4)
     assert "Drive configurations" in text and "study's 6.0 kN lies" in text
     assert "Rack systems" not in text  # only when asked, or for a rack that is not Strub
     assert "figures/track_receptance.png" in refs and "tables/track_receptance.csv" in refs

@@ -32,7 +32,9 @@ from rackdyn.rom.vehicle.drive import adhesion_limit_grade, drive_statics
 
 __all__ = [
     "CONFIGURATIONS",
+    "COLUMN_INDICES",
     "add_drive_section",
+    "case_rows",
     "configuration_table",
     "mounting_speed_sweep",
     "study_position_text",
@@ -187,21 +189,63 @@ def study_position_text(table: pd.DataFrame, study_mean: dict) -> str:
 _MOUNTING_VARIABLES = ("mesh_force", "pinion_angular_acceleration", "wheel_vertical_force")
 
 
-def _mounting_rms(case: Case, stiffness, grade, speeds, duration) -> list:
-    """RMS about the mean over time of the read variables per speed, for one mounting (a
-    pool task): per speed {variable: RMS array over the variable's other dimensions}."""
+#: The mounting sweep's columns as the sweep indices of a run (rackdyn.rom.analysis.indices:
+#: quantity, scale from its SI unit): the same reductions of the same histories, so a sweep of
+#: the case itself gives the rows of the mounting that is the case (:func:`case_rows`).
+COLUMN_INDICES = {
+    "mesh_force_rms_kN": ("mesh_force_rms", 1e-3),
+    "pinion_angular_acceleration_rms_rad_per_s2": ("pinion_angular_acceleration_rms", 1.0),
+    "wheel_vertical_force_rms_kN": ("wheel_vertical_force_rms", 1e-3),
+    "wheel_vertical_force_rms_max_kN": ("wheel_vertical_force_rms_max", 1e-3),
+    "wheel_vertical_force_rms_wheelset_1_kN": ("wheel_vertical_force_rms_wheelset_1", 1e-3),
+}
+
+
+def _mounting_rows(case: Case, stiffness, grade, speeds, duration) -> list[dict]:
+    """The columns of :func:`mounting_speed_sweep` per speed for one mounting's runs (a pool
+    task): the RMS about the mean over time of the recorded variables, reduced as the sweep
+    indices reduce them (mean over the pinions; the largest pinion; mean, largest and the
+    leading wheelset's mean over the wheels)."""
     from rackdyn.rom.analysis.statistics import rms_about_mean
     from rackdyn.rom.dynamics.simulate import simulate_batch
 
     results = simulate_batch(case, stiffness, grades=grade, speeds=speeds, duration=duration,
                              progress=False, channels=_MOUNTING_VARIABLES)
-    # time last: the reduction runs along each channel's contiguous row of the record
-    return [{var: rms_about_mean(np.moveaxis(res.histories[var].values, 0, -1))
-             for var in _MOUNTING_VARIABLES} for res in results]
+    rows = []
+    for res in results:
+        # time last: the reduction runs along each channel's contiguous row of the record
+        rms = {var: rms_about_mean(np.moveaxis(res.histories[var].values, 0, -1))
+               for var in _MOUNTING_VARIABLES}
+        wheel = rms["wheel_vertical_force"]  # (wheelset, side), front wheelset first
+        rows.append({"mesh_force_rms_kN": rms["mesh_force"].mean() / 1e3,
+                     "pinion_angular_acceleration_rms_rad_per_s2":
+                         rms["pinion_angular_acceleration"].max(),
+                     "wheel_vertical_force_rms_kN": wheel.mean() / 1e3,
+                     "wheel_vertical_force_rms_max_kN": wheel.max() / 1e3,
+                     "wheel_vertical_force_rms_wheelset_1_kN": wheel[0].mean() / 1e3})
+    return rows
+
+
+def case_rows(table: pd.DataFrame, method: str, grade: float, speeds) -> dict:
+    """{speed [m/s]: {column: value}} of :func:`mounting_speed_sweep`'s columns from a sweep's
+    tidy table (rackdyn.app.sweep.collect: method, grade_permille, speed_kmh, quantity,
+    value) for ``method`` at ``grade`` (tan(theta)), from :data:`COLUMN_INDICES`; the speeds
+    the table does not hold with every column are left out."""
+    sub = table[(table["method"] == method)
+                & np.isclose(table["grade_permille"], 1e3 * grade, rtol=0, atol=1e-6)]
+    out = {}
+    for v in speeds:
+        at = sub[np.isclose(sub["speed_kmh"], 3.6 * v, rtol=0, atol=1e-6)]
+        values = at.drop_duplicates("quantity").set_index("quantity")["value"]
+        if all(q in values.index for q, _ in COLUMN_INDICES.values()):
+            out[v] = {col: float(values[q]) * scale
+                      for col, (q, scale) in COLUMN_INDICES.items()}
+    return out
 
 
 def mounting_speed_sweep(case: Case, stiffness, speeds=None, grade: float | None = None,
-                         duration: float | None = None, workers: int = 1) -> pd.DataFrame:
+                         duration: float | None = None, workers: int = 1,
+                         known: dict | None = None) -> pd.DataFrame:
     """Speed sweep with the pinion on the bogie frame and on the leading axle.
 
     ``speeds`` in m/s (default: the case's speed sweep), ``grade`` tan(theta) (default: the
@@ -211,8 +255,13 @@ def mounting_speed_sweep(case: Case, stiffness, speeds=None, grade: float | None
     (largest pinion), ``wheel_vertical_force_rms_kN`` (mean over the 8 wheels) and
     ``wheel_vertical_force_rms_max_kN`` (largest wheel) and
     ``wheel_vertical_force_rms_wheelset_1_kN`` (the leading wheelset, which carries the
-    axle-mounted pinion). ``workers`` > 1: the two mountings run on that many processes
-    (rackdyn.rom.parallel.map_tasks); the values do not depend on it.
+    axle-mounted pinion). ``workers`` > 1: the runs go to that many processes in batches of
+    speeds (rackdyn.rom.parallel.map_tasks); the values do not depend on it.
+
+    ``known``: {speed [m/s]: {column: value}} of runs of ``case`` itself at ``grade`` with
+    this stiffness and duration (:func:`case_rows` of a sweep of it, as the report's): the
+    mounting whose case equals ``case`` takes its rows at those speeds from it instead of
+    running them again (the report's sweep and this one then show the same values).
     """
     from rackdyn.rom.parallel import map_tasks
 
@@ -228,32 +277,43 @@ def mounting_speed_sweep(case: Case, stiffness, speeds=None, grade: float | None
             changes["pinion_offset"] = 0.0
         variants[mounting] = case.replace("vehicle", **changes)
     done = {}
-    tasks = [(mounting, var, stiffness, grade, speeds, duration)
-             for mounting, var in variants.items()]
-    map_tasks(_tagged_mounting_rms, tasks, lambda r: done.update([r]),
-              workers=max(1, min(int(workers or 1), len(tasks))))
+    todo = {}
+    for mounting, var in variants.items():
+        for v in speeds:
+            if known is not None and var == case and v in known:
+                done[(mounting, v)] = known[v]
+            else:
+                todo.setdefault(mounting, []).append(v)
+    workers = max(1, int(workers or 1))
+    tasks = []
+    for mounting, left in todo.items():  # batches of speeds: about one per worker in all
+        n = max(1, min(len(left), workers // len(todo)))
+        for k in range(n):
+            tasks.append((mounting, variants[mounting], stiffness, grade, left[k::n],
+                          duration))
+
+    def store(result):
+        (mounting, batch), rows = result
+        done.update(((mounting, v), row) for v, row in zip(batch, rows, strict=True))
+
+    map_tasks(_tagged_mounting_rows, tasks, store, workers=max(1, min(workers, len(tasks))))
     rows = []
     for mounting in variants:
-        for v, rms in zip(speeds, done[mounting], strict=True):
-            mesh, acc = rms["mesh_force"], rms["pinion_angular_acceleration"]
-            wheel = rms["wheel_vertical_force"]  # (wheelset, side), front wheelset first
-            first = wheel[0]
+        for v in speeds:
             rows.append({"mounting": "bogie frame" if mounting == "bogie" else "leading axle",
-                         "speed_kmh": round(3.6 * v, 9), "mesh_force_rms_kN": mesh.mean() / 1e3,
-                         "pinion_angular_acceleration_rms_rad_per_s2": acc.max(),
-                         "wheel_vertical_force_rms_kN": wheel.mean() / 1e3,
-                         "wheel_vertical_force_rms_max_kN": wheel.max() / 1e3,
-                         "wheel_vertical_force_rms_wheelset_1_kN": first.mean() / 1e3})
+                         "speed_kmh": round(3.6 * v, 9), **done[(mounting, v)]})
     return pd.DataFrame(rows).set_index(["mounting", "speed_kmh"])
 
 
-def _tagged_mounting_rms(mounting, *args):
-    return mounting, _mounting_rms(*args)
+def _tagged_mounting_rows(mounting, case, stiffness, grade, speeds, duration):
+    return (mounting, tuple(speeds)), _mounting_rows(case, stiffness, grade, speeds, duration)
 
 
 def add_drive_section(page, case: Case, stiffness, study_mean: dict, *,
-                      duration: float | None = None, speeds=None, workers: int = 1) -> None:
-    """Report section "Drive configurations" (page: the report's page, rackdyn.app.report)."""
+                      duration: float | None = None, speeds=None, workers: int = 1,
+                      known: dict | None = None) -> None:
+    """Report section "Drive configurations" (page: the report's page, rackdyn.app.report);
+    ``known``: the case's own rows of the mounting sweep (:func:`mounting_speed_sweep`)."""
     import matplotlib.pyplot as plt
 
     page.h("8. Drive configurations")
@@ -266,7 +326,8 @@ def add_drive_section(page, case: Case, stiffness, study_mean: dict, *,
                "with the study's mean mesh force beside them; P0 = m g cos(theta) / 4; "
                "adhesion limit 500 permille: the wheels hold up to the model's largest grade")
     page.p(study_position_text(table, study_mean))
-    sweep = mounting_speed_sweep(case, stiffness, speeds, duration=duration, workers=workers)
+    sweep = mounting_speed_sweep(case, stiffness, speeds, duration=duration, workers=workers,
+                                 known=known)
     page.table(sweep, "drive_mounting_speed_sweep",
                f"Pinion on the bogie frame against the pinion on the leading axle, speed sweep "
                f"at {case.operation.grade * 1e3:g} permille (RMS about the mean)")

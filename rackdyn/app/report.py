@@ -297,7 +297,7 @@ def _build(case, out, *, methods, grades, speeds, duration, workers, progress, f
     from rackdyn.rom.stiffness.model import fit_curve
     from rackdyn.validation import sections
     from rackdyn.validation.descent_report import add_descent_section
-    from rackdyn.validation.drive_report import add_drive_section
+    from rackdyn.validation.drive_report import add_drive_section, case_rows
     from rackdyn.validation.strength_report import (
         add_strength_refusal,
         add_strength_section,
@@ -367,9 +367,13 @@ def _build(case, out, *, methods, grades, speeds, duration, workers, progress, f
                         for model in TRACK_MODELS}, dur)
 
     _stage("drive configurations", t0)
+    # the frame-mounted pinion of the mounting sweep is the case itself: its rows are the
+    # sweep's at the case's grade (the same runs), so only the axle-mounted runs are made
+    drive_speeds = [float(v) for v in (op.speed_sweep if speeds is None else speeds)]
     add_drive_section(page, case, series[methods[0]], STUDY["mesh_force_mean"],
-                      duration=duration, speeds=speeds,
-                      workers=workers or os.cpu_count() or 1)
+                      duration=duration, speeds=drive_speeds,
+                      workers=workers or os.cpu_count() or 1,
+                      known=case_rows(table, methods[0], op.grade, drive_speeds))
 
     _stage("descent and braking", t0)
     add_descent_section(page, case, series[methods[0]], workers=workers or os.cpu_count() or 1)

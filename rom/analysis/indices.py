@@ -7,8 +7,11 @@ histories of
 * mesh force: mean and RMS about the mean per pinion and averaged over the pinions (N);
 * pinion angular acceleration: RMS about the mean, the largest over the pinions (rad/s^2);
 * wheel-rail forces: largest and smallest vertical force, largest |lateral| force over all
-  wheels (N), largest wheelset lateral force (sum of both wheels, N), and the lateral force
-  RMS about the mean per wheelset, leading and trailing (the study reports trailing ones);
+  wheels (N), the vertical force's RMS about each wheel's mean averaged over the wheels,
+  the largest of them and the average of the leading wheelset's two (the wheelset an
+  axle-mounted pinion rides on: rackdyn.validation.drive_report), largest wheelset lateral
+  force (sum of both wheels, N), and the lateral force RMS about the mean per wheelset,
+  leading and trailing (the study reports trailing ones);
 * derailment quotient Q/P per wheel from the *total* contact forces of that wheel: Q the
   lateral force on the rail (creep, tread normal force on the cone, flange), P the vertical
   force (tread plus the flange's vertical component at the flange angle), Q taken positive
@@ -106,8 +109,12 @@ def simulation_indices(hist, case, grade: float, speed: float) -> list[tuple]:
     n_ws = hist.sizes["wheelset"]
     P = _time_last(hist, "wheel_vertical_force").reshape(2 * n_ws, -1)
     Q = _time_last(hist, "wheel_lateral_force").reshape(2 * n_ws, -1)
+    p_rms = statistics.rms_about_mean(P)  # (wheel,) N, about each wheel's own mean
     rows += [("wheel_vertical_force_max", float(P.max()), "N"),
              ("wheel_vertical_force_min", float(P.min()), "N"),
+             ("wheel_vertical_force_rms", float(p_rms.mean()), "N"),
+             ("wheel_vertical_force_rms_max", float(p_rms.max()), "N"),
+             ("wheel_vertical_force_rms_wheelset_1", float(p_rms[:2].mean()), "N"),
              ("wheel_lateral_force_max", float(np.abs(Q).max()), "N")]
     qs = Q.reshape(n_ws, 2, -1)
     rows.append(("wheelset_lateral_force_max",
