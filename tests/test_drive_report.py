@@ -24,9 +24,9 @@ def series():
 @pytest.mark.slow
 def test_the_frame_mounted_rows_of_a_sweep_of_the_case_are_its_own_runs(series, tmp_path):
     """The case's frame-mounted pinion is the case: the sweep's indices at its grade give the
-    mounting sweep's frame rows (the same reductions of the same runs, the sums over channels
-    of another record's layout: a few roundings); the axle-mounted rows are run either way
-    and are the same."""
+    mounting sweep's frame rows (the same reductions of the same runs; recording other
+    channels, the runs' chunks differ, and with them a few roundings of the excitation); the
+    axle-mounted rows are run either way and are the same."""
     grade = CASE.operation.grade
     table = run_sweep(CASE, tmp_path / "sweep", ["analytical"], grades=[grade], speeds=SPEEDS,
                       duration=DURATION, workers=1, progress=False,

@@ -189,9 +189,9 @@ def study_position_text(table: pd.DataFrame, study_mean: dict) -> str:
 _MOUNTING_VARIABLES = ("mesh_force", "pinion_angular_acceleration", "wheel_vertical_force")
 
 
-#: The mounting sweep's columns as the sweep indices of a run (rackdyn.rom.analysis.indices:
-#: quantity, scale from its SI unit): the same reductions of the same histories, so a sweep of
-#: the case itself gives the rows of the mounting that is the case (:func:`case_rows`).
+#: The mounting sweep's columns as sweep indices (quantity, scale from its SI unit): both
+#: take them from rackdyn.rom.analysis.indices' pinion_rms and wheel_vertical_rms, so a sweep
+#: of the case itself gives the rows of the mounting that is the case (:func:`case_rows`).
 COLUMN_INDICES = {
     "mesh_force_rms_kN": ("mesh_force_rms", 1e-3),
     "pinion_angular_acceleration_rms_rad_per_s2": ("pinion_angular_acceleration_rms", 1.0),
@@ -203,26 +203,16 @@ COLUMN_INDICES = {
 
 def _mounting_rows(case: Case, stiffness, grade, speeds, duration) -> list[dict]:
     """The columns of :func:`mounting_speed_sweep` per speed for one mounting's runs (a pool
-    task): the RMS about the mean over time of the recorded variables, reduced as the sweep
-    indices reduce them (mean over the pinions; the largest pinion; mean, largest and the
-    leading wheelset's mean over the wheels)."""
-    from rackdyn.rom.analysis.statistics import rms_about_mean
+    task): the indices' RMS values about the mean of the recorded variables."""
+    from rackdyn.rom.analysis.indices import pinion_rms, wheel_vertical_rms
     from rackdyn.rom.dynamics.simulate import simulate_batch
 
     results = simulate_batch(case, stiffness, grades=grade, speeds=speeds, duration=duration,
                              progress=False, channels=_MOUNTING_VARIABLES)
     rows = []
     for res in results:
-        # time last: the reduction runs along each channel's contiguous row of the record
-        rms = {var: rms_about_mean(np.moveaxis(res.histories[var].values, 0, -1))
-               for var in _MOUNTING_VARIABLES}
-        wheel = rms["wheel_vertical_force"]  # (wheelset, side), front wheelset first
-        rows.append({"mesh_force_rms_kN": rms["mesh_force"].mean() / 1e3,
-                     "pinion_angular_acceleration_rms_rad_per_s2":
-                         rms["pinion_angular_acceleration"].max(),
-                     "wheel_vertical_force_rms_kN": wheel.mean() / 1e3,
-                     "wheel_vertical_force_rms_max_kN": wheel.max() / 1e3,
-                     "wheel_vertical_force_rms_wheelset_1_kN": wheel[0].mean() / 1e3})
+        values = {**pinion_rms(res.histories), **wheel_vertical_rms(res.histories)}
+        rows.append({col: values[q] * scale for col, (q, scale) in COLUMN_INDICES.items()})
     return rows
 
 

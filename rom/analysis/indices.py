@@ -53,7 +53,8 @@ from rackdyn.rom.vehicle.bodies import build_vehicle
 from rackdyn.rom.vehicle.drive import TRANSFER_PARTS, drive_statics
 from rackdyn.rom.vehicle.traction import normal_weight
 
-__all__ = ["INDEX_VARIABLES", "STATIC_WHEELSET_LOAD_NOTE", "simulation_indices"]
+__all__ = ["INDEX_VARIABLES", "STATIC_WHEELSET_LOAD_NOTE", "pinion_rms", "simulation_indices",
+           "wheel_vertical_rms"]
 
 STATIC_WHEELSET_LOAD_NOTE = "static wheelset load P0 = m g cos(theta) / (number of wheelsets)"
 
@@ -64,6 +65,29 @@ INDEX_VARIABLES = (
     "mesh_force", "pinion_angular_acceleration", "wheel_vertical_force", "wheel_lateral_force",
     "wheel_rail_lateral_displacement", "flange_force", "car_body_acceleration",
     "rack_fastener_longitudinal_force", "rack_fastener_vertical_force")
+
+
+def pinion_rms(hist) -> dict[str, float]:
+    """The pinions' RMS about the mean over the run: ``mesh_force_rms`` [N], the mean over the
+    pinions, and ``pinion_angular_acceleration_rms`` [rad/s^2], the largest pinion's (from the
+    histories' ``mesh_force`` and ``pinion_angular_acceleration``)."""
+    fm = _time_last(hist, "mesh_force")  # (pinion, time)
+    acc = _time_last(hist, "pinion_angular_acceleration")
+    return {"mesh_force_rms": float(np.mean(statistics.rms_about_mean(fm))),
+            "pinion_angular_acceleration_rms": float(np.max(statistics.rms_about_mean(acc)))}
+
+
+def wheel_vertical_rms(hist) -> dict[str, float]:
+    """The wheels' vertical force RMS about each wheel's own mean over the run [N]:
+    ``wheel_vertical_force_rms`` the mean over the wheels, ``..._rms_max`` the largest,
+    ``..._rms_wheelset_1`` the mean of the leading wheelset's two (from the histories'
+    ``wheel_vertical_force``, wheelset by side, the front wheelset first)."""
+    n_ws = hist.sizes["wheelset"]
+    p_rms = statistics.rms_about_mean(
+        _time_last(hist, "wheel_vertical_force").reshape(2 * n_ws, -1))  # (wheel,)
+    return {"wheel_vertical_force_rms": float(p_rms.mean()),
+            "wheel_vertical_force_rms_max": float(p_rms.max()),
+            "wheel_vertical_force_rms_wheelset_1": float(p_rms[:2].mean())}
 
 
 def _time_last(hist, variable: str) -> np.ndarray:
@@ -99,22 +123,19 @@ def simulation_indices(hist, case, grade: float, speed: float) -> list[tuple]:
         for i, f in zip(hist["pinion"].values, fm, strict=True):
             rows += [(f"mesh_force_{i}_mean", float(f.mean()), "N"),
                      (f"mesh_force_{i}_rms", float(statistics.rms_about_mean(f)), "N")]
+        rms = pinion_rms(hist)
         rows += [("mesh_force_mean", float(fm.mean()), "N"),
-                 ("mesh_force_rms", float(np.mean(statistics.rms_about_mean(fm))), "N")]
-        acc = _time_last(hist, "pinion_angular_acceleration")
-        rows.append(("pinion_angular_acceleration_rms",
-                     float(np.max(statistics.rms_about_mean(acc))), "rad/s^2"))
+                 ("mesh_force_rms", rms["mesh_force_rms"], "N"),
+                 ("pinion_angular_acceleration_rms", rms["pinion_angular_acceleration_rms"],
+                  "rad/s^2")]
 
     # (wheelset, side, time) -> (wheel, time), wheels 1 left, 1 right, 2 left, ...
     n_ws = hist.sizes["wheelset"]
     P = _time_last(hist, "wheel_vertical_force").reshape(2 * n_ws, -1)
     Q = _time_last(hist, "wheel_lateral_force").reshape(2 * n_ws, -1)
-    p_rms = statistics.rms_about_mean(P)  # (wheel,) N, about each wheel's own mean
     rows += [("wheel_vertical_force_max", float(P.max()), "N"),
              ("wheel_vertical_force_min", float(P.min()), "N"),
-             ("wheel_vertical_force_rms", float(p_rms.mean()), "N"),
-             ("wheel_vertical_force_rms_max", float(p_rms.max()), "N"),
-             ("wheel_vertical_force_rms_wheelset_1", float(p_rms[:2].mean()), "N"),
+             *((q, v, "N") for q, v in wheel_vertical_rms(hist).items()),
              ("wheel_lateral_force_max", float(np.abs(Q).max()), "N")]
     qs = Q.reshape(n_ws, 2, -1)
     rows.append(("wheelset_lateral_force_max",
