@@ -157,6 +157,24 @@ def test_wheel_vertical_force_rms_of_known_histories():
         (1e3 + 1.5e3) / 2 / math.sqrt(2), rel=rel)
 
 
+def test_pinion_rms_of_known_histories():
+    """Two pinions, sines over whole periods about their means: the mesh force RMS is the
+    mean of A / sqrt(2) over the pinions, the angular acceleration's the largest pinion's."""
+    n = 1000
+    t = np.arange(n) / n
+    wave = np.sin(2 * np.pi * 4 * t)
+    p = np.full(n, 40e3)
+    hist = _hist(np.zeros(n), p, np.zeros(n), p, {
+        channel("mesh_force", 1): 20e3 + 2e3 * wave, channel("mesh_force", 2): 18e3 + 5e3 * wave,
+        channel("pinion_angular_acceleration", 1): 30.0 * wave,
+        channel("pinion_angular_acceleration", 2): 1.0 + 10.0 * wave})
+    rows = {q: (v, u) for q, v, u in simulation_indices(hist, CASE, 0.1, 1.0)}
+    rel = 2e-15  # measured 4.4e-16
+    assert rows["mesh_force_rms"] == (pytest.approx(3.5e3 / math.sqrt(2), rel=rel), "N")
+    assert rows["pinion_angular_acceleration_rms"] == (
+        pytest.approx(30.0 / math.sqrt(2), rel=rel), "rad/s^2")
+
+
 def test_rack_fastener_indices_of_known_histories():
     """Two pinions' fasteners over whole periods: -3 kN +- 2 kN sine and -1 kN +- 4 kN
     cosine (longitudinal), the vertical a constant -2.5 kN: largest |F| 5 kN (3 + 2; 1 + 4),
