@@ -9,6 +9,7 @@ from rackdyn.meshes.case import default_case
 from rackdyn.rom.dynamics import integrator as ig
 from rackdyn.rom.dynamics.simulate import prepare
 from rackdyn.rom.dynamics.system import Layout
+from scipy.optimize import linear_sum_assignment
 
 # The lumped track at its step of 1e-4 s: the integrator and its stability bound are checked
 # on the system whose modes the hand bound is written for (the lumped track's stiffest mode);
@@ -267,3 +268,26 @@ def test_the_scheme_over_damps_a_damped_mode_by_a_second_order_factor():
         assert (z_ratio - 1) / (w * dt) ** 2 == pytest.approx(0.47, abs=0.01)  # 0.468, 0.474
     growth = (got[9e-5][1] - 1) / (got[6e-5][1] - 1)
     assert growth == pytest.approx(2.25, rel=0.05)  # (9/6)^2; measured 2.28 (1.3 % off)
+
+
+def test_the_rate_state_amplification_has_the_full_matrix_nonzero_eigenvalues():
+    """The smaller state [z_n, Y'_{n-1}] (2m - n) of the stability limit's bisection: its
+    eigenvalues are those of the full [z_n, z_{n-1}] matrix (2m) without the full matrix's
+    n zeros, on a coupled, non-normal L (3 second-order DOFs and 2 first-order states, as the
+    vehicle's creep forces). Measured: 1.4e-15 of the spectral radius; the full matrix's n
+    zeros come out of LAPACK as |z| < 2e-15."""
+    rng = np.random.default_rng(7)
+    n, m = 3, 8
+    mat = np.zeros((m, m))
+    mat[:n, n:2 * n] = np.eye(n)
+    mat[n:] = rng.normal(size=(m - n, m)) * np.array([4e6] * n + [2e3] * n + [3e3] * (m - 2 * n))
+    for dt in (1e-4, 4e-4):
+        full = np.linalg.eigvals(ig.zhai_amplification(mat, n, dt))
+        small = np.linalg.eigvals(ig.zhai_rate_amplification(mat, n, dt))
+        assert small.size == 2 * m - n
+        zeros = np.abs(full) < 1e-9
+        assert zeros.sum() == n
+        radius = np.abs(full).max()
+        dist = np.abs(full[~zeros][:, None] - small[None, :])
+        rows, cols = linear_sum_assignment(dist)  # each eigenvalue to its own counterpart
+        assert dist[rows, cols].max() <= 5e-15 * radius

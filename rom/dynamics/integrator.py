@@ -84,6 +84,7 @@ __all__ = [
     "single_thread_blas",
     "stability_limit",
     "zhai_amplification",
+    "zhai_rate_amplification",
     "zhai_critical_omega",
     "zhai_update",
 ]
@@ -201,26 +202,74 @@ def zhai_amplification(matrix: np.ndarray, n: int, time_step: float) -> np.ndarr
     time_step : float
         dt [s].
     """
+    now, prev, rate = _zhai_step_parts(matrix, n, time_step)
+    m = now.shape[0]
+    out = np.zeros((2 * m, 2 * m))
+    out[:m, :m] = now
+    out[:m, m:] = prev @ rate
+    out[m:, :m] = np.eye(m)
+    return out
+
+
+def zhai_rate_amplification(matrix: np.ndarray, n: int, time_step: float) -> np.ndarray:
+    """Zhai's step for z' = L z as :func:`zhai_amplification`, on the smaller state
+    [z_n, Y'_{n-1}] (2m - n instead of 2m): the previous state enters the step only through
+    its rates Y'_{n-1} = L[n:] z_{n-1}, so
+
+        [z_{n+1}; Y'_n] = [[P, B], [L[n:], 0]] [z_n; Y'_{n-1}]
+
+    with z_{n+1} = P z_n + B Y'_{n-1} (:func:`_zhai_step_parts`). Its eigenvalues are the
+    nonzero eigenvalues of :func:`zhai_amplification` (an eigenvector (x, y) of the full
+    matrix with eigenvalue mu != 0 has y = x / mu, and (x, L[n:] x / mu) is one of this
+    matrix's; the full matrix's other n eigenvalues are 0), so the spectral radius is the
+    same (tests/test_integrator.py), and the first m entries of an eigenvector are the same
+    x. The stability limit's bisection (:func:`stability_limit`) takes about ten spectra; on
+    the vehicle's linearised system (m = 168, n = 76: 260 against 336 states) the limit
+    takes 0.075 against 0.106 s (0.112 against 0.141 in a second run) on the flexible track
+    and 0.147 against 0.221 s (0.148 against 0.219) on the lumped one, the same figures to
+    the bit (one BLAS thread, least of 5, alternately in one process).
+
+    Parameters
+    ----------
+    matrix : numpy.ndarray (m, m)
+        L.
+    n : int
+        Number of second-order DOFs.
+    time_step : float
+        dt [s].
+    """
+    now, prev, rate = _zhai_step_parts(matrix, n, time_step)
+    m = now.shape[0]
+    out = np.zeros((2 * m - n, 2 * m - n))
+    out[:m, :m] = now
+    out[:m, m:] = prev
+    out[m:, :m] = rate
+    return out
+
+
+def _zhai_step_parts(matrix, n: int, time_step: float):
+    """Zhai's step for z' = L z as z_{n+1} = P z_n + B Y'_{n-1} with Y' = L[n:] z (the
+    accelerations A and the first-order states' rates): X_{n+1} = X + dt V + dt^2 (A_n -
+    A_{n-1}/2), Y_{n+1} = Y + dt (3/2 Y'_n - 1/2 Y'_{n-1}) (psi = phi = 1/2). Returns
+    (P (m, m), B (m, m - n), L[n:] (m - n, m))."""
     lmat = np.asarray(matrix, float)
     m = lmat.shape[0]
     dt = float(time_step)
     rate = lmat[n:]  # Y' = rate @ z, shape (m - n, m)
-    out = np.zeros((2 * m, 2 * m))
-    out[:n, :n] = np.eye(n)
-    out[:n, n : 2 * n] = dt * np.eye(n)
-    out[:n, :m] += dt * dt * rate[:n]
-    out[:n, m:] -= 0.5 * dt * dt * rate[:n]
-    out[n:m, n:m] = np.eye(m - n)
-    out[n:m, :m] += 1.5 * dt * rate
-    out[n:m, m:] -= 0.5 * dt * rate
-    out[m:, :m] = np.eye(m)
-    return out
+    now = np.eye(m)
+    now[:n, n : 2 * n] = dt * np.eye(n)
+    now[:n, :m] += dt * dt * rate[:n]
+    now[n:m, :m] += 1.5 * dt * rate
+    prev = np.zeros((m, m - n))
+    prev[:n, :n] = -0.5 * dt * dt * np.eye(n)
+    prev[n:m, :] = -0.5 * dt * np.eye(m - n)
+    return now, prev, rate
 
 
 def _numerical_radius(matrix, n, dt, names=None):
     """Largest |z| of the scheme away from z = 1 (physical motions have z = exp(p dt) ~ 1),
     and (with ``names``) the state dominating its eigenvector."""
-    amp = zhai_amplification(matrix, n, dt)
+    amp = zhai_rate_amplification(matrix, n, dt)
     if names is None:
         ev = np.linalg.eigvals(amp)
         far = np.abs(ev - 1.0) > 0.2
