@@ -17,7 +17,9 @@ numba cache (``NUMBA_CACHE_DIR``, a temporary folder: what a new installation ha
    and the largest single process (``report_peak_rss_process_GiB``, ``ru_maxrss``); the
    folder's size (``report_folder_MB``, target < 30 MB); and the wall time of each of the
    report's stages (``stage_<name>_wall_s``, from the ``[  t s] stage`` lines it prints: from
-   one stage's start to the next's), where the time goes.
+   one stage's start to the next's), where the time goes, and the CPU time of the process
+   tree in each (``stage_<name>_cpu_s``, sampled every 0.1 s with psutil): a stage's CPU
+   over its wall time is the cores it kept busy, so the stages that leave a core idle show.
 
 The command runs in the user's environment (both cores, no thread pinning). The load average
 at the start and end goes into the result file (benchmarks/results.py): on a shared machine
@@ -63,9 +65,29 @@ def _tree_rss(proc) -> float:
     return float(total)
 
 
+def _tree_cpu(proc) -> float:
+    """CPU time [s] (user + system) of a psutil process, its reaped children and its live
+    descendants (a descendant that has exited but is not yet reaped is missing for a moment)."""
+    import psutil
+
+    t = proc.cpu_times()
+    total = t.user + t.system + t.children_user + t.children_system
+    for p in proc.children(recursive=True):
+        try:
+            c = p.cpu_times()
+            total += c.user + c.system
+        except (psutil.NoSuchProcess, psutil.AccessDenied):
+            pass
+    return float(total)
+
+
 def timed(args: list[str], env: dict) -> dict:
     """Run a command; wall [s], CPU [s] (children's user + system), the largest single
-    process's peak RSS [bytes] (ru_maxrss of the children) and the sampled peak of the tree."""
+    process's peak RSS [bytes] (ru_maxrss of the children), the sampled peak of the tree, and
+    (with psutil) ``samples``: (time [s] from the start, the tree's CPU [s]) every 0.1 s and
+    ``lines``: (time [s] from the start, line) of each line the command printed."""
+    import threading
+
     try:
         import psutil
     except ImportError:
@@ -74,35 +96,81 @@ def timed(args: list[str], env: dict) -> dict:
     t0 = time.perf_counter()
     child = subprocess.Popen(command() + args, env=env, stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True)
-    peak = 0.0
+    lines: list[tuple[float, str]] = []
+    err: list[str] = []
+
+    def read(stream, into, stamped):
+        for line in stream:
+            into.append((time.perf_counter() - t0, line) if stamped else line)
+
+    readers = [threading.Thread(target=read, args=(child.stdout, lines, True)),
+               threading.Thread(target=read, args=(child.stderr, err, False))]
+    for r in readers:
+        r.start()
+    peak, samples = 0.0, []
     if psutil is not None:
         proc = psutil.Process(child.pid)
         while child.poll() is None:
-            peak = max(peak, _tree_rss(proc))
+            try:
+                peak = max(peak, _tree_rss(proc))
+                samples.append((time.perf_counter() - t0, _tree_cpu(proc)))
+            except psutil.NoSuchProcess:  # it ended between poll() and the sample
+                break
             time.sleep(0.1)
-    out, err = child.communicate()
+    child.wait()
+    for r in readers:
+        r.join()
     wall = time.perf_counter() - t0
     if child.returncode != 0:
-        raise RuntimeError(f"{' '.join(args)} failed ({child.returncode}): {err[-2000:]}")
+        raise RuntimeError(f"{' '.join(args)} failed ({child.returncode}): "
+                           f"{''.join(err)[-2000:]}")
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return {"wall": wall,
-            "cpu": (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime),
-            "maxrss": after.ru_maxrss * 1024.0, "tree_peak": peak, "stdout": out}
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    samples.append((wall, cpu))  # the end: every process reaped
+    return {"wall": wall, "cpu": cpu, "maxrss": after.ru_maxrss * 1024.0, "tree_peak": peak,
+            "stdout": "".join(line for _, line in lines), "lines": lines, "samples": samples}
+
+
+def _stage_key(name: str) -> str:
+    """A printed stage's name as a key: lower case, words joined by ``_`` (``stiffness_fe``;
+    ``report written: PATH`` as ``report_written``)."""
+    import re
+
+    return "_".join(re.findall(r"[a-z0-9]+", name.lower().split(":")[0] if
+                               name.startswith("report written") else name.lower()))
 
 
 def stage_times(stdout: str) -> dict[str, float]:
     """Wall time [s] of each stage the report printed (``[   12.3 s] stiffness: fe``): from
-    its line to the next one's; keys are the stage names in lower case, words joined by ``_``
-    (``stiffness_fe``)."""
+    its line to the next one's; keys as :func:`_stage_key`."""
     import re
 
     marks = [(float(m.group(1)), m.group(2)) for m in
              re.finditer(r"^\[\s*([0-9.]+) s\] (.+)$", stdout, flags=re.MULTILINE)]
     out: dict[str, float] = {}
     for (t, name), (t_next, _) in zip(marks, marks[1:], strict=False):
-        key = "_".join(re.findall(r"[a-z0-9]+", name.lower().split(":")[0] if
-                                  name.startswith("report written") else name.lower()))
+        key = _stage_key(name)
         out[key] = out.get(key, 0.0) + (t_next - t)
+    return out
+
+
+def stage_cpu(lines, samples) -> dict[str, float]:
+    """CPU time [s] of the process tree in each stage: the tree's CPU (``samples``: (time,
+    CPU), linearly interpolated) from the time a stage's line arrived to the next stage
+    line's (``lines``: (time, line) as :func:`timed` returns them); keys as
+    :func:`_stage_key`. Over the stage's wall time it is the cores the stage kept busy."""
+    import re
+
+    import numpy as np
+
+    marks = [(t, m.group(1)) for t, line in lines
+             if (m := re.match(r"^\[\s*[0-9.]+ s\] (.+)$", line.rstrip("\n")))]
+    ts, cs = np.array([s[0] for s in samples]), np.array([s[1] for s in samples])
+    out: dict[str, float] = {}
+    for (t, name), (t_next, _) in zip(marks, marks[1:], strict=False):
+        key = _stage_key(name)
+        used = float(np.interp(t_next, ts, cs) - np.interp(t, ts, cs))
+        out[key] = out.get(key, 0.0) + used
     return out
 
 
@@ -153,6 +221,9 @@ def main(argv=None) -> None:
         rec.add("report_folder_MB", size / 1e6, "MB", f"< {FOLDER_TARGET_MB:g}")
         for name, seconds in stage_times(rep["stdout"]).items():
             rec.add(f"stage_{name}_wall_s", seconds, "s")
+        if len(rep["samples"]) > 1:
+            for name, seconds in stage_cpu(rep["lines"], rep["samples"]).items():
+                rec.add(f"stage_{name}_cpu_s", seconds, "s")
         print(f"rackdyn report, cold (result cache empty, kernels compiled): "
               f"{rep['wall']:.1f} s wall, {rep['cpu']:.1f} s CPU; peak RSS "
               f"{rep['maxrss'] / 2**30:.2f} GiB (largest process), "

@@ -1,7 +1,7 @@
 """What benchmarks/bench_report.py computes (not how fast): the stage times from the lines the
 report prints."""
 
-from bench_report import stage_times
+from bench_report import stage_cpu, stage_times
 
 
 def test_stage_times_are_the_gaps_between_the_printed_stages():
@@ -11,3 +11,15 @@ def test_stage_times_are_the_gaps_between_the_printed_stages():
     assert stage_times(out) == {"geometry": 1.5, "stiffness_analytical": 10.5,
                                 "stiffness_fe": 8.0,
                                 "rom_error_series_against_table_flexible_track": 30.5}
+
+
+def test_stage_cpu_is_the_tree_cpu_between_the_stage_lines():
+    # the tree at 1.5 cores for 10 s, then at 0.5 core: a stage from 4 to 12 s used
+    # 1.5 * 6 + 0.5 * 2 = 10 s of CPU; the sampled times need not fall on the lines
+    samples = [(0.0, 0.0), (3.3, 4.95), (10.0, 15.0), (20.0, 20.0)]
+    lines = [(1.0, "[    0.0 s] geometry\n"), (4.0, "[    3.0 s] stiffness: fe\n"),
+             (7.0, "FE solves: 50%\n"), (12.0, "[   11.0 s] report written: /tmp/r/index.html\n")]
+    got = stage_cpu(lines, samples)
+    assert set(got) == {"geometry", "stiffness_fe"}
+    assert abs(got["geometry"] - 4.5) < 1e-12
+    assert abs(got["stiffness_fe"] - 10.0) < 1e-12
