@@ -8,7 +8,7 @@ from rackdyn.rom.analysis.operating_points import OperatingPoint
 from rackdyn.rom.stiffness.fourier import fit_fourier
 from rackdyn.validation.sections import pivot
 
-from rackdyn.app.sweep import batches, run_sweep, sweep_points
+from rackdyn.app.sweep import balanced_batches, batches, run_sweep, sweep_points
 
 
 @pytest.fixture(scope="module")
@@ -294,3 +294,33 @@ def test_sweep_dataset_has_si_coordinates(tmp_path, series):
     # the case's grade sweep is at 30 km/h; 50 permille at 20 km/h ran in no sweep
     assert np.isnan(float(rms.sel(grade=0.05, speed=20 / 3.6, method="nearest",
                                   tolerance=1e-9)))
+
+
+def _makespan(tasks, workers: int) -> int:
+    """The points' time (one unit each) after which the last of ``workers`` processes
+    taking ``tasks`` in order is done."""
+    free = [0] * workers
+    for t in tasks:
+        w = free.index(min(free))
+        free[w] += len(t)
+    return max(free)
+
+
+@pytest.mark.parametrize("workers", [2, 3, 4])
+def test_balanced_batches_end_within_one_point_of_the_least_time(workers):
+    """Points of equal cost on processes that take the tasks in order: the balanced tasks end
+    at ceil(N / workers) points' time, the least possible, for every sweep size up to 60 and
+    batch sizes 1-6, methods kept apart; plain batches of 4 end at 18 points' time for the
+    report's 33 points (3 methods of 11) on 2 workers."""
+    for size in range(1, 7):
+        for per_method in range(1, 21):
+            pts = [OperatingPoint(m, 0.01 * g, 8.0) for m in ("a", "b", "c")
+                   for g in range(per_method)]
+            tasks = balanced_batches(pts, size, workers)
+            assert [p for t in tasks for p in t] == pts  # each point once, in order
+            assert all(len(t) <= size and len({p.method for p in t}) == 1 for t in tasks)
+            assert _makespan(tasks, workers) == -(-len(pts) // workers)
+    pts = [OperatingPoint(m, 0.01 * g, 8.0) for m in ("a", "b", "c") for g in range(11)]
+    assert _makespan(batches(pts, 4), 2) == 18
+    assert _makespan(balanced_batches(pts, 4, 2), 2) == 17
+    assert balanced_batches(pts, 4, 1) == batches(pts, 4)

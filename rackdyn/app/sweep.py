@@ -50,8 +50,9 @@ from rackdyn.rom.analysis.operating_points import OperatingPoint, run_points, sw
 from rackdyn.rom.parallel import map_tasks
 from rackdyn.rom.stiffness.model import method_series
 
-__all__ = ["sweep_points", "run_sweep", "SweepInputsError", "sweep_inputs", "check_sweep_dir",
-           "MANIFEST", "sweep_dataset", "collect_life", "life_path"]
+__all__ = ["balanced_batches", "batches", "sweep_points", "run_sweep", "SweepInputsError",
+           "sweep_inputs", "check_sweep_dir", "MANIFEST", "sweep_dataset", "collect_life",
+           "life_path"]
 
 #: The record of the inputs of a sweep directory's parts.
 MANIFEST = "sweep_inputs.json"
@@ -127,6 +128,27 @@ def batches(points, size: int):
     for pts in by_method.values():
         out += [pts[i:i + size] for i in range(0, len(pts), size)]
     return out
+
+
+def balanced_batches(points, size: int, workers: int):
+    """:func:`batches` for ``workers`` processes that take the tasks in order: batches of at
+    most ``size`` points of one method, and the last ``workers * size`` points one per task.
+
+    The points of a sweep cost about the same (the same duration and step), so with plain
+    batches the last batch can run alone while the other cores wait: 33 points in batches of
+    4 on 2 workers end after 18 points' time on one of them, where 17 is the least
+    (ceil(33 / 2)). After the batches the workers are at most ``size`` points apart; the
+    single points at the end fill that gap, so the sweep ends within one point's time of
+    every worker (tests/test_sweep.py, against ceil(N / workers)). A task of one point costs
+    no more than its share of a batch: on the flexible track a batch of 4 points of 2 s took
+    1.15-1.23 s of CPU against 1.22-1.26 s for the four points one by one, on the lumped
+    track 0.99-1.45 against 0.85-1.05 s for 10 s runs (three alternations each). With one
+    worker the order does not matter and the batches are :func:`batches`'."""
+    if workers <= 1:
+        return batches(points, size)
+    tail = min(len(points), workers * size)
+    head = list(points)[:len(points) - tail]
+    return batches(head, size) + [[p] for p in list(points)[len(points) - tail:]]
 
 
 def sweep_inputs(case: Case, duration=None, seed=None, stiffness: dict | None = None) -> dict:
@@ -257,9 +279,10 @@ def run_sweep(case: Case, out_dir, methods=METHODS, grades=None, speeds=None, *,
         :func:`histories_path`), or ``"all"``: every point's
     history_variables : the variables of the kept histories
         (rackdyn.rom.dynamics.channels.VARIABLES names; default None: every channel)
-    batch_size : operating points of one method simulated together as one array batch
-        (a batch of 6 costs 2.45 s per case against 8.3 s alone, benchmarks/bench_dynamics.py);
-        a part file is written per point when its batch is done
+    batch_size : operating points of one method simulated together as one array batch (one
+        task); the last ``workers * batch_size`` points are one task each, so that the
+        workers end together (:func:`balanced_batches`); a part file is written per point
+        when its batch is done
     fresh : discard results of other inputs in ``out_dir`` instead of refusing them
         (:class:`SweepInputsError`); see the module docstring
     max_memory : memory limit [bytes] (default: this machine's memory)
@@ -300,10 +323,8 @@ def run_sweep(case: Case, out_dir, methods=METHODS, grades=None, speeds=None, *,
             or (p in keep and not _has_histories(histories_path(out, p), history_variables))
             or (life and not life_path(out, p).exists())]
     hpath = {p: str(histories_path(out, p)) for p in todo if p in keep}
-    tasks = batches(todo, max(1, batch_size))
-    n = max(1, min(workers or os.cpu_count() or 1, len(tasks)))
-    if tasks and len(tasks) < n * 2:  # smaller batches so both cores get work
-        tasks = batches(todo, max(1, -(-len(todo) // (2 * n))))
+    n = max(1, min(workers or os.cpu_count() or 1, len(todo)))
+    tasks = balanced_batches(todo, max(1, batch_size), n)
     bar = None
     if progress and todo:
         from tqdm import tqdm
