@@ -8,7 +8,7 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 from rackdyn.meshes.case import default_case
-from rackdyn.validation.descent_report import stop_table
+from rackdyn.validation.descent_report import _parts, descent_table, stop_table
 
 
 @pytest.mark.slow
@@ -24,6 +24,25 @@ def test_stops_on_two_workers_are_the_stops_of_one_process():
     # against the closed form v^2 / 2a with the build-up (rackdyn.rom.vehicle.braking)
     error = (one.stopping_distance_m / one.closed_form_distance_m - 1.0).abs()
     assert error.max() < 7e-3, error  # measured 1.5e-3
+
+
+@pytest.mark.slow
+def test_descent_on_two_workers_is_the_descent_of_one_process():
+    case = default_case().replace("track", model="lumped")
+    kw = dict(grades=[0.1, 0.15, 0.25], speed=20 / 3.6)
+    one = descent_table(case, 1.2e9, workers=1, **kw)
+    two = descent_table(case, 1.2e9, workers=2, **kw)  # batches [0.1, 0.15] and [0.25]
+    pd.testing.assert_frame_equal(one, two, check_exact=False, rtol=1e-9)
+    assert list(one.index) == [100.0, 150.0, 250.0]
+    # the braking force per pinion against the hand statics (m g sin(theta) - W) / n_p
+    error = (one.braking_force_per_pinion_kN / one.hand_statics_kN - 1.0).abs()
+    assert error.max() < 0.015, error  # measured 3.9e-3 (over 1 s, the dynamics about it)
+
+
+def test_parts_are_contiguous_and_even():
+    assert _parts([1, 2, 3, 4, 5], 2) == [[1, 2, 3], [4, 5]]
+    assert _parts([1, 2], 4) == [[1], [2]]
+    assert _parts([1, 2, 3], 1) == [[1, 2, 3]]
 
 
 @pytest.mark.slow

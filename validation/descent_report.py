@@ -20,7 +20,8 @@
   above 240 permille), stated without tuning.
 
 Cost: on the case's track (the flexible one by default); the runs of one speed form one batch
-(the stops of one speed and deceleration last equally long), short (the descent sweep
+in one process (the stops of one speed and deceleration last equally long), two batches on
+workers (:func:`stop_table`), short (the descent sweep
 :data:`DESCENT_DURATION_S`, the stops' hold :data:`HOLD_S`), recorded every
 :data:`OUTPUT_INTERVAL_S`.
 """
@@ -62,12 +63,29 @@ def _every(case: Case) -> int:
     return max(1, int(round(OUTPUT_INTERVAL_S / case.time_step)))
 
 
-def descent_table(case: Case, stiffness, grades=None, speed=None) -> pd.DataFrame:
+def descent_table(case: Case, stiffness, grades=None, speed=None,
+                  workers: int = 1) -> pd.DataFrame:
     """The descent sweep (module docstring): one row per grade (tan(theta) [-]) at ``speed``
-    [m/s] (defaults: the case's sweep grades and speed)."""
+    [m/s] (defaults: the case's sweep grades and speed).
+
+    ``workers`` > 1 runs the grades in that many batches on as many processes
+    (rackdyn.rom.parallel.map_tasks); a grade's run does not depend on its batch."""
+    from rackdyn.rom.parallel import map_tasks
+
     grades = list(case.operation.grade_sweep if grades is None else grades)
     speed = case.operation.speed if speed is None else float(speed)
     c = case.replace("braking", mode="descent", event="none")
+    parts = _parts(grades, int(workers or 1))
+    done: dict = {}
+    map_tasks(_descent_rows, [(c, stiffness, part, speed) for part in parts],
+              lambda r: done.update([r]), workers=len(parts))
+    rows = [row for part in parts for row in done[part[0]]]
+    return pd.DataFrame(rows).set_index("grade_permille")
+
+
+def _descent_rows(c: Case, stiffness, grades, speed: float) -> tuple[float, list[dict]]:
+    """The rows of :func:`descent_table` of one batch of grades (a pool task):
+    (the batch's first grade, rows)."""
     results = simulate_batch(c, stiffness, grades, speed, duration=DESCENT_DURATION_S,
                              progress=False, output_every=_every(c))
     rows = []
@@ -79,7 +97,20 @@ def descent_table(case: Case, stiffness, grades=None, speed=None) -> pd.DataFram
                "hand_statics_kN": st.pinion_tangential_force / 1e3}
         row.update(_scaled(braking_indices(c, h, abs(st.mesh_force))))
         rows.append(row)
-    return pd.DataFrame(rows).set_index("grade_permille")
+    return grades[0], rows
+
+
+def _parts(values: list, n: int) -> list[list]:
+    """``values`` in ``n`` contiguous parts of sizes differing by at most one (fewer when
+    there are fewer values; none empty)."""
+    n = max(1, min(n, len(values)))
+    size, extra = divmod(len(values), n)
+    out, start = [], 0
+    for i in range(n):
+        end = start + size + (1 if i < extra else 0)
+        out.append(values[start:end])
+        start = end
+    return out
 
 
 def stop_table(case: Case, stiffness, grades=None, speeds_kmh=STOP_SPEEDS_KMH,
@@ -88,8 +119,11 @@ def stop_table(case: Case, stiffness, grades=None, speeds_kmh=STOP_SPEEDS_KMH,
     """The emergency stops (module docstring) of a descent from each speed [km/h] at each
     grade (default: the case's sweep grades), the field test's and ``limiting_grade``.
 
-    Each speed is one batch of the grades; ``workers`` > 1 runs the speeds' batches on that
-    many processes (rackdyn.rom.parallel.map_tasks: the same batches, so the same values)."""
+    Each speed's grades are one batch in one process; ``workers`` > 1 splits each speed's
+    grades in two batches and runs the batches on that many processes
+    (rackdyn.rom.parallel.map_tasks; a stop's run does not depend on its batch): the stops
+    from the higher speed last longer, so two tasks of unequal length would leave a worker
+    waiting, and the four tasks of the report's two speeds keep both cores busy."""
     from rackdyn.rom.parallel import map_tasks
 
     grades = list(case.operation.grade_sweep if grades is None else grades)
@@ -104,17 +138,19 @@ def stop_table(case: Case, stiffness, grades=None, speeds_kmh=STOP_SPEEDS_KMH,
     # on the lumped track a stop runs at [operation] lumped_variable_speed_time_step_s
     # (rackdyn.meshes.case.Case.track_time_step): stable standing still too
     speeds_kmh = list(speeds_kmh)
-    by_speed: dict = {}
-    map_tasks(_stop_rows, [(c, stiffness, grades, v_kmh) for v_kmh in speeds_kmh],
-              lambda r: by_speed.update([r]),
-              workers=max(1, min(int(workers or 1), len(speeds_kmh))))
-    rows = [row for v_kmh in speeds_kmh for row in by_speed[v_kmh]]
+    workers = int(workers or 1)
+    parts = _parts(grades, 2 if workers > 1 else 1)
+    tasks = [(c, stiffness, part, v_kmh) for v_kmh in speeds_kmh for part in parts]
+    done: dict = {}
+    map_tasks(_stop_rows, tasks, lambda r: done.update([r]),
+              workers=max(1, min(workers, len(tasks))))
+    rows = [row for v_kmh in speeds_kmh for part in parts for row in done[(v_kmh, part[0])]]
     return pd.DataFrame(rows).set_index(["speed_kmh", "grade_permille"])
 
 
-def _stop_rows(c: Case, stiffness, grades, v_kmh: float) -> tuple[float, list[dict]]:
-    """The rows of :func:`stop_table` of one speed [km/h] (one batch of the grades; a pool
-    task): (v_kmh, rows)."""
+def _stop_rows(c: Case, stiffness, grades, v_kmh: float) -> tuple[tuple, list[dict]]:
+    """The rows of :func:`stop_table` of one speed [km/h] and one batch of its grades (a pool
+    task): ((v_kmh, the batch's first grade), rows)."""
     v0 = v_kmh / 3.6
     results = simulate_batch(c, stiffness, grades, v0, progress=False, output_every=_every(c))
     rows = []
@@ -130,7 +166,7 @@ def _stop_rows(c: Case, stiffness, grades, v_kmh: float) -> tuple[float, list[di
                     "v2_over_2a_m": v0 * v0 / (2.0 * sched.deceleration),
                     "stopping_time_s": sim.time, "closed_form_time_s": sched.stop_time})
         rows.append(row)
-    return v_kmh, rows
+    return (v_kmh, grades[0]), rows
 
 
 def _scaled(ind: dict) -> dict:
@@ -181,7 +217,7 @@ def field_test_statement(stops: pd.DataFrame) -> str:
 def add_descent_section(page, case: Case, stiffness,
                         workers: int = 1) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Add the section to the report page (rackdyn.app.report's page: h, p, table, figure);
-    returns the descent and the stop tables (the stops' speeds on ``workers`` processes)."""
+    returns the descent and the stop tables (their batches on ``workers`` processes)."""
     import matplotlib.pyplot as plt
 
     page.h("Descent and braking")
@@ -200,7 +236,7 @@ def add_descent_section(page, case: Case, stiffness,
            "the stops from 35 km/h pass the rigid rack's mesh resonance (RMS 43 kN in a "
            "steady descent at 35 km/h on 250 permille against 16 kN at 25 km/h) and their "
            "dynamic factor is about 7.")
-    descent = descent_table(case, stiffness)
+    descent = descent_table(case, stiffness, workers=workers)
     page.table(descent, "descent_sweep",
                f"Steady descent at {case.operation.speed * 3.6:g} km/h: braking force per "
                "pinion against the hand statics, peaks and climb-out", float_format="%.4g")
