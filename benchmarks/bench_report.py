@@ -21,6 +21,10 @@ numba cache (``NUMBA_CACHE_DIR``, a temporary folder: what a new installation ha
    tree in each (``stage_<name>_cpu_s``, sampled every 0.1 s with psutil): a stage's CPU
    over its wall time is the cores it kept busy, so the stages that leave a core idle show.
 
+``--before EXE --pairs N``: then N pairs of cold reports, alternately with this installation
+and another one's ``rackdyn`` (e.g. of the previous commit in its own venv), each from its own
+compiled caches, so that a change is measured against the code before it in the same run.
+
 The command runs in the user's environment (both cores, no thread pinning). The load average
 at the start and end goes into the result file (benchmarks/results.py): on a shared machine
 the wall time grows with the other jobs, the CPU time much less.
@@ -81,11 +85,12 @@ def _tree_cpu(proc) -> float:
     return float(total)
 
 
-def timed(args: list[str], env: dict) -> dict:
+def timed(args: list[str], env: dict, exe: list[str] | None = None) -> dict:
     """Run a command; wall [s], CPU [s] (children's user + system), the largest single
     process's peak RSS [bytes] (ru_maxrss of the children), the sampled peak of the tree, and
     (with psutil) ``samples``: (time [s] from the start, the tree's CPU [s]) every 0.1 s and
-    ``lines``: (time [s] from the start, line) of each line the command printed."""
+    ``lines``: (time [s] from the start, line) of each line the command printed. ``exe``:
+    the command (default :func:`command`, this installation's ``rackdyn``)."""
     import threading
 
     try:
@@ -94,7 +99,7 @@ def timed(args: list[str], env: dict) -> dict:
         psutil = None
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    child = subprocess.Popen(command() + args, env=env, stdout=subprocess.PIPE,
+    child = subprocess.Popen((exe or command()) + args, env=env, stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True)
     lines: list[tuple[float, str]] = []
     err: list[str] = []
@@ -186,7 +191,16 @@ def main(argv=None) -> None:
                         help="then N pairs of cold reports, alternately with the kernels "
                         "built ahead of time loaded and not (RACKDYN_AHEAD_OF_TIME=0), each "
                         "from the same result cache as the first")
+    parser.add_argument("--before", metavar="EXE", default=None,
+                        help="then N pairs (--pairs) of cold reports, alternately with this "
+                        "installation and another one's rackdyn executable (e.g. of the "
+                        "previous commit in its own venv), each compiled into its own new "
+                        "caches first")
+    parser.add_argument("--pairs", type=int, default=2, metavar="N",
+                        help="pairs of --before (default 2)")
     args = parser.parse_args(argv)
+    if args.before and args.before_just_in_time:
+        parser.error("--before and --before-just-in-time: one of them")
     if args.before_just_in_time and os.environ.get("RACKDYN_AHEAD_OF_TIME") == "0":
         parser.error("--before-just-in-time with RACKDYN_AHEAD_OF_TIME=0: nothing to compare")
     from results import Recorder
@@ -231,7 +245,41 @@ def main(argv=None) -> None:
               f"{size / 1e6:.1f} MB")
         if args.before_just_in_time:
             alternate(args.before_just_in_time, env, snapshot, Path(tmp), rec)
+        if args.before:
+            against_before(args.pairs, env, snapshot, Path(tmp), rec, [args.before])
     rec.write()
+
+
+def against_before(pairs: int, env: dict, snapshot: Path, tmp: Path, rec,
+                   before: list[str]) -> None:
+    """``pairs`` pairs of cold reports of this installation and of the ``before`` command in
+    turn, each from a copy of its own compiled caches (``snapshot``: this one's, as compile
+    left it; the other's made here by its ``compile`` in new caches): the least wall and CPU
+    time of each, and the median over the pairs of this one's CPU time over the other's."""
+    b_env = {**env, "NUMBA_CACHE_DIR": str(tmp / "numba_before"),
+             "RACKDYN_CACHE_DIR": str(tmp / "cache_before")}
+    comp = timed(["compile"], b_env, before)
+    rec.add("before_compile_wall_s", comp["wall"], "s")
+    b_snapshot = tmp / "cache_before0"
+    shutil.copytree(b_env["RACKDYN_CACHE_DIR"], b_snapshot)
+    runs: dict[str, list[dict]] = {"this": [], "before": []}
+    for i in range(pairs):
+        for mode in (("this", "before") if i % 2 == 0 else ("before", "this")):
+            cache = tmp / f"cache_{mode}_{i}"
+            shutil.copytree(snapshot if mode == "this" else b_snapshot, cache)
+            run_env = {**(env if mode == "this" else b_env), "RACKDYN_CACHE_DIR": str(cache)}
+            got = timed(["report", "--out", str(tmp / f"report_{mode}_{i}")], run_env,
+                        None if mode == "this" else before)
+            runs[mode].append(got)
+            print(f"  pair {i + 1}, {mode}: {got['wall']:.1f} s wall, {got['cpu']:.1f} s CPU")
+    for mode, got in runs.items():
+        rec.add(f"alternate_{mode}_report_wall_s", min(g["wall"] for g in got), "s")
+        rec.add(f"alternate_{mode}_report_cpu_s", min(g["cpu"] for g in got), "s")
+    ratio = statistics.median(a["cpu"] / b["cpu"] for a, b in
+                              zip(runs["this"], runs["before"], strict=True))
+    rec.add("alternate_report_cpu_ratio_this_over_before_median", ratio, "-")
+    print(f"cold report, CPU of this installation over the one before, median of {pairs} "
+          f"pairs: {ratio:.3f}")
 
 
 def alternate(pairs: int, env: dict, snapshot: Path, tmp: Path, rec) -> None:
