@@ -250,6 +250,19 @@ def main(argv=None) -> None:
     rec.write()
 
 
+def _record_pairs(rec, runs: dict[str, list[dict]], suffix: str, ratio_key: str) -> float:
+    """Record the least wall and CPU time of each of the two ``runs`` modes
+    (``alternate_<mode><suffix>_wall_s``, ``..._cpu_s``) and the median over the pairs of the
+    first mode's CPU time over the second's (``ratio_key``), which it returns."""
+    for mode, got in runs.items():
+        rec.add(f"alternate_{mode}{suffix}_wall_s", min(g["wall"] for g in got), "s")
+        rec.add(f"alternate_{mode}{suffix}_cpu_s", min(g["cpu"] for g in got), "s")
+    first, second = runs.values()
+    ratio = statistics.median(a["cpu"] / b["cpu"] for a, b in zip(first, second, strict=True))
+    rec.add(ratio_key, ratio, "-")
+    return ratio
+
+
 def against_before(pairs: int, env: dict, snapshot: Path, tmp: Path, rec,
                    before: list[str]) -> None:
     """``pairs`` pairs of cold reports of this installation and of the ``before`` command in
@@ -272,12 +285,8 @@ def against_before(pairs: int, env: dict, snapshot: Path, tmp: Path, rec,
                         None if mode == "this" else before)
             runs[mode].append(got)
             print(f"  pair {i + 1}, {mode}: {got['wall']:.1f} s wall, {got['cpu']:.1f} s CPU")
-    for mode, got in runs.items():
-        rec.add(f"alternate_{mode}_report_wall_s", min(g["wall"] for g in got), "s")
-        rec.add(f"alternate_{mode}_report_cpu_s", min(g["cpu"] for g in got), "s")
-    ratio = statistics.median(a["cpu"] / b["cpu"] for a, b in
-                              zip(runs["this"], runs["before"], strict=True))
-    rec.add("alternate_report_cpu_ratio_this_over_before_median", ratio, "-")
+    ratio = _record_pairs(rec, runs, "_report",
+                          "alternate_report_cpu_ratio_this_over_before_median")
     print(f"cold report, CPU of this installation over the one before, median of {pairs} "
           f"pairs: {ratio:.3f}")
 
@@ -298,12 +307,7 @@ def alternate(pairs: int, env: dict, snapshot: Path, tmp: Path, rec) -> None:
             runs[mode].append(got)
             print(f"  pair {i + 1}, {mode.replace('_', ' ')}: {got['wall']:.1f} s wall, "
                   f"{got['cpu']:.1f} s CPU")
-    for mode, got in runs.items():
-        rec.add(f"alternate_{mode}_wall_s", min(g["wall"] for g in got), "s")
-        rec.add(f"alternate_{mode}_cpu_s", min(g["cpu"] for g in got), "s")
-    ratio = statistics.median(a["cpu"] / b["cpu"] for a, b in
-                              zip(runs["with_build"], runs["without_build"], strict=True))
-    rec.add("alternate_cpu_ratio_with_over_without_build_median", ratio, "-")
+    ratio = _record_pairs(rec, runs, "", "alternate_cpu_ratio_with_over_without_build_median")
     print(f"cold report, CPU with the build over without, median of {pairs} pairs: "
           f"{ratio:.3f}")
 

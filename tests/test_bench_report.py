@@ -1,7 +1,7 @@
 """What benchmarks/bench_report.py computes (not how fast): the stage times from the lines the
 report prints."""
 
-from bench_report import stage_cpu, stage_times
+from bench_report import _record_pairs, stage_cpu, stage_times
 
 
 def test_stage_times_are_the_gaps_between_the_printed_stages():
@@ -23,3 +23,22 @@ def test_stage_cpu_is_the_tree_cpu_between_the_stage_lines():
     assert set(got) == {"geometry", "stiffness_fe"}
     assert abs(got["geometry"] - 4.5) < 1e-12
     assert abs(got["stiffness_fe"] - 10.0) < 1e-12
+
+
+def test_record_pairs_keeps_the_least_times_and_the_median_ratio():
+    class Rec:
+        def __init__(self):
+            self.got = {}
+
+        def add(self, name, value, unit):
+            self.got[name] = value
+
+    runs = {"this": [{"wall": 9.0, "cpu": 16.0}, {"wall": 8.0, "cpu": 18.0},
+                     {"wall": 10.0, "cpu": 15.0}],
+            "before": [{"wall": 10.0, "cpu": 20.0}, {"wall": 11.0, "cpu": 18.0},
+                       {"wall": 12.0, "cpu": 30.0}]}
+    rec = Rec()
+    assert _record_pairs(rec, runs, "_report", "ratio") == 0.8  # of 0.8, 1.0 and 0.5
+    assert rec.got == {"alternate_this_report_wall_s": 8.0, "alternate_this_report_cpu_s": 15.0,
+                       "alternate_before_report_wall_s": 10.0,
+                       "alternate_before_report_cpu_s": 18.0, "ratio": 0.8}

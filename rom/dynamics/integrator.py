@@ -227,16 +227,8 @@ def zhai_rate_amplification(matrix: np.ndarray, n: int, time_step: float) -> np.
     the vehicle's linearised system (m = 168, n = 76: 260 against 336 states) the limit
     takes 0.075 against 0.106 s (0.112 against 0.141 in a second run) on the flexible track
     and 0.147 against 0.221 s (0.148 against 0.219) on the lumped one, the same figures to
-    the bit (one BLAS thread, least of 5, alternately in one process).
-
-    Parameters
-    ----------
-    matrix : numpy.ndarray (m, m)
-        L.
-    n : int
-        Number of second-order DOFs.
-    time_step : float
-        dt [s].
+    the bit (one BLAS thread, least of 5, alternately in one process). The parameters are
+    :func:`zhai_amplification`'s (L (m, m), the number n of second-order DOFs, dt [s]).
     """
     now, prev, rate = _zhai_step_parts(matrix, n, time_step)
     m = now.shape[0]
