@@ -145,18 +145,28 @@ def _stage_key(name: str) -> str:
                                name.startswith("report written") else name.lower()))
 
 
+STAGE_LINE = r"^\[\s*([0-9.]+) s\] (.+)$"
+"""A stage line the report prints: its own elapsed time [s] and the stage's name."""
+
+
+def _per_stage(marks, amount) -> dict[str, float]:
+    """{stage key: sum of ``amount(t, t_next)``} from each stage mark (time, name) to the
+    next one's (keys as :func:`_stage_key`; a stage printed twice adds up)."""
+    out: dict[str, float] = {}
+    for (t, name), (t_next, _) in zip(marks, marks[1:], strict=False):
+        key = _stage_key(name)
+        out[key] = out.get(key, 0.0) + amount(t, t_next)
+    return out
+
+
 def stage_times(stdout: str) -> dict[str, float]:
     """Wall time [s] of each stage the report printed (``[   12.3 s] stiffness: fe``): from
     its line to the next one's; keys as :func:`_stage_key`."""
     import re
 
     marks = [(float(m.group(1)), m.group(2)) for m in
-             re.finditer(r"^\[\s*([0-9.]+) s\] (.+)$", stdout, flags=re.MULTILINE)]
-    out: dict[str, float] = {}
-    for (t, name), (t_next, _) in zip(marks, marks[1:], strict=False):
-        key = _stage_key(name)
-        out[key] = out.get(key, 0.0) + (t_next - t)
-    return out
+             re.finditer(STAGE_LINE, stdout, flags=re.MULTILINE)]
+    return _per_stage(marks, lambda t, t_next: t_next - t)
 
 
 def stage_cpu(lines, samples) -> dict[str, float]:
@@ -168,15 +178,11 @@ def stage_cpu(lines, samples) -> dict[str, float]:
 
     import numpy as np
 
-    marks = [(t, m.group(1)) for t, line in lines
-             if (m := re.match(r"^\[\s*[0-9.]+ s\] (.+)$", line.rstrip("\n")))]
+    marks = [(t, m.group(2)) for t, line in lines
+             if (m := re.match(STAGE_LINE, line.rstrip("\n")))]
     ts, cs = np.array([s[0] for s in samples]), np.array([s[1] for s in samples])
-    out: dict[str, float] = {}
-    for (t, name), (t_next, _) in zip(marks, marks[1:], strict=False):
-        key = _stage_key(name)
-        used = float(np.interp(t_next, ts, cs) - np.interp(t, ts, cs))
-        out[key] = out.get(key, 0.0) + used
-    return out
+    return _per_stage(marks, lambda t, t_next: float(np.interp(t_next, ts, cs)
+                                                     - np.interp(t, ts, cs)))
 
 
 def folder_size(path: Path) -> float:

@@ -146,9 +146,9 @@ def balanced_batches(points, size: int, workers: int):
     worker the order does not matter and the batches are :func:`batches`'."""
     if workers <= 1:
         return batches(points, size)
-    tail = min(len(points), workers * size)
-    head = list(points)[:len(points) - tail]
-    return batches(head, size) + [[p] for p in list(points)[len(points) - tail:]]
+    points = list(points)
+    split = max(0, len(points) - workers * size)  # the points before it go in batches
+    return batches(points[:split], size) + [[p] for p in points[split:]]
 
 
 def sweep_inputs(case: Case, duration=None, seed=None, stiffness: dict | None = None) -> dict:
